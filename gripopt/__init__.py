@@ -1,0 +1,1 @@
+"""gripopt: simulation-based design of parallel-jaw gripper fingers."""

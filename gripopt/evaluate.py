@@ -1,0 +1,519 @@
+"""Design → Evaluation: geometry → trial specs → parallel map → indices.
+
+An :class:`Evaluator` is prepared once per task and run: it builds the part models and
+the trial set (common random numbers for every design), then evaluates designs, many at
+a time when the optimizer hands it a whole slice, so all their trials share one
+parallel map.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from gripopt import quality
+from gripopt.geometry.design import finger_geometry
+from gripopt.geometry.finger import FingerGeometry
+from gripopt.geometry.part import PartModel, part_model
+from gripopt.parallel import Executor
+from gripopt.perturb import AXES, TrialSet, trial_set
+from gripopt.poses import (
+    matrix_from_delta,
+    matrix_from_vector,
+    matrix_from_xyz_angles,
+    rotation_angle_between,
+    vector_from_matrix,
+)
+from gripopt.sim import Shape, TrialResult, TrialSpec, run_trial
+from gripopt.task import DESIGN_VARIABLES, Design, Task
+
+STATUSES = quality.TRIAL_STATUSES
+SCHEMA = 1  # bump when a change alters what an evaluation key means
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One classified trial, with the object's pose in the user's (mesh) frame."""
+
+    index: int
+    variant: int
+    is_reference: bool
+    delta: tuple[float, ...]  # (6,) m, rad
+    status: str
+    pose_after_close: tuple[float, ...]  # (7,) object (mesh frame) in the TCP frame
+    pose_after_motion: tuple[float, ...]
+    rotation_error_close: float  # rad, vs the task's grasp orientation
+    rotation_error_motion: float
+    max_penetration: float  # m
+    n_contacts: int
+    sim_time: float  # s
+    wall_time: float  # s
+
+    def as_dict(self) -> dict:
+        return {
+            "index": self.index,
+            "variant": self.variant,
+            "is_reference": self.is_reference,
+            "delta": dict(zip(AXES, self.delta)),
+            "status": self.status,
+            "pose_after_close": list(self.pose_after_close),
+            "pose_after_motion": list(self.pose_after_motion),
+            "rotation_error_close": self.rotation_error_close,
+            "rotation_error_motion": self.rotation_error_motion,
+            "max_penetration": self.max_penetration,
+            "n_contacts": self.n_contacts,
+            "sim_time": self.sim_time,
+            "wall_time": self.wall_time,
+        }
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything an engineer decides by for one design on one trial set."""
+
+    design: Design
+    indices: dict[str, float]  # S C A W R T V K, each in [0, 1] (R is NaN when not computed)
+    objective: float
+    counts: dict[str, int]  # perturbed trials per status
+    fractions: dict[str, float]
+    intervals: dict[str, tuple[float, float]]  # 95 % intervals (S)
+    n_trials: int  # perturbed trials (references excluded)
+    seed: int
+    trial_set_hash: str
+    key: str  # content hash of (physics, object, design, trial set)
+    finger_volume: float  # m^3 of one finger
+    records: tuple[TrialRecord, ...] = field(repr=False, default=())
+
+    def document(self, with_trials: bool = True) -> dict:
+        """The JSON document of ``gripopt evaluate --json``."""
+        doc = {
+            "design": {"family": self.design.family, **self.design.values()},
+            "counts": self.counts,
+            "fractions": self.fractions,
+            "n_trials": self.n_trials,
+            "seed": self.seed,
+            "trial_set": self.trial_set_hash,
+            "key": self.key,
+            "indices": {k: (None if math.isnan(v) else v) for k, v in self.indices.items()},
+            "intervals": {k: list(v) for k, v in self.intervals.items()},
+            "objective": self.objective,
+            "finger_volume": self.finger_volume,
+        }
+        if with_trials:
+            doc["trials"] = [r.as_dict() for r in self.records]
+        return doc
+
+
+class Evaluator:
+    """Evaluate finger designs of one task on one fixed trial set.
+
+    Parameters
+    ----------
+    task : Task
+    executor : Executor
+        Where trials run.
+    n_trials, seed : int or None
+        Override the task's evaluation.n_trials / evaluation.seed.
+    with_robustness : bool
+        Also simulate the scaled robustness set (always when the weight of R > 0).
+    """
+
+    def __init__(
+        self,
+        task: Task,
+        executor: Executor,
+        n_trials: int | None = None,
+        seed: int | None = None,
+        with_robustness: bool = False,
+    ):
+        self.task = task
+        self.executor = executor
+        self.seed = task.evaluation.seed if seed is None else seed
+        self.n_samples = task.evaluation.n_trials if n_trials is None else n_trials
+        meshes = (task.part, *task.variants)
+        self.parts: tuple[PartModel, ...] = tuple(
+            part_model(m.vertices, m.faces, task.object.mass, task.object.primitive) for m in meshes
+        )
+        self.part_meshes = meshes
+        self.weights = task.objective.weights.as_dict()
+        self.trials = self._trial_set(1.0)
+        self.robustness_trials = (
+            self._trial_set(task.uncertainty.robustness_scale)
+            if with_robustness or self.weights["R"] > 0
+            else None
+        )
+        self.grasp = matrix_from_xyz_angles(task.grasp.position, task.grasp.rotation)
+        self.physics = self._physics_settings()
+        self._object_digest = self._object_key()
+        self._geometries: dict[Design, FingerGeometry] = {}
+        self.n_trials_simulated = 0  # counter for tests and the benchmark
+
+    # -- preparation ----------------------------------------------------------------
+
+    def _trial_set(self, scale: float) -> TrialSet:
+        u = self.task.uncertainty
+        return trial_set(
+            n_variants=len(self.parts),
+            generator=u.generator,
+            bounds=u.bounds.as_array(),
+            distribution=u.distribution,
+            n_samples=self.n_samples,
+            seed=self.seed,
+            sweep_points=u.sweep_points,
+            scale=scale,
+        )
+
+    def _physics_settings(self) -> dict:
+        t, g = self.task, self.task.gripper
+        e = t.evaluation
+        return {
+            "schema": SCHEMA,
+            "friction": t.object.friction,
+            "support_friction": t.object.support_friction,
+            "grip_force": g.max_force,
+            "closing_speed": g.closing_speed,
+            "opening": g.stroke / 2,
+            "support": t.grasp.support,
+            "lift_distance": e.lift_distance,
+            "lift_speed": e.lift_speed,
+            "acceleration": e.acceleration,
+            "motion_distance": e.motion_distance,
+            "motion_speed": e.motion_speed,
+            "motion_acceleration": e.motion_acceleration,
+            "hold_time": e.hold_time,
+            "timestep": e.timestep,
+            "solver_iterations": e.solver_iterations,
+            "drop_distance": e.drop_distance,
+        }
+
+    def _object_key(self) -> list:
+        parts = []
+        for mesh, model in zip(self.part_meshes, self.parts):
+            digest = hashlib.sha256()
+            digest.update(np.ascontiguousarray(mesh.vertices, np.float64).tobytes())
+            digest.update(np.ascontiguousarray(mesh.faces, np.int64).tobytes())
+            parts.append({"mesh": digest.hexdigest(), "mass": model.mass, "kind": model.kind})
+        return parts
+
+    def key(self, design: Design) -> str:
+        """Content hash of (physics settings, object, design, trial set, tolerances)."""
+        e = self.task.evaluation
+        document = {
+            "physics": self.physics,
+            "object": self._object_digest,
+            "primitive": self.task.object.primitive,
+            "grasp": self.grasp.tolist(),
+            "gripper": [
+                self.task.gripper.finger_length,
+                self.task.gripper.finger_thickness,
+                self.task.gripper.tcp_offset,
+            ],
+            "cut_position": self.task.finger.cut_position,
+            "design": {"family": design.family, **{k: repr(v) for k, v in design.values().items()}},
+            "trials": self.trials.digest(),
+            "robustness": None
+            if self.robustness_trials is None
+            else self.robustness_trials.digest(),
+            "tolerances": [
+                e.position_tolerance,
+                e.angle_tolerance,
+                e.coverage_position_radius,
+                e.coverage_angle_radius,
+            ],
+            "weights": self.weights,
+            "material": [
+                self.task.finger.material.youngs_modulus,
+                self.task.finger.material.stress_limit,
+            ],
+            "volume_limit": self.task.objective.volume_limit,
+        }
+        text = json.dumps(document, sort_keys=True, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def geometry(self, design: Design) -> FingerGeometry:
+        """Finger geometry of ``design`` (built once per design and run)."""
+        if design not in self._geometries:
+            self._geometries[design] = finger_geometry(
+                design, self.task.gripper, self.task.finger.cut_position
+            )
+        return self._geometries[design]
+
+    def specs(self, design: Design, trials: TrialSet | None = None) -> list[TrialSpec]:
+        """The trial specs of ``design`` (picklable, one per trial)."""
+        trials = self.trials if trials is None else trials
+        hulls = self.geometry(design).pieces
+        return [
+            self._spec(hulls, variant, delta)
+            for variant, delta in zip(trials.variants, trials.deltas)
+        ]
+
+    def _spec(self, hulls, variant: int, delta: np.ndarray) -> TrialSpec:
+        part = self.parts[variant]
+        tcp_from_mesh = self.grasp @ matrix_from_delta(delta)
+        tcp_from_body = tcp_from_mesh @ part.mesh_from_body
+        support_z = None
+        if self.task.grasp.support == "table":
+            vertices = self.part_meshes[variant].vertices
+            support_z = float(
+                (vertices @ tcp_from_mesh[:3, :3].T + tcp_from_mesh[:3, 3])[:, 2].max()
+            )
+        p = self.physics
+        return TrialSpec(
+            finger_hulls=hulls,
+            object_shape=Shape(kind=part.kind, dimensions=part.dimensions, hulls=part.hulls),
+            object_mass=part.mass,
+            object_inertia=part.inertia,
+            object_pose=vector_from_matrix(tcp_from_body),
+            friction=p["friction"],
+            support_friction=p["support_friction"],
+            grip_force=p["grip_force"],
+            closing_speed=p["closing_speed"],
+            opening=p["opening"],
+            support_z=support_z,
+            lift_distance=p["lift_distance"],
+            lift_speed=p["lift_speed"],
+            acceleration=p["acceleration"],
+            motion_distance=p["motion_distance"],
+            motion_speed=p["motion_speed"],
+            motion_acceleration=p["motion_acceleration"],
+            hold_time=p["hold_time"],
+            timestep=p["timestep"],
+            solver_iterations=p["solver_iterations"],
+            drop_distance=p["drop_distance"],
+        )
+
+    # -- evaluation -----------------------------------------------------------------
+
+    def evaluate(self, design: Design, progress: Callable[[int], None] | None = None) -> Evaluation:
+        return self.evaluate_many([design], progress)[0]
+
+    def evaluate_many(
+        self, designs: Sequence[Design], progress: Callable[[int], None] | None = None
+    ) -> list[Evaluation]:
+        """Evaluate designs, all their trials in one parallel map.
+
+        ``progress(n)`` is called with the number of trials finished by each chunk.
+        """
+        jobs = []  # (design index, which set, specs)
+        for i, design in enumerate(designs):
+            jobs.append((i, "trials", self.specs(design)))
+            if self.robustness_trials is not None:
+                jobs.append((i, "robustness", self.specs(design, self.robustness_trials)))
+        all_specs = [spec for _, _, specs in jobs for spec in specs]
+        results: list[TrialResult] = []
+        for chunk in self.executor.imap(run_trial, all_specs):
+            results.extend(chunk)
+            if progress is not None:
+                progress(len(chunk))
+        self.n_trials_simulated += len(results)
+        by_design: dict[int, dict[str, list[TrialResult]]] = {}
+        start = 0
+        for i, which, specs in jobs:
+            by_design.setdefault(i, {})[which] = results[start : start + len(specs)]
+            start += len(specs)
+        return [
+            self._evaluation(d, by_design[i]["trials"], by_design[i].get("robustness"))
+            for i, d in enumerate(designs)
+        ]
+
+    def trial_count(self, n_designs: int = 1) -> int:
+        """Trials simulated for ``n_designs`` designs (references and robustness included)."""
+        per_design = len(self.trials) + (
+            0 if self.robustness_trials is None else len(self.robustness_trials)
+        )
+        return n_designs * per_design
+
+    def records(self, trials: TrialSet, results: Sequence[TrialResult]) -> list[TrialRecord]:
+        """Classify trials (success vs misaligned against each variant's reference)."""
+        e = self.task.evaluation
+        nominal = vector_from_matrix(self.grasp)
+        mesh_poses_close = [
+            self._mesh_pose(r.pose_after_close, trials.variants[i]) for i, r in enumerate(results)
+        ]
+        mesh_poses_motion = [
+            self._mesh_pose(r.pose_after_motion, trials.variants[i]) for i, r in enumerate(results)
+        ]
+        references = {}
+        for i in np.flatnonzero(trials.is_reference):
+            variant = int(trials.variants[i])
+            held = results[i].status == "held"
+            # Without a held reference the intended grasp pose is the reference outcome.
+            references[variant] = mesh_poses_motion[i] if held else nominal
+        records = []
+        for i, result in enumerate(results):
+            status = result.status
+            if status == "held":
+                reference = references[int(trials.variants[i])]
+                position_error = float(np.linalg.norm(mesh_poses_motion[i][:3] - reference[:3]))
+                angle_error = rotation_angle_between(mesh_poses_motion[i], reference)
+                aligned = (
+                    position_error <= e.position_tolerance and angle_error <= e.angle_tolerance
+                )
+                status = "success" if aligned else "misaligned"
+            records.append(
+                TrialRecord(
+                    index=i,
+                    variant=int(trials.variants[i]),
+                    is_reference=bool(trials.is_reference[i]),
+                    delta=tuple(float(v) for v in trials.deltas[i]),
+                    status=status,
+                    pose_after_close=tuple(float(v) for v in mesh_poses_close[i]),
+                    pose_after_motion=tuple(float(v) for v in mesh_poses_motion[i]),
+                    rotation_error_close=_angle_or_nan(mesh_poses_close[i], nominal),
+                    rotation_error_motion=_angle_or_nan(mesh_poses_motion[i], nominal),
+                    max_penetration=float(result.max_penetration),
+                    n_contacts=len(result.contact_forces),
+                    sim_time=float(result.sim_time),
+                    wall_time=float(result.wall_time),
+                )
+            )
+        return records
+
+    def _mesh_pose(self, body_pose: np.ndarray, variant: int) -> np.ndarray:
+        """Pose of the part's mesh frame in the TCP frame, from its body-frame pose."""
+        if not np.all(np.isfinite(body_pose)):
+            return np.full(7, np.nan)
+        body_from_mesh = np.linalg.inv(self.parts[variant].mesh_from_body)
+        return vector_from_matrix(matrix_from_vector(body_pose) @ body_from_mesh)
+
+    def _evaluation(
+        self,
+        design: Design,
+        results: list[TrialResult],
+        robustness_results: list[TrialResult] | None,
+    ) -> Evaluation:
+        trials = self.trials
+        records = self.records(trials, results)
+        perturbed = [r for r in records if not r.is_reference]
+        perturbed_results = [res for res, rec in zip(results, records) if not rec.is_reference]
+        statuses = [r.status for r in perturbed]
+        summary = quality.success_index(statuses)
+        geometry = self.geometry(design)
+        e = self.task.evaluation
+        is_held = np.array([s in ("success", "misaligned") for s in statuses], bool)
+
+        approach = np.array([_pose6_from_delta(r.delta) for r in perturbed]).reshape(-1, 6)
+        coverage = quality.coverage_index(
+            approach,
+            np.array([s == "success" for s in statuses], bool),
+            e.coverage_position_radius,
+            e.coverage_angle_radius,
+        )
+        alignment = self._alignment(perturbed, is_held)
+        wrench = (
+            quality.wrench_index(
+                [
+                    (res.contact_points, res.contact_normals)
+                    for res, held in zip(perturbed_results, is_held)
+                    if held
+                ],
+                self.task.object.friction,
+                max(p.max_radius for p in self.parts),
+            )
+            if is_held.any()
+            else 0.0
+        )
+        robustness = math.nan
+        if robustness_results is not None:
+            held = [r.status == "held" for r in robustness_results]
+            valid = [r.status != "invalid" for r in robustness_results]
+            robustness = float(np.sum(held) / max(1, np.sum(valid)))
+        stress = quality.stress_index(
+            quality.cantilever_max_stress(
+                geometry.section_z,
+                geometry.section_thickness,
+                design.B,
+                self.task.gripper.max_force,
+                self._load_z(perturbed_results, is_held),
+                -self.task.gripper.tcp_offset,
+            ),
+            self.task.finger.material.stress_limit,
+        )
+        volume = quality.volume_index(2 * geometry.volume, self.task.objective.volume_limit)
+        compactness = quality.compactness_index(design.B, design.t, *self._compactness_limits())
+        indices = {
+            "S": summary.S,
+            "C": coverage,
+            "A": alignment,
+            "W": wrench,
+            "R": robustness,
+            "T": stress,
+            "V": volume,
+            "K": compactness,
+        }
+        weighted = {k: v for k, v in indices.items() if self.weights[k] > 0}
+        objective = quality.objective(weighted, {k: self.weights[k] for k in weighted})
+        counts = {s: statuses.count(s) for s in STATUSES}
+        n_valid = max(1, len(statuses) - counts["invalid"])
+        return Evaluation(
+            design=design,
+            indices=indices,
+            objective=objective,
+            counts=counts,
+            fractions={s: counts[s] / n_valid for s in STATUSES if s != "invalid"},
+            intervals={"S": tuple(summary.S_interval)},
+            n_trials=len(perturbed),
+            seed=self.seed,
+            trial_set_hash=trials.digest(),
+            key=self.key(design),
+            finger_volume=geometry.volume,
+            records=tuple(records),
+        )
+
+    def _alignment(self, perturbed: list[TrialRecord], is_held: np.ndarray) -> float:
+        """A per variant (final poses relative to the nominal grasp), averaged."""
+        trials = self.trials
+        if not trials.axes_perturbed.any():
+            return 1.0 if is_held.any() else 0.0
+        if trials.generator in ("sobol", "random"):
+            sigma = quality.expected_sigma(trials.bounds, trials.distribution)
+        else:  # sweep and factorial: the spread of the offsets actually applied
+            sigma = trials.deltas[~trials.is_reference].std(axis=0)
+        nominal_inverse = np.linalg.inv(self.grasp)
+        values = []
+        for variant in range(len(self.parts)):
+            poses = [
+                vector_from_matrix(nominal_inverse @ matrix_from_vector(r.pose_after_motion))
+                for r, held in zip(perturbed, is_held)
+                if held and r.variant == variant
+            ]
+            values.append(
+                quality.alignment_index(
+                    np.array(poses).reshape(-1, 7), trials.axes_perturbed, sigma
+                )
+            )
+        return float(np.mean(values))
+
+    def _load_z(self, results: list[TrialResult], is_held: np.ndarray) -> float:
+        """z (TCP frame) of the contact farthest from the finger root: the worst lever arm."""
+        zs = []
+        for result, held in zip(results, is_held):
+            if held and len(result.contact_points):
+                pose = matrix_from_vector(result.pose_after_motion)
+                zs.append((result.contact_points @ pose[:3, :3].T + pose[:3, 3])[:, 2].max())
+        return float(max(zs)) if zs else self.task.finger.cut_position
+
+    def _compactness_limits(self) -> tuple[float, float]:
+        bounds = {b.name: b.upper for b in self.task.free}
+        return (
+            bounds.get("B", DESIGN_VARIABLES["B"].upper),
+            bounds.get("t", DESIGN_VARIABLES["t"].upper),
+        )
+
+
+def _pose6_from_delta(delta: Sequence[float]) -> np.ndarray:
+    """(x, y, z, rotation vector) of a perturbation, for the coverage kd-tree."""
+    rotvec = Rotation.from_euler("xyz", np.asarray(delta[3:])).as_rotvec()
+    return np.concatenate([np.asarray(delta[:3]), rotvec])
+
+
+def _angle_or_nan(pose: np.ndarray, reference: np.ndarray) -> float:
+    if not np.all(np.isfinite(pose)):
+        return math.nan
+    return rotation_angle_between(pose, reference)

@@ -1,0 +1,214 @@
+"""Mesh helpers shared by the geometry code: I/O, solid checks, manifold3d conversions.
+
+Everything here works in metres. trimesh is the mesh type handed around; manifold3d is
+used for booleans and as the arbiter of "is this an oriented 2-manifold".
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import manifold3d
+import numpy as np
+import trimesh
+
+__all__ = [
+    "check_manifold_status",
+    "check_volume",
+    "from_manifold",
+    "load_mesh",
+    "to_manifold",
+    "write_stl_atomic",
+]
+
+#: Plausible extent of a part or finger after scaling, m (DESIGN §2): outside it the
+#: units were most likely mixed up (an STL in mm read as m, or the reverse).
+PLAUSIBLE_EXTENT = (1e-3, 1.0)
+
+
+def load_mesh(
+    path: str | os.PathLike,
+    scale: float = 1.0,
+    *,
+    extent_range: tuple[float, float] | None = PLAUSIBLE_EXTENT,
+) -> trimesh.Trimesh:
+    """Load an STL, OBJ or PLY file as one triangle mesh in metres.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Mesh file; the format is taken from the suffix.
+    scale : float
+        Factor from file units to metres (``0.001`` for a file in mm).
+    extent_range : (float, float) or None, m
+        Accepted range of the largest bounding-box side after scaling; ``None`` skips
+        the check.
+
+    Returns
+    -------
+    mesh : trimesh.Trimesh
+        All geometry of the file concatenated into a single mesh (scenes are flattened
+        with their transforms), scaled to metres.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` does not exist.
+    ValueError
+        If the file holds no triangles, ``scale`` is not positive, or the extent is
+        outside ``extent_range`` (the message names the likely unit mix-up).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"mesh file '{path}' does not exist")
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"The 'scale' parameter of load_mesh must be > 0. Got {scale!r} instead.")
+    mesh = trimesh.load(path, force="mesh")
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise ValueError(f"mesh file '{path}' contains no triangles")
+    mesh = mesh.copy()
+    mesh.apply_scale(scale)
+    if extent_range is not None:
+        extent = float(np.max(mesh.extents))
+        low, high = extent_range
+        if extent < low:
+            raise ValueError(
+                f"mesh '{path}' is {extent:.3g} m across after scaling by {scale:g}, below "
+                f"{low:g} m: is the file in mm but declared in m?"
+            )
+        if extent > high:
+            raise ValueError(
+                f"mesh '{path}' is {extent:.3g} m across after scaling by {scale:g}, above "
+                f"{high:g} m: is the file in m but declared in mm?"
+            )
+    return mesh
+
+
+def check_volume(mesh: trimesh.Trimesh) -> list[str]:
+    """List the reasons a mesh is not a valid solid.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        Mesh to check.
+
+    Returns
+    -------
+    problems : list of str
+        Empty when the mesh is watertight, consistently wound and encloses a positive
+        volume (outward normals); otherwise one human-readable entry per problem.
+    """
+    problems = []
+    if len(mesh.faces) == 0:
+        return ["mesh has no faces"]
+    if not mesh.is_watertight:
+        problems.append("mesh is not watertight")
+    if not mesh.is_winding_consistent:
+        problems.append("mesh winding is inconsistent")
+    # The signed volume is only meaningful for a closed, consistently wound surface.
+    if not problems and not mesh.volume > 0:
+        problems.append(
+            f"mesh volume is not positive ({mesh.volume:.3g} m^3): normals point inward"
+        )
+    return problems
+
+
+def check_manifold_status(solid: manifold3d.Manifold, step: str) -> manifold3d.Manifold:
+    """Raise if a manifold3d operation failed; return the solid otherwise.
+
+    Parameters
+    ----------
+    solid : manifold3d.Manifold
+        Result of a manifold3d construction or boolean.
+    step : str
+        What produced it, for the error message ("union of the convex pieces").
+
+    Raises
+    ------
+    RuntimeError
+        If ``solid.status()`` is not ``NoError``.
+    """
+    status = solid.status()
+    if status != manifold3d.Error.NoError:
+        raise RuntimeError(f"manifold3d failed at step '{step}': {status.name}")
+    return solid
+
+
+def to_manifold(
+    mesh: trimesh.Trimesh, step: str = "conversion to manifold3d"
+) -> manifold3d.Manifold:
+    """Convert a trimesh mesh to a manifold3d solid (double precision).
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        Watertight, consistently wound mesh.
+    step : str
+        Name of the step for the error message.
+
+    Returns
+    -------
+    solid : manifold3d.Manifold
+
+    Raises
+    ------
+    RuntimeError
+        If manifold3d rejects the mesh (not an oriented 2-manifold).
+    """
+    solid = manifold3d.Manifold(
+        manifold3d.Mesh64(
+            vert_properties=np.ascontiguousarray(mesh.vertices, dtype=np.float64),
+            tri_verts=np.ascontiguousarray(mesh.faces, dtype=np.uint64),
+        )
+    )
+    return check_manifold_status(solid, step)
+
+
+def from_manifold(solid: manifold3d.Manifold) -> trimesh.Trimesh:
+    """Convert a manifold3d solid to a trimesh mesh (double precision).
+
+    Parameters
+    ----------
+    solid : manifold3d.Manifold
+
+    Returns
+    -------
+    mesh : trimesh.Trimesh
+        Vertices merged, faces as produced by manifold3d (outward winding).
+    """
+    mesh64 = solid.to_mesh64()
+    vertices = np.asarray(mesh64.vert_properties, dtype=np.float64)[:, :3]
+    faces = np.asarray(mesh64.tri_verts, dtype=np.int64)
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=True)
+
+
+def write_stl_atomic(mesh: trimesh.Trimesh, path: str | os.PathLike) -> Path:
+    """Write a binary STL so that readers never see a half-written file.
+
+    The mesh goes to a temporary file in the target directory, which then replaces
+    ``path`` with ``os.replace`` (atomic on one file system).
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        Mesh in metres (STL carries no units; gripopt writes metres).
+    path : str or path-like
+        Target file; its directory must exist.
+
+    Returns
+    -------
+    path : pathlib.Path
+    """
+    path = Path(path)
+    data = trimesh.exchange.stl.export_stl(mesh)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as file:
+            file.write(data)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path

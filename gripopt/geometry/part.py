@@ -1,0 +1,207 @@
+"""The part as the simulator sees it: an exact primitive or CoACD convex pieces.
+
+The simulator's body frame of a part is its centre of mass with the principal axes of
+inertia (pybullet reports a body's pose in that frame). :class:`PartModel` keeps the
+transform from the part's mesh frame (the user's object frame) to that body frame, so
+poses can be given and reported in the user's frame.
+
+Mesh parts are decomposed with CoACD (DESIGN §3: pybullet's VHACD fills slots and
+cavities). Decompositions are cached on disk by the mesh's content hash in
+``$GRIPOPT_CACHE`` (default ``~/.cache/gripopt``) as ``coacd/<sha256>.npz``; an entry
+that cannot be read back is rebuilt, never trusted.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+COACD_THRESHOLD = 0.03  # concavity; 0.05 (CoACD's default) merges shallow grooves of small parts
+
+
+@dataclass(frozen=True)
+class PrimitiveFit:
+    """A primitive fitted to a mesh's axis-aligned bounding box."""
+
+    kind: str  # "box" | "cylinder" | "sphere"
+    dimensions: tuple[
+        float, ...
+    ]  # box (x, y, z) extents; cylinder (radius, height); sphere (radius,)
+    centre: np.ndarray  # (3,) m, in the mesh frame
+    rotation: np.ndarray  # (3, 3) columns = body axes in the mesh frame (cylinder axis = body z)
+    volume: float  # m^3 of the primitive
+    mesh_volume: float  # m^3 of the mesh
+
+
+@dataclass(frozen=True, eq=False)
+class PartModel:
+    """Collision shape and mass properties of a part in its body frame (SI).
+
+    ``mesh_from_body`` is the (4, 4) pose of the body frame in the mesh frame.
+    """
+
+    kind: str
+    dimensions: tuple[float, ...]
+    hulls: tuple[np.ndarray, ...]  # (n, 3) vertices each, body frame
+    mass: float  # kg
+    inertia: np.ndarray  # (3,) principal moments, kg m^2
+    mesh_from_body: np.ndarray  # (4, 4)
+    max_radius: float  # m, largest distance of the surface from the centre of mass
+
+
+def primitive_fit(vertices: np.ndarray, faces: np.ndarray, kind: str) -> PrimitiveFit:
+    """Fit ``kind`` to the mesh's bounding box; a cylinder's axis is the odd extent out.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float, m
+    faces : (m, 3) int
+    kind : {"box", "cylinder", "sphere"}
+    """
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    lower, upper = mesh.bounds
+    extents = upper - lower
+    centre = 0.5 * (lower + upper)
+    rotation = np.eye(3)
+    if kind == "box":
+        dimensions = tuple(float(e) for e in extents)
+        volume = float(np.prod(extents))
+    elif kind == "sphere":
+        radius = float(extents.max()) / 2
+        dimensions = (radius,)
+        volume = 4 / 3 * np.pi * radius**3
+    elif kind == "cylinder":
+        # The axis is the extent least like the other two.
+        spread = [abs(extents[(i + 1) % 3] - extents[(i + 2) % 3]) for i in range(3)]
+        axis = int(np.argmin(spread))
+        others = [(axis + 1) % 3, (axis + 2) % 3]
+        radius = float(extents[others].mean()) / 2
+        height = float(extents[axis])
+        # Body z = the cylinder axis; a right-handed cyclic permutation of the mesh axes.
+        rotation = np.eye(3)[:, [others[0], others[1], axis]]
+        dimensions = (radius, height)
+        volume = np.pi * radius**2 * height
+    else:
+        raise ValueError(f"unknown primitive {kind!r}; accepted: box, cylinder, sphere")
+    return PrimitiveFit(kind, dimensions, centre, rotation, float(volume), float(mesh.volume))
+
+
+def part_model(vertices: np.ndarray, faces: np.ndarray, mass: float, primitive: str) -> PartModel:
+    """Build the simulator's model of a part.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float, m, mesh frame
+    faces : (m, 3) int
+    mass : float, kg
+    primitive : {"none", "box", "cylinder", "sphere"}
+        "none" decomposes the mesh with CoACD (cached).
+    """
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    if primitive != "none":
+        fit = primitive_fit(vertices, faces, primitive)
+        mesh_from_body = np.eye(4)
+        mesh_from_body[:3, :3] = fit.rotation
+        mesh_from_body[:3, 3] = fit.centre
+        inertia = _primitive_inertia(fit.kind, fit.dimensions, mass)
+        max_radius = _primitive_max_radius(fit.kind, fit.dimensions)
+        return PartModel(fit.kind, fit.dimensions, (), mass, inertia, mesh_from_body, max_radius)
+
+    # Principal frame of the solid (uniform density) at its centre of mass.
+    density_mesh = mesh.copy()
+    density_mesh.density = mass / mesh.volume
+    moments, axes = np.linalg.eigh(density_mesh.moment_inertia)
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] *= -1
+    mesh_from_body = np.eye(4)
+    mesh_from_body[:3, :3] = axes
+    mesh_from_body[:3, 3] = density_mesh.center_mass
+    pieces = convex_pieces(vertices, faces)
+    body_from_mesh = np.linalg.inv(mesh_from_body)
+    hulls = tuple(p @ body_from_mesh[:3, :3].T + body_from_mesh[:3, 3] for p in pieces)
+    centred = vertices - density_mesh.center_mass
+    max_radius = float(np.linalg.norm(centred, axis=1).max())
+    return PartModel(
+        "hulls", (), hulls, mass, np.maximum(moments, 1e-12), mesh_from_body, max_radius
+    )
+
+
+def _primitive_inertia(kind: str, dimensions: tuple[float, ...], mass: float) -> np.ndarray:
+    if kind == "box":
+        x, y, z = dimensions
+        return mass / 12 * np.array([y * y + z * z, x * x + z * z, x * x + y * y])
+    if kind == "cylinder":
+        r, h = dimensions
+        across = mass * (3 * r * r + h * h) / 12
+        return np.array([across, across, mass * r * r / 2])
+    (r,) = dimensions
+    return np.full(3, 2 / 5 * mass * r * r)
+
+
+def _primitive_max_radius(kind: str, dimensions: tuple[float, ...]) -> float:
+    if kind == "box":
+        return float(np.linalg.norm(dimensions) / 2)
+    if kind == "cylinder":
+        r, h = dimensions
+        return float(np.hypot(r, h / 2))
+    return float(dimensions[0])
+
+
+def cache_dir() -> Path:
+    """Where decompositions are cached (``$GRIPOPT_CACHE`` or ``~/.cache/gripopt``)."""
+    return Path(os.environ.get("GRIPOPT_CACHE", Path.home() / ".cache" / "gripopt"))
+
+
+def mesh_hash(vertices: np.ndarray, faces: np.ndarray) -> str:
+    """Content hash of a mesh (exact bytes of float64 vertices and int64 faces)."""
+    digest = hashlib.sha256()
+    digest.update(np.ascontiguousarray(vertices, dtype=np.float64).tobytes())
+    digest.update(np.ascontiguousarray(faces, dtype=np.int64).tobytes())
+    digest.update(f"coacd threshold={COACD_THRESHOLD}".encode())
+    return digest.hexdigest()
+
+
+def convex_pieces(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, ...]:
+    """CoACD convex pieces of a mesh (mesh frame), cached on disk by content hash."""
+    key = mesh_hash(vertices, faces)
+    path = cache_dir() / "coacd" / f"{key}.npz"
+    cached = _read_pieces(path)
+    if cached is not None:
+        return cached
+    import coacd
+
+    coacd.set_log_level("error")
+    parts = coacd.run_coacd(
+        coacd.Mesh(np.asarray(vertices, float), np.asarray(faces, np.int64)),
+        threshold=COACD_THRESHOLD,
+        seed=0,
+    )
+    pieces = tuple(np.asarray(v, float) for v, _ in parts)
+    _write_pieces(path, pieces)
+    return pieces
+
+
+def _read_pieces(path: Path) -> tuple[np.ndarray, ...] | None:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            count = int(data["count"])
+            pieces = tuple(np.asarray(data[f"piece{i}"], float) for i in range(count))
+    except (OSError, KeyError, ValueError, EOFError):
+        return None  # missing or corrupt: rebuild
+    if not pieces or any(p.ndim != 2 or p.shape[1] != 3 or len(p) < 4 for p in pieces):
+        return None
+    return pieces
+
+
+def _write_pieces(path: Path, pieces: tuple[np.ndarray, ...]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {f"piece{i}": p for i, p in enumerate(pieces)}
+    with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".npz", delete=False) as handle:
+        np.savez(handle, count=len(pieces), **arrays)
+    os.replace(handle.name, path)

@@ -1,0 +1,147 @@
+"""Run many trials in parallel through joblib: loky locally, Dask on a cluster.
+
+The work items are chunks of trials (tens per task) so that scheduling overhead stays
+small against ~50 ms trials. Results come back in submission order, so the outcome of
+a map never depends on the backend or the number of workers.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+import joblib
+
+BACKENDS = ("loky", "dask")
+CHUNKS_PER_WORKER = 4  # enough chunks to balance uneven trial durations between workers
+MAX_CHUNK = 32
+
+
+class ParallelError(RuntimeError):
+    """The requested backend cannot run (missing extra, unreachable scheduler)."""
+
+
+def default_jobs() -> int:
+    """All cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _run_chunk(function: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+    return [function(item) for item in items]
+
+
+class Executor:
+    """A pool of workers kept for the whole command (workers start once).
+
+    Parameters
+    ----------
+    n_jobs : int or None
+        Number of worker processes (None = all cores). ``1`` runs in this process.
+    backend : {"loky", "dask"}
+    scheduler : str or None
+        Dask scheduler address, e.g. ``tcp://127.0.0.1:8786`` (backend "dask" only).
+    connect_timeout : float, s
+        How long to wait for the scheduler before giving up with a clear error.
+    """
+
+    def __init__(
+        self,
+        n_jobs: int | None = None,
+        backend: str = "loky",
+        scheduler: str | None = None,
+        connect_timeout: float = 10.0,
+    ):
+        if backend not in BACKENDS:
+            raise ParallelError(f"unknown backend {backend!r}; accepted: {', '.join(BACKENDS)}")
+        if n_jobs is not None and n_jobs < 1:
+            raise ParallelError(f"--jobs must be at least 1; got {n_jobs}")
+        self.backend = backend
+        self.scheduler = scheduler
+        self.connect_timeout = connect_timeout
+        self._client = None
+        self._parallel: joblib.Parallel | None = None
+        self._config = None
+        if backend == "dask":
+            self._client = self._connect()
+            self.n_jobs = max(1, sum(self._client.nthreads().values()))
+        else:
+            self.n_jobs = n_jobs or default_jobs()
+
+    def _connect(self):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ParallelError(
+                "the dask backend needs the 'dask' extra: pip install -e '.[dask]'"
+            ) from None
+        if not self.scheduler:
+            raise ParallelError("--backend dask needs --scheduler tcp://HOST:PORT")
+        try:
+            return Client(self.scheduler, timeout=self.connect_timeout, set_as_default=False)
+        except (OSError, TimeoutError) as error:
+            raise ParallelError(
+                f"cannot reach the Dask scheduler at {self.scheduler} within "
+                f"{self.connect_timeout:g} s ({error.__class__.__name__}); is it running?"
+            ) from None
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._parallel is not None:
+            self._parallel.__exit__(None, None, None)
+            self._parallel = None
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+    def chunk_size(self, n_items: int) -> int:
+        """Items per task: a few chunks per worker, at most :data:`MAX_CHUNK`."""
+        return max(1, min(MAX_CHUNK, math.ceil(n_items / (self.n_jobs * CHUNKS_PER_WORKER))))
+
+    def imap(self, function: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[list[Any]]:
+        """Apply ``function`` to every item; yield the results chunk by chunk, in order.
+
+        ``function`` must be a picklable module-level function of picklable items.
+        """
+        items = list(items)
+        if not items:
+            return
+        size = self.chunk_size(len(items))
+        chunks = [items[i : i + size] for i in range(0, len(items), size)]
+        if self.n_jobs == 1 and self.backend == "loky":
+            for chunk in chunks:
+                yield _run_chunk(function, chunk)
+            return
+        parallel = self._pool()
+        tasks = (joblib.delayed(_run_chunk)(function, chunk) for chunk in chunks)
+        yield from parallel(tasks)
+
+    def map(self, function: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+        """Like :meth:`imap`, all results as one list."""
+        return [result for chunk in self.imap(function, items) for result in chunk]
+
+    def _pool(self) -> joblib.Parallel:
+        if self._parallel is None:
+            if self.backend == "dask":
+                # joblib's dask backend takes the client we connected through this config.
+                self._config = joblib.parallel_config(backend="dask", client=self._client)
+                self._config.__enter__()
+                self._parallel = joblib.Parallel(return_as="generator")
+            else:
+                self._parallel = joblib.Parallel(
+                    n_jobs=self.n_jobs, backend="loky", return_as="generator"
+                )
+            self._parallel.__enter__()
+        return self._parallel

@@ -1,0 +1,566 @@
+"""One grasp trial in pybullet: ``run_trial(spec) -> TrialResult`` (DESIGN §4).
+
+A trial is a pure function of its :class:`TrialSpec`: a fresh headless pybullet server is
+opened for it, the world is built from the spec's arrays, every engine parameter is set,
+and the server is closed again. Same spec, same result, bit for bit, in any process and
+in any order (only ``wall_time`` differs).
+
+Protocol and the decisions taken where DESIGN §4 leaves a choice:
+
+0. World: z up, gravity -9.81 z. The TCP frame starts at the world origin, rotated
+   180 deg about x (the gripper approaches from above). The object is placed at its
+   (perturbed) pose in the TCP frame, at rest.
+1. Interference, before any step: an open finger closer than
+   :data:`INTERFERENCE_TOLERANCE` *into* the object or the support (true geometry, the
+   hull margins taken off) gives ``"interference"`` and no simulation.
+2. Close: both finger joints velocity-controlled at ``closing_speed`` with force limit
+   ``grip_force`` (each finger pushes with it; a gear constraint keeps them symmetric),
+   until the fingers stall (speed below :data:`STALL_SPEED_FRACTION` of the closing
+   speed for :data:`STALL_TIME`) -- which includes the end stop, a joint limit where the
+   inner faces meet at x = 0. **Without a support the part floats at its pose until
+   grasped**: gravity is off during the close and switched on when the fingers have
+   stalled, so the fingers -- not a fall -- decide where the part ends up (this is what
+   self-alignment by a cutout means). With a support, gravity is on from the start and
+   the part rests on the support while the fingers close. Then ``settle_time`` with the
+   fingers squeezing and gravity on; **measurement 1**.
+3. Carry: lift by ``lift_distance`` (trapezoidal speed, ``acceleration`` ramps), then
+   the motion sequence if ``motion_distance > 0`` -- a move along **+y_TCP** (world
+   horizontal, the finger width direction: the inertial load acts along the contact
+   faces and must be carried by friction, the demanding case; along x the drive force
+   would carry it), accelerating at ``acceleration`` and braking at
+   ``motion_acceleration``, then the return at ``motion_acceleration`` both ways --
+   then ``hold_time`` at rest. The carry ends early only when the part has slipped more
+   than ``drop_distance`` from measurement 1 (lost anyway), or during the hold once the
+   part has been at rest relative to the fingers for :data:`REST_TIME`. **Measurement 2**.
+4. Classify: ``"invalid"`` as soon as a pose/velocity is not finite, the part moves
+   faster than ``max_speed`` or penetrates a finger deeper than ``max_penetration``
+   (then the trial is re-run once at half the timestep); ``"failure"`` if the part
+   slipped more than ``drop_distance`` between the measurements (position in the TCP
+   frame) or touches a finger no more; else ``"held"``. A blown-up simulation never
+   raises.
+
+Friction: pybullet multiplies the coefficients of the two bodies in contact, so the
+object gets 1.0, the fingers ``friction`` and the support ``support_friction``: each
+product is then exactly the spec's value (and a friction of 0 stays representable).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from gripopt.sim import world
+
+INTERFERENCE_TOLERANCE = 2.0e-4
+"""m, penetration of the open fingers into object or support that is not interference."""
+
+STALL_SPEED_FRACTION = 0.02
+"""Fingers slower than this fraction of the closing speed count as stalled."""
+
+STALL_TIME = 0.02
+"""s, the fingers must stay stalled this long to end the close."""
+
+CLOSE_TIME_FACTOR = 2.0
+"""The close is given at most this many times the free-stroke time (plus 0.1 s)."""
+
+REST_SPEED = 1.0e-3
+"""m/s, part slower than this relative to the TCP (and :data:`REST_ANGULAR_SPEED`) is at rest."""
+
+REST_ANGULAR_SPEED = 1.0e-2
+"""rad/s, see :data:`REST_SPEED`."""
+
+REST_TIME = 0.05
+"""s, the part must stay at rest this long to end the hold early."""
+
+CONTACT_DISTANCE = 1.0e-4
+"""m, a finger-part point closer than this (simulated, margin-inflated surfaces) is a contact."""
+
+STATUSES = ("held", "failure", "interference", "invalid")
+
+
+@dataclass(frozen=True)
+class Shape:
+    """Collision shape of a rigid body in its body frame (m).
+
+    Attributes
+    ----------
+    kind : str
+        "box" | "cylinder" | "sphere" | "hulls".
+    dimensions : tuple of float, m
+        box: full extents (x, y, z); cylinder: (radius, height), axis = body z;
+        sphere: (radius,).
+    hulls : tuple of (n, 3) float, m
+        kind "hulls": convex pieces in the body frame.
+    """
+
+    kind: str
+    dimensions: tuple[float, ...] = ()
+    hulls: tuple[np.ndarray, ...] = ()
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """Everything one grasp trial needs, as picklable arrays and numbers (SI units).
+
+    Attributes
+    ----------
+    finger_hulls : tuple of (n, 3) float, m
+        The LEFT finger's convex pieces in the left-finger frame: contact (inner) face is
+        the plane x = 0, material at x <= 0, width along y (centred), z = approach
+        direction (base at negative z, tip at positive z), TCP at the origin. The right
+        finger is the left one rotated 180 deg about z.
+    object_shape : Shape
+        In the object's body frame = its centre of mass and principal inertia axes.
+    object_mass : float, kg
+    object_inertia : (3,) float, kg m^2
+        Principal moments of inertia.
+    object_pose : (7,) float
+        [x y z qx qy qz qw] (m, unit quaternion) of the object body frame in the TCP
+        frame, perturbation already applied.
+    friction : float
+        Coulomb coefficient finger-object.
+    support_friction : float
+        Coulomb coefficient object-support.
+    grip_force : float, N
+        Force limit of the finger drive; each finger pushes with it.
+    closing_speed : float, m/s
+        Speed of each finger while closing.
+    opening : float, m
+        Start distance of each inner face from x = 0 (half the stroke).
+    support_z : float or None, m
+        TCP-frame z of a support plane behind the object (normal along -z_TCP);
+        None = no support.
+    lift_distance : float, m
+    lift_speed : float, m/s
+    acceleration : float, m/s^2
+        Ramp of every start/stop of the gripper base (lift, start of the motion).
+    motion_distance : float, m
+        Length of the linear move along +y_TCP and back; 0 = no motion sequence.
+    motion_speed : float, m/s
+        SMS paper: 7000 mm/min.
+    motion_acceleration : float, m/s^2
+        The hard braking and return accelerations that load the grasp.
+    hold_time : float, s
+    settle_time : float, s
+        After the close, before measurement 1, fingers squeezing.
+    timestep : float, s
+    solver_iterations : int
+    collision_margin : float, m
+        Margin of convex-hull shapes (pybullet's default of 1 mm fills slots).
+    drop_distance : float, m
+        Slip relative to the TCP beyond which the part is lost.
+    max_penetration : float, m
+        Deeper finger-object penetration makes the trial invalid.
+    max_speed : float, m/s
+        A faster part makes the trial invalid.
+    insert_stiffness : float or None, N/m
+        Contact stiffness of a compliant finger insert; None = rigid fingers.
+    insert_damping : float or None, N s/m
+        Contact damping of the insert; None = critical for the object mass.
+    """
+
+    finger_hulls: tuple[np.ndarray, ...]
+    object_shape: Shape
+    object_mass: float
+    object_inertia: np.ndarray
+    object_pose: np.ndarray
+    friction: float
+    support_friction: float
+    grip_force: float
+    closing_speed: float
+    opening: float
+    support_z: float | None
+    lift_distance: float = 0.05
+    lift_speed: float = 0.1
+    acceleration: float = 2.0
+    motion_distance: float = 0.0
+    motion_speed: float = 7.0 / 60
+    motion_acceleration: float = 10.0
+    hold_time: float = 0.2
+    settle_time: float = 0.05
+    timestep: float = 1e-3
+    solver_iterations: int = 50
+    collision_margin: float = 1e-4
+    drop_distance: float = 0.01
+    max_penetration: float = 0.002
+    max_speed: float = 5.0
+    insert_stiffness: float | None = None
+    insert_damping: float | None = None
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """Outcome of one grasp trial.
+
+    Attributes
+    ----------
+    status : str
+        "held" | "failure" | "interference" | "invalid" (success vs misaligned is
+        decided later against a reference trial).
+    pose_after_close : (7,) float
+        Object pose [x y z qx qy qz qw] in the TCP frame at measurement 1 (NaN if not
+        reached).
+    pose_after_motion : (7,) float
+        The same at measurement 2 (after lift, motion, hold; NaN if not reached).
+    contact_points : (k, 3) float, m
+        Final finger-object contacts, object body frame.
+    contact_normals : (k, 3) float
+        Unit normals pointing into the object, object body frame.
+    contact_forces : (k,) float, N
+        Normal forces.
+    contact_finger : (k,) int
+        0 = left finger, 1 = right finger.
+    max_penetration : float, m
+        Deepest finger-object penetration over the trial.
+    finger_opening : float, m
+        Final distance of the left inner face from x = 0.
+    sim_time : float, s
+    n_steps : int
+    timestep : float, s
+        The step actually used (half the spec's after an invalid first attempt).
+    wall_time : float, s
+        The only field allowed to differ between identical runs.
+    """
+
+    status: str
+    pose_after_close: np.ndarray
+    pose_after_motion: np.ndarray
+    contact_points: np.ndarray
+    contact_normals: np.ndarray
+    contact_forces: np.ndarray
+    contact_finger: np.ndarray
+    max_penetration: float
+    finger_opening: float
+    sim_time: float
+    n_steps: int
+    timestep: float
+    wall_time: float
+
+
+OnStep = Callable[[int, float], None]
+"""Callback ``on_step(client, sim_time)`` after every step (rendering)."""
+
+
+class _Invalid(Exception):
+    """The simulation blew up; caught inside this module only."""
+
+
+def run_trial(spec: TrialSpec) -> TrialResult:
+    """Simulate one grasp trial (DESIGN §4) in a private pybullet server.
+
+    Parameters
+    ----------
+    spec : TrialSpec
+
+    Returns
+    -------
+    TrialResult
+        An ``"invalid"`` result (never an exception) when the simulation blew up at the
+        spec's timestep and again at half of it.
+    """
+    start = time.perf_counter()
+    result = simulate(spec, spec.timestep)
+    if result.status == "invalid":
+        result = simulate(spec, 0.5 * spec.timestep)
+    return replace(result, wall_time=time.perf_counter() - start)
+
+
+def trial_duration(spec: TrialSpec) -> float:
+    """Upper bound (s) of the simulated time of a trial: every phase at full length."""
+    lift = _profile_time(spec.lift_distance, spec.lift_speed, spec.acceleration,
+                         spec.acceleration)
+    motion = 0.0
+    if spec.motion_distance > 0:
+        motion = _profile_time(spec.motion_distance, spec.motion_speed, spec.acceleration,
+                               spec.motion_acceleration) + _profile_time(
+            spec.motion_distance, spec.motion_speed, spec.motion_acceleration,
+            spec.motion_acceleration)
+    return _close_time(spec) + spec.settle_time + lift + motion + spec.hold_time
+
+
+def simulate(spec: TrialSpec, timestep: float, on_step: OnStep | None = None,
+             is_visual: bool = False) -> TrialResult:
+    """Run the trial protocol once at ``timestep`` (s), without the invalid-retry.
+
+    Parameters
+    ----------
+    spec : TrialSpec
+    timestep : float, s
+    on_step : callable or None
+        Called as ``on_step(client, sim_time)`` after every step (and once before the
+        first); used by :mod:`gripopt.sim.render`.
+    is_visual : bool
+        Give the bodies visual shapes (rendering).
+
+    Returns
+    -------
+    TrialResult
+        With ``wall_time`` of this attempt.
+    """
+    start = time.perf_counter()
+    with world.connect() as client:
+        trial = _Trial(client, spec, timestep, on_step, is_visual)
+        try:
+            status = trial.run()
+        except _Invalid:
+            status = "invalid"
+        return trial.result(status, time.perf_counter() - start)
+
+
+class _Trial:
+    """The state of one attempt: bodies, clock, measurements."""
+
+    def __init__(self, client: int, spec: TrialSpec, timestep: float,
+                 on_step: OnStep | None, is_visual: bool) -> None:
+        self.client = client
+        self.spec = spec
+        self.timestep = timestep
+        self.on_step = on_step
+        self.n_steps = 0
+        self.max_penetration = 0.0
+        self.pose_after_close = np.full(7, np.nan)
+        self.pose_after_motion = np.full(7, np.nan)
+        world.configure_engine(client, timestep, spec.solver_iterations)
+        self.support = None
+        if spec.support_z is not None:
+            # TCP z maps to world -z at the start pose (TCP at the world origin).
+            self.support = world.build_support(client, -float(spec.support_z), is_visual)
+            world.set_friction(client, self.support, [-1], spec.support_friction)
+            world.set_gravity(client, True)
+        shape = spec.object_shape
+        object_pose = np.asarray(spec.object_pose, dtype=float)
+        tcp = world.Pose((0.0, 0.0, 0.0), world.TCP_ORIENTATION)
+        pose = world.compose(tcp, world.Pose(tuple(object_pose[:3]), tuple(object_pose[3:])))
+        self.object = world.build_object(
+            client, shape.kind, shape.dimensions, shape.hulls, spec.object_mass,
+            np.asarray(spec.object_inertia, dtype=float), pose, spec.collision_margin,
+            is_visual,
+        )
+        self.gripper = world.build_gripper(client, spec.finger_hulls, spec.opening,
+                                           spec.collision_margin, is_visual)
+        finger_links = [*self.gripper.finger_links[0], *self.gripper.finger_links[1]]
+        world.set_friction(client, self.gripper.body, finger_links, spec.friction)
+        if spec.insert_stiffness is not None:
+            damping = spec.insert_damping
+            if damping is None:
+                damping = 2.0 * math.sqrt(spec.insert_stiffness * spec.object_mass)
+            world.set_contact_stiffness(client, self.gripper.body, finger_links,
+                                        spec.insert_stiffness, damping)
+        self.finger_of_link = {link: finger for finger, links in
+                               enumerate(self.gripper.finger_links) for link in links}
+        self.object_margin = spec.collision_margin if shape.kind == "hulls" else 0.0
+
+    # -- protocol ---------------------------------------------------------------------
+
+    def run(self) -> str:
+        if self._interferes():
+            return "interference"
+        self._notify()
+        self._close()
+        world.set_gravity(self.client, True)
+        self._advance(self.spec.settle_time)
+        self.pose_after_close = self._object_in_tcp()
+        carry_status = self._carry()
+        self.pose_after_motion = self._object_in_tcp()
+        if carry_status == "failure":
+            return "failure"
+        slip = np.linalg.norm(self.pose_after_motion[:3] - self.pose_after_close[:3])
+        if slip > self.spec.drop_distance:
+            return "failure"
+        touched = {self.finger_of_link[c.link_b] for c in self._finger_contacts()}
+        return "held" if touched == {0, 1} else "failure"
+
+    def _interferes(self) -> bool:
+        finger_margin = self.spec.collision_margin
+        bodies = [(self.object, self.object_margin)]
+        if self.support is not None:
+            bodies.append((self.support, 0.0))
+        for body, margin in bodies:
+            # Reported distances are between margin-inflated shapes; compare true geometry.
+            limit = -(INTERFERENCE_TOLERANCE + finger_margin + margin)
+            points = world.closest_points(self.client, self.gripper.body, body, 0.0)
+            if any(p.distance < limit for p in points if p.link_a in self.finger_of_link):
+                return True
+        return False
+
+    def _close(self) -> None:
+        spec = self.spec
+        body = self.gripper.body
+        world.drive(self.client, body, world.FINGER_JOINTS, spec.closing_speed,
+                    spec.grip_force)
+        world.drive(self.client, body, (world.LIFT_JOINT, world.MOTION_JOINT), 0.0,
+                    world.CARRIAGE_FORCE)
+        n_max = self._n_steps(_close_time(spec))
+        n_stall = max(1, self._n_steps(STALL_TIME))
+        stall_speed = STALL_SPEED_FRACTION * abs(spec.closing_speed)
+        n_slow = 0
+        for _ in range(n_max):
+            self._step()
+            speed = world.joint_state(self.client, body, world.FINGER_JOINTS[0]).velocity
+            n_slow = n_slow + 1 if abs(speed) <= stall_speed else 0
+            if n_slow >= n_stall:
+                return
+
+    def _carry(self) -> str:
+        """Lift, motion sequence, hold; "failure" if the part slipped out on the way."""
+        spec = self.spec
+        dt = self.timestep
+        lift = _speed_profile(spec.lift_distance, spec.lift_speed, spec.acceleration,
+                              spec.acceleration, dt)
+        profiles = [(world.LIFT_JOINT, lift)]
+        if spec.motion_distance > 0:
+            out = _speed_profile(spec.motion_distance, spec.motion_speed, spec.acceleration,
+                                 spec.motion_acceleration, dt)
+            back = _speed_profile(spec.motion_distance, spec.motion_speed,
+                                  spec.motion_acceleration, spec.motion_acceleration, dt)
+            profiles += [(world.MOTION_JOINT, out), (world.MOTION_JOINT, -back)]
+        body = self.gripper.body
+        for joint, speeds in profiles:
+            for speed in speeds:
+                world.drive(self.client, body, (joint,), float(speed), world.CARRIAGE_FORCE)
+                self._step()
+                if self._has_slipped():
+                    return "failure"
+            world.drive(self.client, body, (joint,), 0.0, world.CARRIAGE_FORCE)
+        n_rest = max(1, self._n_steps(REST_TIME))
+        n_still = 0
+        for _ in range(self._n_steps(spec.hold_time)):
+            self._step()
+            if self._has_slipped():
+                return "failure"
+            n_still = n_still + 1 if self._is_at_rest() else 0
+            if n_still >= n_rest:
+                break
+        return "held"
+
+    # -- stepping and monitoring -------------------------------------------------------
+
+    def _n_steps(self, duration: float) -> int:
+        return max(0, int(round(duration / self.timestep)))
+
+    def _advance(self, duration: float) -> None:
+        for _ in range(self._n_steps(duration)):
+            self._step()
+
+    def _step(self) -> None:
+        world.step(self.client)
+        self.n_steps += 1
+        self._check()
+        self._notify()
+
+    def _notify(self) -> None:
+        if self.on_step is not None:
+            self.on_step(self.client, self.n_steps * self.timestep)
+
+    def _check(self) -> None:
+        """Raise :class:`_Invalid` when the simulation has left the physical."""
+        # Runs every step: plain floats, no numpy (measured ~1/3 of the step cost else).
+        pose = world.base_pose(self.client, self.object)
+        linear, angular = world.base_velocity_tuple(self.client, self.object)
+        values = (*pose.position, *pose.orientation, *linear, *angular)
+        if not all(map(math.isfinite, values)) or math.hypot(*linear) > self.spec.max_speed:
+            raise _Invalid
+        distance = world.min_contact_distance(self.client, self.object, self.gripper.body)
+        if distance is not None:
+            self.max_penetration = max(self.max_penetration, -distance)
+            if not math.isfinite(distance) or -distance > self.spec.max_penetration:
+                raise _Invalid
+
+    def _tcp(self) -> world.Pose:
+        return world.link_pose(self.client, self.gripper.body, world.TCP_LINK)
+
+    def _object_in_tcp(self) -> np.ndarray:
+        pose = world.relative(self._tcp(), world.base_pose(self.client, self.object))
+        return world.pose_array(pose)
+
+    def _has_slipped(self) -> bool:
+        pose = world.relative(self._tcp(), world.base_pose(self.client, self.object))
+        return math.dist(pose.position, self.pose_after_close[:3]) > self.spec.drop_distance
+
+    def _is_at_rest(self) -> bool:
+        linear, angular = world.base_velocity(self.client, self.object)
+        tcp_linear, tcp_angular = world.link_velocity(self.client, self.gripper.body,
+                                                      world.TCP_LINK)
+        return bool(np.linalg.norm(linear - tcp_linear) < REST_SPEED
+                    and np.linalg.norm(angular - tcp_angular) < REST_ANGULAR_SPEED)
+
+    def _finger_contacts(self) -> list[world.Contact]:
+        points = world.contacts(self.client, self.object, self.gripper.body)
+        return [p for p in points
+                if p.link_b in self.finger_of_link and p.distance <= CONTACT_DISTANCE]
+
+    # -- result ------------------------------------------------------------------------
+
+    def result(self, status: str, wall_time: float) -> TrialResult:
+        points = normals = np.zeros((0, 3))
+        forces = np.zeros(0)
+        fingers = np.zeros(0, dtype=int)
+        opening = float("nan")
+        if status not in ("interference", "invalid"):
+            contacts = self._finger_contacts()
+            if contacts:
+                pose = world.base_pose(self.client, self.object)
+                rotation = world.rotation_matrix(pose.orientation)
+                world_points = np.array([c.position_on_a for c in contacts])
+                # normal_on_b points from the finger (B) towards the object (A): into it.
+                points = (world_points - np.array(pose.position)) @ rotation
+                normals = np.array([c.normal_on_b for c in contacts]) @ rotation
+                forces = np.array([c.normal_force for c in contacts])
+                fingers = np.array([self.finger_of_link[c.link_b] for c in contacts])
+        if status != "invalid":
+            q = world.joint_state(self.client, self.gripper.body, world.FINGER_JOINTS[0])
+            opening = self.spec.opening - q.position
+        return TrialResult(
+            status=status,
+            pose_after_close=self.pose_after_close,
+            pose_after_motion=self.pose_after_motion,
+            contact_points=points,
+            contact_normals=normals,
+            contact_forces=forces,
+            contact_finger=fingers,
+            max_penetration=float(self.max_penetration),
+            finger_opening=float(opening),
+            sim_time=self.n_steps * self.timestep,
+            n_steps=self.n_steps,
+            timestep=self.timestep,
+            wall_time=wall_time,
+        )
+
+
+def _close_time(spec: TrialSpec) -> float:
+    """s, the longest the close may take: the free stroke with a safety factor."""
+    speed = max(abs(spec.closing_speed), 1e-6)
+    return CLOSE_TIME_FACTOR * spec.opening / speed + 0.1
+
+
+def _profile_time(distance: float, speed: float, accel_start: float,
+                  accel_stop: float) -> float:
+    """s, duration of a trapezoidal (or triangular) speed profile over ``distance`` m."""
+    if distance <= 0 or speed <= 0:
+        return 0.0
+    peak = min(speed, math.sqrt(2.0 * distance * accel_start * accel_stop
+                                / (accel_start + accel_stop)))
+    ramps = peak / accel_start + peak / accel_stop
+    return ramps + (distance - 0.5 * peak * ramps) / peak
+
+
+def _speed_profile(distance: float, speed: float, accel_start: float, accel_stop: float,
+                   dt: float) -> np.ndarray:
+    """Target speed (m/s) per step of a move over ``distance`` (m).
+
+    Trapezoidal: speed ramps up at ``accel_start`` and down at ``accel_stop`` (m/s^2),
+    never a step change (a step is a ~50 m/s^2 spike that drops parts, DESIGN §4);
+    triangular when the distance is too short to reach ``speed``. Sampled at step
+    midpoints, so the travelled distance is ``distance`` to O(speed dt) or better.
+    """
+    duration = _profile_time(distance, speed, accel_start, accel_stop)
+    if duration <= 0:
+        return np.zeros(0)
+    peak = min(speed, math.sqrt(2.0 * distance * accel_start * accel_stop
+                                / (accel_start + accel_stop)))
+    t = (np.arange(int(math.ceil(duration / dt))) + 0.5) * dt
+    return np.clip(np.minimum(accel_start * t, accel_stop * (duration - t)), 0.0, peak)

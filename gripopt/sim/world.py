@@ -1,0 +1,588 @@
+"""The pybullet world of one grasp trial: client, engine settings, bodies, named results.
+
+Everything pybullet-specific lives here and in :mod:`gripopt.sim.trial`; pybullet's raw
+tuples are wrapped once into named types (:class:`Contact`, :class:`JointState`).
+
+Frames (DESIGN §2): world z is up, gravity along -z. The TCP frame is the world frame
+rotated 180 deg about x (x_tcp = x_world, y_tcp = -y_world, z_tcp = -z_world): the
+gripper approaches from above. At the start of a trial the TCP frame is at the world
+origin.
+
+The gripper is one fixed-base multibody whose links are, by index:
+
+====  ==================  =========================================================
+link  joint               role
+====  ==================  =========================================================
+0     prismatic, -z_tcp   lift carriage (positive = up, world +z)
+1     prismatic, +y_tcp   motion carriage; its link frame *is* the TCP frame
+2     prismatic, +x_tcp   left finger, first convex piece; q = 0 open, q = opening closed
+3     prismatic, -x_tcp   right finger (left finger rotated 180 deg about z_tcp)
+4...  fixed               further convex pieces of the left, then of the right finger
+====  ==================  =========================================================
+
+pybullet cannot build a compound of convex meshes from in-memory vertices
+(``createCollisionShapeArray`` takes no vertices), so every further convex piece is its
+own link on a fixed joint: it moves rigidly with its finger and costs no degree of
+freedom. Objects made of convex pieces are built the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import NamedTuple
+
+import numpy as np
+import pybullet
+from scipy.spatial import ConvexHull
+
+GRAVITY = 9.81
+"""m/s^2, magnitude of gravity along world -z."""
+
+TCP_ORIENTATION = (1.0, 0.0, 0.0, 0.0)
+"""Quaternion (x, y, z, w) of the TCP frame in the world: 180 deg about world x."""
+
+FINGER_DENSITY = 1240.0
+"""kg/m^3, printed PLA: gives the finger links their mass (their momentum at impact)."""
+
+CARRIAGE_MASS = 1.0
+"""kg of each carriage link (lift, motion); driven kinematically, so it hardly matters."""
+
+CARRIAGE_FORCE = 1.0e5
+"""N, force limit of the carriage drives: large, so they follow their speed profile."""
+
+GEAR_FORCE = 1.0e5
+"""N, force limit of the gear constraint coupling the fingers (must never saturate)."""
+
+LIFT_JOINT = 0
+MOTION_JOINT = 1
+FINGER_JOINTS = (2, 3)
+TCP_LINK = MOTION_JOINT
+
+# Every engine parameter this simulator relies on, set explicitly for every trial:
+# pybullet keeps them across resetSimulation, so a reused server would otherwise run
+# with whatever the previous trial left behind. Values are pybullet's defaults except
+# where the comment says otherwise.
+ENGINE_PARAMETERS = {
+    "numSubSteps": 0,
+    "useSplitImpulse": 1,
+    "splitImpulsePenetrationThreshold": -0.04,
+    "collisionFilterMode": 1,
+    "contactBreakingThreshold": 0.02,
+    "enableFileCaching": 0,
+    "restitutionVelocityThreshold": 0.2,
+    "erp": 0.2,
+    "contactERP": 0.2,
+    "frictionERP": 0.2,
+    "enableConeFriction": 1,
+    # Pair order must not depend on memory addresses, or two runs can differ.
+    "deterministicOverlappingPairs": 1,
+    "allowedCcdPenetration": 0.04,
+    "jointFeedbackMode": 0,
+    "solverResidualThreshold": 1.0e-7,
+    "contactSlop": 1.0e-5,
+    "enableSAT": 0,
+    "constraintSolverType": pybullet.CONSTRAINT_SOLVER_LCP_SI,
+    "globalCFM": 0.0,
+    "minimumSolverIslandSize": 1024,
+    "reportSolverAnalytics": 0,
+    "warmStartingFactor": 0.85,
+    "numNonContactInnerIterations": 1,
+}
+
+
+class Contact(NamedTuple):
+    """One contact point of ``getContactPoints`` / ``getClosestPoints`` (world frame, m, N)."""
+
+    body_a: int
+    body_b: int
+    link_a: int
+    link_b: int
+    position_on_a: tuple[float, float, float]
+    position_on_b: tuple[float, float, float]
+    normal_on_b: tuple[float, float, float]
+    """Unit normal on B, pointing from B towards A."""
+    distance: float
+    """m, negative = penetration (includes the collision margins of both shapes)."""
+    normal_force: float
+    """N, 0 for points from ``getClosestPoints``."""
+
+
+class JointState(NamedTuple):
+    """State of a one-dof joint: position (m) and velocity (m/s) for a prismatic joint."""
+
+    position: float
+    velocity: float
+
+
+class Gripper(NamedTuple):
+    """Body id and link bookkeeping of the gripper multibody."""
+
+    body: int
+    finger_links: tuple[tuple[int, ...], tuple[int, ...]]
+    """Link indices carrying convex pieces of the left (0) and right (1) finger."""
+    gear: int
+    """Constraint id of the gear coupling of the finger joints."""
+
+
+class Pose(NamedTuple):
+    """A rigid transform: position (3,) m and quaternion (x, y, z, w)."""
+
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]
+
+
+@contextmanager
+def connect() -> Iterator[int]:
+    """Open a private headless pybullet server and close it on exit.
+
+    Yields
+    ------
+    client : int
+        The ``physicsClientId`` to pass to every pybullet call.
+    """
+    client = pybullet.connect(pybullet.DIRECT)
+    if client < 0:
+        raise RuntimeError("pybullet could not open a DIRECT physics server")
+    try:
+        yield client
+    finally:
+        pybullet.disconnect(physicsClientId=client)
+
+
+def configure_engine(client: int, timestep: float, solver_iterations: int) -> None:
+    """Reset the world and set every engine parameter; gravity starts off.
+
+    Parameters
+    ----------
+    client : int
+        pybullet client id.
+    timestep : float, s
+        Fixed simulation step.
+    solver_iterations : int
+        Constraint solver iterations per step.
+    """
+    pybullet.resetSimulation(physicsClientId=client)
+    pybullet.setPhysicsEngineParameter(
+        fixedTimeStep=timestep,
+        numSolverIterations=solver_iterations,
+        physicsClientId=client,
+        **ENGINE_PARAMETERS,
+    )
+    set_gravity(client, False)
+
+
+def set_gravity(client: int, is_on: bool) -> None:
+    """Switch gravity (world -z, :data:`GRAVITY`) on or off."""
+    pybullet.setGravity(0.0, 0.0, -GRAVITY if is_on else 0.0, physicsClientId=client)
+
+
+def hull_volume(vertices: np.ndarray) -> float:
+    """Volume (m^3) of the convex hull of ``vertices`` (n, 3) m; 0 if degenerate."""
+    try:
+        return float(ConvexHull(vertices).volume)
+    except Exception:  # flat or too few points: qhull refuses, the piece has no volume
+        return 0.0
+
+
+def hull_faces(vertices: np.ndarray) -> np.ndarray:
+    """Outward-wound triangles (m, 3) int of the convex hull of ``vertices`` (n, 3) m."""
+    hull = ConvexHull(vertices)
+    faces = hull.simplices.copy()
+    centre = vertices.mean(axis=0)
+    a, b, c = (vertices[faces[:, i]] for i in range(3))
+    normals = np.cross(b - a, c - a)
+    # qhull's simplices are not consistently wound; renderers cull by winding.
+    is_inward = np.einsum("ij,ij->i", normals, a - centre) < 0
+    faces[is_inward] = faces[is_inward][:, ::-1]
+    return faces
+
+
+def _mesh_shape(client: int, vertices: np.ndarray, margin: float) -> int:
+    """A convex-hull collision shape of ``vertices`` (n, 3) m with collision margin ``margin``.
+
+    ``changeDynamics(collisionMargin=...)`` only takes effect on a body's *base*; on a
+    link it is silently ignored (measured: a 2 mm gap to a link stays 1.0 mm, the
+    default 1 mm margin). The margin belongs to the shape, and shapes are shared, so it
+    is set once here through a throw-away base body and holds for every link using it.
+    """
+    kw = {"physicsClientId": client}
+    shape = pybullet.createCollisionShape(
+        pybullet.GEOM_MESH, vertices=np.asarray(vertices, dtype=float).tolist(), **kw)
+    holder = pybullet.createMultiBody(0.0, shape, **kw)
+    pybullet.changeDynamics(holder, -1, collisionMargin=margin, **kw)
+    pybullet.removeBody(holder, **kw)
+    return shape
+
+
+def _mesh_visual(client: int, vertices: np.ndarray, rgba: Sequence[float]) -> int:
+    vertices = np.asarray(vertices, dtype=float)
+    return pybullet.createVisualShape(
+        pybullet.GEOM_MESH,
+        vertices=vertices.tolist(),
+        indices=hull_faces(vertices).ravel().tolist(),
+        rgbaColor=list(rgba),
+        physicsClientId=client,
+    )
+
+
+def build_gripper(
+    client: int,
+    finger_hulls: Sequence[np.ndarray],
+    opening: float,
+    collision_margin: float,
+    is_visual: bool = False,
+) -> Gripper:
+    """Create the gripper multibody at the start pose, fingers open.
+
+    Parameters
+    ----------
+    client : int
+        pybullet client id.
+    finger_hulls : sequence of (n, 3) float, m
+        Convex pieces of the LEFT finger in the left-finger frame (inner face x = 0,
+        material at x <= 0). The right finger is the same pieces rotated 180 deg about z.
+    opening : float, m
+        Distance of each inner face from x_tcp = 0 at the start; also the closing stroke
+        (joint range [0, opening]: the fingers stop when their inner faces meet).
+    collision_margin : float, m
+        Margin of the convex-hull shapes (pybullet inflates hulls by it).
+    is_visual : bool
+        Also create visual shapes (for rendering only; costs time).
+
+    Returns
+    -------
+    Gripper
+    """
+    hulls = [np.asarray(h, dtype=float) for h in finger_hulls]
+    if not hulls:
+        raise ValueError("finger_hulls must hold at least one convex piece")
+    shapes = [_mesh_shape(client, h, collision_margin) for h in hulls]
+    visuals = (
+        [_mesh_visual(client, h, (0.2, 0.4, 0.8, 1.0)) for h in hulls]
+        if is_visual
+        else [-1] * len(hulls)
+    )
+    volumes = np.array([hull_volume(h) for h in hulls])
+    masses = np.maximum(volumes * FINGER_DENSITY, 1.0e-4)
+    identity = (0.0, 0.0, 0.0, 1.0)
+    flip_z = (0.0, 0.0, 1.0, 0.0)  # 180 deg about z: the right finger faces the left one
+    n_extra = len(hulls) - 1
+
+    # Per link: mass, collision, visual, position, orientation, parent (0 = base), type, axis.
+    links = [
+        (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 0, pybullet.JOINT_PRISMATIC, (0, 0, -1)),
+        (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 1, pybullet.JOINT_PRISMATIC, (0, 1, 0)),
+        (masses[0], shapes[0], visuals[0], (-opening, 0, 0), identity, 2,
+         pybullet.JOINT_PRISMATIC, (1, 0, 0)),
+        (masses[0], shapes[0], visuals[0], (opening, 0, 0), flip_z, 2,
+         pybullet.JOINT_PRISMATIC, (1, 0, 0)),
+    ]
+    for finger_link in (FINGER_JOINTS[0], FINGER_JOINTS[1]):
+        for i in range(1, len(hulls)):
+            links.append((masses[i], shapes[i], visuals[i], (0, 0, 0), identity,
+                          finger_link + 1, pybullet.JOINT_FIXED, (0, 0, 0)))
+    n_links = len(links)
+    body = pybullet.createMultiBody(
+        baseMass=0.0,
+        baseCollisionShapeIndex=-1,
+        baseVisualShapeIndex=-1,
+        basePosition=(0.0, 0.0, 0.0),
+        baseOrientation=TCP_ORIENTATION,
+        linkMasses=[float(link[0]) for link in links],
+        linkCollisionShapeIndices=[link[1] for link in links],
+        linkVisualShapeIndices=[link[2] for link in links],
+        linkPositions=[link[3] for link in links],
+        linkOrientations=[link[4] for link in links],
+        linkInertialFramePositions=[(0, 0, 0)] * n_links,
+        linkInertialFrameOrientations=[identity] * n_links,
+        linkParentIndices=[link[5] for link in links],
+        linkJointTypes=[link[6] for link in links],
+        linkJointAxis=[link[7] for link in links],
+        physicsClientId=client,
+    )
+    left = (FINGER_JOINTS[0], *range(4, 4 + n_extra))
+    right = (FINGER_JOINTS[1], *range(4 + n_extra, 4 + 2 * n_extra))
+    for link in range(-1, n_links):
+        # No damping anywhere: the drives and contacts alone decide the motion.
+        pybullet.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0,
+                                jointDamping=0.0, physicsClientId=client)
+    for link in (*left, *right):
+        pybullet.changeDynamics(body, link, lateralFriction=1.0, spinningFriction=0.0,
+                                rollingFriction=0.0, restitution=0.0, physicsClientId=client)
+    for joint in FINGER_JOINTS:
+        pybullet.changeDynamics(body, joint, jointLowerLimit=0.0, jointUpperLimit=opening,
+                                physicsClientId=client)
+    # pybullet gives every new joint a velocity motor; switch them all off explicitly.
+    pybullet.setJointMotorControlArray(
+        body, list(range(4)), pybullet.VELOCITY_CONTROL,
+        targetVelocities=[0.0] * 4, forces=[0.0] * 4, physicsClientId=client,
+    )
+    gear = pybullet.createConstraint(
+        body, FINGER_JOINTS[0], body, FINGER_JOINTS[1], pybullet.JOINT_GEAR,
+        (1, 0, 0), (0, 0, 0), (0, 0, 0), physicsClientId=client,
+    )
+    # Both finger joints count positive when closing, so the coupling is q_left = q_right.
+    pybullet.changeConstraint(gear, gearRatio=-1.0, maxForce=GEAR_FORCE, erp=0.2,
+                              physicsClientId=client)
+    return Gripper(body=body, finger_links=(left, right), gear=gear)
+
+
+def build_object(
+    client: int,
+    kind: str,
+    dimensions: Sequence[float],
+    hulls: Sequence[np.ndarray],
+    mass: float,
+    inertia: np.ndarray,
+    pose: Pose,
+    collision_margin: float,
+    is_visual: bool = False,
+) -> int:
+    """Create the object: primitives stay primitives, convex pieces become fixed links.
+
+    Parameters
+    ----------
+    client : int
+        pybullet client id.
+    kind : str
+        "box" | "cylinder" | "sphere" | "hulls".
+    dimensions : sequence of float, m
+        box: full extents (x, y, z); cylinder: (radius, height) along body z;
+        sphere: (radius,).
+    hulls : sequence of (n, 3) float, m
+        For ``kind == "hulls"``: convex pieces in the body frame.
+    mass : float, kg
+    inertia : (3,) float, kg m^2
+        Principal moments; the body frame is the centre of mass and principal axes.
+    pose : Pose
+        World pose of the body frame.
+    collision_margin : float, m
+        Margin of convex-hull pieces. Primitives keep pybullet's own margin: it is
+        inside their extents (exact faces), and a sphere's margin *is* its radius.
+    is_visual : bool
+        Also create visual shapes.
+
+    Returns
+    -------
+    body : int
+    """
+    rgba = (0.9, 0.5, 0.1, 1.0)
+    kw = {"physicsClientId": client}
+    extra_shapes: list[int] = []
+    extra_visuals: list[int] = []
+    if kind == "box":
+        half = [0.5 * float(d) for d in dimensions]
+        shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half, **kw)
+        visual = (pybullet.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
+                                             rgbaColor=rgba, **kw) if is_visual else -1)
+    elif kind == "cylinder":
+        radius, height = (float(d) for d in dimensions)
+        shape = pybullet.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius,
+                                              height=height, **kw)
+        visual = (pybullet.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius,
+                                             length=height, rgbaColor=rgba, **kw)
+                  if is_visual else -1)
+    elif kind == "sphere":
+        radius = float(dimensions[0])
+        shape = pybullet.createCollisionShape(pybullet.GEOM_SPHERE, radius=radius, **kw)
+        visual = (pybullet.createVisualShape(pybullet.GEOM_SPHERE, radius=radius,
+                                             rgbaColor=rgba, **kw) if is_visual else -1)
+    elif kind == "hulls":
+        if not hulls:
+            raise ValueError("an object of kind 'hulls' needs at least one convex piece")
+        shapes = [_mesh_shape(client, h, collision_margin) for h in hulls]
+        visuals = [_mesh_visual(client, h, rgba) if is_visual else -1 for h in hulls]
+        shape, extra_shapes = shapes[0], shapes[1:]
+        visual, extra_visuals = visuals[0], visuals[1:]
+    else:
+        raise ValueError(f"unknown object shape kind {kind!r}; "
+                         "expected 'box', 'cylinder', 'sphere' or 'hulls'")
+    n_extra = len(extra_shapes)
+    identity = (0.0, 0.0, 0.0, 1.0)
+    # Extra pieces carry a negligible mass so that the body's mass and inertia are the
+    # spec's (set on the base below) to 1e-6 relative.
+    body = pybullet.createMultiBody(
+        baseMass=mass,
+        baseCollisionShapeIndex=shape,
+        baseVisualShapeIndex=visual,
+        basePosition=pose.position,
+        baseOrientation=pose.orientation,
+        linkMasses=[mass * 1.0e-6] * n_extra,
+        linkCollisionShapeIndices=extra_shapes,
+        linkVisualShapeIndices=extra_visuals,
+        linkPositions=[(0, 0, 0)] * n_extra,
+        linkOrientations=[identity] * n_extra,
+        linkInertialFramePositions=[(0, 0, 0)] * n_extra,
+        linkInertialFrameOrientations=[identity] * n_extra,
+        linkParentIndices=[0] * n_extra,
+        linkJointTypes=[pybullet.JOINT_FIXED] * n_extra,
+        linkJointAxis=[(0, 0, 0)] * n_extra,
+        **kw,
+    )
+    for link in range(-1, n_extra):
+        pybullet.changeDynamics(
+            body, link, lateralFriction=1.0, spinningFriction=0.0, rollingFriction=0.0,
+            restitution=0.0, linearDamping=0.0, angularDamping=0.0, **kw,
+        )
+    pybullet.changeDynamics(body, -1, mass=mass,
+                            localInertiaDiagonal=[float(i) for i in inertia], **kw)
+    for link in range(n_extra):
+        pybullet.changeDynamics(body, link, localInertiaDiagonal=[mass * 1.0e-12] * 3, **kw)
+    return body
+
+
+def build_support(client: int, z_world: float, is_visual: bool = False) -> int:
+    """Create a static support plane (table) at world height ``z_world`` (m), normal +z."""
+    kw = {"physicsClientId": client}
+    shape = pybullet.createCollisionShape(pybullet.GEOM_PLANE, planeNormal=(0, 0, 1), **kw)
+    visual = (pybullet.createVisualShape(pybullet.GEOM_BOX, halfExtents=(0.2, 0.2, 1e-4),
+                                         rgbaColor=(0.7, 0.7, 0.7, 1.0), **kw)
+              if is_visual else -1)
+    body = pybullet.createMultiBody(0.0, shape, visual, basePosition=(0.0, 0.0, z_world), **kw)
+    pybullet.changeDynamics(body, -1, restitution=0.0, spinningFriction=0.0,
+                            rollingFriction=0.0, **kw)
+    return body
+
+
+def set_friction(client: int, body: int, links: Sequence[int], mu: float) -> None:
+    """Set the lateral friction coefficient of ``links`` of ``body`` (-1 = base)."""
+    for link in links:
+        pybullet.changeDynamics(body, link, lateralFriction=mu, physicsClientId=client)
+
+
+def set_contact_stiffness(client: int, body: int, links: Sequence[int],
+                          stiffness: float, damping: float) -> None:
+    """Make the contacts of ``links`` compliant: stiffness N/m, damping N s/m."""
+    for link in links:
+        pybullet.changeDynamics(body, link, contactStiffness=stiffness,
+                                contactDamping=damping, physicsClientId=client)
+
+
+def collision_margin(client: int, body: int, link: int) -> float:
+    """Collision margin (m) pybullet actually uses for ``link`` of ``body``."""
+    return float(pybullet.getDynamicsInfo(body, link, physicsClientId=client)[11])
+
+
+def contacts(client: int, body_a: int, body_b: int) -> list[Contact]:
+    """Contact points of the last step between two bodies."""
+    return [_contact(c) for c in pybullet.getContactPoints(
+        bodyA=body_a, bodyB=body_b, physicsClientId=client)]
+
+
+def closest_points(client: int, body_a: int, body_b: int, distance: float) -> list[Contact]:
+    """Closest points between two bodies closer than ``distance`` (m), without stepping."""
+    return [_contact(c) for c in pybullet.getClosestPoints(
+        bodyA=body_a, bodyB=body_b, distance=distance, physicsClientId=client)]
+
+
+def min_contact_distance(client: int, body_a: int, body_b: int) -> float | None:
+    """Smallest contact distance (m, negative = penetration) of the last step, None if none.
+
+    The per-step fast path of :func:`contacts` (no named tuples built).
+    """
+    points = pybullet.getContactPoints(bodyA=body_a, bodyB=body_b, physicsClientId=client)
+    return min(point[8] for point in points) if points else None
+
+
+def _contact(raw: tuple) -> Contact:
+    return Contact(
+        body_a=raw[1], body_b=raw[2], link_a=raw[3], link_b=raw[4],
+        position_on_a=raw[5], position_on_b=raw[6], normal_on_b=raw[7],
+        distance=raw[8], normal_force=raw[9],
+    )
+
+
+def joint_state(client: int, body: int, joint: int) -> JointState:
+    """Position and velocity of a one-dof joint."""
+    position, velocity, _, _ = pybullet.getJointState(body, joint, physicsClientId=client)
+    return JointState(position, velocity)
+
+
+def drive(client: int, body: int, joints: Sequence[int], velocity: float, force: float) -> None:
+    """Velocity-control ``joints`` to ``velocity`` (m/s) with force limit ``force`` (N)."""
+    pybullet.setJointMotorControlArray(
+        body, list(joints), pybullet.VELOCITY_CONTROL,
+        targetVelocities=[velocity] * len(joints), forces=[force] * len(joints),
+        physicsClientId=client,
+    )
+
+
+def base_pose(client: int, body: int) -> Pose:
+    """World pose of a body's base frame (= its centre of mass frame here)."""
+    position, orientation = pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
+    return Pose(position, orientation)
+
+
+def base_velocity(client: int, body: int) -> tuple[np.ndarray, np.ndarray]:
+    """Linear (m/s) and angular (rad/s) world velocity of a body's base."""
+    linear, angular = pybullet.getBaseVelocity(body, physicsClientId=client)
+    return np.array(linear), np.array(angular)
+
+
+def base_velocity_tuple(client: int, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """:func:`base_velocity` as plain tuples (per-step fast path)."""
+    return pybullet.getBaseVelocity(body, physicsClientId=client)
+
+
+def link_pose(client: int, body: int, link: int) -> Pose:
+    """World pose of a link frame, forward kinematics of the current state (not a step old)."""
+    state = pybullet.getLinkState(body, link, computeForwardKinematics=1,
+                                  physicsClientId=client)
+    return Pose(state[4], state[5])
+
+
+def link_velocity(client: int, body: int, link: int) -> tuple[np.ndarray, np.ndarray]:
+    """Linear (m/s) and angular (rad/s) world velocity of a link frame."""
+    state = pybullet.getLinkState(body, link, computeLinkVelocity=1,
+                                  computeForwardKinematics=1, physicsClientId=client)
+    return np.array(state[6]), np.array(state[7])
+
+
+def compose(a: Pose, b: Pose) -> Pose:
+    """The transform ``a * b`` (b expressed in a's frame, result in a's parent frame)."""
+    position, orientation = pybullet.multiplyTransforms(a.position, a.orientation,
+                                                        b.position, b.orientation)
+    return Pose(position, orientation)
+
+
+def relative(frame: Pose, pose: Pose) -> Pose:
+    """``pose`` (world) expressed in ``frame`` (world): ``frame^-1 * pose``."""
+    inverse = pybullet.invertTransform(frame.position, frame.orientation)
+    return compose(Pose(*inverse), pose)
+
+
+def rotation_matrix(orientation: Sequence[float]) -> np.ndarray:
+    """(3, 3) rotation matrix of a quaternion (x, y, z, w)."""
+    return np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+
+
+def pose_array(pose: Pose) -> np.ndarray:
+    """(7,) [x y z qx qy qz qw] of a pose."""
+    return np.array([*pose.position, *pose.orientation], dtype=float)
+
+
+def camera_image(client: int, width: int, height: int, eye: Sequence[float],
+                 target: Sequence[float], up: Sequence[float], fov: float) -> np.ndarray:
+    """(height, width, 3) uint8 RGB image from the headless TinyRenderer.
+
+    Parameters
+    ----------
+    eye, target, up : sequence of float
+        Camera position (m), look-at point (m) and up vector, world frame.
+    fov : float, deg
+        Vertical field of view.
+    """
+    view = pybullet.computeViewMatrix(eye, target, up, physicsClientId=client)
+    projection = pybullet.computeProjectionMatrixFOV(fov, width / height, 0.01, 2.0,
+                                                     physicsClientId=client)
+    _, _, rgba, _, _ = pybullet.getCameraImage(
+        width, height, view, projection, renderer=pybullet.ER_TINY_RENDERER,
+        physicsClientId=client,
+    )
+    return np.reshape(np.asarray(rgba, dtype=np.uint8), (height, width, 4))[:, :, :3].copy()
+
+
+def step(client: int) -> None:
+    """Advance the simulation by one fixed timestep."""
+    pybullet.stepSimulation(physicsClientId=client)

@@ -1,0 +1,794 @@
+"""Task files: the one input boundary.
+
+``load_task(path) -> Task`` reads a YAML task file, applies ``--set`` overrides,
+converts every quantity to SI and validates it. After it nothing downstream re-parses
+or re-checks units (DESIGN §1–2).
+
+Every field is declared once, as a field of the frozen dataclasses below, with its
+dimension, default, accepted range and help text in the field's metadata. That one
+declaration drives parsing, validation, the error messages and (for the finger's
+design variables) the optimizer bounds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from gripopt.units import UnitError, format_si, to_si
+
+REQUIRED = object()  # sentinel default: the field must be given
+
+
+class TaskError(ValueError):
+    """A task file (or an override) is invalid. The message names file and field."""
+
+
+# ---------------------------------------------------------------------------------------
+# Field declarations
+
+
+def quantity(dimension, default, lower=None, upper=None, help="", lower_open=False):
+    """A physical quantity: a number (SI) or a string with a unit."""
+    return field(
+        default=default,
+        metadata=dict(
+            kind="quantity",
+            dimension=dimension,
+            lower=lower,
+            upper=upper,
+            lower_open=lower_open,
+            help=help,
+        ),
+    )
+
+
+def integer(default, lower=None, upper=None, help=""):
+    return field(
+        default=default, metadata=dict(kind="integer", lower=lower, upper=upper, help=help)
+    )
+
+
+def choice(default, choices, help=""):
+    return field(default=default, metadata=dict(kind="choice", choices=tuple(choices), help=help))
+
+
+def text(default, help=""):
+    return field(default=default, metadata=dict(kind="text", help=help))
+
+
+def vector(dimension, default, help=""):
+    return field(default=default, metadata=dict(kind="vector", dimension=dimension, n=3, help=help))
+
+
+def section(cls, help=""):
+    return field(default_factory=cls, metadata=dict(kind="section", cls=cls, help=help))
+
+
+# ---------------------------------------------------------------------------------------
+# Design variables (DESIGN §3): declared once, used by validation and the optimizer.
+
+
+@dataclass(frozen=True)
+class DesignVariable:
+    """One design variable of the finger: name, dimension, bounds and default (SI)."""
+
+    name: str
+    dimension: str
+    lower: float
+    upper: float
+    default: float
+    help: str
+
+
+DESIGN_VARIABLES = {
+    v.name: v
+    for v in (
+        DesignVariable("B", "length", 0.005, 0.1, 0.025, "finger width along y"),
+        DesignVariable(
+            "t", "length", 0.0, 0.03, 0.005, "immersion depth of the part in the finger"
+        ),
+        DesignVariable("d", "length", 0.0, 0.01, 0.0, "cutout depth"),
+        DesignVariable("w", "length", 0.0, 0.01, 0.0, "cutout width (slot bottom)"),
+        DesignVariable(
+            "alpha1", "angle", 0.0, math.pi, math.pi / 2, "cutout wall 1 angle (base side)"
+        ),
+        DesignVariable(
+            "alpha2", "angle", 0.0, math.pi, math.pi / 2, "cutout wall 2 angle (tip side)"
+        ),
+    )
+}
+
+#: Free variables of each finger family, in the order the coordinate search visits them.
+FAMILY_VARIABLES = {
+    "flat": ("B",),
+    "cutout": ("d", "w", "alpha1", "alpha2", "B"),
+    "nominal_cut": ("B", "t"),
+    "sms": ("B", "t"),
+}
+
+
+@dataclass(frozen=True)
+class Design:
+    """A finger design: the family and the full design vector x = (B, t, d, w, α1, α2), SI."""
+
+    family: str
+    B: float = DESIGN_VARIABLES["B"].default
+    t: float = DESIGN_VARIABLES["t"].default
+    d: float = DESIGN_VARIABLES["d"].default
+    w: float = DESIGN_VARIABLES["w"].default
+    alpha1: float = DESIGN_VARIABLES["alpha1"].default
+    alpha2: float = DESIGN_VARIABLES["alpha2"].default
+
+    def values(self) -> dict[str, float]:
+        """The variables that the family uses, by name."""
+        return {name: getattr(self, name) for name in FAMILY_VARIABLES[self.family]}
+
+    def with_values(self, values: dict[str, float]) -> Design:
+        return dataclasses.replace(self, **values)
+
+    def describe(self) -> str:
+        """``d=1 mm, w=2.4 mm, ...`` — the syntax ``--design`` accepts."""
+        return ", ".join(
+            f"{name}={format_si(value, DESIGN_VARIABLES[name].dimension).replace(' ', '')}"
+            for name, value in self.values().items()
+        )
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A free design variable with its search bounds (SI)."""
+
+    name: str
+    lower: float
+    upper: float
+
+
+# ---------------------------------------------------------------------------------------
+# Task sections
+
+
+@dataclass(frozen=True)
+class Material:
+    youngs_modulus: float = quantity(
+        "pressure",
+        1.7e9,
+        1e6,
+        1e12,
+        "finger material Young's modulus (PA12 ≈ 1.7 GPa)",
+        lower_open=True,
+    )
+    stress_limit: float = quantity(
+        "pressure",
+        25e6,
+        0.0,
+        1e10,
+        "allowed bending stress of the finger material",
+        lower_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class Gripper:
+    stroke: float = quantity("length", 0.05, 1e-3, 1.0, "total opening of the two fingers")
+    max_force: float = quantity("force", 50.0, 0.0, 1e4, "grip force limit of the finger drive")
+    closing_speed: float = quantity(
+        "speed", 0.05, 0.0, 2.0, "closing speed of each finger", lower_open=True
+    )
+    finger_length: float = quantity("length", 0.1, 0.005, 1.0, "finger length along z")
+    finger_thickness: float = quantity("length", 0.02, 0.001, 0.2, "finger thickness along x")
+    tcp_offset: float = quantity(
+        "length", 0.075, 0.0, 1.0, "distance from the finger base to the TCP along z"
+    )
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    mesh: str = text(REQUIRED, "part mesh (STL/OBJ/PLY), relative to the task file")
+    units: str = choice(REQUIRED, ("mm", "m"), "length unit of the mesh files")
+    primitive: str = choice(
+        "none",
+        ("none", "box", "cylinder", "sphere"),
+        "simulate the part as this exact primitive fitted to the mesh (cylinder axis = mesh z)",
+    )
+    mass: float = quantity("mass", REQUIRED, 0.0, 100.0, "mass of the part", lower_open=True)
+    friction: float = quantity("dimensionless", 0.5, 0.0, 5.0, "friction coefficient finger–part")
+    support_friction: float = quantity(
+        "dimensionless", 0.5, 0.0, 5.0, "friction coefficient part–support"
+    )
+    variants: tuple = field(
+        default=(),
+        metadata=dict(kind="paths", help="worn or damaged variants of the part (meshes)"),
+    )
+
+
+@dataclass(frozen=True)
+class Grasp:
+    position: tuple = vector("length", (0.0, 0.0, 0.0), "part origin in the TCP frame")
+    rotation: tuple = vector(
+        "angle", (0.0, 0.0, 0.0), "part orientation in the TCP frame, XYZ fixed-axis angles"
+    )
+    support: str = choice(
+        "none", ("none", "table"), "a table behind the part (at its far side along z)"
+    )
+
+
+@dataclass(frozen=True)
+class AxisBounds:
+    x: float = quantity("length", 0.0, 0.0, 0.05)
+    y: float = quantity("length", 0.0, 0.0, 0.05)
+    z: float = quantity("length", 0.0, 0.0, 0.05)
+    Rx: float = quantity("angle", 0.0, 0.0, math.pi / 2)
+    Ry: float = quantity("angle", 0.0, 0.0, math.pi / 2)
+    Rz: float = quantity("angle", 0.0, 0.0, math.pi / 2)
+
+    def as_array(self) -> np.ndarray:
+        """(6,) bounds in the order x, y, z, Rx, Ry, Rz (m, rad)."""
+        return np.array([self.x, self.y, self.z, self.Rx, self.Ry, self.Rz])
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    generator: str = choice(
+        "sobol", ("sobol", "random", "sweep", "factorial"), "how perturbations are drawn"
+    )
+    distribution: str = choice(
+        "uniform",
+        ("uniform", "gaussian"),
+        "uniform ±bound, or Gaussian with σ = bound (truncated at 3σ)",
+    )
+    bounds: AxisBounds = section(AxisBounds, "half-range (uniform) or σ (Gaussian) per axis")
+    sweep_points: int = integer(11, 2, 1001, "offsets per axis for the sweep generator")
+    robustness_scale: float = quantity(
+        "dimensionless",
+        2.0,
+        0.0,
+        100.0,
+        "perturbation scale of the robustness trial set",
+        lower_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class Finger:
+    family: str = choice("cutout", tuple(FAMILY_VARIABLES), "finger family")
+    cut_position: float = quantity("length", 0.0, -1.0, 1.0, "z of the cutout centre, TCP frame")
+    material: Material = section(Material)
+    # The design variables (B, t, d, w, alpha1, alpha2) are parsed by _parse_design.
+
+
+@dataclass(frozen=True)
+class Weights:
+    S: float = quantity("dimensionless", 0.1, 0.0, 1e6)
+    C: float = quantity("dimensionless", 0.0, 0.0, 1e6)
+    A: float = quantity("dimensionless", 1.0, 0.0, 1e6)
+    W: float = quantity("dimensionless", 0.1, 0.0, 1e6)
+    R: float = quantity("dimensionless", 0.0, 0.0, 1e6)
+    T: float = quantity("dimensionless", 0.01, 0.0, 1e6)
+    V: float = quantity("dimensionless", 0.01, 0.0, 1e6)
+    K: float = quantity("dimensionless", 0.0, 0.0, 1e6)
+
+    def as_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class Objective:
+    weights: Weights = section(Weights, "weights of the quality indices (cutout paper, Table 2)")
+    volume_limit: float = quantity(
+        "volume", 200e-6, 0.0, 1.0, "finger volume at which V reaches 0", lower_open=True
+    )
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    n_trials: int = integer(40, 1, 100000, "perturbed trials per variant")
+    seed: int = integer(0, 0, 2**32 - 1, "seed of the trial set")
+    timestep: float = quantity("time", 1e-3, 1e-5, 1e-2, "simulation step", lower_open=True)
+    solver_iterations: int = integer(50, 1, 1000, "constraint solver iterations per step")
+    lift_distance: float = quantity("length", 0.05, 0.0, 1.0, "lift after closing")
+    lift_speed: float = quantity("speed", 0.1, 0.0, 5.0, "lift speed", lower_open=True)
+    acceleration: float = quantity(
+        "acceleration", 2.0, 0.0, 1000.0, "ramp of the lift speed", lower_open=True
+    )
+    motion_distance: float = quantity(
+        "length", 0.3, 0.0, 5.0, "linear move after lifting, then back (SMS paper: 300 mm)"
+    )
+    motion_speed: float = quantity(
+        "speed",
+        7.0 / 60.0,
+        0.0,
+        10.0,
+        "speed of the move (SMS paper: 7000 mm/min)",
+        lower_open=True,
+    )
+    motion_acceleration: float = quantity(
+        "acceleration", 10.0, 0.0, 1000.0, "acceleration and braking of the move", lower_open=True
+    )
+    hold_time: float = quantity("time", 0.2, 0.0, 60.0, "hold at the end")
+    drop_distance: float = quantity(
+        "length", 0.01, 0.0, 1.0, "slip relative to the fingers counted as a drop", lower_open=True
+    )
+    position_tolerance: float = quantity(
+        "length",
+        1e-3,
+        0.0,
+        1.0,
+        "final-pose position deviation counted as misaligned",
+        lower_open=True,
+    )
+    angle_tolerance: float = quantity(
+        "angle",
+        math.radians(5.0),
+        0.0,
+        math.pi,
+        "final-pose angle deviation counted as misaligned",
+        lower_open=True,
+    )
+    coverage_position_radius: float = quantity(
+        "length", 1e-3, 0.0, 1.0, "approach poses closer than this merge (C index)", lower_open=True
+    )
+    coverage_angle_radius: float = quantity(
+        "angle",
+        math.radians(15.0),
+        0.0,
+        math.pi,
+        "approach poses closer than this merge (C index)",
+        lower_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class Optimizer:
+    method: str = choice(
+        "coordinate", ("coordinate", "nelder-mead", "differential-evolution"), "search method"
+    )
+    n_points: int = integer(5, 2, 101, "grid points per slice (coordinate search)")
+    max_passes: int = integer(2, 1, 20, "passes over all variables (coordinate search)")
+    refine: int = integer(0, 0, 10, "shrinking refinement rounds around the optimum")
+    max_evaluations: int = integer(60, 1, 100000, "evaluation budget (nelder-mead, DE)")
+
+
+@dataclass(frozen=True, eq=False)
+class MeshData:
+    """A closed triangle mesh, already scaled to metres."""
+
+    path: Path
+    vertices: np.ndarray  # (n, 3) float, m
+    faces: np.ndarray  # (m, 3) int
+
+
+@dataclass(frozen=True, eq=False)
+class Task:
+    """A validated task, everything in SI units."""
+
+    name: str
+    source: Path
+    object: ObjectSpec
+    part: MeshData
+    variants: tuple[MeshData, ...]
+    gripper: Gripper
+    grasp: Grasp
+    uncertainty: Uncertainty
+    finger: Finger
+    design: Design
+    free: tuple[Bound, ...]
+    objective: Objective
+    evaluation: Evaluation
+    optimizer: Optimizer
+    output: Path
+    raw: dict  # the task document after overrides, for task.resolved.yaml
+
+
+_TOP_LEVEL = {
+    "name": "task name (default: the file name)",
+    "object": ObjectSpec,
+    "gripper": Gripper,
+    "grasp": Grasp,
+    "uncertainty": Uncertainty,
+    "finger": Finger,
+    "objective": Objective,
+    "evaluation": Evaluation,
+    "optimizer": Optimizer,
+    "output": "output root directory, relative to the working directory (default: results)",
+}
+
+
+# ---------------------------------------------------------------------------------------
+# Loading
+
+
+def load_task(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Task:
+    """Read, override, convert and validate a task file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML task file.
+    overrides : list of str
+        ``dotted.key=value`` strings (the CLI's ``--set``), validated like the file.
+
+    Returns
+    -------
+    Task
+        Frozen, SI units, meshes loaded and checked.
+
+    Raises
+    ------
+    TaskError
+        With a message naming the file, the field path and the accepted values.
+    """
+    path = Path(path)
+    document = read_yaml(path)
+    for override in overrides:
+        apply_override(document, override, path)
+    return task_from_document(document, path)
+
+
+def read_yaml(path: Path) -> dict:
+    """Parse a YAML mapping, turning every failure into a :class:`TaskError`."""
+    try:
+        content = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise TaskError(f"{path}: task file not found") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise TaskError(f"{path}: cannot read the task file ({error})") from None
+    try:
+        document = yaml.safe_load(content)
+    except yaml.MarkedYAMLError as error:
+        mark = error.problem_mark or error.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
+        raise TaskError(f"{path}: YAML syntax error at {where}: {error.problem}") from None
+    except yaml.YAMLError as error:
+        raise TaskError(f"{path}: YAML syntax error: {error}") from None
+    if not isinstance(document, dict):
+        raise TaskError(f"{path}: a task file must be a mapping of sections (object, gripper, ...)")
+    return document
+
+
+def apply_override(document: dict, override: str, path: Path) -> None:
+    """Apply one ``dotted.key=value`` override in place (the value is read as YAML)."""
+    key, sep, value_text = override.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise TaskError(
+            f"--set {override!r}: write it as dotted.key=value, e.g. gripper.max_force='5 N'"
+        )
+    try:
+        value = yaml.safe_load(value_text)
+    except yaml.YAMLError:
+        value = value_text
+    parts = key.split(".")
+    allowed = _known_keys_at(parts[:-1])
+    if allowed is not None and parts[-1] not in allowed:
+        raise TaskError(
+            f"--set {override!r}: unknown key {key!r}{_did_you_mean(parts[-1], allowed)}"
+        )
+    node = document
+    for depth, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise TaskError(
+                f"--set {override!r}: {'.'.join(parts[: depth + 1])} is not a section in {path}"
+            )
+        node = child
+    node[parts[-1]] = value
+
+
+def _known_keys_at(parts: list[str]) -> list[str] | None:
+    """The keys accepted under a dotted prefix, or None where any key is accepted."""
+    if not parts:
+        return list(_TOP_LEVEL)
+    spec = _TOP_LEVEL.get(parts[0])
+    if not isinstance(spec, type):
+        return []
+    for depth, part in enumerate(parts[1:], start=1):
+        if spec is Finger and part in DESIGN_VARIABLES and depth == len(parts) - 1:
+            return ["min", "max", "start"]
+        sub = {f.name: f for f in dataclasses.fields(spec)}.get(part)
+        if sub is None or sub.metadata.get("kind") != "section":
+            return []
+        spec = sub.metadata["cls"]
+    keys = [f.name for f in dataclasses.fields(spec)]
+    if spec is Finger:
+        keys += list(DESIGN_VARIABLES)
+    return keys
+
+
+def task_from_document(document: dict, path: Path) -> Task:
+    """Validate a parsed task document (see :func:`load_task`)."""
+    _check_keys(document, list(_TOP_LEVEL), "", path)
+    sections = {}
+    for name, spec in _TOP_LEVEL.items():
+        if isinstance(spec, type):
+            raw = document.get(name, {})
+            if raw is None:
+                raw = {}
+            extra = list(DESIGN_VARIABLES) if spec is Finger else []
+            sections[name] = _parse_section(spec, raw, name, path, extra_keys=extra)
+    object_spec: ObjectSpec = sections["object"]
+    finger: Finger = sections["finger"]
+    design, free = _parse_design(document.get("finger") or {}, finger.family, path)
+    _check_weights(sections["objective"].weights, path)
+
+    base = path.parent
+    part = _load_part_mesh(base / object_spec.mesh, object_spec.units, "object.mesh", path)
+    variants = tuple(
+        _load_part_mesh(base / p, object_spec.units, f"object.variants[{i}]", path)
+        for i, p in enumerate(object_spec.variants)
+    )
+    if object_spec.primitive != "none":
+        _check_primitive(part, object_spec.primitive, path)
+    gripper: Gripper = sections["gripper"]
+    if finger.family == "cutout" and design.d >= gripper.finger_thickness:
+        raise TaskError(
+            f"{path}: finger.d ({format_si(design.d, 'length')}) must be smaller than "
+            f"gripper.finger_thickness ({format_si(gripper.finger_thickness, 'length')})"
+        )
+    for bound in free:
+        if bound.name == "d" and bound.upper >= gripper.finger_thickness:
+            raise TaskError(
+                f"{path}: finger.d max ({format_si(bound.upper, 'length')}) must be smaller than "
+                f"gripper.finger_thickness ({format_si(gripper.finger_thickness, 'length')})"
+            )
+
+    name = document.get("name", path.stem)
+    if not isinstance(name, str) or not name.strip():
+        raise TaskError(f"{path}: name must be a non-empty string; got {name!r}")
+    output = document.get("output", "results")
+    if not isinstance(output, str):
+        raise TaskError(f"{path}: output must be a directory path; got {output!r}")
+    return Task(
+        name=name,
+        source=path,
+        object=object_spec,
+        part=part,
+        variants=variants,
+        gripper=gripper,
+        grasp=sections["grasp"],
+        uncertainty=sections["uncertainty"],
+        finger=finger,
+        design=design,
+        free=free,
+        objective=sections["objective"],
+        evaluation=sections["evaluation"],
+        optimizer=sections["optimizer"],
+        output=Path(output),
+        raw=document,
+    )
+
+
+def _did_you_mean(key: str, allowed: list[str]) -> str:
+    close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
+    hint = f" — did you mean {close[0]!r}?" if close else ""
+    return f"{hint} (accepted: {', '.join(allowed)})"
+
+
+def _check_keys(raw: dict, allowed: list[str], prefix: str, path: Path) -> None:
+    for key in raw:
+        if key not in allowed:
+            where = f"{prefix}{key}"
+            raise TaskError(f"{path}: unknown key {where!r}{_did_you_mean(str(key), allowed)}")
+
+
+def _parse_section(cls, raw, prefix: str, path: Path, extra_keys=()):
+    if not isinstance(raw, dict):
+        raise TaskError(f"{path}: {prefix} must be a mapping of fields; got {raw!r}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    _check_keys(raw, list(fields) + list(extra_keys), f"{prefix}.", path)
+    values = {}
+    for name, f in fields.items():
+        where = f"{prefix}.{name}"
+        if name in raw:
+            values[name] = _parse_value(f.metadata, raw[name], where, path)
+        elif f.metadata["kind"] == "section":
+            values[name] = f.metadata["cls"]()
+        elif f.default is REQUIRED:
+            raise TaskError(f"{path}: missing required field {where!r} ({f.metadata['help']})")
+    return cls(**values)
+
+
+def _parse_value(meta: dict, value: Any, where: str, path: Path):
+    kind = meta["kind"]
+    if kind == "section":
+        return _parse_section(meta["cls"], value if value is not None else {}, where, path)
+    if kind == "quantity":
+        return _parse_quantity(value, meta, where, path)
+    if kind == "integer":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise TaskError(f"{path}: {where} must be an integer; got {value!r}")
+        _check_range(value, meta, where, path, str)
+        return value
+    if kind == "choice":
+        if value not in meta["choices"]:
+            accepted = ", ".join(repr(c) for c in meta["choices"])
+            hint = ""
+            if isinstance(value, str):
+                close = difflib.get_close_matches(value, meta["choices"], n=1)
+                hint = f" — did you mean {close[0]!r}?" if close else ""
+            raise TaskError(f"{path}: {where} must be one of {accepted}; got {value!r}{hint}")
+        return value
+    if kind == "text":
+        if not isinstance(value, str) or not value.strip():
+            raise TaskError(f"{path}: {where} must be a non-empty string; got {value!r}")
+        return value
+    if kind == "vector":
+        if not isinstance(value, (list, tuple)) or len(value) != meta["n"]:
+            raise TaskError(
+                f"{path}: {where} must be a list of {meta['n']} {meta['dimension']} values; "
+                f"got {value!r}"
+            )
+        return tuple(_parse_quantity(v, meta, f"{where}[{i}]", path) for i, v in enumerate(value))
+    if kind == "paths":
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise TaskError(f"{path}: {where} must be a list of mesh paths; got {value!r}")
+        return tuple(value)
+    raise AssertionError(f"unknown field kind {kind}")
+
+
+def _parse_quantity(value, meta: dict, where: str, path: Path) -> float:
+    dimension = meta["dimension"]
+    try:
+        number = to_si(value, dimension)
+    except UnitError as error:
+        raise TaskError(f"{path}: {where}: {error}") from None
+    _check_range(number, meta, where, path, lambda v: format_si(v, dimension))
+    return number
+
+
+def _check_range(number, meta: dict, where: str, path: Path, show) -> None:
+    lower, upper = meta.get("lower"), meta.get("upper")
+    is_open = meta.get("lower_open", False)
+    too_low = lower is not None and (number <= lower if is_open else number < lower)
+    too_high = upper is not None and number > upper
+    if too_low or too_high:
+        low = "-inf" if lower is None else show(lower)
+        high = "inf" if upper is None else show(upper)
+        bracket = "(" if is_open else "["
+        raise TaskError(
+            f"{path}: {where} must be in the range {bracket}{low}, {high}]; got {show(number)}"
+        )
+
+
+def _parse_design(raw_finger: dict, family: str, path: Path) -> tuple[Design, tuple[Bound, ...]]:
+    """Read the design variables of ``finger``: a fixed value, or ``{min, max[, start]}``."""
+    family_variables = FAMILY_VARIABLES[family]
+    values, free = {}, []
+    for name, variable in DESIGN_VARIABLES.items():
+        if name not in raw_finger:
+            continue
+        where = f"finger.{name}"
+        if name not in family_variables:
+            raise TaskError(
+                f"{path}: {where} is not a variable of the {family!r} finger family "
+                f"(its variables: {', '.join(family_variables)})"
+            )
+        raw = raw_finger[name]
+        meta = dict(dimension=variable.dimension, lower=variable.lower, upper=variable.upper)
+        if isinstance(raw, dict):
+            _check_keys(raw, ["min", "max", "start"], f"{where}.", path)
+            for key in ("min", "max"):
+                if key not in raw:
+                    raise TaskError(
+                        f"{path}: {where} needs both 'min' and 'max'; '{key}' is missing"
+                    )
+            lower = _parse_quantity(raw["min"], meta, f"{where}.min", path)
+            upper = _parse_quantity(raw["max"], meta, f"{where}.max", path)
+            if lower > upper:
+                low, high = (format_si(v, variable.dimension) for v in (lower, upper))
+                raise TaskError(f"{path}: {where}: min ({low}) is greater than max ({high})")
+            if "start" in raw:
+                start = _parse_quantity(raw["start"], meta, f"{where}.start", path)
+                if not lower <= start <= upper:
+                    raise TaskError(f"{path}: {where}.start must lie between min and max")
+            else:
+                start = 0.5 * (lower + upper)
+            values[name] = start
+            if upper > lower:
+                free.append(Bound(name, lower, upper))
+        else:
+            values[name] = _parse_quantity(raw, meta, where, path)
+    free.sort(key=lambda b: family_variables.index(b.name))
+    return Design(family=family, **values), tuple(free)
+
+
+def parse_design_values(text_value: str, task: Task) -> Design:
+    """Parse ``d=1mm,w=2.4mm,alpha1=90deg`` into the task's design with those values."""
+    values = {}
+    family_variables = FAMILY_VARIABLES[task.design.family]
+    for item in filter(None, (s.strip() for s in text_value.split(","))):
+        name, sep, raw = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise TaskError(f"--design {text_value!r}: write name=value pairs, e.g. d=1mm,w=2.4mm")
+        if name not in family_variables:
+            raise TaskError(
+                f"--design: {name!r} is not a variable of the {task.design.family!r} family"
+                f"{_did_you_mean(name, list(family_variables))}"
+            )
+        variable = DESIGN_VARIABLES[name]
+        meta = dict(dimension=variable.dimension, lower=variable.lower, upper=variable.upper)
+        raw = raw.strip()
+        number = _parse_quantity(_spaced_unit(raw), meta, f"--design {name}", task.source)
+        values[name] = number
+    design = task.design.with_values(values)
+    if design.family == "cutout" and design.d >= task.gripper.finger_thickness:
+        raise TaskError("--design: d must be smaller than the finger thickness")
+    return design
+
+
+def _spaced_unit(raw: str) -> str | float:
+    """``"2.4mm"`` → ``"2.4 mm"``; plain numbers stay numbers."""
+    try:
+        return float(raw)
+    except ValueError:
+        pass
+    index = len(raw)
+    while index > 0 and not (raw[index - 1].isdigit() or raw[index - 1] == "."):
+        index -= 1
+    return f"{raw[:index]} {raw[index:]}"
+
+
+def _check_weights(weights: Weights, path: Path) -> None:
+    if not any(v > 0 for v in weights.as_dict().values()):
+        raise TaskError(
+            f"{path}: objective.weights are all zero; give at least one index (S C A W R T V K) "
+            "a positive weight"
+        )
+
+
+def _load_part_mesh(mesh_path: Path, units: str, where: str, path: Path) -> MeshData:
+    # Imported here so that `load_task` of a bad YAML file stays fast and trimesh is
+    # only needed once a mesh is named.
+    from gripopt.geometry.mesh import check_volume, load_mesh
+
+    if not mesh_path.is_file():
+        raise TaskError(f"{path}: {where}: mesh file {str(mesh_path)!r} does not exist")
+    scale = 1e-3 if units == "mm" else 1.0
+    try:
+        mesh = load_mesh(mesh_path, scale, extent_range=None)  # checked below, naming the unit
+    except Exception as error:  # any reader failure is a user error here
+        raise TaskError(f"{path}: {where}: cannot read mesh {str(mesh_path)!r} ({error})") from None
+    problems = check_volume(mesh)
+    if problems:
+        raise TaskError(
+            f"{path}: {where}: mesh {str(mesh_path)!r} is not a closed volume: "
+            + "; ".join(problems)
+        )
+    extent = float(np.max(mesh.extents))
+    if not 1e-3 <= extent <= 1.0:
+        other = "m" if units == "mm" else "mm"
+        raise TaskError(
+            f"{path}: {where}: mesh {str(mesh_path)!r} is {format_si(extent, 'length')} across "
+            f"with object.units = {units!r}, outside 1 mm – 1 m; the file is probably in {other!r}"
+        )
+    return MeshData(
+        path=mesh_path, vertices=np.asarray(mesh.vertices, float), faces=np.asarray(mesh.faces)
+    )
+
+
+def _check_primitive(part: MeshData, primitive: str, path: Path) -> None:
+    """The fitted primitive must describe the mesh (volume within 3 %)."""
+    from gripopt.geometry.part import primitive_fit
+
+    fit = primitive_fit(part.vertices, part.faces, primitive)
+    if abs(fit.volume - fit.mesh_volume) > 0.03 * fit.mesh_volume:
+        raise TaskError(
+            f"{path}: object.primitive = {primitive!r} does not fit the mesh: the fitted "
+            f"{primitive} has {format_si(fit.volume, 'volume')}, the mesh "
+            f"{format_si(fit.mesh_volume, 'volume')}; use 'none' to simulate the mesh itself"
+        )
+
+
+def to_yaml(document: dict) -> str:
+    """Dump a task document (e.g. ``task.resolved.yaml``) with stable key order."""
+    return yaml.safe_dump(document, sort_keys=False, allow_unicode=True)

@@ -1,0 +1,111 @@
+"""Quantities with units at the input edge: ``"1 mm"`` → ``0.001``.
+
+Everything inside gripopt is SI (m, kg, s, N, Pa, rad). Task files may write plain
+numbers (taken as SI) or strings with a unit; :func:`to_si` converts them once, in
+:func:`gripopt.task.load_task`, and nothing downstream converts again.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+#: Accepted units per physical dimension, as factors to the SI unit.
+UNITS: dict[str, dict[str, float]] = {
+    "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6},
+    "angle": {"rad": 1.0, "deg": math.pi / 180.0, "°": math.pi / 180.0},
+    "force": {"N": 1.0, "kN": 1e3, "mN": 1e-3},
+    "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9, "N/mm^2": 1e6},
+    "mass": {"kg": 1.0, "g": 1e-3, "mg": 1e-6},
+    "time": {"s": 1.0, "ms": 1e-3, "min": 60.0},
+    "speed": {"m/s": 1.0, "mm/s": 1e-3, "mm/min": 1e-3 / 60.0, "m/min": 1.0 / 60.0},
+    "acceleration": {"m/s^2": 1.0, "mm/s^2": 1e-3},
+    "volume": {"m^3": 1.0, "cm^3": 1e-6, "mm^3": 1e-9, "l": 1e-3},
+    "stiffness": {"N/m": 1.0, "N/mm": 1e3},
+    "dimensionless": {"": 1.0, "%": 0.01},
+}
+
+#: The SI unit shown in messages for each dimension.
+SI_UNIT = {dimension: next(iter(table)) for dimension, table in UNITS.items()}
+SI_UNIT["dimensionless"] = ""
+
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S*)\s*$")
+
+
+class UnitError(ValueError):
+    """A quantity could not be read: wrong form or a unit of the wrong dimension."""
+
+
+def to_si(value: object, dimension: str) -> float:
+    """Convert a number or a ``"<number> <unit>"`` string to SI.
+
+    Parameters
+    ----------
+    value : float or int or str
+        A plain number (already SI) or a string such as ``"110 deg"``.
+    dimension : str
+        One of the keys of :data:`UNITS`.
+
+    Returns
+    -------
+    float
+        The value in the SI unit of ``dimension``.
+
+    Raises
+    ------
+    UnitError
+        If the value is not a number, the string is malformed, or its unit does not
+        belong to ``dimension``. The message lists the accepted units.
+
+    Examples
+    --------
+    >>> to_si("1 mm", "length")
+    0.001
+    >>> round(to_si("90 deg", "angle"), 6)
+    1.570796
+    """
+    table = UNITS[dimension]
+    if isinstance(value, bool):
+        raise UnitError(f"expected a {dimension}, got the boolean {value!r}")
+    if isinstance(value, (int, float)):
+        number = float(value)
+    elif isinstance(value, str):
+        match = _QUANTITY.match(value)
+        if match is None:
+            raise UnitError(
+                f"cannot read {value!r} as a {dimension}: write a number and a unit, "
+                f"e.g. '1.5 {accepted_units(dimension)[0] or ''}'".rstrip()
+            )
+        unit = match.group(2)
+        if unit not in table:
+            raise UnitError(
+                f"unit {unit!r} in {value!r} is not a {dimension} unit; "
+                f"accepted: {', '.join(repr(u) for u in accepted_units(dimension))}"
+            )
+        number = float(match.group(1)) * table[unit]
+    else:
+        raise UnitError(f"expected a {dimension} (number or string with a unit), got {value!r}")
+    if not math.isfinite(number):
+        raise UnitError(f"{value!r} is not a finite {dimension}")
+    return number
+
+
+def accepted_units(dimension: str) -> list[str]:
+    """Units accepted for ``dimension``, SI unit first."""
+    return list(UNITS[dimension])
+
+
+def format_si(value: float, dimension: str) -> str:
+    """Format an SI value in the unit an engineer reads most easily (mm, deg, ...)."""
+    preferred = {
+        "length": "mm",
+        "angle": "deg",
+        "pressure": "MPa",
+        "mass": "g",
+        "volume": "cm^3",
+        "speed": "mm/s",
+    }
+    unit = preferred.get(dimension, SI_UNIT[dimension])
+    shown = value / UNITS[dimension][unit]
+    text = f"{shown:.6g}"
+    return f"{text} {unit}".strip()

@@ -1,0 +1,32 @@
+"""Generate the example parts' meshes in tasks/meshes/ (run: python tasks/make_meshes.py).
+
+The meshes are small, exact and reproducible, so the committed files can always be
+rebuilt from this script.
+"""
+
+from pathlib import Path
+
+import trimesh
+
+HERE = Path(__file__).parent / "meshes"
+
+
+def magnet() -> trimesh.Trimesh:
+    """A Ø15 × 3 mm disc magnet (mm), axis along y, centred at the origin.
+
+    The cutout paper gives no size for its magnet; a Ø15 × 3 mm NdFeB disc (≈ 4.0 g at
+    7.5 g/cm³) is a common catalogue part grasped at its rim.
+    """
+    disc = trimesh.creation.cylinder(radius=7.5, height=3.0, sections=96)
+    disc.apply_transform(trimesh.transformations.rotation_matrix(-1.5707963267948966, [1, 0, 0]))
+    return disc
+
+
+def main() -> None:
+    HERE.mkdir(exist_ok=True)
+    magnet().export(HERE / "magnet.stl")
+    print(f"wrote {HERE / 'magnet.stl'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,34 @@
+"""Shared fixtures: writable copies of the bundled magnet task."""
+
+import copy
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+MAGNET = ROOT / "tasks" / "magnet.yaml"
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture
+def magnet_document():
+    """The magnet task as a dict (a fresh copy per test)."""
+    return copy.deepcopy(yaml.safe_load(MAGNET.read_text()))
+
+
+@pytest.fixture
+def write_task(tmp_path):
+    """Write a task document next to a copy of the magnet mesh; returns its path."""
+    (tmp_path / "meshes").mkdir(exist_ok=True)
+    shutil.copy(ROOT / "tasks" / "meshes" / "magnet.stl", tmp_path / "meshes" / "magnet.stl")
+
+    def write(document: dict, name: str = "task.yaml") -> Path:
+        path = tmp_path / name
+        path.write_text(yaml.safe_dump(document, sort_keys=False))
+        return path
+
+    return write

@@ -1,0 +1,257 @@
+"""Task files: SI conversion, the field table, and one clear error per bad input."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+
+from gripopt.cli import main
+from gripopt.task import DESIGN_VARIABLES, FAMILY_VARIABLES, TaskError, load_task
+from gripopt.units import UnitError, to_si
+
+from .conftest import MAGNET
+
+
+def test_units_convert_to_si():
+    assert to_si("1 mm", "length") == pytest.approx(1e-3)
+    assert to_si("110 deg", "angle") == pytest.approx(math.radians(110))
+    assert to_si("20 N", "force") == 20.0
+    assert to_si("0.1 MPa", "pressure") == pytest.approx(1e5)
+    assert to_si("20 g", "mass") == pytest.approx(0.02)
+    assert to_si("7000 mm/min", "speed") == pytest.approx(7 / 60)
+    assert to_si(0.5, "length") == 0.5
+    with pytest.raises(UnitError, match="not a length unit"):
+        to_si("3 N", "length")
+    with pytest.raises(UnitError, match="cannot read"):
+        to_si("three mm", "length")
+
+
+def test_magnet_task_loads_in_si():
+    task = load_task(MAGNET)
+    assert task.name == "magnet"
+    assert task.object.mass == pytest.approx(0.004)
+    assert task.gripper.max_force == 10.0
+    assert task.gripper.stroke == pytest.approx(0.024)
+    assert task.design.family == "cutout"
+    assert [b.name for b in task.free] == ["d", "w", "alpha1", "alpha2"]
+    alpha = {b.name: b for b in task.free}["alpha2"]
+    assert (alpha.lower, alpha.upper) == (0.0, pytest.approx(math.pi))
+    assert task.uncertainty.bounds.z == pytest.approx(2e-3)
+    assert task.uncertainty.bounds.Rx == pytest.approx(math.radians(5))
+    # The disc mesh (mm) is scaled to metres once, here.
+    extents = task.part.vertices.max(axis=0) - task.part.vertices.min(axis=0)
+    np.testing.assert_allclose(extents, [0.015, 0.003, 0.015], rtol=1e-6)
+
+
+def test_every_family_variable_is_declared_once():
+    for variables in FAMILY_VARIABLES.values():
+        assert set(variables) <= set(DESIGN_VARIABLES)
+    for variable in DESIGN_VARIABLES.values():
+        assert variable.lower <= variable.default <= variable.upper
+
+
+def test_override_changes_a_field(magnet_document, write_task):
+    path = write_task(magnet_document)
+    task = load_task(path, ["gripper.max_force=5 N", "finger.d={min: 1 mm, max: 2 mm}"])
+    assert task.gripper.max_force == 5.0
+    bound = {b.name: b for b in task.free}["d"]
+    assert (bound.lower, bound.upper) == (pytest.approx(1e-3), pytest.approx(2e-3))
+
+
+def test_fixed_value_removes_a_free_variable(magnet_document, write_task):
+    magnet_document["finger"]["d"] = "1 mm"
+    task = load_task(write_task(magnet_document))
+    assert "d" not in [b.name for b in task.free]
+    assert task.design.d == pytest.approx(1e-3)
+
+
+# -- bad input: exit code 2, the field path in the message, no traceback -----------------
+
+
+def _run_export(capsys, tmp_path, task_path, *extra):
+    code = main(["export", str(task_path), "--out", str(tmp_path / "out"), *extra])
+    captured = capsys.readouterr()
+    return code, captured.err
+
+
+def _assert_clear_error(code, err, *fragments):
+    assert code == 2
+    assert "Traceback" not in err
+    for fragment in fragments:
+        assert fragment in err, f"{fragment!r} not in {err!r}"
+
+
+def test_missing_task_file(capsys, tmp_path):
+    code, err = _run_export(capsys, tmp_path, tmp_path / "nope.yaml")
+    _assert_clear_error(code, err, "nope.yaml", "not found")
+
+
+def test_unreadable_task_file(capsys, tmp_path):
+    directory = tmp_path / "adir.yaml"
+    directory.mkdir()  # root can read any file; a directory is unreadable as a file for anyone
+    code, err = _run_export(capsys, tmp_path, directory)
+    _assert_clear_error(code, err, "adir.yaml", "cannot read")
+
+
+def test_yaml_syntax_error_has_line_and_column(capsys, tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("object:\n  mesh: a.stl\n  units: [mm\ngripper: {}\n")
+    code, err = _run_export(capsys, tmp_path, path)
+    _assert_clear_error(code, err, "bad.yaml", "YAML syntax error at line", "column")
+
+
+def test_unknown_key_suggests_a_spelling(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["gripper"]["max_forse"] = "5 N"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "gripper.max_forse", "did you mean 'max_force'")
+
+
+def test_unknown_design_key_suggests_a_spelling(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["finger"]["d"] = {"min": 0, "mx": 0.01}
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "finger.d.mx", "did you mean 'max'")
+
+
+def test_wrong_type(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["evaluation"]["n_trials"] = "many"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "evaluation.n_trials", "must be an integer")
+
+
+def test_wrong_unit(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["gripper"]["stroke"] = "20 N"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "gripper.stroke", "not a length unit", "'mm'")
+
+
+def test_value_out_of_bounds_names_the_range(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["gripper"]["max_force"] = "-5 N"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "gripper.max_force", "range [0 N, 10000 N]", "got -5 N")
+
+
+def test_design_value_out_of_bounds(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["finger"]["alpha1"] = {"min": "0 deg", "max": "200 deg"}
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "finger.alpha1.max", "range [0 deg, 180 deg]")
+
+
+def test_min_greater_than_max(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["finger"]["w"] = {"min": "5 mm", "max": "2 mm"}
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "finger.w", "min (5 mm) is greater than max (2 mm)")
+
+
+def test_variable_of_another_family(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["finger"]["t"] = "2 mm"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "finger.t", "not a variable of the 'cutout' finger family")
+
+
+def test_missing_mesh(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["object"]["mesh"] = "meshes/missing.stl"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "object.mesh", "missing.stl", "does not exist")
+
+
+def test_mesh_not_a_closed_volume(capsys, tmp_path, magnet_document, write_task):
+    box = trimesh.creation.box((10, 10, 10))
+    open_box = trimesh.Trimesh(box.vertices, box.faces[:-2])  # two triangles missing
+    open_box.export(tmp_path / "meshes" / "open.stl")
+    magnet_document["object"]["mesh"] = "meshes/open.stl"
+    magnet_document["object"]["primitive"] = "none"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "object.mesh", "open.stl", "not a closed volume")
+
+
+def test_mesh_in_the_wrong_units(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["object"]["units"] = "m"  # the file is in mm: 15 m across
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "object.mesh", "outside 1 mm – 1 m", "probably in 'mm'")
+
+
+def test_mesh_too_small_suggests_metres(capsys, tmp_path, magnet_document, write_task):
+    trimesh.creation.box((0.01, 0.01, 0.01)).export(tmp_path / "meshes" / "cube_m.stl")
+    magnet_document["object"]["mesh"] = "meshes/cube_m.stl"
+    magnet_document["object"]["primitive"] = "box"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "object.mesh", "probably in 'm'")
+
+
+def test_negative_weight(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["objective"]["weights"]["A"] = -1
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "objective.weights.A", "range [0")
+
+
+def test_all_weights_zero(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["objective"]["weights"] = {k: 0 for k in "SCAWRTVK"}
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "objective.weights", "all zero")
+
+
+def test_override_with_a_bad_path(capsys, tmp_path):
+    code, err = _run_export(capsys, tmp_path, MAGNET, "--set", "gripper.max_forc=5")
+    _assert_clear_error(code, err, "gripper.max_forc", "did you mean 'max_force'")
+
+
+def test_override_into_a_non_section(capsys, tmp_path):
+    code, err = _run_export(capsys, tmp_path, MAGNET, "--set", "name.x=5")
+    _assert_clear_error(code, err, "name.x")
+
+
+def test_override_is_validated_like_the_file(capsys, tmp_path):
+    code, err = _run_export(capsys, tmp_path, MAGNET, "--set", "gripper.max_force=-1 N")
+    _assert_clear_error(code, err, "gripper.max_force", "range")
+
+
+def test_primitive_that_does_not_fit(capsys, tmp_path, magnet_document, write_task):
+    magnet_document["object"]["primitive"] = "sphere"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "object.primitive", "does not fit")
+
+
+def test_load_task_raises_task_error_for_library_users(tmp_path):
+    with pytest.raises(TaskError, match="not found"):
+        load_task(tmp_path / "missing.yaml")
+
+
+def test_console_script_reports_without_traceback(tmp_path):
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gripopt.cli",
+            "export",
+            str(tmp_path / "x.yaml"),
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert "not found" in result.stderr
+    # --debug shows the traceback for the same error.
+    debug = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gripopt.cli",
+            "--debug",
+            "export",
+            str(tmp_path / "x.yaml"),
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert debug.returncode == 2
+    assert "Traceback" in debug.stderr
