@@ -25,9 +25,11 @@ class UserError(Exception):
 def _user_errors() -> tuple[type[BaseException], ...]:
     from gripopt.geometry.design import FamilyNotAvailable
     from gripopt.parallel import ParallelError
+    from gripopt.runs import RunError
+    from gripopt.store import StoreError
     from gripopt.task import TaskError
 
-    return (UserError, TaskError, ParallelError, FamilyNotAvailable)
+    return (UserError, TaskError, ParallelError, FamilyNotAvailable, RunError, StoreError)
 
 
 # ---------------------------------------------------------------------------------------
@@ -101,9 +103,8 @@ def add_export(subparsers) -> None:
 
 
 def run_export(args) -> int:
-    from gripopt.geometry.design import finger_geometry
+    from gripopt.geometry.design import finger_geometry, gripper_urdf_for
     from gripopt.geometry.mesh import write_stl_atomic
-    from gripopt.geometry.urdf import gripper_urdf
     from gripopt.task import parse_design_values
     from gripopt.units import format_si
 
@@ -114,10 +115,8 @@ def run_export(args) -> int:
     _check_writable(out)
     write_stl_atomic(geometry.left, out / "left.stl")
     write_stl_atomic(geometry.right, out / "right.stl")
-    _write_atomic(
-        out / "gripper.urdf",
-        gripper_urdf("left.stl", "right.stl", opening=task.gripper.stroke / 2),
-    )
+    urdf = gripper_urdf_for(design, task.gripper, geometry, "left.stl", "right.stl")
+    _write_atomic(out / "gripper.urdf", urdf)
     print(f"design: {design.family} {design.describe()}")
     for side in ("left", "right"):
         print(f"{out / (side + '.stl')}: volume {format_si(geometry.volume, 'volume')}")
@@ -162,7 +161,7 @@ def add_evaluate(subparsers) -> None:
 
 
 def run_evaluate(args) -> int:
-    from gripopt.evaluate import Evaluator
+    from gripopt.evaluate import Evaluator, trials_csv
     from gripopt.task import parse_design_values
 
     task = _load(args)
@@ -187,7 +186,7 @@ def run_evaluate(args) -> int:
     if args.json:
         _write_atomic(Path(args.json), json.dumps(evaluation.document(), indent=1) + "\n")
     if args.trials_csv:
-        _write_atomic(Path(args.trials_csv), trials_csv(evaluation.records))
+        _write_atomic(Path(args.trials_csv), trials_csv([r.as_dict() for r in evaluation.records]))
     return 0
 
 
@@ -213,28 +212,6 @@ def _index_table(evaluation, weights: dict[str, float]) -> str:
     return "\n".join(lines)
 
 
-def trials_csv(records) -> str:
-    """One row per trial: status, variant, perturbation, rotation errors (SI units)."""
-    header = (
-        "index,variant,is_reference,status,x_m,y_m,z_m,Rx_rad,Ry_rad,Rz_rad,"
-        "rotation_error_close_rad,rotation_error_motion_rad,max_penetration_m"
-    )
-    rows = [header]
-    for r in records:
-        values = [
-            r.index,
-            r.variant,
-            int(r.is_reference),
-            r.status,
-            *r.delta,
-            r.rotation_error_close,
-            r.rotation_error_motion,
-            r.max_penetration,
-        ]
-        rows.append(",".join(v if isinstance(v, str) else repr(v) for v in values))
-    return "\n".join(rows) + "\n"
-
-
 # ---------------------------------------------------------------------------------------
 # optimize
 
@@ -243,21 +220,162 @@ def add_optimize(subparsers) -> None:
     parser = subparsers.add_parser(
         "optimize",
         help="search the design space and write the best fingers with their evidence",
-        description="Search the free design variables of the task's finger family.",
-        epilog="example: gripopt optimize tasks/magnet.yaml",
+        description="Search the free design variables of the task's finger family on one "
+        "trial set and write OUT/<task>/<run-id>/: the best fingers (STL, URDF), best.yaml, "
+        "history.csv, plots/slices.png and report.html. Evaluations are kept in "
+        "OUT/gripopt.sqlite: a design evaluated before costs nothing, and an interrupted "
+        "run (Ctrl-C) continues with --resume.",
+        epilog="examples:\n  gripopt optimize tasks/magnet.yaml\n"
+        "  gripopt optimize tasks/magnet.yaml --method nelder-mead --jobs 2\n"
+        "  gripopt optimize tasks/magnet.yaml --resume",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
+    parser.add_argument("--out", default=None, help="output root (default: the task's output)")
+    parser.add_argument(
+        "--method", default=None, help="coordinate | nelder-mead | differential-evolution"
+    )
+    parser.add_argument(
+        "--resume", action="store_true", help="continue the last interrupted run of this task"
+    )
     _add_parallel_arguments(parser)
     parser.set_defaults(run=run_optimize)
 
 
 def run_optimize(args) -> int:
-    _load(args)  # validate the task first: a bad file is the more useful message
-    raise UserError(
-        "gripopt optimize is not available yet in this version; use 'gripopt evaluate' "
-        "to score one design"
+    from tqdm import tqdm
+
+    from gripopt.evaluate import Evaluator
+    from gripopt.runs import check_output_root, planned_evaluations, run_optimization
+    from gripopt.store import Store
+
+    task = _load(args)
+    root = Path(args.out) if args.out else task.output
+    check_output_root(root)
+    method = args.method or task.optimizer.method
+    with _executor(args) as executor, Store(root) as store:
+        evaluator = Evaluator(task, executor)
+        total = planned_evaluations(task, method) if task.free else 0
+        with tqdm(
+            total=total,
+            desc="evaluations",
+            unit="design",
+            file=sys.stderr,
+            leave=False,
+            disable=None,
+        ) as bar:
+            best = {"f": -1.0}
+
+            def on_point(point) -> None:
+                best["f"] = max(best["f"], point.objective)
+                bar.update(1)
+                bar.set_postfix(best_f=f"{best['f']:.3f}")
+
+            summary = run_optimization(
+                task,
+                evaluator,
+                store,
+                root,
+                method=args.method,
+                resume=args.resume,
+                on_point=on_point,
+            )
+    reused = summary.n_evaluations_reused
+    print(
+        f"run {summary.run_id}: {summary.status}, {summary.n_points} points, "
+        f"{summary.n_evaluations_simulated} designs simulated "
+        f"({summary.n_trials_simulated} trials), {reused} taken from the store, "
+        f"{summary.wall_time:.1f} s"
     )
+    if summary.status == "interrupted":
+        print(
+            f"interrupted; continue with: gripopt optimize {args.task} --resume"
+            + (f" --out {args.out}" if args.out else ""),
+            file=sys.stderr,
+        )
+        return 130
+    best_design = task.design.with_values(summary.best.values)
+    print(f"best: {best_design.describe()}  f = {summary.best.objective:.4f}")
+    print(
+        "indices: " + ", ".join(f"{k} {v:.3f}" for k, v in summary.best.indices.items() if v == v)
+    )
+    print(f"results: {summary.run_dir}/report.html")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
+# runs, report
+
+
+def add_runs(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "runs",
+        help="list the runs in the store",
+        epilog="example: gripopt runs --out results",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--out", default="results", help="output root holding gripopt.sqlite")
+    parser.set_defaults(run=run_runs)
+
+
+def run_runs(args) -> int:
+    from gripopt.store import FILE_NAME, Store
+
+    path = Path(args.out) / FILE_NAME
+    if not path.is_file():
+        raise UserError(f"no store at {path}: run 'gripopt optimize' first or pass --out")
+    with Store(path) as store:
+        runs = store.runs()
+    if not runs:
+        print("no runs")
+        return 0
+    print(
+        f"{'task':<16} {'date (UTC)':<20} {'method':<12} {'status':<11} {'best f':>7}"
+        "  run directory"
+    )
+    for run in runs:
+        best = run.get("best_objective")
+        shown = f"{best:7.4f}" if isinstance(best, (int, float)) else "      -"
+        print(
+            f"{run['task']:<16} {run['date'][:19]:<20} {run['method']:<12} "
+            f"{run['status']:<11} {shown}  {run['run_dir']}"
+        )
+    return 0
+
+
+def add_report(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "report",
+        help="rebuild a run's report, plots and files from the store",
+        epilog="example: gripopt report results/magnet/20261213T040000Z-1a2b3c4d",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("run_dir", help="the run directory")
+    parser.set_defaults(run=run_report)
+
+
+def run_report(args) -> int:
+    from gripopt.evaluate import Evaluator
+    from gripopt.parallel import Executor
+    from gripopt.runs import RESOLVED_TASK, write_outputs
+    from gripopt.store import FILE_NAME, Store
+    from gripopt.task import load_task
+
+    run_dir = Path(args.run_dir).resolve()
+    store_path = run_dir.parent.parent / FILE_NAME
+    if not store_path.is_file() or not (run_dir / RESOLVED_TASK).is_file():
+        raise UserError(
+            f"{run_dir} is not a run directory (expected {RESOLVED_TASK} in it and {store_path})"
+        )
+    with Store(store_path) as store:
+        run = next((r for r in store.runs() if Path(r["run_dir"]) == run_dir), None)
+        if run is None:
+            raise UserError(f"the store {store_path} has no run with directory {run_dir}")
+        task = load_task(run_dir / RESOLVED_TASK)
+        with Executor(n_jobs=1) as executor:
+            write_outputs(store, run["run_id"], task, Evaluator(task, executor))
+    print(f"rebuilt {run_dir}/report.html")
+    return 0
 
 
 # ---------------------------------------------------------------------------------------
@@ -274,7 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for add in (add_optimize, add_evaluate, add_export):
+    for add in (add_optimize, add_evaluate, add_export, add_runs, add_report):
         add(subparsers)
     return parser
 

@@ -517,3 +517,39 @@ def _angle_or_nan(pose: np.ndarray, reference: np.ndarray) -> float:
     if not np.all(np.isfinite(pose)):
         return math.nan
     return rotation_angle_between(pose, reference)
+
+
+TRIALS_CSV_COLUMNS = (
+    "index",
+    "variant",
+    "is_reference",
+    "status",
+    "x_m",
+    "y_m",
+    "z_m",
+    "Rx_rad",
+    "Ry_rad",
+    "Rz_rad",
+    "rotation_error_close_rad",
+    "rotation_error_motion_rad",
+    "max_penetration_m",
+)
+
+
+def trials_csv(trials: Sequence[dict]) -> str:
+    """One row per trial (SI units in the header), from :meth:`TrialRecord.as_dict` dicts."""
+    rows = [",".join(TRIALS_CSV_COLUMNS)]
+    for t in trials:
+        delta = [t["delta"][axis] for axis in AXES]
+        values = [
+            t["index"],
+            t["variant"],
+            int(t["is_reference"]),
+            t["status"],
+            *delta,
+            t["rotation_error_close"],
+            t["rotation_error_motion"],
+            t["max_penetration"],
+        ]
+        rows.append(",".join(v if isinstance(v, str) else repr(v) for v in values))
+    return "\n".join(rows) + "\n"

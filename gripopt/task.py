@@ -701,28 +701,48 @@ def _parse_design(raw_finger: dict, family: str, path: Path) -> tuple[Design, tu
     return Design(family=family, **values), tuple(free)
 
 
-def parse_design_values(text_value: str, task: Task) -> Design:
-    """Parse ``d=1mm,w=2.4mm,alpha1=90deg`` into the task's design with those values."""
-    values = {}
+def parse_design_values(argument: str, task: Task) -> Design:
+    """The task's design with the values of ``--design``.
+
+    ``argument`` is either ``d=1mm,w=2.4mm,alpha1=90deg`` or the path of a YAML file
+    with a ``finger:`` section (e.g. a run's ``best.yaml``); values are validated like
+    the task file's.
+    """
     family_variables = FAMILY_VARIABLES[task.design.family]
-    for item in filter(None, (s.strip() for s in text_value.split(","))):
-        name, sep, raw = item.partition("=")
-        name = name.strip()
-        if not sep:
-            raise TaskError(f"--design {text_value!r}: write name=value pairs, e.g. d=1mm,w=2.4mm")
+    if argument.endswith((".yaml", ".yml")):
+        source = Path(argument)
+        finger = read_yaml(source).get("finger") or {}
+        family = finger.get("family", task.design.family)
+        if family != task.design.family:
+            raise TaskError(
+                f"{source}: finger.family is {family!r} but the task's finger is "
+                f"{task.design.family!r}"
+            )
+        raw_items = [(k, v) for k, v in finger.items() if k != "family"]
+        where = str(source)
+    else:
+        raw_items = []
+        for item in filter(None, (s.strip() for s in argument.split(","))):
+            name, sep, raw = item.partition("=")
+            if not sep:
+                raise TaskError(
+                    f"--design {argument!r}: write name=value pairs, e.g. d=1mm,w=2.4mm"
+                )
+            raw_items.append((name.strip(), _spaced_unit(raw.strip())))
+        where = "--design"
+    values = {}
+    for name, raw in raw_items:
         if name not in family_variables:
             raise TaskError(
-                f"--design: {name!r} is not a variable of the {task.design.family!r} family"
+                f"{where}: {name!r} is not a variable of the {task.design.family!r} family"
                 f"{_did_you_mean(name, list(family_variables))}"
             )
         variable = DESIGN_VARIABLES[name]
         meta = dict(dimension=variable.dimension, lower=variable.lower, upper=variable.upper)
-        raw = raw.strip()
-        number = _parse_quantity(_spaced_unit(raw), meta, f"--design {name}", task.source)
-        values[name] = number
+        values[name] = _parse_quantity(raw, meta, f"{where} {name}", task.source)
     design = task.design.with_values(values)
     if design.family == "cutout" and design.d >= task.gripper.finger_thickness:
-        raise TaskError("--design: d must be smaller than the finger thickness")
+        raise TaskError(f"{where}: d must be smaller than the finger thickness")
     return design
 
 

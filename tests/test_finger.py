@@ -11,13 +11,14 @@ import pytest
 import trimesh
 
 from gripopt.geometry.finger import (
+    TOLERANCE,
     FingerGeometry,
     cutout_finger,
     cutout_section,
     flat_finger,
     slot_opening,
 )
-from gripopt.geometry.mesh import to_manifold, write_stl_atomic
+from gripopt.geometry.mesh import load_mesh, to_manifold, write_stl_atomic
 from gripopt.geometry.urdf import gripper_urdf
 
 MM = 1e-3
@@ -205,15 +206,29 @@ def test_flat_finger_other_dimensions():
     np.testing.assert_allclose(geometry.left.bounds, [[-0.008, -0.005, -0.05], [0, 0.005, 0.01]])
 
 
-@pytest.mark.parametrize("alpha", [math.pi - 1e-6, math.pi - 1e-8, math.pi - 1e-12, math.pi])
+@pytest.mark.parametrize(
+    "alpha", [math.pi - 1e-4, math.pi - 1e-6, math.pi - 1e-8, math.pi - 1e-12, math.pi]
+)
 def test_near_flat_walls_have_no_nan(alpha):
     geometry = cutout_finger(5 * MM, 2 * MM, alpha, alpha)
     assert_solid(geometry.left)
     assert np.isfinite(geometry.left.vertices).all()
     assert np.isfinite(geometry.section_thickness).all()
-    # A wall within ~1e-8 rad of flat leaves a sliver under TOLERANCE (1 nm), which is
-    # dropped, so the volume is exact to that sliver.
-    assert geometry.volume == pytest.approx(analytic_volume(5 * MM, 2 * MM, alpha, alpha), rel=1e-7)
+    # A wall within ~1e-6 rad of flat leaves a sliver thinner than TOLERANCE along the
+    # finger, which is dropped: the volume is exact up to those two slivers.
+    expected = analytic_volume(5 * MM, 2 * MM, alpha, alpha)
+    assert abs(geometry.volume - expected) <= TOLERANCE * LENGTH * WIDTH
+    assert geometry.left.volume == pytest.approx(geometry.volume, rel=1e-12)
+    assert_pieces_fill(geometry)
+
+
+@pytest.mark.parametrize("d", [1e-9, 5e-8, 2e-7, 1e-6])
+def test_very_shallow_slots_are_valid(d):
+    geometry = cutout_finger(d, 1 * MM, 1.0, 1.0)
+    assert_solid(geometry.left)
+    expected = analytic_volume(d, 1 * MM, 1.0, 1.0)
+    assert abs(geometry.volume - expected) <= TOLERANCE * 2 * MM * WIDTH
+    assert geometry.left.volume == pytest.approx(geometry.volume, rel=1e-12)
     assert_pieces_fill(geometry)
 
 
@@ -277,7 +292,7 @@ def test_d_equal_thickness_message():
 
 
 def test_gripper_urdf_loads_in_pybullet(tmp_path):
-    pybullet = pytest.importorskip("pybullet")
+    import pybullet  # a core dependency: never skipped
     geometry = cutout_finger(1 * MM, 2.4 * MM, 90 * DEG, 110 * DEG)
     write_stl_atomic(geometry.left, tmp_path / "left.stl")
     write_stl_atomic(geometry.right, tmp_path / "right.stl")
@@ -324,3 +339,16 @@ def test_gripper_urdf_inertia_of_right_finger_is_rotated():
     assert 'ixy="1e-06" ixz="-2e-06"' in urdf
     with pytest.raises(ValueError, match="'opening'"):
         gripper_urdf("l.stl", "r.stl", opening=0.0)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [(1 * MM, 2.4 * MM, 90 * DEG, 110 * DEG), (10 * MM, 0.0, 179.9 * DEG, 0.0), (5e-7, 0, 1, 1)],
+)
+def test_stl_export_stays_a_solid(tmp_path, args):
+    """STL stores float32: every kept feature (> TOLERANCE) must survive the round trip."""
+    geometry = cutout_finger(*args)
+    path = write_stl_atomic(geometry.left, tmp_path / "left.stl")
+    loaded = load_mesh(path, 1.0)
+    assert_solid(loaded)
+    assert loaded.volume == pytest.approx(geometry.volume, rel=1e-5)

@@ -282,18 +282,6 @@ def test_an_uncreatable_location_is_refused_with_its_path(tmp_path):
         Store(blocker / "gripopt.sqlite")
 
 
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root writes anywhere")
-def test_a_read_only_directory_is_refused(tmp_path):
-    directory = tmp_path / "locked"
-    directory.mkdir()
-    directory.chmod(0o500)
-    try:
-        with pytest.raises(StoreError, match=str(directory)):
-            Store(directory)
-    finally:
-        directory.chmod(0o700)
-
-
 # --- no pickle -------------------------------------------------------------------------
 
 

@@ -40,10 +40,12 @@ __all__ = [
 ]
 
 #: Geometric tolerance, m. Section vertices closer than this (or closer than this to the
-#: line through their neighbours) are merged, and pieces thinner than it are dropped: a
-#: 1 nm sliver (an angle within ~1e-8 rad of 180°) is far below any print or contact
-#: resolution but would make degenerate hulls and triangles.
-TOLERANCE = 1e-9
+#: line through their neighbours) are merged, pieces thinner than it are dropped and a
+#: slot shallower than it is no slot. 0.1 µm is far below print and contact resolution
+#: but above float32 STL resolution (~1e-8 m at 0.1 m) and trimesh's merge tolerance
+#: (1e-8 m), so every kept feature survives export. It only acts for a wall within
+#: ~1e-6 rad of 180° (a sliver under 0.1 µm) or d < 0.1 µm.
+TOLERANCE = 1e-7
 
 #: Number of evenly spaced z samples of ``section_thickness`` (the slot's corners are
 #: added to these).

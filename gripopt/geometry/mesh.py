@@ -159,8 +159,9 @@ def to_manifold(
     """
     solid = manifold3d.Manifold(
         manifold3d.Mesh64(
-            vert_properties=np.ascontiguousarray(mesh.vertices, dtype=np.float64),
-            tri_verts=np.ascontiguousarray(mesh.faces, dtype=np.uint64),
+            # Fresh writable C arrays: the bindings reject read-only or strided views.
+            vert_properties=np.array(mesh.vertices, dtype=np.float64, order="C"),
+            tri_verts=np.array(mesh.faces, dtype=np.uint64, order="C"),
         )
     )
     return check_manifold_status(solid, step)
@@ -176,12 +177,15 @@ def from_manifold(solid: manifold3d.Manifold) -> trimesh.Trimesh:
     Returns
     -------
     mesh : trimesh.Trimesh
-        Vertices merged, faces as produced by manifold3d (outward winding).
+        Vertices and faces exactly as manifold3d indexes them (shared vertices,
+        outward winding).
     """
     mesh64 = solid.to_mesh64()
-    vertices = np.asarray(mesh64.vert_properties, dtype=np.float64)[:, :3]
-    faces = np.asarray(mesh64.tri_verts, dtype=np.int64)
-    return trimesh.Trimesh(vertices=vertices, faces=faces, process=True)
+    vertices = np.array(mesh64.vert_properties[:, :3], dtype=np.float64)
+    faces = np.array(mesh64.tri_verts, dtype=np.int64)
+    # manifold3d already shares vertices; trimesh's processing would merge them again
+    # within its 1e-8 tolerance and could collapse legitimately small features.
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
 
 
 def write_stl_atomic(mesh: trimesh.Trimesh, path: str | os.PathLike) -> Path:

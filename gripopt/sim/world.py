@@ -16,14 +16,16 @@ link  joint               role
 0     prismatic, -z_tcp   lift carriage (positive = up, world +z)
 1     prismatic, +y_tcp   motion carriage; its link frame *is* the TCP frame
 2     prismatic, +x_tcp   left finger, first convex piece; q = 0 open, q = opening closed
-3     prismatic, -x_tcp   right finger (left finger rotated 180 deg about z_tcp)
-4...  fixed               further convex pieces of the left, then of the right finger
+3...  fixed               further convex pieces of the left finger (n - 1 of them)
+n+2   prismatic, -x_tcp   right finger (left finger rotated 180 deg about z_tcp)
+n+3.. fixed               further convex pieces of the right finger
 ====  ==================  =========================================================
 
 pybullet cannot build a compound of convex meshes from in-memory vertices
 (``createCollisionShapeArray`` takes no vertices), so every further convex piece is its
 own link on a fixed joint: it moves rigidly with its finger and costs no degree of
-freedom. Objects made of convex pieces are built the same way.
+freedom. Objects made of convex pieces are built the same way. pybullet numbers links
+depth-first whatever the order they are passed in, so they are passed depth-first.
 """
 
 from __future__ import annotations
@@ -56,7 +58,6 @@ GEAR_FORCE = 1.0e5
 
 LIFT_JOINT = 0
 MOTION_JOINT = 1
-FINGER_JOINTS = (2, 3)
 TCP_LINK = MOTION_JOINT
 
 # Every engine parameter this simulator relies on, set explicitly for every trial:
@@ -119,6 +120,8 @@ class Gripper(NamedTuple):
     """Body id and link bookkeeping of the gripper multibody."""
 
     body: int
+    finger_joints: tuple[int, int]
+    """Prismatic joints (= link indices) of the left and right finger."""
     finger_links: tuple[tuple[int, ...], tuple[int, ...]]
     """Link indices carrying convex pieces of the left (0) and right (1) finger."""
     gear: int
@@ -269,19 +272,20 @@ def build_gripper(
     flip_z = (0.0, 0.0, 1.0, 0.0)  # 180 deg about z: the right finger faces the left one
     n_extra = len(hulls) - 1
 
-    # Per link: mass, collision, visual, position, orientation, parent (0 = base), type, axis.
+    # Per link: mass, collision, visual, position, orientation, parent (0 = base), type,
+    # axis. pybullet renumbers links depth-first, so they are listed depth-first here:
+    # lift, motion, left finger, its extra pieces, right finger, its extra pieces.
+    right_joint = 3 + n_extra
     links = [
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 0, pybullet.JOINT_PRISMATIC, (0, 0, -1)),
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 1, pybullet.JOINT_PRISMATIC, (0, 1, 0)),
-        (masses[0], shapes[0], visuals[0], (-opening, 0, 0), identity, 2,
-         pybullet.JOINT_PRISMATIC, (1, 0, 0)),
-        (masses[0], shapes[0], visuals[0], (opening, 0, 0), flip_z, 2,
-         pybullet.JOINT_PRISMATIC, (1, 0, 0)),
     ]
-    for finger_link in (FINGER_JOINTS[0], FINGER_JOINTS[1]):
-        for i in range(1, len(hulls)):
-            links.append((masses[i], shapes[i], visuals[i], (0, 0, 0), identity,
-                          finger_link + 1, pybullet.JOINT_FIXED, (0, 0, 0)))
+    for joint, position, orientation in ((2, (-opening, 0, 0), identity),
+                                         (right_joint, (opening, 0, 0), flip_z)):
+        links.append((masses[0], shapes[0], visuals[0], position, orientation, 2,
+                      pybullet.JOINT_PRISMATIC, (1, 0, 0)))
+        links.extend((masses[i], shapes[i], visuals[i], (0, 0, 0), identity, joint + 1,
+                      pybullet.JOINT_FIXED, (0, 0, 0)) for i in range(1, len(hulls)))
     n_links = len(links)
     body = pybullet.createMultiBody(
         baseMass=0.0,
@@ -301,8 +305,9 @@ def build_gripper(
         linkJointAxis=[link[7] for link in links],
         physicsClientId=client,
     )
-    left = (FINGER_JOINTS[0], *range(4, 4 + n_extra))
-    right = (FINGER_JOINTS[1], *range(4 + n_extra, 4 + 2 * n_extra))
+    finger_joints = (2, right_joint)
+    left = tuple(range(2, 3 + n_extra))
+    right = tuple(range(right_joint, right_joint + 1 + n_extra))
     for link in range(-1, n_links):
         # No damping anywhere: the drives and contacts alone decide the motion.
         pybullet.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0,
@@ -310,22 +315,24 @@ def build_gripper(
     for link in (*left, *right):
         pybullet.changeDynamics(body, link, lateralFriction=1.0, spinningFriction=0.0,
                                 rollingFriction=0.0, restitution=0.0, physicsClientId=client)
-    for joint in FINGER_JOINTS:
+    for joint in finger_joints:
         pybullet.changeDynamics(body, joint, jointLowerLimit=0.0, jointUpperLimit=opening,
                                 physicsClientId=client)
     # pybullet gives every new joint a velocity motor; switch them all off explicitly.
+    moving = [LIFT_JOINT, MOTION_JOINT, *finger_joints]
     pybullet.setJointMotorControlArray(
-        body, list(range(4)), pybullet.VELOCITY_CONTROL,
+        body, moving, pybullet.VELOCITY_CONTROL,
         targetVelocities=[0.0] * 4, forces=[0.0] * 4, physicsClientId=client,
     )
     gear = pybullet.createConstraint(
-        body, FINGER_JOINTS[0], body, FINGER_JOINTS[1], pybullet.JOINT_GEAR,
+        body, finger_joints[0], body, finger_joints[1], pybullet.JOINT_GEAR,
         (1, 0, 0), (0, 0, 0), (0, 0, 0), physicsClientId=client,
     )
     # Both finger joints count positive when closing, so the coupling is q_left = q_right.
     pybullet.changeConstraint(gear, gearRatio=-1.0, maxForce=GEAR_FORCE, erp=0.2,
                               physicsClientId=client)
-    return Gripper(body=body, finger_links=(left, right), gear=gear)
+    return Gripper(body=body, finger_joints=finger_joints, finger_links=(left, right),
+                   gear=gear)
 
 
 def build_object(

@@ -1,0 +1,401 @@
+"""One optimization run of a task: store-backed evaluation, resume, and its outputs.
+
+A run is a history of immutable points in the store (STYLE.md 8). Every evaluation is
+keyed by the content hash of (physics settings, object, design, trial set), so a design
+evaluated before — in this run, an interrupted one or another run — costs nothing. An
+interrupted run resumes by replaying the optimizer against the store: the optimizers
+ask for designs as a function of the returned values only, so the replay asks for the
+same designs and ends with exactly the same history as an uninterrupted run.
+
+Outputs (DESIGN §9) are rebuilt from the store by :func:`write_outputs`, which is also
+what ``gripopt report RUN_DIR`` calls.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+from gripopt import optimize
+from gripopt.evaluate import Evaluator, trials_csv
+from gripopt.perturb import make_rng
+from gripopt.store import Store
+from gripopt.task import DESIGN_VARIABLES, Design, Task, to_yaml
+from gripopt.units import format_si
+
+RESOLVED_TASK = "task.resolved.yaml"
+
+
+class RunError(ValueError):
+    """A run cannot start (nothing to optimize, output not writable, nothing to resume)."""
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a finished (or interrupted) run did."""
+
+    run_id: str
+    run_dir: Path
+    status: str  # "completed" | "interrupted"
+    best: optimize.Point | None
+    n_points: int
+    n_evaluations_simulated: int
+    n_evaluations_reused: int
+    n_trials_simulated: int
+    wall_time: float  # s
+
+
+def settings_of(task: Task, method: str) -> dict:
+    """What identifies a run: the task document (after overrides) and the method."""
+    return {"task": json.loads(json.dumps(task.raw, default=str)), "method": method}
+
+
+def new_run_id(task: Task, settings: dict) -> str:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:8]
+    return f"{stamp}-{digest}"
+
+
+def planned_evaluations(task: Task, method: str) -> int:
+    """An upper bound of the points a run records (for the progress bar)."""
+    o, n_free = task.optimizer, len(task.free)
+    if method == "coordinate":
+        return 1 + n_free * o.n_points * (o.max_passes + o.refine)
+    return o.max_evaluations
+
+
+def check_output_root(root: Path) -> None:
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise RunError(f"cannot create the output directory {root}: {error.strerror}") from None
+    probe = root / ".gripopt-write-test"
+    try:
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        raise RunError(f"the output directory {root} is not writable ({error.strerror})") from None
+
+
+def run_optimization(
+    task: Task,
+    evaluator: Evaluator,
+    store: Store,
+    root: Path,
+    *,
+    method: str | None = None,
+    resume: bool = False,
+    on_point: Callable[[optimize.Point], None] | None = None,
+    on_trials: Callable[[int], None] | None = None,
+) -> RunSummary:
+    """Optimize the task's free design variables and write the run's outputs.
+
+    Parameters
+    ----------
+    task : Task
+    evaluator : Evaluator
+        Runs the trials (its executor decides where).
+    store : Store
+        The SQLite store in the output root.
+    root : Path
+        Output root; the run writes ``root/<task>/<run-id>/``.
+    method : str, optional
+        Overrides ``optimizer.method``.
+    resume : bool
+        Continue the latest unfinished run of this task with the same settings.
+    on_point, on_trials : callable, optional
+        Progress callbacks: each new history point; trials finished.
+    """
+    method = method or task.optimizer.method
+    if method not in optimize.METHODS:
+        raise RunError(
+            f"unknown optimizer method {method!r}; accepted: {', '.join(optimize.METHODS)}"
+        )
+    if not task.free:
+        raise RunError(
+            f"{task.source}: the {task.design.family!r} finger has no free design variable; "
+            "give at least one variable as {min, max} in the finger section, e.g. "
+            "finger.d: {min: 0 mm, max: 10 mm}"
+        )
+    settings = settings_of(task, method)
+    run_id = _resumable_run(store, task, settings) if resume else None
+    if resume and run_id is None:
+        raise RunError(
+            f"nothing to resume: no unfinished run of task {task.name!r} with these settings "
+            f"in {store.path}"
+        )
+    run_id = run_id or new_run_id(task, settings)
+    run_dir = root.resolve() / task.name / run_id
+    store.start_run(run_id, task.name, method, settings, str(run_dir))
+
+    start = time.perf_counter()
+    counts = {"simulated": 0, "reused": 0}
+
+    def evaluate_batch(batch: list[dict[str, float]]) -> list[tuple[float, dict]]:
+        designs = [task.design.with_values(values) for values in batch]
+        keys = [evaluator.key(design) for design in designs]
+        documents = {key: store.get_evaluation(key) for key in keys}
+        missing = [(d, k) for d, k in zip(designs, keys) if documents[k] is None]
+        counts["reused"] += len(designs) - len(missing)
+        if missing:
+            evaluations = evaluator.evaluate_many([d for d, _ in missing], progress=on_trials)
+            for evaluation in evaluations:
+                document = evaluation.document(with_trials=False)
+                trials = [r.as_dict() for r in evaluation.records]
+                store.put_evaluation(evaluation.key, document, trials)
+                documents[evaluation.key] = document
+            counts["simulated"] += len(missing)
+        return [(documents[k]["objective"], _indices(documents[k])) for k in keys]
+
+    def record(point: optimize.Point) -> None:
+        design = task.design.with_values(point.values)
+        store.add_run_point(run_id, point.index, evaluator.key(design), point.to_dict())
+        if on_point is not None:
+            on_point(point)
+
+    variables = [
+        optimize.Variable(b.name, b.lower, b.upper, getattr(task.design, b.name)) for b in task.free
+    ]
+    o = task.optimizer
+    options = {
+        "coordinate": dict(n_points=o.n_points, max_passes=o.max_passes, refine=o.refine),
+        "nelder-mead": dict(max_evaluations=o.max_evaluations),
+        "differential-evolution": dict(
+            rng=make_rng(task.evaluation.seed), max_generations=max(1, o.max_evaluations // 10)
+        ),
+    }[method]
+    try:
+        result = optimize.METHODS[method](variables, evaluate_batch, on_point=record, **options)
+    except KeyboardInterrupt:
+        store.finish_run(run_id, {}, "interrupted")
+        return RunSummary(
+            run_id,
+            run_dir,
+            "interrupted",
+            None,
+            len(store.run_points(run_id)),
+            counts["simulated"],
+            counts["reused"],
+            evaluator.n_trials_simulated,
+            time.perf_counter() - start,
+        )
+    best = {
+        "values": result.best.values,
+        "objective": result.best.objective,
+        "index": result.best.index,
+        "stop_reason": result.stop_reason,
+    }
+    wall_time = time.perf_counter() - start
+    write_outputs(store, run_id, task, evaluator, wall_time=wall_time)
+    store.finish_run(run_id, best, "completed")
+    return RunSummary(
+        run_id,
+        run_dir,
+        "completed",
+        result.best,
+        len(result.history),
+        counts["simulated"],
+        counts["reused"],
+        evaluator.n_trials_simulated,
+        wall_time,
+    )
+
+
+def _indices(document: dict) -> dict[str, float]:
+    return {k: (math.nan if v is None else v) for k, v in document["indices"].items()}
+
+
+def _resumable_run(store: Store, task: Task, settings: dict) -> str | None:
+    candidates = [
+        run
+        for run in store.runs()
+        if run["task"] == task.name and run["settings"] == settings and run["status"] != "completed"
+    ]
+    return candidates[-1]["run_id"] if candidates else None
+
+
+# ---------------------------------------------------------------------------------------
+# Outputs
+
+
+def resolved_task_document(task: Task) -> dict:
+    """The task document after overrides, with mesh paths made absolute."""
+    document = json.loads(json.dumps(task.raw, default=str))
+    obj = document.setdefault("object", {})
+    base = task.source.parent.resolve()
+    obj["mesh"] = str((base / task.object.mesh).resolve())
+    if task.object.variants:
+        obj["variants"] = [str((base / p).resolve()) for p in task.object.variants]
+    document["name"] = task.name
+    return document
+
+
+def best_fragment(design: Design, document: dict) -> str:
+    """``best.yaml``: a task-file fragment (``finger:``) that ``evaluate --design`` accepts."""
+    finger = {"family": design.family}
+    for name, value in design.values().items():
+        finger[name] = format_si(value, DESIGN_VARIABLES[name].dimension)
+    header = [
+        "# Best design of the run; merge into a task file or pass to",
+        "#   gripopt evaluate TASK --design best.yaml",
+        f"# objective f = {document['objective']:.4f}",
+        "# indices: "
+        + ", ".join(f"{k} {v:.3f}" for k, v in document["indices"].items() if v is not None),
+    ]
+    return "\n".join(header) + "\n" + to_yaml({"finger": finger})
+
+
+def history_rows(points: list[dict], variables: list[str]) -> list[dict]:
+    rows = []
+    for entry in points:
+        point = entry["point"]
+        row = {"index": point["index"], "stage": point["stage"]}
+        row.update({name: point["values"][name] for name in variables})
+        row["objective"] = point["objective"]
+        row.update({k: v for k, v in point["indices"].items()})
+        rows.append(row)
+    return rows
+
+
+def write_outputs(
+    store: Store, run_id: str, task: Task, evaluator: Evaluator, wall_time: float | None = None
+) -> Path:
+    """(Re)build every file of a run directory from the store."""
+    from gripopt.geometry.design import gripper_urdf_for
+    from gripopt.geometry.mesh import write_stl_atomic
+    from gripopt.report import html, plots
+
+    run = store.get_run(run_id)
+    run_dir = Path(run["run_dir"])
+    points = store.run_points(run_id)
+    names = [b.name for b in task.free]
+    best_entry = max(points, key=lambda e: (e["point"]["objective"], -e["point"]["index"]))
+    if run.get("best") and run["best"].get("index") is not None:
+        best_entry = points[run["best"]["index"]]
+    best_point = best_entry["point"]
+    design = task.design.with_values(best_point["values"])
+    document = store.get_evaluation(best_entry["key"])
+    trials = store.get_trials(best_entry["key"])
+
+    write_text_atomic(run_dir / RESOLVED_TASK, to_yaml(resolved_task_document(task)))
+    write_text_atomic(run_dir / "best.yaml", best_fragment(design, document))
+    geometry = evaluator.geometry(design)
+    write_stl_atomic(geometry.left, run_dir / "fingers" / "left.stl")
+    write_stl_atomic(geometry.right, run_dir / "fingers" / "right.stl")
+    urdf = gripper_urdf_for(design, task.gripper, geometry, "fingers/left.stl", "fingers/right.stl")
+    write_text_atomic(run_dir / "gripper.urdf", urdf)
+    rows = history_rows(points, names)
+    write_text_atomic(run_dir / "history.csv", _csv(rows))
+    write_text_atomic(run_dir / "trials.csv", trials_csv(trials))
+
+    variables = [
+        {
+            "name": b.name,
+            "lower": b.lower,
+            "upper": b.upper,
+            "dimension": DESIGN_VARIABLES[b.name].dimension,
+        }
+        for b in task.free
+    ]
+    weights = task.objective.weights.as_dict()
+    slices = plots.slices_data(
+        [e["point"] for e in points], variables, weights, best_point["values"]
+    )
+    figure = plots.plot_slices(slices)
+    slices_png = plots.figure_png_bytes(figure)
+    plots.save_figure(figure, run_dir / "plots" / "slices.png")
+    history_figure = plots.plot_history(plots.history_data([e["point"] for e in points]))
+    history_png = plots.figure_png_bytes(history_figure)
+    plots.save_figure(history_figure, run_dir / "plots" / "history.png")
+
+    report = {
+        "title": f"gripopt — {task.name}: {design.family} fingers",
+        "summary": [
+            ("task", str(task.source)),
+            (
+                "part",
+                f"{task.part.path.name}, {format_si(task.object.mass, 'mass')}, "
+                f"μ = {task.object.friction:g}, {1 + len(task.variants)} variant(s)",
+            ),
+            (
+                "gripper",
+                f"stroke {format_si(task.gripper.stroke, 'length')}, "
+                f"force {task.gripper.max_force:g} N",
+            ),
+            ("finger family", design.family),
+            ("method", run["method"]),
+            ("seed", str(evaluator.seed)),
+            (
+                "trials per evaluation",
+                f"{document['n_trials']} perturbed + {len(evaluator.parts)} reference",
+            ),
+            ("evaluations", str(len(points))),
+            ("run", run_id),
+        ]
+        + ([("wall time", f"{wall_time:.1f} s")] if wall_time is not None else []),
+        "best": [
+            (name, format_si(value, DESIGN_VARIABLES[name].dimension))
+            for name, value in design.values().items()
+        ],
+        "indices": [
+            (
+                k,
+                "n/a" if v is None else f"{v:.3f}",
+                f"{weights[k]:g}",
+                _interval_text(document["intervals"].get(k)),
+            )
+            for k, v in document["indices"].items()
+        ]
+        + [("objective f", f"{document['objective']:.4f}", "", "")],
+        "images": [
+            ("Slices of the design space (cutout paper, Fig. 4)", slices_png),
+            ("Objective of every evaluation", history_png),
+        ],
+        "history": rows,
+        "history_columns": list(rows[0]) if rows else [],
+        "files": [
+            ("fingers/left.stl", f"volume {format_si(geometry.volume, 'volume')}"),
+            ("fingers/right.stl", f"volume {format_si(geometry.volume, 'volume')}"),
+            ("gripper.urdf", "two-finger gripper with these fingers"),
+            ("best.yaml", "the best design as a task-file fragment"),
+            ("history.csv", "every evaluation with all indices"),
+            ("trials.csv", "every trial of the best design"),
+        ],
+        "reproduce": f"gripopt optimize {run_dir / RESOLVED_TASK}",
+    }
+    html.write_report(report, run_dir / "report.html")
+    return run_dir
+
+
+def _interval_text(interval) -> str:
+    return f"[{interval[0]:.3f}, {interval[1]:.3f}]" if interval else ""
+
+
+def _csv(rows: list[dict]) -> str:
+    if not rows:
+        return ""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def write_text_atomic(path: Path, content: str) -> None:
+    """Write a text file so that a crash never leaves it half-written."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile(
+        "w", dir=path.parent, delete=False, suffix=".tmp", encoding="utf-8"
+    ) as handle:
+        handle.write(content)
+    os.replace(handle.name, path)

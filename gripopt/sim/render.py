@@ -1,0 +1,66 @@
+"""Headless pictures of a grasp trial (pybullet TinyRenderer), for reports and debugging.
+
+The frames come from the very protocol of :func:`gripopt.sim.trial.run_trial` -- the
+renderer only hooks a per-step callback into it -- so what is drawn is what is scored
+(at the spec's timestep; the invalid-retry is not replayed).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gripopt.sim import world
+from gripopt.sim.trial import TrialSpec, simulate, trial_duration
+
+# Camera offsets from the TCP (world frame, m) and the up vector; both views look at the
+# TCP and follow it through the lift and the motion sequence.
+VIEWS = (
+    ((0.0, -0.22, 0.02), (0.0, 0.0, 1.0)),  # side view along the finger width: closing, lift
+    ((0.16, -0.14, 0.12), (0.0, 0.0, 1.0)),  # oblique view from above
+)
+FIELD_OF_VIEW = 40.0
+"""deg, vertical field of view of both cameras."""
+
+
+def render_trial(spec: TrialSpec, n_frames: int = 24,
+                 size: tuple[int, int] = (320, 240)) -> list[np.ndarray]:
+    """Replay a trial and return RGB frames, two viewpoints side by side.
+
+    Parameters
+    ----------
+    spec : TrialSpec
+    n_frames : int
+        Frames wanted, evenly spaced over the full-length protocol; fewer come back when
+        the trial ends early (part dropped, at rest in the hold, interference: 1 frame).
+    size : (int, int), pixels
+        (width, height) of ONE viewpoint.
+
+    Returns
+    -------
+    list of (height, 2 * width, 3) uint8
+    """
+    width, height = size
+    n_frames = max(1, int(n_frames))
+    total = trial_duration(spec)
+    interval = max(1, math.ceil(total / spec.timestep / max(1, n_frames - 1)))
+    frames: list[np.ndarray] = []
+
+    def capture(client: int, sim_time: float, tcp: world.Pose) -> None:
+        step = int(round(sim_time / spec.timestep))
+        if step % interval or len(frames) >= n_frames:
+            return
+        target = np.asarray(tcp.position)
+        views = [world.camera_image(client, width, height, target + np.asarray(offset),
+                                    target, up, FIELD_OF_VIEW)
+                 for offset, up in VIEWS]
+        frames.append(np.concatenate(views, axis=1))
+
+    result = simulate(spec, spec.timestep, on_step=capture, is_visual=True)
+    if result.status == "interference":
+        # No step was taken; show the start pose that interferes.
+        with world.connect() as client:
+            simulate(spec, spec.timestep, is_visual=True, client=client)
+            capture(client, 0.0, world.Pose((0.0, 0.0, 0.0), world.TCP_ORIENTATION))
+    return frames

@@ -1,0 +1,310 @@
+"""Physics validation of the grasp trial (DESIGN §4, §8): friction limit, self-alignment,
+interference, blow-ups, determinism, collision margin, rendering."""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import multiprocessing
+import time
+
+import numpy as np
+import pytest
+
+from gripopt.sim import Shape, TrialSpec, render_trial, run_trial, run_trials, world
+
+G = 9.81
+B = 0.025  # m, finger width
+FINGER_BACK, FINGER_BASE, FINGER_TIP = -0.02, -0.075, 0.025  # m, x of the back face, z range
+MASS, MU = 0.05, 0.5  # kg, friction finger-object
+
+
+def prism(x: list[float], z: list[float]) -> np.ndarray:
+    """(2n, 3) vertices: the x-z polygon (x[i], z[i]) extruded over the finger width."""
+    section = np.column_stack([x, z])
+    return np.array([[px, y, pz] for px, pz in section for y in (-B / 2, B / 2)])
+
+
+def block(x0: float, x1: float, z0: float, z1: float) -> np.ndarray:
+    return prism([x0, x1, x1, x0], [z0, z0, z1, z1])
+
+
+FLAT = (block(FINGER_BACK, 0.0, FINGER_BASE, FINGER_TIP),)
+
+
+def v_slot(depth: float, half_opening: float) -> tuple[np.ndarray, ...]:
+    """Symmetric V groove along y centred at z = 0: back slab + two quadrilateral prisms."""
+    return (
+        block(FINGER_BACK, -depth, FINGER_BASE, FINGER_TIP),
+        prism([-depth, 0.0, 0.0, -depth], [FINGER_BASE, FINGER_BASE, -half_opening, 0.0]),
+        prism([-depth, 0.0, 0.0, -depth], [0.0, half_opening, FINGER_TIP, FINGER_TIP]),
+    )
+
+
+def rect_slot(depth: float, width: float) -> tuple[np.ndarray, ...]:
+    """Rectangular slot along y, ``width`` in z centred at z = 0, ``depth`` into the finger."""
+    return (
+        block(FINGER_BACK, -depth, FINGER_BASE, FINGER_TIP),
+        block(-depth, 0.0, FINGER_BASE, -width / 2),
+        block(-depth, 0.0, width / 2, FINGER_TIP),
+    )
+
+
+def box_spec(grip_force: float, **changes) -> TrialSpec:
+    """2 cm cube, no support, flat fingers."""
+    side = 0.02
+    spec = TrialSpec(
+        finger_hulls=FLAT,
+        object_shape=Shape("box", (side, side, side)),
+        object_mass=MASS,
+        object_inertia=np.full(3, MASS * 2 * side**2 / 12),
+        object_pose=np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]),
+        friction=MU,
+        support_friction=0.5,
+        grip_force=grip_force,
+        closing_speed=0.05,
+        opening=0.02,
+        support_z=None,
+    )
+    return dataclasses.replace(spec, **changes)
+
+
+def cylinder_spec(fingers: tuple[np.ndarray, ...], z_offset: float) -> TrialSpec:
+    """Cylinder r = 4 mm, 3 cm long, axis along y_TCP (across the fingers), offset in z."""
+    radius, length, mass = 0.004, 0.03, 0.01
+    axial = 0.5 * mass * radius**2
+    transverse = mass * (3 * radius**2 + length**2) / 12
+    s = np.sqrt(0.5)
+    return TrialSpec(
+        finger_hulls=fingers,
+        object_shape=Shape("cylinder", (radius, length)),
+        object_mass=mass,
+        object_inertia=np.array([transverse, transverse, axial]),
+        object_pose=np.array([0.0, 0.0, z_offset, -s, 0.0, 0.0, s]),  # body z -> TCP y
+        friction=MU,
+        support_friction=0.5,
+        grip_force=5.0,
+        closing_speed=0.05,
+        opening=0.012,
+        support_z=None,
+    )
+
+
+def assert_identical(a, b) -> None:
+    """Every field but wall_time bit-identical."""
+    for field in dataclasses.fields(a):
+        if field.name == "wall_time":
+            continue
+        x, y = getattr(a, field.name), getattr(b, field.name)
+        assert np.asarray(x).dtype == np.asarray(y).dtype, field.name
+        assert np.array_equal(x, y, equal_nan=np.asarray(x).dtype.kind == "f"), field.name
+
+
+# -- friction limit (DESIGN §8) -----------------------------------------------------------
+
+FRICTION_LIMIT = MASS * (G + 2.0) / (2 * MU)  # N, m (g + a_lift) / (2 mu), a_lift = 2 m/s^2
+
+
+def test_box_is_held_above_the_friction_limit():
+    result = run_trial(box_spec(1.5 * FRICTION_LIMIT))
+    assert result.status == "held"
+    # Held still: it slides less than 0.5 mm relative to the fingers in the whole carry.
+    slip = np.linalg.norm(result.pose_after_motion[:3] - result.pose_after_close[:3])
+    assert slip < 5e-4
+    # Both fingers touch, and the normal forces add up to the grip force of each finger.
+    assert set(result.contact_finger) == {0, 1}
+    for finger in (0, 1):
+        total = result.contact_forces[result.contact_finger == finger].sum()
+        assert total == pytest.approx(1.5 * FRICTION_LIMIT, rel=0.05)
+    # Contacts lie on the cube's x faces, normals point into it (object frame).
+    assert np.allclose(np.abs(result.contact_points[:, 0]), 0.01, atol=2e-4)
+    assert np.all(np.einsum("ij,ij->i", result.contact_normals, -result.contact_points) > 0)
+    # Stalled on the cube: inner faces 10 mm from x = 0 plus the 0.1 mm hull margin.
+    assert result.finger_opening == pytest.approx(0.0101, abs=5e-5)
+    assert result.max_penetration < 2e-4
+
+
+@pytest.mark.parametrize("factor", [0.7, 0.0])
+def test_box_is_dropped_below_the_friction_limit(factor):
+    result = run_trial(box_spec(factor * FRICTION_LIMIT))
+    assert result.status == "failure"
+
+
+# -- self-alignment (DESIGN §8) -----------------------------------------------------------
+
+OFFSET = 0.002  # m, sideways (z) offset of the cylinder
+
+
+@pytest.mark.parametrize("offset", [OFFSET, -OFFSET])
+def test_v_slot_recentres_an_offset_cylinder(offset):
+    result = run_trial(cylinder_spec(v_slot(depth=0.005, half_opening=0.005), offset))
+    assert result.status == "held"
+    assert abs(result.pose_after_close[2]) < 5e-4
+    # In the 90 deg groove the axis sits r sqrt(2) - d = 0.66 mm proud of the inner face.
+    assert result.finger_opening == pytest.approx(0.004 * np.sqrt(2) - 0.005, abs=2e-4)
+
+
+def test_flat_fingers_leave_the_cylinder_offset():
+    result = run_trial(cylinder_spec(FLAT, OFFSET))
+    assert result.status == "held"
+    assert result.pose_after_close[2] == pytest.approx(OFFSET, abs=2e-4)
+
+
+# -- interference, blow-ups -----------------------------------------------------------------
+
+def test_finger_inside_the_part_is_interference():
+    # A 5 cm wide box between fingers opened to +-2 cm: each finger is 5 mm inside it.
+    side = 0.05
+    spec = box_spec(10.0, object_shape=Shape("box", (side, 0.02, 0.02)),
+                    object_inertia=np.full(3, MASS * 2 * side**2 / 12))
+    result = run_trial(spec)
+    assert result.status == "interference"
+    assert result.n_steps == 0
+    assert np.all(np.isnan(result.pose_after_close))
+
+
+def test_finger_inside_the_support_is_interference():
+    # The cube rests on a support (table) 3 cm behind the TCP; the finger tips reach 2.5 cm.
+    on_table = np.array([0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 1.0])
+    result = run_trial(box_spec(10.0, support_z=0.03, object_pose=on_table))
+    assert result.status == "held"
+    assert result.pose_after_close[2] == pytest.approx(0.02, abs=1e-4)
+    # Table 5 mm nearer: the finger tips are inside it.
+    on_table[2] = 0.015
+    assert run_trial(box_spec(10.0, support_z=0.025 - 0.001, object_pose=on_table)).status \
+        == "interference"
+
+
+def test_touching_fingers_are_not_interference():
+    result = run_trial(box_spec(1.5 * FRICTION_LIMIT, opening=0.01))
+    assert result.status == "held"
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"grip_force": 1e9, "object_mass": 1e-4, "object_inertia": np.full(3, 1e-11)},
+        {"timestep": 0.5},
+        {"object_pose": np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0, 1.0])},
+    ],
+    ids=["huge-force", "huge-timestep", "nan-pose"],
+)
+def test_absurd_specs_return_a_status_and_never_raise(changes):
+    result = run_trial(box_spec(**{"grip_force": 10.0, **changes}))
+    assert result.status in {"held", "failure", "interference", "invalid"}
+    if result.status == "invalid":
+        assert result.timestep == 0.5 * changes.get("timestep", 1e-3)
+
+
+def test_blown_up_trial_is_invalid_after_the_retry():
+    # A cube of 0.1 mg squeezed by 1e9 N: the fingers drive through it.
+    result = run_trial(box_spec(1e9, object_mass=1e-4, object_inertia=np.full(3, 1e-11)))
+    assert result.status == "invalid"
+    assert result.timestep == 5e-4
+
+
+# -- determinism (DESIGN §8) ----------------------------------------------------------------
+
+def determinism_specs() -> list[TrialSpec]:
+    return [
+        box_spec(0.7 * FRICTION_LIMIT, object_pose=np.array([0, 0.001, 0.002, 0, 0, 0, 1.0])),
+        box_spec(1e9, object_mass=1e-4, object_inertia=np.full(3, 1e-11)),
+        cylinder_spec(v_slot(0.005, 0.005), OFFSET),
+        box_spec(1.5 * FRICTION_LIMIT, motion_distance=0.02, hold_time=0.05),
+    ]
+
+
+def run_all(specs):
+    return [run_trial(spec) for spec in specs]
+
+
+def test_same_spec_gives_identical_results_in_one_process():
+    specs = determinism_specs()
+    first = run_all(specs)
+    second = run_all(specs[::-1])[::-1]
+    for a, b in zip(first, second, strict=True):
+        assert_identical(a, b)
+
+
+def test_reused_connection_gives_identical_results():
+    specs = determinism_specs()
+    fresh = run_all(specs)
+    for a, b in zip(fresh, run_trials(specs), strict=True):
+        assert_identical(a, b)
+
+
+def test_same_spec_gives_identical_results_in_another_process():
+    specs = determinism_specs()
+    here = run_all(specs)
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as pool:
+        there = pool.submit(run_all, specs).result()
+    for a, b in zip(here, there, strict=True):
+        assert_identical(a, b)
+
+
+# -- collision margin (DESIGN §4) -----------------------------------------------------------
+
+def test_known_gap_between_finger_link_and_box_stays_that_gap():
+    # Measured pitfall: changeDynamics(collisionMargin) is ignored on links; a 2 mm gap
+    # to a finger at pybullet's default margin reads 1.0 mm.
+    gap = 0.002
+    with world.connect() as client:
+        world.configure_engine(client, 1e-3, 50)
+        gripper = world.build_gripper(client, FLAT, 0.02, 1e-4)
+        # Cube face 2 mm in front of the left inner face at x_tcp = -0.02.
+        pose = world.Pose((-0.02 + gap + 0.01, 0.0, 0.0), world.TCP_ORIENTATION)
+        cube = world.build_object(client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6),
+                                  pose, 1e-4)
+        assert world.collision_margin(client, gripper.body, 2) == pytest.approx(1e-4)
+        points = world.closest_points(client, gripper.body, cube, 0.01)
+        left = [p.distance for p in points if p.link_a == 2]
+        assert min(left) == pytest.approx(gap - 1e-4, abs=1e-6)
+
+
+def test_slot_keeps_its_depth_when_closing_on_a_narrow_box():
+    # A 6 mm tall box in a 10 mm wide, 2 mm deep slot: 2 mm gaps to either slot wall, it
+    # bottoms in the slot. At pybullet's default 1 mm margin the slot bottom rises by 1 mm.
+    def spec(margin):
+        dims = (0.016, 0.02, 0.006)
+        return box_spec(5.0, finger_hulls=rect_slot(0.002, 0.010), collision_margin=margin,
+                        object_shape=Shape("box", dims), hold_time=0.05,
+                        object_inertia=np.full(3, MASS * 2 * 0.016**2 / 12))
+
+    result = run_trial(spec(1e-4))
+    assert result.status == "held"
+    assert result.finger_opening == pytest.approx(0.008 - 0.002 + 1e-4, abs=5e-5)
+    assert abs(result.pose_after_close[2]) < 1e-4  # centred in z: touches no slot wall
+    inflated = run_trial(spec(1e-3))
+    assert inflated.finger_opening == pytest.approx(0.008 - 0.002 + 1e-3, abs=1e-4)
+
+
+# -- performance (reported, loosely bounded) --------------------------------------------------
+
+def test_typical_trial_is_fast():
+    spec = box_spec(1.5 * FRICTION_LIMIT)
+    run_trial(spec)
+    start = time.perf_counter()
+    results = [run_trial(spec) for _ in range(5)]
+    per_trial = (time.perf_counter() - start) / 5
+    assert results[0].sim_time > 0.8
+    assert per_trial < 0.5  # s; ~0.04 s measured on an idle core, loose for shared CI
+
+
+# -- rendering ---------------------------------------------------------------------------------
+
+def test_render_returns_two_views_side_by_side():
+    frames = render_trial(box_spec(1.5 * FRICTION_LIMIT, hold_time=0.05), n_frames=4,
+                          size=(64, 48))
+    assert 2 <= len(frames) <= 4
+    for frame in frames:
+        assert frame.shape == (48, 128, 3)
+        assert frame.dtype == np.uint8
+    assert len(np.unique(frames[0].reshape(-1, 3), axis=0)) > 3  # not all one colour
+
+
+def test_render_shows_an_interfering_start():
+    side = 0.05
+    spec = box_spec(10.0, object_shape=Shape("box", (side, 0.02, 0.02)))
+    frames = render_trial(spec, n_frames=4, size=(32, 24))
+    assert len(frames) == 1
