@@ -54,7 +54,7 @@ class Executor:
         n_jobs: int | None = None,
         backend: str = "loky",
         scheduler: str | None = None,
-        connect_timeout: float = 10.0,
+        connect_timeout: float = 5.0,
     ):
         if backend not in BACKENDS:
             raise ParallelError(f"unknown backend {backend!r}; accepted: {', '.join(BACKENDS)}")

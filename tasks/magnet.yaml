@@ -5,7 +5,7 @@
 name: magnet
 
 object:
-  mesh: meshes/magnet.stl     # disc, axis along y (across the finger width)
+  mesh: meshes/magnet.stl     # disc lying flat: axis along z (the approach direction)
   units: mm
   primitive: cylinder         # simulate the exact cylinder, not a faceted hull (DESIGN §4)
   mass: 4 g
@@ -20,7 +20,7 @@ gripper:
   tcp_offset: 75 mm
 
 grasp:
-  position: [0 mm, 0 mm, 0 mm]  # the disc's centre at the TCP, its rim between the fingers
+  position: [0 mm, 0 mm, 0 mm]  # the disc's centre at the TCP: its 3 mm rim meets the slot
   rotation: [0 deg, 0 deg, 0 deg]
   support: none
 
@@ -28,10 +28,10 @@ uncertainty:
   generator: sobol
   distribution: uniform
   bounds:                     # the vision system's pose error, object frame
-    x: 1 mm
-    z: 2 mm
+    x: 1 mm                   # (Rz, about the disc's own axis, changes nothing: left out)
+    z: 1 mm
     Rx: 5 deg
-    Rz: 5 deg
+    Ry: 5 deg
 
 finger:
   family: cutout

@@ -12,14 +12,13 @@ HERE = Path(__file__).parent / "meshes"
 
 
 def magnet() -> trimesh.Trimesh:
-    """A Ø15 × 3 mm disc magnet (mm), axis along y, centred at the origin.
+    """A Ø15 × 3 mm disc magnet (mm), axis along z, centred at the origin.
 
     The cutout paper gives no size for its magnet; a Ø15 × 3 mm NdFeB disc (≈ 4.0 g at
-    7.5 g/cm³) is a common catalogue part grasped at its rim.
+    7.5 g/cm³) is a common catalogue part. It lies flat (axis along the approach
+    direction) and is grasped at its rim, so the 3 mm rim enters the finger's slot.
     """
-    disc = trimesh.creation.cylinder(radius=7.5, height=3.0, sections=96)
-    disc.apply_transform(trimesh.transformations.rotation_matrix(-1.5707963267948966, [1, 0, 0]))
-    return disc
+    return trimesh.creation.cylinder(radius=7.5, height=3.0, sections=96)
 
 
 def main() -> None:

@@ -356,9 +356,6 @@ def plot_slices(data: SlicesData, fig: Figure | None = None, title: str | None =
     handles: dict[str, Any] = {}
     for position, item in enumerate(data.slices):
         ax = fig.add_subplot(n_rows, n_columns, position + 1)
-        for x, f in item.previous:
-            (line,) = ax.plot(x, f, color="0.6", linewidth=1.0, alpha=0.6, zorder=1)
-            handles.setdefault("f, earlier passes", line)
         if item.kind == "slice":
             for series_position, (name, y) in enumerate(item.series.items()):
                 (line,) = ax.plot(
@@ -370,6 +367,10 @@ def plot_slices(data: SlicesData, fig: Figure | None = None, title: str | None =
             dots = ax.scatter(item.x, item.series["f"], s=12, color="black", alpha=0.6, zorder=3)
             handles.setdefault("f, all evaluations", dots)
             ax.set_title("not sliced: every evaluation", fontsize="small")
+        # drawn after the current slice only so the legend lists the current series first
+        for x, f in item.previous:
+            (line,) = ax.plot(x, f, color="0.6", linewidth=1.0, alpha=0.6, zorder=1)
+            handles.setdefault("f, earlier passes", line)
         if item.chosen is not None:
             line = ax.axvline(item.chosen, color="black", linewidth=1.2, zorder=4)
             line.set_gid("chosen")

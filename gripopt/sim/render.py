@@ -14,11 +14,13 @@ import numpy as np
 from gripopt.sim import world
 from gripopt.sim.trial import TrialSpec, simulate, trial_duration
 
-# Camera offsets from the TCP (world frame, m) and the up vector; both views look at the
-# TCP and follow it through the lift and the motion sequence.
+# Both cameras look at a point above the TCP (mid-finger, world frame, m) and follow it
+# through the lift and the motion sequence; offsets of the eye from that point and the up
+# vector per view.
+LOOK_AT = (0.0, 0.0, 0.02)
 VIEWS = (
-    ((0.0, -0.22, 0.02), (0.0, 0.0, 1.0)),  # side view along the finger width: closing, lift
-    ((0.16, -0.14, 0.12), (0.0, 0.0, 1.0)),  # oblique view from above
+    ((0.0, -0.3, 0.0), (0.0, 0.0, 1.0)),  # side view along the finger width: closing, slip
+    ((0.2, -0.2, 0.15), (0.0, 0.0, 1.0)),  # oblique view from above
 )
 FIELD_OF_VIEW = 40.0
 """deg, vertical field of view of both cameras."""
@@ -51,7 +53,7 @@ def render_trial(spec: TrialSpec, n_frames: int = 24,
         step = int(round(sim_time / spec.timestep))
         if step % interval or len(frames) >= n_frames:
             return
-        target = np.asarray(tcp.position)
+        target = np.asarray(tcp.position) + np.asarray(LOOK_AT)
         views = [world.camera_image(client, width, height, target + np.asarray(offset),
                                     target, up, FIELD_OF_VIEW)
                  for offset, up in VIEWS]

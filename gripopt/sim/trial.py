@@ -39,6 +39,9 @@ Protocol and the decisions taken where DESIGN §4 leaves a choice:
    frame) or touches a finger no more; else ``"held"``. A blown-up simulation never
    raises.
 
+``run_trials(specs)`` runs a chunk on one server, reset and rebuilt per trial: bit-identical
+to ``run_trial`` and ~10 ms per trial cheaper (opening a server costs ~8 ms).
+
 Friction: pybullet multiplies the coefficients of the two bodies in contact, so the
 object gets 1.0, the fingers ``friction`` and the support ``support_friction``: each
 product is then exactly the spec's value (and a friction of 0 stays representable).
@@ -77,7 +80,8 @@ REST_TIME = 0.05
 """s, the part must stay at rest this long to end the hold early."""
 
 CONTACT_DISTANCE = 1.0e-4
-"""m, a finger-part point closer than this (simulated, margin-inflated surfaces) is a contact."""
+"""m, a finger-part point closer than this (simulated, margin-inflated surfaces) and with a
+positive normal force is a contact (pybullet keeps manifold points up to 2 cm apart)."""
 
 STATUSES = ("held", "failure", "interference", "invalid")
 
@@ -357,6 +361,7 @@ class _Trial:
         self.pose_after_close = np.full(7, np.nan)
         self.pose_after_motion = np.full(7, np.nan)
         world.configure_engine(client, timestep, spec.solver_iterations)
+        self.object_pose: world.Pose | None = None  # of the last step, set by _check
         self.support = None
         if spec.support_z is not None:
             # TCP z maps to world -z at the start pose (TCP at the world origin).
@@ -490,10 +495,10 @@ class _Trial:
 
     def _check(self) -> None:
         """Raise :class:`_Invalid` when the simulation has left the physical."""
-        # Runs every step: plain floats, no numpy (measured ~1/3 of the step cost else).
-        pose = world.base_pose(self.client, self.object)
+        # Runs every step: plain floats, no numpy or named tuples (they doubled its cost).
+        self.object_pose = world.base_pose(self.client, self.object)
         linear, angular = world.base_velocity_tuple(self.client, self.object)
-        values = (*pose.position, *pose.orientation, *linear, *angular)
+        values = (*self.object_pose.position, *self.object_pose.orientation, *linear, *angular)
         if not all(map(math.isfinite, values)) or math.hypot(*linear) > self.spec.max_speed:
             raise _Invalid
         distance = world.min_contact_distance(self.client, self.object, self.gripper.body)
@@ -510,7 +515,8 @@ class _Trial:
         return world.pose_array(pose)
 
     def _has_slipped(self) -> bool:
-        pose = world.relative(self._tcp(), world.base_pose(self.client, self.object))
+        """Slipped past ``drop_distance`` from measurement 1 (uses the pose of this step)."""
+        pose = world.relative(self._tcp(), self.object_pose)
         return math.dist(pose.position, self.pose_after_close[:3]) > self.spec.drop_distance
 
     def _is_at_rest(self) -> bool:

@@ -1,0 +1,87 @@
+"""The evaluator: trial specs from a task, classification, indices and the objective."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gripopt import quality
+from gripopt.evaluate import Evaluator
+from gripopt.parallel import Executor
+from gripopt.sim import TrialResult
+from gripopt.task import load_task
+
+from .conftest import MAGNET
+
+V_SLOT = dict(d=0.002, w=0.0, alpha1=math.radians(90), alpha2=math.radians(90))
+
+
+@pytest.fixture(scope="module")
+def magnet_evaluator():
+    task = load_task(MAGNET)
+    with Executor(n_jobs=2) as executor:
+        yield Evaluator(task, executor, n_trials=12)
+
+
+def test_reference_trial_is_the_unperturbed_grasp(magnet_evaluator):
+    specs = magnet_evaluator.specs(magnet_evaluator.task.design)
+    assert len(specs) == 13  # 12 perturbed + 1 reference
+    reference = specs[0]
+    # The disc's body frame is its centre: at the TCP, cylinder axis (body z) along TCP y.
+    np.testing.assert_allclose(reference.object_pose[:3], 0.0, atol=1e-12)
+    body_z = _rotate(reference.object_pose[3:], [0, 0, 1])
+    np.testing.assert_allclose(np.abs(body_z), [0, 1, 0], atol=1e-12)
+    assert reference.object_shape.kind == "cylinder"
+    np.testing.assert_allclose(reference.object_shape.dimensions, (0.0075, 0.003), rtol=1e-6)
+
+
+def _rotate(quaternion, vector):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(quaternion).apply(vector)
+
+
+def _result(status, position=(0, 0, 0)):
+    pose = np.array([*position, 0.0, 0.0, 0.0, 1.0])
+    empty = np.zeros((0, 3))
+    return TrialResult(
+        status=status, pose_after_close=pose, pose_after_motion=pose, contact_points=empty,
+        contact_normals=empty, contact_forces=np.zeros(0), contact_finger=np.zeros(0, int),
+        max_penetration=0.0, finger_opening=0.0, sim_time=1.0, n_steps=1000, timestep=1e-3,
+        wall_time=0.0,
+    )
+
+
+def test_held_trials_are_success_or_misaligned_against_the_reference(magnet_evaluator):
+    evaluator = magnet_evaluator
+    tolerance = evaluator.task.evaluation.position_tolerance
+    n = len(evaluator.trials)
+    # The reference ends 0.2 mm off the TCP: alignment is judged against where it ended.
+    results = [_result("held", (0.0, 0.0, 0.0002))]
+    results += [_result("held", (0.0, 0.0, 0.0002 + 0.5 * tolerance))]
+    results += [_result("held", (0.0, 0.0, 0.0002 + 2.0 * tolerance))]
+    results += [_result("failure")] * (n - 3)
+    records = evaluator.records(evaluator.trials, results)
+    assert [r.status for r in records[:4]] == ["success", "success", "misaligned", "failure"]
+
+
+def test_objective_is_the_weighted_geometric_mean_of_the_indices(magnet_evaluator):
+    evaluation = magnet_evaluator.evaluate(magnet_evaluator.task.design.with_values(V_SLOT))
+    document = evaluation.document()
+    weights = magnet_evaluator.task.objective.weights.as_dict()
+    weighted = {k: v for k, v in document["indices"].items() if weights[k] > 0}
+    expected = math.prod(v ** weights[k] for k, v in weighted.items()) ** (
+        1 / sum(weights[k] for k in weighted)
+    )
+    assert document["objective"] == pytest.approx(expected, rel=1e-12)
+    assert document["objective"] == pytest.approx(quality.objective(weighted, weights))
+    assert sum(document["counts"].values()) == document["n_trials"] == 12
+    assert len(document["trials"]) == 13
+
+
+def test_v_cutout_aligns_better_than_flat_fingers(magnet_evaluator):
+    """Issue 4: on the magnet task a V-shaped cutout has a higher A than flat fingers."""
+    design = magnet_evaluator.task.design
+    v_slot = magnet_evaluator.evaluate(design.with_values(V_SLOT))
+    flat = magnet_evaluator.evaluate(design.with_values(dict(d=0.0, w=0.0)))
+    assert v_slot.indices["A"] > flat.indices["A"] + 0.1
