@@ -10,10 +10,11 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import time
 import traceback
 from pathlib import Path
+
+from gripopt.files import write_text_atomic
 
 EXIT_USAGE = 2
 
@@ -68,14 +69,6 @@ def _executor(args):
     return Executor(n_jobs=args.jobs, backend=args.backend, scheduler=args.scheduler)
 
 
-def _write_atomic(path: Path, content: str) -> None:
-    """Write a text file so that a crash never leaves it half-written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as handle:
-        handle.write(content)
-    os.replace(handle.name, path)
-
-
 def _progress(total: int, description: str):
     from tqdm import tqdm
 
@@ -116,7 +109,7 @@ def run_export(args) -> int:
     write_stl_atomic(geometry.left, out / "left.stl")
     write_stl_atomic(geometry.right, out / "right.stl")
     urdf = gripper_urdf_for(design, task.gripper, geometry, "left.stl", "right.stl")
-    _write_atomic(out / "gripper.urdf", urdf)
+    write_text_atomic(out / "gripper.urdf", urdf)
     print(f"design: {design.family} {design.describe()}")
     for side in ("left", "right"):
         print(f"{out / (side + '.stl')}: volume {format_si(geometry.volume, 'volume')}")
@@ -184,9 +177,11 @@ def run_evaluate(args) -> int:
     print("outcomes: " + ", ".join(f"{k} {v}" for k, v in evaluation.counts.items()))
     print(_index_table(evaluation, task.objective.weights.as_dict()))
     if args.json:
-        _write_atomic(Path(args.json), json.dumps(evaluation.document(), indent=1) + "\n")
+        write_text_atomic(Path(args.json), json.dumps(evaluation.document(), indent=1) + "\n")
     if args.trials_csv:
-        _write_atomic(Path(args.trials_csv), trials_csv([r.as_dict() for r in evaluation.records]))
+        write_text_atomic(
+            Path(args.trials_csv), trials_csv([r.as_dict() for r in evaluation.records])
+        )
     return 0
 
 

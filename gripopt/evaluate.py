@@ -30,7 +30,7 @@ from gripopt.poses import (
     rotation_angle_between,
     vector_from_matrix,
 )
-from gripopt.sim import Shape, TrialResult, TrialSpec, run_trial
+from gripopt.sim import Shape, TrialResult, TrialSpec, run_trials
 from gripopt.task import DESIGN_VARIABLES, Design, Task
 
 STATUSES = quality.TRIAL_STATUSES
@@ -307,7 +307,7 @@ class Evaluator:
                 jobs.append((i, "robustness", self.specs(design, self.robustness_trials)))
         all_specs = [spec for _, _, specs in jobs for spec in specs]
         results: list[TrialResult] = []
-        for chunk in self.executor.imap(run_trial, all_specs):
+        for chunk in self.executor.imap(run_trials, all_specs):
             results.extend(chunk)
             if progress is not None:
                 progress(len(chunk))

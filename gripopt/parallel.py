@@ -31,10 +31,6 @@ def default_jobs() -> int:
         return os.cpu_count() or 1
 
 
-def _run_chunk(function: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
-    return [function(item) for item in items]
-
-
 class Executor:
     """A pool of workers kept for the whole command (workers start once).
 
@@ -110,10 +106,14 @@ class Executor:
         """Items per task: a few chunks per worker, at most :data:`MAX_CHUNK`."""
         return max(1, min(MAX_CHUNK, math.ceil(n_items / (self.n_jobs * CHUNKS_PER_WORKER))))
 
-    def imap(self, function: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[list[Any]]:
-        """Apply ``function`` to every item; yield the results chunk by chunk, in order.
+    def imap(
+        self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any]
+    ) -> Iterator[list[Any]]:
+        """Apply ``chunk_function`` to chunks of the items; yield each chunk's results in order.
 
-        ``function`` must be a picklable module-level function of picklable items.
+        ``chunk_function`` maps a list of items to the list of their results (so a chunk can
+        share per-process set-up, e.g. one simulator connection). It must be a picklable
+        module-level function of picklable items.
         """
         items = list(items)
         if not items:
@@ -122,15 +122,17 @@ class Executor:
         chunks = [items[i : i + size] for i in range(0, len(items), size)]
         if self.n_jobs == 1 and self.backend == "loky":
             for chunk in chunks:
-                yield _run_chunk(function, chunk)
+                yield chunk_function(chunk)
             return
         parallel = self._pool()
-        tasks = (joblib.delayed(_run_chunk)(function, chunk) for chunk in chunks)
+        tasks = (joblib.delayed(chunk_function)(chunk) for chunk in chunks)
         yield from parallel(tasks)
 
-    def map(self, function: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+    def map(
+        self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any]
+    ) -> list[Any]:
         """Like :meth:`imap`, all results as one list."""
-        return [result for chunk in self.imap(function, items) for result in chunk]
+        return [result for chunk in self.imap(chunk_function, items) for result in chunk]
 
     def _pool(self) -> joblib.Parallel:
         if self._parallel is None:

@@ -18,8 +18,6 @@ import hashlib
 import io
 import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +26,7 @@ from pathlib import Path
 
 from gripopt import optimize
 from gripopt.evaluate import Evaluator, trials_csv
+from gripopt.files import write_text_atomic
 from gripopt.perturb import make_rng
 from gripopt.store import Store
 from gripopt.task import DESIGN_VARIABLES, Design, Task, to_yaml
@@ -314,7 +313,7 @@ def write_outputs(
     figure = plots.plot_slices(slices)
     slices_png = plots.figure_png_bytes(figure)
     plots.save_figure(figure, run_dir / "plots" / "slices.png")
-    history_figure = plots.plot_history(plots.history_data([e["point"] for e in points]))
+    history_figure = plots.plot_history(plots.history_data([e["point"] for e in points])).figure
     history_png = plots.figure_png_bytes(history_figure)
     plots.save_figure(history_figure, run_dir / "plots" / "history.png")
 
@@ -389,13 +388,3 @@ def _csv(rows: list[dict]) -> str:
     writer.writeheader()
     writer.writerows(rows)
     return buffer.getvalue()
-
-
-def write_text_atomic(path: Path, content: str) -> None:
-    """Write a text file so that a crash never leaves it half-written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(
-        "w", dir=path.parent, delete=False, suffix=".tmp", encoding="utf-8"
-    ) as handle:
-        handle.write(content)
-    os.replace(handle.name, path)

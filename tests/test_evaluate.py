@@ -13,7 +13,7 @@ from gripopt.task import load_task
 
 from .conftest import MAGNET
 
-V_SLOT = dict(d=0.002, w=0.0, alpha1=math.radians(90), alpha2=math.radians(90))
+V_SLOT = dict(d=0.005, w=0.0, alpha1=math.radians(90), alpha2=math.radians(90))
 
 
 @pytest.fixture(scope="module")
@@ -27,10 +27,10 @@ def test_reference_trial_is_the_unperturbed_grasp(magnet_evaluator):
     specs = magnet_evaluator.specs(magnet_evaluator.task.design)
     assert len(specs) == 13  # 12 perturbed + 1 reference
     reference = specs[0]
-    # The disc's body frame is its centre: at the TCP, cylinder axis (body z) along TCP y.
+    # The disc's body frame is its centre, at the TCP; it lies flat: axis along TCP z.
     np.testing.assert_allclose(reference.object_pose[:3], 0.0, atol=1e-12)
     body_z = _rotate(reference.object_pose[3:], [0, 0, 1])
-    np.testing.assert_allclose(np.abs(body_z), [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(np.abs(body_z), [0, 0, 1], atol=1e-12)
     assert reference.object_shape.kind == "cylinder"
     np.testing.assert_allclose(reference.object_shape.dimensions, (0.0075, 0.003), rtol=1e-6)
 
@@ -84,4 +84,4 @@ def test_v_cutout_aligns_better_than_flat_fingers(magnet_evaluator):
     design = magnet_evaluator.task.design
     v_slot = magnet_evaluator.evaluate(design.with_values(V_SLOT))
     flat = magnet_evaluator.evaluate(design.with_values(dict(d=0.0, w=0.0)))
-    assert v_slot.indices["A"] > flat.indices["A"] + 0.1
+    assert v_slot.indices["A"] > flat.indices["A"] + 0.2

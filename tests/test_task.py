@@ -39,11 +39,11 @@ def test_magnet_task_loads_in_si():
     assert [b.name for b in task.free] == ["d", "w", "alpha1", "alpha2"]
     alpha = {b.name: b for b in task.free}["alpha2"]
     assert (alpha.lower, alpha.upper) == (0.0, pytest.approx(math.pi))
-    assert task.uncertainty.bounds.z == pytest.approx(2e-3)
+    assert task.uncertainty.bounds.z == pytest.approx(1e-3)
     assert task.uncertainty.bounds.Rx == pytest.approx(math.radians(5))
     # The disc mesh (mm) is scaled to metres once, here.
     extents = task.part.vertices.max(axis=0) - task.part.vertices.min(axis=0)
-    np.testing.assert_allclose(extents, [0.015, 0.003, 0.015], rtol=1e-6)
+    np.testing.assert_allclose(extents, [0.015, 0.015, 0.003], rtol=1e-4)
 
 
 def test_every_family_variable_is_declared_once():

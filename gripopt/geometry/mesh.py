@@ -7,12 +7,13 @@ used for booleans and as the arbiter of "is this an oriented 2-manifold".
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import manifold3d
 import numpy as np
 import trimesh
+
+from gripopt.files import write_bytes_atomic
 
 __all__ = [
     "check_manifold_status",
@@ -199,20 +200,10 @@ def write_stl_atomic(mesh: trimesh.Trimesh, path: str | os.PathLike) -> Path:
     mesh : trimesh.Trimesh
         Mesh in metres (STL carries no units; gripopt writes metres).
     path : str or path-like
-        Target file; its directory must exist.
+        Target file; missing directories are created.
 
     Returns
     -------
     path : pathlib.Path
     """
-    path = Path(path)
-    data = trimesh.exchange.stl.export_stl(mesh)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as file:
-            file.write(data)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    return write_bytes_atomic(path, trimesh.exchange.stl.export_stl(mesh))

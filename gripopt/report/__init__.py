@@ -5,7 +5,7 @@ the history as the store keeps it — plain dicts, SI units — and converts to 
 units (mm, deg) itself.
 """
 
-from gripopt.report.html import render_report, write_bytes_atomic, write_report
+from gripopt.report.html import render_report, write_report
 from gripopt.report.plots import (
     HistoryData,
     Slice,
@@ -29,6 +29,5 @@ __all__ = [
     "render_report",
     "save_figure",
     "slices_data",
-    "write_bytes_atomic",
     "write_report",
 ]

@@ -13,10 +13,10 @@ import difflib
 import html
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
+
+from gripopt.files import write_bytes_atomic
 
 #: The keys :func:`render_report` reads, in the order their sections appear.
 REPORT_KEYS = (
@@ -189,32 +189,6 @@ def render_report(report: Mapping[str, Any]) -> str:
         + "\n".join(body)
         + "\n</body>\n</html>\n"
     )
-
-
-def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that a reader sees the old file or the new, never half.
-
-    The bytes go to a temporary file in the same directory (``os.replace`` is atomic only
-    within one file system), which then replaces ``path``; on failure the temporary file
-    is removed. Missing parent directories are created.
-
-    Parameters
-    ----------
-    path : path-like
-    data : bytes
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as file:
-            file.write(data)
-        # mkstemp makes the file private (0600); reports and plots are for sharing
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def write_report(report: Mapping[str, Any], path: str | os.PathLike) -> None:

@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from gripopt.report.html import write_bytes_atomic
+from gripopt.files import write_bytes_atomic
 from gripopt.units import SI_UNIT, UNITS
 
 #: The unit each dimension is shown in on plot axes.

@@ -35,8 +35,9 @@ from contextlib import contextmanager
 from typing import NamedTuple
 
 import numpy as np
-import pybullet
 from scipy.spatial import ConvexHull
+
+from gripopt.sim._quiet_import import pybullet
 
 GRAVITY = 9.81
 """m/s^2, magnitude of gravity along world -z."""
