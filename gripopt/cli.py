@@ -299,6 +299,109 @@ def run_optimize(args) -> int:
 
 
 # ---------------------------------------------------------------------------------------
+# replay
+
+
+def add_replay(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "replay",
+        help="render one trial headless into an animated GIF, to see why a grasp failed",
+        description="Re-simulate trial K of the task's trial set (0 = the unperturbed "
+        "reference; the numbering of 'evaluate --json' and --trials-csv) and render it "
+        "from two viewpoints with pybullet's TinyRenderer.",
+        epilog="example: gripopt replay tasks/magnet.yaml --trial 3 --out trial3.gif",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_task_arguments(parser)
+    parser.add_argument("--trial", type=int, required=True, help="trial index K")
+    parser.add_argument("--out", required=True, help="GIF file, or a directory for PNG frames")
+    parser.add_argument("--design", default=None, help="design values, e.g. d=1mm,w=2.4mm")
+    parser.add_argument("--trials", type=int, default=None, help="as for evaluate")
+    parser.add_argument("--seed", type=int, default=None, help="as for evaluate")
+    parser.add_argument("--frames", type=int, default=40, help="number of frames (default 40)")
+    parser.set_defaults(run=run_replay)
+
+
+def run_replay(args) -> int:
+    from gripopt.evaluate import Evaluator
+    from gripopt.parallel import Executor
+    from gripopt.report.animation import write_gif, write_png_frames
+    from gripopt.sim import render_trial, run_trial
+    from gripopt.task import parse_design_values
+
+    task = _load(args)
+    design = parse_design_values(args.design, task) if args.design else task.design
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(task, executor, n_trials=args.trials, seed=args.seed)
+        specs = evaluator.specs(design)
+        if not 0 <= args.trial < len(specs):
+            raise UserError(
+                f"--trial must be in 0 … {len(specs) - 1} for this trial set; got {args.trial}"
+            )
+        spec = specs[args.trial]
+        result = run_trial(spec)
+        size = max(part.max_radius for part in evaluator.parts)
+        frames = render_trial(spec, n_frames=args.frames, camera_distance=max(0.06, 12 * size))
+    delta = evaluator.trials.deltas[args.trial]
+    print(
+        f"trial {args.trial}: variant {evaluator.trials.variants[args.trial]}, status "
+        f"{result.status}, perturbation x y z = {delta[:3] * 1e3} mm, "
+        f"Rx Ry Rz = {delta[3:] * 180 / 3.141592653589793} deg"
+    )
+    out = Path(args.out)
+    if out.suffix.lower() == ".gif":
+        write_gif(frames, out)
+        print(f"wrote {out} ({len(frames)} frames)")
+    else:
+        names = write_png_frames(frames, out)
+        print(f"wrote {len(names)} frames to {out}/")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
+# bench
+
+
+def add_bench(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "bench",
+        help="measure simulator throughput, evaluator overhead and the magnet optimization",
+        description="Measure side by side in one run: the bare trial loop vs the "
+        "evaluator's per-trial cost, trials/s on 1 and 2 workers, the magnet task's "
+        "optimization end to end, and peak memory.",
+        epilog="example: gripopt bench --json bench.json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--task",
+        default=str(Path(__file__).resolve().parents[1] / "tasks" / "magnet.yaml"),
+        help="task to measure on",
+    )
+    parser.add_argument("--trials", type=int, default=40, help="trials per measurement")
+    parser.add_argument(
+        "--no-optimization", action="store_true", help="skip the end-to-end optimization"
+    )
+    parser.add_argument("--json", default=None, help="write the figures as JSON")
+    parser.add_argument("--markdown", action="store_true", help="print a markdown table")
+    parser.set_defaults(run=run_bench)
+
+
+def run_bench(args) -> int:
+    from gripopt import bench
+
+    result = bench.run_bench(
+        args.task,
+        n_trials=args.trials,
+        with_optimization=not args.no_optimization,
+        progress=lambda stage: print(f"… {stage}", file=sys.stderr),
+    )
+    print(bench.format_markdown(result) if args.markdown else bench.format_table(result))
+    if args.json:
+        write_text_atomic(Path(args.json), json.dumps(result, indent=1) + "\n")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
 # runs, report
 
 
@@ -387,7 +490,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for add in (add_optimize, add_evaluate, add_export, add_runs, add_report):
+    for add in (
+        add_optimize,
+        add_evaluate,
+        add_export,
+        add_replay,
+        add_bench,
+        add_runs,
+        add_report,
+    ):
         add(subparsers)
     return parser
 

@@ -45,9 +45,18 @@ def _result(status, position=(0, 0, 0)):
     pose = np.array([*position, 0.0, 0.0, 0.0, 1.0])
     empty = np.zeros((0, 3))
     return TrialResult(
-        status=status, pose_after_close=pose, pose_after_motion=pose, contact_points=empty,
-        contact_normals=empty, contact_forces=np.zeros(0), contact_finger=np.zeros(0, int),
-        max_penetration=0.0, finger_opening=0.0, sim_time=1.0, n_steps=1000, timestep=1e-3,
+        status=status,
+        pose_after_close=pose,
+        pose_after_motion=pose,
+        contact_points=empty,
+        contact_normals=empty,
+        contact_forces=np.zeros(0),
+        contact_finger=np.zeros(0, int),
+        max_penetration=0.0,
+        finger_opening=0.0,
+        sim_time=1.0,
+        n_steps=1000,
+        timestep=1e-3,
         wall_time=0.0,
     )
 

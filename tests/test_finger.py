@@ -293,6 +293,7 @@ def test_d_equal_thickness_message():
 
 def test_gripper_urdf_loads_in_pybullet(tmp_path):
     import pybullet  # a core dependency: never skipped
+
     geometry = cutout_finger(1 * MM, 2.4 * MM, 90 * DEG, 110 * DEG)
     write_stl_atomic(geometry.left, tmp_path / "left.stl")
     write_stl_atomic(geometry.right, tmp_path / "right.stl")

@@ -54,9 +54,21 @@ def test_same_result_with_two_workers(task, in_process):
 def test_same_result_in_another_process(tmp_path, in_process):
     out = tmp_path / "eval.json"
     subprocess.run(
-        [sys.executable, "-m", "gripopt.cli", "evaluate", str(MAGNET), "--trials",
-         str(N_TRIALS), "--jobs", "1", "--json", str(out)],
-        check=True, capture_output=True,
+        [
+            sys.executable,
+            "-m",
+            "gripopt.cli",
+            "evaluate",
+            str(MAGNET),
+            "--trials",
+            str(N_TRIALS),
+            "--jobs",
+            "1",
+            "--json",
+            str(out),
+        ],
+        check=True,
+        capture_output=True,
     )
     trials = json.loads(out.read_text())["trials"]
     for trial in trials:
@@ -67,10 +79,17 @@ def test_same_result_in_another_process(tmp_path, in_process):
 
 def test_same_result_on_a_dask_cluster(task, in_process):
     import distributed  # in the test extra
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
-        processes=True,
-    ) as cluster, Executor(backend="dask", scheduler=cluster.scheduler_address) as executor:
+
+    with (
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            host="127.0.0.1",
+            dashboard_address=None,
+            processes=True,
+        ) as cluster,
+        Executor(backend="dask", scheduler=cluster.scheduler_address) as executor,
+    ):
         evaluation = Evaluator(task, executor, n_trials=N_TRIALS).evaluate(task.design)
     assert _fingerprint(evaluation) == in_process[0]
 
@@ -87,8 +106,10 @@ def test_bad_parallel_arguments_exit_2(capsys):
         (["evaluate", str(MAGNET), "--backend", "spark"], "unknown backend 'spark'"),
         (["evaluate", str(MAGNET), "--trials", "0"], "--trials must be at least 1"),
         (["evaluate", str(MAGNET), "--jobs", "0"], "--jobs must be at least 1"),
-        (["evaluate", str(MAGNET), "--backend", "dask", "--scheduler", "tcp://127.0.0.1:9"],
-         "cannot reach the Dask scheduler"),
+        (
+            ["evaluate", str(MAGNET), "--backend", "dask", "--scheduler", "tcp://127.0.0.1:9"],
+            "cannot reach the Dask scheduler",
+        ),
     ):
         assert main(argv) == 2
         err = capsys.readouterr().err

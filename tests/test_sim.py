@@ -152,11 +152,15 @@ def test_flat_fingers_leave_the_cylinder_offset():
 
 # -- interference, blow-ups -----------------------------------------------------------------
 
+
 def test_finger_inside_the_part_is_interference():
     # A 5 cm wide box between fingers opened to +-2 cm: each finger is 5 mm inside it.
     side = 0.05
-    spec = box_spec(10.0, object_shape=Shape("box", (side, 0.02, 0.02)),
-                    object_inertia=np.full(3, MASS * 2 * side**2 / 12))
+    spec = box_spec(
+        10.0,
+        object_shape=Shape("box", (side, 0.02, 0.02)),
+        object_inertia=np.full(3, MASS * 2 * side**2 / 12),
+    )
     result = run_trial(spec)
     assert result.status == "interference"
     assert result.n_steps == 0
@@ -171,8 +175,10 @@ def test_finger_inside_the_support_is_interference():
     assert result.pose_after_close[2] == pytest.approx(0.02, abs=1e-4)
     # Table 5 mm nearer: the finger tips are inside it.
     on_table[2] = 0.015
-    assert run_trial(box_spec(10.0, support_z=0.025 - 0.001, object_pose=on_table)).status \
+    assert (
+        run_trial(box_spec(10.0, support_z=0.025 - 0.001, object_pose=on_table)).status
         == "interference"
+    )
 
 
 def test_touching_fingers_are_not_interference():
@@ -204,6 +210,7 @@ def test_blown_up_trial_is_invalid_after_the_retry():
 
 
 # -- determinism (DESIGN §8) ----------------------------------------------------------------
+
 
 def determinism_specs() -> list[TrialSpec]:
     return [
@@ -245,6 +252,7 @@ def test_same_spec_gives_identical_results_in_another_process():
 
 # -- collision margin (DESIGN §4) -----------------------------------------------------------
 
+
 def test_known_gap_between_finger_link_and_box_stays_that_gap():
     # Measured pitfall: changeDynamics(collisionMargin) is ignored on links; a 2 mm gap
     # to a finger at pybullet's default margin reads 1.0 mm.
@@ -254,8 +262,9 @@ def test_known_gap_between_finger_link_and_box_stays_that_gap():
         gripper = world.build_gripper(client, FLAT, 0.02, 1e-4)
         # Cube face 2 mm in front of the left inner face at x_tcp = -0.02.
         pose = world.Pose((-0.02 + gap + 0.01, 0.0, 0.0), world.TCP_ORIENTATION)
-        cube = world.build_object(client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6),
-                                  pose, 1e-4)
+        cube = world.build_object(
+            client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6), pose, 1e-4
+        )
         assert world.collision_margin(client, gripper.body, 2) == pytest.approx(1e-4)
         points = world.closest_points(client, gripper.body, cube, 0.01)
         left = [p.distance for p in points if p.link_a == 2]
@@ -267,9 +276,14 @@ def test_slot_keeps_its_depth_when_closing_on_a_narrow_box():
     # bottoms in the slot. At pybullet's default 1 mm margin the slot bottom rises by 1 mm.
     def spec(margin):
         dims = (0.016, 0.02, 0.006)
-        return box_spec(5.0, finger_hulls=rect_slot(0.002, 0.010), collision_margin=margin,
-                        object_shape=Shape("box", dims), hold_time=0.05,
-                        object_inertia=np.full(3, MASS * 2 * 0.016**2 / 12))
+        return box_spec(
+            5.0,
+            finger_hulls=rect_slot(0.002, 0.010),
+            collision_margin=margin,
+            object_shape=Shape("box", dims),
+            hold_time=0.05,
+            object_inertia=np.full(3, MASS * 2 * 0.016**2 / 12),
+        )
 
     result = run_trial(spec(1e-4))
     assert result.status == "held"
@@ -280,6 +294,7 @@ def test_slot_keeps_its_depth_when_closing_on_a_narrow_box():
 
 
 # -- performance (reported, loosely bounded) --------------------------------------------------
+
 
 def test_typical_trial_is_fast():
     spec = box_spec(1.5 * FRICTION_LIMIT)
@@ -293,9 +308,9 @@ def test_typical_trial_is_fast():
 
 # -- rendering ---------------------------------------------------------------------------------
 
+
 def test_render_returns_two_views_side_by_side():
-    frames = render_trial(box_spec(1.5 * FRICTION_LIMIT, hold_time=0.05), n_frames=4,
-                          size=(64, 48))
+    frames = render_trial(box_spec(1.5 * FRICTION_LIMIT, hold_time=0.05), n_frames=4, size=(64, 48))
     assert 2 <= len(frames) <= 4
     for frame in frames:
         assert frame.shape == (48, 128, 3)

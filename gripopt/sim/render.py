@@ -14,20 +14,23 @@ import numpy as np
 from gripopt.sim import world
 from gripopt.sim.trial import TrialSpec, simulate, trial_duration
 
-# Both cameras look at a point above the TCP (mid-finger, world frame, m) and follow it
-# through the lift and the motion sequence; offsets of the eye from that point and the up
-# vector per view.
-LOOK_AT = (0.0, 0.0, 0.02)
+# Both cameras look at the TCP and follow it through the lift and the motion sequence;
+# directions of the eye from the TCP (scaled by the camera distance) and the up vector
+# per view.
 VIEWS = (
-    ((0.0, -0.3, 0.0), (0.0, 0.0, 1.0)),  # side view along the finger width: closing, slip
-    ((0.2, -0.2, 0.15), (0.0, 0.0, 1.0)),  # oblique view from above
+    ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),  # side view along the finger width: closing, slip
+    ((0.67, -0.67, 0.5), (0.0, 0.0, 1.0)),  # oblique view from above
 )
 FIELD_OF_VIEW = 40.0
 """deg, vertical field of view of both cameras."""
 
 
-def render_trial(spec: TrialSpec, n_frames: int = 24,
-                 size: tuple[int, int] = (320, 240)) -> list[np.ndarray]:
+def render_trial(
+    spec: TrialSpec,
+    n_frames: int = 24,
+    size: tuple[int, int] = (320, 240),
+    camera_distance: float = 0.3,
+) -> list[np.ndarray]:
     """Replay a trial and return RGB frames, two viewpoints side by side.
 
     Parameters
@@ -38,6 +41,8 @@ def render_trial(spec: TrialSpec, n_frames: int = 24,
         the trial ends early (part dropped, at rest in the hold, interference: 1 frame).
     size : (int, int), pixels
         (width, height) of ONE viewpoint.
+    camera_distance : float, m
+        Distance of both cameras from the TCP (a few part diameters frames the part).
 
     Returns
     -------
@@ -53,10 +58,19 @@ def render_trial(spec: TrialSpec, n_frames: int = 24,
         step = int(round(sim_time / spec.timestep))
         if step % interval or len(frames) >= n_frames:
             return
-        target = np.asarray(tcp.position) + np.asarray(LOOK_AT)
-        views = [world.camera_image(client, width, height, target + np.asarray(offset),
-                                    target, up, FIELD_OF_VIEW)
-                 for offset, up in VIEWS]
+        target = np.asarray(tcp.position)
+        views = [
+            world.camera_image(
+                client,
+                width,
+                height,
+                target + camera_distance * np.asarray(direction),
+                target,
+                up,
+                FIELD_OF_VIEW,
+            )
+            for direction, up in VIEWS
+        ]
         frames.append(np.concatenate(views, axis=1))
 
     result = simulate(spec, spec.timestep, on_step=capture, is_visual=True)

@@ -1,0 +1,564 @@
+"""The performance benchmark of ``gripopt bench`` (DESIGN §10), measured side by side.
+
+One run measures, in this order and on this machine,
+
+1. the **bare trial loop** (:func:`gripopt.sim.run_trials` on the start design's specs, in
+   this process) against the **evaluator's per-trial cost** with one worker (specs,
+   geometry, simulation, classification and indices), interleaved and repeated so their
+   ratio — the evaluator's overhead — is not noise;
+2. **throughput** (trials/s) of one coordinate-search slice evaluated at once with 1 and
+   2 workers, the pool warm, and the pool's cold start-up separately;
+3. the bundled **optimization end to end** into a fresh temporary store;
+4. **peak memory** of this process and of its worker processes.
+
+The result is one JSON-serialisable dict; :data:`MEASUREMENTS` says which of its values
+are the rows of the table and which target each is held to. A new figure (e.g. the SMS
+stage) is a new entry of :data:`STAGES` writing a section of the result, plus its rows
+in :data:`MEASUREMENTS`.
+
+Performance is measured here, never asserted in timed tests.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import platform
+import resource
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripopt.evaluate import Evaluator
+from gripopt.parallel import Executor, default_jobs
+from gripopt.runs import run_optimization
+from gripopt.sim import run_trials
+from gripopt.store import Store
+from gripopt.task import Task, load_task
+
+__all__ = [
+    "MEASUREMENTS",
+    "STAGES",
+    "TARGETS",
+    "Measurement",
+    "format_markdown",
+    "format_table",
+    "run_bench",
+]
+
+#: Targets on a 2-core machine (DESIGN §10); units of the values in the result.
+TARGETS = {
+    "overhead_ratio": 1.25,  # evaluator / bare loop, per trial
+    "speedup": 1.8,  # throughput with 2 workers / with 1
+    "optimization_s": 60.0,  # s, the magnet task's optimization end to end
+    "peak_rss_mb": 1024.0,  # MB, this process and its workers together
+}
+
+DEFAULT_TASK = "tasks/magnet.yaml"
+_REPOSITORY = Path(__file__).resolve().parents[1]
+_MB = 1024.0  # ru_maxrss and VmHWM are KiB on Linux
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One row of the benchmark table.
+
+    Parameters
+    ----------
+    name : str
+        Row key in ``result["measurements"]``.
+    label : str
+        What the row measures, for the table.
+    path : tuple of str
+        Where the value is in the result dict.
+    unit : str
+        Unit of the displayed value.
+    scale : float
+        Displayed value = stored (SI) value × scale (e.g. 1000 for s → ms).
+    digits : int
+        Decimals shown.
+    target : str or None
+        Key of :data:`TARGETS` the value is held to.
+    is_upper_bound : bool
+        The value must be ≤ the target (True) or ≥ it (False).
+    """
+
+    name: str
+    label: str
+    path: tuple[str, ...]
+    unit: str = ""
+    scale: float = 1.0
+    digits: int = 2
+    target: str | None = None
+    is_upper_bound: bool = True
+
+
+MEASUREMENTS = (
+    Measurement("bare_loop", "bare trial loop (run_trials)", ("bare_loop", "seconds_per_trial"),
+                "ms/trial", 1000.0, 1),
+    Measurement("evaluator", "evaluator, 1 worker", ("evaluator", "seconds_per_trial"),
+                "ms/trial", 1000.0, 1),
+    Measurement("overhead_ratio", "evaluator overhead (evaluator / bare)", ("overhead_ratio",),
+                "×", 1.0, 3, "overhead_ratio"),
+    Measurement("throughput_1", "throughput, 1 worker", ("throughput", "1", "trials_per_s"),
+                "trials/s", 1.0, 1),
+    Measurement("throughput_2", "throughput, 2 workers", ("throughput", "2", "trials_per_s"),
+                "trials/s", 1.0, 1),
+    Measurement("speedup", "speed-up, 2 workers / 1", ("throughput", "speedup"), "×", 1.0, 2,
+                "speedup", is_upper_bound=False),
+    Measurement("pool_start", "worker pool cold start (2 workers)",
+                ("throughput", "2", "cold_start_s"), "s", 1.0, 2),
+    Measurement("optimization", "optimization end to end", ("optimization", "wall_time_s"),
+                "s", 1.0, 1, "optimization_s"),
+    Measurement("optimization_points", "optimization: evaluations (points)",
+                ("optimization", "n_points"), "", 1.0, 0),
+    Measurement("optimization_designs", "optimization: designs simulated",
+                ("optimization", "n_designs_simulated"), "", 1.0, 0),
+    Measurement("optimization_trials", "optimization: trials simulated",
+                ("optimization", "n_trials_simulated"), "", 1.0, 0),
+    Measurement("rss_process", "peak RSS, this process", ("peak_rss_mb", "process"), "MB",
+                1.0, 0),
+    Measurement("rss_worker", "peak RSS, largest worker", ("peak_rss_mb", "largest_child"),
+                "MB", 1.0, 0),
+    Measurement("rss_total", "peak RSS, process + workers", ("peak_rss_mb", "total"), "MB",
+                1.0, 0, "peak_rss_mb"),
+)
+
+
+@dataclass
+class _Context:
+    """What the stages share: the task, the settings, and what they measured so far."""
+
+    task_path: Path
+    task: Task
+    n_trials: int
+    repeats: int
+    with_optimization: bool
+    optimization_overrides: tuple[str, ...]
+    progress: Callable[[str], None]
+    children_peak_kib: list[int] = field(default_factory=list)  # Σ VmHWM of live workers
+
+
+# ---------------------------------------------------------------------------------------
+# Stages: each returns sections of the result
+
+
+def _stage_overhead(ctx: _Context) -> dict:
+    """Bare loop vs the evaluator's per-trial cost, 1 worker, interleaved repeats."""
+    task, design = ctx.task, ctx.task.design
+    with Executor(n_jobs=1) as executor:
+        specs = Evaluator(task, executor, n_trials=ctx.n_trials).specs(design)
+        # Warm-up: the first pybullet server and the first evaluation pay one-off imports.
+        run_trials(specs[:1])
+        Evaluator(task, executor, n_trials=1).evaluate(design)
+        bare, evaluated = [], []
+        for _ in range(ctx.repeats):
+            bare.append(_seconds(run_trials, specs) / len(specs))
+            # A fresh evaluator per repeat, so the design's geometry is built in the timing
+            # as it is for every new design of an optimization.
+            evaluator = Evaluator(task, executor, n_trials=ctx.n_trials)
+            evaluated.append(_seconds(evaluator.evaluate, design) / len(specs))
+    best_bare, best_evaluated = min(bare), min(evaluated)
+    return {
+        "bare_loop": {
+            "n_trials": len(specs),
+            "seconds_per_trial": best_bare,
+            "repeats": bare,
+        },
+        "evaluator": {
+            "n_trials": len(specs),
+            "n_jobs": 1,
+            "seconds_per_trial": best_evaluated,
+            "overhead_seconds_per_trial": best_evaluated - best_bare,
+            "repeats": evaluated,
+        },
+        "overhead_ratio": best_evaluated / best_bare,
+        "overhead_ratio_repeats": [e / b for b, e in zip(bare, evaluated)],
+    }
+
+
+def _stage_throughput(ctx: _Context) -> dict:
+    """Trials/s of one coordinate-search slice evaluated at once, 1 and 2 workers."""
+    task = ctx.task
+    designs = slice_designs(task)
+    section: dict[str, Any] = {
+        "n_designs": len(designs),
+        "varied": task.free[0].name if task.free else None,
+    }
+    for n_jobs in (1, 2):
+        _shutdown_worker_pool()  # a cold pool, so its start-up is measured
+        with Executor(n_jobs=n_jobs) as executor:
+            warm_up = Evaluator(task, executor, n_trials=max(1, 2 * n_jobs - 1)).specs(
+                task.design
+            )
+            # One trial per chunk, so every worker starts and imports pybullet.
+            cold = _seconds(executor.map, run_trials, warm_up)
+            warm = _seconds(executor.map, run_trials, warm_up)
+            rates, n_simulated = [], 0
+            for _ in range(ctx.repeats):
+                evaluator = Evaluator(task, executor, n_trials=ctx.n_trials)
+                seconds = _seconds(evaluator.evaluate_many, designs)
+                n_simulated = evaluator.n_trials_simulated
+                rates.append(n_simulated / seconds)
+            ctx.children_peak_kib.append(_live_children_peak_kib())
+        section[str(n_jobs)] = {
+            "n_jobs": n_jobs,
+            "n_trials": n_simulated,
+            "trials_per_s": max(rates),
+            "repeats": rates,
+            "cold_start_s": max(0.0, cold - warm),
+            "first_call_s": cold,
+        }
+    section["speedup"] = section["2"]["trials_per_s"] / section["1"]["trials_per_s"]
+    return {"throughput": section}
+
+
+def _stage_optimization(ctx: _Context) -> dict:
+    """The task's optimization, end to end, into a fresh temporary store."""
+    _shutdown_worker_pool()  # end to end includes starting the workers
+    start = time.perf_counter()
+    task = load_task(ctx.task_path, list(ctx.optimization_overrides))
+    with tempfile.TemporaryDirectory(prefix="gripopt-bench-") as directory:
+        root = Path(directory)
+        with Executor() as executor, Store(root) as store:
+            evaluator = Evaluator(task, executor)
+            summary = run_optimization(task, evaluator, store, root)
+            n_jobs = executor.n_jobs
+            trials_per_design = evaluator.trial_count(1)
+            ctx.children_peak_kib.append(_live_children_peak_kib())
+    wall_time = time.perf_counter() - start
+    return {
+        "optimization": {
+            "task": task.name,
+            "method": task.optimizer.method,
+            "overrides": list(ctx.optimization_overrides),
+            "n_jobs": n_jobs,
+            "status": summary.status,
+            "wall_time_s": wall_time,
+            "run_wall_time_s": summary.wall_time,
+            "n_points": summary.n_points,
+            "n_designs_simulated": summary.n_evaluations_simulated,
+            "n_designs_reused": summary.n_evaluations_reused,
+            "n_trials_simulated": summary.n_trials_simulated,
+            "trials_per_design": trials_per_design,
+            "best_objective": None if summary.best is None else summary.best.objective,
+            "best_values": None if summary.best is None else dict(summary.best.values),
+        }
+    }
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A named part of the benchmark: ``run(context)`` returns sections of the result."""
+
+    name: str
+    label: str
+    run: Callable[[_Context], dict]
+    needs_optimization: bool = False
+
+
+STAGES = (
+    Stage("overhead", "bare trial loop vs evaluator, 1 worker", _stage_overhead),
+    Stage("throughput", "throughput with 1 and 2 workers", _stage_throughput),
+    Stage("optimization", "optimization end to end", _stage_optimization, True),
+)
+
+
+# ---------------------------------------------------------------------------------------
+# The benchmark
+
+
+def run_bench(
+    task_path: str | Path = DEFAULT_TASK,
+    *,
+    n_trials: int = 40,
+    repeats: int = 3,
+    with_optimization: bool = True,
+    optimization_overrides: Sequence[str] = (),
+    progress: Callable[[str], None] | None = None,
+) -> dict:
+    """Measure the figures of DESIGN §10 side by side in one run.
+
+    Parameters
+    ----------
+    task_path : str or Path
+        The task; a relative path not found from the working directory is looked up in
+        the repository (the bundled ``tasks/magnet.yaml``).
+    n_trials : int
+        Perturbed trials per design for the overhead and throughput stages.
+    repeats : int
+        Repeats of each timed measurement (the best is reported, all are recorded).
+    with_optimization : bool
+        Also run the task's optimization end to end (the longest stage).
+    optimization_overrides : sequence of str
+        ``dotted.key=value`` overrides (like ``--set``) for the optimization only.
+    progress : callable, optional
+        Called with the label of each stage as it starts.
+
+    Returns
+    -------
+    dict
+        JSON-serialisable: ``machine``, one section per stage (``bare_loop``,
+        ``evaluator``, ``overhead_ratio``, ``throughput``, ``optimization``),
+        ``peak_rss_mb``, ``stages`` (wall time of each), ``measurements`` (the table's
+        rows), ``targets``, ``pass`` (a flag per target measured) and ``all_pass``.
+    """
+    if n_trials < 1:
+        raise ValueError(f"The 'n_trials' parameter of run_bench must be ≥ 1. Got {n_trials}.")
+    if repeats < 1:
+        raise ValueError(f"The 'repeats' parameter of run_bench must be ≥ 1. Got {repeats}.")
+    path = _resolve_task_path(task_path)
+    ctx = _Context(
+        task_path=path,
+        task=load_task(path),
+        n_trials=n_trials,
+        repeats=repeats,
+        with_optimization=with_optimization,
+        optimization_overrides=tuple(optimization_overrides),
+        progress=progress or (lambda message: None),
+    )
+    result: dict[str, Any] = {
+        "machine": machine(),
+        "settings": {
+            "task": str(path),
+            "n_trials": n_trials,
+            "repeats": repeats,
+            "with_optimization": with_optimization,
+            "optimization_overrides": list(optimization_overrides),
+        },
+        "stages": [],
+    }
+    for stage in STAGES:
+        if stage.needs_optimization and not with_optimization:
+            continue
+        ctx.progress(stage.label)
+        start = time.perf_counter()
+        result.update(stage.run(ctx))
+        result["stages"].append(
+            {"name": stage.name, "label": stage.label, "seconds": time.perf_counter() - start}
+        )
+    ctx.progress("peak memory")
+    result["peak_rss_mb"] = peak_rss_mb(ctx.children_peak_kib)
+    result["machine"]["load_average_end"] = _load_average()
+    result["targets"] = dict(TARGETS)
+    result["measurements"] = measurement_rows(result)
+    result["pass"] = {
+        row["target_name"]: row["ok"] for row in result["measurements"] if row["ok"] is not None
+    }
+    result["all_pass"] = all(result["pass"].values())
+    return result
+
+
+def slice_designs(task: Task) -> list:
+    """One slice of the coordinate search: the first free variable over its grid."""
+    if not task.free:
+        return [task.design]
+    bound = task.free[0]
+    grid = np.linspace(bound.lower, bound.upper, task.optimizer.n_points)
+    return [task.design.with_values({bound.name: float(value)}) for value in grid]
+
+
+def machine() -> dict:
+    """Where the benchmark ran: cores, platform, versions, date, load."""
+    return {
+        "cpu_count": os.cpu_count(),
+        "usable_cores": default_jobs(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        "implementation": sys.implementation.name,
+        "pybullet": _version("pybullet"),
+        "numpy": np.__version__,
+        "joblib": _version("joblib"),
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "load_average_start": _load_average(),
+    }
+
+
+def peak_rss_mb(children_peak_kib: Sequence[int] = ()) -> dict:
+    """Peak resident memory (MB) of this process and of its worker processes.
+
+    ``ru_maxrss`` of RUSAGE_CHILDREN is the largest single child reaped so far, so the
+    worker pool is shut down first; the total adds the largest sum of the live workers'
+    own peaks (``VmHWM``) sampled while they ran, or, where ``/proc`` is missing, the
+    largest child once per usable core (an upper bound).
+    """
+    _shutdown_worker_pool()
+    process = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / _MB
+    largest_child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / _MB
+    workers = max(children_peak_kib, default=0) / _MB
+    if workers == 0.0:
+        workers = largest_child * default_jobs()
+    return {
+        "process": process,
+        "largest_child": largest_child,
+        "workers": workers,
+        "total": process + workers,
+    }
+
+
+def measurement_rows(result: dict) -> list[dict]:
+    """The table's rows: every :data:`MEASUREMENTS` entry whose value the result holds."""
+    rows = []
+    for m in MEASUREMENTS:
+        value = _lookup(result, m.path)
+        if value is None:
+            continue
+        target = None if m.target is None else result.get("targets", TARGETS)[m.target]
+        ok = None
+        if target is not None:
+            ok = bool(value <= target) if m.is_upper_bound else bool(value >= target)
+        rows.append(
+            {
+                "name": m.name,
+                "label": m.label,
+                "value": value,
+                "unit": m.unit,
+                "display": _display(value, m),
+                "target_name": m.target,
+                "target": target,
+                "target_display": _target_display(target, m),
+                "ok": ok,
+            }
+        )
+    return rows
+
+
+# ---------------------------------------------------------------------------------------
+# Tables
+
+
+def format_table(result: dict) -> str:
+    """The measurements as a plain-text table (measurement, value, target, ok)."""
+    header = ("measurement", "value", "target", "ok")
+    lines = [header] + [_cells(row) for row in _rows(result)]
+    widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
+    text = [_caption(result), ""]
+    for i, line in enumerate(lines):
+        text.append(
+            "  ".join(
+                cell.rjust(width) if column == 1 else cell.ljust(width)
+                for column, (cell, width) in enumerate(zip(line, widths))
+            ).rstrip()
+        )
+        if i == 0:
+            text.append("  ".join("-" * width for width in widths))
+    return "\n".join(text) + "\n"
+
+
+def format_markdown(result: dict) -> str:
+    """The measurements as a markdown table, for ``docs/performance.md``."""
+    text = [_caption(result), "", "| measurement | value | target | ok |", "|---|---:|---|---|"]
+    text += ["| " + " | ".join(_cells(row)) + " |" for row in _rows(result)]
+    return "\n".join(text) + "\n"
+
+
+def _rows(result: dict) -> list[dict]:
+    return result.get("measurements") or measurement_rows(result)
+
+
+def _cells(row: dict) -> tuple[str, str, str, str]:
+    ok = "" if row["ok"] is None else ("yes" if row["ok"] else "NO")
+    return row["label"], row["display"], row["target_display"], ok
+
+
+def _caption(result: dict) -> str:
+    m = result.get("machine", {})
+    load = m.get("load_average_start")
+    load_text = "" if load is None else f", load {load[0]:.2f}"
+    return (
+        f"gripopt bench, {m.get('date', '?')}: {m.get('cpu_count', '?')} cores, "
+        f"{m.get('platform', '?')}, Python {m.get('python', '?')}, "
+        f"pybullet {m.get('pybullet', '?')}, numpy {m.get('numpy', '?')}{load_text}"
+    )
+
+
+def _display(value: float, m: Measurement) -> str:
+    number = f"{value * m.scale:,.{m.digits}f}"
+    return f"{number} {m.unit}".strip() if m.unit not in ("", "×") else number + m.unit
+
+
+def _target_display(target: float | None, m: Measurement) -> str:
+    if target is None:
+        return ""
+    sign = "≤" if m.is_upper_bound else "≥"
+    number = f"{target * m.scale:g}"
+    return f"{sign} {number}{m.unit}" if m.unit == "×" else f"{sign} {number} {m.unit}"
+
+
+# ---------------------------------------------------------------------------------------
+# Helpers
+
+
+def _seconds(function: Callable, *args) -> float:
+    """Wall time (s) of one call."""
+    start = time.perf_counter()
+    function(*args)
+    return time.perf_counter() - start
+
+
+def _lookup(document: dict, path: tuple[str, ...]) -> Any:
+    for key in path:
+        if not isinstance(document, dict) or key not in document:
+            return None
+        document = document[key]
+    return document
+
+
+def _resolve_task_path(task_path: str | Path) -> Path:
+    path = Path(task_path)
+    if not path.exists() and not path.is_absolute() and (_REPOSITORY / path).exists():
+        return _REPOSITORY / path
+    return path
+
+
+def _version(distribution: str) -> str | None:
+    try:
+        return importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def _load_average() -> list[float] | None:
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except OSError:
+        return None
+
+
+def _shutdown_worker_pool() -> None:
+    """Stop joblib's reusable loky workers (and reap them, for RUSAGE_CHILDREN)."""
+    from joblib.externals.loky import get_reusable_executor
+
+    get_reusable_executor().shutdown(wait=True)
+
+
+def _live_children_peak_kib() -> int:
+    """Σ of the peak RSS (VmHWM, KiB) of this process's live children; 0 without /proc."""
+    total = 0
+    for pid in _children_pids():
+        try:
+            status = Path(f"/proc/{pid}/status").read_text()
+        except OSError:  # exited meanwhile
+            continue
+        for line in status.splitlines():
+            if line.startswith("VmHWM:"):
+                total += int(line.split()[1])
+    return total
+
+
+def _children_pids() -> list[int]:
+    pids: list[int] = []
+    try:
+        for task in Path("/proc/self/task").iterdir():
+            pids += [int(p) for p in (task / "children").read_text().split()]
+    except OSError:
+        return []
+    return pids

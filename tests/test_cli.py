@@ -1,0 +1,92 @@
+"""The command line as a user meets it: help, export."""
+
+import subprocess
+import sys
+
+import trimesh
+
+from gripopt.cli import build_parser, main
+
+from .conftest import MAGNET
+
+SUBCOMMANDS = ("optimize", "evaluate", "export", "replay", "bench", "runs", "report")
+
+
+def test_help_lists_every_subcommand_with_a_description():
+    result = subprocess.run(
+        [sys.executable, "-m", "gripopt.cli", "--help"], capture_output=True, text=True, check=True
+    )
+    for name in SUBCOMMANDS:
+        line = next((ln for ln in result.stdout.splitlines() if ln.strip().startswith(name)), None)
+        assert line is not None, f"{name} missing from --help"
+        assert len(line.split()) > 2, f"{name} has no description"
+    assert "example" in result.stdout
+
+
+def test_every_subcommand_help_has_an_example():
+    parser = build_parser()
+    subparsers = next(a for a in parser._actions if a.dest == "command")
+    for name, subparser in subparsers.choices.items():
+        assert "example" in (subparser.epilog or ""), name
+
+
+def test_export_writes_watertight_fingers_and_a_urdf_pybullet_loads(tmp_path, capsys):
+    import pybullet
+
+    out = tmp_path / "fingers"
+    assert main(["export", str(MAGNET), "--out", str(out), "--design", "d=1mm,w=2.4mm"]) == 0
+    printed = capsys.readouterr().out
+    assert "volume" in printed and "cm^3" in printed
+    for side in ("left", "right"):
+        mesh = trimesh.load(out / f"{side}.stl")
+        assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        body = pybullet.loadURDF(str(out / "gripper.urdf"), physicsClientId=client)
+        joints = [
+            pybullet.getJointInfo(body, j, physicsClientId=client)
+            for j in range(pybullet.getNumJoints(body, physicsClientId=client))
+        ]
+        assert sum(j[2] == pybullet.JOINT_PRISMATIC for j in joints) == 2
+    finally:
+        pybullet.disconnect(client)
+
+
+def test_no_command_prints_help_and_exits_2(capsys):
+    assert main([]) == 2
+    assert "optimize" in capsys.readouterr().out
+
+
+def test_replay_writes_an_animated_gif(tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "trial.gif"
+    assert (
+        main(
+            [
+                "replay",
+                str(MAGNET),
+                "--trial",
+                "1",
+                "--trials",
+                "2",
+                "--frames",
+                "6",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert "status" in capsys.readouterr().out
+    with Image.open(out) as image:
+        assert image.format == "GIF" and image.n_frames > 1
+
+
+def test_replay_of_a_trial_outside_the_set_is_a_clear_error(tmp_path, capsys):
+    code = main(
+        ["replay", str(MAGNET), "--trial", "99", "--trials", "2", "--out", str(tmp_path / "t.gif")]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "--trial must be in 0 … 2" in err and "Traceback" not in err
