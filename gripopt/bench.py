@@ -2,10 +2,11 @@
 
 One run measures, in this order and on this machine,
 
-1. the **bare trial loop** (:func:`gripopt.sim.run_trials` on the start design's specs, in
-   this process) against the **evaluator's per-trial cost** with one worker (specs,
-   geometry, simulation, classification and indices), interleaved and repeated so their
-   ratio — the evaluator's overhead — is not noise;
+1. the **bare trial loop** (:func:`gripopt.sim.run_trials` on a design's specs, in this
+   process) against the **evaluator's per-trial cost** with one worker (specs, geometry,
+   simulation, classification and indices), interleaved and repeated so their ratio —
+   the evaluator's overhead — is not noise; on the start design and on the middle of the
+   first slice (a design that holds the part on several contacts);
 2. **throughput** (trials/s) of one coordinate-search slice evaluated at once with 1 and
    2 workers, the pool warm, and the pool's cold start-up separately;
 3. the bundled **optimization end to end** into a fresh temporary store;
@@ -50,6 +51,8 @@ __all__ = [
     "Measurement",
     "format_markdown",
     "format_table",
+    "measurement_rows",
+    "pass_flags",
     "run_bench",
 ]
 
@@ -101,34 +104,136 @@ class Measurement:
 
 
 MEASUREMENTS = (
-    Measurement("bare_loop", "bare trial loop (run_trials)", ("bare_loop", "seconds_per_trial"),
-                "ms/trial", 1000.0, 1),
-    Measurement("evaluator", "evaluator, 1 worker", ("evaluator", "seconds_per_trial"),
-                "ms/trial", 1000.0, 1),
-    Measurement("overhead_ratio", "evaluator overhead (evaluator / bare)", ("overhead_ratio",),
-                "×", 1.0, 3, "overhead_ratio"),
-    Measurement("throughput_1", "throughput, 1 worker", ("throughput", "1", "trials_per_s"),
-                "trials/s", 1.0, 1),
-    Measurement("throughput_2", "throughput, 2 workers", ("throughput", "2", "trials_per_s"),
-                "trials/s", 1.0, 1),
-    Measurement("speedup", "speed-up, 2 workers / 1", ("throughput", "speedup"), "×", 1.0, 2,
-                "speedup", is_upper_bound=False),
-    Measurement("pool_start", "worker pool cold start (2 workers)",
-                ("throughput", "2", "cold_start_s"), "s", 1.0, 2),
-    Measurement("optimization", "optimization end to end", ("optimization", "wall_time_s"),
-                "s", 1.0, 1, "optimization_s"),
-    Measurement("optimization_points", "optimization: evaluations (points)",
-                ("optimization", "n_points"), "", 1.0, 0),
-    Measurement("optimization_designs", "optimization: designs simulated",
-                ("optimization", "n_designs_simulated"), "", 1.0, 0),
-    Measurement("optimization_trials", "optimization: trials simulated",
-                ("optimization", "n_trials_simulated"), "", 1.0, 0),
-    Measurement("rss_process", "peak RSS, this process", ("peak_rss_mb", "process"), "MB",
-                1.0, 0),
-    Measurement("rss_worker", "peak RSS, largest worker", ("peak_rss_mb", "largest_child"),
-                "MB", 1.0, 0),
-    Measurement("rss_total", "peak RSS, process + workers", ("peak_rss_mb", "total"), "MB",
-                1.0, 0, "peak_rss_mb"),
+    Measurement(
+        "bare_start",
+        "bare trial loop, start design",
+        ("overhead", "start", "bare_loop", "seconds_per_trial"),
+        "ms/trial",
+        1000.0,
+        1,
+    ),
+    Measurement(
+        "evaluator_start",
+        "evaluator (1 worker), start design",
+        ("overhead", "start", "evaluator", "seconds_per_trial"),
+        "ms/trial",
+        1000.0,
+        1,
+    ),
+    Measurement(
+        "overhead_start",
+        "evaluator overhead, start design",
+        ("overhead", "start", "ratio"),
+        "×",
+        1.0,
+        3,
+        "overhead_ratio",
+    ),
+    Measurement(
+        "bare_middle",
+        "bare trial loop, slice middle",
+        ("overhead", "slice_middle", "bare_loop", "seconds_per_trial"),
+        "ms/trial",
+        1000.0,
+        1,
+    ),
+    Measurement(
+        "evaluator_middle",
+        "evaluator (1 worker), slice middle",
+        ("overhead", "slice_middle", "evaluator", "seconds_per_trial"),
+        "ms/trial",
+        1000.0,
+        1,
+    ),
+    Measurement(
+        "overhead_middle",
+        "evaluator overhead, slice middle",
+        ("overhead", "slice_middle", "ratio"),
+        "×",
+        1.0,
+        3,
+        "overhead_ratio",
+    ),
+    Measurement(
+        "throughput_1",
+        "throughput, 1 worker",
+        ("throughput", "1", "trials_per_s"),
+        "trials/s",
+        1.0,
+        1,
+    ),
+    Measurement(
+        "throughput_2",
+        "throughput, 2 workers",
+        ("throughput", "2", "trials_per_s"),
+        "trials/s",
+        1.0,
+        1,
+    ),
+    Measurement(
+        "speedup",
+        "speed-up, 2 workers / 1",
+        ("throughput", "speedup"),
+        "×",
+        1.0,
+        2,
+        "speedup",
+        is_upper_bound=False,
+    ),
+    Measurement(
+        "pool_start",
+        "worker pool cold start (2 workers)",
+        ("throughput", "2", "cold_start_s"),
+        "s",
+        1.0,
+        2,
+    ),
+    Measurement(
+        "optimization",
+        "optimization end to end",
+        ("optimization", "wall_time_s"),
+        "s",
+        1.0,
+        1,
+        "optimization_s",
+    ),
+    Measurement(
+        "optimization_points",
+        "optimization: evaluations (points)",
+        ("optimization", "n_points"),
+        "",
+        1.0,
+        0,
+    ),
+    Measurement(
+        "optimization_designs",
+        "optimization: designs simulated",
+        ("optimization", "n_designs_simulated"),
+        "",
+        1.0,
+        0,
+    ),
+    Measurement(
+        "optimization_trials",
+        "optimization: trials simulated",
+        ("optimization", "n_trials_simulated"),
+        "",
+        1.0,
+        0,
+    ),
+    Measurement("rss_process", "peak RSS, this process", ("peak_rss_mb", "process"), "MB", 1.0, 0),
+    Measurement(
+        "rss_worker", "peak RSS, largest worker", ("peak_rss_mb", "largest_child"), "MB", 1.0, 0
+    ),
+    Measurement(
+        "rss_total",
+        "peak RSS, process + workers",
+        ("peak_rss_mb", "total"),
+        "MB",
+        1.0,
+        0,
+        "peak_rss_mb",
+    ),
 )
 
 
@@ -151,36 +256,51 @@ class _Context:
 
 
 def _stage_overhead(ctx: _Context) -> dict:
-    """Bare loop vs the evaluator's per-trial cost, 1 worker, interleaved repeats."""
-    task, design = ctx.task, ctx.task.design
+    """Bare loop vs the evaluator's per-trial cost, 1 worker, interleaved repeats.
+
+    Measured on the start design and on the middle of the first slice: the start design
+    of a task (e.g. the magnet's flat fingers) may hold the part on two contacts only, and
+    then the wrench index — the costliest index, a 6-D convex hull per held trial — is
+    next to free, which would flatter the evaluator.
+    """
+    task = ctx.task
+    designs = slice_designs(task)
     with Executor(n_jobs=1) as executor:
-        specs = Evaluator(task, executor, n_trials=ctx.n_trials).specs(design)
         # Warm-up: the first pybullet server and the first evaluation pay one-off imports.
-        run_trials(specs[:1])
-        Evaluator(task, executor, n_trials=1).evaluate(design)
-        bare, evaluated = [], []
-        for _ in range(ctx.repeats):
-            bare.append(_seconds(run_trials, specs) / len(specs))
-            # A fresh evaluator per repeat, so the design's geometry is built in the timing
-            # as it is for every new design of an optimization.
-            evaluator = Evaluator(task, executor, n_trials=ctx.n_trials)
-            evaluated.append(_seconds(evaluator.evaluate, design) / len(specs))
+        Evaluator(task, executor, n_trials=1).evaluate(task.design)
+        section = {
+            "start": _overhead_of(ctx, executor, task.design),
+            "slice_middle": _overhead_of(ctx, executor, designs[len(designs) // 2]),
+        }
+    return {"overhead": section, "overhead_ratio": max(d["ratio"] for d in section.values())}
+
+
+def _overhead_of(ctx: _Context, executor: Executor, design) -> dict:
+    specs = Evaluator(ctx.task, executor, n_trials=ctx.n_trials).specs(design)
+    bare, evaluated = [], []
+    for _ in range(ctx.repeats):
+        bare.append(_seconds(run_trials, specs) / len(specs))
+        # A fresh evaluator per repeat, so the design's geometry is built in the timing as
+        # it is for every new design of an optimization.
+        evaluator = Evaluator(ctx.task, executor, n_trials=ctx.n_trials)
+        start = time.perf_counter()
+        evaluation = evaluator.evaluate(design)
+        evaluated.append((time.perf_counter() - start) / len(specs))
     best_bare, best_evaluated = min(bare), min(evaluated)
     return {
-        "bare_loop": {
-            "n_trials": len(specs),
-            "seconds_per_trial": best_bare,
-            "repeats": bare,
-        },
+        "design": design.values(),
+        "n_trials": len(specs),
+        "n_held": evaluation.counts["success"] + evaluation.counts["misaligned"],
+        "mean_contacts": float(np.mean([r.n_contacts for r in evaluation.records])),
+        "bare_loop": {"seconds_per_trial": best_bare, "repeats": bare},
         "evaluator": {
-            "n_trials": len(specs),
             "n_jobs": 1,
             "seconds_per_trial": best_evaluated,
             "overhead_seconds_per_trial": best_evaluated - best_bare,
             "repeats": evaluated,
         },
-        "overhead_ratio": best_evaluated / best_bare,
-        "overhead_ratio_repeats": [e / b for b, e in zip(bare, evaluated)],
+        "ratio": best_evaluated / best_bare,
+        "ratio_repeats": [e / b for b, e in zip(bare, evaluated)],
     }
 
 
@@ -195,24 +315,28 @@ def _stage_throughput(ctx: _Context) -> dict:
     for n_jobs in (1, 2):
         _shutdown_worker_pool()  # a cold pool, so its start-up is measured
         with Executor(n_jobs=n_jobs) as executor:
-            warm_up = Evaluator(task, executor, n_trials=max(1, 2 * n_jobs - 1)).specs(
-                task.design
-            )
+            warm_up = Evaluator(task, executor, n_trials=max(1, 2 * n_jobs - 1)).specs(task.design)
             # One trial per chunk, so every worker starts and imports pybullet.
             cold = _seconds(executor.map, run_trials, warm_up)
             warm = _seconds(executor.map, run_trials, warm_up)
-            rates, n_simulated = [], 0
+            rates, simulation, n_simulated = [], [], 0
             for _ in range(ctx.repeats):
                 evaluator = Evaluator(task, executor, n_trials=ctx.n_trials)
-                seconds = _seconds(evaluator.evaluate_many, designs)
+                start = time.perf_counter()
+                evaluations = evaluator.evaluate_many(designs)
+                seconds = time.perf_counter() - start
                 n_simulated = evaluator.n_trials_simulated
                 rates.append(n_simulated / seconds)
+                simulation.append(sum(r.wall_time for e in evaluations for r in e.records))
             ctx.children_peak_kib.append(_live_children_peak_kib())
         section[str(n_jobs)] = {
             "n_jobs": n_jobs,
             "n_trials": n_simulated,
             "trials_per_s": max(rates),
             "repeats": rates,
+            # Σ of the trials' own wall times: wall time × n_jobs beyond it is coordination
+            # (specs, pickling, the indices) and idle workers.
+            "simulation_s": simulation,
             "cold_start_s": max(0.0, cold - warm),
             "first_call_s": cold,
         }
@@ -305,10 +429,13 @@ def run_bench(
     Returns
     -------
     dict
-        JSON-serialisable: ``machine``, one section per stage (``bare_loop``,
-        ``evaluator``, ``overhead_ratio``, ``throughput``, ``optimization``),
+        JSON-serialisable: ``machine``, ``settings``, the stages' sections
+        (``overhead`` with ``start`` and ``slice_middle``, each ``bare_loop``,
+        ``evaluator`` and their ``ratio``; ``overhead_ratio``, the worse ratio;
+        ``throughput`` with ``1``, ``2`` and ``speedup``; ``optimization``),
         ``peak_rss_mb``, ``stages`` (wall time of each), ``measurements`` (the table's
         rows), ``targets``, ``pass`` (a flag per target measured) and ``all_pass``.
+        Times in s, rates in trials/s, memory in MB.
     """
     if n_trials < 1:
         raise ValueError(f"The 'n_trials' parameter of run_bench must be ≥ 1. Got {n_trials}.")
@@ -339,19 +466,24 @@ def run_bench(
         if stage.needs_optimization and not with_optimization:
             continue
         ctx.progress(stage.label)
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), _cpu_seconds()
         result.update(stage.run(ctx))
         result["stages"].append(
-            {"name": stage.name, "label": stage.label, "seconds": time.perf_counter() - start}
+            {
+                "name": stage.name,
+                "label": stage.label,
+                "seconds": time.perf_counter() - start,
+                # CPU time of this (coordinating) process: with workers, what does not
+                # run in parallel.
+                "process_cpu_s": _cpu_seconds() - cpu_start,
+            }
         )
     ctx.progress("peak memory")
     result["peak_rss_mb"] = peak_rss_mb(ctx.children_peak_kib)
     result["machine"]["load_average_end"] = _load_average()
     result["targets"] = dict(TARGETS)
     result["measurements"] = measurement_rows(result)
-    result["pass"] = {
-        row["target_name"]: row["ok"] for row in result["measurements"] if row["ok"] is not None
-    }
+    result["pass"] = pass_flags(result["measurements"])
     result["all_pass"] = all(result["pass"].values())
     return result
 
@@ -431,6 +563,15 @@ def measurement_rows(result: dict) -> list[dict]:
     return rows
 
 
+def pass_flags(rows: Sequence[dict]) -> dict[str, bool]:
+    """A flag per target measured: True when every row held to it meets it."""
+    flags: dict[str, bool] = {}
+    for row in rows:
+        if row["ok"] is not None:
+            flags[row["target_name"]] = flags.get(row["target_name"], True) and row["ok"]
+    return flags
+
+
 # ---------------------------------------------------------------------------------------
 # Tables
 
@@ -502,6 +643,12 @@ def _seconds(function: Callable, *args) -> float:
     start = time.perf_counter()
     function(*args)
     return time.perf_counter() - start
+
+
+def _cpu_seconds() -> float:
+    """User + system CPU time (s) of this process so far."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _lookup(document: dict, path: tuple[str, ...]) -> Any:

@@ -13,6 +13,7 @@ import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -110,6 +111,26 @@ class Evaluation:
         return doc
 
 
+def simulate_and_score(
+    specs: list[TrialSpec], max_radius: float
+) -> list[tuple[TrialResult, float]]:
+    """Run a chunk of trials and the Ferrari–Canny ε of each held one (a worker's task).
+
+    ε is computed here, next to the simulation, rather than by the coordinating process:
+    its 6-D convex hull is the costliest part of scoring a trial, and serial work after
+    the parallel map caps the speed-up (measured: 1.1 s of 1.3 s of scoring a slice).
+    """
+    scored = []
+    for spec, result in zip(specs, run_trials(specs)):
+        epsilon = 0.0
+        if result.status == "held":
+            epsilon = quality.ferrari_canny_epsilon(
+                result.contact_points, result.contact_normals, spec.friction, max_radius
+            )
+        scored.append((result, epsilon))
+    return scored
+
+
 class Evaluator:
     """Evaluate finger designs of one task on one fixed trial set.
 
@@ -141,6 +162,7 @@ class Evaluator:
             part_model(m.vertices, m.faces, task.object.mass, task.object.primitive) for m in meshes
         )
         self.part_meshes = meshes
+        self.max_radius = max(p.max_radius for p in self.parts)  # torque scale of W
         self.weights = task.objective.weights.as_dict()
         self.trials = self._trial_set(1.0)
         self.robustness_trials = (
@@ -306,13 +328,14 @@ class Evaluator:
             if self.robustness_trials is not None:
                 jobs.append((i, "robustness", self.specs(design, self.robustness_trials)))
         all_specs = [spec for _, _, specs in jobs for spec in specs]
-        results: list[TrialResult] = []
-        for chunk in self.executor.imap(run_trials, all_specs):
+        chunk_function = partial(simulate_and_score, max_radius=self.max_radius)
+        results: list[tuple[TrialResult, float]] = []
+        for chunk in self.executor.imap(chunk_function, all_specs):
             results.extend(chunk)
             if progress is not None:
                 progress(len(chunk))
         self.n_trials_simulated += len(results)
-        by_design: dict[int, dict[str, list[TrialResult]]] = {}
+        by_design: dict[int, dict[str, list[tuple[TrialResult, float]]]] = {}
         start = 0
         for i, which, specs in jobs:
             by_design.setdefault(i, {})[which] = results[start : start + len(specs)]
@@ -385,10 +408,12 @@ class Evaluator:
     def _evaluation(
         self,
         design: Design,
-        results: list[TrialResult],
-        robustness_results: list[TrialResult] | None,
+        scored: list[tuple[TrialResult, float]],
+        robustness_scored: list[tuple[TrialResult, float]] | None,
     ) -> Evaluation:
         trials = self.trials
+        results = [result for result, _ in scored]
+        epsilons = [epsilon for _, epsilon in scored]
         records = self.records(trials, results)
         perturbed = [r for r in records if not r.is_reference]
         perturbed_results = [res for res, rec in zip(results, records) if not rec.is_reference]
@@ -406,23 +431,17 @@ class Evaluator:
             e.coverage_angle_radius,
         )
         alignment = self._alignment(perturbed, is_held)
-        wrench = (
-            quality.wrench_index(
-                [
-                    (res.contact_points, res.contact_normals)
-                    for res, held in zip(perturbed_results, is_held)
-                    if held
-                ],
-                self.task.object.friction,
-                max(p.max_radius for p in self.parts),
-            )
-            if is_held.any()
-            else 0.0
+        wrench = quality.wrench_index(
+            [
+                eps
+                for eps, rec in zip(epsilons, records)
+                if not rec.is_reference and rec.status in quality.HELD_STATUSES
+            ]
         )
         robustness = math.nan
-        if robustness_results is not None:
-            held = [r.status == "held" for r in robustness_results]
-            valid = [r.status != "invalid" for r in robustness_results]
+        if robustness_scored is not None:
+            held = [r.status == "held" for r, _ in robustness_scored]
+            valid = [r.status != "invalid" for r, _ in robustness_scored]
             robustness = float(np.sum(held) / max(1, np.sum(valid)))
         stress = quality.stress_index(
             quality.cantilever_max_stress(

@@ -569,38 +569,24 @@ def ferrari_canny_epsilon(
     return epsilon if epsilon > _EPSILON_TOLERANCE else 0.0
 
 
-def wrench_index(
-    contact_sets: Sequence[tuple[np.ndarray, np.ndarray]],
-    mu: float,
-    max_radius: float,
-    n_edges: int = 8,
-) -> float:
+def wrench_index(epsilons: Sequence[float]) -> float:
     """Wrench index W: mean Ferrari–Canny ε over the held trials (DESIGN.md §6, W).
 
     Parameters
     ----------
-    contact_sets : sequence of (points (k, 3) float m, normals (k, 3) float)
-        Contacts at the end of each held trial, in the object frame (origin at the centre
-        of mass), normals into the object; k may be 0.
-    mu : float
-        Coulomb friction coefficient of the finger–object pair.
-    max_radius : float, m
-        Largest distance of the object's surface from its centre of mass.
-    n_edges : int
-        Edges per linearised friction cone.
+    epsilons : sequence of float
+        :func:`ferrari_canny_epsilon` of each held trial's final contacts (0 for a trial
+        without contacts). The evaluator computes them in the workers, next to the
+        simulation, because the 6-D hull is the costliest part of scoring a trial.
 
     Returns
     -------
     float
-        W in [0, 1]; trials without contacts count 0, no held trials gives 0. ε can exceed
-        1 only with very large μ; W is capped at 1 to stay an index.
+        W in [0, 1]; no held trials gives 0. ε can exceed 1 only with very large μ; W is
+        capped at 1 to stay an index.
     """
-    if len(contact_sets) == 0:
+    if len(epsilons) == 0:
         return 0.0
-    epsilons = [
-        ferrari_canny_epsilon(points, normals, mu, max_radius, n_edges)
-        for points, normals in contact_sets
-    ]
     return min(1.0, float(np.mean(epsilons)))
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from gripopt import optimize
 from gripopt.evaluate import Evaluator, trials_csv
-from gripopt.files import write_text_atomic
+from gripopt.files import write_bytes_atomic, write_text_atomic
 from gripopt.perturb import make_rng
 from gripopt.store import Store
 from gripopt.task import DESIGN_VARIABLES, Design, Task, to_yaml
@@ -310,12 +310,12 @@ def write_outputs(
     slices = plots.slices_data(
         [e["point"] for e in points], variables, weights, best_point["values"]
     )
-    figure = plots.plot_slices(slices)
-    slices_png = plots.figure_png_bytes(figure)
-    plots.save_figure(figure, run_dir / "plots" / "slices.png")
-    history_figure = plots.plot_history(plots.history_data([e["point"] for e in points])).figure
-    history_png = plots.figure_png_bytes(history_figure)
-    plots.save_figure(history_figure, run_dir / "plots" / "history.png")
+    slices_png = plots.figure_png_bytes(plots.plot_slices(slices))
+    history_png = plots.figure_png_bytes(
+        plots.plot_history(plots.history_data([e["point"] for e in points])).figure
+    )
+    write_bytes_atomic(run_dir / "plots" / "slices.png", slices_png)
+    write_bytes_atomic(run_dir / "plots" / "history.png", history_png)
 
     report = {
         "title": f"gripopt — {task.name}: {design.family} fingers",

@@ -16,6 +16,7 @@ from gripopt.bench import (
     format_markdown,
     format_table,
     measurement_rows,
+    pass_flags,
     run_bench,
 )
 
@@ -51,8 +52,8 @@ def test_every_stage_runs_and_reports_progress(bench):
     assert messages[: len(STAGES)] == [s.label for s in STAGES]
     for key in (
         "machine",
-        "bare_loop",
-        "evaluator",
+        "settings",
+        "overhead",
         "overhead_ratio",
         "throughput",
         "optimization",
@@ -60,6 +61,7 @@ def test_every_stage_runs_and_reports_progress(bench):
         "targets",
         "measurements",
         "pass",
+        "all_pass",
     ):
         assert key in result
     assert result["targets"] == TARGETS
@@ -69,12 +71,16 @@ def test_every_stage_runs_and_reports_progress(bench):
 
 def _timings(result):
     yield from (s["seconds"] for s in result["stages"])
-    yield from result["bare_loop"]["repeats"]
-    yield from result["evaluator"]["repeats"]
+    yield from (s["process_cpu_s"] for s in result["stages"])
+    for design in result["overhead"].values():
+        yield from design["bare_loop"]["repeats"]
+        yield from design["evaluator"]["repeats"]
+        yield design["ratio"]
+        yield from design["ratio_repeats"]
     yield result["overhead_ratio"]
-    yield from result["overhead_ratio_repeats"]
     for n_jobs in ("1", "2"):
         yield from result["throughput"][n_jobs]["repeats"]
+        yield from result["throughput"][n_jobs]["simulation_s"]
         yield result["throughput"][n_jobs]["first_call_s"]
     yield result["throughput"]["speedup"]
     yield result["optimization"]["wall_time_s"]
@@ -91,12 +97,16 @@ def test_every_timing_is_positive_and_finite(bench):
 
 def test_the_best_of_the_repeats_is_reported(bench):
     result, _ = bench
-    for section in ("bare_loop", "evaluator"):
-        assert len(result[section]["repeats"]) == REPEATS
-        assert result[section]["seconds_per_trial"] == min(result[section]["repeats"])
-    assert result["overhead_ratio"] == pytest.approx(
-        result["evaluator"]["seconds_per_trial"] / result["bare_loop"]["seconds_per_trial"]
-    )
+    overhead = result["overhead"]
+    assert set(overhead) == {"start", "slice_middle"}
+    for design in overhead.values():
+        for section in ("bare_loop", "evaluator"):
+            assert len(design[section]["repeats"]) == REPEATS
+            assert design[section]["seconds_per_trial"] == min(design[section]["repeats"])
+        assert design["ratio"] == pytest.approx(
+            design["evaluator"]["seconds_per_trial"] / design["bare_loop"]["seconds_per_trial"]
+        )
+    assert result["overhead_ratio"] == max(d["ratio"] for d in overhead.values())
     for n_jobs in ("1", "2"):
         rates = result["throughput"][n_jobs]["repeats"]
         assert len(rates) == REPEATS and result["throughput"][n_jobs]["trials_per_s"] == max(rates)
@@ -108,7 +118,11 @@ def test_the_best_of_the_repeats_is_reported(bench):
 def test_trial_counts_are_consistent(bench):
     result, _ = bench
     per_design = N_TRIALS + 1  # one reference trial: the magnet has no variants
-    assert result["bare_loop"]["n_trials"] == result["evaluator"]["n_trials"] == per_design
+    overhead = result["overhead"]
+    assert overhead["start"]["n_trials"] == overhead["slice_middle"]["n_trials"] == per_design
+    assert overhead["slice_middle"]["design"]["d"] == pytest.approx(0.005)  # d ∈ [0, 10] mm
+    for design in overhead.values():
+        assert 0 <= design["n_held"] <= N_TRIALS and design["mean_contacts"] >= 0
     throughput = result["throughput"]
     assert throughput["n_designs"] == 5 and throughput["varied"] == "d"
     assert throughput["1"]["n_trials"] == throughput["2"]["n_trials"] == 5 * per_design
@@ -143,7 +157,7 @@ def test_tables_show_every_measurement(bench):
 def _synthetic(overhead_ratio, speedup):
     return {
         "targets": TARGETS,
-        "overhead_ratio": overhead_ratio,
+        "overhead": {"start": {"ratio": 1.0}, "slice_middle": {"ratio": overhead_ratio}},
         "throughput": {
             "1": {"trials_per_s": 10.0},
             "2": {"trials_per_s": 10.0 * speedup},
@@ -153,16 +167,21 @@ def _synthetic(overhead_ratio, speedup):
 
 
 def test_upper_and_lower_bound_targets_are_judged_the_right_way():
-    rows = {r["name"]: r for r in measurement_rows(_synthetic(1.3, 1.9))}
-    assert rows["overhead_ratio"]["ok"] is False and rows["speedup"]["ok"] is True
-    rows = {r["name"]: r for r in measurement_rows(_synthetic(1.2, 1.7))}
-    assert rows["overhead_ratio"]["ok"] is True and rows["speedup"]["ok"] is False
-    assert rows["throughput_1"]["ok"] is None  # no target
+    rows = measurement_rows(_synthetic(1.3, 1.9))
+    by_name = {r["name"]: r for r in rows}
+    assert by_name["overhead_start"]["ok"] is True and by_name["overhead_middle"]["ok"] is False
+    assert by_name["speedup"]["ok"] is True
+    assert pass_flags(rows) == {"overhead_ratio": False, "speedup": True}  # all rows must pass
+    rows = measurement_rows(_synthetic(1.2, 1.7))
+    by_name = {r["name"]: r for r in rows}
+    assert by_name["overhead_middle"]["ok"] is True and by_name["speedup"]["ok"] is False
+    assert pass_flags(rows) == {"overhead_ratio": True, "speedup": False}
+    assert by_name["throughput_1"]["ok"] is None  # no target
 
 
 def test_rows_of_stages_not_run_are_left_out():
     names = [r["name"] for r in measurement_rows(_synthetic(1.0, 2.0))]
-    assert names == ["overhead_ratio", "throughput_1", "throughput_2", "speedup"]
+    assert names == ["overhead_start", "overhead_middle", "throughput_1", "throughput_2", "speedup"]
     assert "optimization" not in format_table(_synthetic(1.0, 2.0))
 
 

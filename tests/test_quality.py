@@ -313,8 +313,10 @@ def test_wrench_index_averages_held_trials():
     pinch = _pinch_contacts(a, c)
     no_contacts = (np.zeros((0, 3)), np.zeros((0, 3)))
     expected = math.sqrt(2) * mu * c / r / 2
-    assert wrench_index([pinch, no_contacts], mu, r) == pytest.approx(expected)
-    assert wrench_index([], mu, r) == 0.0
+    epsilons = [ferrari_canny_epsilon(*contacts, mu, r) for contacts in (pinch, no_contacts)]
+    assert wrench_index(epsilons) == pytest.approx(expected)
+    assert wrench_index([]) == 0.0
+    assert wrench_index([3.0, 1.0]) == 1.0  # capped
 
 
 # --------------------------------------------------------------------------------------
