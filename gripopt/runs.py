@@ -18,6 +18,7 @@ import hashlib
 import io
 import json
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +29,7 @@ from gripopt import optimize
 from gripopt.evaluate import Evaluator, trials_csv
 from gripopt.files import write_bytes_atomic, write_text_atomic
 from gripopt.perturb import make_rng
+from gripopt.quality import INDEX_NAMES
 from gripopt.store import Store
 from gripopt.task import DESIGN_VARIABLES, Design, Task, to_yaml
 from gripopt.units import format_si
@@ -210,6 +212,11 @@ def run_optimization(
     )
 
 
+def _ordered(indices: dict) -> list[tuple[str, float | None]]:
+    """Indices in the papers' order S C A W R T V K (the store keeps JSON keys sorted)."""
+    return [(k, indices[k]) for k in INDEX_NAMES if k in indices]
+
+
 def _indices(document: dict) -> dict[str, float]:
     return {k: (math.nan if v is None else v) for k, v in document["indices"].items()}
 
@@ -227,14 +234,22 @@ def _resumable_run(store: Store, task: Task, settings: dict) -> str | None:
 # Outputs
 
 
-def resolved_task_document(task: Task) -> dict:
-    """The task document after overrides, with mesh paths made absolute."""
+def resolved_task_document(task: Task, run_dir: Path) -> dict:
+    """The task document after overrides, its mesh paths relative to ``run_dir``.
+
+    Relative paths keep a run directory loadable when the whole tree moves (a clone of
+    the repository, a copied results folder).
+    """
     document = json.loads(json.dumps(task.raw, default=str))
     obj = document.setdefault("object", {})
     base = task.source.parent.resolve()
-    obj["mesh"] = str((base / task.object.mesh).resolve())
+
+    def relative(mesh: str) -> str:
+        return os.path.relpath((base / mesh).resolve(), run_dir.resolve())
+
+    obj["mesh"] = relative(task.object.mesh)
     if task.object.variants:
-        obj["variants"] = [str((base / p).resolve()) for p in task.object.variants]
+        obj["variants"] = [relative(p) for p in task.object.variants]
     document["name"] = task.name
     return document
 
@@ -249,7 +264,7 @@ def best_fragment(design: Design, document: dict) -> str:
         "#   gripopt evaluate TASK --design best.yaml",
         f"# objective f = {document['objective']:.4f}",
         "# indices: "
-        + ", ".join(f"{k} {v:.3f}" for k, v in document["indices"].items() if v is not None),
+        + ", ".join(f"{k} {v:.3f}" for k, v in _ordered(document["indices"]) if v is not None),
     ]
     return "\n".join(header) + "\n" + to_yaml({"finger": finger})
 
@@ -261,7 +276,7 @@ def history_rows(points: list[dict], variables: list[str]) -> list[dict]:
         row = {"index": point["index"], "stage": point["stage"]}
         row.update({name: point["values"][name] for name in variables})
         row["objective"] = point["objective"]
-        row.update({k: v for k, v in point["indices"].items()})
+        row.update(dict(_ordered(point["indices"])))
         rows.append(row)
     return rows
 
@@ -286,7 +301,7 @@ def write_outputs(
     document = store.get_evaluation(best_entry["key"])
     trials = store.get_trials(best_entry["key"])
 
-    write_text_atomic(run_dir / RESOLVED_TASK, to_yaml(resolved_task_document(task)))
+    write_text_atomic(run_dir / RESOLVED_TASK, to_yaml(resolved_task_document(task, run_dir)))
     write_text_atomic(run_dir / "best.yaml", best_fragment(design, document))
     geometry = evaluator.geometry(design)
     write_stl_atomic(geometry.left, run_dir / "fingers" / "left.stl")
@@ -324,7 +339,7 @@ def write_outputs(
             (
                 "part",
                 f"{task.part.path.name}, {format_si(task.object.mass, 'mass')}, "
-                f"μ = {task.object.friction:g}, {1 + len(task.variants)} variant(s)",
+                f"μ = {task.object.friction:g}, nominal + {len(task.variants)} variant(s)",
             ),
             (
                 "gripper",
@@ -353,7 +368,7 @@ def write_outputs(
                 f"{weights[k]:g}",
                 _interval_text(document["intervals"].get(k)),
             )
-            for k, v in document["indices"].items()
+            for k, v in _ordered(document["indices"])
         ]
         + [("objective f", f"{document['objective']:.4f}", "", "")],
         "images": [
