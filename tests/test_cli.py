@@ -90,3 +90,10 @@ def test_replay_of_a_trial_outside_the_set_is_a_clear_error(tmp_path, capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert "--trial must be in 0 … 2" in err and "Traceback" not in err
+
+
+def test_public_names_are_importable_from_the_package():
+    import gripopt
+
+    for name in gripopt.__all__:
+        assert getattr(gripopt, name) is not None

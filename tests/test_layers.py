@@ -1,0 +1,104 @@
+"""The architecture's rules (DESIGN §1, STYLE.md 7, 14), checked on the source."""
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "gripopt"
+
+# Higher layers may import lower ones, never the reverse (DESIGN §1).
+LAYERS = [
+    {"cli"},
+    {"bench"},
+    {"runs"},
+    {"optimize", "store", "report"},
+    {"evaluate"},
+    {"parallel", "sim", "quality", "geometry", "plan", "perturb"},
+    {"task"},
+    {"units", "poses", "files"},
+]
+
+
+# The one documented exception (docs/decisions.md): load_task checks meshes through the
+# leaf modules that hold the mesh checks, which import nothing above the bottom layer.
+LEAF_EXCEPTIONS = {("task", "gripopt.geometry.mesh"), ("task", "gripopt.geometry.part")}
+
+
+def _imports(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+    return names
+
+
+def _modules():
+    for path in sorted(PACKAGE.rglob("*.py")):
+        yield path.relative_to(PACKAGE).with_suffix("").parts, path
+
+
+def _layer(top: str) -> int:
+    return next(i for i, layer in enumerate(LAYERS) if top in layer)
+
+
+def test_pybullet_only_in_sim_and_matplotlib_only_in_report():
+    for parts, path in _modules():
+        imported = {name.split(".")[0] for name in _imports(path)}
+        if parts[0] != "sim":
+            assert "pybullet" not in imported, path
+        if parts[0] != "report":
+            assert "matplotlib" not in imported, path
+
+
+def test_nothing_is_pickled():
+    for _, path in _modules():
+        assert not {"pickle", "cloudpickle", "dill"} & _imports(path), path
+
+
+def test_print_only_in_the_cli():
+    for parts, path in _modules():
+        if parts[0] == "cli":
+            continue
+        calls = [
+            n
+            for n in ast.walk(ast.parse(path.read_text()))
+            if isinstance(n, ast.Call) and getattr(n.func, "id", None) == "print"
+        ]
+        assert calls == [], path
+
+
+def test_imports_point_downward():
+    for parts, path in _modules():
+        if parts[0] == "__init__":
+            continue
+        own = _layer(parts[0])
+        for name in _imports(path):
+            if not name.startswith("gripopt."):
+                continue
+            top = name.split(".")[1]
+            if top == parts[0] or (parts[0], name) in LEAF_EXCEPTIONS:
+                continue
+            assert _layer(top) >= own, f"{path.name} imports {name}: an upward import"
+
+
+def test_the_leaf_exceptions_are_leaves():
+    for _, module in LEAF_EXCEPTIONS:
+        path = PACKAGE.joinpath(*module.split(".")[1:]).with_suffix(".py")
+        inner = {n for n in _imports(path) if n.startswith("gripopt.")}
+        assert {n.split(".")[1] for n in inner} <= LAYERS[-1], (path, inner)
+
+
+def test_ruff_is_clean():
+    import subprocess
+    import sys
+
+    root = PACKAGE.parent
+    result = subprocess.run(
+        [sys.executable, "-m", "ruff", "check", "--quiet", str(root)],
+        capture_output=True,
+        text=True,
+        cwd=root,
+        check=False,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
