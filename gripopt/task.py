@@ -356,6 +356,48 @@ class Optimizer:
     max_evaluations: int = integer(60, 1, 100000, "evaluation budget (nelder-mead, DE)")
 
 
+@dataclass(frozen=True)
+class SMSSettings:
+    """Stage 1 of uncertainty-aware fingers (SMS paper §3.2–3.4, DESIGN §7)."""
+
+    holding_force: float = quantity(
+        "force", 20.0, 0.0, 1e4, "required holding force F_H", lower_open=True
+    )
+    allowable_pressure: float = quantity(
+        "pressure",
+        0.1e6,
+        0.0,
+        1e9,
+        "allowable contact pressure of the insert p_allow",
+        lower_open=True,
+    )
+    insert_youngs_modulus: float = quantity(
+        "pressure", 10e6, 0.0, 1e10, "Young's modulus of the compliant insert", lower_open=True
+    )
+    insert_thickness: float = quantity(
+        "length", 3e-3, 0.0, 0.05, "insert thickness b", lower_open=True
+    )
+    stiffness_ratio: float = quantity(
+        "dimensionless", 2.0, 0.0, 100.0, "k_finger / k_insert, α of eq. 4", lower_open=True
+    )
+    insert_damping_ratio: float = quantity(
+        "dimensionless", 1.0, 0.0, 10.0, "damping ratio of the insert's contacts"
+    )
+    safety_offset: float = quantity("length", 2e-3, 0.0, 0.1, "clearance to the support plane")
+    alignment_tolerance: float = quantity(
+        "length",
+        2e-3,
+        0.0,
+        0.1,
+        "largest offset of the two contact patches' centroids",
+        lower_open=True,
+    )
+    print_resolution: float = quantity(
+        "length", 0.4e-3, 0.0, 0.01, "slivers thinner than this are removed", lower_open=True
+    )
+    grid_points: int = integer(12, 2, 200, "grid points per axis of the (B, t) sweep")
+
+
 @dataclass(frozen=True, eq=False)
 class MeshData:
     """A closed triangle mesh, already scaled to metres."""
@@ -383,6 +425,7 @@ class Task:
     objective: Objective
     evaluation: Evaluation
     optimizer: Optimizer
+    sms: SMSSettings
     output: Path
     raw: dict  # the task document after overrides, for task.resolved.yaml
 
@@ -397,6 +440,7 @@ _TOP_LEVEL = {
     "objective": Objective,
     "evaluation": Evaluation,
     "optimizer": Optimizer,
+    "sms": SMSSettings,
     "output": "output root directory, relative to the working directory (default: results)",
 }
 
@@ -562,6 +606,7 @@ def task_from_document(document: dict, path: Path) -> Task:
         objective=sections["objective"],
         evaluation=sections["evaluation"],
         optimizer=sections["optimizer"],
+        sms=sections["sms"],
         output=Path(output),
         raw=document,
     )

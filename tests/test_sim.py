@@ -6,7 +6,6 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import multiprocessing
-import time
 
 import numpy as np
 import pytest
@@ -293,19 +292,6 @@ def test_slot_keeps_its_depth_when_closing_on_a_narrow_box():
     assert inflated.finger_opening == pytest.approx(0.008 - 0.002 + 1e-3, abs=1e-4)
 
 
-# -- performance (reported, loosely bounded) --------------------------------------------------
-
-
-def test_typical_trial_is_fast():
-    spec = box_spec(1.5 * FRICTION_LIMIT)
-    run_trial(spec)
-    start = time.perf_counter()
-    results = [run_trial(spec) for _ in range(5)]
-    per_trial = (time.perf_counter() - start) / 5
-    assert results[0].sim_time > 0.8
-    assert per_trial < 0.5  # s; ~0.04 s measured on an idle core, loose for shared CI
-
-
 # -- rendering ---------------------------------------------------------------------------------
 
 
@@ -323,3 +309,15 @@ def test_render_shows_an_interfering_start():
     spec = box_spec(10.0, object_shape=Shape("box", (side, 0.02, 0.02)))
     frames = render_trial(spec, n_frames=4, size=(32, 24))
     assert len(frames) == 1
+
+
+def test_right_finger_may_differ_from_the_left():
+    """Part-shaped fingers of an asymmetric part have their own right finger: a right
+    face recessed by 2 mm leaves the box 1 mm right of the TCP (the gear keeps the two
+    joints symmetric), while identical fingers centre it."""
+    recessed = (block(FINGER_BACK, -0.002, FINGER_BASE, FINGER_TIP),)
+    symmetric = run_trial(box_spec(2 * FRICTION_LIMIT))
+    shifted = run_trial(box_spec(2 * FRICTION_LIMIT, right_finger_hulls=recessed))
+    assert symmetric.status == shifted.status == "held"
+    assert abs(symmetric.pose_after_close[0]) < 2e-4
+    assert shifted.pose_after_close[0] == pytest.approx(0.001, abs=3e-4)

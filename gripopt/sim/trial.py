@@ -165,6 +165,9 @@ class TrialSpec:
         Contact stiffness of a compliant finger insert; None = rigid fingers.
     insert_damping : float or None, N s/m
         Contact damping of the insert; None = critical for the object mass.
+    right_finger_hulls : tuple of (n, 3) float or None, m
+        The RIGHT finger's pieces in the left-finger convention (rotated 180 deg about z
+        onto the left finger); None = the left finger's pieces (a symmetric pair).
     """
 
     finger_hulls: tuple[np.ndarray, ...]
@@ -194,6 +197,7 @@ class TrialSpec:
     max_speed: float = 5.0
     insert_stiffness: float | None = None
     insert_damping: float | None = None
+    right_finger_hulls: tuple[np.ndarray, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -378,7 +382,8 @@ class _Trial:
             is_visual,
         )
         self.gripper = world.build_gripper(client, spec.finger_hulls, spec.opening,
-                                           spec.collision_margin, is_visual)
+                                           spec.collision_margin, is_visual,
+                                           spec.right_finger_hulls)
         finger_links = [*self.gripper.finger_links[0], *self.gripper.finger_links[1]]
         world.set_friction(client, self.gripper.body, finger_links, spec.friction)
         if spec.insert_stiffness is not None:

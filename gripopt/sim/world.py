@@ -236,6 +236,7 @@ def build_gripper(
     opening: float,
     collision_margin: float,
     is_visual: bool = False,
+    right_finger_hulls: Sequence[np.ndarray] | None = None,
 ) -> Gripper:
     """Create the gripper multibody at the start pose, fingers open.
 
@@ -245,7 +246,7 @@ def build_gripper(
         pybullet client id.
     finger_hulls : sequence of (n, 3) float, m
         Convex pieces of the LEFT finger in the left-finger frame (inner face x = 0,
-        material at x <= 0). The right finger is the same pieces rotated 180 deg about z.
+        material at x <= 0).
     opening : float, m
         Distance of each inner face from x_tcp = 0 at the start; also the closing stroke
         (joint range [0, opening]: the fingers stop when their inner faces meet).
@@ -253,36 +254,45 @@ def build_gripper(
         Margin of the convex-hull shapes (pybullet inflates hulls by it).
     is_visual : bool
         Also create visual shapes (for rendering only; costs time).
+    right_finger_hulls : sequence of (n, 3) float, m, optional
+        Convex pieces of the RIGHT finger in the same left-finger convention (its own
+        frame rotated 180 deg about z onto the left one). None: the left finger's pieces
+        (a symmetric finger pair, e.g. flat and cutout fingers). Part-shaped fingers of
+        an asymmetric part differ on the two sides.
 
     Returns
     -------
     Gripper
     """
-    hulls = [np.asarray(h, dtype=float) for h in finger_hulls]
-    if not hulls:
-        raise ValueError("finger_hulls must hold at least one convex piece")
-    shapes = [_mesh_shape(client, h, collision_margin) for h in hulls]
-    visuals = (
-        [_mesh_visual(client, h, (0.2, 0.4, 0.8, 1.0)) for h in hulls]
-        if is_visual
-        else [-1] * len(hulls)
-    )
-    volumes = np.array([hull_volume(h) for h in hulls])
-    masses = np.maximum(volumes * FINGER_DENSITY, 1.0e-4)
+    sides = [[np.asarray(h, dtype=float) for h in finger_hulls]]
+    sides.append(sides[0] if right_finger_hulls is None
+                 else [np.asarray(h, dtype=float) for h in right_finger_hulls])
+    if not sides[0] or not sides[1]:
+        raise ValueError("each finger must have at least one convex piece")
     identity = (0.0, 0.0, 0.0, 1.0)
     flip_z = (0.0, 0.0, 1.0, 0.0)  # 180 deg about z: the right finger faces the left one
-    n_extra = len(hulls) - 1
+
+    def pieces(hulls):
+        shapes = [_mesh_shape(client, h, collision_margin) for h in hulls]
+        visuals = (
+            [_mesh_visual(client, h, (0.2, 0.4, 0.8, 1.0)) for h in hulls]
+            if is_visual
+            else [-1] * len(hulls)
+        )
+        masses = np.maximum(np.array([hull_volume(h) for h in hulls]) * FINGER_DENSITY, 1.0e-4)
+        return shapes, visuals, masses
 
     # Per link: mass, collision, visual, position, orientation, parent (0 = base), type,
     # axis. pybullet renumbers links depth-first, so they are listed depth-first here:
     # lift, motion, left finger, its extra pieces, right finger, its extra pieces.
-    right_joint = 3 + n_extra
+    right_joint = 2 + len(sides[0])
     links = [
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 0, pybullet.JOINT_PRISMATIC, (0, 0, -1)),
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 1, pybullet.JOINT_PRISMATIC, (0, 1, 0)),
     ]
-    for joint, position, orientation in ((2, (-opening, 0, 0), identity),
-                                         (right_joint, (opening, 0, 0), flip_z)):
+    for hulls, joint, position, orientation in ((sides[0], 2, (-opening, 0, 0), identity),
+                                                (sides[1], right_joint, (opening, 0, 0), flip_z)):
+        shapes, visuals, masses = pieces(hulls)
         links.append((masses[0], shapes[0], visuals[0], position, orientation, 2,
                       pybullet.JOINT_PRISMATIC, (1, 0, 0)))
         links.extend((masses[i], shapes[i], visuals[i], (0, 0, 0), identity, joint + 1,
@@ -307,8 +317,8 @@ def build_gripper(
         physicsClientId=client,
     )
     finger_joints = (2, right_joint)
-    left = tuple(range(2, 3 + n_extra))
-    right = tuple(range(right_joint, right_joint + 1 + n_extra))
+    left = tuple(range(2, right_joint))
+    right = tuple(range(right_joint, right_joint + len(sides[1])))
     for link in range(-1, n_links):
         # No damping anywhere: the drives and contacts alone decide the motion.
         pybullet.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0,
