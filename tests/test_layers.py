@@ -12,7 +12,7 @@ LAYERS = [
     {"runs"},
     {"optimize", "store", "report"},
     {"evaluate"},
-    {"parallel", "sim", "quality", "geometry", "plan", "perturb"},
+    {"parallel", "sim", "quality", "geometry", "plan", "perturb", "compare"},
     {"task"},
     {"units", "poses", "files"},
 ]
