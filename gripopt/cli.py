@@ -14,7 +14,7 @@ import time
 import traceback
 from pathlib import Path
 
-from gripopt.files import write_text_atomic
+from gripopt.files import write_bytes_atomic, write_text_atomic
 
 EXIT_USAGE = 2
 
@@ -24,13 +24,24 @@ class UserError(Exception):
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:
+    from gripopt.compare import RealTrialsError
+    from gripopt.evidence import EvidenceError
     from gripopt.geometry.design import FamilyNotAvailable
     from gripopt.parallel import ParallelError
     from gripopt.runs import RunError
     from gripopt.store import StoreError
     from gripopt.task import TaskError
 
-    return (UserError, TaskError, ParallelError, FamilyNotAvailable, RunError, StoreError)
+    return (
+        UserError,
+        TaskError,
+        ParallelError,
+        FamilyNotAvailable,
+        RunError,
+        StoreError,
+        RealTrialsError,
+        EvidenceError,
+    )
 
 
 # ---------------------------------------------------------------------------------------
@@ -402,6 +413,150 @@ def run_bench(args) -> int:
 
 
 # ---------------------------------------------------------------------------------------
+# sweep, compare
+
+
+def _store_root(args, task) -> Path:
+    from gripopt.runs import check_output_root
+
+    root = Path(args.store) if args.store else task.output
+    check_output_root(root)
+    return root
+
+
+def add_sweep(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "sweep",
+        help="offset the grasp one axis at a time and chart the outcome per offset",
+        description="Simulate the reference grasp offset along one axis at a time (the "
+        "cutout paper's §4 experiments) and write sweep.csv and plots/sweep.png (stacked "
+        "success / misaligned / failure per offset, the paper's Fig. 6). Ranges default to "
+        "twice the task's uncertainty bounds, steps to a tenth of the range.",
+        epilog="example: gripopt sweep tasks/magnet.yaml --axes x,z,Rx,Ry "
+        "--range z=3mm,Rx=10deg --step 0.5mm,1deg --out sweep/",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_task_arguments(parser)
+    parser.add_argument(
+        "--axes", default="y,z,Rx,Ry,Rz", help="axes to sweep (default y,z,Rx,Ry,Rz)"
+    )
+    parser.add_argument(
+        "--range", default=None, help="half-range: 3mm (all linear axes) or z=3mm,Rx=10deg"
+    )
+    parser.add_argument("--step", default=None, help="offset step, same syntax as --range")
+    parser.add_argument("--design", default=None, help="design values, e.g. d=1mm,w=2.4mm")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--store", default=None, help="store root (default: the task's output)")
+    _add_parallel_arguments(parser)
+    parser.set_defaults(run=run_sweep)
+
+
+def run_sweep(args) -> int:
+    from gripopt import compare, evidence
+    from gripopt.evaluate import Evaluator
+    from gripopt.store import Store
+    from gripopt.task import parse_design_values
+
+    task = _load(args)
+    design = parse_design_values(args.design, task) if args.design else task.design
+    axes = evidence.sweep_axes(args.axes)
+    ranges = evidence.parse_axis_values(args.range, axes, "range")
+    defaults = evidence.default_ranges(
+        task.uncertainty.bounds.as_array(), [a for a in axes if a not in ranges]
+    )
+    ranges = {axis: ranges.get(axis, defaults.get(axis)) for axis in axes}
+    steps = evidence.parse_axis_values(args.step, axes, "step")
+    steps = {axis: steps.get(axis, ranges[axis] / 5) for axis in axes}
+    trials = compare.sweep_trial_set(axes, ranges, steps, n_variants=1 + len(task.variants))
+    out = Path(args.out)
+    _check_writable(out)
+    with _executor(args) as executor, Store(_store_root(args, task)) as store:
+        evaluator = Evaluator(task, executor)
+        with _progress(len(trials), "trials") as bar:
+            outcome = evidence.simulate_sweep(evaluator, store, design, trials, bar.update)
+    evidence.write_sweep(outcome, out, f"{task.name}: {design.family} {design.describe()}")
+    print(f"design: {design.family} {design.describe()}")
+    print(f"{len(trials)} trials ({outcome.n_simulated} simulated, the rest from the store)")
+    print(f"wrote {out / 'sweep.csv'} and {out / 'plots' / 'sweep.png'}")
+    return 0
+
+
+def add_compare(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "compare",
+        help="set simulated outcomes beside real grasp trials (sim-vs-real report)",
+        description="Read real grasp trials (CSV, docs/real_trials.md), simulate the same "
+        "offsets (or re-use them from the store) and write plots/raw.png (real above, "
+        "simulated below), plots/filtered.png (success probability after a 1 mm / 2 deg "
+        "median filter) and report.html with the agreement figures per axis.",
+        epilog="example: gripopt compare tasks/magnet.yaml --real "
+        "tasks/magnet_real_trials_example.csv --out compare/",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_task_arguments(parser)
+    parser.add_argument("--real", required=True, help="CSV file of real trials")
+    parser.add_argument("--design", default=None, help="design values, e.g. d=1mm,w=2.4mm")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--store", default=None, help="store root (default: the task's output)")
+    _add_parallel_arguments(parser)
+    parser.set_defaults(run=run_compare)
+
+
+def run_compare(args) -> int:
+    from gripopt import compare, evidence
+    from gripopt.evaluate import Evaluator
+    from gripopt.report import html, plots, sweeps
+    from gripopt.store import Store
+    from gripopt.task import parse_design_values
+
+    task = _load(args)
+    design = parse_design_values(args.design, task) if args.design else task.design
+    real = compare.read_real_trials(args.real)
+    trials = compare.sweep_trial_set_from_offsets(real.offsets_by_axis())
+    out = Path(args.out)
+    _check_writable(out)
+    with _executor(args) as executor, Store(_store_root(args, task)) as store:
+        evaluator = Evaluator(task, executor)
+        with _progress(len(trials), "trials") as bar:
+            outcome = evidence.simulate_sweep(evaluator, store, design, trials, bar.update)
+    real_table = real.table()
+    result = compare.agreement(real, outcome.table)
+    raw = plots.figure_png_bytes(
+        sweeps.plot_raw_comparison(sweeps.raw_comparison_data(real_table, outcome.table))
+    )
+    filtered = plots.figure_png_bytes(
+        sweeps.plot_filtered_comparison(sweeps.filtered_comparison_data(real_table, outcome.table))
+    )
+    write_bytes_atomic(out / "plots" / "raw.png", raw)
+    write_bytes_atomic(out / "plots" / "filtered.png", filtered)
+    write_text_atomic(out / "sweep.csv", evidence.sweep_csv(outcome.table))
+    rows = evidence.agreement_rows(result)
+    html.write_report(
+        {
+            "title": f"gripopt — {task.name}: simulation beside real trials",
+            "summary": [
+                ("task", str(task.source)),
+                ("design", f"{design.family} {design.describe()}"),
+                ("real trials", f"{args.real} ({len(real)} grasps)"),
+                ("simulated trials", f"{len(trials)} ({outcome.n_simulated} simulated now)"),
+            ],
+            "images": [
+                ("Raw outcomes: real (top) and simulated (bottom), cutout paper Fig. 6", raw),
+                ("Success probability after the median filter, cutout paper Fig. 7", filtered),
+            ],
+            "tables": [("Agreement per axis", evidence.AGREEMENT_COLUMNS, rows)],
+            "reproduce": f"gripopt compare {args.task} --real {args.real} --out {args.out}",
+        },
+        out / "report.html",
+    )
+    print("axis  majority agreement  kappa")
+    for row in rows:
+        print(f"{row[0]:<5} {row[4]:18.3f}  {row[5]:.3f}")
+    print(f"wrote {out / 'report.html'}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
 # runs, report
 
 
@@ -495,6 +650,8 @@ def build_parser() -> argparse.ArgumentParser:
         add_evaluate,
         add_export,
         add_replay,
+        add_sweep,
+        add_compare,
         add_bench,
         add_runs,
         add_report,

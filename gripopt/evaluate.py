@@ -223,8 +223,11 @@ class Evaluator:
             parts.append({"mesh": digest.hexdigest(), "mass": model.mass, "kind": model.kind})
         return parts
 
-    def key(self, design: Design) -> str:
-        """Content hash of (physics settings, object, design, trial set, tolerances)."""
+    def key(self, design: Design, trials: TrialSet | None = None) -> str:
+        """Content hash of (physics settings, object, design, trial set, tolerances).
+
+        ``trials`` defaults to the evaluation's trial set; a sweep passes its own.
+        """
         e = self.task.evaluation
         document = {
             "physics": self.physics,
@@ -238,7 +241,7 @@ class Evaluator:
             ],
             "cut_position": self.task.finger.cut_position,
             "design": {"family": design.family, **{k: repr(v) for k, v in design.values().items()}},
-            "trials": self.trials.digest(),
+            "trials": (self.trials if trials is None else trials).digest(),
             "robustness": None
             if self.robustness_trials is None
             else self.robustness_trials.digest(),
@@ -322,12 +325,30 @@ class Evaluator:
 
         ``progress(n)`` is called with the number of trials finished by each chunk.
         """
-        jobs = []  # (design index, which set, specs)
-        for i, design in enumerate(designs):
-            jobs.append((i, "trials", self.specs(design)))
+        jobs = []  # (design, trial set) pairs: the nominal set, and the robustness set if any
+        for design in designs:
+            jobs.append((design, self.trials))
             if self.robustness_trials is not None:
-                jobs.append((i, "robustness", self.specs(design, self.robustness_trials)))
-        all_specs = [spec for _, _, specs in jobs for spec in specs]
+                jobs.append((design, self.robustness_trials))
+        scored = iter(self.simulate(jobs, progress))
+        evaluations = []
+        for design in designs:
+            nominal = next(scored)
+            robustness = next(scored) if self.robustness_trials is not None else None
+            evaluations.append(self._evaluation(design, nominal, robustness))
+        return evaluations
+
+    def simulate(
+        self,
+        jobs: Sequence[tuple[Design, TrialSet]],
+        progress: Callable[[int], None] | None = None,
+    ) -> list[list[tuple[TrialResult, float]]]:
+        """Simulate (design, trial set) pairs in one parallel map.
+
+        Returns, per pair, each trial's result with the Ferrari–Canny ε of the held ones.
+        """
+        spec_lists = [self.specs(design, trials) for design, trials in jobs]
+        all_specs = [spec for specs in spec_lists for spec in specs]
         chunk_function = partial(simulate_and_score, max_radius=self.max_radius)
         results: list[tuple[TrialResult, float]] = []
         for chunk in self.executor.imap(chunk_function, all_specs):
@@ -335,15 +356,11 @@ class Evaluator:
             if progress is not None:
                 progress(len(chunk))
         self.n_trials_simulated += len(results)
-        by_design: dict[int, dict[str, list[tuple[TrialResult, float]]]] = {}
-        start = 0
-        for i, which, specs in jobs:
-            by_design.setdefault(i, {})[which] = results[start : start + len(specs)]
+        grouped, start = [], 0
+        for specs in spec_lists:
+            grouped.append(results[start : start + len(specs)])
             start += len(specs)
-        return [
-            self._evaluation(d, by_design[i]["trials"], by_design[i].get("robustness"))
-            for i, d in enumerate(designs)
-        ]
+        return grouped
 
     def trial_count(self, n_designs: int = 1) -> int:
         """Trials simulated for ``n_designs`` designs (references and robustness included)."""

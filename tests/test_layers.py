@@ -9,6 +9,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "gripopt"
 LAYERS = [
     {"cli"},
     {"bench"},
+    {"evidence"},
     {"runs"},
     {"optimize", "store", "report"},
     {"evaluate"},

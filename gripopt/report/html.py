@@ -25,6 +25,7 @@ REPORT_KEYS = (
     "best",
     "indices",
     "images",
+    "tables",
     "history",
     "history_columns",
     "files",
@@ -126,6 +127,8 @@ def render_report(report: Mapping[str, Any]) -> str:
         ``indices`` : list of (index, value, weight, 95 % interval) — the interval may
         be a ``(low, high)`` pair or text.
         ``images`` : list of (caption, PNG bytes) — embedded as ``data:`` URIs.
+        ``tables`` : list of (heading, columns, rows) — further tables (baselines,
+        agreement figures), each row a sequence of cells.
         ``history`` : list of dict — one row per evaluation.
         ``history_columns`` : list of str — the history columns, in order; default the
         keys of the rows in first-seen order.
@@ -161,6 +164,8 @@ def render_report(report: Mapping[str, Any]) -> str:
     if report.get("images"):
         figures = "\n".join(_image(caption, png) for caption, png in report["images"])
         body.append(f"<h2>Figures</h2>\n{figures}")
+    for heading, columns, rows in report.get("tables") or ():
+        body.append(f"<h2>{_text(heading)}</h2>\n" + _table(columns, rows, scroll=len(rows) > 20))
     if report.get("history"):
         history = report["history"]
         columns = report.get("history_columns") or list(

@@ -1,0 +1,194 @@
+"""Evidence an engineer trusts: offset sweeps and simulation beside real trials.
+
+Orchestration only: the numbers come from :mod:`gripopt.compare`, the figures from
+:mod:`gripopt.report.sweeps`. Simulated sweeps are kept in the store under the content
+hash of (physics, object, design, sweep trial set), so ``compare`` re-uses a sweep that
+``sweep`` (or an earlier ``compare``) simulated at the same offsets.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gripopt import compare
+from gripopt.evaluate import Evaluator
+from gripopt.files import write_bytes_atomic, write_text_atomic
+from gripopt.perturb import AXES
+from gripopt.store import Store
+from gripopt.task import Design
+from gripopt.units import UnitError, format_si, to_si
+
+
+class EvidenceError(ValueError):
+    """Bad sweep or comparison arguments (axes, ranges, steps)."""
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """A simulated sweep: its trial set, per-trial statuses and the outcome table."""
+
+    trials: compare.SweepTrialSet
+    statuses: tuple[str, ...]
+    table: compare.SweepTable
+    n_simulated: int  # 0 when the store had it
+
+
+def parse_axis_values(text: str | None, axes: Sequence[str], what: str) -> dict[str, float]:
+    """``"2mm"`` (every axis of that dimension) or ``"y=2mm,Rx=5deg"`` → SI per axis."""
+    if not text:
+        return {}
+    values = {}
+    for item in (s.strip() for s in text.split(",") if s.strip()):
+        name, sep, raw = item.rpartition("=")
+        targets = [name.strip()] if sep else list(axes)
+        for axis in targets:
+            if axis not in AXES:
+                raise EvidenceError(f"--{what}: unknown axis {axis!r}; accepted: {', '.join(AXES)}")
+            dimension = compare.axis_dimension(axis)
+            try:
+                value = to_si(_spaced(raw.strip()), dimension)
+            except UnitError as error:
+                if sep:
+                    raise EvidenceError(f"--{what} {axis}: {error}") from None
+                continue  # an unqualified value applies to the axes of its dimension
+            if value <= 0:
+                raise EvidenceError(f"--{what} {axis} must be positive; got {raw.strip()}")
+            values[axis] = value
+    return values
+
+
+def _spaced(raw: str) -> str | float:
+    try:
+        return float(raw)
+    except ValueError:
+        index = len(raw)
+        while index > 0 and not (raw[index - 1].isdigit() or raw[index - 1] == "."):
+            index -= 1
+        return f"{raw[:index]} {raw[index:]}"
+
+
+def sweep_axes(text: str) -> list[str]:
+    axes = [a.strip() for a in text.split(",") if a.strip()]
+    unknown = [a for a in axes if a not in AXES]
+    if unknown or not axes:
+        raise EvidenceError(
+            f"--axes: unknown axis {unknown[0] if unknown else text!r}; accepted: {', '.join(AXES)}"
+        )
+    return axes
+
+
+def default_ranges(task_bounds: np.ndarray, axes: Sequence[str]) -> dict[str, float]:
+    """Twice the task's uncertainty bound per axis (a sweep should reach past it)."""
+    ranges = {}
+    for axis in axes:
+        bound = float(task_bounds[AXES.index(axis)])
+        if bound <= 0:
+            raise EvidenceError(
+                f"--range: the task has no uncertainty bound on {axis}; give one, e.g. "
+                f"--range {axis}={'2mm' if compare.axis_dimension(axis) == 'length' else '5deg'}"
+            )
+        ranges[axis] = 2.0 * bound
+    return ranges
+
+
+def simulate_sweep(
+    evaluator: Evaluator,
+    store: Store,
+    design: Design,
+    trials: compare.SweepTrialSet,
+    progress: Callable[[int], None] | None = None,
+) -> SweepOutcome:
+    """Simulate a sweep trial set (or take it from the store) and tabulate its outcomes."""
+    key = evaluator.key(design, trials)
+    stored = store.get_evaluation(key)
+    n_simulated = 0
+    if stored is None:
+        (scored,) = evaluator.simulate([(design, trials)], progress)
+        records = evaluator.records(trials, [result for result, _ in scored])
+        document = {
+            "kind": "sweep",
+            "design": {"family": design.family, **design.values()},
+            "n_trials": len(records),
+        }
+        store.put_evaluation(key, document, [r.as_dict() for r in records])
+        statuses = tuple(r.status for r in records)
+        n_simulated = len(records)
+    else:
+        statuses = tuple(t["status"] for t in store.get_trials(key))
+    table = compare.sweep_table(trials, list(statuses))
+    return SweepOutcome(trials, statuses, table, n_simulated)
+
+
+def sweep_csv(table: compare.SweepTable) -> str:
+    """Per axis and offset: the outcome fractions (offsets in mm or deg, unit column)."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(
+        ["axis", "offset", "unit", "success", "misaligned", "failure", "n", "n_invalid"]
+    )
+    for i, axis in enumerate(table.axes):
+        shown = format_si(float(table.offsets[i]), compare.axis_dimension(axis))
+        value, unit = shown.split(" ")
+        writer.writerow(
+            [
+                axis,
+                value,
+                unit,
+                repr(float(table.success[i])),
+                repr(float(table.misaligned[i])),
+                repr(float(table.failure[i])),
+                int(table.n[i]),
+                int(table.n_invalid[i]),
+            ]
+        )
+    return buffer.getvalue()
+
+
+def write_sweep(outcome: SweepOutcome, out: Path, title: str) -> None:
+    from gripopt.report import plots, sweeps
+
+    write_text_atomic(out / "sweep.csv", sweep_csv(outcome.table))
+    figure = sweeps.plot_sweep(sweeps.sweep_plot_data(outcome.table), title=title)
+    write_bytes_atomic(out / "plots" / "sweep.png", plots.figure_png_bytes(figure))
+
+
+def agreement_rows(result: dict[str, compare.AxisAgreement]) -> list[list]:
+    rows = []
+    for axis, a in result.items():
+        dimension = compare.axis_dimension(axis)
+
+        def shown(value: float, dimension: str = dimension) -> str:
+            if value is None or not math.isfinite(value):
+                return "—"
+            return format_si(float(value), dimension)
+
+        rows.append(
+            [
+                axis,
+                f"{shown(a.real_crossings[0])} / {shown(a.real_crossings[1])}",
+                f"{shown(a.simulated_crossings[0])} / {shown(a.simulated_crossings[1])}",
+                f"{shown(a.crossing_difference[0])} / {shown(a.crossing_difference[1])}",
+                a.majority_agreement,
+                a.kappa,
+                len(a.offsets),
+            ]
+        )
+    return rows
+
+
+AGREEMENT_COLUMNS = (
+    "axis",
+    "real 50 % crossing (− / +)",
+    "simulated 50 % crossing (− / +)",
+    "difference (− / +)",
+    "majority agreement",
+    "Cohen's κ",
+    "offsets",
+)

@@ -1,0 +1,965 @@
+"""FGAFD-style grasp planning: candidate parallel-jaw grasps of a part, ranked.
+
+FGAFD paper, §III.A. The part's surface is analysed once (a PCA frame and bounding
+volume, and a kd-tree of surface points paired with their facet normals); candidate
+grasps are then sampled on a grid over the bounding volume for a set of approach and
+closing directions, each closed *kinematically* (two flat finger boxes move along the
+closing axis to first contact — no dynamics, no simulator), scored by how parallel the
+facet normals at the contacts are to the closing direction (eq. 1–2), averaged over
+Gaussian pose perturbations, ranked by quality over distance to the centre of mass and
+thinned to a diverse top-k.
+
+Frames (DESIGN §2). A grasp is the part's pose in the TCP frame: x = closing direction
+(the left finger sits at -x and closes toward +x), y = finger width (B), z = approach
+(out of the gripper along the finger; the finger base is at z = -tcp_offset, its tip at
+z = L - tcp_offset). With a support the part lies on a table as it is modelled: its mesh
+frame's +z is up and the table touches its lowest point, so the gripper approaches from
+above (z_TCP = -z_mesh) and the table is at the part's far side along +z_TCP (where the
+simulator puts it, ``gripopt.evaluate``).
+
+Decisions where the paper is silent (also in ``docs/decisions.md`` by the lead):
+
+- **Grid.** Candidates are not sampled along the closing axis: a parallel gripper's
+  coupled fingers centre themselves, so the TCP is put midway between the two contacts.
+  Along y (width) the finger centre visits every cell of the bounding volume; along z the
+  grid covers both the finger *tip* inside the volume (the paper keeps "the tip of the
+  manipulator within the bounding volume") and the TCP inside the volume (a deep grasp
+  with the finger reaching past the part). The cell size is ``step`` (the robot's
+  repeatability), raised to ``size / MAX_CELLS`` so a large part still plans in seconds.
+- **Directions.** Without a support: approach along ±each principal axis, closing along
+  the other two principal axes and ``N_ROLLS - 2`` directions between them (every
+  180°/N_ROLLS about the approach). With a support: approach from above only, closing
+  along the horizontal principal axes of the part and the same rolls between them.
+- **Kinematic close.** Surface points (mesh vertices and area-weighted samples) are
+  binned into (y, z) cells per direction pair; a finger's footprint (|y| <= B/2, z from
+  base to tip) covers whole cells. The first contact is the extreme point along x in the
+  footprint; the **contact patch** is every footprint point within CONTACT_TOLERANCE of
+  it (the finger's flat face touches all of them), and the contact point is the patch's
+  centroid — on a flat face this is the middle of the touched area, so the two contacts
+  of a box are antipodal whatever the tessellation. The finger's back is unbounded
+  (conservative): any footprint point outside the open fingers is a collision.
+- **Rejections.** No point in a footprint (no contact); the part wider than the stroke
+  less 2·CLEARANCE; any part point behind the finger base within the finger width band
+  (the gripper body is there, and the fingers came in along z); with a support, a
+  fingertip closer than CLEARANCE to the table.
+- **Normals.** The paper's kd-tree stores facet centres with their normals; a centre is a
+  poor stand-in for a large facet (a box has 12), so the tree also holds the
+  area-weighted surface samples, each with the normal of the facet it was drawn on. The
+  contact normal is the normal stored at the point nearest the patch centroid.
+- **Quality** (eq. 1–2, whose printed form is lost in the postprint):
+  q = |n_l·x| · |n_r·x| · |cos∠(p_r - p_l, x)|, the product of the two contact
+  cosines and the antipodality of the contact line; q = 0 for a failed close.
+- **Robustness**: the mean of q over ``n_perturbations`` Gaussian perturbations
+  δ = (x, y, z, Rx, Ry, Rz) ~ N(0, σ) applied in the part frame, as the simulator applies
+  them (DESIGN §2); q of the nominal pose when ``n_perturbations == 0``. It is computed
+  exactly (on the points, not cells) for the best N_ROBUST_PER_K · top_k diverse
+  candidates by nominal score only — the others cannot make the top k.
+- **Rank**: score = robust_quality / ((1 + d / D) · (1 + width / stroke)), d = distance
+  from the grasp centre (midpoint of the contacts) to the centre of mass (of the solid;
+  the surface centroid if it is not one), D = the largest side of the PCA bounding box,
+  width = the finger opening at contact. The paper divides by d, which is unbounded at
+  d = 0; 1 + d/D keeps the score in [0, 1] and unitless. The paper has no width term;
+  without one a box's grasps across its long and short sides tie (both faces are
+  parallel), while the narrow grasp leaves more of the stroke as clearance for the
+  vision system's pose error and travels less — so each relative lever (off-centre
+  distance, opening used) divides the quality alike.
+- **Diversity**: greedy in score order; a grasp is skipped when an already kept one has
+  its centre closer than ``min_distance`` *and* its orientation closer than
+  ``min_angle``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import warnings
+import xml.etree.ElementTree as ElementTree
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from numpy.lib.stride_tricks import sliding_window_view
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from gripopt.geometry.mesh import PLAUSIBLE_EXTENT, check_volume, load_mesh
+from gripopt.poses import matrix_from_delta
+
+__all__ = [
+    "Grasp",
+    "GraspList",
+    "load_part",
+    "plan_grasps",
+    "principal_frame",
+]
+
+#: Largest number of grid cells along any axis of a direction pair's bounding box; the
+#: cell size grows to ``size / MAX_CELLS`` beyond it (at most ~64 × 96 candidates per
+#: direction pair, 42 pairs: planning stays ~1 s whatever the part's size).
+MAX_CELLS = 64
+
+#: Roll steps about the approach axis: closing directions every 180° / N_ROLLS.
+N_ROLLS = 6
+
+#: Surface samples per cell area (cell = step × step), and their bounds.
+SAMPLES_PER_CELL = 8
+SAMPLE_BOUNDS = (2_000, 100_000)
+
+#: Points used for the exact (perturbed) closes: a random subset of the surface points.
+MAX_EXACT_POINTS = 30_000
+
+#: m. Points this close to the extreme along x are touched by the flat finger face (the
+#: contact patch): the finger pad's compliance and the print's flatness, roughly.
+CONTACT_TOLERANCE = 2e-4
+
+#: m. Open fingers keep this far from the part on each side, and fingertips this far
+#: from the support plane.
+CLEARANCE = 1e-3
+
+#: Candidates whose robustness is computed exactly, per grasp kept.
+N_ROBUST_PER_K = 20
+
+#: Relative tolerance of the convex-hull repair: the hull replaces an open mesh only if
+#: its volume is within this fraction of the mesh's (holes ignored) volume.
+HULL_TOLERANCE = 0.2
+
+MM = 1e-3
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True, eq=False)
+class Grasp:
+    """One ranked parallel-jaw grasp: the part's pose in the TCP frame and its scores.
+
+    Attributes
+    ----------
+    position : (3,) float, m
+        Part origin in the TCP frame.
+    rotation : (3,) float, rad
+        Part orientation in the TCP frame, XYZ fixed-axis angles (``gripopt.poses``).
+    quality : float
+        Grasp quality of the nominal pose, in [0, 1] (module docstring).
+    robust_quality : float
+        Mean quality over the perturbed poses, in [0, 1].
+    score : float
+        Ranking score, robust_quality / ((1 + d / D)(1 + width / stroke)), in [0, 1].
+    contacts : (2, 3) float, m
+        Left and right contact points (patch centroids) in the part's mesh frame.
+    width : float, m
+        Finger opening at contact (distance between the two finger faces).
+    is_supported : bool
+        Planned with the part on a table (``support: table`` in a task file).
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    quality: float
+    robust_quality: float
+    score: float
+    contacts: np.ndarray
+    width: float
+    is_supported: bool = False
+
+    @property
+    def tcp_from_part(self) -> np.ndarray:
+        """(4, 4) pose of the part in the TCP frame."""
+        matrix = np.eye(4)
+        matrix[:3, :3] = Rotation.from_euler("xyz", self.rotation).as_matrix()
+        matrix[:3, 3] = self.position
+        return matrix
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(3,) m, midpoint of the two contacts in the part's mesh frame."""
+        return self.contacts.mean(axis=0)
+
+    def to_fragment(self) -> dict:
+        """The task file's ``grasp:`` section for this grasp, with units.
+
+        Returns
+        -------
+        fragment : dict
+            ``{"position": ["12.5 mm", ...], "rotation": ["90 deg", ...], "support":
+            "table"|"none"}``, ready for ``yaml.safe_dump`` under ``grasp:``.
+        """
+        # Rounded to 1 µm and 0.001° — far below any robot's repeatability — so the
+        # YAML reads cleanly; -0 is written as 0.
+        position = [f"{round(float(v) / MM, 3) + 0.0:g} mm" for v in self.position]
+        rotation = [f"{round(float(v) / DEG, 3) + 0.0:g} deg" for v in self.rotation]
+        return {
+            "position": position,
+            "rotation": rotation,
+            "support": "table" if self.is_supported else "none",
+        }
+
+
+class GraspList(list):
+    """The ranked grasps of one :func:`plan_grasps` call, best first, plus its record.
+
+    A plain list of :class:`Grasp` with the facts of the run as attributes.
+
+    Attributes
+    ----------
+    planning_time : float, s
+        Wall time of the call (the paper's design process time, grasp stage).
+    step : float, m
+        Grid cell size actually used (``step`` raised for large parts).
+    n_candidates : int
+        Grid positions × direction pairs closed.
+    n_feasible : int
+        Candidates that passed every rejection test.
+    """
+
+    def __init__(self, grasps, *, planning_time, step, n_candidates, n_feasible):
+        super().__init__(grasps)
+        self.planning_time = float(planning_time)
+        self.step = float(step)
+        self.n_candidates = int(n_candidates)
+        self.n_feasible = int(n_feasible)
+
+
+# ---------------------------------------------------------------------------------------
+# Part analysis
+
+
+def principal_frame(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+    """PCA frame of a part's surface and its bounding box extents in that frame.
+
+    FGAFD paper, §III.A: PCA over the facet centres. The centres are weighted by facet
+    area so that the frame does not depend on how the surface is tessellated.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        Part in metres.
+
+    Returns
+    -------
+    frame : (4, 4) float
+        Pose of the PCA frame in the mesh frame: origin at the area-weighted surface
+        centroid, columns 0–2 the principal axes by decreasing variance, right-handed;
+        each of the first two axes points so that its largest component is positive
+        (a deterministic sign).
+    extents : (3,) float, m
+        Side lengths of the vertices' bounding box along the principal axes.
+    """
+    centres = mesh.triangles_center
+    weights = mesh.area_faces / mesh.area_faces.sum()
+    centroid = weights @ centres
+    offsets = centres - centroid
+    covariance = (offsets * weights[:, None]).T @ offsets
+    _, vectors = np.linalg.eigh(covariance)
+    axes = vectors[:, ::-1].copy()  # eigh sorts ascending; PCA wants the largest first
+    for k in range(2):
+        if axes[np.argmax(np.abs(axes[:, k])), k] < 0:
+            axes[:, k] *= -1
+    axes[:, 2] = np.cross(axes[:, 0], axes[:, 1])
+    frame = np.eye(4)
+    frame[:3, :3] = axes
+    frame[:3, 3] = centroid
+    projected = (mesh.vertices - centroid) @ axes
+    return frame, projected.max(axis=0) - projected.min(axis=0)
+
+
+@dataclass(frozen=True, eq=False)
+class _Surface:
+    """The part as the planner sees it: points, the normal tree, centre and size."""
+
+    points: np.ndarray  # (n, 3) m, vertices and surface samples, mesh frame
+    exact_points: np.ndarray  # (k, 3) m, subset used by the exact closes
+    tree: cKDTree  # over normal_points
+    normals: np.ndarray  # (m, 3) facet normal of each point of the tree
+    centre_of_mass: np.ndarray  # (3,) m
+    size: float  # m, largest side of the PCA bounding box
+    frame: np.ndarray  # (4, 4) PCA frame
+    horizontal_covariance: np.ndarray  # (2, 2) m^2, of the surface projected on z = 0
+
+
+def _surface(mesh: trimesh.Trimesh, cell: float, rng: np.random.Generator) -> _Surface:
+    frame, extents = principal_frame(mesh)
+    n_samples = int(np.clip(SAMPLES_PER_CELL * mesh.area / cell**2, *SAMPLE_BOUNDS))
+    samples, face_index = trimesh.sample.sample_surface(mesh, n_samples, seed=rng)
+    points = np.vstack([mesh.vertices, samples])
+    # The paper's (facet centre, normal) pairs, densified with the samples (module doc).
+    normal_points = np.vstack([mesh.triangles_center, samples])
+    normals = np.vstack([mesh.face_normals, mesh.face_normals[face_index]])
+    if len(points) > MAX_EXACT_POINTS:
+        # Vertices first: they hold the sharp extremes a random subset would miss.
+        keep = np.concatenate(
+            [
+                np.arange(min(len(mesh.vertices), MAX_EXACT_POINTS // 2)),
+                len(mesh.vertices)
+                + rng.choice(
+                    n_samples,
+                    MAX_EXACT_POINTS - min(len(mesh.vertices), MAX_EXACT_POINTS // 2),
+                    replace=False,
+                ),
+            ]
+        )
+        exact_points = points[keep]
+    else:
+        exact_points = points
+    centre = mesh.center_mass if mesh.is_volume else mesh.centroid
+    weights = mesh.area_faces / mesh.area_faces.sum()
+    flat = mesh.triangles_center[:, :2] - weights @ mesh.triangles_center[:, :2]
+    return _Surface(
+        points=points,
+        exact_points=exact_points,
+        tree=cKDTree(normal_points),
+        normals=normals,
+        centre_of_mass=np.asarray(centre, float),
+        size=float(extents.max()),
+        frame=frame,
+        horizontal_covariance=(flat * weights[:, None]).T @ flat,
+    )
+
+
+def _directions(surface: _Surface, support: bool) -> np.ndarray:
+    """(k, 3, 3) rotations whose rows are the TCP axes (closing, width, approach) in the
+    mesh frame — each is the rotation part of ``tcp_from_part``."""
+    axes = surface.frame[:3, :3].T  # rows = principal axes
+    pairs = []
+    if support:
+        down = np.array([0.0, 0.0, -1.0])
+        # Horizontal principal axes: the PCA of the surface projected on the table.
+        _, vectors = np.linalg.eigh(surface.horizontal_covariance)
+        first = np.array([*vectors[:, 1], 0.0])
+        pairs.append((down, first, np.cross(down, first)))
+    else:
+        for k in range(3):
+            for sign in (1.0, -1.0):
+                approach = sign * axes[k]
+                first = axes[(k + 1) % 3]
+                pairs.append((approach, first, np.cross(approach, first)))
+    rotations = []
+    for approach, first, second in pairs:
+        for roll in np.arange(N_ROLLS) * (math.pi / N_ROLLS):
+            closing = math.cos(roll) * first + math.sin(roll) * second
+            width = np.cross(approach, closing)  # x × y = z: right-handed
+            rotations.append(np.stack([closing, width, approach]))
+    return np.array(rotations)
+
+
+# ---------------------------------------------------------------------------------------
+# Kinematic close on cells (screening of the whole grid)
+
+
+@dataclass(frozen=True)
+class _Gripper:
+    stroke: float
+    width: float  # B
+    length: float  # L
+    thickness: float
+    tcp_offset: float
+
+    @property
+    def reach(self) -> float:
+        """m, from the TCP to the fingertip along z."""
+        return self.length - self.tcp_offset
+
+
+def _extreme_per_cell(cells: np.ndarray, values: np.ndarray, n_cells: int, largest: bool):
+    """Index of the point with the smallest (or largest) value in each cell, -1 if empty."""
+    order = np.lexsort((-values if largest else values, cells))
+    first = np.ones(len(order), bool)
+    first[1:] = cells[order[1:]] != cells[order[:-1]]
+    index = np.full(n_cells, -1)
+    index[cells[order[first]]] = order[first]
+    return index
+
+
+def _window_reduce(padded: np.ndarray, window: tuple[int, int], reduce) -> np.ndarray:
+    """Extreme of every ``window`` of a 2-D array (one axis at a time: separable)."""
+    along_y = reduce(sliding_window_view(padded, window[0], axis=0), axis=-1)
+    return reduce(sliding_window_view(along_y, window[1], axis=1), axis=-1)
+
+
+def _screen(
+    points: np.ndarray, rotation: np.ndarray, gripper: _Gripper, support: bool, cell: float
+):
+    """Close the fingers at every grid position of one direction pair (cell resolution).
+
+    Returns
+    -------
+    tcp : (m, 3) float, m
+        TCP positions of the feasible candidates, in the direction pair's axes (the
+        TCP frame's axes with the origin at the part's origin).
+    quality_inputs : tuple
+        (left, right) patch centroids (m, 3) in the same axes, for the nominal quality.
+    n_candidates : int
+    """
+    local = points @ rotation.T  # (u, v, w): along closing, width, approach
+    u, v, w = local.T
+    low = local.min(axis=0)
+    n_v = int(math.floor((v.max() - low[1]) / cell)) + 1
+    n_w = int(math.floor((w.max() - low[2]) / cell)) + 1
+    n_reach = int(math.ceil(gripper.reach / cell))
+    iv = ((v - low[1]) / cell).astype(int)
+    iw = ((w - low[2]) / cell).astype(int)
+    flat = iv * n_w + iw
+    n_cells = n_v * n_w
+    left_index = _extreme_per_cell(flat, u, n_cells, largest=False).reshape(n_v, n_w)
+    right_index = _extreme_per_cell(flat, u, n_cells, largest=True).reshape(n_v, n_w)
+    is_occupied = left_index >= 0
+    u_min = np.where(is_occupied, u[left_index], np.inf)
+    u_max = np.where(is_occupied, u[right_index], -np.inf)
+
+    # Footprints: cells whose centres are within B/2 of the finger centre (y) and between
+    # base and tip (z). The tip of candidate j is at the top of cell j; j runs past the
+    # part by the reach so the TCP itself also visits every cell. In the padded arrays
+    # the window of candidate (i, j) starts at (i, j).
+    k_width = int(math.floor(gripper.width / (2 * cell)))
+    n_tips = n_w + n_reach
+    k_length = max(1, min(int(round(gripper.length / cell)), n_tips))
+    pad = ((k_width, k_width), (k_length - 1, n_reach))
+    window = (2 * k_width + 1, k_length)
+    u_min_padded = np.pad(u_min, pad, constant_values=np.inf)
+    u_max_padded = np.pad(u_max, pad, constant_values=-np.inf)
+    # Separable window extremes over every candidate at once.
+    left = _window_reduce(u_min_padded, window, np.min)
+    right = _window_reduce(u_max_padded, window, np.max)
+    tips = low[2] + (np.arange(n_tips) + 1) * cell
+    bases = tips - gripper.length
+    # Lowest occupied z in each finger's width band: anything below the base is a
+    # collision with the finger's approach path or the gripper body.
+    column_low = np.where(
+        is_occupied.any(axis=1), low[2] + cell * np.argmax(is_occupied, axis=1), np.inf
+    )
+    band_low = ndimage.minimum_filter1d(column_low, 2 * k_width + 1, mode="constant", cval=np.inf)
+    is_feasible = np.isfinite(left) & (right - left <= gripper.stroke - 2 * CLEARANCE)
+    is_feasible &= band_low[:, None] >= bases[None, :] - 1e-12
+    # The grid visits tips inside the volume and TCPs inside it; the rest is dropped.
+    is_tip_inside = tips <= w.max() + cell
+    is_tcp_inside = (tips - gripper.reach >= low[2]) & (tips - gripper.reach <= w.max())
+    is_visited = is_tip_inside | is_tcp_inside
+    is_feasible &= is_visited[None, :]
+    # Tips from which a finger covers the whole part along z all close alike: keep the
+    # one whose TCP is nearest the part's middle (the others only repeat it).
+    is_full = (np.arange(n_tips) >= n_w - 1) & (np.arange(n_tips) - k_length + 1 <= 0)
+    if is_full.any():
+        middle = 0.5 * (low[2] + w.max())
+        best = np.flatnonzero(is_full)[np.argmin(np.abs(tips[is_full] - gripper.reach - middle))]
+        is_full[best] = False
+        is_feasible &= ~is_full[None, :]
+    if support:
+        is_feasible &= (tips <= w.max() - CLEARANCE + 1e-9)[None, :]  # 1e-9: round-off
+    n_candidates = int(n_v * np.count_nonzero(is_visited))
+    iy, jt = np.nonzero(is_feasible)
+    if len(iy) == 0:
+        return np.zeros((0, 3)), (np.zeros((0, 3)), np.zeros((0, 3))), n_candidates
+
+    # Contact patches of the feasible candidates: the cells within the tolerance of the
+    # window's extreme. The contact point is their centroid (x from the cells' extremes,
+    # y and z from the cell centres: within half a cell, and averaged).
+    v_offsets = (np.arange(window[0]) - k_width) * cell
+    w_offsets = (np.arange(window[1]) - (window[1] - 1)) * cell  # up to the tip cell
+    patches = []
+    for padded, extreme, sign in ((u_min_padded, left, 1.0), (u_max_padded, right, -1.0)):
+        views = sliding_window_view(padded, window)
+        centroids = np.empty((len(iy), 3))
+        # Chunks keep the gathered windows to ~10^6 cells.
+        chunk = max(1, 1_000_000 // (window[0] * window[1]))
+        for first in range(0, len(iy), chunk):
+            rows, columns = iy[first : first + chunk], jt[first : first + chunk]
+            values = views[rows, columns]
+            bound = extreme[rows, columns]
+            is_patch = sign * (values - bound[:, None, None]) <= CONTACT_TOLERANCE
+            weights = is_patch / is_patch.sum(axis=(1, 2))[:, None, None]
+            centroids[first : first + chunk] = np.column_stack(
+                [
+                    np.where(is_patch, values, 0.0).reshape(len(rows), -1).sum(axis=1)
+                    / is_patch.sum(axis=(1, 2)),
+                    low[1] + (rows + 0.5) * cell + weights.sum(axis=2) @ v_offsets,
+                    low[2] + (columns + 0.5) * cell + weights.sum(axis=1) @ w_offsets,
+                ]
+            )
+        patches.append(centroids)
+    y_centres = low[1] + (iy + 0.5) * cell
+    tcp = np.column_stack(
+        [0.5 * (left[iy, jt] + right[iy, jt]), y_centres, tips[jt] - gripper.reach]
+    )
+    return tcp, tuple(patches), n_candidates
+
+
+def _nominal_quality(
+    surface: _Surface, rotation: np.ndarray, left: np.ndarray, right: np.ndarray
+) -> np.ndarray:
+    """Quality of grasps given their contact points in direction-pair axes (eq. 1–2)."""
+    closing = rotation[0]
+    normals_left = surface.normals[surface.tree.query(left @ rotation)[1]]
+    normals_right = surface.normals[surface.tree.query(right @ rotation)[1]]
+    line = right - left
+    length = np.linalg.norm(line, axis=1)
+    antipodality = np.abs(line[:, 0]) / np.where(length > 0, length, 1.0)
+    antipodality[length == 0] = 1.0
+    return np.abs(normals_left @ closing) * np.abs(normals_right @ closing) * antipodality
+
+
+# ---------------------------------------------------------------------------------------
+# Exact kinematic close (nominal and perturbed poses of the shortlisted candidates)
+
+
+def _close(surface: _Surface, tcp_from_parts: np.ndarray, gripper: _Gripper, support: bool):
+    """Close the fingers at given part poses on the points themselves.
+
+    Parameters
+    ----------
+    tcp_from_parts : (k, 4, 4) float
+        Part poses in the TCP frame; the fingers open symmetrically about x = 0.
+
+    Returns
+    -------
+    quality : (k,) float
+        Eq. 2 per pose; 0 where the close fails (no contact, collision, support).
+    contacts : (k, 2, 3) float, m
+        Left and right contact points in the part's mesh frame (NaN where failed).
+    width : (k,) float, m
+    """
+    points = surface.exact_points
+    local = points @ tcp_from_parts[:, :3, :3].transpose(0, 2, 1)
+    local += tcp_from_parts[:, None, :3, 3]
+    x, y, z = local[..., 0], local[..., 1], local[..., 2]
+    tip = gripper.reach
+    base = -gripper.tcp_offset
+    in_band = np.abs(y) <= gripper.width / 2
+    in_footprint = in_band & (z >= base) & (z <= tip)
+    is_ok = in_footprint.any(axis=1)
+    is_ok &= ~(in_band & (z < base)).any(axis=1)
+    if support:
+        is_ok &= z.max(axis=1) - CLEARANCE + 1e-9 >= tip  # 1e-9 m: round-off
+    x_left = np.where(in_footprint, x, np.inf).min(axis=1)
+    x_right = np.where(in_footprint, x, -np.inf).max(axis=1)
+    # Symmetric open fingers: the part must clear both (the perturbation moves it).
+    is_ok &= (x_left >= -gripper.stroke / 2) & (x_right <= gripper.stroke / 2)
+    patch_left = (in_footprint & (x <= x_left[:, None] + CONTACT_TOLERANCE)).astype(float)
+    patch_right = (in_footprint & (x >= x_right[:, None] - CONTACT_TOLERANCE)).astype(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # Float matmuls: einsum over a bool operand takes a slow generic path.
+        left = (patch_left[:, None, :] @ local)[:, 0] / patch_left.sum(1)[:, None]
+        right = (patch_right[:, None, :] @ local)[:, 0] / patch_right.sum(1)[:, None]
+    quality = np.zeros(len(tcp_from_parts))
+    contacts = np.full((len(tcp_from_parts), 2, 3), np.nan)
+    width = np.where(is_ok, x_right - x_left, np.nan)
+    for k in np.flatnonzero(is_ok):
+        # Back to the part frame for the normal lookup (a few poses: a plain loop).
+        rotation = tcp_from_parts[k, :3, :3]
+        offset = tcp_from_parts[k, :3, 3]
+        in_part = (np.stack([left[k], right[k]]) - offset) @ rotation
+        contacts[k] = in_part
+        normals = surface.normals[surface.tree.query(in_part)[1]] @ rotation.T
+        line = right[k] - left[k]
+        length = np.linalg.norm(line)
+        antipodality = abs(line[0]) / length if length > 0 else 1.0
+        quality[k] = abs(normals[0, 0]) * abs(normals[1, 0]) * antipodality
+    return quality, contacts, width
+
+
+# ---------------------------------------------------------------------------------------
+# Ranking
+
+
+def _rotation_angles(rotations: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(k,) rad, angle of the rotation between each of ``rotations`` and ``reference``."""
+    traces = np.einsum("kij,ij->k", rotations, reference)
+    return np.arccos(np.clip((traces - 1) / 2, -1.0, 1.0))
+
+
+def _tcp_in_part(grasp: Grasp) -> np.ndarray:
+    """(3,) m, the TCP's position in the part's mesh frame."""
+    return -grasp.tcp_from_part[:3, :3].T @ grasp.position
+
+
+def _score(quality, distance, width, size, stroke):
+    """Ranking score: quality / ((1 + d / D)(1 + width / stroke)) (module docstring)."""
+    return quality / ((1 + distance / size) * (1 + width / stroke))
+
+
+def _diverse(order, centres, rotations, n_keep, min_distance, min_angle) -> list[int]:
+    """Greedy diverse subset in the given order (indices into the arrays)."""
+    kept: list[int] = []
+    for index in order:
+        if kept:
+            close = np.linalg.norm(centres[kept] - centres[index], axis=1) < min_distance
+            if close.any():
+                subset = np.asarray(kept)[close]
+                if (_rotation_angles(rotations[subset], rotations[index]) < min_angle).any():
+                    continue
+        kept.append(int(index))
+        if len(kept) == n_keep:
+            break
+    return kept
+
+
+def _xyz_angles(matrix: np.ndarray) -> np.ndarray:
+    """(3,) rad, XYZ fixed-axis angles of a rotation matrix."""
+    with warnings.catch_warnings():
+        # At Ry = ±90° the angles are not unique; scipy's choice is still exact.
+        warnings.filterwarnings("ignore", message="Gimbal lock", category=UserWarning)
+        return Rotation.from_matrix(matrix).as_euler("xyz")
+
+
+def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    value = float(value)
+    is_ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+    if not is_ok:
+        interval = "[0, inf)" if allow_zero else "(0, inf)"
+        raise ValueError(
+            f"The '{name}' parameter of plan_grasps must be a float in the range {interval}. "
+            f"Got {value!r} instead."
+        )
+    return value
+
+
+def plan_grasps(
+    mesh: trimesh.Trimesh,
+    *,
+    stroke: float = 0.05,
+    finger_width: float = 0.025,
+    finger_length: float = 0.1,
+    finger_thickness: float = 0.02,
+    tcp_offset: float = 0.075,
+    support: bool = False,
+    step: float = 1e-3,
+    sigma_position: float = 1e-4,
+    sigma_angle: float = 0.05 * DEG,
+    n_perturbations: int = 10,
+    top_k: int = 5,
+    min_distance: float = 5e-3,
+    min_angle: float = 15 * DEG,
+    rng: np.random.Generator,
+) -> GraspList:
+    """Plan parallel-jaw grasps of a part with flat fingers (FGAFD paper, §III.A).
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        Part in metres, in its own (mesh) frame; with ``support`` its +z is up.
+    stroke : float, m
+        Full opening of the gripper (fingers open at x = ±stroke/2).
+    finger_width : float, m
+        B, along y.
+    finger_length : float, m
+        L, along z, from the base (z = -tcp_offset) to the tip.
+    finger_thickness : float, m
+        H along x (kept for the drawing; the close treats the finger back as unbounded).
+    tcp_offset : float, m
+        Distance from the finger base to the TCP along z.
+    support : bool
+        The part lies on a table at its lowest point (mesh frame +z up); the gripper
+        approaches from above and no fingertip may come within CLEARANCE of the table.
+    step : float, m
+        Grid spacing, the robot's repeatability; raised to ``size / MAX_CELLS`` for parts
+        larger than ``MAX_CELLS · step`` (``GraspList.step`` records the value used).
+    sigma_position, sigma_angle : float, m and rad
+        σ of the Gaussian pose perturbations (defaults: the paper's 0.1 mm and 0.05°).
+    n_perturbations : int
+        Perturbed poses per candidate for the robust quality.
+    top_k : int
+        Number of grasps returned (fewer if fewer are feasible and diverse).
+    min_distance : float, m
+        Diversity: grasp centres closer than this ...
+    min_angle : float, rad
+        ... and orientations closer than this count as the same grasp.
+    rng : numpy.random.Generator
+        From ``gripopt.perturb.make_rng`` (surface samples and perturbations).
+
+    Returns
+    -------
+    grasps : GraspList
+        Best first; empty if no candidate is feasible. ``planning_time`` (s) and the grid
+        statistics are attributes.
+    """
+    start = time.perf_counter()
+    for name, value in (
+        ("stroke", stroke),
+        ("finger_width", finger_width),
+        ("finger_length", finger_length),
+        ("finger_thickness", finger_thickness),
+        ("step", step),
+        ("min_angle", min_angle),
+    ):
+        _positive(name, value)
+    for name, value in (
+        ("tcp_offset", tcp_offset),
+        ("sigma_position", sigma_position),
+        ("sigma_angle", sigma_angle),
+        ("min_distance", min_distance),
+    ):
+        _positive(name, value, allow_zero=True)
+    if int(top_k) < 1 or int(n_perturbations) < 0:
+        raise ValueError(
+            "The 'top_k' parameter of plan_grasps must be an int >= 1 and 'n_perturbations' "
+            f"an int >= 0. Got {top_k!r} and {n_perturbations!r} instead."
+        )
+    gripper = _Gripper(stroke, finger_width, finger_length, finger_thickness, tcp_offset)
+    _, extents = principal_frame(mesh)
+    cell = max(float(step), float(extents.max()) / MAX_CELLS)
+    surface = _surface(mesh, cell, rng)
+
+    # Screen every direction pair on cells.
+    rotations, tcps, lefts, rights, qualities, widths = [], [], [], [], [], []
+    n_candidates = 0
+    for rotation in _directions(surface, support):
+        tcp, (left, right), n = _screen(surface.points, rotation, gripper, support, cell)
+        n_candidates += n
+        if len(tcp) == 0:
+            continue
+        rotations.append(np.broadcast_to(rotation, (len(tcp), 3, 3)))
+        tcps.append(tcp)
+        lefts.append(left @ rotation)  # part frame
+        rights.append(right @ rotation)
+        qualities.append(_nominal_quality(surface, rotation, left, right))
+        widths.append(right[:, 0] - left[:, 0])
+    if not tcps:
+        return GraspList(
+            [],
+            planning_time=time.perf_counter() - start,
+            step=cell,
+            n_candidates=n_candidates,
+            n_feasible=0,
+        )
+    rotations = np.concatenate(rotations)
+    tcps = np.concatenate(tcps)
+    centres = 0.5 * (np.concatenate(lefts) + np.concatenate(rights))
+    qualities = np.concatenate(qualities)
+    distances = np.linalg.norm(centres - surface.centre_of_mass, axis=1)
+    widths = np.concatenate(widths)
+    scores = _score(qualities, distances, widths, surface.size, stroke)
+    # Ties (the same contacts from several TCP depths) go to the TCP nearest the centre.
+    tcp_in_part = np.einsum("kji,kj->ki", rotations, tcps)
+    tie_break = np.linalg.norm(tcp_in_part - surface.centre_of_mass, axis=1)
+    order = np.lexsort((tie_break, -scores))
+    shortlist = _diverse(
+        order, centres, rotations, N_ROBUST_PER_K * int(top_k), min_distance, min_angle
+    )
+
+    # Exact nominal and perturbed closes of the shortlist.
+    grasps = []
+    for index in shortlist:
+        nominal = np.eye(4)
+        nominal[:3, :3] = rotations[index]
+        nominal[:3, 3] = -tcps[index]
+        sigmas = np.array([sigma_position] * 3 + [sigma_angle] * 3)
+        deltas = rng.normal(size=(int(n_perturbations), 6)) * sigmas
+        poses = np.concatenate(
+            [
+                nominal[None],
+                nominal @ np.array([matrix_from_delta(d) for d in deltas])
+                if len(deltas)
+                else np.zeros((0, 4, 4)),
+            ]
+        )
+        quality, contacts, width = _close(surface, poses, gripper, support)
+        if quality[0] <= 0:
+            continue
+        robust = float(quality[1:].mean()) if len(deltas) else float(quality[0])
+        centre = contacts[0].mean(axis=0)
+        distance = float(np.linalg.norm(centre - surface.centre_of_mass))
+        grasps.append(
+            Grasp(
+                position=nominal[:3, 3].copy(),
+                rotation=_xyz_angles(nominal[:3, :3]),
+                quality=float(quality[0]),
+                robust_quality=robust,
+                score=float(_score(robust, distance, width[0], surface.size, stroke)),
+                contacts=contacts[0],
+                width=float(width[0]),
+                is_supported=bool(support),
+            )
+        )
+    # Scores within 1e-3 tie (sampling noise of the patch centroids); ties go to the TCP
+    # nearest the centre of mass, then to the nominal order (a stable sort).
+    grasps.sort(
+        key=lambda g: (
+            -round(g.score, 3),
+            float(np.linalg.norm(_tcp_in_part(g) - surface.centre_of_mass)),
+        )
+    )
+    if grasps:
+        kept = _diverse(
+            range(len(grasps)),
+            np.array([g.centre for g in grasps]),
+            np.array([g.tcp_from_part[:3, :3] for g in grasps]),
+            int(top_k),
+            min_distance,
+            min_angle,
+        )
+        grasps = [grasps[k] for k in kept]
+    return GraspList(
+        grasps,
+        planning_time=time.perf_counter() - start,
+        step=cell,
+        n_candidates=n_candidates,
+        n_feasible=len(tcps),
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# Loading a part
+
+
+def _fill_holes(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Close every boundary loop with a fan to a new vertex at the loop's centroid.
+
+    No loop ordering is needed: each boundary edge, reversed, makes one triangle with its
+    loop's centre (trimesh's own ``fill_holes`` needs networkx, which gripopt does not
+    depend on). Loops are the connected components of the boundary-edge graph.
+    """
+    boundary = mesh.edges[trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1)]
+    if len(boundary) == 0:
+        return mesh
+    n = len(mesh.vertices)
+    graph = coo_matrix((np.ones(len(boundary)), (boundary[:, 0], boundary[:, 1])), (n, n))
+    _, labels = connected_components(graph, directed=False)
+    loop_vertices = np.unique(boundary)
+    loops, vertex_loop = np.unique(labels[loop_vertices], return_inverse=True)
+    centres = np.zeros((len(loops), 3))
+    np.add.at(centres, vertex_loop, mesh.vertices[loop_vertices])
+    centres /= np.bincount(vertex_loop, minlength=len(loops))[:, None]
+    edge_loop = np.searchsorted(loops, labels[boundary[:, 0]])
+    caps = np.column_stack([boundary[:, 1], boundary[:, 0], n + edge_loop])
+    return trimesh.Trimesh(
+        vertices=np.vstack([mesh.vertices, centres]),
+        faces=np.vstack([mesh.faces, caps]),
+        process=True,
+    )
+
+
+def _repair(mesh: trimesh.Trimesh, source: str) -> trimesh.Trimesh:
+    """Return a valid solid from ``mesh`` or raise a ValueError naming ``source``."""
+    if not check_volume(mesh):
+        return mesh
+    mesh = mesh.copy()
+    # OBJ files split vertices by texture coordinate and normal: merge on position only.
+    mesh.merge_vertices(merge_tex=True, merge_norm=True)
+    mesh.update_faces(mesh.unique_faces() & mesh.nondegenerate_faces())
+    mesh.remove_unreferenced_vertices()
+    problems = check_volume(mesh)
+    if problems and not mesh.is_watertight:
+        mesh = _fill_holes(mesh)
+    trimesh.repair.fix_normals(mesh)
+    if not check_volume(mesh):
+        return mesh
+    hull = mesh.convex_hull
+    volume = abs(float(mesh.volume))
+    if abs(hull.volume - volume) <= HULL_TOLERANCE * hull.volume:
+        return hull
+    problems = "; ".join(check_volume(mesh))
+    counts = np.unique(mesh.edges_sorted, axis=0, return_counts=True)[1]
+    raise ValueError(
+        f"part mesh '{source}' is not a closed solid and could not be repaired ({problems}: "
+        f"{np.count_nonzero(counts == 1)} open edges, {np.count_nonzero(counts > 2)} edges "
+        f"shared by more than two faces); its convex hull ({hull.volume * 1e6:.3g} cm^3) "
+        f"differs from its volume ({volume * 1e6:.3g} cm^3) by more than "
+        f"{HULL_TOLERANCE:.0%}: export it as a watertight solid"
+    )
+
+
+def _urdf_geometry(path: Path) -> tuple[trimesh.Trimesh, str]:
+    """The first collision geometry of a URDF (the first visual mesh if it has none),
+    in the link frame, m."""
+    root = ElementTree.parse(path).getroot()
+    for tag in ("collision", "visual"):
+        for element in root.iter(tag):
+            geometry = element.find("geometry")
+            if geometry is None or len(geometry) == 0:
+                continue
+            shape = geometry[0]
+            origin = element.find("origin")
+            pose = np.eye(4)
+            if origin is not None:
+                pose[:3, :3] = Rotation.from_euler(
+                    "xyz", [float(v) for v in origin.get("rpy", "0 0 0").split()]
+                ).as_matrix()
+                pose[:3, 3] = [float(v) for v in origin.get("xyz", "0 0 0").split()]
+            if shape.tag == "mesh":
+                filename = shape.get("filename", "")
+                filename = filename.split("://", 1)[-1] if "://" in filename else filename
+                mesh_path = (path.parent / filename).resolve()
+                scale = np.array([float(v) for v in shape.get("scale", "1 1 1").split()])
+                mesh = load_mesh(mesh_path, 1.0, extent_range=None)
+                mesh.apply_transform(np.diag([*np.broadcast_to(scale, 3), 1.0]))
+                source = str(mesh_path)
+            elif shape.tag == "box":
+                mesh = trimesh.creation.box([float(v) for v in shape.get("size").split()])
+                source = f"{path} <box>"
+            elif shape.tag == "cylinder":
+                mesh = trimesh.creation.cylinder(
+                    radius=float(shape.get("radius")),
+                    height=float(shape.get("length")),
+                    sections=64,
+                )
+                source = f"{path} <cylinder>"
+            elif shape.tag == "sphere":
+                mesh = trimesh.creation.icosphere(4, radius=float(shape.get("radius")))
+                source = f"{path} <sphere>"
+            else:
+                continue
+            mesh.apply_transform(pose)
+            return mesh, source
+    raise ValueError(f"URDF '{path}' has no collision or visual geometry gripopt can read")
+
+
+def load_part(
+    path: str | os.PathLike, *, units: str | None = None, scale: float | None = None
+) -> trimesh.Trimesh:
+    """Load a part for grasp planning: a mesh file or a URDF, as a solid in metres.
+
+    Parameters
+    ----------
+    path : str or path-like
+        STL, OBJ or PLY file; or a URDF, of which the first ``<collision>`` geometry is
+        used (a mesh — resolved relative to the URDF, ``package://`` stripped, its
+        ``scale`` applied — or a box, cylinder or sphere), with its ``<origin>``, so the
+        part is in the link frame. A link without collision geometry gives its first
+        visual mesh.
+    units : {"mm", "m"} or None
+        Units of a mesh file. Default: metres (``scale`` 1).
+    scale : float or None
+        Explicit factor to metres instead of ``units``; for a URDF, an extra factor.
+
+    Returns
+    -------
+    mesh : trimesh.Trimesh
+        Watertight, consistently wound, positive volume. An open mesh is repaired (holes
+        capped, normals fixed) or, failing that, replaced by its convex hull when the
+        hull's volume is within HULL_TOLERANCE of the mesh's.
+
+    Raises
+    ------
+    ValueError
+        Conflicting or unknown units, an implausible size (DESIGN §2: likely a unit
+        mix-up), or a mesh that cannot be repaired; the message names the file.
+    """
+    path = Path(path)
+    if units is not None and scale is not None:
+        raise ValueError(f"load_part('{path}'): give 'units' or 'scale', not both")
+    if units is not None:
+        factors = {"mm": 1e-3, "m": 1.0}
+        if units not in factors:
+            raise ValueError(
+                f"The 'units' parameter of load_part must be 'mm' or 'm'. Got {units!r} instead."
+            )
+        scale = factors[units]
+    scale = 1.0 if scale is None else float(scale)
+    if path.suffix.lower() == ".urdf":
+        if not path.is_file():
+            raise FileNotFoundError(f"URDF file '{path}' does not exist")
+        mesh, source = _urdf_geometry(path)
+        mesh.apply_scale(scale)
+        extent = float(mesh.extents.max())
+        low, high = PLAUSIBLE_EXTENT
+        if not low <= extent <= high:
+            raise ValueError(
+                f"part '{source}' from URDF '{path}' is {extent:.3g} m across, outside "
+                f"[{low:g}, {high:g}] m: check the URDF's mesh scale"
+            )
+    else:
+        mesh = load_mesh(path, scale)
+        source = str(path)
+    return _repair(mesh, source)
