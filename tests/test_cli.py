@@ -9,7 +9,8 @@ from gripopt.cli import build_parser, main
 
 from .conftest import MAGNET
 
-SUBCOMMANDS = ("optimize", "evaluate", "export", "replay", "bench", "runs", "report")
+SUBCOMMANDS = ("optimize", "evaluate", "export", "replay", "sweep", "compare", "bench", "runs",
+               "report")
 
 
 def test_help_lists_every_subcommand_with_a_description():
@@ -17,7 +18,7 @@ def test_help_lists_every_subcommand_with_a_description():
         [sys.executable, "-m", "gripopt.cli", "--help"], capture_output=True, text=True, check=True
     )
     for name in SUBCOMMANDS:
-        line = next((ln for ln in result.stdout.splitlines() if ln.strip().startswith(name)), None)
+        line = next((ln for ln in result.stdout.splitlines() if ln.split()[:1] == [name]), None)
         assert line is not None, f"{name} missing from --help"
         assert len(line.split()) > 2, f"{name} has no description"
     assert "example" in result.stdout
