@@ -69,9 +69,23 @@ def _add_parallel_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _load(args):
-    from gripopt.task import load_task
+    """Load and validate the task; plan its grasp when it says ``grasp: auto``."""
+    from gripopt.plan import with_planned_grasp
+    from gripopt.task import TaskError, load_task
 
-    return load_task(args.task, args.overrides)
+    task = load_task(args.task, args.overrides)
+    try:
+        task, planned = with_planned_grasp(task)
+    except ValueError as error:
+        raise TaskError(str(error)) from None
+    if planned is not None:
+        fragment = planned.to_fragment()
+        print(
+            f"grasp: auto -> position {', '.join(fragment['position'])}; rotation "
+            f"{', '.join(fragment['rotation'])} (score {planned.score:.3f})",
+            file=sys.stderr,
+        )
+    return task
 
 
 def _executor(args):
@@ -557,6 +571,130 @@ def run_compare(args) -> int:
 
 
 # ---------------------------------------------------------------------------------------
+# plan
+
+
+def add_plan(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "plan",
+        help="propose grasps of a part (a task, a mesh or a URDF) and rank them",
+        description="Plan parallel-jaw grasps of a part (the fast automated finger design "
+        "method's sampling: PCA volume, grid at the robot's repeatability, contact-normal "
+        "quality, robustness under pose noise, diversity) and write them as task-file "
+        "'grasp:' fragments. A task file plans with its gripper and fingers; a mesh "
+        "(STL/OBJ/PLY) or a URDF (its collision mesh and scale) with gripopt's default "
+        "gripper.",
+        epilog="examples:\n  gripopt plan tasks/magnet.yaml --plot grasps.png\n"
+        "  gripopt plan part.stl --units mm --top 3 --out grasps.yaml\n"
+        "  gripopt plan duck.urdf --support table",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("part", help="task file (.yaml), mesh file or URDF")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a task field (task files only)",
+    )
+    parser.add_argument("--units", choices=("mm", "m"), default=None, help="units of a mesh file")
+    parser.add_argument("--scale", type=float, default=None, help="factor from file units to m")
+    parser.add_argument(
+        "--support",
+        choices=("none", "table"),
+        default="none",
+        help="for a mesh or URDF: the part lies on a table (its +z up)",
+    )
+    parser.add_argument("--top", type=int, default=5, help="grasps to keep (default 5)")
+    parser.add_argument("--out", default=None, help="write the grasps as YAML")
+    parser.add_argument("--plot", default=None, help="write a picture of the top grasps (PNG)")
+    parser.set_defaults(run=run_plan)
+
+
+def run_plan(args) -> int:
+    import yaml
+
+    from gripopt import plan
+    from gripopt.perturb import make_rng
+    from gripopt.task import Gripper, TaskError, load_task
+
+    if args.top < 1:
+        raise UserError(f"--top must be at least 1; got {args.top}")
+    path = Path(args.part)
+    if path.suffix.lower() in (".yaml", ".yml"):
+        task = load_task(path, args.overrides)
+        mesh = trimesh_of(task)
+        grasps = plan.plan_for_task(task, top_k=args.top)
+        gripper, width = task.gripper, task.design.B
+    else:
+        if not path.is_file():
+            raise UserError(f"{path}: part file not found")
+        try:
+            mesh = plan.load_part(path, units=args.units, scale=args.scale)
+        except ValueError as error:
+            raise TaskError(str(error)) from None
+        gripper, width = Gripper(), 0.025
+        grasps = plan.plan_grasps(
+            mesh,
+            stroke=gripper.stroke,
+            finger_width=width,
+            finger_length=gripper.finger_length,
+            finger_thickness=gripper.finger_thickness,
+            tcp_offset=gripper.tcp_offset,
+            support=args.support == "table",
+            top_k=args.top,
+            rng=make_rng(0),
+        )
+    print(
+        f"{len(grasps)} grasps of {path.name} from {grasps.n_feasible} feasible of "
+        f"{grasps.n_candidates} candidates; design process time {grasps.planning_time:.2f} s"
+    )
+    for rank, grasp in enumerate(grasps, start=1):
+        fragment = grasp.to_fragment()
+        print(
+            f"{rank}. score {grasp.score:.3f} (quality {grasp.quality:.3f}, robust "
+            f"{grasp.robust_quality:.3f}), width {grasp.width * 1e3:.1f} mm, position "
+            f"[{', '.join(fragment['position'])}], rotation [{', '.join(fragment['rotation'])}]"
+        )
+    if not grasps:
+        raise UserError(
+            f"no feasible grasp of {path.name} for a {gripper.stroke * 1e3:g} mm "
+            "stroke; check the part's units and the gripper's stroke"
+        )
+    if args.out:
+        document = {
+            "grasps": [
+                {"rank": i + 1, "score": round(g.score, 4), "grasp": g.to_fragment()}
+                for i, g in enumerate(grasps)
+            ]
+        }
+        header = "# Ranked grasps from gripopt plan; copy one 'grasp:' block into a task file.\n"
+        write_text_atomic(Path(args.out), header + yaml.safe_dump(document, sort_keys=False))
+        print(f"wrote {args.out}")
+    if args.plot:
+        from gripopt.report import grasps as grasp_plots
+        from gripopt.report import plots
+
+        data = grasp_plots.grasps_data(
+            mesh,
+            list(grasps),
+            finger_width=width,
+            finger_length=gripper.finger_length,
+            tcp_offset=gripper.tcp_offset,
+        )
+        write_bytes_atomic(Path(args.plot), plots.figure_png_bytes(grasp_plots.plot_grasps(data)))
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def trimesh_of(task):
+    import trimesh
+
+    return trimesh.Trimesh(task.part.vertices, task.part.faces, process=False)
+
+
+# ---------------------------------------------------------------------------------------
 # runs, report
 
 
@@ -652,6 +790,7 @@ def build_parser() -> argparse.ArgumentParser:
         add_replay,
         add_sweep,
         add_compare,
+        add_plan,
         add_bench,
         add_runs,
         add_report,

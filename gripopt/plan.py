@@ -70,6 +70,8 @@ Decisions where the paper is silent (also in ``docs/decisions.md`` by the lead):
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 import os
 import time
@@ -88,7 +90,9 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from gripopt.geometry.mesh import PLAUSIBLE_EXTENT, check_volume, load_mesh
+from gripopt.perturb import make_rng
 from gripopt.poses import matrix_from_delta
+from gripopt.task import Task
 
 __all__ = [
     "Grasp",
@@ -963,3 +967,60 @@ def load_part(
         mesh = load_mesh(path, scale)
         source = str(path)
     return _repair(mesh, source)
+
+
+def plan_for_task(task: Task, top_k: int = 5) -> GraspList:
+    """Plan grasps of a task's nominal part with the task's gripper and fingers.
+
+    The perturbations of the robust quality are the task's pose uncertainty (σ per
+    axis: the Gaussian σ, or a/√3 of a uniform ±a — the largest linear and angular ones).
+    """
+    mesh = trimesh.Trimesh(task.part.vertices, task.part.faces, process=False)
+    bounds = task.uncertainty.bounds.as_array()
+    spread = bounds if task.uncertainty.distribution == "gaussian" else bounds / np.sqrt(3)
+    return plan_grasps(
+        mesh,
+        stroke=task.gripper.stroke,
+        finger_width=task.design.B,
+        finger_length=task.gripper.finger_length,
+        finger_thickness=task.gripper.finger_thickness,
+        tcp_offset=task.gripper.tcp_offset,
+        support=task.grasp.support == "table",
+        step=task.grasp.planning_step,
+        sigma_position=float(max(spread[:3].max(), 1e-5)),
+        sigma_angle=float(max(spread[3:].max(), 1e-5)),
+        top_k=top_k,
+        rng=make_rng(task.evaluation.seed),
+    )
+
+
+def with_planned_grasp(task: Task) -> tuple[Task, Grasp | None]:
+    """The task with ``grasp: auto`` replaced by its best planned grasp.
+
+    Returns the task unchanged (and None) when its grasp is given. The planned grasp is
+    also written into the task document, so ``task.resolved.yaml`` records it.
+
+    Raises
+    ------
+    ValueError
+        When no grasp is feasible for the task's gripper (stroke, support, fingers).
+    """
+    if task.grasp.mode != "auto":
+        return task, None
+    grasps = plan_for_task(task, top_k=1)
+    if not grasps:
+        raise ValueError(
+            f"{task.source}: grasp: auto found no feasible grasp of {task.part.path.name} "
+            f"for a {task.gripper.stroke * 1e3:g} mm stroke and {task.design.B * 1e3:g} mm "
+            "wide fingers; widen the stroke or give the grasp"
+        )
+    best = grasps[0]
+    grasp = dataclasses.replace(
+        task.grasp,
+        mode="given",
+        position=tuple(float(v) for v in best.position),
+        rotation=tuple(float(v) for v in best.rotation),
+    )
+    raw = copy.deepcopy(task.raw)
+    raw["grasp"] = {**best.to_fragment(), "support": task.grasp.support}
+    return dataclasses.replace(task, grasp=grasp, raw=raw), best

@@ -211,6 +211,17 @@ class ObjectSpec:
 
 @dataclass(frozen=True)
 class Grasp:
+    mode: str = choice(
+        "given", ("given", "auto"), "'auto' plans the grasp (gripopt plan) instead of stating it"
+    )
+    planning_step: float = quantity(
+        "length",
+        1e-3,
+        0.0,
+        0.1,
+        "grid step of grasp planning (the robot's repeatability)",
+        lower_open=True,
+    )
     position: tuple = vector("length", (0.0, 0.0, 0.0), "part origin in the TCP frame")
     rotation: tuple = vector(
         "angle", (0.0, 0.0, 0.0), "part orientation in the TCP frame, XYZ fixed-axis angles"
@@ -557,6 +568,8 @@ def task_from_document(document: dict, path: Path) -> Task:
             raw = document.get(name, {})
             if raw is None:
                 raw = {}
+            if name == "grasp" and raw == "auto":
+                raw = {"mode": "auto"}  # `grasp: auto` is short for {mode: auto}
             extra = list(DESIGN_VARIABLES) if spec is Finger else []
             sections[name] = _parse_section(spec, raw, name, path, extra_keys=extra)
     object_spec: ObjectSpec = sections["object"]
@@ -583,6 +596,16 @@ def task_from_document(document: dict, path: Path) -> Task:
             raise TaskError(
                 f"{path}: finger.d max ({format_si(bound.upper, 'length')}) must be smaller than "
                 f"gripper.finger_thickness ({format_si(gripper.finger_thickness, 'length')})"
+            )
+
+    grasp: Grasp = sections["grasp"]
+    raw_grasp = document.get("grasp")
+    if grasp.mode == "auto" and isinstance(raw_grasp, dict):
+        stated = [k for k in ("position", "rotation") if k in raw_grasp]
+        if stated:
+            raise TaskError(
+                f"{path}: grasp.{stated[0]} is given but grasp.mode is 'auto'; remove it, or "
+                "set mode: given"
             )
 
     name = document.get("name", path.stem)

@@ -114,6 +114,9 @@ _GROWTH_DIRECTIONS = np.vstack(
 #: normal's x component is below this; steeper ones sweep prisms of no volume.
 _FACING_TOLERANCE = 1e-9
 
+#: Components of a union with less than this fraction of its volume are degenerate shells.
+_DEGENERATE_VOLUME = 1e-9
+
 #: Key footprint: this fraction of the cavity footprint's extent in y and z, shrunk by
 #: _KEY_SHRINK until it lies inside the footprint.
 _KEY_FRACTION = 0.4
@@ -223,6 +226,21 @@ def _drop_slivers(solid: manifold3d.Manifold, resolution: float, step: str):
     )
 
 
+def _solid_components(solid: manifold3d.Manifold, step: str) -> manifold3d.Manifold:
+    """Drop the zero-volume shells a union of coplanar-touching solids can leave.
+
+    A union of prisms that share faces may come back with flat, zero-volume shells
+    along the shared faces; later booleans then misplace material next to them.
+    """
+    solid = check_manifold_status(solid, step)
+    components = solid.decompose()
+    if len(components) <= 1:
+        return solid
+    total = sum(abs(c.volume()) for c in components)
+    kept = [c for c in components if c.volume() > _DEGENERATE_VOLUME * total]
+    return check_manifold_status(manifold3d.Manifold.compose(kept), step)
+
+
 def _footprint_extreme_x(solid: manifold3d.Manifold, footprint: manifold3d.Manifold, what: str):
     """Lowest x of ``solid`` inside the finger footprint (the point the finger touches first)."""
     region = check_manifold_status(solid ^ footprint, f"footprint of the {what}")
@@ -250,7 +268,7 @@ def _shadow(region: manifold3d.Manifold, x_top: float, step: str) -> manifold3d.
     projected[:, :, 0] = x_top
     corners = np.concatenate([triangles, projected], axis=1)  # (k, 6, 3)
     prisms = [manifold3d.Manifold.hull_points(c) for c in corners]
-    return check_manifold_status(
+    return _solid_components(
         manifold3d.Manifold.batch_boolean(prisms, manifold3d.OpType.Add), step
     )
 
@@ -258,7 +276,7 @@ def _shadow(region: manifold3d.Manifold, x_top: float, step: str) -> manifold3d.
 def _grown(shadow: manifold3d.Manifold, b: float, step: str) -> manifold3d.Manifold:
     """The shadow grown by b: union of its copies moved by (-b, b·cos φ, b·sin φ)."""
     copies = [shadow.translate((-b, b * dy, b * dz)) for dy, dz in _GROWTH_DIRECTIONS]
-    return check_manifold_status(
+    return _solid_components(
         manifold3d.Manifold.batch_boolean(copies, manifold3d.OpType.Add), step
     )
 
@@ -637,5 +655,11 @@ def undercut_free(
     direction = direction / np.linalg.norm(direction)
     points = np.asarray(cavity_points, float).reshape(-1, 3)
     origins = points + offset * direction
-    hits = base.ray.intersects_any(origins, np.tile(direction, (len(points), 1)))
-    return not bool(np.any(hits))
+    locations, index, _ = base.ray.intersects_location(
+        origins, np.tile(direction, (len(points), 1)), multiple_hits=True
+    )
+    # trimesh's ray test accepts hits slightly *behind* the origin (its tolerance is
+    # larger than ``offset``), which would report the start face itself: keep only hits
+    # ahead of the origin.
+    ahead = np.einsum("ij,j->i", locations - origins[index], direction) > 0.0
+    return not bool(np.any(ahead))

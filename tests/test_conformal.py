@@ -1,0 +1,316 @@
+"""Part-shaped fingers (DESIGN §3, §7.6; SMS paper §3.4) and their validation (DESIGN §8)."""
+
+from __future__ import annotations
+
+import math
+
+import manifold3d
+import numpy as np
+import pytest
+import trimesh
+
+from gripopt.geometry.conformal import (
+    ConformalFingers,
+    nominal_cut_fingers,
+    sms_fingers,
+    undercut_free,
+)
+from gripopt.geometry.mesh import check_volume, from_manifold, to_manifold
+
+MM = 1e-3
+DEG = math.pi / 180.0
+LENGTH, TCP_OFFSET = 0.05, 0.03  # finger spans z in [-30 mm, 20 mm]
+Z_RANGE = (-TCP_OFFSET, LENGTH - TCP_OFFSET)
+B, T_DEPTH, B_INSERT, H = 12 * MM, 2 * MM, 2 * MM, 6 * MM
+THICKNESS = 10 * MM  # nominal_cut blank
+RESOLUTION = 0.1 * MM
+KEY_DEPTH, KEY_CLEARANCE = 1 * MM, 0.1 * MM
+BOX = (30 * MM, 20 * MM, 15 * MM)
+
+
+def rotation(axis: str, angle: float) -> np.ndarray:
+    """Rotation matrix about a coordinate axis."""
+    i, j = [(1, 2), (2, 0), (0, 1)]["xyz".index(axis)]
+    matrix = np.eye(3)
+    matrix[i, i] = matrix[j, j] = math.cos(angle)
+    matrix[i, j], matrix[j, i] = -math.sin(angle), math.sin(angle)
+    return matrix
+
+
+def envelope_of(part: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Part united with copies moved by y = ±1 mm and turned by ±2° about x, y and z."""
+    solid = to_manifold(part)
+    transforms = []
+    for dy in (-1 * MM, 1 * MM):
+        for axis in "xyz":
+            for angle in (-2 * DEG, 2 * DEG):
+                transforms.append(np.column_stack([rotation(axis, angle), [0.0, dy, 0.0]]))
+    copies = [solid] + [solid.transform(matrix) for matrix in transforms]
+    union = manifold3d.Manifold.batch_boolean(copies, manifold3d.OpType.Add)
+    assert union.status() == manifold3d.Error.NoError
+    return from_manifold(union)
+
+
+def trapezoid() -> trimesh.Trimesh:
+    """Asymmetric trapezoidal prism: x–z section from 30 mm (z = -7.5) to 22 mm wide
+    (z = +7.5), shifted so the flanks lean differently, 20 mm long along y."""
+    section = [(-15, -7.5), (15, -7.5), (12, 7.5), (-10, 7.5)]
+    corners = [(x * MM, y * MM, z * MM) for x, z in section for y in (-10, 10)]
+    return trimesh.convex.convex_hull(np.array(corners))
+
+
+def box() -> trimesh.Trimesh:
+    return trimesh.creation.box(BOX)
+
+
+def make_sms(part: trimesh.Trimesh) -> ConformalFingers:
+    return sms_fingers(
+        part,
+        envelope_of(part),
+        B=B,
+        t=T_DEPTH,
+        b=B_INSERT,
+        H=H,
+        finger_length=LENGTH,
+        tcp_offset=TCP_OFFSET,
+        print_resolution=RESOLUTION,
+        key_depth=KEY_DEPTH,
+        key_clearance=KEY_CLEARANCE,
+    )
+
+
+def make_nominal_cut(part: trimesh.Trimesh) -> ConformalFingers:
+    return nominal_cut_fingers(
+        part, B=B, t=T_DEPTH, thickness=THICKNESS, finger_length=LENGTH, tcp_offset=TCP_OFFSET
+    )
+
+
+@pytest.fixture(scope="module", autouse=True)
+def coacd_cache(tmp_path_factory):
+    """A fresh CoACD cache for this module, so the tests never read a stale entry."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("GRIPOPT_CACHE", str(tmp_path_factory.mktemp("cache")))
+        yield
+
+
+@pytest.fixture(scope="module")
+def fingers(coacd_cache):
+    """All designs under test, built once: {name: (part, fingers)}."""
+    return {
+        "nominal_cut box": (box(), make_nominal_cut(box())),
+        "nominal_cut trapezoid": (trapezoid(), make_nominal_cut(trapezoid())),
+        "sms box": (box(), make_sms(box())),
+        "sms trapezoid": (trapezoid(), make_sms(trapezoid())),
+    }
+
+
+SMS = ["sms box", "sms trapezoid"]
+SIDES = ["left", "right"]
+
+
+def dipped_part(part: trimesh.Trimesh, fingers: ConformalFingers, side: str) -> trimesh.Trimesh:
+    """The nominal part in a finger's frame, dipped t deep (where the contact face is)."""
+    mesh = part.copy()
+    if side == "left":
+        mesh.apply_translation([-fingers.contact_offset_left, 0.0, 0.0])
+    else:
+        # TCP -> right-finger frame: (x, y, z) -> (contact_offset_right - x, -y, z).
+        mesh.vertices = mesh.vertices * [-1.0, -1.0, 1.0] + [fingers.contact_offset_right, 0, 0]
+    return mesh
+
+
+def blank_thickness(name: str) -> float:
+    return H + T_DEPTH + B_INSERT if name.startswith("sms") else THICKNESS
+
+
+def cavity_surface_points(base: trimesh.Trimesh, thickness: float, rng) -> np.ndarray:
+    """Points of the base's surface not on the blank's outer faces: the cavity surface.
+
+    Faces parallel to x are left out: a ray along x from them grazes their own plane.
+    """
+    points, faces = trimesh.sample.sample_surface(base, 20000, seed=int(rng.integers(2**31)))
+    points = points[np.abs(base.face_normals[faces, 0]) > 1e-6]
+    tol = 1e-7
+    on_blank = (
+        (np.abs(points[:, 0] + thickness) < tol)
+        | (np.abs(points[:, 0]) < tol)
+        | (np.abs(np.abs(points[:, 1]) - 0.5 * B) < tol)
+        | (np.abs(points[:, 2] - Z_RANGE[0]) < tol)
+        | (np.abs(points[:, 2] - Z_RANGE[1]) < tol)
+    )
+    return points[~on_blank]
+
+
+@pytest.mark.parametrize("name", ["nominal_cut box", "nominal_cut trapezoid", *SMS])
+def test_meshes_are_valid_solids(fingers, name):
+    _, result = fingers[name]
+    meshes = [result.left_base, result.right_base]
+    if name.startswith("sms"):
+        meshes += [result.left_insert, result.right_insert]
+    else:
+        assert result.left_insert is None and result.right_insert is None
+    for mesh in meshes:
+        assert check_volume(mesh) == []
+        assert mesh.volume > 0
+        # In the left-finger frame: material behind the face plane, inside the blank.
+        lower, upper = mesh.bounds
+        assert upper[0] <= 1e-9 and lower[0] >= -blank_thickness(name) - 1e-9
+        assert np.all(np.abs(mesh.bounds[:, 1]) <= 0.5 * B + 1e-9)
+
+
+def test_nominal_cut_box_is_a_flat_rectangular_recess(fingers):
+    _, result = fingers["nominal_cut box"]
+    depth = BOX[2]  # the box's height along z
+    blank = B * LENGTH * THICKNESS
+    assert result.volume == pytest.approx(blank - B * T_DEPTH * depth, rel=1e-9)
+    # Face planes: t inside the box's faces at x = ∓15 mm.
+    assert result.face_offset_left == pytest.approx(-0.5 * BOX[0] + T_DEPTH, abs=1e-12)
+    assert result.face_offset_right == pytest.approx(0.5 * BOX[0] - T_DEPTH, abs=1e-12)
+    for mesh in (result.left_base, result.right_base):
+        assert mesh.volume == pytest.approx(result.volume, rel=1e-9)
+        # The recess bottom: +x-facing faces on x = -t, together a B × h rectangle.
+        normals, centres = mesh.face_normals, mesh.triangles_center
+        bottom = (normals[:, 0] > 1 - 1e-9) & (np.abs(centres[:, 0] + T_DEPTH) < 1e-9)
+        assert mesh.area_faces[bottom].sum() == pytest.approx(B * depth, rel=1e-9)
+        corners = mesh.vertices[np.unique(mesh.faces[bottom])]
+        assert corners[:, 2].min() == pytest.approx(-0.5 * depth, abs=1e-12)
+        assert corners[:, 2].max() == pytest.approx(0.5 * depth, abs=1e-12)
+    assert result.section_thickness.min() == pytest.approx(THICKNESS - T_DEPTH, abs=1e-9)
+
+
+@pytest.mark.parametrize("side", SIDES)
+@pytest.mark.parametrize("name", ["nominal_cut trapezoid", *SMS])
+def test_cavity_is_undercut_free(fingers, name, side):
+    _, result = fingers[name]
+    base = getattr(result, f"{side}_base")
+    points = cavity_surface_points(base, blank_thickness(name), np.random.default_rng(7))
+    assert len(points) > 100
+    assert undercut_free(base, points, (1.0, 0.0, 0.0))
+    # The ray test can fail: the same points leaving backwards cross the base.
+    assert not undercut_free(base, points, (-1.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("side", SIDES)
+@pytest.mark.parametrize("name", SMS)
+def test_base_and_insert_fill_the_blank_without_overlap(fingers, name, side):
+    part, result = fingers[name]
+    base = to_manifold(getattr(result, f"{side}_base"))
+    insert = to_manifold(getattr(result, f"{side}_insert"))
+    assert (base ^ insert).volume() < 1e-15  # m³: 1e-6 mm³
+    blank = manifold3d.Manifold.cube((blank_thickness(name), B, LENGTH)).translate(
+        (-blank_thickness(name), -0.5 * B, Z_RANGE[0])
+    )
+    expected = (blank - to_manifold(dipped_part(part, result, side))).volume()
+    # Up to the clearance shell around the key: at most its area × the clearance.
+    filled = base.volume() + insert.volume()
+    assert filled <= expected + 1e-15
+    assert filled >= expected - KEY_CLEARANCE * 4 * (B * LENGTH)
+    assert result.volume >= filled - 1e-15
+
+
+def contact_points(insert, base, rng, n=3000):
+    """First hits, along -x from outside, that land on the insert below the face plane."""
+    yz = rng.uniform([-0.5 * B, Z_RANGE[0]], [0.5 * B, Z_RANGE[1]], size=(n, 2))
+    origins = np.column_stack([np.full(n, 0.01), yz])
+    directions = np.tile([-1.0, 0.0, 0.0], (n, 1))
+    first = {}
+    for key, mesh in (("insert", insert), ("base", base)):
+        locations, index, _ = mesh.ray.intersects_location(origins, directions, multiple_hits=True)
+        x = np.full(n, -np.inf)
+        np.maximum.at(x, index, locations[:, 0])
+        first[key] = x
+    on_insert = (first["insert"] > first["base"]) & (first["insert"] < -1e-6)
+    return np.column_stack([first["insert"], yz])[on_insert]
+
+
+@pytest.mark.parametrize("side", SIDES)
+@pytest.mark.parametrize("name", SMS)
+def test_insert_contact_face_is_the_nominal_part_and_at_least_b_thick(fingers, name, side):
+    part, result = fingers[name]
+    insert, base = getattr(result, f"{side}_insert"), getattr(result, f"{side}_base")
+    points = contact_points(insert, base, np.random.default_rng(11))
+    assert len(points) > 100
+    dipped = dipped_part(part, result, side)
+    distance = np.abs(trimesh.proximity.signed_distance(dipped, points))
+    assert distance.max() < 0.1 * MM
+    # Behind the contact (along -x) the insert is at least b thick.
+    origins = points + [-1e-7, 0.0, 0.0]
+    locations, index, _ = insert.ray.intersects_location(
+        origins, np.tile([-1.0, 0.0, 0.0], (len(points), 1)), multiple_hits=True
+    )
+    exit_x = np.full(len(points), -np.inf)
+    np.maximum.at(exit_x, index, locations[:, 0])  # the nearest exit behind the contact
+    thickness = points[:, 0] - exit_x
+    assert thickness.min() >= B_INSERT - 1e-6
+
+
+@pytest.mark.parametrize("name", SMS)
+def test_insert_has_a_key_in_a_groove_of_the_base(fingers, name):
+    _, result = fingers[name]
+    insert = result.left_insert
+    # The key reaches key_depth below the deepest cavity floor (x = -t - b).
+    assert insert.bounds[0, 0] == pytest.approx(-T_DEPTH - B_INSERT - KEY_DEPTH, abs=1e-9)
+    assert result.section_thickness.min() == pytest.approx(H - KEY_DEPTH - KEY_CLEARANCE, abs=1e-9)
+
+
+def test_right_finger_of_an_asymmetric_part_differs(fingers):
+    _, asymmetric = fingers["sms trapezoid"]
+    left = to_manifold(asymmetric.left_base)
+    right = to_manifold(asymmetric.right_base)
+    assert (left ^ right).volume() < 0.99 * min(left.volume(), right.volume())
+    assert asymmetric.left_pieces != asymmetric.right_pieces
+    # A box is symmetric: the two fingers coincide.
+    _, symmetric = fingers["sms box"]
+    left = to_manifold(symmetric.left_base)
+    right = to_manifold(symmetric.right_base)
+    assert (left - right).volume() < 1e-15
+    assert symmetric.face_offset_right == pytest.approx(-symmetric.face_offset_left, abs=1e-12)
+
+
+@pytest.mark.parametrize("side", SIDES)
+@pytest.mark.parametrize("name", ["nominal_cut trapezoid", *SMS])
+def test_convex_pieces_are_convex_and_fill_the_finger(fingers, name, side):
+    _, result = fingers[name]
+    pieces = getattr(result, f"{side}_pieces")
+    assert len(pieces) >= 1
+    hulls = []
+    for piece in pieces:
+        assert piece.ndim == 2 and piece.shape[1] == 3
+        hull = trimesh.convex.convex_hull(piece)
+        # Convex: every vertex lies on its hull.
+        distance = np.abs(trimesh.proximity.signed_distance(hull, piece))
+        assert distance.max() < 1e-6
+        hulls.append(manifold3d.Manifold.hull_points(np.asarray(piece, float)))
+    union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
+    body = getattr(result, f"{side}_base").volume
+    insert = getattr(result, f"{side}_insert")
+    if insert is not None:
+        body += insert.volume
+    assert union.volume() == pytest.approx(body, rel=0.1)
+
+
+def test_parameters_out_of_range_are_rejected():
+    part = box()
+    with pytest.raises(ValueError, match="'t' parameter of nominal_cut_fingers"):
+        nominal_cut_fingers(
+            part, B=B, t=0.0, thickness=THICKNESS, finger_length=LENGTH, tcp_offset=TCP_OFFSET
+        )
+    with pytest.raises(ValueError, match="'key_depth' parameter of sms_fingers"):
+        sms_fingers(
+            part,
+            part,
+            B=B,
+            t=T_DEPTH,
+            b=B_INSERT,
+            H=H,
+            finger_length=LENGTH,
+            tcp_offset=TCP_OFFSET,
+            print_resolution=RESOLUTION,
+            key_depth=H,
+        )
+    far = part.copy()
+    far.apply_translation([0.0, 0.0, 0.1])  # beyond the fingertips
+    with pytest.raises(ValueError, match="does not reach into the finger's footprint"):
+        nominal_cut_fingers(
+            far, B=B, t=T_DEPTH, thickness=THICKNESS, finger_length=LENGTH, tcp_offset=TCP_OFFSET
+        )

@@ -1,0 +1,64 @@
+"""`gripopt plan` and `grasp: auto` on real meshes (pybullet_data), end to end."""
+
+import os
+
+import pybullet_data
+import pytest
+import yaml
+
+from gripopt.cli import main
+from gripopt.runs import RESOLVED_TASK
+from gripopt.store import Store
+
+MUG = os.path.join(pybullet_data.getDataPath(), "objects", "mug.urdf")
+MUG_COLLISION = os.path.join(pybullet_data.getDataPath(), "objects", "mug_col.obj")
+
+
+def test_plan_a_urdf_writes_grasp_fragments_and_a_picture(tmp_path, capsys):
+    out, picture = tmp_path / "grasps.yaml", tmp_path / "grasps.png"
+    assert main(["plan", MUG, "--top", "3", "--out", str(out), "--plot", str(picture)]) == 0
+    printed = capsys.readouterr().out
+    assert "design process time" in printed
+    grasps = yaml.safe_load(out.read_text())["grasps"]
+    assert 1 <= len(grasps) <= 3
+    assert [g["rank"] for g in grasps] == list(range(1, len(grasps) + 1))
+    assert {"position", "rotation", "support"} <= set(grasps[0]["grasp"])
+    assert picture.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_plan_of_a_missing_part_is_a_clear_error(tmp_path, capsys):
+    assert main(["plan", str(tmp_path / "nothing.stl")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+@pytest.fixture
+def mug_task(tmp_path):
+    """A task on pybullet_data's mug (its URDF's collision mesh, scale 1), grasp: auto."""
+    task = {
+        "name": "mug",
+        "object": {"mesh": MUG_COLLISION, "units": "m", "mass": "300 g", "friction": 0.6},
+        "gripper": {"stroke": "160 mm", "max_force": "40 N"},
+        "grasp": "auto",
+        "uncertainty": {"bounds": {"x": "1 mm", "z": "1 mm"}},
+        "finger": {"family": "flat", "B": {"min": "15 mm", "max": "30 mm"}},
+        "evaluation": {"n_trials": 2, "motion_distance": 0, "hold_time": "0.05 s"},
+        "optimizer": {"n_points": 2, "max_passes": 1},
+    }
+    path = tmp_path / "mug.yaml"
+    path.write_text(yaml.safe_dump(task, sort_keys=False))
+    return path
+
+
+def test_optimize_with_grasp_auto_runs_end_to_end(mug_task, tmp_path, capsys):
+    out = tmp_path / "results"
+    code = main(["optimize", str(mug_task), "--out", str(out), "--jobs", "2"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "grasp: auto ->" in captured.err
+    with Store(out) as store:
+        (run,) = store.runs()
+    with open(os.path.join(run["run_dir"], RESOLVED_TASK)) as handle:
+        resolved = yaml.safe_load(handle)
+    # The planned grasp is recorded in place of `auto`.
+    assert isinstance(resolved["grasp"], dict) and "position" in resolved["grasp"]
+    assert resolved["grasp"].get("mode", "given") == "given"
