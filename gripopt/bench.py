@@ -62,7 +62,19 @@ TARGETS = {
     "speedup": 1.8,  # throughput with 2 workers / with 1
     "optimization_s": 60.0,  # s, the magnet task's optimization end to end
     "peak_rss_mb": 1024.0,  # MB, this process and its workers together
+    "planning_s": 10.0,  # s, grasp planning per part (issue: ≤ 10 s)
 }
+
+#: Parts whose grasp planning is timed: (key, label, path relative to the repository or
+#: "pybullet_data:" + path, units, support). The fast automated finger design method
+#: publishes 22–122 s per part for its whole design process.
+PLANNING_PARTS = (
+    ("magnet", "magnet (tasks/)", "tasks/meshes/magnet.stl", "mm", False),
+    ("trapezoid", "trapezoid (tasks/)", "tasks/meshes/trapezoid.stl", "mm", True),
+    ("bevel_gear", "bevel gear (tasks/)", "tasks/meshes/bevel_gear.stl", "mm", True),
+    ("mug", "mug (pybullet_data objects/)", "pybullet_data:objects/mug.urdf", None, False),
+    ("lego", "lego brick (pybullet_data lego/)", "pybullet_data:lego/lego.urdf", None, False),
+)
 
 DEFAULT_TASK = "tasks/magnet.yaml"
 _REPOSITORY = Path(__file__).resolve().parents[1]
@@ -234,6 +246,51 @@ MEASUREMENTS = (
         0,
         "peak_rss_mb",
     ),
+    Measurement(
+        "planning_magnet",
+        "grasp planning, magnet (tasks/)",
+        ("planning", "magnet", "seconds"),
+        "s",
+        1.0,
+        2,
+        "planning_s",
+    ),
+    Measurement(
+        "planning_trapezoid",
+        "grasp planning, trapezoid (tasks/)",
+        ("planning", "trapezoid", "seconds"),
+        "s",
+        1.0,
+        2,
+        "planning_s",
+    ),
+    Measurement(
+        "planning_bevel_gear",
+        "grasp planning, bevel gear (tasks/)",
+        ("planning", "bevel_gear", "seconds"),
+        "s",
+        1.0,
+        2,
+        "planning_s",
+    ),
+    Measurement(
+        "planning_mug",
+        "grasp planning, mug (pybullet_data objects/)",
+        ("planning", "mug", "seconds"),
+        "s",
+        1.0,
+        2,
+        "planning_s",
+    ),
+    Measurement(
+        "planning_lego",
+        "grasp planning, lego brick (pybullet_data lego/)",
+        ("planning", "lego", "seconds"),
+        "s",
+        1.0,
+        2,
+        "planning_s",
+    ),
 )
 
 
@@ -378,6 +435,43 @@ def _stage_optimization(ctx: _Context) -> dict:
     }
 
 
+def _stage_planning(ctx: _Context) -> dict:
+    """Grasp planning time per part: default gripper, its stroke widened to open around
+    the part's thinnest side when needed (the mug), 5 grasps kept."""
+    import pybullet_data
+
+    from gripopt.perturb import make_rng
+    from gripopt.plan import load_part, plan_grasps
+    from gripopt.task import Gripper
+
+    gripper = Gripper()
+    section = {}
+    for key, _, where, units, support in PLANNING_PARTS:
+        if where.startswith("pybullet_data:"):
+            path = Path(pybullet_data.getDataPath()) / where.split(":", 1)[1]
+        else:
+            path = _REPOSITORY / where
+        mesh = load_part(path, units=units)
+        start = time.perf_counter()
+        grasps = plan_grasps(
+            mesh,
+            stroke=max(gripper.stroke, 1.2 * float(mesh.extents.min())),
+            finger_width=0.025,
+            finger_length=gripper.finger_length,
+            finger_thickness=gripper.finger_thickness,
+            tcp_offset=gripper.tcp_offset,
+            support=support,
+            rng=make_rng(0),
+        )
+        section[key] = {
+            "seconds": time.perf_counter() - start,
+            "n_grasps": len(grasps),
+            "n_faces": len(mesh.faces),
+            "part": str(path.name),
+        }
+    return {"planning": section}
+
+
 @dataclass(frozen=True)
 class Stage:
     """A named part of the benchmark: ``run(context)`` returns sections of the result."""
@@ -392,6 +486,7 @@ STAGES = (
     Stage("overhead", "bare trial loop vs evaluator, 1 worker", _stage_overhead),
     Stage("throughput", "throughput with 1 and 2 workers", _stage_throughput),
     Stage("optimization", "optimization end to end", _stage_optimization, True),
+    Stage("planning", "grasp planning per part", _stage_planning),
 )
 
 

@@ -102,13 +102,10 @@ __all__ = [
 #: (x, y, z) -> (-x, -y, z): turns the part's right side into a left side (and back).
 _ROTATE_Z_180 = np.diag([-1.0, -1.0, 1.0])
 
-#: Lateral offsets (unit circle) of the shadow copies that grow the cavity by b.
-_GROWTH_DIRECTIONS = np.vstack(
-    [
-        [0.0, 0.0],
-        np.column_stack([np.cos(np.arange(8) * np.pi / 4), np.sin(np.arange(8) * np.pi / 4)]),
-    ]
-)
+#: Lateral offsets (in units of b) of the shadow copies that grow the cavity by b: the
+#: 3 × 3 grid of the square [-b, b]², axis-aligned so that copies meet the blank's
+#: planes exactly rather than at needle-thin angles.
+_GROWTH_DIRECTIONS = np.array([(dy, dz) for dy in (-1.0, 0.0, 1.0) for dz in (-1.0, 0.0, 1.0)])
 
 #: A triangle faces the face plane's far side (is a lower surface of the region) when its
 #: normal's x component is below this; steeper ones sweep prisms of no volume.
