@@ -27,6 +27,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from gripopt.compare import RealTrialsError
     from gripopt.evidence import EvidenceError
     from gripopt.geometry.design import FamilyNotAvailable
+    from gripopt.geometry.sms import SMSError
     from gripopt.parallel import ParallelError
     from gripopt.runs import RunError
     from gripopt.store import StoreError
@@ -41,6 +42,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
         StoreError,
         RealTrialsError,
         EvidenceError,
+        SMSError,
     )
 
 
@@ -121,24 +123,20 @@ def add_export(subparsers) -> None:
 
 
 def run_export(args) -> int:
-    from gripopt.geometry.design import finger_geometry, gripper_urdf_for
-    from gripopt.geometry.mesh import write_stl_atomic
+    from gripopt.geometry.design import FingerBuilder, write_fingers
     from gripopt.task import parse_design_values
     from gripopt.units import format_si
 
     task = _load(args)
     design = parse_design_values(args.design, task) if args.design else task.design
-    geometry = finger_geometry(design, task.gripper, task.finger.cut_position)
+    geometry = FingerBuilder(task).geometry(design)
     out = Path(args.out)
     _check_writable(out)
-    write_stl_atomic(geometry.left, out / "left.stl")
-    write_stl_atomic(geometry.right, out / "right.stl")
-    urdf = gripper_urdf_for(design, task.gripper, geometry, "left.stl", "right.stl")
-    write_text_atomic(out / "gripper.urdf", urdf)
+    names = write_fingers(geometry, design, task.gripper, out)
     print(f"design: {design.family} {design.describe()}")
-    for side in ("left", "right"):
-        print(f"{out / (side + '.stl')}: volume {format_si(geometry.volume, 'volume')}")
-    print(f"{out / 'gripper.urdf'}")
+    print(f"finger volume {format_si(geometry.volume, 'volume')} (each, the larger side)")
+    for name in names:
+        print(out / name)
     return 0
 
 
@@ -571,6 +569,50 @@ def run_compare(args) -> int:
 
 
 # ---------------------------------------------------------------------------------------
+# sms
+
+
+def add_sms(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "sms",
+        help="uncertainty-aware fingers: SMS envelope, (B, t) selection, base + insert STLs",
+        description="Stage 1 of the Skin Model Shape fingers (SMS paper, DESIGN §7): unite "
+        "the part and its worn variants, sweep them over the pose bounds, choose the "
+        "most compact feasible (B, t), size the finger by stiffness and build the rigid "
+        "base with an undercut-free cavity and the compliant insert. Writes "
+        "left_base.stl, right_base.stl, left_insert.stl, right_insert.stl, gripper.urdf, "
+        "selection.json, plots/feasibility.png and plots/envelope.png.",
+        epilog="example: gripopt sms tasks/trapezoid_eol.yaml --out sms/",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_task_arguments(parser)
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.set_defaults(run=run_sms)
+
+
+def run_sms(args) -> int:
+    from gripopt.sms_stage import run_sms_stage
+
+    task = _load(args)
+    out = Path(args.out)
+    _check_writable(out)
+    outcome = run_sms_stage(task, out)
+    print(
+        f"stage 1: B* = {outcome.B * 1e3:.2f} mm, t* = {outcome.t * 1e3:.2f} mm, "
+        f"A* = {outcome.A * 1e6:.1f} mm² (Amin {outcome.Amin * 1e6:.1f} mm²)"
+    )
+    print(
+        f"finger: H = {outcome.H * 1e3:.2f} mm (eq. 4), total thickness "
+        f"{outcome.total_thickness * 1e3:.2f} mm"
+    )
+    print("grid cells: " + ", ".join(f"{k} {v}" for k, v in outcome.counts.items()))
+    print(f"envelope + selection {outcome.stage_time:.2f} s, fingers {outcome.geometry_time:.2f} s")
+    for name in outcome.files:
+        print(out / name)
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
 # plan
 
 
@@ -790,6 +832,7 @@ def build_parser() -> argparse.ArgumentParser:
         add_replay,
         add_sweep,
         add_compare,
+        add_sms,
         add_plan,
         add_bench,
         add_runs,

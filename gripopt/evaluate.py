@@ -8,6 +8,7 @@ parallel map.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -19,8 +20,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from gripopt import quality
-from gripopt.geometry.design import finger_geometry
-from gripopt.geometry.finger import FingerGeometry
+from gripopt.geometry.design import FingerBuilder, Fingers, finger_pieces
 from gripopt.geometry.part import PartModel, part_model
 from gripopt.parallel import Executor
 from gripopt.perturb import AXES, TrialSet, trial_set
@@ -173,7 +173,7 @@ class Evaluator:
         self.grasp = matrix_from_xyz_angles(task.grasp.position, task.grasp.rotation)
         self.physics = self._physics_settings()
         self._object_digest = self._object_key()
-        self._geometries: dict[Design, FingerGeometry] = {}
+        self.fingers = FingerBuilder(task)
         self.n_trials_simulated = 0  # counter for tests and the benchmark
 
     # -- preparation ----------------------------------------------------------------
@@ -257,28 +257,30 @@ class Evaluator:
                 self.task.finger.material.stress_limit,
             ],
             "volume_limit": self.task.objective.volume_limit,
+            "sms": dataclasses.asdict(self.task.sms)
+            if design.family in ("sms", "nominal_cut")
+            else None,
         }
         text = json.dumps(document, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()
 
-    def geometry(self, design: Design) -> FingerGeometry:
+    def geometry(self, design: Design) -> Fingers:
         """Finger geometry of ``design`` (built once per design and run)."""
-        if design not in self._geometries:
-            self._geometries[design] = finger_geometry(
-                design, self.task.gripper, self.task.finger.cut_position
-            )
-        return self._geometries[design]
+        return self.fingers.geometry(design)
 
     def specs(self, design: Design, trials: TrialSet | None = None) -> list[TrialSpec]:
         """The trial specs of ``design`` (picklable, one per trial)."""
         trials = self.trials if trials is None else trials
-        hulls = self.geometry(design).pieces
+        left, right = finger_pieces(self.geometry(design))
+        stiffness, damping = self.fingers.insert_contact(design, self.task.object.mass)
         return [
-            self._spec(hulls, variant, delta)
+            self._spec(left, right, stiffness, damping, variant, delta)
             for variant, delta in zip(trials.variants, trials.deltas)
         ]
 
-    def _spec(self, hulls, variant: int, delta: np.ndarray) -> TrialSpec:
+    def _spec(
+        self, hulls, right_hulls, insert_stiffness, insert_damping, variant: int, delta: np.ndarray
+    ) -> TrialSpec:
         part = self.parts[variant]
         tcp_from_mesh = self.grasp @ matrix_from_delta(delta)
         tcp_from_body = tcp_from_mesh @ part.mesh_from_body
@@ -311,6 +313,9 @@ class Evaluator:
             timestep=p["timestep"],
             solver_iterations=p["solver_iterations"],
             drop_distance=p["drop_distance"],
+            insert_stiffness=insert_stiffness,
+            insert_damping=insert_damping,
+            right_finger_hulls=right_hulls,
         )
 
     # -- evaluation -----------------------------------------------------------------

@@ -146,6 +146,12 @@ def run_optimization(
         designs = [task.design.with_values(values) for values in batch]
         keys = [evaluator.key(design) for design in designs]
         documents = {key: store.get_evaluation(key) for key in keys}
+        for design, key in zip(designs, keys):
+            reason = None if documents[key] else evaluator.fingers.infeasibility(design)
+            if reason is not None:
+                # Stage 2 stays inside stage 1's feasible set (DESIGN §7.8): f = 0, unsimulated.
+                documents[key] = infeasible_document(design, reason)
+                store.put_evaluation(key, documents[key], [])
         missing = [(d, k) for d, k in zip(designs, keys) if documents[k] is None]
         counts["reused"] += len(designs) - len(missing)
         if missing:
@@ -164,8 +170,16 @@ def run_optimization(
         if on_point is not None:
             on_point(point)
 
+    start_design = task.design
+    if task.design.family == "sms":
+        # Stage 2 starts from stage 1's (B*, t*) (DESIGN §7.8).
+        selection = evaluator.fingers.stage.selection
+        start_design = task.design.with_values({"B": selection.B, "t": selection.t})
     variables = [
-        optimize.Variable(b.name, b.lower, b.upper, getattr(task.design, b.name)) for b in task.free
+        optimize.Variable(
+            b.name, b.lower, b.upper, min(max(getattr(start_design, b.name), b.lower), b.upper)
+        )
+        for b in task.free
     ]
     o = task.optimizer
     options = {
@@ -210,6 +224,20 @@ def run_optimization(
         evaluator.n_trials_simulated,
         wall_time,
     )
+
+
+def infeasible_document(design: Design, reason: str) -> dict:
+    """The evaluation of a design outside stage 1's feasible set (never simulated)."""
+    return {
+        "design": {"family": design.family, **design.values()},
+        "infeasible": reason,
+        "counts": {},
+        "fractions": {},
+        "n_trials": 0,
+        "indices": {k: None for k in INDEX_NAMES},
+        "intervals": {},
+        "objective": 0.0,
+    }
 
 
 def _ordered(indices: dict) -> list[tuple[str, float | None]]:
@@ -285,8 +313,7 @@ def write_outputs(
     store: Store, run_id: str, task: Task, evaluator: Evaluator, wall_time: float | None = None
 ) -> Path:
     """(Re)build every file of a run directory from the store."""
-    from gripopt.geometry.design import gripper_urdf_for
-    from gripopt.geometry.mesh import write_stl_atomic
+    from gripopt.geometry.design import write_fingers
     from gripopt.report import html, plots
 
     run = store.get_run(run_id)
@@ -304,10 +331,27 @@ def write_outputs(
     write_text_atomic(run_dir / RESOLVED_TASK, to_yaml(resolved_task_document(task, run_dir)))
     write_text_atomic(run_dir / "best.yaml", best_fragment(design, document))
     geometry = evaluator.geometry(design)
-    write_stl_atomic(geometry.left, run_dir / "fingers" / "left.stl")
-    write_stl_atomic(geometry.right, run_dir / "fingers" / "right.stl")
-    urdf = gripper_urdf_for(design, task.gripper, geometry, "fingers/left.stl", "fingers/right.stl")
-    write_text_atomic(run_dir / "gripper.urdf", urdf)
+    finger_files = write_fingers(geometry, design, task.gripper, run_dir / "fingers", run_dir)
+    stage_images, stage_rows = [], []
+    if design.family == "sms":
+        from gripopt.sms_stage import write_stage1
+
+        stage = evaluator.fingers.stage
+        pictures = write_stage1(stage, run_dir)
+        stage_images = [
+            ("Stage 1: A(B, t) and the feasible set (SMS paper §3.3)", pictures["feasibility.png"]),
+            ("Stage 1: the part, its variants and the SMS envelope", pictures["envelope.png"]),
+        ]
+        sel = stage.selection
+        stage_rows = [
+            (
+                "stage 1 (SMS selection)",
+                f"B* = {sel.B * 1e3:.2f} mm, t* = {sel.t * 1e3:.2f} mm, "
+                f"A* = {sel.A * 1e6:.1f} mm² ≥ Amin {sel.Amin * 1e6:.1f} mm², "
+                f"H = {sel.H * 1e3:.2f} mm",
+            ),
+            ("stage 2", "coordinate search of (B, t) by the simulated objective, from (B*, t*)"),
+        ]
     rows = history_rows(points, names)
     write_text_atomic(run_dir / "history.csv", _csv(rows))
     write_text_atomic(run_dir / "trials.csv", trials_csv(trials))
@@ -356,6 +400,7 @@ def write_outputs(
             ("evaluations", str(len(points))),
             ("run", run_id),
         ]
+        + stage_rows
         + ([("wall time", f"{wall_time:.1f} s")] if wall_time is not None else []),
         "best": [
             (name, format_si(value, DESIGN_VARIABLES[name].dimension))
@@ -371,15 +416,16 @@ def write_outputs(
             for k, v in _ordered(document["indices"])
         ]
         + [("objective f", f"{document['objective']:.4f}", "", "")],
-        "images": [
+        "images": stage_images
+        + [
             ("Slices of the design space (cutout paper, Fig. 4)", slices_png),
             ("Objective of every evaluation", history_png),
         ],
         "history": rows,
         "history_columns": list(rows[0]) if rows else [],
         "files": [
-            ("fingers/left.stl", f"volume {format_si(geometry.volume, 'volume')}"),
-            ("fingers/right.stl", f"volume {format_si(geometry.volume, 'volume')}"),
+            *((f"fingers/{name}", "printable finger part, metres") for name in finger_files[:-1]),
+            ("", f"finger volume {format_si(geometry.volume, 'volume')} each"),
             ("gripper.urdf", "two-finger gripper with these fingers"),
             ("best.yaml", "the best design as a task-file fragment"),
             ("history.csv", "every evaluation with all indices"),

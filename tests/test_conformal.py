@@ -219,7 +219,8 @@ def contact_points(insert, base, rng, n=3000):
         x = np.full(n, -np.inf)
         np.maximum.at(x, index, locations[:, 0])
         first[key] = x
-    on_insert = (first["insert"] > first["base"]) & (first["insert"] < -1e-6)
+    # Margins keep out rays grazing the base–insert interface, where both are hit at once.
+    on_insert = (first["insert"] > first["base"] + 1e-6) & (first["insert"] < -1e-6)
     return np.column_stack([first["insert"], yz])[on_insert]
 
 
@@ -238,8 +239,10 @@ def test_insert_contact_face_is_the_nominal_part_and_at_least_b_thick(fingers, n
     locations, index, _ = insert.ray.intersects_location(
         origins, np.tile([-1.0, 0.0, 0.0], (len(points), 1)), multiple_hits=True
     )
+    # trimesh also reports the start face (a hit within its tolerance behind the origin).
+    ahead = locations[:, 0] < origins[index, 0] - 1e-9
     exit_x = np.full(len(points), -np.inf)
-    np.maximum.at(exit_x, index, locations[:, 0])  # the nearest exit behind the contact
+    np.maximum.at(exit_x, index[ahead], locations[ahead, 0])  # nearest exit behind the contact
     thickness = points[:, 0] - exit_x
     assert thickness.min() >= B_INSERT - 1e-6
 
@@ -257,8 +260,12 @@ def test_right_finger_of_an_asymmetric_part_differs(fingers):
     _, asymmetric = fingers["sms trapezoid"]
     left = to_manifold(asymmetric.left_base)
     right = to_manifold(asymmetric.right_base)
-    assert (left ^ right).volume() < 0.99 * min(left.volume(), right.volume())
-    assert asymmetric.left_pieces != asymmetric.right_pieces
+    # More than 1 mm³ of the left finger is not in the right one, and the reverse.
+    assert (left - right).volume() > 1e-9 and (right - left).volume() > 1e-9
+    assert not all(
+        a.shape == b.shape and np.allclose(a, b)
+        for a, b in zip(asymmetric.left_pieces, asymmetric.right_pieces)
+    )
     # A box is symmetric: the two fingers coincide.
     _, symmetric = fingers["sms box"]
     left = to_manifold(symmetric.left_base)

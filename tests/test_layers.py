@@ -10,7 +10,7 @@ LAYERS = [
     {"cli"},
     {"bench"},
     {"evidence"},
-    {"runs"},
+    {"runs", "sms_stage"},
     {"optimize", "store", "report"},
     {"evaluate"},
     {"parallel", "sim", "quality", "geometry", "plan", "perturb", "compare"},

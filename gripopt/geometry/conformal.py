@@ -44,11 +44,13 @@ Decisions and approximations (also stated where they act):
   of it leaves along +x without crossing material; the region includes the dipped
   nominal part, so the insert behind the contact is never thinner than b.
 - **Growth by b.** The shadow is grown by the union of its copies translated by
-  (-b, dy, dz) for (dy, dz) in {0} ∪ 8 points on the circle of radius b. A union of
-  shadows is a shadow, so the cavity stays undercut-free exactly; the growth is exact
-  (b) along -x, i.e. behind the contact, and at least b·cos(22.5°) ≈ 0.92 b sideways for
-  a wall whose normal lies in the y–z plane. An exact Minkowski sum with a ball or cube
-  (manifold3d ``minkowski_sum``) gives the same solid within that bound but costs ~10 s
+  (-b, dy, dz) for (dy, dz) on the 3 × 3 grid of [-b, b]². A union of shadows is a
+  shadow, so the cavity stays undercut-free exactly; the growth is exact (b) along -x,
+  i.e. behind the contact, and at least b for a planar wall whose normal lies in the
+  y–z plane (the square's support b·(|ny| + |nz|) ≥ b); between the copies at a sharp
+  concave feature it can be less. Axis-aligned offsets, not points on a circle: those
+  left needle triangles that manifold3d re-triangulated on re-import (the base moved
+  into the insert by ~0.5 mm³). An exact Minkowski sum (``minkowski_sum``) costs ~10 s
   for a 5k-triangle part, against ~0.3 s here.
 - **Form-fit key.** A rectangular key along x on the insert's back (0.4 × the cavity
   footprint's extent in y and z, centred on its centroid, shrunk until the footprint
@@ -265,17 +267,13 @@ def _shadow(region: manifold3d.Manifold, x_top: float, step: str) -> manifold3d.
     projected[:, :, 0] = x_top
     corners = np.concatenate([triangles, projected], axis=1)  # (k, 6, 3)
     prisms = [manifold3d.Manifold.hull_points(c) for c in corners]
-    return _solid_components(
-        manifold3d.Manifold.batch_boolean(prisms, manifold3d.OpType.Add), step
-    )
+    return _solid_components(manifold3d.Manifold.batch_boolean(prisms, manifold3d.OpType.Add), step)
 
 
 def _grown(shadow: manifold3d.Manifold, b: float, step: str) -> manifold3d.Manifold:
     """The shadow grown by b: union of its copies moved by (-b, b·cos φ, b·sin φ)."""
     copies = [shadow.translate((-b, b * dy, b * dz)) for dy, dz in _GROWTH_DIRECTIONS]
-    return _solid_components(
-        manifold3d.Manifold.batch_boolean(copies, manifold3d.OpType.Add), step
-    )
+    return _solid_components(manifold3d.Manifold.batch_boolean(copies, manifold3d.OpType.Add), step)
 
 
 def _yz_section(solid: manifold3d.Manifold) -> manifold3d.CrossSection:

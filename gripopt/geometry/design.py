@@ -1,13 +1,31 @@
-"""From a task's design to finger geometry: the one dispatch on the finger family."""
+"""From a task's designs to finger geometry: the one dispatch on the finger family.
+
+Parametric families (``flat``, ``cutout``) need only the gripper. Part-shaped families
+(``nominal_cut``, ``sms``) need the part in the grasp frame and, for ``sms``, stage 1 of
+the SMS pipeline (worst-case mesh, envelope, (B, t) selection — DESIGN §7), which a
+:class:`FingerBuilder` computes once per task and keeps.
+"""
 
 from __future__ import annotations
 
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from gripopt.geometry import sms
+from gripopt.geometry.conformal import ConformalFingers, nominal_cut_fingers, sms_fingers
 from gripopt.geometry.finger import FingerGeometry, cutout_finger, flat_finger
 from gripopt.geometry.urdf import gripper_urdf
-from gripopt.task import Design, Gripper
+from gripopt.poses import matrix_from_xyz_angles
+from gripopt.task import DESIGN_VARIABLES, Design, Gripper, MeshData, Task
 
 #: Families whose geometry this version builds.
-AVAILABLE_FAMILIES = ("flat", "cutout")
+AVAILABLE_FAMILIES = ("flat", "cutout", "nominal_cut", "sms")
+
+Fingers = FingerGeometry | ConformalFingers
 
 
 class FamilyNotAvailable(ValueError):
@@ -15,12 +33,12 @@ class FamilyNotAvailable(ValueError):
 
 
 def finger_geometry(design: Design, gripper: Gripper, cut_position: float = 0.0) -> FingerGeometry:
-    """Watertight left/right finger meshes and exact convex pieces of ``design``.
+    """Watertight finger meshes and exact convex pieces of a parametric design.
 
     Parameters
     ----------
     design : Design
-        Family and design vector (m, rad).
+        Family ``flat`` or ``cutout`` and the design vector (m, rad).
     gripper : Gripper
         Finger length, thickness and TCP offset (m).
     cut_position : float, m
@@ -39,13 +57,243 @@ def finger_geometry(design: Design, gripper: Gripper, cut_position: float = 0.0)
             design.d, design.w, design.alpha1, design.alpha2, cut_position=cut_position, **common
         )
     raise FamilyNotAvailable(
-        f"finger family {design.family!r} is not available yet in this version "
-        f"(available: {', '.join(AVAILABLE_FAMILIES)})"
+        f"finger family {design.family!r} is shaped by the part: build it with FingerBuilder"
     )
 
 
+def mesh_in_grasp_frame(task: Task, mesh: MeshData) -> trimesh.Trimesh:
+    """A part mesh placed at the task's grasp pose (TCP frame, m)."""
+    pose = matrix_from_xyz_angles(task.grasp.position, task.grasp.rotation)
+    vertices = mesh.vertices @ pose[:3, :3].T + pose[:3, 3]
+    return trimesh.Trimesh(vertices, mesh.faces, process=False)
+
+
+@dataclass(frozen=True, eq=False)
+class SMSStage:
+    """Stage 1 of the SMS fingers of a task (DESIGN §7.1–7.5)."""
+
+    nominal: trimesh.Trimesh  # TCP frame
+    variants: tuple[trimesh.Trimesh, ...]
+    envelope: trimesh.Trimesh
+    selection: sms.Selection
+    n_poses: int
+    support_z: float | None  # TCP z of the support plane
+    finger_z_range: tuple[float, float]
+    wall_time: float  # s
+
+    @property
+    def design_bounds(self) -> dict[str, tuple[float, float]]:
+        return {
+            "B": (float(self.selection.grid.B.min()), float(self.selection.grid.B.max())),
+            "t": (float(self.selection.grid.t.min()), float(self.selection.grid.t.max())),
+        }
+
+
+class FingerBuilder:
+    """Finger geometry of any design of one task (part-shaped families included).
+
+    Geometry is a pure function of the design; results are kept per design.
+    """
+
+    def __init__(self, task: Task):
+        self.task = task
+        self._geometries: dict[Design, Fingers] = {}
+        self._stage: SMSStage | None = None
+        self._nominal: trimesh.Trimesh | None = None
+
+    # -- the part and stage 1 ---------------------------------------------------------
+
+    @property
+    def nominal(self) -> trimesh.Trimesh:
+        if self._nominal is None:
+            self._nominal = mesh_in_grasp_frame(self.task, self.task.part)
+        return self._nominal
+
+    def finger_z_range(self, support_z: float | None) -> tuple[float, float]:
+        """z range the fingers may occupy: their length, stopped short of the support."""
+        g = self.task.gripper
+        z0, z1 = -g.tcp_offset, g.finger_length - g.tcp_offset
+        if support_z is not None:
+            z1 = min(z1, support_z - self.task.sms.safety_offset)
+        return z0, z1
+
+    @property
+    def stage(self) -> SMSStage:
+        """SMS stage 1: envelope and (B, t) selection (computed on first use)."""
+        if self._stage is None:
+            self._stage = self._sms_stage()
+        return self._stage
+
+    def _sms_stage(self) -> SMSStage:
+        task, s = self.task, self.task.sms
+        start = time.perf_counter()
+        variants = tuple(mesh_in_grasp_frame(task, m) for m in task.variants)
+        sms.check_variants_overlap(self.nominal, list(variants))
+        worst = sms.worst_case_mesh([self.nominal, *variants])
+        transforms = sms.pose_transforms(task.uncertainty.bounds.as_array(), mode="factorial")
+        envelope = sms.sms_envelope(worst, transforms)
+        support_z = float(envelope.bounds[1][2]) if task.grasp.support == "table" else None
+        z_range = self.finger_z_range(support_z)
+        grid_B, grid_t = self._grid()
+        selection = sms.select_fingers(
+            envelope,
+            grid_B,
+            grid_t,
+            F_H=s.holding_force,
+            mu=task.object.friction,
+            p_allow=s.allowable_pressure,
+            stroke=task.gripper.stroke,
+            support_z=support_z,
+            safety_offset=s.safety_offset,
+            finger_z_range=z_range,
+            alignment_tolerance=s.alignment_tolerance,
+            E_insert=s.insert_youngs_modulus,
+            insert_thickness=s.insert_thickness,
+            E_finger=task.finger.material.youngs_modulus,
+            finger_length=task.gripper.finger_length,
+            alpha=s.stiffness_ratio,
+        )
+        return SMSStage(
+            self.nominal,
+            variants,
+            envelope,
+            selection,
+            len(transforms),
+            support_z,
+            z_range,
+            time.perf_counter() - start,
+        )
+
+    def _grid(self) -> tuple[np.ndarray, np.ndarray]:
+        """The (B, t) grid: the free bounds of the task (else the variables' bounds)."""
+        n = self.task.sms.grid_points
+        free = {b.name: (b.lower, b.upper) for b in self.task.free}
+        axes = []
+        for name in ("B", "t"):
+            variable = DESIGN_VARIABLES[name]
+            lower, upper = free.get(name, (variable.lower, variable.upper))
+            # t = 0 touches nothing: the grid starts one step in.
+            low = lower if lower > 0 else (upper - lower) / n
+            axes.append(np.linspace(low, upper, n))
+        return axes[0], axes[1]
+
+    # -- designs ----------------------------------------------------------------------
+
+    def geometry(self, design: Design) -> Fingers:
+        if design not in self._geometries:
+            self._geometries[design] = self._build(design)
+        return self._geometries[design]
+
+    def _build(self, design: Design) -> Fingers:
+        task, g = self.task, self.task.gripper
+        if design.family in ("flat", "cutout"):
+            return finger_geometry(design, g, task.finger.cut_position)
+        if design.family == "nominal_cut":
+            return nominal_cut_fingers(
+                self.nominal,
+                B=design.B,
+                t=design.t,
+                thickness=g.finger_thickness,
+                finger_length=g.finger_length,
+                tcp_offset=g.tcp_offset,
+            )
+        if design.family == "sms":
+            stage = self.stage
+            return sms_fingers(
+                stage.nominal,
+                stage.envelope,
+                B=design.B,
+                t=design.t,
+                b=task.sms.insert_thickness,
+                H=self.rigid_thickness(design),
+                finger_length=g.finger_length,
+                tcp_offset=g.tcp_offset,
+                print_resolution=task.sms.print_resolution,
+            )
+        raise FamilyNotAvailable(f"unknown finger family {design.family!r}")
+
+    def contact_area(self, design: Design) -> float:
+        """A(B, t) of the SMS envelope (eq. 1), m²."""
+        stage = self.stage
+        area_left, area_right, _, _ = sms.contact_patches(
+            stage.envelope, design.B, design.t, stage.finger_z_range
+        )
+        return min(area_left, area_right)
+
+    def rigid_thickness(self, design: Design) -> float:
+        """H of eq. 4 for this design's contact area (the stage-1 H at (B*, t*))."""
+        s = self.task.sms
+        area = max(self.contact_area(design), 1e-9)
+        return sms.finger_thickness(
+            s.insert_youngs_modulus,
+            area,
+            s.insert_thickness,
+            self.task.gripper.finger_length,
+            self.task.finger.material.youngs_modulus,
+            design.B,
+            s.stiffness_ratio,
+        )
+
+    def infeasibility(self, design: Design) -> str | None:
+        """The first stage-1 constraint an ``sms`` design violates, or None."""
+        if design.family != "sms":
+            return None
+        task, s, stage = self.task, self.task.sms, self.stage
+        grid = sms.feasibility_grid(
+            stage.envelope,
+            [design.B],
+            [design.t],
+            F_H=s.holding_force,
+            mu=task.object.friction,
+            p_allow=s.allowable_pressure,
+            stroke=task.gripper.stroke,
+            support_z=stage.support_z,
+            safety_offset=s.safety_offset,
+            finger_z_range=stage.finger_z_range,
+            alignment_tolerance=s.alignment_tolerance,
+        )
+        reason = str(grid.reasons[0])
+        return None if reason == "feasible" else reason
+
+    def insert_contact(self, design: Design, part_mass: float) -> tuple[float | None, float | None]:
+        """Contact stiffness (N/m) and damping (N s/m) of the compliant insert, or None.
+
+        k_insert = E_insert·A/b (SMS paper eq. 4); damping = 2ζ√(k m) for the part's mass.
+        """
+        if design.family != "sms":
+            return None, None
+        s = self.task.sms
+        k = sms.insert_stiffness(
+            s.insert_youngs_modulus, self.contact_area(design), s.insert_thickness
+        )
+        return k, 2.0 * s.insert_damping_ratio * math.sqrt(k * part_mass)
+
+
+def finger_pieces(
+    geometry: Fingers,
+) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...] | None]:
+    """Convex pieces of the left finger, and of the right one when it differs."""
+    if isinstance(geometry, ConformalFingers):
+        return geometry.left_pieces, geometry.right_pieces
+    return geometry.pieces, None
+
+
+def finger_meshes(geometry: Fingers) -> dict[str, trimesh.Trimesh]:
+    """The printable meshes by file name (``left.stl`` ... or ``left_base.stl`` ...)."""
+    if isinstance(geometry, ConformalFingers):
+        if geometry.left_insert is None:
+            return {"left.stl": geometry.left_base, "right.stl": geometry.right_base}
+        return {
+            "left_base.stl": geometry.left_base,
+            "right_base.stl": geometry.right_base,
+            "left_insert.stl": geometry.left_insert,
+            "right_insert.stl": geometry.right_insert,
+        }
+    return {"left.stl": geometry.left, "right.stl": geometry.right}
+
+
 def gripper_urdf_for(
-    design: Design, gripper: Gripper, geometry: FingerGeometry, left: str, right: str
+    design: Design, gripper: Gripper, geometry: Fingers, left: str, right: str
 ) -> str:
     """URDF of the task's gripper carrying these fingers (STL names relative to it)."""
     density = 1000.0  # kg/m^3, a printed polymer; only for the viewer's inertials
@@ -59,3 +307,32 @@ def gripper_urdf_for(
         max_force=gripper.max_force,
         max_velocity=gripper.closing_speed,
     )
+
+
+def write_fingers(
+    geometry: Fingers, design: Design, gripper: Gripper, directory, urdf_directory=None
+) -> list[str]:
+    """Write the printable finger meshes into ``directory`` and ``gripper.urdf``.
+
+    The URDF goes into ``urdf_directory`` (default ``directory``) and names the meshes
+    relative to itself; it carries the rigid parts (an insert is printed separately).
+    Returns the file names written, meshes first.
+    """
+    import os
+    from pathlib import Path
+
+    from gripopt.files import write_text_atomic
+    from gripopt.geometry.mesh import write_stl_atomic
+
+    directory = Path(directory)
+    urdf_directory = directory if urdf_directory is None else Path(urdf_directory)
+    meshes = finger_meshes(geometry)
+    for name, mesh in meshes.items():
+        write_stl_atomic(mesh, directory / name)
+    left, right = list(meshes)[:2]
+    relative = os.path.relpath(directory, urdf_directory)
+    urdf = gripper_urdf_for(
+        design, gripper, geometry, os.path.join(relative, left), os.path.join(relative, right)
+    )
+    write_text_atomic(urdf_directory / "gripper.urdf", urdf)
+    return [*meshes, "gripper.urdf"]
