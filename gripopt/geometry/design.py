@@ -322,13 +322,15 @@ def write_fingers(
     from pathlib import Path
 
     from gripopt.files import write_text_atomic
-    from gripopt.geometry.mesh import write_stl_atomic
+    from gripopt.geometry.mesh import printable_mesh, write_stl_atomic
 
     directory = Path(directory)
     urdf_directory = directory if urdf_directory is None else Path(urdf_directory)
     meshes = finger_meshes(geometry)
     for name, mesh in meshes.items():
-        write_stl_atomic(mesh, directory / name)
+        # Parametric fingers are exact and clean; part-shaped ones need the STL clean-up.
+        is_clean = isinstance(geometry, FingerGeometry)
+        write_stl_atomic(mesh if is_clean else printable_mesh(mesh), directory / name)
     left, right = list(meshes)[:2]
     relative = os.path.relpath(directory, urdf_directory)
     urdf = gripper_urdf_for(

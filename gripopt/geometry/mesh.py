@@ -207,3 +207,39 @@ def write_stl_atomic(mesh: trimesh.Trimesh, path: str | os.PathLike) -> Path:
     path : pathlib.Path
     """
     return write_bytes_atomic(path, trimesh.exchange.stl.export_stl(mesh))
+
+
+def printable_mesh(mesh: trimesh.Trimesh, tolerance: float = 1e-6) -> trimesh.Trimesh:
+    """A solid ready for an STL file, which stores no connectivity.
+
+    Booleans of part-shaped fingers leave edges shorter than a micrometre and places
+    where two regions of one solid touch at a vertex (manifold3d keeps those apart by
+    index only). Read back from STL — vertices merged by position, degenerate facets
+    dropped — such a mesh is no longer closed. So short edges are collapsed
+    (``Manifold.set_tolerance``) and coinciding vertices of distinct topology are moved
+    ``tolerance`` apart, each towards its own faces. Both change the solid by about a
+    micrometre, far below any print resolution.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        A closed solid, m.
+    tolerance : float, m
+    """
+    solid = check_manifold_status(to_manifold(mesh).set_tolerance(tolerance), "set_tolerance")
+    clean = from_manifold(solid)
+    vertices = np.asarray(clean.vertices, dtype=float).copy()
+    faces = np.asarray(clean.faces)
+    # Positions as an STL reader sees them: float32, merged within ~10 nm.
+    keys = np.round(vertices.astype(np.float32).astype(float) / 1e-8).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    shared = np.flatnonzero(counts[inverse.ravel()] > 1)
+    if len(shared) == 0:
+        return clean
+    centroids = np.repeat(vertices[faces].mean(axis=1), 3, axis=0)
+    sums = np.zeros_like(vertices)
+    np.add.at(sums, faces.ravel(), centroids)
+    n_faces = np.bincount(faces.ravel(), minlength=len(vertices))
+    direction = sums[shared] / n_faces[shared, None] - vertices[shared]
+    vertices[shared] += tolerance * direction / np.linalg.norm(direction, axis=1, keepdims=True)
+    return trimesh.Trimesh(vertices, faces, process=False)

@@ -1,0 +1,104 @@
+"""Uncertainty-aware fingers end to end on the SMS paper's trapezoid (issue: SMS)."""
+
+import json
+from pathlib import Path
+
+import trimesh
+import yaml
+
+from gripopt.cli import main
+from gripopt.evaluate import Evaluator
+from gripopt.parallel import Executor
+from gripopt.task import load_task
+
+TASKS = Path(__file__).resolve().parents[1] / "tasks"
+TRAPEZOID = TASKS / "trapezoid_eol.yaml"
+FAST = ["evaluation.motion_distance=0 mm", "evaluation.hold_time=0.05 s"]
+
+
+def test_sms_writes_base_insert_selection_and_plots(tmp_path, capsys):
+    out = tmp_path / "sms"
+    assert main(["sms", str(TRAPEZOID), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "B* =" in printed and "H =" in printed
+    for name in ("left_base", "right_base", "left_insert", "right_insert"):
+        mesh = trimesh.load(out / f"{name}.stl")
+        assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0, name
+    selection = json.loads((out / "selection.json").read_text())
+    assert selection["selected"]["A"] >= selection["selected"]["Amin"]
+    for name in ("feasibility.png", "envelope.png"):
+        assert (out / "plots" / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_sms_fingers_admit_every_variant_by_construction():
+    """The unperturbed reference grasp of each of the four variants is never interference."""
+    task = load_task(TRAPEZOID, FAST)
+    with Executor(n_jobs=2) as executor:
+        evaluator = Evaluator(task, executor)
+        selection = evaluator.fingers.stage.selection
+        design = task.design.with_values({"B": selection.B, "t": selection.t})
+        trials = evaluator.trials
+        references = [i for i in range(len(trials)) if trials.is_reference[i]]
+        assert len(references) == 4
+        specs = evaluator.specs(design)
+        from gripopt.sim import run_trials
+
+        results = run_trials([specs[i] for i in references])
+    assert [r.status for r in results] == ["held"] * 4
+
+
+def test_nominal_cut_fingers_are_simulated(tmp_path):
+    task = load_task(TRAPEZOID, [*FAST, "finger.family=nominal_cut", "sms.grid_points=4"])
+    with Executor(n_jobs=2) as executor:
+        evaluator = Evaluator(task, executor, n_trials=1)
+        evaluation = evaluator.evaluate(task.design.with_values({"B": 0.02, "t": 0.004}))
+    assert evaluation.counts["interference"] == 0
+    assert evaluation.n_trials == 4 * 16  # factorial: 16 poses per variant
+
+
+def test_optimize_sms_runs_both_stages(tmp_path, capsys):
+    overrides = [
+        *FAST,
+        "optimizer.n_points=2",
+        "sms.grid_points=6",
+        "uncertainty.bounds.Rz=0 deg",
+        "uncertainty.bounds.Ry=0 deg",
+    ]
+    args = ["optimize", str(TRAPEZOID), "--out", str(tmp_path)]
+    assert main(args + [a for o in overrides for a in ("--set", o)]) == 0
+    run_dir = next((tmp_path / "trapezoid_eol").iterdir())
+    report = (run_dir / "report.html").read_text()
+    assert "stage 1 (SMS selection)" in report and "stage 2" in report
+    assert (run_dir / "plots" / "feasibility.png").is_file()
+    assert (run_dir / "fingers" / "left_insert.stl").is_file()
+    best = yaml.safe_load((run_dir / "best.yaml").read_text())["finger"]
+    assert best["family"] == "sms" and set(best) == {"family", "B", "t"}
+
+
+def test_variants_in_another_frame_are_a_clear_error(tmp_path, capsys):
+    shifted = trimesh.load(TASKS / "meshes" / "trapezoid_buildup.stl")
+    shifted.apply_translation((200.0, 0.0, 0.0))  # mm: clearly somewhere else
+    shifted.export(tmp_path / "far.stl")
+    document = yaml.safe_load(TRAPEZOID.read_text())
+    document["object"]["mesh"] = str(TASKS / "meshes" / "trapezoid.stl")
+    document["object"]["variants"] = [str(tmp_path / "far.stl")]
+    path = tmp_path / "task.yaml"
+    path.write_text(yaml.safe_dump(document))
+    assert main(["sms", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "variant 1" in err and "different frame" in err and "Traceback" not in err
+
+
+def test_an_empty_feasible_set_names_what_to_relax(tmp_path, capsys):
+    code = main(
+        ["sms", str(TRAPEZOID), "--out", str(tmp_path), "--set", "sms.holding_force=5000 N"]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "area" in err
+
+
+def test_sms_needs_the_sms_family(tmp_path, capsys):
+    code = main(["sms", str(TASKS / "magnet.yaml"), "--out", str(tmp_path)])
+    assert code == 2
+    assert "needs finger.family: sms" in capsys.readouterr().err
