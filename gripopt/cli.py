@@ -613,6 +613,120 @@ def run_sms(args) -> int:
 
 
 # ---------------------------------------------------------------------------------------
+# baselines
+
+
+def add_baselines(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "baselines",
+        help="compare flat, cutout, nominal_cut and sms fingers on one trial set",
+        description="Evaluate the standard flat finger, a cutout (the task's, a run's best, "
+        "or the cutout paper's optimum), the state-of-the-art nominal_cut finger and the "
+        "SMS finger (stage 1's B*, t*) on the same trial set for every part variant; "
+        "write baselines.csv, plots/rotation_error.png (the SMS paper's Fig. 7 form) and "
+        "report.html.",
+        epilog="example: gripopt baselines tasks/trapezoid_eol.yaml --out baselines/",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_task_arguments(parser)
+    parser.add_argument(
+        "--cutout",
+        default=None,
+        help="the cutout to compare: d=1mm,w=2.4mm,... or a run's best.yaml",
+    )
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--store", default=None, help="store root (default: the task's output)")
+    _add_parallel_arguments(parser)
+    parser.set_defaults(run=run_baselines)
+
+
+def run_baselines(args) -> int:
+    import dataclasses
+
+    from gripopt import evidence
+    from gripopt.evaluate import Evaluator
+    from gripopt.report import baselines as baseline_plots
+    from gripopt.report import html, plots
+    from gripopt.store import Store
+    from gripopt.task import parse_design_values
+
+    task = _load(args)
+    out = Path(args.out)
+    _check_writable(out)
+    cutout = None
+    if args.cutout:
+        as_cutout = dataclasses.replace(
+            task, design=task.design.with_values({}).__class__("cutout", B=task.design.B)
+        )
+        cutout = parse_design_values(args.cutout, as_cutout)
+    variant_names = ["nominal", *(m.path.stem for m in task.variants)]
+    with _executor(args) as executor, Store(_store_root(args, task)) as store:
+        evaluator = Evaluator(task, executor)
+        designs = evidence.baseline_designs(task, evaluator, cutout)
+        with _progress(evaluator.trial_count(len(designs)), "trials") as bar:
+            rows = evidence.run_baselines(task, evaluator, store, designs, bar.update)
+    table = evidence.baseline_table(rows, variant_names)
+    write_text_atomic(out / "baselines.csv", _csv_text(evidence.BASELINE_COLUMNS, table))
+    data = baseline_plots.rotation_error_data(rows, variant_names)
+    png = plots.figure_png_bytes(baseline_plots.plot_rotation_error(data))
+    write_bytes_atomic(out / "plots" / "rotation_error.png", png)
+    ranking = baseline_plots.increase_ranking(data)
+    html.write_report(
+        {
+            "title": f"gripopt — {task.name}: finger concepts side by side",
+            "summary": [
+                ("task", str(task.source)),
+                (
+                    "trial set",
+                    f"{task.uncertainty.generator}, {len(evaluator.trials)} trials "
+                    f"({len(variant_names)} variants)",
+                ),
+            ]
+            + [(name, f"{d.family} {d.describe()}") for name, d in designs.items()],
+            "images": [
+                (
+                    "Rotation error after closure (solid) and after motion (dashed), "
+                    "median and IQR per variant (SMS paper, Fig. 7)",
+                    png,
+                )
+            ],
+            "tables": [
+                ("Concepts × variants", evidence.BASELINE_COLUMNS, table),
+                (
+                    "Mean increase of the median rotation error, closure → motion",
+                    ("concept", "increase (deg)"),
+                    [[name, f"{value:.2f}"] for name, value in ranking],
+                ),
+            ],
+            "reproduce": f"gripopt baselines {args.task} --out {args.out}",
+        },
+        out / "report.html",
+    )
+    for name, d in designs.items():
+        print(f"{name:12s} {d.family} {d.describe()}")
+    print(" | ".join(evidence.BASELINE_COLUMNS))
+    for row in table:
+        print(" | ".join(str(c) for c in row))
+    print(
+        "increase closure -> motion (deg, mean over variants): "
+        + ", ".join(f"{n} {v:.2f}" for n, v in ranking)
+    )
+    print(f"wrote {out / 'report.html'}")
+    return 0
+
+
+def _csv_text(columns, rows) -> str:
+    import csv
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+# ---------------------------------------------------------------------------------------
 # plan
 
 
@@ -833,6 +947,7 @@ def build_parser() -> argparse.ArgumentParser:
         add_sweep,
         add_compare,
         add_sms,
+        add_baselines,
         add_plan,
         add_bench,
         add_runs,

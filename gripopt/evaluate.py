@@ -73,6 +73,25 @@ class TrialRecord:
             "wall_time": self.wall_time,
         }
 
+    @classmethod
+    def from_dict(cls, document: dict) -> TrialRecord:
+        """Rebuild a record from :meth:`as_dict` output (e.g. read back from the store)."""
+        return cls(
+            index=document["index"],
+            variant=document["variant"],
+            is_reference=document["is_reference"],
+            delta=tuple(document["delta"][axis] for axis in AXES),
+            status=document["status"],
+            pose_after_close=tuple(document["pose_after_close"]),
+            pose_after_motion=tuple(document["pose_after_motion"]),
+            rotation_error_close=document["rotation_error_close"],
+            rotation_error_motion=document["rotation_error_motion"],
+            max_penetration=document["max_penetration"],
+            n_contacts=document["n_contacts"],
+            sim_time=document["sim_time"],
+            wall_time=document["wall_time"],
+        )
+
 
 @dataclass(frozen=True)
 class Evaluation:
@@ -109,6 +128,26 @@ class Evaluation:
         if with_trials:
             doc["trials"] = [r.as_dict() for r in self.records]
         return doc
+
+    @classmethod
+    def from_document(
+        cls, document: dict, design: Design, records: tuple[TrialRecord, ...] = ()
+    ) -> Evaluation:
+        """Rebuild an evaluation from :meth:`document` output and its stored trials."""
+        return cls(
+            design=design,
+            indices={k: math.nan if v is None else v for k, v in document["indices"].items()},
+            objective=document["objective"],
+            counts=document["counts"],
+            fractions=document["fractions"],
+            intervals={k: tuple(v) for k, v in document["intervals"].items()},
+            n_trials=document["n_trials"],
+            seed=document["seed"],
+            trial_set_hash=document["trial_set"],
+            key=document["key"],
+            finger_volume=document["finger_volume"],
+            records=records,
+        )
 
 
 def simulate_and_score(

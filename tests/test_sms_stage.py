@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import pytest
 import trimesh
 import yaml
 
@@ -102,3 +103,46 @@ def test_sms_needs_the_sms_family(tmp_path, capsys):
     code = main(["sms", str(TASKS / "magnet.yaml"), "--out", str(tmp_path)])
     assert code == 2
     assert "needs finger.family: sms" in capsys.readouterr().err
+
+
+def test_baselines_compare_four_concepts_on_four_variants(tmp_path, capsys):
+    from gripopt.report.baselines import rotation_error_data
+
+    out = tmp_path / "baselines"
+    small = [
+        *FAST,
+        "uncertainty.bounds.Ry=0 deg",
+        "uncertainty.bounds.Rz=0 deg",
+        "sms.grid_points=6",
+    ]
+    args = ["baselines", str(TRAPEZOID), "--out", str(out), "--store", str(tmp_path / "s")]
+    assert main(args + [a for o in small for a in ("--set", o)]) == 0
+    printed = capsys.readouterr().out
+    lines = (out / "baselines.csv").read_text().splitlines()
+    assert len(lines) == 1 + 4 * 4  # header + concepts × variants
+    assert {line.split(",")[0] for line in lines[1:]} == {"flat", "cutout", "nominal_cut", "sms"}
+    assert (out / "plots" / "rotation_error.png").read_bytes()[:4] == b"\x89PNG"
+    assert "increase closure -> motion" in printed
+    # A second run takes every evaluation from the store.
+    assert main(args + [a for o in small for a in ("--set", o)]) == 0
+    assert rotation_error_data  # the plot data function is importable for the notebook
+
+
+def test_rotation_error_data_converts_and_orders():
+    import math
+
+    from gripopt.evidence import BaselineRow
+    from gripopt.report.baselines import increase_ranking, rotation_error_data
+
+    rad = math.radians
+    rows = [
+        BaselineRow("flat", 0, 4, 1.0, 0.2, (rad(1), rad(2), rad(3)), (rad(4), rad(6), rad(8))),
+        BaselineRow(
+            "sms", 0, 4, 1.0, 0.9, (rad(0.5), rad(1), rad(1.5)), (rad(1), rad(1.5), rad(2))
+        ),
+    ]
+    data = rotation_error_data(rows, ["nominal"])
+    assert data.concepts == ("flat", "sms")
+    assert data.close[0, 0].tolist() == pytest.approx([1, 2, 3])
+    assert data.motion[1, 0, 1] == pytest.approx(1.5)
+    assert [name for name, _ in increase_ranking(data)] == ["sms", "flat"]
