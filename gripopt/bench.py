@@ -63,7 +63,10 @@ TARGETS = {
     "optimization_s": 60.0,  # s, the magnet task's optimization end to end
     "peak_rss_mb": 1024.0,  # MB, this process and its workers together
     "planning_s": 10.0,  # s, grasp planning per part (issue: ≤ 10 s)
+    "sms_stage_s": 5.0,  # s, SMS stage 1 (envelope + (B, t) selection) of the trapezoid
 }
+
+SMS_TASK = "tasks/trapezoid_eol.yaml"
 
 #: Parts whose grasp planning is timed: (key, label, path relative to the repository or
 #: "pybullet_data:" + path, units, support). The fast automated finger design method
@@ -291,6 +294,23 @@ MEASUREMENTS = (
         2,
         "planning_s",
     ),
+    Measurement(
+        "sms_stage",
+        "SMS stage 1 (envelope + selection), trapezoid",
+        ("sms", "stage_s"),
+        "s",
+        1.0,
+        2,
+        "sms_stage_s",
+    ),
+    Measurement(
+        "sms_fingers",
+        "SMS base + insert geometry, trapezoid",
+        ("sms", "fingers_s"),
+        "s",
+        1.0,
+        2,
+    ),
 )
 
 
@@ -472,6 +492,29 @@ def _stage_planning(ctx: _Context) -> dict:
     return {"planning": section}
 
 
+def _stage_sms(ctx: _Context) -> dict:
+    """SMS stage 1 of the trapezoid task (envelope + selection), then its fingers."""
+    from gripopt.geometry.design import FingerBuilder
+
+    task = load_task(_REPOSITORY / SMS_TASK)
+    builder = FingerBuilder(task)
+    start = time.perf_counter()
+    stage = builder.stage
+    stage_s = time.perf_counter() - start
+    design = task.design.with_values({"B": stage.selection.B, "t": stage.selection.t})
+    start = time.perf_counter()
+    builder.geometry(design)
+    return {
+        "sms": {
+            "task": SMS_TASK,
+            "stage_s": stage_s,
+            "fingers_s": time.perf_counter() - start,
+            "n_poses": stage.n_poses,
+            "n_cells": int(stage.selection.grid.B.size),
+        }
+    }
+
+
 @dataclass(frozen=True)
 class Stage:
     """A named part of the benchmark: ``run(context)`` returns sections of the result."""
@@ -487,6 +530,7 @@ STAGES = (
     Stage("throughput", "throughput with 1 and 2 workers", _stage_throughput),
     Stage("optimization", "optimization end to end", _stage_optimization, True),
     Stage("planning", "grasp planning per part", _stage_planning),
+    Stage("sms", "SMS stage 1 of the trapezoid", _stage_sms),
 )
 
 
