@@ -458,17 +458,16 @@ def _stage_optimization(ctx: _Context) -> dict:
 def _stage_planning(ctx: _Context) -> dict:
     """Grasp planning time per part: default gripper, its stroke widened to open around
     the part's thinnest side when needed (the mug), 5 grasps kept."""
-    import pybullet_data
-
     from gripopt.perturb import make_rng
     from gripopt.plan import load_part, plan_grasps
+    from gripopt.sim import pybullet_data_path
     from gripopt.task import Gripper
 
     gripper = Gripper()
     section = {}
     for key, _, where, units, support in PLANNING_PARTS:
         if where.startswith("pybullet_data:"):
-            path = Path(pybullet_data.getDataPath()) / where.split(":", 1)[1]
+            path = Path(pybullet_data_path()) / where.split(":", 1)[1]
         else:
             path = _REPOSITORY / where
         mesh = load_part(path, units=units)

@@ -90,6 +90,19 @@ def _load(args):
     return task
 
 
+def _add_design_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--design", default=None, help="design values, e.g. d=1mm,w=2.4mm, or a best.yaml"
+    )
+
+
+def _design(args, task):
+    """The design of ``--design``, else the task's."""
+    from gripopt.task import parse_design_values
+
+    return parse_design_values(args.design, task) if args.design else task.design
+
+
 def _executor(args):
     from gripopt.parallel import Executor
 
@@ -118,17 +131,16 @@ def add_export(subparsers) -> None:
     )
     _add_task_arguments(parser)
     parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument("--design", default=None, help="design values, e.g. d=1mm,w=2.4mm")
+    _add_design_argument(parser)
     parser.set_defaults(run=run_export)
 
 
 def run_export(args) -> int:
     from gripopt.geometry.design import FingerBuilder, write_fingers
-    from gripopt.task import parse_design_values
     from gripopt.units import format_si
 
     task = _load(args)
-    design = parse_design_values(args.design, task) if args.design else task.design
+    design = _design(args, task)
     geometry = FingerBuilder(task).geometry(design)
     out = Path(args.out)
     _check_writable(out)
@@ -166,7 +178,7 @@ def add_evaluate(subparsers) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
-    parser.add_argument("--design", default=None, help="design values, e.g. d=1mm,w=2.4mm")
+    _add_design_argument(parser)
     parser.add_argument("--trials", type=int, default=None, help="perturbed trials per variant")
     parser.add_argument("--seed", type=int, default=None, help="seed of the trial set")
     parser.add_argument("--robustness", action="store_true", help="also compute R")
@@ -178,12 +190,11 @@ def add_evaluate(subparsers) -> None:
 
 def run_evaluate(args) -> int:
     from gripopt.evaluate import Evaluator, trials_csv
-    from gripopt.task import parse_design_values
 
     task = _load(args)
     if args.trials is not None and args.trials < 1:
         raise UserError(f"--trials must be at least 1; got {args.trials}")
-    design = parse_design_values(args.design, task) if args.design else task.design
+    design = _design(args, task)
     start = time.perf_counter()
     with _executor(args) as executor:
         evaluator = Evaluator(
@@ -338,7 +349,7 @@ def add_replay(subparsers) -> None:
     _add_task_arguments(parser)
     parser.add_argument("--trial", type=int, required=True, help="trial index K")
     parser.add_argument("--out", required=True, help="GIF file, or a directory for PNG frames")
-    parser.add_argument("--design", default=None, help="design values, e.g. d=1mm,w=2.4mm")
+    _add_design_argument(parser)
     parser.add_argument("--trials", type=int, default=None, help="as for evaluate")
     parser.add_argument("--seed", type=int, default=None, help="as for evaluate")
     parser.add_argument("--frames", type=int, default=40, help="number of frames (default 40)")
@@ -350,10 +361,9 @@ def run_replay(args) -> int:
     from gripopt.parallel import Executor
     from gripopt.report.animation import write_gif, write_png_frames
     from gripopt.sim import render_trial, run_trial
-    from gripopt.task import parse_design_values
 
     task = _load(args)
-    design = parse_design_values(args.design, task) if args.design else task.design
+    design = _design(args, task)
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor, n_trials=args.trials, seed=args.seed)
         specs = evaluator.specs(design)
@@ -436,6 +446,18 @@ def _store_root(args, task) -> Path:
     return root
 
 
+def _simulated_sweep(args, task, design, trials):
+    """Simulate a sweep trial set, or take it from the store (``--store``)."""
+    from gripopt import evidence
+    from gripopt.evaluate import Evaluator
+    from gripopt.store import Store
+
+    with _executor(args) as executor, Store(_store_root(args, task)) as store:
+        evaluator = Evaluator(task, executor)
+        with _progress(len(trials), "trials") as bar:
+            return evidence.simulate_sweep(evaluator, store, design, trials, bar.update)
+
+
 def add_sweep(subparsers) -> None:
     parser = subparsers.add_parser(
         "sweep",
@@ -456,7 +478,7 @@ def add_sweep(subparsers) -> None:
         "--range", default=None, help="half-range: 3mm (all linear axes) or z=3mm,Rx=10deg"
     )
     parser.add_argument("--step", default=None, help="offset step, same syntax as --range")
-    parser.add_argument("--design", default=None, help="design values, e.g. d=1mm,w=2.4mm")
+    _add_design_argument(parser)
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--store", default=None, help="store root (default: the task's output)")
     _add_parallel_arguments(parser)
@@ -465,12 +487,9 @@ def add_sweep(subparsers) -> None:
 
 def run_sweep(args) -> int:
     from gripopt import compare, evidence
-    from gripopt.evaluate import Evaluator
-    from gripopt.store import Store
-    from gripopt.task import parse_design_values
 
     task = _load(args)
-    design = parse_design_values(args.design, task) if args.design else task.design
+    design = _design(args, task)
     axes = evidence.sweep_axes(args.axes)
     ranges = evidence.parse_axis_values(args.range, axes, "range")
     defaults = evidence.default_ranges(
@@ -482,10 +501,7 @@ def run_sweep(args) -> int:
     trials = compare.sweep_trial_set(axes, ranges, steps, n_variants=1 + len(task.variants))
     out = Path(args.out)
     _check_writable(out)
-    with _executor(args) as executor, Store(_store_root(args, task)) as store:
-        evaluator = Evaluator(task, executor)
-        with _progress(len(trials), "trials") as bar:
-            outcome = evidence.simulate_sweep(evaluator, store, design, trials, bar.update)
+    outcome = _simulated_sweep(args, task, design, trials)
     evidence.write_sweep(outcome, out, f"{task.name}: {design.family} {design.describe()}")
     print(f"design: {design.family} {design.describe()}")
     print(f"{len(trials)} trials ({outcome.n_simulated} simulated, the rest from the store)")
@@ -507,7 +523,7 @@ def add_compare(subparsers) -> None:
     )
     _add_task_arguments(parser)
     parser.add_argument("--real", required=True, help="CSV file of real trials")
-    parser.add_argument("--design", default=None, help="design values, e.g. d=1mm,w=2.4mm")
+    _add_design_argument(parser)
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--store", default=None, help="store root (default: the task's output)")
     _add_parallel_arguments(parser)
@@ -516,21 +532,15 @@ def add_compare(subparsers) -> None:
 
 def run_compare(args) -> int:
     from gripopt import compare, evidence
-    from gripopt.evaluate import Evaluator
     from gripopt.report import html, plots, sweeps
-    from gripopt.store import Store
-    from gripopt.task import parse_design_values
 
     task = _load(args)
-    design = parse_design_values(args.design, task) if args.design else task.design
+    design = _design(args, task)
     real = compare.read_real_trials(args.real)
     trials = compare.sweep_trial_set_from_offsets(real.offsets_by_axis())
     out = Path(args.out)
     _check_writable(out)
-    with _executor(args) as executor, Store(_store_root(args, task)) as store:
-        evaluator = Evaluator(task, executor)
-        with _progress(len(trials), "trials") as bar:
-            outcome = evidence.simulate_sweep(evaluator, store, design, trials, bar.update)
+    outcome = _simulated_sweep(args, task, design, trials)
     real_table = real.table()
     result = compare.agreement(real, outcome.table)
     raw = plots.figure_png_bytes(
