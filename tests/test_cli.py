@@ -9,8 +9,17 @@ from gripopt.cli import build_parser, main
 
 from .conftest import MAGNET
 
-SUBCOMMANDS = ("optimize", "evaluate", "export", "replay", "sweep", "compare", "bench", "runs",
-               "report")
+SUBCOMMANDS = (
+    "optimize",
+    "evaluate",
+    "export",
+    "replay",
+    "sweep",
+    "compare",
+    "bench",
+    "runs",
+    "report",
+)
 
 
 def test_help_lists_every_subcommand_with_a_description():
@@ -98,3 +107,38 @@ def test_public_names_are_importable_from_the_package():
 
     for name in gripopt.__all__:
         assert getattr(gripopt, name) is not None
+
+
+def test_evaluate_writes_json_and_one_csv_row_per_trial(tmp_path, capsys):
+    import csv
+    import json
+
+    document, table = tmp_path / "e.json", tmp_path / "trials.csv"
+    code = main(
+        [
+            "evaluate",
+            str(MAGNET),
+            "--trials",
+            "3",
+            "--jobs",
+            "1",
+            "--json",
+            str(document),
+            "--trials-csv",
+            str(table),
+        ]
+    )
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "objective f" in printed and "95% interval" in printed
+    rows = list(csv.DictReader(table.open()))
+    trials = json.loads(document.read_text())["trials"]
+    assert len(rows) == len(trials) == 4  # 3 perturbed + the reference
+    assert rows[0]["is_reference"] == "1" and {r["status"] for r in rows} <= {
+        "success",
+        "misaligned",
+        "failure",
+        "interference",
+        "invalid",
+    }
+    assert [float(r["z_m"]) for r in rows] == [t["delta"]["z"] for t in trials]
