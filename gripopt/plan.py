@@ -54,7 +54,10 @@ Decisions where the paper is silent (also in ``docs/decisions.md`` by the lead):
   them (DESIGN §2); q of the nominal pose when ``n_perturbations == 0``. It is computed
   exactly (on the points, not cells) for the best N_ROBUST_PER_K · top_k diverse
   candidates by nominal score only — the others cannot make the top k.
-- **Rank**: score = robust_quality / ((1 + d / D) · (1 + width / stroke)), d = distance
+- **Rank**: score = robust_quality / ((1 + d / D) · (1 + width / stroke) · (1 + r / L)),
+  r = how far the contacts are from the TCP along the approach, L = the finger length
+  (a grasp at the fingertips ranks below the same grasp at the TCP, where the grip
+  force is specified and a cutout sits), d = distance
   from the grasp centre (midpoint of the contacts) to the centre of mass (of the solid;
   the surface centroid if it is not one), D = the largest side of the PCA bounding box,
   width = the finger opening at contact. The paper divides by d, which is unbounded at
@@ -151,7 +154,8 @@ class Grasp:
     robust_quality : float
         Mean quality over the perturbed poses, in [0, 1].
     score : float
-        Ranking score, robust_quality / ((1 + d / D)(1 + width / stroke)), in [0, 1].
+        Ranking score, robust_quality / ((1 + d / D)(1 + width / stroke)(1 + r / L)), in
+        [0, 1].
     contacts : (2, 3) float, m
         Left and right contact points (patch centroids) in the part's mesh frame.
     width : float, m
@@ -578,9 +582,14 @@ def _tcp_in_part(grasp: Grasp) -> np.ndarray:
     return -grasp.tcp_from_part[:3, :3].T @ grasp.position
 
 
-def _score(quality, distance, width, size, stroke):
-    """Ranking score: quality / ((1 + d / D)(1 + width / stroke)) (module docstring)."""
-    return quality / ((1 + distance / size) * (1 + width / stroke))
+def _score(quality, distance, width, size, stroke, reach, finger_length):
+    """Ranking score: quality / ((1 + d / D)(1 + width / stroke)(1 + r / L)).
+
+    r is how far out along the fingers the contacts are from the TCP: grasps held at
+    the fingertips rank below the same grasp held at the TCP, where the gripper's force
+    is specified and where a cutout sits (module docstring).
+    """
+    return quality / ((1 + distance / size) * (1 + width / stroke) * (1 + reach / finger_length))
 
 
 def _diverse(order, centres, rotations, n_keep, min_distance, min_angle) -> list[int]:
@@ -733,9 +742,10 @@ def plan_grasps(
     qualities = np.concatenate(qualities)
     distances = np.linalg.norm(centres - surface.centre_of_mass, axis=1)
     widths = np.concatenate(widths)
-    scores = _score(qualities, distances, widths, surface.size, stroke)
-    # Ties (the same contacts from several TCP depths) go to the TCP nearest the centre.
     tcp_in_part = np.einsum("kji,kj->ki", rotations, tcps)
+    reaches = np.abs(np.einsum("ki,ki->k", centres - tcp_in_part, rotations[:, 2, :]))
+    scores = _score(qualities, distances, widths, surface.size, stroke, reaches, finger_length)
+    # Ties (the same contacts from several TCP depths) go to the TCP nearest the centre.
     tie_break = np.linalg.norm(tcp_in_part - surface.centre_of_mass, axis=1)
     order = np.lexsort((tie_break, -scores))
     shortlist = _diverse(
@@ -764,13 +774,17 @@ def plan_grasps(
         robust = float(quality[1:].mean()) if len(deltas) else float(quality[0])
         centre = contacts[0].mean(axis=0)
         distance = float(np.linalg.norm(centre - surface.centre_of_mass))
+        tcp_in_part = -nominal[:3, :3].T @ nominal[:3, 3]
+        reach = abs(float((centre - tcp_in_part) @ nominal[2, :3]))
         grasps.append(
             Grasp(
                 position=nominal[:3, 3].copy(),
                 rotation=_xyz_angles(nominal[:3, :3]),
                 quality=float(quality[0]),
                 robust_quality=robust,
-                score=float(_score(robust, distance, width[0], surface.size, stroke)),
+                score=float(
+                    _score(robust, distance, width[0], surface.size, stroke, reach, finger_length)
+                ),
                 contacts=contacts[0],
                 width=float(width[0]),
                 is_supported=bool(support),

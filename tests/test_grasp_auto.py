@@ -62,3 +62,15 @@ def test_optimize_with_grasp_auto_runs_end_to_end(mug_task, tmp_path, capsys):
     # The planned grasp is recorded in place of `auto`.
     assert isinstance(resolved["grasp"], dict) and "position" in resolved["grasp"]
     assert resolved["grasp"].get("mode", "given") == "given"
+
+
+def test_planned_grasp_holds_the_part_at_the_tcp_not_the_fingertips(magnet_document, write_task):
+    """With equal contact quality, the grasp at the TCP (where a cutout sits) wins."""
+    from gripopt.plan import with_planned_grasp
+    from gripopt.task import load_task
+
+    magnet_document["grasp"] = "auto"
+    task, planned = with_planned_grasp(load_task(write_task(magnet_document)))
+    assert planned is not None and task.grasp.mode == "given"
+    assert abs(task.grasp.position[2]) < 2e-3  # m, along the approach
+    assert planned.width == pytest.approx(0.015, abs=5e-4)  # across the Ø15 mm disc
