@@ -790,7 +790,7 @@ def run_plan(args) -> int:
     path = Path(args.part)
     if path.suffix.lower() in (".yaml", ".yml"):
         task = load_task(path, args.overrides)
-        mesh = trimesh_of(task)
+        mesh = plan.part_mesh(task)
         grasps = plan.plan_for_task(task, top_k=args.top)
         gripper, width = task.gripper, task.design.B
     else:
@@ -852,12 +852,6 @@ def run_plan(args) -> int:
         write_bytes_atomic(Path(args.plot), plots.figure_png_bytes(grasp_plots.plot_grasps(data)))
         print(f"wrote {args.plot}")
     return 0
-
-
-def trimesh_of(task):
-    import trimesh
-
-    return trimesh.Trimesh(task.part.vertices, task.part.faces, process=False)
 
 
 # ---------------------------------------------------------------------------------------

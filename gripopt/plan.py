@@ -983,13 +983,18 @@ def load_part(
     return _repair(mesh, source)
 
 
+def part_mesh(task: Task) -> trimesh.Trimesh:
+    """The task's nominal part in its own (mesh) frame, m — what the planner plans on."""
+    return trimesh.Trimesh(task.part.vertices, task.part.faces, process=False)
+
+
 def plan_for_task(task: Task, top_k: int = 5) -> GraspList:
     """Plan grasps of a task's nominal part with the task's gripper and fingers.
 
     The perturbations of the robust quality are the task's pose uncertainty (σ per
     axis: the Gaussian σ, or a/√3 of a uniform ±a — the largest linear and angular ones).
     """
-    mesh = trimesh.Trimesh(task.part.vertices, task.part.faces, process=False)
+    mesh = part_mesh(task)
     bounds = task.uncertainty.bounds.as_array()
     spread = bounds if task.uncertainty.distribution == "gaussian" else bounds / np.sqrt(3)
     return plan_grasps(
