@@ -26,7 +26,6 @@ class UserError(Exception):
 def _user_errors() -> tuple[type[BaseException], ...]:
     from gripopt.compare import RealTrialsError
     from gripopt.evidence import EvidenceError
-    from gripopt.geometry.design import FamilyNotAvailable
     from gripopt.geometry.sms import SMSError
     from gripopt.parallel import ParallelError
     from gripopt.runs import RunError
@@ -37,7 +36,6 @@ def _user_errors() -> tuple[type[BaseException], ...]:
         UserError,
         TaskError,
         ParallelError,
-        FamilyNotAvailable,
         RunError,
         StoreError,
         RealTrialsError,

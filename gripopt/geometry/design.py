@@ -22,14 +22,7 @@ from gripopt.geometry.urdf import gripper_urdf
 from gripopt.poses import matrix_from_xyz_angles
 from gripopt.task import DESIGN_VARIABLES, Design, Gripper, MeshData, Task
 
-#: Families whose geometry this version builds.
-AVAILABLE_FAMILIES = ("flat", "cutout", "nominal_cut", "sms")
-
 Fingers = FingerGeometry | ConformalFingers
-
-
-class FamilyNotAvailable(ValueError):
-    """The finger family is declared but its geometry is not built yet."""
 
 
 def finger_geometry(design: Design, gripper: Gripper, cut_position: float = 0.0) -> FingerGeometry:
@@ -56,7 +49,7 @@ def finger_geometry(design: Design, gripper: Gripper, cut_position: float = 0.0)
         return cutout_finger(
             design.d, design.w, design.alpha1, design.alpha2, cut_position=cut_position, **common
         )
-    raise FamilyNotAvailable(
+    raise ValueError(
         f"finger family {design.family!r} is shaped by the part: build it with FingerBuilder"
     )
 
@@ -210,7 +203,7 @@ class FingerBuilder:
                 tcp_offset=g.tcp_offset,
                 print_resolution=task.sms.print_resolution,
             )
-        raise FamilyNotAvailable(f"unknown finger family {design.family!r}")
+        raise ValueError(f"unknown finger family {design.family!r}")
 
     def contact_area(self, design: Design) -> float:
         """A(B, t) of the SMS envelope (eq. 1), m²."""
