@@ -94,6 +94,12 @@ def _add_design_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_output_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--out`` and ``--store`` of the commands that simulate through the store."""
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--store", default=None, help="store root (default: the task's output)")
+
+
 def _design(args, task):
     """The design of ``--design``, else the task's."""
     from gripopt.task import parse_design_values
@@ -477,8 +483,7 @@ def add_sweep(subparsers) -> None:
     )
     parser.add_argument("--step", default=None, help="offset step, same syntax as --range")
     _add_design_argument(parser)
-    parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument("--store", default=None, help="store root (default: the task's output)")
+    _add_output_arguments(parser)
     _add_parallel_arguments(parser)
     parser.set_defaults(run=run_sweep)
 
@@ -522,8 +527,7 @@ def add_compare(subparsers) -> None:
     _add_task_arguments(parser)
     parser.add_argument("--real", required=True, help="CSV file of real trials")
     _add_design_argument(parser)
-    parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument("--store", default=None, help="store root (default: the task's output)")
+    _add_output_arguments(parser)
     _add_parallel_arguments(parser)
     parser.set_defaults(run=run_compare)
 
@@ -642,8 +646,7 @@ def add_baselines(subparsers) -> None:
         default=None,
         help="the cutout to compare: d=1mm,w=2.4mm,... or a run's best.yaml",
     )
-    parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument("--store", default=None, help="store root (default: the task's output)")
+    _add_output_arguments(parser)
     _add_parallel_arguments(parser)
     parser.set_defaults(run=run_baselines)
 
