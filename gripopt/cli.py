@@ -318,7 +318,12 @@ def run_optimize(args) -> int:
         f"run {summary.run_id}: {summary.status}, {summary.n_points} points, "
         f"{summary.n_evaluations_simulated} designs simulated "
         f"({summary.n_trials_simulated} trials), {reused} taken from the store, "
-        f"{summary.wall_time:.1f} s"
+        + (
+            f"{summary.n_evaluations_infeasible} outside the SMS feasible set, "
+            if summary.n_evaluations_infeasible
+            else ""
+        )
+        + f"{summary.wall_time:.1f} s"
     )
     if summary.status == "interrupted":
         print(

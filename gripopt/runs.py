@@ -54,6 +54,7 @@ class RunSummary:
     n_evaluations_reused: int
     n_trials_simulated: int
     wall_time: float  # s
+    n_evaluations_infeasible: int = 0  # sms designs outside stage 1's feasible set
 
 
 def settings_of(task: Task, method: str) -> dict:
@@ -140,20 +141,23 @@ def run_optimization(
     store.start_run(run_id, task.name, method, settings, str(run_dir))
 
     start = time.perf_counter()
-    counts = {"simulated": 0, "reused": 0}
+    counts = {"simulated": 0, "reused": 0, "infeasible": 0}
 
     def evaluate_batch(batch: list[dict[str, float]]) -> list[tuple[float, dict]]:
         designs = [task.design.with_values(values) for values in batch]
         keys = [evaluator.key(design) for design in designs]
         documents = {key: store.get_evaluation(key) for key in keys}
+        n_infeasible = 0
         for design, key in zip(designs, keys):
             reason = None if documents[key] else evaluator.fingers.infeasibility(design)
             if reason is not None:
                 # Stage 2 stays inside stage 1's feasible set (DESIGN §7.8): f = 0, unsimulated.
                 documents[key] = infeasible_document(design, reason)
                 store.put_evaluation(key, documents[key], [])
+                n_infeasible += 1
         missing = [(d, k) for d, k in zip(designs, keys) if documents[k] is None]
-        counts["reused"] += len(designs) - len(missing)
+        counts["infeasible"] += n_infeasible
+        counts["reused"] += len(designs) - len(missing) - n_infeasible
         if missing:
             evaluations = evaluator.evaluate_many([d for d, _ in missing], progress=on_trials)
             for evaluation in evaluations:
@@ -203,6 +207,7 @@ def run_optimization(
             counts["reused"],
             evaluator.n_trials_simulated,
             time.perf_counter() - start,
+            counts["infeasible"],
         )
     best = {
         "values": result.best.values,
@@ -223,6 +228,7 @@ def run_optimization(
         counts["reused"],
         evaluator.n_trials_simulated,
         wall_time,
+        counts["infeasible"],
     )
 
 
