@@ -117,7 +117,7 @@ def test_fragment_has_units():
 
 
 def _pybullet_parts():
-    pybullet_data = pytest.importorskip("pybullet_data")
+    import pybullet_data  # ships with pybullet, a core dependency: never skipped
     root = Path(pybullet_data.getDataPath())
     return sorted([*root.glob("objects/*.urdf"), *root.glob("lego/*.urdf")])
 
@@ -158,7 +158,7 @@ def test_an_open_mesh_is_repaired(tmp_path):
 
 def test_an_open_real_mesh_is_repaired():
     """pybullet's mug.obj (the visual mesh) has 24 open edges."""
-    pybullet_data = pytest.importorskip("pybullet_data")
+    import pybullet_data  # ships with pybullet, a core dependency: never skipped
     mesh = load_part(Path(pybullet_data.getDataPath()) / "objects" / "mug.obj")
     assert mesh.is_volume
 
@@ -167,7 +167,7 @@ def test_an_unrepairable_mesh_is_rejected_with_the_reason():
     """pybullet's lego.obj (the visual mesh; its URDF collides as a box) has edges shared
     by more than two faces and a hollow underside: neither capped nor replaced by its
     hull (3.7 times its volume)."""
-    pybullet_data = pytest.importorskip("pybullet_data")
+    import pybullet_data  # ships with pybullet, a core dependency: never skipped
     path = Path(pybullet_data.getDataPath()) / "lego" / "lego.obj"
     with pytest.raises(ValueError, match=r"lego\.obj' is not a closed solid.*more than two"):
         load_part(path, scale=0.1)
