@@ -48,6 +48,13 @@ def _user_errors() -> tuple[type[BaseException], ...]:
 # Shared arguments
 
 
+def _command(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
+    """A subcommand; its help epilog (with the example) is printed as written."""
+    return subparsers.add_parser(
+        name, formatter_class=argparse.RawDescriptionHelpFormatter, **kwargs
+    )
+
+
 def _add_task_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("task", help="task file (YAML)")
     parser.add_argument(
@@ -126,12 +133,12 @@ def _progress(total: int, description: str):
 
 
 def add_export(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "export",
         help="write the task's finger STLs and a gripper URDF",
         description="Write left.stl, right.stl and gripper.urdf for the task's current design.",
         epilog="example: gripopt export tasks/magnet.yaml --out fingers/",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
     parser.add_argument("--out", required=True, help="output directory")
@@ -172,14 +179,14 @@ def _check_writable(directory: Path) -> None:
 
 
 def add_evaluate(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "evaluate",
         help="simulate the trial set for one design and print its quality indices",
         description="Simulate the task's trial set for its current design (or --design) and "
         "print the outcome counts and the quality indices.",
         epilog="example: gripopt evaluate tasks/magnet.yaml --design "
         "d=1mm,w=2.4mm,alpha1=90deg,alpha2=110deg --json eval.json",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
     _add_design_argument(parser)
@@ -250,7 +257,8 @@ def _index_table(evaluation, weights: dict[str, float]) -> str:
 
 
 def add_optimize(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "optimize",
         help="search the design space and write the best fingers with their evidence",
         description="Search the free design variables of the task's finger family on one "
@@ -261,7 +269,6 @@ def add_optimize(subparsers) -> None:
         epilog="examples:\n  gripopt optimize tasks/magnet.yaml\n"
         "  gripopt optimize tasks/magnet.yaml --method nelder-mead --jobs 2\n"
         "  gripopt optimize tasks/magnet.yaml --resume",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
     parser.add_argument("--out", default=None, help="output root (default: the task's output)")
@@ -346,14 +353,14 @@ def run_optimize(args) -> int:
 
 
 def add_replay(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "replay",
         help="render one trial headless into an animated GIF, to see why a grasp failed",
         description="Re-simulate trial K of the task's trial set (0 = the unperturbed "
         "reference; the numbering of 'evaluate --json' and --trials-csv) and render it "
         "from two viewpoints with pybullet's TinyRenderer.",
         epilog="example: gripopt replay tasks/magnet.yaml --trial 3 --out trial3.gif",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
     parser.add_argument("--trial", type=int, required=True, help="trial index K")
@@ -366,6 +373,8 @@ def add_replay(subparsers) -> None:
 
 
 def run_replay(args) -> int:
+    import numpy as np
+
     from gripopt.evaluate import Evaluator
     from gripopt.parallel import Executor
     from gripopt.report.animation import write_gif, write_png_frames
@@ -388,7 +397,7 @@ def run_replay(args) -> int:
     print(
         f"trial {args.trial}: variant {evaluator.trials.variants[args.trial]}, status "
         f"{result.status}, perturbation x y z = {delta[:3] * 1e3} mm, "
-        f"Rx Ry Rz = {delta[3:] * 180 / 3.141592653589793} deg"
+        f"Rx Ry Rz = {np.degrees(delta[3:])} deg"
     )
     out = Path(args.out)
     if out.suffix.lower() == ".gif":
@@ -405,14 +414,14 @@ def run_replay(args) -> int:
 
 
 def add_bench(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "bench",
         help="measure simulator throughput, evaluator overhead and the magnet optimization",
         description="Measure side by side in one run: the bare trial loop vs the "
         "evaluator's per-trial cost, trials/s on 1 and 2 workers, the magnet task's "
         "optimization end to end, and peak memory.",
         epilog="example: gripopt bench --json bench.json",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument(
         "--task",
@@ -468,7 +477,8 @@ def _simulated_sweep(args, task, design, trials):
 
 
 def add_sweep(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "sweep",
         help="offset the grasp one axis at a time and chart the outcome per offset",
         description="Simulate the reference grasp offset along one axis at a time (the "
@@ -477,7 +487,6 @@ def add_sweep(subparsers) -> None:
         "twice the task's uncertainty bounds, steps to a tenth of the range.",
         epilog="example: gripopt sweep tasks/magnet.yaml --axes x,z,Rx,Ry "
         "--range z=3mm,Rx=10deg --step 0.5mm,1deg --out sweep/",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
     parser.add_argument(
@@ -518,7 +527,8 @@ def run_sweep(args) -> int:
 
 
 def add_compare(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "compare",
         help="set simulated outcomes beside real grasp trials (sim-vs-real report)",
         description="Read real grasp trials (CSV, docs/real_trials.md), simulate the same "
@@ -527,7 +537,6 @@ def add_compare(subparsers) -> None:
         "median filter) and report.html with the agreement figures per axis.",
         epilog="example: gripopt compare tasks/magnet.yaml --real "
         "tasks/magnet_real_trials_example.csv --out compare/",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
     parser.add_argument("--real", required=True, help="CSV file of real trials")
@@ -590,7 +599,8 @@ def run_compare(args) -> int:
 
 
 def add_sms(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "sms",
         help="uncertainty-aware fingers: SMS envelope, (B, t) selection, base + insert STLs",
         description="Stage 1 of the Skin Model Shape fingers (SMS paper, DESIGN §7): unite "
@@ -600,7 +610,6 @@ def add_sms(subparsers) -> None:
         "left_base.stl, right_base.stl, left_insert.stl, right_insert.stl, gripper.urdf, "
         "selection.json, plots/feasibility.png and plots/envelope.png.",
         epilog="example: gripopt sms tasks/trapezoid_eol.yaml --out sms/",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
     parser.add_argument("--out", required=True, help="output directory")
@@ -634,7 +643,8 @@ def run_sms(args) -> int:
 
 
 def add_baselines(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "baselines",
         help="compare flat, cutout, nominal_cut and sms fingers on one trial set",
         description="Evaluate the standard flat finger, a cutout (the task's, a run's best, "
@@ -643,7 +653,6 @@ def add_baselines(subparsers) -> None:
         "write baselines.csv, plots/rotation_error.png (the SMS paper's Fig. 7 form) and "
         "report.html.",
         epilog="example: gripopt baselines tasks/trapezoid_eol.yaml --out baselines/",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_task_arguments(parser)
     parser.add_argument(
@@ -747,7 +756,8 @@ def _csv_text(columns, rows) -> str:
 
 
 def add_plan(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "plan",
         help="propose grasps of a part (a task, a mesh or a URDF) and rank them",
         description="Plan parallel-jaw grasps of a part (the fast automated finger design "
@@ -759,7 +769,6 @@ def add_plan(subparsers) -> None:
         epilog="examples:\n  gripopt plan tasks/magnet.yaml --plot grasps.png\n"
         "  gripopt plan part.stl --units mm --top 3 --out grasps.yaml\n"
         "  gripopt plan duck.urdf --support table",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("part", help="task file (.yaml), mesh file or URDF")
     parser.add_argument(
@@ -865,11 +874,11 @@ def run_plan(args) -> int:
 
 
 def add_runs(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "runs",
         help="list the runs in the store",
         epilog="example: gripopt runs --out results",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--out", default="results", help="output root holding gripopt.sqlite")
     parser.set_defaults(run=run_runs)
@@ -901,11 +910,11 @@ def run_runs(args) -> int:
 
 
 def add_report(subparsers) -> None:
-    parser = subparsers.add_parser(
+    parser = _command(
+        subparsers,
         "report",
         help="rebuild a run's report, plots and files from the store",
         epilog="example: gripopt report results/magnet/20261213T040000Z-1a2b3c4d",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("run_dir", help="the run directory")
     parser.set_defaults(run=run_report)

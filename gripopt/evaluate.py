@@ -547,28 +547,38 @@ class Evaluator:
         )
 
     def _alignment(self, perturbed: list[TrialRecord], is_held: np.ndarray) -> float:
-        """A per variant (final poses relative to the nominal grasp), averaged."""
+        """A per variant (each against its own spread), averaged over the variants."""
+        held = [r for r, is_h in zip(perturbed, is_held) if is_h]
+        return float(
+            np.mean(
+                [
+                    self.variant_alignment([r for r in held if r.variant == variant])
+                    for variant in range(len(self.parts))
+                ]
+            )
+        )
+
+    def variant_alignment(self, held: Sequence[TrialRecord]) -> float:
+        """Alignment index A of one variant's held trials (DESIGN §6).
+
+        Final poses are expressed in the nominal object frame, the frame the
+        perturbation axes are defined in; σexp is the generator's (a/√3 or σ) for
+        random sets and the spread of the offsets actually applied for sweeps and
+        factorial sets.
+        """
         trials = self.trials
         if not trials.axes_perturbed.any():
-            return 1.0 if is_held.any() else 0.0
+            return 1.0 if held else 0.0
         if trials.generator in ("sobol", "random"):
             sigma = quality.expected_sigma(trials.bounds, trials.distribution)
-        else:  # sweep and factorial: the spread of the offsets actually applied
+        else:
             sigma = trials.deltas[~trials.is_reference].std(axis=0)
         nominal_inverse = np.linalg.inv(self.grasp)
-        values = []
-        for variant in range(len(self.parts)):
-            poses = [
-                vector_from_matrix(nominal_inverse @ matrix_from_vector(r.pose_after_motion))
-                for r, held in zip(perturbed, is_held)
-                if held and r.variant == variant
-            ]
-            values.append(
-                quality.alignment_index(
-                    np.array(poses).reshape(-1, 7), trials.axes_perturbed, sigma
-                )
-            )
-        return float(np.mean(values))
+        poses = [
+            vector_from_matrix(nominal_inverse @ matrix_from_vector(r.pose_after_motion))
+            for r in held
+        ]
+        return quality.alignment_index(np.array(poses).reshape(-1, 7), trials.axes_perturbed, sigma)
 
     def _load_z(self, results: list[TrialResult], is_held: np.ndarray) -> float:
         """z (TCP frame) of the contact farthest from the finger root: the worst lever arm."""

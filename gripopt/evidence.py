@@ -22,7 +22,7 @@ from gripopt.evaluate import Evaluator
 from gripopt.files import write_bytes_atomic, write_text_atomic
 from gripopt.perturb import AXES
 from gripopt.store import Store
-from gripopt.task import Design
+from gripopt.task import Design, spaced_unit
 from gripopt.units import UnitError, format_si, to_si
 
 
@@ -53,7 +53,7 @@ def parse_axis_values(text: str | None, axes: Sequence[str], what: str) -> dict[
                 raise EvidenceError(f"--{what}: unknown axis {axis!r}; accepted: {', '.join(AXES)}")
             dimension = compare.axis_dimension(axis)
             try:
-                value = to_si(_spaced(raw.strip()), dimension)
+                value = to_si(spaced_unit(raw.strip()), dimension)
             except UnitError as error:
                 if sep:
                     raise EvidenceError(f"--{what} {axis}: {error}") from None
@@ -62,16 +62,6 @@ def parse_axis_values(text: str | None, axes: Sequence[str], what: str) -> dict[
                 raise EvidenceError(f"--{what} {axis} must be positive; got {raw.strip()}")
             values[axis] = value
     return values
-
-
-def _spaced(raw: str) -> str | float:
-    try:
-        return float(raw)
-    except ValueError:
-        index = len(raw)
-        while index > 0 and not (raw[index - 1].isdigit() or raw[index - 1] == "."):
-            index -= 1
-        return f"{raw[:index]} {raw[index:]}"
 
 
 def sweep_axes(text: str) -> list[str]:
@@ -259,31 +249,13 @@ def _quartiles(values: Sequence[float]) -> tuple[float, float, float]:
 def baseline_rows(concept: str, evaluation, evaluator: Evaluator) -> list[BaselineRow]:
     """Per variant: S, A and the rotation errors after closure and after motion."""
     from gripopt import quality
-    from gripopt.poses import matrix_from_vector, vector_from_matrix
 
-    trials = evaluator.trials
-    nominal_inverse = np.linalg.inv(evaluator.grasp)
-    sigma = (
-        quality.expected_sigma(trials.bounds, trials.distribution)
-        if trials.generator in ("sobol", "random")
-        else trials.deltas[~trials.is_reference].std(axis=0)
-    )
     rows = []
     for variant in range(len(evaluator.parts)):
         records = [r for r in evaluation.records if r.variant == variant and not r.is_reference]
         valid = [r for r in records if r.status != "invalid"]
         held = [r for r in valid if r.status in quality.HELD_STATUSES]
-        poses = np.array(
-            [
-                vector_from_matrix(nominal_inverse @ matrix_from_vector(r.pose_after_motion))
-                for r in held
-            ]
-        ).reshape(-1, 7)
-        alignment = (
-            quality.alignment_index(poses, trials.axes_perturbed, sigma)
-            if trials.axes_perturbed.any()
-            else float(bool(held))
-        )
+        alignment = evaluator.variant_alignment(held)
         rows.append(
             BaselineRow(
                 concept=concept,

@@ -796,7 +796,7 @@ def parse_design_values(argument: str, task: Task) -> Design:
                 raise TaskError(
                     f"--design {argument!r}: write name=value pairs, e.g. d=1mm,w=2.4mm"
                 )
-            raw_items.append((name.strip(), _spaced_unit(raw.strip())))
+            raw_items.append((name.strip(), spaced_unit(raw.strip())))
         where = "--design"
     values = {}
     for name, raw in raw_items:
@@ -814,8 +814,8 @@ def parse_design_values(argument: str, task: Task) -> Design:
     return design
 
 
-def _spaced_unit(raw: str) -> str | float:
-    """``"2.4mm"`` → ``"2.4 mm"``; plain numbers stay numbers."""
+def spaced_unit(raw: str) -> str | float:
+    """``"2.4mm"`` → ``"2.4 mm"`` (command-line values); plain numbers stay numbers."""
     try:
         return float(raw)
     except ValueError:

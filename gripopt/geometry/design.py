@@ -92,6 +92,7 @@ class FingerBuilder:
         self.task = task
         self._geometries: dict[Design, Fingers] = {}
         self._stage: SMSStage | None = None
+        self._areas: dict[tuple[float, float], float] = {}
         self._nominal: trimesh.Trimesh | None = None
 
     # -- the part and stage 1 ---------------------------------------------------------
@@ -157,6 +158,20 @@ class FingerBuilder:
             time.perf_counter() - start,
         )
 
+    def _constraints(self, support_z, finger_z_range) -> dict:
+        """The stage-1 constraints of a cell (SMS paper §3.3), as keyword arguments."""
+        task, s = self.task, self.task.sms
+        return dict(
+            F_H=s.holding_force,
+            mu=task.object.friction,
+            p_allow=s.allowable_pressure,
+            stroke=task.gripper.stroke,
+            support_z=support_z,
+            safety_offset=s.safety_offset,
+            finger_z_range=finger_z_range,
+            alignment_tolerance=s.alignment_tolerance,
+        )
+
     def _grid(self) -> tuple[np.ndarray, np.ndarray]:
         """The (B, t) grid: the free bounds of the task (else the variables' bounds)."""
         n = self.task.sms.grid_points
@@ -206,12 +221,16 @@ class FingerBuilder:
         raise ValueError(f"unknown finger family {design.family!r}")
 
     def contact_area(self, design: Design) -> float:
-        """A(B, t) of the SMS envelope (eq. 1), m²."""
-        stage = self.stage
-        area_left, area_right, _, _ = sms.contact_patches(
-            stage.envelope, design.B, design.t, stage.finger_z_range
-        )
-        return min(area_left, area_right)
+        """A(B, t) of the SMS envelope (eq. 1), m² (kept per (B, t): H and the insert's
+        stiffness both need it)."""
+        key = (design.B, design.t)
+        if key not in self._areas:
+            stage = self.stage
+            area_left, area_right, _, _ = sms.contact_patches(
+                stage.envelope, design.B, design.t, stage.finger_z_range
+            )
+            self._areas[key] = min(area_left, area_right)
+        return self._areas[key]
 
     def rigid_thickness(self, design: Design) -> float:
         """H of eq. 4 for this design's contact area (the stage-1 H at (B*, t*))."""

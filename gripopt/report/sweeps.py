@@ -270,6 +270,17 @@ def _legend(fig: Figure, handles: dict[str, Any]) -> None:
         )
 
 
+def _figure(fig: Figure | None, panels, height: float, title: str) -> Figure:
+    """The titled figure of a plot with one column per panel; says so when there is none."""
+    if fig is None:
+        figsize = (_PANEL_WIDTH * max(1, len(panels)), height)
+        fig = Figure(figsize=figsize, layout="constrained")
+    fig.suptitle(title)
+    if not panels:
+        fig.text(0.5, 0.5, "no swept axes", ha="center", va="center")
+    return fig
+
+
 def plot_sweep(data: SweepPlotData, fig: Figure | None = None, title: str | None = None) -> Figure:
     """Draw :func:`sweep_plot_data` as stacked bars, one subplot per axis (Fig. 6 form).
 
@@ -288,11 +299,8 @@ def plot_sweep(data: SweepPlotData, fig: Figure | None = None, title: str | None
         With exactly one axes per panel, in a row.
     """
     n = max(1, len(data.panels))
-    if fig is None:
-        fig = Figure(figsize=(_PANEL_WIDTH * n, 3.2), layout="constrained")
-    fig.suptitle(title or "Grasp outcome per offset")
+    fig = _figure(fig, data.panels, 3.2, title or "Grasp outcome per offset")
     if not data.panels:
-        fig.text(0.5, 0.5, "no swept axes", ha="center", va="center")
         return fig
     handles: dict[str, Any] = {}
     for position, panel in enumerate(data.panels):
@@ -322,11 +330,10 @@ def plot_raw_comparison(
         Two rows of one axes per axis; a column shares its x range.
     """
     n = max(1, len(data.real.panels))
-    if fig is None:
-        fig = Figure(figsize=(_PANEL_WIDTH * n, 5.8), layout="constrained")
-    fig.suptitle(title or "Real (top) and simulated (bottom) grasp outcomes")
+    fig = _figure(
+        fig, data.real.panels, 5.8, title or "Real (top) and simulated (bottom) grasp outcomes"
+    )
     if not data.real.panels:
-        fig.text(0.5, 0.5, "no swept axes", ha="center", va="center")
         return fig
     handles: dict[str, Any] = {}
     for position, (real, simulated) in enumerate(zip(data.real.panels, data.simulated.panels)):
@@ -363,11 +370,8 @@ def plot_filtered_comparison(
         With exactly one axes per panel, in a row.
     """
     n = max(1, len(data.panels))
-    if fig is None:
-        fig = Figure(figsize=(_PANEL_WIDTH * n, 3.4), layout="constrained")
-    fig.suptitle(title or "Success probability after the median filter")
+    fig = _figure(fig, data.panels, 3.4, title or "Success probability after the median filter")
     if not data.panels:
-        fig.text(0.5, 0.5, "no swept axes", ha="center", va="center")
         return fig
     handles: dict[str, Any] = {}
     for position, panel in enumerate(data.panels):
