@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor
-from gripopt.poses import rotation_angle_between
+from gripopt.common.poses import rotation_angle_between
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
 from gripopt.sim import run_trials
 from gripopt.task import load_task
 

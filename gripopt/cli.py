@@ -15,7 +15,7 @@ import time
 import traceback
 from pathlib import Path
 
-from gripopt.files import output_file_problem, write_bytes_atomic, write_text_atomic
+from gripopt.common.files import output_file_problem, write_bytes_atomic, write_text_atomic
 
 EXIT_USAGE = 2
 #: Most frames ``replay`` renders (40 is the default; a frame takes about 0.1 s).
@@ -28,12 +28,12 @@ class UserError(Exception):
 
 def _user_errors() -> tuple[type[BaseException], ...]:
     from gripopt.camera import CameraError
-    from gripopt.compare import RealTrialsError
-    from gripopt.evidence import EvidenceError
-    from gripopt.geometry.sms import SMSError
-    from gripopt.parallel import ParallelError
-    from gripopt.runs import RunError
-    from gripopt.store import StoreError
+    from gripopt.evaluation.parallel import ParallelError
+    from gripopt.evidence.sim_vs_real import RealTrialsError
+    from gripopt.evidence.sweeps import EvidenceError
+    from gripopt.jobs.optimize import RunError
+    from gripopt.search.store import StoreError
+    from gripopt.sms.stage1 import SMSError
     from gripopt.task import TaskError
 
     return (
@@ -94,7 +94,7 @@ def _add_parallel_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _load(args):
     """Load and validate the task; plan its grasp when it says ``grasp: auto``."""
-    from gripopt.plan import with_planned_grasp
+    from gripopt.planning.grasps import with_planned_grasp
     from gripopt.task import TaskError, load_task
 
     overrides = list(args.overrides)
@@ -106,7 +106,7 @@ def _load(args):
     except ValueError as error:
         raise TaskError(str(error)) from None
     if planned is not None:
-        from gripopt.plan import LOW_SCORE
+        from gripopt.planning.grasps import LOW_SCORE
 
         fragment = planned.to_fragment()
         print(
@@ -124,8 +124,8 @@ def _load(args):
 def _warn_if_reference_not_held(task) -> None:
     """Simulate the planned grasp's unperturbed trial once and warn before the real work
     when the task's fingers do not hold it (every variant's reference)."""
-    from gripopt.evaluate import Evaluator
-    from gripopt.parallel import Executor
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.evaluation.parallel import Executor
 
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor, n_trials=1)
@@ -215,7 +215,7 @@ def _latest_finished_run(task, is_required: bool = True):
     ``is_required`` False: a store that cannot be read counts as none (the lookup is
     only for a note; the command itself does not need the store).
     """
-    from gripopt.store import FILE_NAME, Store, StoreError
+    from gripopt.search.store import FILE_NAME, Store, StoreError
 
     if not (task.output / FILE_NAME).is_file():
         return None
@@ -237,9 +237,9 @@ def _warn_limits(evaluator, design) -> None:
 
 
 def _jobs(args) -> int | None:
-    """``--jobs``, checked: at least 1; above :func:`gripopt.parallel.max_jobs` it is
+    """``--jobs``, checked: at least 1; above :func:`gripopt.evaluation.parallel.max_jobs` it is
     capped, and the cap is said."""
-    from gripopt.parallel import max_jobs
+    from gripopt.evaluation.parallel import max_jobs
     from gripopt.task import integer, option_value
 
     if args.jobs is None:
@@ -255,7 +255,7 @@ def _jobs(args) -> int | None:
 
 
 def _executor(args):
-    from gripopt.parallel import Executor
+    from gripopt.evaluation.parallel import Executor
 
     return Executor(n_jobs=_jobs(args), backend=args.backend, scheduler=args.scheduler)
 
@@ -303,7 +303,7 @@ def _store_remedy(args, root: Path) -> str:
     """What to tell the user when a store-backed command could not write its files."""
     import shlex
 
-    from gripopt.store import FILE_NAME
+    from gripopt.search.store import FILE_NAME
 
     store = root if root.suffix == ".sqlite" else root / FILE_NAME
     return (
@@ -373,8 +373,8 @@ def add_export(subparsers) -> None:
 
 
 def run_export(args) -> int:
-    from gripopt.geometry.design import FingerBuilder, write_fingers
-    from gripopt.units import format_si
+    from gripopt.common.units import format_si
+    from gripopt.evaluation.fingers import FingerBuilder, write_fingers
 
     out = Path(args.out)
     _check_writable(out)
@@ -433,8 +433,8 @@ def add_evaluate(subparsers) -> None:
 
 
 def run_evaluate(args) -> int:
-    from gripopt.evaluate import Evaluator, trials_csv
-    from gripopt.geometry.design import FingerBuilder
+    from gripopt.evaluation.evaluator import Evaluator, trials_csv
+    from gripopt.evaluation.fingers import FingerBuilder
 
     _trial_options(args)
     json_path = _output_file(args.json, "--json")
@@ -479,7 +479,7 @@ def run_evaluate(args) -> int:
 
 
 def _index_table(evaluation, weights: dict[str, float]) -> str:
-    from gripopt.quality import INDEX_LABELS
+    from gripopt.evaluation.quality import INDEX_LABELS
 
     lines = ["index            value   weight  95% interval"]
     for key, label in INDEX_LABELS.items():
@@ -530,9 +530,9 @@ def add_optimize(subparsers) -> None:
 def run_optimize(args) -> int:
     from tqdm import tqdm
 
-    from gripopt.evaluate import Evaluator
-    from gripopt.runs import check_output_root, planned_evaluations, run_optimization
-    from gripopt.store import Store
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.jobs.optimize import check_output_root, planned_evaluations, run_optimization
+    from gripopt.search.store import Store
     from gripopt.task import Optimizer, declared_field, option_value
 
     option_value("--method", args.method, declared_field(Optimizer, "method"))
@@ -609,7 +609,7 @@ def run_optimize(args) -> int:
     print(
         "indices: " + ", ".join(f"{k} {v:.3f}" for k, v in summary.best.indices.items() if v == v)
     )
-    from gripopt.runs import validation_lines
+    from gripopt.jobs.optimize import validation_lines
 
     for line in validation_lines(summary.validation):
         print(line)
@@ -678,9 +678,9 @@ def add_replay(subparsers) -> None:
 def run_replay(args) -> int:
     import numpy as np
 
-    from gripopt.evaluate import Evaluator
-    from gripopt.geometry.design import FingerBuilder
-    from gripopt.parallel import Executor
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.evaluation.parallel import Executor
     from gripopt.report.animation import captioned, write_gif, write_png_frames
     from gripopt.sim import render_trial
     from gripopt.task import integer, option_value
@@ -773,7 +773,7 @@ def add_bench(subparsers) -> None:
 
 
 def run_bench(args) -> int:
-    from gripopt import bench
+    from gripopt.jobs import bench
     from gripopt.task import Evaluation, declared_field, option_value, read_input_text
 
     option_value("--trials", args.trials, declared_field(Evaluation, "n_trials"))
@@ -797,7 +797,7 @@ def run_bench(args) -> int:
 
 
 def _store_root(args, task) -> Path:
-    from gripopt.runs import check_output_root
+    from gripopt.jobs.optimize import check_output_root
 
     root = Path(args.store) if args.store else task.output
     check_output_root(root)
@@ -806,9 +806,9 @@ def _store_root(args, task) -> Path:
 
 def _simulated_sweep(args, task, design, trials, fingers=None):
     """Simulate a sweep trial set, or take it from the store (``--store``)."""
-    from gripopt import evidence
-    from gripopt.evaluate import Evaluator
-    from gripopt.store import Store
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.evidence import sweeps as evidence
+    from gripopt.search.store import Store
 
     with _executor(args) as executor, Store(_store_root(args, task)) as store:
         evaluator = Evaluator(task, executor, fingers=fingers)
@@ -845,8 +845,9 @@ def add_sweep(subparsers) -> None:
 
 
 def run_sweep(args) -> int:
-    from gripopt import compare, evidence
-    from gripopt.geometry.design import FingerBuilder
+    from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.evidence import sim_vs_real as compare
+    from gripopt.evidence import sweeps as evidence
 
     task = _load(args)
     builder = FingerBuilder(task)
@@ -894,8 +895,9 @@ def add_compare(subparsers) -> None:
 
 
 def run_compare(args) -> int:
-    from gripopt import compare, evidence
-    from gripopt.geometry.design import FingerBuilder
+    from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.evidence import sim_vs_real as compare
+    from gripopt.evidence import sweeps as evidence
     from gripopt.report import html, plots, sweeps
 
     real = compare.read_real_trials(args.real)
@@ -969,7 +971,7 @@ def add_sms(subparsers) -> None:
 
 
 def run_sms(args) -> int:
-    from gripopt.sms_stage import run_sms_stage
+    from gripopt.jobs.sms import run_sms_stage
 
     task = _load(args)
     out = Path(args.out)
@@ -1023,11 +1025,11 @@ def add_baselines(subparsers) -> None:
 def run_baselines(args) -> int:
     import dataclasses
 
-    from gripopt import evidence
-    from gripopt.evaluate import Evaluator
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.evidence import baselines
     from gripopt.report import baselines as baseline_plots
     from gripopt.report import html, plots
-    from gripopt.store import Store
+    from gripopt.search.store import Store
     from gripopt.task import parse_design_values
 
     out = Path(args.out)
@@ -1042,12 +1044,12 @@ def run_baselines(args) -> int:
     variant_names = ["nominal", *(m.path.stem for m in task.variants)]
     with _executor(args) as executor, Store(_store_root(args, task)) as store:
         evaluator = Evaluator(task, executor)
-        designs = evidence.baseline_designs(task, evaluator, cutout)
+        designs = baselines.baseline_designs(task, evaluator, cutout)
         with _progress(evaluator.trial_count(len(designs)), "trials") as bar:
-            rows = evidence.run_baselines(task, evaluator, store, designs, bar.update)
+            rows = baselines.run_baselines(task, evaluator, store, designs, bar.update)
     args.after_work = _store_remedy(args, store.path)
-    table = evidence.baseline_table(rows, variant_names)
-    write_text_atomic(out / "baselines.csv", _csv_text(evidence.BASELINE_COLUMNS, table))
+    table = baselines.baseline_table(rows, variant_names)
+    write_text_atomic(out / "baselines.csv", _csv_text(baselines.BASELINE_COLUMNS, table))
     data = baseline_plots.rotation_error_data(rows, variant_names)
     png = plots.figure_png_bytes(baseline_plots.plot_rotation_error(data))
     write_bytes_atomic(out / "plots" / "rotation_error.png", png)
@@ -1072,7 +1074,7 @@ def run_baselines(args) -> int:
                 )
             ],
             "tables": [
-                ("Concepts × variants", evidence.BASELINE_COLUMNS, table),
+                ("Concepts × variants", baselines.BASELINE_COLUMNS, table),
                 (
                     "Mean increase of the median rotation error, closure → motion",
                     ("concept", "increase (deg)"),
@@ -1085,7 +1087,7 @@ def run_baselines(args) -> int:
     )
     for name, d in designs.items():
         print(f"{name:12s} {d.family} {d.describe()}")
-    print(" | ".join(evidence.BASELINE_COLUMNS))
+    print(" | ".join(baselines.BASELINE_COLUMNS))
     for row in table:
         print(" | ".join(str(c) for c in row))
     print(
@@ -1155,9 +1157,9 @@ def add_plan(subparsers) -> None:
 def run_plan(args) -> int:
     import yaml
 
-    from gripopt import plan
-    from gripopt.files import MAX_MESH_BYTES, input_file_problem
-    from gripopt.perturb import make_rng
+    from gripopt.common.files import MAX_MESH_BYTES, input_file_problem
+    from gripopt.common.perturb import make_rng
+    from gripopt.planning import grasps as plan
     from gripopt.task import Gripper, TaskError, integer, load_task, option_value, quantity
 
     option_value("--top", args.top, integer(5, 1, 1000))
@@ -1253,7 +1255,7 @@ def add_runs(subparsers) -> None:
 
 
 def run_runs(args) -> int:
-    from gripopt.store import FILE_NAME, Store
+    from gripopt.search.store import FILE_NAME, Store
 
     path = Path(args.out) / FILE_NAME
     if not path.is_file():
@@ -1290,10 +1292,10 @@ def add_report(subparsers) -> None:
 
 
 def run_report(args) -> int:
-    from gripopt.evaluate import Evaluator
-    from gripopt.parallel import Executor
-    from gripopt.runs import RESOLVED_TASK, write_outputs
-    from gripopt.store import FILE_NAME, Store
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.evaluation.parallel import Executor
+    from gripopt.jobs.optimize import RESOLVED_TASK, write_outputs
+    from gripopt.search.store import FILE_NAME, Store
     from gripopt.task import load_task
 
     run_dir = Path(args.run_dir).resolve()
@@ -1363,8 +1365,8 @@ def _crosscheck_command(args) -> str:
 
 
 def run_crosscheck(args) -> int:
-    from gripopt.crosscheck import ENGINE_PAIR, crosscheck
-    from gripopt.quality import TRIAL_STATUSES
+    from gripopt.evaluation.quality import TRIAL_STATUSES
+    from gripopt.evidence.crosscheck import ENGINE_PAIR, crosscheck
     from gripopt.report import crosscheck_plots, html, plots
     from gripopt.task import DESIGN_VARIABLES, parse_design_values
 

@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from gripopt.files import MAX_MESH_BYTES, input_file_problem
-from gripopt.units import UnitError, format_si, quoted, to_si
+from gripopt.common.files import MAX_MESH_BYTES, input_file_problem
+from gripopt.common.units import UnitError, format_si, quoted, to_si
 
 REQUIRED = object()  # sentinel default: the field must be given
 

@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from gripopt.bench import (
+from gripopt.jobs.bench import (
     MEASUREMENTS,
     STAGES,
     TARGETS,

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from gripopt.compare import (
+from gripopt.common.perturb import AXES, TrialSet
+from gripopt.evidence.sim_vs_real import (
     OUTCOMES,
     RealTrials,
     RealTrialsError,
@@ -27,7 +28,6 @@ from gripopt.compare import (
     sweep_trial_set,
     sweep_trial_set_from_offsets,
 )
-from gripopt.perturb import AXES, TrialSet
 from gripopt.report.sweeps import (
     filtered_comparison_data,
     plot_filtered_comparison,

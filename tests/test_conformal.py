@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 import trimesh
 
-from gripopt.geometry.conformal import (
+from gripopt.geometry.mesh import check_volume, from_manifold, to_manifold
+from gripopt.sms.insert import (
     ConformalFingers,
     nominal_cut_fingers,
     sms_fingers,
     undercut_free,
 )
-from gripopt.geometry.mesh import check_volume, from_manifold, to_manifold
 
 MM = 1e-3
 DEG = math.pi / 180.0

@@ -6,14 +6,14 @@ import math
 
 import pytest
 
-from gripopt.contact import (
+from gripopt.evaluation.contact import (
     contact_model,
     curvature_radius,
     effective_modulus,
     hertz_patch_radius,
     torsional_friction,
 )
-from gripopt.evaluate import task_contact_model
+from gripopt.evaluation.evaluator import task_contact_model
 from gripopt.geometry.part import part_model
 from gripopt.task import TaskError, load_task
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from gripopt.cli import main
-from gripopt.crosscheck import compare_evaluations, confusion_matrix
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor
-from gripopt.quality import TRIAL_STATUSES
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
+from gripopt.evaluation.quality import TRIAL_STATUSES
+from gripopt.evidence.crosscheck import compare_evaluations, confusion_matrix
 from gripopt.task import load_task
 
 from .conftest import MAGNET

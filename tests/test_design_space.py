@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from gripopt.cli import main
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
 from gripopt.task import TaskError, load_task
 
 from .conftest import MAGNET

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from gripopt import quality
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor
+from gripopt.evaluation import quality
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
 from gripopt.sim import TrialResult
 from gripopt.task import load_task
 

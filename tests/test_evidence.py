@@ -4,8 +4,8 @@ import csv
 
 import numpy as np
 
-from gripopt import compare
 from gripopt.cli import main
+from gripopt.evidence import sim_vs_real as compare
 
 from .conftest import MAGNET
 
@@ -55,10 +55,10 @@ def test_sweep_writes_the_table_and_the_plot(tmp_path, capsys):
 
 def test_compare_with_its_own_simulation_agrees_perfectly(tmp_path, capsys):
     """A 'real' CSV made from a simulated sweep: κ = 1, every majority agrees."""
-    from gripopt.evaluate import Evaluator
-    from gripopt.evidence import simulate_sweep
-    from gripopt.parallel import Executor
-    from gripopt.store import Store
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.evaluation.parallel import Executor
+    from gripopt.evidence.sweeps import simulate_sweep
+    from gripopt.search.store import Store
     from gripopt.task import load_task
 
     task = load_task(MAGNET, ["evaluation.hold_time=0.05 s", "finger.d=5 mm"])

@@ -8,8 +8,8 @@ import pytest
 import yaml
 
 from gripopt.cli import main
-from gripopt.runs import RESOLVED_TASK
-from gripopt.store import Store
+from gripopt.jobs.optimize import RESOLVED_TASK
+from gripopt.search.store import Store
 
 MUG = os.path.join(pybullet_data.getDataPath(), "objects", "mug.urdf")
 MUG_COLLISION = os.path.join(pybullet_data.getDataPath(), "objects", "mug_col.obj")
@@ -79,7 +79,7 @@ def test_grasp_auto_warns_when_the_reference_grasp_is_not_held(mug_task, capsys)
 
 
 def test_the_planned_grasp_does_not_follow_the_trial_sets_seed(magnet_document, write_task):
-    from gripopt.plan import with_planned_grasp
+    from gripopt.planning.grasps import with_planned_grasp
     from gripopt.task import load_task
 
     magnet_document["grasp"] = "auto"
@@ -93,7 +93,7 @@ def test_the_planned_grasp_does_not_follow_the_trial_sets_seed(magnet_document, 
 
 def test_planned_grasp_holds_the_part_at_the_tcp_not_the_fingertips(magnet_document, write_task):
     """With equal contact quality, the grasp at the TCP (where a cutout sits) wins."""
-    from gripopt.plan import with_planned_grasp
+    from gripopt.planning.grasps import with_planned_grasp
     from gripopt.task import load_task
 
     magnet_document["grasp"] = "auto"
@@ -104,9 +104,9 @@ def test_planned_grasp_holds_the_part_at_the_tcp_not_the_fingertips(magnet_docum
 
 
 def test_grasp_auto_warns_on_a_low_planning_score(mug_task, capsys, monkeypatch):
-    import gripopt.plan
+    import gripopt.planning.grasps
 
-    monkeypatch.setattr(gripopt.plan, "LOW_SCORE", 1.0)  # every score is below 1
+    monkeypatch.setattr(gripopt.planning.grasps, "LOW_SCORE", 1.0)  # every score is below 1
     assert main(["evaluate", str(mug_task), "--trials", "1", "--jobs", "1"]) == 0
     err = capsys.readouterr().err
     assert "warning: the planned grasp scores" in err and "below 1.0" in err

@@ -8,14 +8,15 @@ PACKAGE = Path(__file__).resolve().parents[1] / "gripopt"
 # Higher layers may import lower ones, never the reverse (docs/decisions.md).
 LAYERS = [
     {"cli"},
-    {"bench"},
-    {"evidence", "camera", "crosscheck"},
-    {"runs", "sms_stage"},
-    {"optimize", "store", "report"},
-    {"evaluate"},
-    {"parallel", "sim", "quality", "geometry", "plan", "perturb", "compare"},
+    {"jobs"},
+    {"report", "camera"},
+    {"evidence"},
+    {"search"},
+    {"evaluation"},
+    {"sim", "sms", "planning"},
+    {"geometry"},
     {"task"},
-    {"units", "poses", "files", "contact"},
+    {"common"},
 ]
 
 

@@ -1,11 +1,11 @@
-"""Tests of gripopt.optimize on synthetic objectives (no simulator)."""
+"""Tests of gripopt.search.optimizers on synthetic objectives (no simulator)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from gripopt.optimize import (
+from gripopt.search.optimizers import (
     METHODS,
     Point,
     Variable,

@@ -9,8 +9,8 @@ import time
 import pytest
 
 from gripopt.cli import main
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor, ParallelError
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor, ParallelError
 from gripopt.task import load_task
 
 from .conftest import MAGNET

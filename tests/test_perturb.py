@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gripopt.perturb import TRUNCATION, make_rng, perturbations, trial_set
+from gripopt.common.perturb import TRUNCATION, make_rng, perturbations, trial_set
 
 BOUNDS = np.array([1e-3, 0.0, 2e-3, 0.05, 0.0, 0.0])
 

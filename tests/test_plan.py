@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from gripopt.perturb import make_rng
-from gripopt.plan import load_part, plan_grasps, principal_frame
+from gripopt.common.perturb import make_rng
+from gripopt.planning.grasps import load_part, plan_grasps, principal_frame
 from gripopt.report.grasps import grasps_data, plot_grasps
 
 FINGER = {"finger_width": 0.025, "finger_length": 0.1, "tcp_offset": 0.075}

@@ -1,4 +1,4 @@
-"""Tests of gripopt.quality against hand-worked values (docs/concepts.md)."""
+"""Tests of gripopt.evaluation.quality against hand-worked values (docs/concepts.md)."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import linprog
 from scipy.spatial.transform import Rotation
 
-from gripopt.quality import (
+from gripopt.evaluation.quality import (
     DEFAULT_WEIGHTS,
     INDEX_NAMES,
     alignment_index,

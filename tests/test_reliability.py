@@ -20,7 +20,7 @@ import yaml
 
 from gripopt import cli
 from gripopt.cli import main
-from gripopt.store import Store, StoreError
+from gripopt.search.store import Store, StoreError
 from gripopt.task import MAX_NAME_LENGTH, TaskError, load_task
 
 from .conftest import MAGNET, ROOT
@@ -134,7 +134,7 @@ def test_a_command_line_value_out_of_its_range_is_refused(argv, named, tmp_path,
 
 
 def test_jobs_above_the_maximum_are_capped_and_the_cap_is_said(capsys):
-    from gripopt.parallel import max_jobs
+    from gripopt.evaluation.parallel import max_jobs
 
     assert cli._jobs(Namespace(jobs=10**6)) == max_jobs()
     assert f"using {max_jobs()}" in capsys.readouterr().err
@@ -164,7 +164,8 @@ def test_a_sweep_range_or_step_that_does_not_fit_is_an_error(extra, named, tmp_p
 
 
 def test_the_sweep_trial_count_is_the_size_of_the_trial_set():
-    from gripopt import compare, evidence
+    from gripopt.evidence import sim_vs_real as compare
+    from gripopt.evidence import sweeps as evidence
 
     ranges, steps = {"y": 2e-3, "Rx": 0.1}, {"y": 0.5e-3, "Rx": 0.03}
     trials = compare.sweep_trial_set(["y", "Rx"], ranges, steps, n_variants=2)
@@ -274,7 +275,7 @@ def test_an_unwritable_evaluate_output_is_refused_before_simulating(
     flag, which, tmp_path, capsys, monkeypatch
 ):
     path, named = _output_blockers(tmp_path)[which]
-    from gripopt import evaluate
+    from gripopt.evaluation import evaluator as evaluate
 
     def no_simulation(*args, **kwargs):
         raise AssertionError("simulated before checking the output file")
@@ -322,7 +323,7 @@ def test_evaluate_keeps_its_result_when_the_write_fails_after_the_work(
 def test_a_sweep_whose_files_cannot_be_written_says_the_trials_are_in_the_store(
     tmp_path, capsys, monkeypatch
 ):
-    from gripopt import evidence
+    from gripopt.evidence import sweeps as evidence
 
     monkeypatch.setattr(evidence, "write_text_atomic", _disk_full)
     argv = ["sweep", MAGNET, "--axes", "y", "--range", "1mm", "--step", "1mm", "--jobs", "1"]
@@ -340,7 +341,8 @@ def test_a_sweep_whose_files_cannot_be_written_says_the_trials_are_in_the_store(
 def test_an_optimization_whose_files_cannot_be_written_says_how_to_rebuild_them(
     tmp_path, capsys, monkeypatch
 ):
-    from gripopt import geometry, runs
+    from gripopt import geometry
+    from gripopt.jobs import optimize as runs
 
     real_write = runs.write_text_atomic
 
@@ -363,7 +365,7 @@ def test_an_optimization_whose_files_cannot_be_written_says_how_to_rebuild_them(
 
 
 def test_temporary_file_names_do_not_leak_into_messages(tmp_path, monkeypatch):
-    from gripopt import files
+    from gripopt.common import files
 
     def refuse(source, target):
         raise PermissionError(errno.EACCES, "Permission denied", source)
@@ -674,7 +676,7 @@ def test_two_runs_started_in_the_same_second_get_their_own_ids(tmp_path):
 
 
 def test_two_optimizations_in_the_same_second_do_not_share_a_run(tmp_path, monkeypatch, capsys):
-    from gripopt import runs
+    from gripopt.jobs import optimize as runs
 
     monkeypatch.setattr(runs, "new_run_id", lambda task, settings: "20260101T000000Z-same")
     for _ in range(2):

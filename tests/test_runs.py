@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 
 from gripopt.cli import main
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor
-from gripopt.runs import run_optimization
-from gripopt.store import Store
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
+from gripopt.jobs.optimize import run_optimization
+from gripopt.search.store import Store
 from gripopt.task import load_task
 
 from .conftest import MAGNET
@@ -194,7 +194,7 @@ def test_resume_without_an_interrupted_run_is_a_clear_error(tmp_path, capsys):
 def test_resolved_task_keeps_absolute_mesh_paths_absolute(tmp_path):
     import shutil
 
-    from gripopt.runs import resolved_task_document
+    from gripopt.jobs.optimize import resolved_task_document
 
     mesh = tmp_path / "parts" / "magnet.stl"
     mesh.parent.mkdir()

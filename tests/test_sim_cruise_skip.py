@@ -24,9 +24,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor
-from gripopt.poses import rotation_angle_between
+from gripopt.common.poses import rotation_angle_between
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
 from gripopt.sim import run_trials
 from gripopt.sim.trial import (
     CRUISE_DRIFT_ANGLE,

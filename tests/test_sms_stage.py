@@ -8,8 +8,8 @@ import trimesh
 import yaml
 
 from gripopt.cli import main
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
 from gripopt.task import load_task
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
@@ -131,7 +131,7 @@ def test_baselines_compare_four_concepts_on_four_variants(tmp_path, capsys):
 def test_rotation_error_data_converts_and_orders():
     import math
 
-    from gripopt.evidence import BaselineRow
+    from gripopt.evidence.sweeps import BaselineRow
     from gripopt.report.baselines import increase_ranking, rotation_error_data
 
     rad = math.radians

@@ -2,7 +2,7 @@
 
 Point contacts put no limit on a spin about the line through a part's two contacts, so a
 pinched disc used to turn by up to 27 deg during a lift. The contact patch's torsional
-friction (gripopt.contact) resists it; these tests gate the simulator on it:
+friction (gripopt.evaluation.contact) resists it; these tests gate the simulator on it:
 
 - the torsional friction pybullet applies is the contact model's, measured by the torque
   it takes to spin a clamped sphere;
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from gripopt.contact import contact_model, curvature_radius
+from gripopt.evaluation.contact import contact_model, curvature_radius
 from gripopt.sim import Shape, TrialSpec, run_trial, world
 from gripopt.sim._quiet_import import pybullet
 

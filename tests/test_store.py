@@ -1,4 +1,4 @@
-"""Tests of gripopt.store: content hashes, evaluations, trials and run histories."""
+"""Tests of gripopt.search.store: content hashes, evaluations, trials and run histories."""
 
 import ast
 import hashlib
@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import gripopt.store
-from gripopt.store import FILE_NAME, Store, StoreError, content_hash
+import gripopt.search.store
+from gripopt.search.store import FILE_NAME, Store, StoreError, content_hash
 
 DOCUMENT = {
     "design": {"d": 0.001, "w": 0.0024},
@@ -37,7 +37,7 @@ def test_content_hash_of_a_fixed_document_is_the_sha256_of_its_canonical_json():
 
 
 def test_content_hash_is_the_same_in_another_process():
-    code = "import sys, json; from gripopt.store import content_hash; "
+    code = "import sys, json; from gripopt.search.store import content_hash; "
     code += "print(content_hash(json.loads(sys.argv[1])))"
     environment = dict(os.environ, PYTHONHASHSEED="12345")
     output = subprocess.run(
@@ -162,7 +162,7 @@ def test_the_store_uses_write_ahead_logging(tmp_path):
     assert connection.execute("PRAGMA journal_mode").fetchone() == ("wal",)
     assert dict(connection.execute("SELECT name, value FROM meta")) == {
         "application": "gripopt",
-        "schema_version": str(gripopt.store.SCHEMA_VERSION),
+        "schema_version": str(gripopt.search.store.SCHEMA_VERSION),
     }
     connection.close()
 
@@ -286,7 +286,7 @@ def test_an_uncreatable_location_is_refused_with_its_path(tmp_path):
 
 
 def test_everything_is_stored_as_json_text_never_pickle(tmp_path):
-    tree = ast.parse(Path(gripopt.store.__file__).read_text())
+    tree = ast.parse(Path(gripopt.search.store.__file__).read_text())
     imported = {
         alias.name
         for node in ast.walk(tree)

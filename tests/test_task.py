@@ -9,8 +9,8 @@ import pytest
 import trimesh
 
 from gripopt.cli import main
+from gripopt.common.units import UnitError, to_si
 from gripopt.task import DESIGN_VARIABLES, FAMILY_VARIABLES, TaskError, load_task
-from gripopt.units import UnitError, to_si
 
 from .conftest import MAGNET
 

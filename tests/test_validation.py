@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from gripopt.cli import main
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor
-from gripopt.runs import N_VALIDATED, validation_seed
-from gripopt.store import Store
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
+from gripopt.jobs.optimize import N_VALIDATED, validation_seed
+from gripopt.search.store import Store
 from gripopt.task import load_task
 
 from .conftest import MAGNET

@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 
 from gripopt.cli import main
-from gripopt.geometry.design import FingerBuilder
-from gripopt.quality import zero_index_reasons
+from gripopt.evaluation.fingers import FingerBuilder
+from gripopt.evaluation.quality import zero_index_reasons
 from gripopt.task import load_task
 
 from .conftest import MAGNET
@@ -107,8 +107,8 @@ def test_a_stage_1_choice_on_its_grid_bound_is_warned(bound, tmp_path, capsys):
 def test_the_bundled_tasks_start_inside_their_limits():
     for path in (MAGNET, TRAPEZOID):
         task = load_task(path)
-        from gripopt.evaluate import Evaluator
-        from gripopt.parallel import Executor
+        from gripopt.evaluation.evaluator import Evaluator
+        from gripopt.evaluation.parallel import Executor
 
         with Executor(n_jobs=1) as executor:
             evaluator = Evaluator(task, executor, n_trials=1)

@@ -19,8 +19,8 @@ import numpy as np
 import yaml
 
 from gripopt.camera import CameraError
-from gripopt.files import write_text_atomic
-from gripopt.units import UnitError, to_si
+from gripopt.common.files import write_text_atomic
+from gripopt.common.units import UnitError, to_si
 
 #: Fewest photographs with the board found that make a calibration: each view fixes the
 #: board's 6 pose parameters and the camera has 9 (fx, fy, cx, cy, k1 k2 p1 p2 k3);

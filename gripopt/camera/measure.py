@@ -38,10 +38,10 @@ from gripopt.camera.pose import (
     read_image,
     silhouette_pose,
 )
-from gripopt.compare import OUTCOMES, axis_dimension
-from gripopt.perturb import AXES
-from gripopt.poses import matrix_from_xyz_angles
-from gripopt.units import UNITS, UnitError, to_si
+from gripopt.common.perturb import AXES
+from gripopt.common.poses import matrix_from_xyz_angles
+from gripopt.common.units import UNITS, UnitError, to_si
+from gripopt.evidence.sim_vs_real import OUTCOMES, axis_dimension
 
 METHODS = ("marker", "silhouette")
 _TOP_KEYS = ("task", "reference", "object_in_marker", "marker_id", "plane_distance", "trials")
@@ -420,7 +420,7 @@ class Measurement:
 
     def write(self, out: str | os.PathLike) -> Path:
         """Write the CSV to ``out`` (atomically)."""
-        from gripopt.files import write_text_atomic
+        from gripopt.common.files import write_text_atomic
 
         return write_text_atomic(out, self.csv_text())
 

@@ -13,7 +13,7 @@ import manifold3d
 import numpy as np
 import trimesh
 
-from gripopt.files import MAX_MESH_BYTES, input_file_problem, write_bytes_atomic
+from gripopt.common.files import MAX_MESH_BYTES, input_file_problem, write_bytes_atomic
 
 __all__ = [
     "check_manifold_status",

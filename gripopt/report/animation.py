@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from PIL import Image
 
-from gripopt.files import write_bytes_atomic
+from gripopt.common.files import write_bytes_atomic
 
 
 def gif_bytes(frames: Sequence[np.ndarray], frame_duration: float = 0.1) -> bytes:

@@ -27,7 +27,7 @@ class RotationErrorData(NamedTuple):
 
 
 def rotation_error_data(rows: Sequence, variant_names: Sequence[str]) -> RotationErrorData:
-    """From :class:`gripopt.evidence.BaselineRow` rows (rad) to the drawn numbers (deg)."""
+    """From :class:`gripopt.evidence.sweeps.BaselineRow` rows (rad) to the drawn numbers (deg)."""
     concepts = tuple(dict.fromkeys(r.concept for r in rows))
     n_variants = len(variant_names)
     close = np.full((len(concepts), n_variants, 3), np.nan)

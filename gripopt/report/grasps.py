@@ -14,7 +14,7 @@ import numpy as np
 import trimesh
 from matplotlib.figure import Figure
 
-from gripopt.plan import Grasp
+from gripopt.planning.grasps import Grasp
 
 __all__ = ["GraspsData", "grasps_data", "plot_grasps"]
 
@@ -99,7 +99,7 @@ def grasps_data(
     mesh : trimesh.Trimesh
         The part, m, in the frame the grasps were planned in.
     grasps : sequence of Grasp
-        Best first (as :func:`gripopt.plan.plan_grasps` returns them).
+        Best first (as :func:`gripopt.planning.grasps.plan_grasps` returns them).
     finger_width, finger_length, tcp_offset : float, m
         The fingers the grasps were planned with.
 

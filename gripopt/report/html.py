@@ -16,7 +16,7 @@ import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from gripopt.files import write_bytes_atomic
+from gripopt.common.files import write_bytes_atomic
 
 #: The keys :func:`render_report` reads, in the order their sections appear.
 REPORT_KEYS = (

@@ -18,8 +18,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from gripopt.files import write_bytes_atomic
-from gripopt.units import SI_UNIT, UNITS
+from gripopt.common.files import write_bytes_atomic
+from gripopt.common.units import SI_UNIT, UNITS
 
 #: The unit each dimension is shown in on plot axes.
 DISPLAY_UNITS = {"length": "mm", "angle": "deg"}
@@ -152,7 +152,7 @@ def display_unit(dimension: str) -> tuple[str, float]:
     Parameters
     ----------
     dimension : str
-        A key of :data:`gripopt.units.UNITS`, e.g. ``"length"``.
+        A key of :data:`gripopt.common.units.UNITS`, e.g. ``"length"``.
 
     Returns
     -------

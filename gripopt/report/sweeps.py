@@ -1,7 +1,7 @@
 """Plots of offset sweeps and of the sim-vs-real comparison (cutout paper, Figs. 6–7).
 
 Each plot has two halves: ``*_data`` computes the numbers that are drawn
-from :class:`gripopt.compare.SweepTable` (SI) and converts offsets to the display units
+from :class:`gripopt.evidence.sim_vs_real.SweepTable` (SI) and converts offsets to the display units
 (mm, deg); ``plot_*`` only draws them. Outcome fractions stay fractions in [0, 1]; the
 axes show them as percentages.
 """
@@ -16,7 +16,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import PercentFormatter
 
-from gripopt.compare import (
+from gripopt.common.perturb import AXES
+from gripopt.evidence.sim_vs_real import (
     OUTCOMES,
     SweepTable,
     axis_dimension,
@@ -24,7 +25,6 @@ from gripopt.compare import (
     paper_window,
     table_success_probability,
 )
-from gripopt.perturb import AXES
 from gripopt.report.plots import display_unit
 
 #: The cutout paper's Fig. 6 colours: success green, misaligned yellow, failure red.
@@ -155,8 +155,8 @@ def sweep_plot_data(table: SweepTable) -> SweepPlotData:
     Parameters
     ----------
     table : SweepTable
-        From :func:`gripopt.compare.outcome_fractions`, :func:`~gripopt.compare.sweep_table`
-        or :meth:`~gripopt.compare.RealTrials.table`.
+        From :func:`~gripopt.evidence.sim_vs_real.outcome_fractions`,
+        :func:`~gripopt.evidence.sim_vs_real.sweep_table` or :meth:`~gripopt.evidence.sim_vs_real.RealTrials.table`.
 
     Returns
     -------
@@ -201,8 +201,8 @@ def filtered_comparison_data(
     Returns
     -------
     FilteredComparisonData
-        Probabilities from :func:`gripopt.compare.table_success_probability`, crossings
-        from :func:`gripopt.compare.crossing_50`, offsets in display units.
+        Probabilities from :func:`gripopt.evidence.sim_vs_real.table_success_probability`, crossings
+        from :func:`gripopt.evidence.sim_vs_real.crossing_50`, offsets in display units.
     """
     windows = dict(windows or {})
     panels = []

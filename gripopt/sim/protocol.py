@@ -126,7 +126,7 @@ class TrialSpec:
     spinning_friction : float, m
         Torsional friction of every finger-part contact: the largest torque about the
         contact normal per newton of normal force (a contact patch's, see
-        :mod:`gripopt.contact`); 0 = point contacts that resist no spin.
+        :mod:`gripopt.evaluation.contact`); 0 = point contacts that resist no spin.
     skip_cruise : bool
         Cut a constant-speed cruise of the lift or the motion sequence short once the
         part has settled relative to the fingers (the frame is inertial during the

@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(ROOT))
 
 from gripopt.camera import synthetic  # noqa: E402
-from gripopt.poses import matrix_from_xyz_angles  # noqa: E402
+from gripopt.common.poses import matrix_from_xyz_angles  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 #: The last JPEG compression is the file's own (see _write).

@@ -23,9 +23,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from gripopt.perturb import AXES, TrialSet
+from gripopt.common.perturb import AXES, TrialSet
+from gripopt.common.units import UNITS
 from gripopt.task import TaskError, read_input_text
-from gripopt.units import UNITS
 
 #: Outcomes of a grasp as the comparison counts them (the real gripper cannot tell an
 #: interference from a failure, so simulated ``interference`` counts as ``failure``).
@@ -74,7 +74,7 @@ def paper_window(axis: str) -> float:
 
 @dataclass(frozen=True, eq=False)
 class SweepTrialSet(TrialSet):
-    """A :class:`~gripopt.perturb.TrialSet` that remembers which axis each trial sweeps.
+    """A :class:`~gripopt.common.perturb.TrialSet` that remembers which axis each trial sweeps.
 
     The zero offset of every axis is an all-zero δ, so the axis cannot be read back from
     ``deltas``; it is stored alongside. Being a TrialSet, it goes straight into

@@ -13,8 +13,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from gripopt.geometry.design import FingerBuilder, SMSStage, write_fingers
-from gripopt.geometry.sms import SMSError
+from gripopt.evaluation.fingers import FingerBuilder, SMSStage, write_fingers
+from gripopt.sms.stage1 import SMSError
 from gripopt.task import STAGE1_FAMILIES, Task
 
 __all__ = ["SMSOutcome", "run_sms_stage", "SMSError"]
@@ -39,7 +39,7 @@ class SMSOutcome:
 
 def write_stage1(stage: SMSStage, out: Path) -> dict[str, bytes]:
     """Write ``selection.json`` and the feasibility and envelope plots; returns the PNGs."""
-    from gripopt.files import write_bytes_atomic, write_text_atomic
+    from gripopt.common.files import write_bytes_atomic, write_text_atomic
     from gripopt.report import plots, sms_plots
 
     document = stage.selection.to_document()

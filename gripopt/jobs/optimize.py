@@ -25,12 +25,13 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from gripopt import optimize
-from gripopt.evaluate import Evaluation, Evaluator, TrialRecord, trials_csv
-from gripopt.files import write_bytes_atomic, write_text_atomic
-from gripopt.perturb import make_rng
-from gripopt.quality import INDEX_LABELS, INDEX_NAMES
-from gripopt.store import Store
+from gripopt.common.files import write_bytes_atomic, write_text_atomic
+from gripopt.common.perturb import make_rng
+from gripopt.common.units import display_unit, format_si
+from gripopt.evaluation.evaluator import Evaluation, Evaluator, TrialRecord, trials_csv
+from gripopt.evaluation.quality import INDEX_LABELS, INDEX_NAMES
+from gripopt.search import optimizers as optimize
+from gripopt.search.store import Store
 from gripopt.task import (
     DESIGN_VARIABLES,
     STAGE1_FAMILIES,
@@ -39,7 +40,6 @@ from gripopt.task import (
     path_component_problem,
     to_yaml,
 )
-from gripopt.units import display_unit, format_si
 
 RESOLVED_TASK = "task.resolved.yaml"
 STL_UNIT_NAMES = {"mm": "millimetres", "m": "metres"}
@@ -500,7 +500,7 @@ def write_outputs(
     units: str = "mm",
 ) -> Path:
     """(Re)build every file of a run directory from the store (finger STLs in ``units``)."""
-    from gripopt.geometry.design import write_fingers
+    from gripopt.evaluation.fingers import write_fingers
     from gripopt.report import html, plots
 
     run = store.get_run(run_id)
@@ -524,7 +524,7 @@ def write_outputs(
     )
     stage_images, stage_rows = [], []
     if design.family in STAGE1_FAMILIES:
-        from gripopt.sms_stage import write_stage1
+        from gripopt.jobs.sms import write_stage1
 
         stage = evaluator.fingers.stage
         pictures = write_stage1(stage, run_dir)
@@ -656,7 +656,7 @@ def write_outputs(
 def _best_design_pictures(task: Task, evaluator: Evaluator, design: Design, geometry):
     """PNGs of the best fingers holding the part (the reference trial, rendered at its
     end: what was scored) and of the finger's section with its design variables."""
-    from gripopt.geometry.design import finger_meshes
+    from gripopt.evaluation.fingers import finger_meshes
     from gripopt.report import finger_figure, plots
     from gripopt.report.animation import png_bytes
     from gripopt.sim import render_trial

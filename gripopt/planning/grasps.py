@@ -15,7 +15,7 @@ Frames (docs/concepts.md). A grasp is the part's pose in the TCP frame: x = clos
 z = L - tcp_offset). With a support the part lies on a table as it is modelled: its mesh
 frame's +z is up and the table touches its lowest point, so the gripper approaches from
 above (z_TCP = -z_mesh) and the table is at the part's far side along +z_TCP (where the
-simulator puts it, ``gripopt.evaluate``).
+simulator puts it, ``gripopt.evaluation.evaluator``).
 
 Decisions where the paper is silent (also in ``docs/decisions.md`` by the lead):
 
@@ -92,10 +92,10 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from gripopt.files import MAX_MESH_BYTES, input_file_problem
+from gripopt.common.files import MAX_MESH_BYTES, input_file_problem
+from gripopt.common.perturb import make_rng
+from gripopt.common.poses import matrix_from_delta
 from gripopt.geometry.mesh import PLAUSIBLE_EXTENT, check_volume, load_mesh
-from gripopt.perturb import make_rng
-from gripopt.poses import matrix_from_delta
 from gripopt.task import Task
 
 __all__ = [
@@ -149,7 +149,7 @@ class Grasp:
     position : (3,) float, m
         Part origin in the TCP frame.
     rotation : (3,) float, rad
-        Part orientation in the TCP frame, XYZ fixed-axis angles (``gripopt.poses``).
+        Part orientation in the TCP frame, XYZ fixed-axis angles (``gripopt.common.poses``).
     quality : float
         Grasp quality of the nominal pose, in [0, 1] (module docstring).
     robust_quality : float
@@ -680,7 +680,7 @@ def plan_grasps(
     min_angle : float, rad
         ... and orientations closer than this count as the same grasp.
     rng : numpy.random.Generator
-        From ``gripopt.perturb.make_rng`` (surface samples and perturbations).
+        From ``gripopt.common.perturb.make_rng`` (surface samples and perturbations).
 
     Returns
     -------

@@ -19,22 +19,22 @@ from functools import partial
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from gripopt import quality
-from gripopt.contact import ContactModel, contact_model, curvature_radius
-from gripopt.geometry.design import FingerBuilder, Fingers, finger_pieces
-from gripopt.geometry.part import PartModel, part_model
-from gripopt.parallel import Executor
-from gripopt.perturb import AXES, TrialSet, trial_set
-from gripopt.poses import (
+from gripopt.common.perturb import AXES, TrialSet, trial_set
+from gripopt.common.poses import (
     matrix_from_delta,
     matrix_from_vector,
     matrix_from_xyz_angles,
     rotation_angle_between,
     vector_from_matrix,
 )
+from gripopt.common.units import format_si
+from gripopt.evaluation import quality
+from gripopt.evaluation.contact import ContactModel, contact_model, curvature_radius
+from gripopt.evaluation.fingers import FingerBuilder, Fingers, finger_pieces
+from gripopt.evaluation.parallel import Executor
+from gripopt.geometry.part import PartModel, part_model
 from gripopt.sim import Shape, TrialResult, TrialSpec, engine_version, run_trials
 from gripopt.task import COMPACTNESS_FAMILIES, Design, Task
-from gripopt.units import format_si
 
 STATUSES = quality.TRIAL_STATUSES
 SCHEMA = 2  # bump when a change alters what an evaluation key means

@@ -15,13 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from gripopt.geometry import sms
-from gripopt.geometry.conformal import ConformalFingers, nominal_cut_fingers, sms_fingers
+from gripopt.common.poses import matrix_from_xyz_angles
+from gripopt.common.units import format_si
 from gripopt.geometry.finger import FingerGeometry, cutout_finger, flat_finger
 from gripopt.geometry.urdf import gripper_urdf
-from gripopt.poses import matrix_from_xyz_angles
+from gripopt.sms import stage1
+from gripopt.sms.insert import ConformalFingers, nominal_cut_fingers, sms_fingers
 from gripopt.task import DESIGN_VARIABLES, STAGE1_FAMILIES, Design, Gripper, MeshData, Task
-from gripopt.units import format_si
 
 Fingers = FingerGeometry | ConformalFingers
 
@@ -69,7 +69,7 @@ class SMSStage:
     nominal: trimesh.Trimesh  # TCP frame
     variants: tuple[trimesh.Trimesh, ...]
     envelope: trimesh.Trimesh
-    selection: sms.Selection
+    selection: stage1.Selection
     n_poses: int
     support_z: float | None  # TCP z of the support plane
     finger_z_range: tuple[float, float]
@@ -123,14 +123,14 @@ class FingerBuilder:
         task, s = self.task, self.task.sms
         start = time.perf_counter()
         variants = tuple(mesh_in_grasp_frame(task, m) for m in task.variants)
-        sms.check_variants_overlap(self.nominal, list(variants))
-        worst = sms.worst_case_mesh([self.nominal, *variants])
-        transforms = sms.pose_transforms(task.uncertainty.bounds.as_array(), mode="factorial")
-        envelope = sms.sms_envelope(worst, transforms)
+        stage1.check_variants_overlap(self.nominal, list(variants))
+        worst = stage1.worst_case_mesh([self.nominal, *variants])
+        transforms = stage1.pose_transforms(task.uncertainty.bounds.as_array(), mode="factorial")
+        envelope = stage1.sms_envelope(worst, transforms)
         support_z = float(envelope.bounds[1][2]) if task.grasp.support == "table" else None
         z_range = self.finger_z_range(support_z)
         grid_B, grid_t = self._grid()
-        selection = sms.select_fingers(
+        selection = stage1.select_fingers(
             envelope,
             grid_B,
             grid_t,
@@ -231,7 +231,7 @@ class FingerBuilder:
         key = (design.B, design.t)
         if key not in self._areas:
             stage = self.stage
-            area_left, area_right, _, _ = sms.contact_patches(
+            area_left, area_right, _, _ = stage1.contact_patches(
                 stage.envelope, design.B, design.t, stage.finger_z_range
             )
             self._areas[key] = min(area_left, area_right)
@@ -241,7 +241,7 @@ class FingerBuilder:
         """H of eq. 4 for this design's contact area (the stage-1 H at (B*, t*))."""
         s = self.task.sms
         area = max(self.contact_area(design), 1e-9)
-        return sms.finger_thickness(
+        return stage1.finger_thickness(
             s.insert_youngs_modulus,
             area,
             s.insert_thickness,
@@ -284,7 +284,7 @@ class FingerBuilder:
         if design.family not in STAGE1_FAMILIES:
             return None
         task, s, stage = self.task, self.task.sms, self.stage
-        grid = sms.feasibility_grid(
+        grid = stage1.feasibility_grid(
             stage.envelope,
             [design.B],
             [design.t],
@@ -308,7 +308,7 @@ class FingerBuilder:
         if design.family not in STAGE1_FAMILIES:
             return None, None
         s = self.task.sms
-        k = sms.insert_stiffness(
+        k = stage1.insert_stiffness(
             s.insert_youngs_modulus, self.contact_area(design), s.insert_thickness
         )
         return k, 2.0 * s.insert_damping_ratio * math.sqrt(k * part_mass)
@@ -379,7 +379,7 @@ def write_fingers(
     import os
     from pathlib import Path
 
-    from gripopt.files import write_text_atomic
+    from gripopt.common.files import write_text_atomic
     from gripopt.geometry.mesh import STL_UNITS, printable_mesh, write_stl_atomic
 
     directory = Path(directory)

@@ -1,6 +1,6 @@
 """Evidence an engineer trusts: offset sweeps and simulation beside real trials.
 
-Orchestration only: the numbers come from :mod:`gripopt.compare`, the figures from
+Orchestration only: the numbers come from :mod:`gripopt.evidence.sim_vs_real`, the figures from
 :mod:`gripopt.report.sweeps`. Simulated sweeps are kept in the store under the content
 hash of (physics, object, design, sweep trial set), so ``compare`` re-uses a sweep that
 ``sweep`` (or an earlier ``compare``) simulated at the same offsets.
@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from gripopt import compare
-from gripopt.evaluate import Evaluator
-from gripopt.files import write_bytes_atomic, write_text_atomic
-from gripopt.perturb import AXES
-from gripopt.store import Store
+from gripopt.common.files import write_bytes_atomic, write_text_atomic
+from gripopt.common.perturb import AXES
+from gripopt.common.units import UnitError, format_si, quoted, to_si
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evidence import sim_vs_real as compare
+from gripopt.search.store import Store
 from gripopt.task import Design, Task, spaced_unit
-from gripopt.units import UnitError, format_si, quoted, to_si
 
 
 class EvidenceError(ValueError):
@@ -90,7 +90,8 @@ def parse_axis_values(text: str | None, axes: Sequence[str], what: str) -> dict[
 
 def sweep_trial_count(ranges: dict[str, float], steps: dict[str, float], n_variants: int) -> float:
     """Trials a sweep needs: per variant one reference plus ``2k + 1`` offsets per axis
-    (:func:`gripopt.compare.sweep_offsets`); a float, so a huge count cannot overflow."""
+    (:func:`~gripopt.evidence.sim_vs_real.sweep_offsets`); a float, so a huge count
+    cannot overflow."""
     per_variant = 1.0 + sum(
         2.0 * math.floor(ranges[axis] / steps[axis] + 1e-9) + 1.0 for axis in ranges
     )
@@ -241,158 +242,3 @@ AGREEMENT_COLUMNS = (
     "Cohen's κ",
     "offsets",
 )
-
-
-# ---------------------------------------------------------------------------------------
-# Baselines: finger concepts side by side on one trial set
-
-#: The cutout compared when the task does not define one: the cutout paper's optimum.
-PAPER_CUTOUT = {"d": 1e-3, "w": 2.4e-3, "alpha1": math.radians(90), "alpha2": math.radians(110)}
-
-
-@dataclass(frozen=True)
-class BaselineRow:
-    """One finger concept on one part variant."""
-
-    concept: str
-    variant: int
-    n_trials: int
-    S: float  # held fraction over valid trials
-    A: float  # alignment index of this variant's held trials
-    rotation_close: tuple[float, float, float]  # rad: 25 %, median, 75 % over held trials
-    rotation_motion: tuple[float, float, float]
-
-    @property
-    def increase(self) -> float:
-        """Median rotation error after motion minus after closure, rad."""
-        return self.rotation_motion[1] - self.rotation_close[1]
-
-
-def baseline_designs(task, evaluator: Evaluator, cutout: Design | None = None) -> dict[str, Design]:
-    """flat, nominal_cut, cutout and sms designs to compare (docs/concepts.md's four families).
-
-    The part-shaped fingers use stage 1's (B*, t*) when the task has SMS settings for a
-    feasible selection; flat and cutout fingers use the same width B so only the shape
-    of the contact differs.
-    """
-    from gripopt.geometry.sms import SMSError
-
-    base = {"B": task.design.B, "t": task.design.t}
-    try:
-        selection = evaluator.fingers.stage.selection
-        base = {"B": selection.B, "t": selection.t}
-        has_sms = True
-    except SMSError:
-        has_sms = False
-    designs = {"flat": Design("flat", B=base["B"])}
-    if cutout is None:
-        if task.design.family == "cutout":
-            cutout = task.design
-        else:
-            cutout = Design("cutout", B=base["B"], **PAPER_CUTOUT)
-    designs["cutout"] = cutout
-    designs["nominal_cut"] = Design("nominal_cut", B=base["B"], t=base["t"])
-    if has_sms:
-        designs["sms"] = Design("sms", B=base["B"], t=base["t"])
-    return designs
-
-
-def _quartiles(values: Sequence[float]) -> tuple[float, float, float]:
-    finite = np.asarray([v for v in values if math.isfinite(v)], float)
-    if len(finite) == 0:
-        return (math.nan, math.nan, math.nan)
-    q = np.percentile(finite, [25, 50, 75])
-    return (float(q[0]), float(q[1]), float(q[2]))
-
-
-def baseline_rows(concept: str, evaluation, evaluator: Evaluator) -> list[BaselineRow]:
-    """Per variant: S, A and the rotation errors after closure and after motion."""
-    from gripopt import quality
-
-    rows = []
-    for variant in range(len(evaluator.parts)):
-        records = [r for r in evaluation.records if r.variant == variant and not r.is_reference]
-        valid = [r for r in records if r.status != "invalid"]
-        held = [r for r in valid if r.status in quality.HELD_STATUSES]
-        alignment = evaluator.variant_alignment(held)
-        rows.append(
-            BaselineRow(
-                concept=concept,
-                variant=variant,
-                n_trials=len(records),
-                S=len(held) / max(1, len(valid)),
-                A=alignment,
-                rotation_close=_quartiles([r.rotation_error_close for r in held]),
-                rotation_motion=_quartiles([r.rotation_error_motion for r in held]),
-            )
-        )
-    return rows
-
-
-def run_baselines(
-    task,
-    evaluator: Evaluator,
-    store: Store,
-    designs: dict[str, Design],
-    progress: Callable[[int], None] | None = None,
-) -> list[BaselineRow]:
-    """Evaluate every concept on the task's trial set (all variants) and tabulate.
-
-    Evaluations already in the store are not simulated again.
-    """
-    from gripopt.evaluate import Evaluation, TrialRecord
-
-    rows = []
-    missing = [
-        (name, d) for name, d in designs.items() if store.get_evaluation(evaluator.key(d)) is None
-    ]
-    fresh = dict(
-        zip([n for n, _ in missing], evaluator.evaluate_many([d for _, d in missing], progress))
-    )
-    for evaluation in fresh.values():
-        store.put_evaluation(
-            evaluation.key,
-            evaluation.document(with_trials=False),
-            [r.as_dict() for r in evaluation.records],
-        )
-    for name, design in designs.items():
-        evaluation = fresh.get(name)
-        if evaluation is None:  # from the store: rebuild the records the table needs
-            key = evaluator.key(design)
-            records = tuple(TrialRecord.from_dict(t) for t in store.get_trials(key))
-            evaluation = Evaluation.from_document(store.get_evaluation(key), design, records)
-        rows.extend(baseline_rows(name, evaluation, evaluator))
-    return rows
-
-
-BASELINE_COLUMNS = (
-    "concept",
-    "variant",
-    "trials",
-    "S",
-    "A",
-    "rotation error after closure, median [IQR] (deg)",
-    "after motion, median [IQR] (deg)",
-    "increase (deg)",
-)
-
-
-def baseline_table(rows: Sequence[BaselineRow], variant_names: Sequence[str]) -> list[list]:
-    def degrees(q):
-        if not math.isfinite(q[1]):
-            return "—"
-        return f"{math.degrees(q[1]):.2f} [{math.degrees(q[0]):.2f}, {math.degrees(q[2]):.2f}]"
-
-    return [
-        [
-            r.concept,
-            variant_names[r.variant],
-            r.n_trials,
-            round(r.S, 3),
-            round(r.A, 3),
-            degrees(r.rotation_close),
-            degrees(r.rotation_motion),
-            "—" if not math.isfinite(r.increase) else f"{math.degrees(r.increase):.2f}",
-        ]
-        for r in rows
-    ]

@@ -19,11 +19,11 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 from scipy.stats import spearmanr
 
-from gripopt.compare import cohens_kappa
-from gripopt.evaluate import Evaluation, Evaluator
-from gripopt.evidence import baseline_designs
-from gripopt.parallel import Executor
-from gripopt.quality import TRIAL_STATUSES
+from gripopt.evaluation.evaluator import Evaluation, Evaluator
+from gripopt.evaluation.parallel import Executor
+from gripopt.evaluation.quality import TRIAL_STATUSES
+from gripopt.evidence.baselines import baseline_designs
+from gripopt.evidence.sim_vs_real import cohens_kappa
 from gripopt.task import Design, Task
 
 ENGINE_PAIR = ("pybullet", "mujoco")
@@ -38,7 +38,7 @@ class DesignCrosscheck:
     design : Design
     confusion : (5, 5) int
         Trials by outcome on pybullet (rows) and on MuJoCo (columns), in the order of
-        :data:`gripopt.quality.TRIAL_STATUSES`; perturbed trials only.
+        :data:`gripopt.evaluation.quality.TRIAL_STATUSES`; perturbed trials only.
     agreement : float
         Fraction of trials with the same outcome.
     held_agreement : float

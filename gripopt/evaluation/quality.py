@@ -505,7 +505,7 @@ def contact_wrenches(
         Edges per linearised friction cone.
     torsional_friction : float, m
         Soft-finger contacts: the torque about the normal a contact resists per newton
-        of normal force (:mod:`gripopt.contact`); 0 = point (hard-finger) contacts.
+        of normal force (:mod:`gripopt.evaluation.contact`); 0 = point (hard-finger) contacts.
 
     Returns
     -------

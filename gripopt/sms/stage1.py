@@ -33,9 +33,9 @@ import manifold3d
 import numpy as np
 import trimesh
 
+from gripopt.common.perturb import perturbations
+from gripopt.common.poses import matrix_from_delta
 from gripopt.geometry.mesh import from_manifold, to_manifold
-from gripopt.perturb import perturbations
-from gripopt.poses import matrix_from_delta
 
 __all__ = [
     "CONSTRAINTS",
@@ -225,8 +225,8 @@ def pose_transforms(
     Returns
     -------
     transforms : (k, 4, 4) float
-        Homogeneous transforms (XYZ fixed-axis rotations, :func:`gripopt.poses.matrix_from_delta`),
-        the identity first, no duplicates.
+        Homogeneous transforms (XYZ fixed-axis rotations,
+        :func:`~gripopt.common.poses.matrix_from_delta`), the identity first, no duplicates.
     """
     bounds = np.array(bounds, dtype=float)
     if bounds.shape != (6,) or not np.all(np.isfinite(bounds)) or np.any(bounds < 0):

@@ -40,11 +40,11 @@ from typing import Any
 
 import numpy as np
 
-from gripopt.evaluate import Evaluator
-from gripopt.parallel import Executor, default_jobs
-from gripopt.runs import run_optimization
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor, default_jobs
+from gripopt.jobs.optimize import run_optimization
+from gripopt.search.store import Store
 from gripopt.sim import run_trials
-from gripopt.store import Store
 from gripopt.task import Task, load_task
 
 __all__ = [
@@ -637,8 +637,8 @@ def _stage_optimization(ctx: _Context) -> dict:
 def _stage_planning(ctx: _Context) -> dict:
     """Grasp planning time per part: default gripper, its stroke widened to open around
     the part's thinnest side when needed (the mug), 5 grasps kept."""
-    from gripopt.perturb import make_rng
-    from gripopt.plan import load_part, plan_grasps
+    from gripopt.common.perturb import make_rng
+    from gripopt.planning.grasps import load_part, plan_grasps
     from gripopt.sim import pybullet_data_path
     from gripopt.task import Gripper
 
@@ -672,7 +672,7 @@ def _stage_planning(ctx: _Context) -> dict:
 
 def _stage_sms(ctx: _Context) -> dict:
     """SMS stage 1 of the trapezoid task (envelope + selection), then its fingers."""
-    from gripopt.geometry.design import FingerBuilder
+    from gripopt.evaluation.fingers import FingerBuilder
 
     task = load_task(_REPOSITORY / SMS_TASK)
     builder = FingerBuilder(task)
@@ -781,17 +781,17 @@ def _end_to_end(job: Callable, task_path: Path, overrides: Sequence[str]) -> tup
 
 
 def _baselines(task: Task, evaluator: Evaluator, store: Store, root: Path):
-    from gripopt import evidence
+    from gripopt.evidence import baselines
 
-    return evidence.run_baselines(
-        task, evaluator, store, evidence.baseline_designs(task, evaluator)
+    return baselines.run_baselines(
+        task, evaluator, store, baselines.baseline_designs(task, evaluator)
     )
 
 
 def _stage_engines(ctx: _Context) -> dict:
     """Bare per-trial cost of each engine on the same specs, interleaved, best of the
     repeats: the magnet's slice middle and the trapezoid's SMS fingers."""
-    from gripopt.geometry.design import FingerBuilder
+    from gripopt.evaluation.fingers import FingerBuilder
 
     magnet = slice_designs(ctx.task)
     scenes = {"magnet": Evaluator(ctx.task, Executor(n_jobs=1), n_trials=ctx.n_trials)
