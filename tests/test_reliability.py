@@ -136,9 +136,9 @@ def test_a_command_line_value_out_of_its_range_is_refused(argv, named, tmp_path,
 def test_jobs_above_the_maximum_are_capped_and_the_cap_is_said(capsys):
     from gripopt.evaluation.parallel import max_jobs
 
-    assert cli._jobs(Namespace(jobs=10**6)) == max_jobs()
+    assert cli._common.jobs_from_args(Namespace(jobs=10**6)) == max_jobs()
     assert f"using {max_jobs()}" in capsys.readouterr().err
-    assert cli._jobs(Namespace(jobs=1)) == 1
+    assert cli._common.jobs_from_args(Namespace(jobs=1)) == 1
 
 
 SWEEP = ["sweep", MAGNET, "--axes", "y,Rx"]

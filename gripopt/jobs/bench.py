@@ -100,7 +100,7 @@ PLANNING_PARTS = (
 )
 
 DEFAULT_TASK = "tasks/magnet.yaml"
-_REPOSITORY = Path(__file__).resolve().parents[1]
+_REPOSITORY = Path(__file__).resolve().parents[2]
 _MB = 1024.0  # ru_maxrss and VmHWM are KiB on Linux
 
 

@@ -156,7 +156,8 @@ def sweep_plot_data(table: SweepTable) -> SweepPlotData:
     ----------
     table : SweepTable
         From :func:`~gripopt.evidence.sim_vs_real.outcome_fractions`,
-        :func:`~gripopt.evidence.sim_vs_real.sweep_table` or :meth:`~gripopt.evidence.sim_vs_real.RealTrials.table`.
+        :func:`~gripopt.evidence.sim_vs_real.sweep_table` or
+        :meth:`~gripopt.evidence.sim_vs_real.RealTrials.table`.
 
     Returns
     -------

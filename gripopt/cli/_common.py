@@ -1,0 +1,252 @@
+"""What the commands share: arguments, loading the task and the design, workers,
+progress, output files and the user error every command raises."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from gripopt.jobs._base import (
+    JobError,
+    check_trial_options,
+    checked_output_file,
+    make_executor,
+    resolve_design,
+    resolve_task,
+)
+
+EXIT_USAGE = 2
+
+
+#: A problem the user can fix: exit 2, no traceback (the job layer's error).
+UserError = JobError
+
+
+def add_command(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
+    """A subcommand; its help epilog (with the example) is printed as written."""
+    return subparsers.add_parser(
+        name, formatter_class=argparse.RawDescriptionHelpFormatter, **kwargs
+    )
+
+
+def add_task_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("task", help="task file (YAML)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a task field, e.g. --set gripper.max_force='5 N' (repeatable)",
+    )
+
+
+def add_engine_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--engine",
+        choices=("pybullet", "mujoco"),
+        default=None,
+        help="physics engine of the trials (default: the task's evaluation.engine, pybullet)",
+    )
+
+
+def add_parallel_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="worker processes (default: all cores; at most 4 per core)",
+    )
+    parser.add_argument("--backend", default="loky", help="loky (local, default) or dask")
+    parser.add_argument("--scheduler", default=None, help="Dask scheduler, e.g. tcp://HOST:8786")
+
+
+
+
+
+
+def add_units_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--units", choices=("mm", "m"), default="mm",
+        help="unit of the finger STLs (default mm, what slicers read; the URDF stays in SI)",
+    )
+
+
+def add_design_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--design",
+        default=None,
+        help="design values, e.g. d=1mm,w=2.4mm; a best.yaml; or 'best': the best design of "
+        "the latest finished run of this task in the store",
+    )
+    parser.add_argument(
+        "--run", dest="from_run", default=None, metavar="RUN_DIR",
+        help="use the best design of this run directory (its best.yaml)",
+    )
+
+
+def add_output_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--out`` and ``--store`` of the commands that simulate through the store."""
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--store", default=None, help="store root (default: the task's output)")
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+
+def store_remedy(args, root: Path) -> str:
+    """What to tell the user when a store-backed command could not write its files."""
+    import shlex
+
+    from gripopt.search.store import FILE_NAME
+
+    store = root if root.suffix == ".sqlite" else root / FILE_NAME
+    return (
+        f"the simulated trials are in the store {store}: fix the output and run "
+        f"'{shlex.join(['gripopt', *args.argv])}' again; it takes them from the store "
+        "(nothing is simulated again)"
+    )
+
+
+def progress_bar(total: int, description: str):
+    """A progress bar on a terminal; without one, a line every 10 % (logs, CI)."""
+    from tqdm import tqdm
+
+    if not sys.stderr.isatty():
+        return ProgressLines(total, description)
+    return tqdm(total=total, desc=description, unit="trial", file=sys.stderr, leave=False)
+
+
+class ProgressLines:
+    """Progress for a stderr that is no terminal: a line per step instead of a bar that
+    would print nothing for minutes. Steps are every 10 % of ``total`` (``update``) or
+    what the caller marks (``line``); each line gives done / total, the elapsed time and
+    an estimate of the time left."""
+
+    def __init__(self, total: int, description: str):
+        self.total, self.description = max(int(total), 0), description
+        self.done, self.start, self.next_tenth = 0, time.perf_counter(), 1
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        return False
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        if self.total and self.done * 10 >= self.next_tenth * self.total:
+            self.next_tenth = self.done * 10 // self.total + 1
+            self.line()
+
+    def line(self, extra: str = "") -> None:
+        elapsed = time.perf_counter() - self.start
+        remaining = ""
+        if 0 < self.done < self.total:
+            remaining = f", about {elapsed / self.done * (self.total - self.done):.0f} s left"
+        text = f"{self.description}: {self.done}/{self.total}{extra}, {elapsed:.0f} s{remaining}"
+        print(text, file=sys.stderr, flush=True)
+
+
+
+
+
+
+def index_table(evaluation, weights: dict[str, float]) -> str:
+    from gripopt.evaluation.quality import INDEX_LABELS
+
+    lines = ["index            value   weight  95% interval"]
+    for key, label in INDEX_LABELS.items():
+        value = evaluation.indices[key]
+        shown = "   n/a" if value != value else f"{value:6.3f}"
+        interval = evaluation.intervals.get(key)
+        text = f"[{interval[0]:.3f}, {interval[1]:.3f}]" if interval else ""
+        lines.append(f"{key} {label:<13} {shown}  {weights[key]:6.3g}  {text}")
+    lines.append(f"objective f      {evaluation.objective:6.3f}")
+    fractions = evaluation.fractions
+    lines.append(f"S counts every held grasp: success {fractions['success']:.3f} + "
+                 f"misaligned {fractions['misaligned']:.3f}")
+    return "\n".join(lines)
+
+
+def store_root(args, task) -> Path:
+    from gripopt.jobs.optimize import check_output_root
+
+    root = Path(args.store) if args.store else task.output
+    check_output_root(root)
+    return root
+
+
+def simulated_sweep(args, task, design, trials, fingers=None):
+    """Simulate a sweep trial set, or take it from the store (``--store``)."""
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.evidence import sweeps as evidence
+    from gripopt.search.store import Store
+
+    with executor_from_args(args) as executor, Store(store_root(args, task)) as store:
+        evaluator = Evaluator(task, executor, fingers=fingers)
+        with progress_bar(len(trials), "trials") as bar:
+            return evidence.simulate_sweep(evaluator, store, design, trials, bar.update)
+
+
+# ---------------------------------------------------------------------------------------
+# From the arguments to the job's parameters
+
+
+def task_from_args(args):
+    """The task of the arguments: the file, its ``--set`` overrides and ``--engine``."""
+    return resolve_task(args.task, args.overrides, getattr(args, "engine", None))
+
+
+def design_from_args(args, task, fingers=None):
+    """The design of ``--design`` / ``--run`` (see :func:`gripopt.jobs._base.resolve_design`)."""
+    return resolve_design(task, args.design, getattr(args, "from_run", None), fingers)
+
+
+def executor_from_args(args):
+    return make_executor(args.jobs, args.backend, args.scheduler)
+
+
+def trial_options(args) -> None:
+    check_trial_options(args.trials, args.seed)
+
+
+def output_file(value: str | None, flag: str) -> Path | None:
+    return checked_output_file(value, flag)
+
+
+class TerminalProgress:
+    """The CLI's ``progress(what, done, total)``: a bar per unit on a terminal, a line
+    every 10 % elsewhere (:func:`progress_bar`)."""
+
+    def __init__(self):
+        self.bars: dict[str, tuple[object, int]] = {}
+
+    def __call__(self, what: str, done: int, total: int) -> None:
+        bar, shown = self.bars.get(what) or (progress_bar(total, what), 0)
+        if done > shown:
+            bar.update(done - shown)
+        self.bars[what] = (bar, done)
+        if done >= total:
+            self.close(what)
+
+    def close(self, what: str | None = None) -> None:
+        for name in [what] if what else list(self.bars):
+            bar, _ = self.bars.pop(name, (None, 0))
+            if bar is not None and hasattr(bar, "close"):
+                bar.close()

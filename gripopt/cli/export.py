@@ -1,0 +1,40 @@
+"""``gripopt export``: the design's finger STLs and a gripper URDF."""
+
+from __future__ import annotations
+
+from gripopt.cli._common import (
+    add_command,
+    add_design_argument,
+    add_task_arguments,
+    add_units_argument,
+)
+
+
+def add_export(subparsers) -> None:
+    parser = add_command(
+        subparsers,
+        "export",
+        help="write the task's finger STLs and a gripper URDF",
+        description="Write left.stl, right.stl and gripper.urdf for the task's current design.",
+        epilog="example: gripopt export tasks/magnet.yaml --out fingers/",
+    )
+    add_task_arguments(parser)
+    parser.add_argument("--out", required=True, help="output directory")
+    add_design_argument(parser)
+    add_units_argument(parser)
+    parser.set_defaults(run=run_export)
+
+
+def run_export(args) -> int:
+    from gripopt.jobs.export import export
+
+    result = export(
+        args.task,
+        args.design,
+        run=args.from_run,
+        out=args.out,
+        units=args.units,
+        overrides=args.overrides,
+    )
+    print(result.summary())
+    return 0

@@ -1,0 +1,98 @@
+"""``export``: a design's printable finger STLs and a gripper URDF."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gripopt.jobs._base import JobError, JobResult, check_writable, resolve_design, resolve_task
+
+
+@dataclass(frozen=True, repr=False)
+class ExportResult(JobResult):
+    """The fingers of one design: their geometry, volume and the files written."""
+
+    task: Any  # Task
+    design: Any  # Design
+    geometry: Any  # FingerGeometry or ConformalFingers
+    units: str
+    files: tuple[Path, ...] = ()
+
+    @property
+    def volume(self) -> float:
+        """Finger volume, m³ (each finger; the larger side of an asymmetric pair)."""
+        return float(self.geometry.volume)
+
+    def write(self, out, units: str | None = None) -> list[Path]:
+        """Write the finger STLs (in ``units``, default the result's) and ``gripper.urdf``
+        into ``out``; returns the paths, meshes first."""
+        from gripopt.evaluation.fingers import write_fingers
+
+        out = check_writable(Path(out))
+        try:
+            names = write_fingers(
+                self.geometry, self.design, self.task.gripper, out, units=units or self.units
+            )
+        except OSError as error:
+            raise JobError(f"cannot write the fingers to {out} ({error.strerror})") from None
+        return [out / name for name in names]
+
+    def summary(self) -> str:
+        from gripopt.common.units import format_si
+
+        lines = [
+            f"design: {self.design.family} {self.design.describe()}",
+            f"finger volume {format_si(self.volume, 'volume')} (each, the larger side)",
+        ]
+        return "\n".join([*lines, *(str(path) for path in self.files)])
+
+
+def export(
+    task,
+    design=None,
+    *,
+    run=None,
+    out=None,
+    units: str = "mm",
+    overrides=(),
+) -> ExportResult:
+    """Build a design's fingers and, with ``out``, write their STLs and a gripper URDF.
+
+    Parameters
+    ----------
+    task : Task or path
+        The task, or its YAML file.
+    design : Design, str, mapping or None
+        ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
+        latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
+        an SMS family).
+    run : path, optional
+        A run directory whose best design to export.
+    out : path, optional
+        Directory for ``left.stl``, ``right.stl`` (and an insert for SMS fingers) and
+        ``gripper.urdf``; nothing is written without it.
+    units : {"mm", "m"}
+        Unit of the STLs (mm is what slicers read); the URDF stays in SI.
+    overrides : sequence of str
+        Task field overrides, e.g. ``["gripper.finger_length=80 mm"]``.
+
+    Examples
+    --------
+    >>> import gripopt
+    >>> fingers = gripopt.export("tasks/magnet.yaml", design="d=5mm,w=0mm", out="fingers")
+    >>> fingers.volume  # m³
+    """
+    from gripopt.evaluation.fingers import FingerBuilder
+
+    if units not in ("mm", "m"):
+        raise JobError(f"units {units!r}: accepted are 'mm' and 'm'")
+    if out is not None:
+        check_writable(Path(out))
+    task = resolve_task(task, overrides)
+    builder = FingerBuilder(task)
+    chosen = resolve_design(task, design, run, builder)
+    result = ExportResult(task, chosen, builder.geometry(chosen), units)
+    if out is None:
+        return result
+    return ExportResult(task, chosen, result.geometry, units, tuple(result.write(out)))
