@@ -86,6 +86,35 @@ def test_imports_point_downward():
             assert _layer(top) >= own, f"{path.name} imports {name}: an upward import"
 
 
+#: What the command line may import from gripopt: the CLI and the jobs; from anywhere
+#: else only exception classes (to map them to exit code 2).
+CLI_IMPORTS = ("gripopt.cli", "gripopt.jobs")
+
+#: Calls that write files: the CLI leaves every one of them to the jobs.
+FILE_WRITES = {"open", "write_text", "write_bytes", "mkdir", "savefig", "mkstemp"}
+
+
+def test_the_cli_only_parses_calls_jobs_and_prints():
+    for parts, path in _modules():
+        if parts[0] != "cli":
+            continue
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                for alias in node.names:
+                    if alias.name.startswith("gripopt"):
+                        assert alias.name.startswith(CLI_IMPORTS), (path.name, alias.name)
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("gripopt"):
+                if node.module.startswith(CLI_IMPORTS):
+                    continue
+                names = [alias.name for alias in node.names]
+                assert all(name.endswith("Error") for name in names), (path.name, node.module)
+            elif isinstance(node, ast.Call):
+                name = getattr(node.func, "id", None) or getattr(node.func, "attr", None)
+                assert name not in FILE_WRITES, f"{path.name} calls {name}: a file write"
+                assert not (name or "").endswith("_atomic"), f"{path.name} calls {name}"
+
+
 def test_the_leaf_exceptions_are_leaves():
     for _, module in LEAF_EXCEPTIONS:
         path = PACKAGE.joinpath(*module.split(".")[1:]).with_suffix(".py")
