@@ -1,36 +1,68 @@
 """gripopt: simulation-based design of 3D-printable fingers for parallel-jaw grippers.
 
-The public names are re-exported here and imported on first use, so that
-``import gripopt`` stays cheap (the simulator and the plotting stack load only when
-they are needed)::
+Every command of the ``gripopt`` program is a function here, taking a task (or the path
+of its YAML file) and keyword arguments that mirror the command's flags, and returning a
+result that holds the numbers, prints a summary and writes the command's files::
 
-    from gripopt import load_task, Evaluator, Executor
+    import gripopt
 
-    task = load_task("tasks/magnet.yaml")
-    with Executor(n_jobs=2) as executor:
-        evaluation = Evaluator(task, executor).evaluate(task.design)
-    print(evaluation.indices, evaluation.objective)
+    run = gripopt.optimize("tasks/magnet.yaml", out="results")
+    print(run)                        # the summary the command prints
+    run.best_design                   # the optimum
+    fingers = gripopt.export("tasks/magnet.yaml", design=run.best_design, out="fingers")
+
+``docs/api.md`` lists the functions with an example each. The names are imported on
+first use, so ``import gripopt`` stays cheap (the simulator and the plotting stack load
+only when a job needs them).
 """
 
 from importlib import import_module
 
 _PUBLIC = {
+    # the task
     "load_task": "gripopt.task",
     "Task": "gripopt.task",
     "Design": "gripopt.task",
     "TaskError": "gripopt.task",
+    # the jobs, one per command, and their results
+    "optimize": "gripopt.jobs.optimize",
+    "RunResult": "gripopt.jobs.optimize",
+    "evaluate": "gripopt.jobs.evaluate",
+    "EvaluationResult": "gripopt.jobs.evaluate",
+    "export": "gripopt.jobs.export",
+    "ExportResult": "gripopt.jobs.export",
+    "replay": "gripopt.jobs.replay",
+    "ReplayResult": "gripopt.jobs.replay",
+    "sms": "gripopt.jobs.sms",
+    "SMSResult": "gripopt.jobs.sms",
+    "baselines": "gripopt.jobs.baselines",
+    "BaselinesResult": "gripopt.jobs.baselines",
+    "sweep": "gripopt.jobs.sweep",
+    "SweepResult": "gripopt.jobs.sweep",
+    "compare": "gripopt.jobs.compare",
+    "ComparisonResult": "gripopt.jobs.compare",
+    "crosscheck": "gripopt.jobs.crosscheck",
+    "CrosscheckResult": "gripopt.jobs.crosscheck",
+    "plan": "gripopt.jobs.plan",
+    "PlanResult": "gripopt.jobs.plan",
+    "calibrate": "gripopt.jobs.camera",
+    "CalibrationResult": "gripopt.jobs.camera",
+    "measure": "gripopt.jobs.camera",
+    "MeasurementResult": "gripopt.jobs.camera",
+    "runs": "gripopt.jobs.runs",
+    "RunsResult": "gripopt.jobs.runs",
+    "report": "gripopt.jobs.runs",
+    "ReportResult": "gripopt.jobs.runs",
+    "bench": "gripopt.jobs.bench",
+    "BenchResult": "gripopt.jobs.bench",
+    # what the jobs share
+    "JobError": "gripopt.jobs._base",
+    "GripoptWarning": "gripopt.jobs._base",
+    "JobResult": "gripopt.jobs._base",
+    # lower-level building blocks for scripts that go beyond the commands
     "Evaluator": "gripopt.evaluation.evaluator",
     "Evaluation": "gripopt.evaluation.evaluator",
     "Executor": "gripopt.evaluation.parallel",
-    "TrialSpec": "gripopt.sim",
-    "TrialResult": "gripopt.sim",
-    "run_trial": "gripopt.sim",
-    "finger_geometry": "gripopt.evaluation.fingers",
-    "run_optimization": "gripopt.jobs.optimize",
-    "Store": "gripopt.search.store",
-    "make_rng": "gripopt.common.perturb",
-    "calibrate": "gripopt.camera.calibration",
-    "measure": "gripopt.camera.measure",
 }
 
 __all__ = sorted(_PUBLIC)
@@ -40,3 +72,7 @@ def __getattr__(name: str):
     if name in _PUBLIC:
         return getattr(import_module(_PUBLIC[name]), name)
     raise AttributeError(f"module 'gripopt' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__

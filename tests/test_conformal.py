@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 from gripopt.geometry.mesh import check_volume, from_manifold, to_manifold
-from gripopt.sms.insert import (
+from gripopt.part_shaped.insert import (
     ConformalFingers,
     nominal_cut_fingers,
     sms_fingers,

@@ -13,7 +13,7 @@ LAYERS = [
     {"evidence"},
     {"search"},
     {"evaluation"},
-    {"sim", "sms", "planning"},
+    {"sim", "part_shaped", "planning"},
     {"geometry"},
     {"task"},
     {"common"},

@@ -1,4 +1,4 @@
-"""Tests of gripopt.sms.stage1: envelope, contact patches, (B, t) selection, sizing."""
+"""Tests of gripopt.part_shaped.stage1: envelope, contact patches, (B, t) selection, sizing."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 import trimesh
 
 from gripopt.geometry.mesh import check_volume, from_manifold, load_mesh, to_manifold
-from gripopt.sms.stage1 import (
+from gripopt.part_shaped.stage1 import (
     CONSTRAINTS,
     SMSError,
     check_variants_overlap,

@@ -11,6 +11,13 @@ import trimesh
 from matplotlib.figure import Figure
 
 from gripopt.geometry.mesh import from_manifold, load_mesh
+from gripopt.part_shaped.stage1 import (
+    SMSError,
+    pose_transforms,
+    select_fingers,
+    sms_envelope,
+    worst_case_mesh,
+)
 from gripopt.report.plots import figure_png_bytes
 from gripopt.report.sms_plots import (
     REASONS,
@@ -18,13 +25,6 @@ from gripopt.report.sms_plots import (
     feasibility_data,
     plot_envelope,
     plot_feasibility,
-)
-from gripopt.sms.stage1 import (
-    SMSError,
-    pose_transforms,
-    select_fingers,
-    sms_envelope,
-    worst_case_mesh,
 )
 
 MESHES = Path(__file__).parents[1] / "tasks" / "meshes"

@@ -36,8 +36,8 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from gripopt.evidence.sim_vs_real import RealTrialsError
     from gripopt.evidence.sweeps import EvidenceError
     from gripopt.jobs.optimize import RunError
+    from gripopt.part_shaped.stage1 import SMSError
     from gripopt.search.store import StoreError
-    from gripopt.sms.stage1 import SMSError
     from gripopt.task import TaskError
 
     return (

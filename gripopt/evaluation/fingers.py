@@ -19,8 +19,8 @@ from gripopt.common.poses import matrix_from_xyz_angles
 from gripopt.common.units import format_si
 from gripopt.geometry.finger import FingerGeometry, cutout_finger, flat_finger
 from gripopt.geometry.urdf import gripper_urdf
-from gripopt.sms import stage1
-from gripopt.sms.insert import ConformalFingers, nominal_cut_fingers, sms_fingers
+from gripopt.part_shaped import stage1
+from gripopt.part_shaped.insert import ConformalFingers, nominal_cut_fingers, sms_fingers
 from gripopt.task import DESIGN_VARIABLES, STAGE1_FAMILIES, Design, Gripper, MeshData, Task
 
 Fingers = FingerGeometry | ConformalFingers

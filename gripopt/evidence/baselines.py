@@ -45,7 +45,7 @@ def baseline_designs(task, evaluator: Evaluator, cutout: Design | None = None) -
     feasible selection; flat and cutout fingers use the same width B so only the shape
     of the contact differs.
     """
-    from gripopt.sms.stage1 import SMSError
+    from gripopt.part_shaped.stage1 import SMSError
 
     base = {"B": task.design.B, "t": task.design.t}
     try:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gripopt.evaluation.fingers import FingerBuilder, SMSStage, write_fingers
-from gripopt.sms.stage1 import SMSError
+from gripopt.part_shaped.stage1 import SMSError
 from gripopt.task import STAGE1_FAMILIES, Task
 
 __all__ = ["SMSOutcome", "run_sms_stage", "SMSError"]

@@ -1,7 +1,7 @@
 """Plots of the SMS finger stage: the (B, t) feasibility map and the SMS envelope.
 
 Each plot has two halves: ``*_data`` computes the numbers that are drawn
-from a :class:`gripopt.sms.stage1.Selection` (or its grid) and from the meshes — SI in,
+from a :class:`gripopt.part_shaped.stage1.Selection` (or its grid) and from the meshes — SI in,
 display units out (mm, mm²), converted here and nowhere else — and is tested on those
 numbers; ``plot_*`` only draws them into a bare :class:`matplotlib.figure.Figure` (no
 pyplot, so nothing stays open in pyplot's figure list).
@@ -21,7 +21,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
-from gripopt.sms.stage1 import CONSTRAINTS, FeasibilityGrid, Selection
+from gripopt.part_shaped.stage1 import CONSTRAINTS, FeasibilityGrid, Selection
 
 #: Reason codes of :attr:`FeasibilityData.reason_codes`: the index into this tuple.
 REASONS: tuple[str, ...] = ("feasible", *CONSTRAINTS)
@@ -130,8 +130,8 @@ def feasibility_data(selection: Selection | FeasibilityGrid) -> FeasibilityData:
     Parameters
     ----------
     selection : Selection or FeasibilityGrid
-        From :func:`gripopt.sms.stage1.select_fingers`; a bare grid (e.g. the
-        ``grid`` of the :class:`~gripopt.sms.stage1.SMSError` of an empty feasible set)
+        From :func:`gripopt.part_shaped.stage1.select_fingers`; a bare grid (e.g. the
+        ``grid`` of the :class:`~gripopt.part_shaped.stage1.SMSError` of an empty feasible set)
         gives the same maps without a chosen cell.
 
     Returns
@@ -443,10 +443,11 @@ def envelope_data(
     Parameters
     ----------
     nominal : trimesh.Trimesh, m
-        TCP frame (docs/concepts.md), as given to :func:`gripopt.sms.stage1.worst_case_mesh`.
+        TCP frame (docs/concepts.md), as given to
+        :func:`~gripopt.part_shaped.stage1.worst_case_mesh`.
     variants : sequence of trimesh.Trimesh, m
     envelope : trimesh.Trimesh, m
-        From :func:`gripopt.sms.stage1.sms_envelope`.
+        From :func:`gripopt.part_shaped.stage1.sms_envelope`.
     max_faces : int, default 4000
         Most faces drawn per mesh (≥ 1).
     section_y : float, m, default 0

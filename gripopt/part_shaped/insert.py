@@ -26,7 +26,7 @@ different fingers, hence two sets of convex pieces.
 
 Decisions and approximations (also stated where they act):
 
-- **Where a finger dips from.** As in `gripopt.sms.stage1`, a side's extreme point is
+- **Where a finger dips from.** As in `gripopt.part_shaped.stage1`, a side's extreme point is
   taken inside the finger's footprint (|y| ≤ B/2, z in the finger's z range), not over
   the whole part: the finger touches first there.
 - **Two dips, one frame.** The face plane is placed t inside the envelope's extreme
@@ -726,7 +726,7 @@ def sms_fingers(
         Nominal part in the TCP frame at the grasp pose, m; watertight.
     envelope : trimesh.Trimesh
         SMS envelope in the TCP frame (union of the part, its variants and its posed
-        copies, `gripopt.sms.stage1.sms_envelope`), m; watertight.
+        copies, `gripopt.part_shaped.stage1.sms_envelope`), m; watertight.
     B : float, m
         Finger width along y (B* of §3.3).
     t : float, m
