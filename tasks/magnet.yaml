@@ -7,7 +7,7 @@ name: magnet
 object:
   mesh: meshes/magnet.stl     # disc lying flat: axis along z (the approach direction)
   units: mm
-  primitive: cylinder         # simulate the exact cylinder, not a faceted hull (DESIGN §4)
+  primitive: cylinder         # simulate the exact cylinder, not a faceted hull (docs/concepts.md)
   mass: 4 g
   friction: 0.5
 

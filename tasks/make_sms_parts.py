@@ -6,7 +6,7 @@ EOL bevel gear (Fig. 2, Fig. 4). The paper gives no dimensions; the ones below a
 chosen so that a parallel gripper with a 70 mm total stroke (the paper's Schunk EGU-70)
 opens well around the grasped section (40 mm plus the pose envelope).
 
-All meshes are in **mm** (declare ``units: mm``), already in the grasp frame of DESIGN §2
+All meshes are in **mm** (declare ``units: mm``), already in the grasp frame of docs/concepts.md
 (identity grasp pose): x = closing direction, y = finger width direction, z = approach
 direction, the support (table) on the +z side. They are built with manifold3d booleans,
 every status checked, so each file is watertight and consistently wound; the script is

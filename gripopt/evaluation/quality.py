@@ -62,7 +62,7 @@ TRIAL_STATUSES: tuple[str, ...] = ("success", "misaligned", "failure", "interfer
 """Outcome of one grasp trial (docs/concepts.md, plus the interference check of step 3)."""
 
 HELD_STATUSES: frozenset[str] = frozenset({"success", "misaligned"})
-"""Statuses in which the object is held at the end of the trial (the set H of §6)."""
+"""Statuses in which the object is held at the end of the trial (the set H of docs/concepts.md)."""
 
 Z_95 = 1.959963984540054
 """Standard normal quantile for a two-sided 95 % interval."""
