@@ -2,24 +2,14 @@
 
 from __future__ import annotations
 
-import json
-import time
-
 from gripopt.cli._common import (
+    TerminalProgress,
     add_command,
     add_design_argument,
     add_engine_argument,
     add_parallel_arguments,
     add_task_arguments,
-    design_from_args,
-    executor_from_args,
-    index_table,
-    output_file,
-    progress_bar,
-    task_from_args,
-    trial_options,
 )
-from gripopt.jobs._base import warn_limits, write_or_rescue
 
 
 def add_evaluate(subparsers) -> None:
@@ -45,47 +35,27 @@ def add_evaluate(subparsers) -> None:
 
 
 def run_evaluate(args) -> int:
-    from gripopt.evaluation.evaluator import Evaluator, trials_csv
-    from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.jobs.evaluate import evaluate
 
-    trial_options(args)
-    json_path = output_file(args.json, "--json")
-    csv_path = output_file(args.trials_csv, "--trials-csv")
-    task = task_from_args(args)
-    builder = FingerBuilder(task)
-    design = design_from_args(args, task, builder)
-    start = time.perf_counter()
-    with executor_from_args(args) as executor:
-        evaluator = Evaluator(
-            task,
-            executor,
-            n_trials=args.trials,
+    progress = TerminalProgress()
+    try:
+        result = evaluate(
+            args.task,
+            args.design,
+            run=args.from_run,
+            trials=args.trials,
             seed=args.seed,
-            with_robustness=args.robustness,
-            fingers=builder,
+            robustness=args.robustness,
+            engine=args.engine,
+            overrides=args.overrides,
+            json=args.json,
+            trials_csv=args.trials_csv,
+            jobs=args.jobs,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            progress=progress,
         )
-        warn_limits(evaluator, design)
-        with progress_bar(evaluator.trial_count(), "trials") as bar:
-            evaluation = evaluator.evaluate(design, progress=bar.update)
-    wall = time.perf_counter() - start
-    print(f"design: {design.family} {design.describe()}")
-    print(
-        f"trials: {evaluation.n_trials} perturbed (+{len(evaluator.parts)} reference), "
-        f"seed {evaluation.seed}, {wall:.1f} s"
-    )
-    print("outcomes: " + ", ".join(f"{k} {v}" for k, v in evaluation.counts.items()))
-    print(index_table(evaluation, task.objective.weights.as_dict()))
-    print(evaluator.coverage_note())
-    for reason in evaluation.zero_reasons:
-        print(f"why f = 0: {reason}")
-    results = []
-    if json_path:
-        results.append((json_path, json.dumps(evaluation.document(), indent=1) + "\n", "--json"))
-    if csv_path:
-        results.append(
-            (csv_path, trials_csv([r.as_dict() for r in evaluation.records]), "--trials-csv")
-        )
-    for path, text, flag in results:
-        write_or_rescue(path, text, flag)
+    finally:
+        progress.close()
+    print(result.summary())
     return 0
-

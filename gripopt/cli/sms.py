@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 from gripopt.cli._common import (
     add_command,
     add_engine_argument,
     add_task_arguments,
     add_units_argument,
-    task_from_args,
 )
-from gripopt.jobs._base import check_writable
 
 
 def add_sms(subparsers) -> None:
@@ -36,24 +31,10 @@ def add_sms(subparsers) -> None:
 
 
 def run_sms(args) -> int:
-    from gripopt.jobs.sms import run_sms_stage
+    from gripopt.jobs.sms import sms
 
-    task = task_from_args(args)
-    out = Path(args.out)
-    check_writable(out)
-    outcome = run_sms_stage(task, out, units=args.units)
-    print(
-        f"stage 1: B* = {outcome.B * 1e3:.2f} mm, t* = {outcome.t * 1e3:.2f} mm, "
-        f"A* = {outcome.A * 1e6:.1f} mm² (Amin {outcome.Amin * 1e6:.1f} mm²)"
+    result = sms(
+        args.task, out=args.out, units=args.units, engine=args.engine, overrides=args.overrides
     )
-    print(
-        f"finger: H = {outcome.H * 1e3:.2f} mm (eq. 4), total thickness "
-        f"{outcome.total_thickness * 1e3:.2f} mm"
-    )
-    print("grid cells: " + ", ".join(f"{k} {v}" for k, v in outcome.counts.items()))
-    for warning in outcome.bound_warnings:
-        print(f"warning: {warning}", file=sys.stderr)
-    print(f"envelope + selection {outcome.stage_time:.2f} s, fingers {outcome.geometry_time:.2f} s")
-    for name in outcome.files:
-        print(out / name)
+    print(result.summary())
     return 0

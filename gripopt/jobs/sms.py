@@ -1,4 +1,4 @@
-"""``gripopt sms``: stage 1 of uncertainty-aware fingers and its outputs (docs/concepts.md).
+"""``sms``: stage 1 of uncertainty-aware fingers and its outputs (docs/concepts.md).
 
 Envelope, (B, t) selection and thickness come from :class:`FingerBuilder.stage`; this
 module writes what an engineer prints and checks: the base and insert STLs of both
@@ -8,33 +8,112 @@ reason it failed) and the feasibility and envelope pictures.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from gripopt.evaluation.fingers import FingerBuilder, SMSStage, write_fingers
+from gripopt.jobs._base import JobError, JobResult, check_writable, resolve_task, warn
 from gripopt.sms.stage1 import SMSError
 from gripopt.task import STAGE1_FAMILIES, Task
 
-__all__ = ["SMSOutcome", "run_sms_stage", "SMSError"]
+__all__ = ["SMSError", "SMSOutcome", "SMSResult", "run_sms_stage", "sms", "write_stage1"]
+
+#: What stage 1 writes besides the finger STLs and the URDF, relative to ``out``.
+STAGE1_FILES = ("selection.json", "plots/feasibility.png", "plots/envelope.png")
 
 
-@dataclass(frozen=True)
-class SMSOutcome:
-    """What ``gripopt sms`` measured and wrote."""
+@dataclass(frozen=True, repr=False)
+class SMSResult(JobResult):
+    """Stage 1 of SMS fingers: the selected (B*, t*), the finger sizing and the files."""
 
-    B: float  # m
-    t: float  # m
-    A: float  # m²
-    Amin: float  # m²
-    H: float  # m, rigid thickness of eq. 4
-    total_thickness: float  # m, H + t + b
-    counts: dict[str, int]  # grid cells per reason
-    files: tuple[str, ...]
-    stage_time: float  # s, envelope + selection
+    task: Any  # Task
+    stage: SMSStage  # envelope, selection grid, poses
+    design: Any  # Design at (B*, t*)
+    geometry: Any  # the fingers' geometry (rigid bases and compliant inserts)
+    units: str  # unit of the STLs written ("mm" or "m")
     geometry_time: float  # s, base, cavity, insert, convex pieces
     bound_warnings: tuple[str, ...] = ()  # B* or t* on a bound of its grid
+    files: tuple[Path, ...] = ()
+
+    @property
+    def selection(self):
+        """The stage-1 :class:`~gripopt.sms.stage1.Selection` (every grid cell)."""
+        return self.stage.selection
+
+    @property
+    def B(self) -> float:
+        """Selected finger width B*, m."""
+        return float(self.selection.B)
+
+    @property
+    def t(self) -> float:
+        """Selected immersion depth t*, m."""
+        return float(self.selection.t)
+
+    @property
+    def A(self) -> float:
+        """Contact area of the selected cell, m²."""
+        return float(self.selection.A)
+
+    @property
+    def Amin(self) -> float:
+        """Least contact area that holds the part (eq. 2), m²."""
+        return float(self.selection.Amin)
+
+    @property
+    def H(self) -> float:
+        """Rigid finger thickness of eq. 4, m."""
+        return float(self.selection.H)
+
+    @property
+    def total_thickness(self) -> float:
+        """H + t* + b, m."""
+        return float(self.selection.total_thickness)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Grid cells per reason ("feasible" or the first violated constraint)."""
+        return self.selection.counts()
+
+    @property
+    def stage_time(self) -> float:
+        """Wall time of the envelope and the selection, s."""
+        return float(self.stage.wall_time)
+
+    def write(self, out, units: str | None = None) -> list[Path]:
+        """Write the base and insert STLs (in ``units``, default the result's),
+        ``gripper.urdf``, ``selection.json`` and the plots into ``out``; returns the
+        paths, meshes first."""
+        out = check_writable(Path(out))
+        names = write_fingers(self.geometry, self.design, self.task.gripper, out,
+                              units=units or self.units)
+        write_stage1(self.stage, out)
+        return [out / name for name in (*names, *STAGE1_FILES)]
+
+    def summary(self) -> str:
+        lines = [
+            f"stage 1: B* = {self.B * 1e3:.2f} mm, t* = {self.t * 1e3:.2f} mm, "
+            f"A* = {self.A * 1e6:.1f} mm² (Amin {self.Amin * 1e6:.1f} mm²)",
+            f"finger: H = {self.H * 1e3:.2f} mm (eq. 4), total thickness "
+            f"{self.total_thickness * 1e3:.2f} mm",
+            "grid cells: " + ", ".join(f"{k} {v}" for k, v in self.counts.items()),
+            f"envelope + selection {self.stage_time:.2f} s, fingers {self.geometry_time:.2f} s",
+        ]
+        return "\n".join([*lines, *(str(path) for path in self.files)])
+
+    def tables(self) -> dict[str, list[dict]]:
+        grid = self.selection.grid
+        cells = [
+            {"B_m": float(grid.B[i]), "t_m": float(grid.t[i]), "A_m2": float(grid.A[i]),
+             "area_left_m2": float(grid.area_left[i]),
+             "area_right_m2": float(grid.area_right[i]), "reason": str(grid.reasons[i])}
+            for i in range(len(grid.B))
+        ]
+        return {"cells": cells}
 
 
 def write_stage1(stage: SMSStage, out: Path) -> dict[str, bytes]:
@@ -61,11 +140,8 @@ def write_stage1(stage: SMSStage, out: Path) -> dict[str, bytes]:
     return pictures
 
 
-def run_sms_stage(
-    task: Task, out: Path, builder: FingerBuilder | None = None, units: str = "mm"
-) -> SMSOutcome:
-    """Run stage 1 for an ``sms`` task and write its outputs into ``out`` (STLs in
-    ``units``)."""
+def _stage1(task: Task, builder: FingerBuilder | None, units: str) -> SMSResult:
+    """Stage 1 and the fingers at (B*, t*), nothing written."""
     if task.design.family not in STAGE1_FAMILIES:
         raise SMSError(
             f"{task.source}: gripopt sms needs finger.family: "
@@ -73,23 +149,67 @@ def run_sms_stage(
         )
     builder = builder or FingerBuilder(task)
     stage = builder.stage
-    selection = stage.selection
     design = builder.stage1_design(task.design)
     start = time.perf_counter()
     geometry = builder.geometry(design)
     geometry_time = time.perf_counter() - start
-    files = write_fingers(geometry, design, task.gripper, out, units=units)
-    write_stage1(stage, out)
-    return SMSOutcome(
-        B=selection.B,
-        t=selection.t,
-        A=selection.A,
-        Amin=selection.Amin,
-        H=selection.H,
-        total_thickness=selection.total_thickness,
-        counts=selection.counts(),
-        files=(*files, "selection.json", "plots/feasibility.png", "plots/envelope.png"),
-        stage_time=stage.wall_time,
-        geometry_time=geometry_time,
-        bound_warnings=tuple(builder.stage1_bound_warnings()),
-    )
+    return SMSResult(task, stage, design, geometry, units, geometry_time,
+                     tuple(builder.stage1_bound_warnings()))
+
+
+def run_sms_stage(
+    task: Task, out: Path, builder: FingerBuilder | None = None, units: str = "mm"
+) -> SMSResult:
+    """Run stage 1 for an ``sms`` task and write its outputs into ``out`` (STLs in
+    ``units``)."""
+    result = _stage1(task, builder, units)
+    return dataclasses.replace(result, files=tuple(result.write(out)))
+
+
+#: The former name of :class:`SMSResult`.
+SMSOutcome = SMSResult
+
+
+def sms(task, *, out=None, units: str = "mm", engine: str | None = None,
+        overrides=()) -> SMSResult:
+    """Stage 1 of part-shaped (SMS) fingers: the envelope of the part and its worn
+    variants over the pose bounds, the most compact feasible (B, t), the finger sized by
+    stiffness, and with ``out`` the printable base and insert STLs.
+
+    Parameters
+    ----------
+    task : Task or path
+        A task with ``finger.family: sms`` (or its YAML file).
+    out : path, optional
+        Directory for ``left_base.stl``, ``right_base.stl``, ``left_insert.stl``,
+        ``right_insert.stl``, ``gripper.urdf``, ``selection.json`` and
+        ``plots/feasibility.png``, ``plots/envelope.png``; nothing is written without it.
+    units : {"mm", "m"}
+        Unit of the STLs (mm is what slicers read); the URDF and JSON stay in SI.
+    engine : {"pybullet", "mujoco"}, optional
+        The task's physics engine (stage 1 itself simulates nothing).
+    overrides : sequence of str
+        Task field overrides, e.g. ``["sms.holding_force=20 N"]``.
+
+    Returns
+    -------
+    SMSResult
+        B*, t* (m), A*, Amin (m²), H and the total thickness (m), the grid's counts.
+
+    Examples
+    --------
+    >>> import gripopt
+    >>> stage1 = gripopt.sms("tasks/trapezoid_eol.yaml", out="sms")
+    >>> stage1.B, stage1.t  # m
+    """
+    if units not in ("mm", "m"):
+        raise JobError(f"units {units!r}: accepted are 'mm' and 'm'")
+    task = resolve_task(task, overrides, engine)
+    if out is not None:
+        check_writable(Path(out))
+    result = _stage1(task, None, units)
+    for warning in result.bound_warnings:
+        warn(warning)
+    if out is None:
+        return result
+    return dataclasses.replace(result, files=tuple(result.write(out)))

@@ -1,0 +1,236 @@
+"""``evaluate``: one design's trial set, its outcomes and quality indices."""
+
+from __future__ import annotations
+
+import json as json_module
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gripopt.jobs._base import (
+    JobResult,
+    ProgressCounter,
+    check_trial_options,
+    check_writable,
+    checked_output_file,
+    make_executor,
+    resolve_design,
+    resolve_task,
+    warn_limits,
+    write_or_rescue,
+)
+
+__all__ = ["EvaluationResult", "evaluate", "index_table"]
+
+
+def index_table(evaluation, weights: dict[str, float]) -> str:
+    """The indices of ``evaluation`` with their weights and 95 % intervals, and f."""
+    from gripopt.evaluation.quality import INDEX_LABELS
+
+    lines = ["index            value   weight  95% interval"]
+    for key, label in INDEX_LABELS.items():
+        value = evaluation.indices[key]
+        shown = "   n/a" if value != value else f"{value:6.3f}"
+        interval = evaluation.intervals.get(key)
+        text = f"[{interval[0]:.3f}, {interval[1]:.3f}]" if interval else ""
+        lines.append(f"{key} {label:<13} {shown}  {weights[key]:6.3g}  {text}")
+    lines.append(f"objective f      {evaluation.objective:6.3f}")
+    fractions = evaluation.fractions
+    lines.append(f"S counts every held grasp: success {fractions['success']:.3f} + "
+                 f"misaligned {fractions['misaligned']:.3f}")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True, repr=False)
+class EvaluationResult(JobResult):
+    """One design evaluated on the task's trial set: the evaluation and how it was run."""
+
+    task: Any  # Task
+    evaluation: Any  # Evaluation
+    wall_time: float  # s, the simulation of every trial
+    n_references: int  # unperturbed reference trials (one per part variant)
+    coverage_note: str  # how C was counted, with a warning when it is coarse
+    files: tuple[Path, ...] = ()
+
+    @property
+    def design(self):
+        """The evaluated :class:`~gripopt.task.Design`."""
+        return self.evaluation.design
+
+    @property
+    def objective(self) -> float:
+        """The objective f, in [0, 1]."""
+        return float(self.evaluation.objective)
+
+    @property
+    def indices(self) -> dict[str, float]:
+        """The quality indices S C A W R T V K, each in [0, 1] (R is NaN unless computed)."""
+        return dict(self.evaluation.indices)
+
+    def json_text(self) -> str:
+        """The document of ``--json`` (every figure and every trial)."""
+        return json_module.dumps(self.evaluation.document(), indent=1) + "\n"
+
+    def trials_csv_text(self) -> str:
+        """The table of ``--trials-csv``: one row per trial, SI units in the header."""
+        from gripopt.evaluation.evaluator import trials_csv
+
+        return trials_csv([r.as_dict() for r in self.evaluation.records])
+
+    def write_json(self, path) -> Path:
+        """Write the evaluation as JSON to ``path`` (``--json``); when the write fails the
+        document is kept in a temporary file and the error says where."""
+        path = checked_output_file(path, "--json")
+        write_or_rescue(path, self.json_text(), "--json")
+        return path
+
+    def write_trials_csv(self, path) -> Path:
+        """Write one row per trial to ``path`` (``--trials-csv``), kept as ``write_json``."""
+        path = checked_output_file(path, "--trials-csv")
+        write_or_rescue(path, self.trials_csv_text(), "--trials-csv")
+        return path
+
+    def write(self, out) -> list[Path]:
+        """Write ``evaluation.json`` and ``trials.csv`` into the directory ``out``."""
+        out = check_writable(Path(out))
+        return [self.write_json(out / "evaluation.json"),
+                self.write_trials_csv(out / "trials.csv")]
+
+    def summary(self) -> str:
+        evaluation, design = self.evaluation, self.design
+        lines = [
+            f"design: {design.family} {design.describe()}",
+            f"trials: {evaluation.n_trials} perturbed (+{self.n_references} reference), "
+            f"seed {evaluation.seed}, {self.wall_time:.1f} s",
+            "outcomes: " + ", ".join(f"{k} {v}" for k, v in evaluation.counts.items()),
+            index_table(evaluation, self.task.objective.weights.as_dict()),
+            self.coverage_note,
+            *(f"why f = 0: {reason}" for reason in evaluation.zero_reasons),
+        ]
+        return "\n".join(lines)
+
+    def tables(self) -> dict[str, list[dict]]:
+        from gripopt.evaluation.evaluator import TRIALS_CSV_COLUMNS
+        from gripopt.evaluation.quality import INDEX_LABELS
+
+        weights = self.task.objective.weights.as_dict()
+        indices = []
+        for key, label in INDEX_LABELS.items():
+            interval = self.evaluation.intervals.get(key)
+            indices.append({
+                "index": key,
+                "label": label,
+                "value": self.evaluation.indices[key],
+                "weight": weights[key],
+                "low": interval[0] if interval else None,
+                "high": interval[1] if interval else None,
+            })
+        trials = [
+            dict(zip(TRIALS_CSV_COLUMNS, (r.index, r.variant, int(r.is_reference), r.status,
+                                          *r.delta, r.rotation_error_close,
+                                          r.rotation_error_motion, r.max_penetration)))
+            for r in self.evaluation.records
+        ]
+        return {"indices": indices, "trials": trials}
+
+
+def evaluate(
+    task,
+    design=None,
+    *,
+    run=None,
+    trials: int | None = None,
+    seed: int | None = None,
+    robustness: bool = False,
+    engine: str | None = None,
+    overrides=(),
+    json=None,
+    trials_csv=None,
+    jobs: int | None = None,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    progress=None,
+) -> EvaluationResult:
+    """Simulate the task's trial set for one design and compute its quality indices.
+
+    Parameters
+    ----------
+    task : Task or path
+        The task, or its YAML file.
+    design : Design, str, mapping or None
+        ``"d=1mm,w=2.4mm"`` (lengths in any unit string, angles in "deg" or "rad"), a
+        ``best.yaml`` path, a mapping of values (SI: m, rad), ``"best"`` (the latest
+        finished run's best) or None (the task's design; stage 1's (B*, t*) for an SMS
+        family).
+    run : path, optional
+        A run directory whose best design to evaluate.
+    trials : int, optional
+        Perturbed trials per part variant (default the task's ``evaluation.n_trials``).
+    seed : int, optional
+        Seed of the trial set (default the task's ``evaluation.seed``).
+    robustness : bool
+        Also compute R (a second trial set at larger perturbations).
+    engine : {"pybullet", "mujoco"}, optional
+        Physics engine of the trials (default the task's ``evaluation.engine``).
+    overrides : sequence of str
+        Task field overrides, e.g. ``["gripper.max_force=5 N"]``.
+    json : path, optional
+        Also write the evaluation (every figure and trial) as JSON; checked before the work.
+    trials_csv : path, optional
+        Also write one row per trial (SI units: m, rad); checked before the work.
+    jobs : int, optional
+        Worker processes (default all cores).
+    backend : {"loky", "dask"}
+        Where the workers run; ``scheduler`` is the Dask scheduler's address.
+    scheduler : str, optional
+        ``"tcp://HOST:8786"`` for the Dask backend.
+    progress : callable, optional
+        ``progress("trials", done, total)`` as trials finish.
+
+    Returns
+    -------
+    EvaluationResult
+        ``result.evaluation`` holds the indices, f, the outcome counts and every trial.
+
+    Examples
+    --------
+    >>> import gripopt
+    >>> result = gripopt.evaluate("tasks/magnet.yaml", "d=1mm,w=2.4mm,alpha1=90deg",
+    ...                           trials=20, json="eval.json")
+    >>> result.objective, result.evaluation.counts
+    """
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.evaluation.fingers import FingerBuilder
+
+    check_trial_options(trials, seed)
+    json_path = checked_output_file(json, "--json")
+    csv_path = checked_output_file(trials_csv, "--trials-csv")
+    task = resolve_task(task, overrides, engine)
+    builder = FingerBuilder(task)
+    chosen = resolve_design(task, design, run, builder)
+    start = time.perf_counter()
+    with make_executor(jobs, backend, scheduler) as executor:
+        evaluator = Evaluator(
+            task,
+            executor,
+            n_trials=trials,
+            seed=seed,
+            with_robustness=robustness,
+            fingers=builder,
+        )
+        warn_limits(evaluator, chosen)
+        counter = ProgressCounter(progress, "trials", evaluator.trial_count())
+        evaluation = evaluator.evaluate(chosen, progress=counter.update)
+    wall = time.perf_counter() - start
+    result = EvaluationResult(task, evaluation, wall, len(evaluator.parts),
+                              evaluator.coverage_note())
+    files = []
+    if json_path:
+        files.append(result.write_json(json_path))
+    if csv_path:
+        files.append(result.write_trials_csv(csv_path))
+    if not files:
+        return result
+    return EvaluationResult(task, evaluation, wall, result.n_references, result.coverage_note,
+                            tuple(files))
