@@ -306,7 +306,9 @@ def _disk_full(path, *args, **kwargs):
 def test_evaluate_keeps_its_result_when_the_write_fails_after_the_work(
     tmp_path, capsys, monkeypatch
 ):
-    monkeypatch.setattr(cli, "write_text_atomic", _disk_full)
+    from gripopt.jobs import _base
+
+    monkeypatch.setattr(_base, "write_text_atomic", _disk_full)
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     import tempfile
 
