@@ -59,7 +59,7 @@ def _checked_out(out) -> Path:
     return check_writable(Path(out))
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, eq=False)  # frames are arrays
 class ReplayResult(JobResult):
     """One rendered trial: its class, perturbation and captioned frames."""
 
