@@ -323,7 +323,7 @@ def test_evaluate_keeps_its_result_when_the_write_fails_after_the_work(
 def test_a_sweep_whose_files_cannot_be_written_says_the_trials_are_in_the_store(
     tmp_path, capsys, monkeypatch
 ):
-    from gripopt.evidence import sweeps as evidence
+    from gripopt.jobs import sweep as evidence
 
     monkeypatch.setattr(evidence, "write_text_atomic", _disk_full)
     argv = ["sweep", MAGNET, "--axes", "y", "--range", "1mm", "--step", "1mm", "--jobs", "1"]

@@ -131,7 +131,7 @@ def test_baselines_compare_four_concepts_on_four_variants(tmp_path, capsys):
 def test_rotation_error_data_converts_and_orders():
     import math
 
-    from gripopt.evidence.sweeps import BaselineRow
+    from gripopt.evidence.baselines import BaselineRow
     from gripopt.report.baselines import increase_ranking, rotation_error_data
 
     rad = math.radians

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from gripopt.cli._common import (
     add_command,
     add_design_argument,
@@ -11,14 +9,8 @@ from gripopt.cli._common import (
     add_output_arguments,
     add_parallel_arguments,
     add_task_arguments,
-    design_from_args,
-    simulated_sweep,
-    store_remedy,
-    store_root,
-    task_from_args,
 )
-from gripopt.common.files import write_bytes_atomic, write_text_atomic
-from gripopt.jobs._base import check_writable
+from gripopt.cli._store import run_store_backed
 
 
 def add_sweep(subparsers) -> None:
@@ -50,31 +42,19 @@ def add_sweep(subparsers) -> None:
 
 
 def run_sweep(args) -> int:
-    from gripopt.evaluation.fingers import FingerBuilder
-    from gripopt.evidence import sim_vs_real as compare
-    from gripopt.evidence import sweeps as evidence
+    from gripopt.jobs.sweep import sweep
 
-    task = task_from_args(args)
-    builder = FingerBuilder(task)
-    design = design_from_args(args, task, builder)
-    axes = evidence.sweep_axes(args.axes or evidence.uncertain_axes(task))
-    ranges = evidence.parse_axis_values(args.range, axes, "range")
-    steps = evidence.parse_axis_values(args.step, axes, "step")
-    defaults = evidence.default_ranges(
-        task.uncertainty.bounds.as_array(), [a for a in axes if a not in ranges]
+    result = run_store_backed(
+        args,
+        sweep,
+        args.task,
+        args.design,
+        run=args.from_run,
+        axes=args.axes,
+        ranges=args.range,
+        steps=args.step,
     )
-    ranges = {axis: ranges.get(axis, defaults.get(axis)) for axis in axes}
-    steps = {axis: steps.get(axis, ranges[axis] / 5) for axis in axes}
-    evidence.check_sweep_size(ranges, steps, 1 + len(task.variants))
-    trials = compare.sweep_trial_set(axes, ranges, steps, n_variants=1 + len(task.variants))
-    out = Path(args.out)
-    check_writable(out)
-    outcome = simulated_sweep(args, task, design, trials, builder)
-    args.after_work = store_remedy(args, store_root(args, task))
-    evidence.write_sweep(outcome, out, f"{task.name}: {design.family} {design.describe()}")
-    print(f"design: {design.family} {design.describe()}")
-    print(f"{len(trials)} trials ({outcome.n_simulated} simulated, the rest from the store)")
-    print(f"wrote {out / 'sweep.csv'} and {out / 'plots' / 'sweep.png'}")
+    print(result.summary())
     return 0
 
 
@@ -100,52 +80,8 @@ def add_compare(subparsers) -> None:
 
 
 def run_compare(args) -> int:
-    from gripopt.evaluation.fingers import FingerBuilder
-    from gripopt.evidence import sim_vs_real as compare
-    from gripopt.evidence import sweeps as evidence
-    from gripopt.report import html, plots, sweeps
+    from gripopt.jobs.compare import compare
 
-    real = compare.read_real_trials(args.real)
-    out = Path(args.out)
-    check_writable(out)
-    task = task_from_args(args)
-    builder = FingerBuilder(task)
-    design = design_from_args(args, task, builder)
-    trials = compare.sweep_trial_set_from_offsets(real.offsets_by_axis())
-    outcome = simulated_sweep(args, task, design, trials, builder)
-    args.after_work = store_remedy(args, store_root(args, task))
-    real_table = real.table()
-    result = compare.agreement(real, outcome.table)
-    raw = plots.figure_png_bytes(
-        sweeps.plot_raw_comparison(sweeps.raw_comparison_data(real_table, outcome.table))
-    )
-    filtered = plots.figure_png_bytes(
-        sweeps.plot_filtered_comparison(sweeps.filtered_comparison_data(real_table, outcome.table))
-    )
-    write_bytes_atomic(out / "plots" / "raw.png", raw)
-    write_bytes_atomic(out / "plots" / "filtered.png", filtered)
-    write_text_atomic(out / "sweep.csv", evidence.sweep_csv(outcome.table))
-    rows = evidence.agreement_rows(result)
-    html.write_report(
-        {
-            "title": f"gripopt — {task.name}: simulation beside real trials",
-            "summary": [
-                ("task", str(task.source)),
-                ("design", f"{design.family} {design.describe()}"),
-                ("real trials", f"{args.real} ({len(real)} grasps)"),
-                ("simulated trials", f"{len(trials)} ({outcome.n_simulated} simulated now)"),
-            ],
-            "images": [
-                ("Raw outcomes: real (top) and simulated (bottom), cutout paper Fig. 6", raw),
-                ("Success probability after the median filter, cutout paper Fig. 7", filtered),
-            ],
-            "tables": [("Agreement per axis", evidence.AGREEMENT_COLUMNS, rows)],
-            "reproduce": f"gripopt compare {args.task} --real {args.real} --out {args.out}",
-        },
-        out / "report.html",
-    )
-    print("axis  majority agreement  kappa")
-    for row in rows:
-        print(f"{row[0]:<5} {row[4]:18.3f}  {row[5]:.3f}")
-    print(f"wrote {out / 'report.html'}")
+    result = run_store_backed(args, compare, args.task, args.real, args.design, run=args.from_run)
+    print(result.summary())
     return 0

@@ -1,7 +1,8 @@
 """Evidence an engineer trusts: offset sweeps and simulation beside real trials.
 
-Orchestration only: the numbers come from :mod:`gripopt.evidence.sim_vs_real`, the figures from
-:mod:`gripopt.report.sweeps`. Simulated sweeps are kept in the store under the content
+Orchestration only: the numbers come from :mod:`gripopt.evidence.sim_vs_real`; the figures
+(:mod:`gripopt.report.sweeps`) and the files are made by the jobs :mod:`gripopt.jobs.sweep`
+and :mod:`gripopt.jobs.compare`. Simulated sweeps are kept in the store under the content
 hash of (physics, object, design, sweep trial set), so ``compare`` re-uses a sweep that
 ``sweep`` (or an earlier ``compare``) simulated at the same offsets.
 """
@@ -13,11 +14,9 @@ import io
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from gripopt.common.files import write_bytes_atomic, write_text_atomic
 from gripopt.common.perturb import AXES
 from gripopt.common.units import UnitError, format_si, quoted, to_si
 from gripopt.evaluation.evaluator import Evaluator
@@ -199,14 +198,6 @@ def sweep_csv(table: compare.SweepTable) -> str:
             ]
         )
     return buffer.getvalue()
-
-
-def write_sweep(outcome: SweepOutcome, out: Path, title: str) -> None:
-    from gripopt.report import plots, sweeps
-
-    write_text_atomic(out / "sweep.csv", sweep_csv(outcome.table))
-    figure = sweeps.plot_sweep(sweeps.sweep_plot_data(outcome.table), title=title)
-    write_bytes_atomic(out / "plots" / "sweep.png", plots.figure_png_bytes(figure))
 
 
 def agreement_rows(result: dict[str, compare.AxisAgreement]) -> list[list]:

@@ -1,0 +1,42 @@
+"""What the store-backed evidence jobs (sweep, compare, baselines) share: the store root
+and the error of files that could not be written after the work."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+
+class WorkInStoreError(OSError):
+    """Writing a job's files failed after the work; the simulated trials are kept in the
+    store :attr:`store` (the database file), so running the job again simulates nothing.
+
+    An :class:`OSError` with the ``errno``, ``strerror`` and ``filename`` of the failed
+    write; the CLI adds how to re-run the command to its message.
+    """
+
+    store: Path
+
+
+def store_root(store, task) -> Path:
+    """The store's root: ``store`` (a directory or a database file) or the task's output
+    directory; checked to be writable before the work."""
+    from gripopt.jobs.optimize import check_output_root
+
+    root = Path(store) if store else task.output
+    check_output_root(root)
+    return root
+
+
+@contextlib.contextmanager
+def kept_in_store(store: Path):
+    """Turn an :class:`OSError` of the writes in the block into a :class:`WorkInStoreError`
+    naming ``store``."""
+    try:
+        yield
+    except WorkInStoreError:
+        raise
+    except OSError as error:
+        kept = WorkInStoreError(error.errno, error.strerror, error.filename)
+        kept.store = Path(store)
+        raise kept from error

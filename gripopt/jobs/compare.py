@@ -1,0 +1,250 @@
+"""``compare``: simulated outcomes beside real grasp trials at the same offsets (the
+cutout paper's §4, Figs. 6–7, with the agreement per axis)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gripopt.common.files import write_bytes_atomic, write_text_atomic
+from gripopt.jobs._base import JobResult, check_writable, resolve_design, resolve_task
+from gripopt.jobs._store import kept_in_store
+from gripopt.jobs.sweep import design_label, simulated_sweep, sweep_rows
+
+
+def agreement_dicts(agreement: dict) -> list[dict]:
+    """Per axis: the 50 % crossings (m or rad; NaN where none), the majority agreement,
+    Cohen's κ and the number of matched offsets."""
+    rows = []
+    for axis, a in agreement.items():
+        row: dict[str, Any] = {"axis": axis}
+        for name, pair in (
+            ("real_crossing", a.real_crossings),
+            ("simulated_crossing", a.simulated_crossings),
+            ("crossing_difference", a.crossing_difference),
+        ):
+            row[f"{name}_minus"], row[f"{name}_plus"] = (float(v) for v in pair)
+        row["majority_agreement"] = float(a.majority_agreement)
+        row["kappa"] = float(a.kappa)
+        row["offsets"] = len(a.offsets)
+        rows.append(row)
+    return rows
+
+
+@dataclass(frozen=True, repr=False)
+class ComparisonResult(JobResult):
+    """A design's simulated sweep beside the real trials at the same offsets, with the
+    agreement per axis."""
+
+    task: Any  # Task
+    design: Any  # Design
+    real: Any  # gripopt.evidence.sim_vs_real.RealTrials
+    outcome: Any  # gripopt.evidence.sweeps.SweepOutcome
+    agreement: dict  # axis -> gripopt.evidence.sim_vs_real.AxisAgreement
+    store: Path
+    task_path: str  # the task file as given (the report's re-run line)
+    files: tuple[Path, ...] = ()
+
+    @property
+    def trials(self):
+        """The simulated trial set (:class:`~gripopt.evidence.sim_vs_real.SweepTrialSet`)."""
+        return self.outcome.trials
+
+    @property
+    def table(self):
+        """The simulated outcome fractions per axis and offset (m or rad)."""
+        return self.outcome.table
+
+    @property
+    def real_table(self):
+        """The real outcome fractions per axis and offset (m or rad)."""
+        return self.real.table()
+
+    @property
+    def n_simulated(self) -> int:
+        """Trials simulated now (0 when the store had them)."""
+        return self.outcome.n_simulated
+
+    def raw_png(self) -> bytes:
+        """``plots/raw.png``: raw outcomes, real above and simulated below (Fig. 6)."""
+        from gripopt.report import plots, sweeps
+
+        data = sweeps.raw_comparison_data(self.real_table, self.table)
+        return plots.figure_png_bytes(sweeps.plot_raw_comparison(data))
+
+    def filtered_png(self) -> bytes:
+        """``plots/filtered.png``: success probability after the median filter (Fig. 7)."""
+        from gripopt.report import plots, sweeps
+
+        data = sweeps.filtered_comparison_data(self.real_table, self.table)
+        return plots.figure_png_bytes(sweeps.plot_filtered_comparison(data))
+
+    def write(self, out) -> list[Path]:
+        """Write ``plots/raw.png``, ``plots/filtered.png``, ``sweep.csv`` (the simulated
+        sweep) and ``report.html`` into ``out``; returns their paths."""
+        from gripopt.evidence import sweeps as evidence
+        from gripopt.report import html
+
+        out_text = str(out)
+        out = check_writable(Path(out))
+        raw, filtered = self.raw_png(), self.filtered_png()
+        write_bytes_atomic(out / "plots" / "raw.png", raw)
+        write_bytes_atomic(out / "plots" / "filtered.png", filtered)
+        write_text_atomic(out / "sweep.csv", evidence.sweep_csv(self.table))
+        html.write_report(
+            {
+                "title": f"gripopt — {self.task.name}: simulation beside real trials",
+                "summary": [
+                    ("task", str(self.task.source)),
+                    ("design", design_label(self.design)),
+                    ("real trials", f"{self.real.path} ({len(self.real)} grasps)"),
+                    (
+                        "simulated trials",
+                        f"{len(self.trials)} ({self.n_simulated} simulated now)",
+                    ),
+                ],
+                "images": [
+                    ("Raw outcomes: real (top) and simulated (bottom), cutout paper Fig. 6", raw),
+                    (
+                        "Success probability after the median filter, cutout paper Fig. 7",
+                        filtered,
+                    ),
+                ],
+                "tables": [
+                    (
+                        "Agreement per axis",
+                        evidence.AGREEMENT_COLUMNS,
+                        evidence.agreement_rows(self.agreement),
+                    )
+                ],
+                "reproduce": f"gripopt compare {self.task_path} --real {self.real.path} "
+                f"--out {out_text}",
+            },
+            out / "report.html",
+        )
+        return [
+            out / "plots" / "raw.png",
+            out / "plots" / "filtered.png",
+            out / "sweep.csv",
+            out / "report.html",
+        ]
+
+    def tables(self) -> dict[str, list[dict]]:
+        """``"agreement"``: per axis the real and simulated 50 % crossings on the negative
+        and positive side and their difference (m or rad), the majority agreement,
+        Cohen's κ and the matched offsets; ``"sweep"``: the simulated outcome fractions
+        per axis and offset; ``"real"``: the real ones."""
+        return {
+            "agreement": agreement_dicts(self.agreement),
+            "sweep": sweep_rows(self.table),
+            "real": sweep_rows(self.real_table),
+        }
+
+    def summary(self) -> str:
+        lines = ["axis  majority agreement  kappa"]
+        for axis, a in self.agreement.items():
+            lines.append(f"{axis:<5} {a.majority_agreement:18.3f}  {a.kappa:.3f}")
+        report = [path for path in self.files if path.name == "report.html"]
+        if report:
+            lines.append(f"wrote {report[0]}")
+        return "\n".join(lines)
+
+
+def compare(
+    task,
+    real,
+    design=None,
+    *,
+    run=None,
+    out=None,
+    store=None,
+    overrides=(),
+    engine: str | None = None,
+    jobs: int | None = None,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    progress=None,
+) -> ComparisonResult:
+    """Simulate the offsets of real grasp trials (or take them from the store) and
+    measure how well simulation and reality agree, axis by axis; with ``out``, write
+    ``plots/raw.png``, ``plots/filtered.png``, ``sweep.csv`` and ``report.html``.
+
+    Parameters
+    ----------
+    task : Task or path
+        The task, or its YAML file.
+    real : path or RealTrials
+        The CSV of real trials (``docs/real_trials.md``: one grasp a row, with its axis,
+        offset in mm or deg and outcome), or the trials read by
+        :func:`~gripopt.evidence.sim_vs_real.read_real_trials`.
+    design : Design, str, mapping or None
+        ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
+        latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
+        an SMS family).
+    run : path, optional
+        A run directory whose best design to compare.
+    out : path, optional
+        Output directory; nothing is written without it.
+    store : path, optional
+        Store root (a directory or a database file); default the task's output. A sweep
+        at the same offsets already in the store (from ``sweep`` or an earlier
+        ``compare``) is not simulated again.
+    overrides : sequence of str
+        Task field overrides, e.g. ``["finger.d=5 mm"]``.
+    engine : {"pybullet", "mujoco"}, optional
+        Physics engine of the trials (default the task's ``evaluation.engine``).
+    jobs : int, optional
+        Worker processes (default all cores).
+    backend : {"loky", "dask"}
+    scheduler : str, optional
+        Dask scheduler address, e.g. ``"tcp://HOST:8786"``.
+    progress : callable, optional
+        ``progress(what, done, total)`` as the trials are simulated.
+
+    Returns
+    -------
+    ComparisonResult
+
+    Examples
+    --------
+    >>> import gripopt
+    >>> result = gripopt.compare("tasks/magnet.yaml", "tasks/magnet_real_trials_example.csv",
+    ...                          design="d=5mm,w=0mm", out="compare")
+    >>> result.agreement["y"].kappa  # Cohen's κ of the majority outcomes on y
+    """
+    from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.evidence import sim_vs_real
+    from gripopt.task import Task
+
+    if isinstance(real, sim_vs_real.RealTrials):
+        trials_real = real
+    else:
+        trials_real = sim_vs_real.read_real_trials(real)
+    if out is not None:
+        check_writable(Path(out))
+    task_path = str(task.source) if isinstance(task, Task) else str(task)
+    task = resolve_task(task, overrides, engine)
+    builder = FingerBuilder(task)
+    chosen = resolve_design(task, design, run, builder)
+    trials = sim_vs_real.sweep_trial_set_from_offsets(trials_real.offsets_by_axis())
+    outcome, database = simulated_sweep(
+        task,
+        chosen,
+        trials,
+        store=store,
+        fingers=builder,
+        jobs=jobs,
+        backend=backend,
+        scheduler=scheduler,
+        progress=progress,
+    )
+    agreement = sim_vs_real.agreement(trials_real, outcome.table)
+    result = ComparisonResult(task, chosen, trials_real, outcome, agreement, database, task_path)
+    if out is None:
+        return result
+    with kept_in_store(database):
+        files = result.write(out)
+    return ComparisonResult(
+        task, chosen, trials_real, outcome, agreement, database, task_path, tuple(files)
+    )
