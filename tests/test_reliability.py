@@ -10,7 +10,6 @@ import sqlite3
 import subprocess
 import sys
 import textwrap
-from argparse import Namespace
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,6 @@ import pytest
 import trimesh
 import yaml
 
-from gripopt import cli
 from gripopt.cli import main
 from gripopt.search.store import Store, StoreError
 from gripopt.task import MAX_NAME_LENGTH, TaskError, load_task
@@ -133,12 +131,13 @@ def test_a_command_line_value_out_of_its_range_is_refused(argv, named, tmp_path,
     assert list(tmp_path.iterdir()) == []
 
 
-def test_jobs_above_the_maximum_are_capped_and_the_cap_is_said(capsys):
+def test_jobs_above_the_maximum_are_capped_and_the_cap_is_said():
     from gripopt.evaluation.parallel import max_jobs
+    from gripopt.jobs._base import GripoptWarning, make_executor
 
-    assert cli._common.jobs_from_args(Namespace(jobs=10**6)) == max_jobs()
-    assert f"using {max_jobs()}" in capsys.readouterr().err
-    assert cli._common.jobs_from_args(Namespace(jobs=1)) == 1
+    with pytest.warns(GripoptWarning, match=f"using {max_jobs()}"):
+        assert make_executor(10**6).n_jobs == max_jobs()
+    assert make_executor(1).n_jobs == 1
 
 
 SWEEP = ["sweep", MAGNET, "--axes", "y,Rx"]
