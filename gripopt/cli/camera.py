@@ -38,21 +38,17 @@ def add_calibrate(subparsers) -> None:
 
 
 def run_calibrate(args) -> int:
-    from gripopt.camera.calibration import calibrate
-    from gripopt.task import spaced_unit
+    from gripopt.jobs.camera import calibrate
 
-    camera = calibrate(
+    result = calibrate(
         args.images,
         board=args.board,
-        square=spaced_unit(args.square),
-        charuco_marker=None if args.charuco is None else spaced_unit(args.charuco),
+        square=args.square,
+        charuco=args.charuco,
         dictionary=args.dictionary,
+        out=args.out,
     )
-    for skipped in camera.skipped:
-        print(f"warning: {skipped}: the {camera.board} board not found, left out", file=sys.stderr)
-    camera.write(args.out)
-    print(camera.summary())
-    print(f"wrote {args.out}")
+    print(result.summary())
     return 0
 
 
@@ -91,28 +87,20 @@ def add_measure(subparsers) -> None:
 
 
 def run_measure(args) -> int:
-    from gripopt.camera.measure import measure
-    from gripopt.task import spaced_unit
+    from gripopt.jobs.camera import measure
 
     result = measure(
         args.trials,
         args.camera,
-        marker=spaced_unit(args.marker),
+        marker=args.marker,
         dictionary=args.dictionary,
         board=args.board,
-        separation=None if args.separation is None else spaced_unit(args.separation),
+        separation=args.separation,
         method=args.method,
         task=args.task,
+        out=args.out,
     )
-    result.write(args.out)
     print(result.summary())
-    print(f"wrote {args.out}")
-    if result.undetermined:
-        for trial in result.undetermined:
-            print(
-                f"gripopt measure: trial {trial.plan.trial_id}: {'; '.join(trial.problems)} — "
-                "outcome left empty; fill it in the CSV or set 'outcome:' in the trials file",
-                file=sys.stderr,
-            )
-        return EXIT_USAGE
-    return 0
+    for problem in result.problems:
+        print(f"gripopt measure: {problem}", file=sys.stderr)
+    return EXIT_USAGE if result.undetermined else 0
