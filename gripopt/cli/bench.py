@@ -2,15 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
-from gripopt.cli._common import (
-    add_command,
-    output_file,
-)
-from gripopt.jobs._base import write_or_rescue
+from gripopt.cli._common import add_command
 
 
 def add_bench(subparsers) -> None:
@@ -47,20 +42,21 @@ def add_bench(subparsers) -> None:
 
 
 def run_bench(args) -> int:
-    from gripopt.jobs import bench
-    from gripopt.task import Evaluation, declared_field, option_value, read_input_text
+    from gripopt.jobs.bench import bench
 
-    option_value("--trials", args.trials, declared_field(Evaluation, "n_trials"))
-    json_path = output_file(args.json, "--json")
-    read_input_text(args.task, "task file")  # a missing or unreadable task fails now
-    result = bench.run_bench(
+    result = bench(
         args.task,
-        n_trials=args.trials,
-        n_part_trials=args.part_trials,
+        trials=args.trials,
+        part_trials=args.part_trials,
         with_optimization=not args.no_optimization,
-        progress=lambda stage: print(f"… {stage}", file=sys.stderr),
+        json=args.json,
+        progress=_stage_lines,
     )
-    print(bench.format_markdown(result) if args.markdown else bench.format_table(result))
-    if json_path:
-        write_or_rescue(json_path, json.dumps(result, indent=1) + "\n", "--json")
+    print(result.summary(markdown=args.markdown))
     return 0
+
+
+def _stage_lines(stage: str, done: int, total: int) -> None:
+    """The benchmark's progress: a line on stderr as each stage starts."""
+    if done == 0:
+        print(f"… {stage}", file=sys.stderr)

@@ -26,6 +26,7 @@ Performance is measured here, never asserted in timed tests.
 from __future__ import annotations
 
 import importlib.metadata
+import json as json_module
 import os
 import platform
 import resource
@@ -42,6 +43,7 @@ import numpy as np
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor, default_jobs
+from gripopt.jobs._base import JobResult, Progress, checked_output_file, write_or_rescue
 from gripopt.jobs.optimize import run_optimization
 from gripopt.search.store import Store
 from gripopt.sim import run_trials
@@ -51,7 +53,9 @@ __all__ = [
     "MEASUREMENTS",
     "STAGES",
     "TARGETS",
+    "BenchResult",
     "Measurement",
+    "bench",
     "format_markdown",
     "format_table",
     "measurement_rows",
@@ -957,6 +961,159 @@ def run_bench(
     result["pass"] = pass_flags(result["measurements"])
     result["all_pass"] = all(result["pass"].values())
     return result
+
+
+@dataclass(frozen=True, repr=False)
+class BenchResult(JobResult):
+    """The figures of one benchmark run (docs/performance.md) and the files written."""
+
+    figures: dict  # the JSON-serialisable result of run_bench
+    files: tuple[Path, ...] = ()
+
+    @property
+    def measurements(self) -> list[dict]:
+        """The table's rows: name, label, value (SI: s, trials/s, MB, ratios), unit,
+        display, target, ok."""
+        return self.figures["measurements"]
+
+    @property
+    def passed(self) -> dict[str, bool]:
+        """A flag per target measured (:data:`TARGETS`): True when every row held to it
+        meets it."""
+        return self.figures["pass"]
+
+    @property
+    def all_pass(self) -> bool:
+        """Every target measured is met."""
+        return self.figures["all_pass"]
+
+    def json_text(self) -> str:
+        """The figures as JSON (``--json``)."""
+        return json_module.dumps(self.figures, indent=1) + "\n"
+
+    def markdown(self) -> str:
+        """The measurements as a markdown table (``--markdown``), for docs/performance.md."""
+        return format_markdown(self.figures)
+
+    def summary(self, markdown: bool = False) -> str:
+        """The measurements as a plain-text table (a markdown table with ``markdown``)."""
+        return self.markdown() if markdown else format_table(self.figures)
+
+    def write(self, out) -> list[Path]:
+        """Write the figures as JSON to ``out`` (a ``.md`` path: the markdown table);
+        when the write fails, the text is kept in a temporary file and the error says
+        where. Returns the path."""
+        path = checked_output_file(out, "--json")
+        text = self.markdown() if path.suffix.lower() == ".md" else self.json_text()
+        write_or_rescue(path, text, "--json")
+        return [path]
+
+    def tables(self) -> dict[str, list[dict]]:
+        """``measurements``: the table's rows; ``stages``: wall and CPU time of each
+        stage, s."""
+        return {"measurements": list(self.measurements), "stages": list(self.figures["stages"])}
+
+
+class _StageProgress:
+    """run_bench's ``progress(label)`` at the start of each stage as the jobs'
+    ``progress(label, 0, 1)`` at its start and ``progress(label, 1, 1)`` at its end."""
+
+    def __init__(self, progress: Progress):
+        self.progress, self.current = progress, None
+
+    def __call__(self, label: str) -> None:
+        self.finish()
+        self.current = label
+        self.progress(label, 0, 1)
+
+    def finish(self) -> None:
+        if self.current is not None:
+            self.progress(self.current, 1, 1)
+            self.current = None
+
+
+def bench(
+    task=DEFAULT_TASK,
+    *,
+    trials: int = 40,
+    part_trials: int = 8,
+    with_optimization: bool = True,
+    json=None,
+    repeats: int = 3,
+    optimization_overrides: Sequence[str] = (),
+    part_shaped_overrides: Sequence[str] = (),
+    part_shaped_tasks: dict[str, str] | None = None,
+    progress: Progress | None = None,
+) -> BenchResult:
+    """Measure the performance figures of docs/performance.md side by side in one run.
+
+    The bare trial loop against the evaluator's per-trial cost, throughput on 1 and 2
+    workers, the task's optimization end to end, grasp planning per part, SMS stage 1,
+    part-shaped finger trials and the trapezoid's stage 2 and baselines with and without
+    cruise skipping, pybullet against MuJoCo, and peak memory. Takes minutes; timings
+    are of this machine, now.
+
+    Parameters
+    ----------
+    task : path
+        The task to measure on; a relative path not found from the working directory is
+        looked up in the repository (default the bundled ``tasks/magnet.yaml``).
+    trials : int
+        Perturbed trials per measurement (``--trials``), 1 to 100000.
+    part_trials : int
+        Trapezoid and bevel-gear trials timed per cruise mode (``--part-trials``).
+    with_optimization : bool
+        Also run the end-to-end stages (optimizations, baselines); False is
+        ``--no-optimization``.
+    json : path, optional
+        Write the figures as JSON (``--json``); checked before the work.
+    repeats : int
+        Repeats of each timed measurement (the best is reported).
+    optimization_overrides, part_shaped_overrides : sequence of str
+        ``dotted.key=value`` overrides of the magnet optimization and of the trapezoid's
+        end-to-end runs (the tests shrink them).
+    part_shaped_tasks : dict, optional
+        The part-shaped scenes timed per trial (key -> task path), default
+        :data:`PART_SHAPED_TASKS`; must include "trapezoid".
+    progress : callable, optional
+        ``progress(stage, 0, 1)`` as each stage starts, ``progress(stage, 1, 1)`` as it
+        ends (``stage`` its label).
+
+    Returns
+    -------
+    BenchResult
+        ``figures`` (times in s, rates in trials/s, memory in MB), ``measurements``,
+        ``all_pass``; ``summary()`` the table, ``write(out)`` the JSON.
+
+    Examples
+    --------
+    >>> import gripopt
+    >>> figures = gripopt.bench(trials=20, with_optimization=False, json="bench.json")
+    >>> figures.passed
+    """
+    from gripopt.task import Evaluation, declared_field, integer, option_value, read_input_text
+
+    option_value("--trials", trials, declared_field(Evaluation, "n_trials"))
+    option_value("--part-trials", part_trials, integer(8, 1))
+    json_path = checked_output_file(json, "--json")
+    read_input_text(_resolve_task_path(task), "task file")  # a missing task fails now
+    stages = _StageProgress(progress or (lambda what, done, total: None))
+    figures = run_bench(
+        task,
+        n_trials=trials,
+        repeats=repeats,
+        with_optimization=with_optimization,
+        optimization_overrides=optimization_overrides,
+        progress=stages,
+        n_part_trials=part_trials,
+        part_shaped_overrides=part_shaped_overrides,
+        part_shaped_tasks=part_shaped_tasks,
+    )
+    stages.finish()
+    result = BenchResult(figures)
+    if json_path is None:
+        return result
+    return BenchResult(figures, tuple(result.write(json_path)))
 
 
 def slice_designs(task: Task) -> list:
