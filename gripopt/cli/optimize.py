@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from gripopt.cli._common import (
     ProgressLines,
@@ -12,10 +11,7 @@ from gripopt.cli._common import (
     add_parallel_arguments,
     add_task_arguments,
     add_units_argument,
-    executor_from_args,
-    task_from_args,
 )
-from gripopt.jobs._base import warn_limits
 
 
 def add_optimize(subparsers) -> None:
@@ -47,94 +43,79 @@ def add_optimize(subparsers) -> None:
 
 
 def run_optimize(args) -> int:
-    from tqdm import tqdm
+    from gripopt.jobs.optimize import optimize
 
-    from gripopt.evaluation.evaluator import Evaluator
-    from gripopt.jobs.optimize import check_output_root, planned_evaluations, run_optimization
-    from gripopt.search.store import Store
-    from gripopt.task import Optimizer, declared_field, option_value
-
-    option_value("--method", args.method, declared_field(Optimizer, "method"))
-    task = task_from_args(args)
-    root = Path(args.out) if args.out else task.output
-    check_output_root(root)
-    method = args.method or task.optimizer.method
-    with executor_from_args(args) as executor, Store(root) as store:
-        evaluator = Evaluator(task, executor)
-        if task.free:
-            warn_limits(evaluator, evaluator.fingers.stage1_design(task.design) or task.design)
-            for warning in evaluator.fingers.stage1_bound_warnings():
-                print(f"warning: {warning}", file=sys.stderr)
-        total = planned_evaluations(task, method) if task.free else 0
-        is_terminal = sys.stderr.isatty()
-        bar_type = tqdm if is_terminal else None
-        with (bar_type(total=total, desc="evaluations", unit="design", file=sys.stderr,
-                       leave=False) if is_terminal
-              else ProgressLines(total, "evaluations")) as bar:
-            best = {"f": -1.0, "stage": None, "trials": 0}
-
-            def stage_line() -> None:
-                bar.line(f" after {best['stage']}, {best['trials']} trials, "
-                         f"best f {best['f']:.3f}")
-
-            def on_point(point) -> None:
-                if is_terminal:
-                    best["f"] = max(best["f"], point.objective)
-                    bar.update(1)
-                    bar.set_postfix(best_f=f"{best['f']:.3f}")
-                    return
-                # One line per slice / simplex step / generation: a new stage marks the
-                # previous one finished (its trials are all simulated by then).
-                if best["stage"] is not None and point.stage != best["stage"]:
-                    stage_line()
-                best["stage"] = point.stage
-                best["f"] = max(best["f"], point.objective)
-                best["trials"] = evaluator.n_trials_simulated
-                bar.done += 1
-
-            summary = run_optimization(
-                task,
-                evaluator,
-                store,
-                root,
-                method=args.method,
-                resume=args.resume,
-                units=args.units,
-                on_point=on_point,
-            )
-            if not is_terminal and best["stage"] is not None:
-                stage_line()
-    reused = summary.n_evaluations_reused
-    print(
-        f"run {summary.run_id}: {summary.status}, {summary.n_points} points, "
-        f"{summary.n_evaluations_simulated} designs simulated "
-        f"({summary.n_trials_simulated} trials), {reused} taken from the store, "
-        + (
-            f"{summary.n_evaluations_infeasible} outside the SMS feasible set, "
-            if summary.n_evaluations_infeasible
-            else ""
+    display = _SearchProgress()
+    try:
+        result = optimize(
+            args.task,
+            method=args.method,
+            out=args.out,
+            resume=args.resume,
+            units=args.units,
+            overrides=args.overrides,
+            engine=args.engine,
+            jobs=args.jobs,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            progress=display,
+            on_point=display.point,
         )
-        + f"{summary.wall_time:.1f} s"
-    )
-    if summary.status == "interrupted":
-        print(
-            f"interrupted; continue with: gripopt optimize {args.task} --resume"
-            + (f" --out {args.out}" if args.out else ""),
-            file=sys.stderr,
-        )
+        display.finish()
+    finally:
+        display.close()
+    print(result.summary())
+    if result.status == "interrupted":
+        print(f"interrupted; continue with: {result.resume_command}", file=sys.stderr)
         return 130
-    best_design = task.design.with_values(summary.best.values)
-    print(f"best: {best_design.describe()}  f = {summary.best.objective:.4f}")
-    print(
-        "indices: " + ", ".join(f"{k} {v:.3f}" for k, v in summary.best.indices.items() if v == v)
-    )
-    from gripopt.jobs.optimize import validation_lines
-
-    for line in validation_lines(summary.validation):
-        print(line)
-    if summary.stop_reason == "zero_objective":
-        print("stopped early: the start and every design of the first slice scored f = 0")
-    for reason in summary.zero_reasons:
-        print(f"why f = 0: {reason}")
-    print(f"results: {summary.run_dir}/report.html")
     return 0
+
+
+class _SearchProgress:
+    """The search's progress on stderr: on a terminal a bar of the evaluations with the
+    best f so far; elsewhere one line per slice / simplex step / generation (a new stage
+    marks the previous one finished: its trials are all simulated by then)."""
+
+    def __init__(self):
+        self.is_terminal = sys.stderr.isatty()
+        self.bar, self.shown = None, 0
+        self.stage, self.best_f, self.trials = None, -1.0, 0
+
+    def __call__(self, what: str, done: int, total: int) -> None:
+        if self.bar is None:
+            if self.is_terminal:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=total, desc="evaluations", unit="design",
+                                file=sys.stderr, leave=False)
+            else:
+                self.bar = ProgressLines(total, "evaluations")
+        if self.is_terminal:
+            self.bar.update(done - self.shown)
+        else:
+            self.bar.done = done
+        self.shown = done
+
+    def point(self, point, n_trials: int) -> None:
+        if self.is_terminal:
+            self.best_f = max(self.best_f, point.objective)
+            if self.bar is not None:
+                self.bar.set_postfix(best_f=f"{self.best_f:.3f}")
+            return
+        if self.stage is not None and point.stage != self.stage:
+            self._stage_line()
+        self.stage = point.stage
+        self.best_f = max(self.best_f, point.objective)
+        self.trials = n_trials
+
+    def _stage_line(self) -> None:
+        self.bar.line(f" after {self.stage}, {self.trials} trials, best f {self.best_f:.3f}")
+
+    def finish(self) -> None:
+        """The last stage's line, once the run is done."""
+        if not self.is_terminal and self.stage is not None:
+            self._stage_line()
+
+    def close(self) -> None:
+        if self.is_terminal and self.bar is not None:
+            self.bar.close()

@@ -1,4 +1,6 @@
-"""One optimization run of a task: store-backed evaluation, resume, and its outputs.
+"""``optimize``: one optimization run of a task: store-backed evaluation, resume, and its
+outputs. The job :func:`optimize` (the ``gripopt optimize`` command) returns a
+:class:`RunResult`; :func:`run_optimization` is the run on a given evaluator and store.
 
 A run is a history of immutable points in the store. Every evaluation is
 keyed by the content hash of (physics settings, object, design, trial set), so a design
@@ -30,7 +32,18 @@ from gripopt.common.perturb import make_rng
 from gripopt.common.units import display_unit, format_si
 from gripopt.evaluation.evaluator import Evaluation, Evaluator, TrialRecord, trials_csv
 from gripopt.evaluation.quality import INDEX_LABELS, INDEX_NAMES
-from gripopt.search import optimizers as optimize
+from gripopt.jobs._base import (
+    JobError,
+    JobResult,
+    Progress,
+    ProgressCounter,
+    check_writable,
+    make_executor,
+    resolve_task,
+    warn,
+    warn_limits,
+)
+from gripopt.search import optimizers
 from gripopt.search.store import Store
 from gripopt.task import (
     DESIGN_VARIABLES,
@@ -56,16 +69,17 @@ class RunSummary:
     run_id: str
     run_dir: Path
     status: str  # "completed" | "interrupted"
-    best: optimize.Point | None
+    best: optimizers.Point | None
     n_points: int
     n_evaluations_simulated: int
     n_evaluations_reused: int
     n_trials_simulated: int
     wall_time: float  # s
     n_evaluations_infeasible: int = 0  # sms designs outside stage 1's feasible set
-    stop_reason: str = ""  # the optimizer's (optimize.Result.stop_reason)
+    stop_reason: str = ""  # the optimizer's (optimizers.Result.stop_reason)
     zero_reasons: tuple[str, ...] = ()  # why the best design's f = 0, if it is
     validation: dict | None = None  # validate_top_designs: the top designs on a fresh set
+    files: tuple[Path, ...] = ()  # the files of the run directory written
 
 
 def settings_of(task: Task, method: str) -> dict:
@@ -108,7 +122,7 @@ def run_optimization(
     *,
     method: str | None = None,
     resume: bool = False,
-    on_point: Callable[[optimize.Point], None] | None = None,
+    on_point: Callable[[optimizers.Point], None] | None = None,
     on_trials: Callable[[int], None] | None = None,
     units: str = "mm",
 ) -> RunSummary:
@@ -133,9 +147,9 @@ def run_optimization(
         Unit of the finger STLs (mm: what slicers read).
     """
     method = method or task.optimizer.method
-    if method not in optimize.METHODS:
+    if method not in optimizers.METHODS:
         raise RunError(
-            f"unknown optimizer method {method!r}; accepted: {', '.join(optimize.METHODS)}"
+            f"unknown optimizer method {method!r}; accepted: {', '.join(optimizers.METHODS)}"
         )
     if not task.free:
         raise RunError(
@@ -188,7 +202,7 @@ def run_optimization(
             counts["simulated"] += len(missing)
         return [(documents[k]["objective"], _indices(documents[k])) for k in keys]
 
-    def record(point: optimize.Point) -> None:
+    def record(point: optimizers.Point) -> None:
         design = task.design.with_values(point.values)
         store.add_run_point(run_id, point.index, evaluator.key(design), point.to_dict())
         if on_point is not None:
@@ -197,7 +211,7 @@ def run_optimization(
     # Stage 2 starts from stage 1's (B*, t*) where the family has a stage 1.
     start_design = evaluator.fingers.stage1_design(task.design) or task.design
     variables = [
-        optimize.Variable(
+        optimizers.Variable(
             b.name, b.lower, b.upper, min(max(getattr(start_design, b.name), b.lower), b.upper)
         )
         for b in task.free
@@ -211,7 +225,7 @@ def run_optimization(
         ),
     }[method]
     try:
-        result = optimize.METHODS[method](variables, evaluate_batch, on_point=record, **options)
+        result = optimizers.METHODS[method](variables, evaluate_batch, on_point=record, **options)
     except KeyboardInterrupt:
         store.finish_run(run_id, {}, "interrupted")
         return RunSummary(
@@ -238,7 +252,7 @@ def run_optimization(
     # (disk full, permissions) loses nothing, and the files can be rebuilt from it.
     store.finish_run(run_id, best, "completed")
     try:
-        write_outputs(store, run_id, task, evaluator, wall_time=wall_time, units=units)
+        files = write_outputs(store, run_id, task, evaluator, wall_time=wall_time, units=units)
     except OSError as error:
         rebuild = (
             f"rebuild them with 'gripopt report {run_dir}'"
@@ -267,6 +281,7 @@ def run_optimization(
         result.stop_reason,
         tuple(best_document.get("zero_reasons", ())),
         best["validation"],
+        tuple(files),
     )
 
 
@@ -293,7 +308,7 @@ def _stored_evaluation(store: Store, evaluator: Evaluator, design: Design) -> Ev
 
 
 def validate_top_designs(
-    task: Task, evaluator: Evaluator, store: Store, history: Sequence[optimize.Point]
+    task: Task, evaluator: Evaluator, store: Store, history: Sequence[optimizers.Point]
 ) -> dict:
     """Re-evaluate the best design and the next ones on a fresh trial set.
 
@@ -491,6 +506,18 @@ def history_rows(
     return rows
 
 
+def run_history(store: Store, run_id: str, task: Task, points: list[dict] | None = None
+                ) -> list[dict]:
+    """The rows of a run's ``history.csv``: one per point, with why f = 0 where it is."""
+    points = store.run_points(run_id) if points is None else points
+    zero_reasons = {}
+    for entry in points:
+        if entry["point"]["objective"] == 0 and entry["key"] not in zero_reasons:
+            evaluation = store.get_evaluation(entry["key"]) or {}
+            zero_reasons[entry["key"]] = evaluation.get("zero_reasons", [])
+    return history_rows(points, [b.name for b in task.free], zero_reasons)
+
+
 def write_outputs(
     store: Store,
     run_id: str,
@@ -498,15 +525,16 @@ def write_outputs(
     evaluator: Evaluator,
     wall_time: float | None = None,
     units: str = "mm",
-) -> Path:
-    """(Re)build every file of a run directory from the store (finger STLs in ``units``)."""
+    run_dir: Path | None = None,
+) -> list[Path]:
+    """(Re)build every file of a run directory from the store (finger STLs in ``units``)
+    into the run's directory, or ``run_dir``; returns the paths written."""
     from gripopt.evaluation.fingers import write_fingers
     from gripopt.report import html, plots
 
     run = store.get_run(run_id)
-    run_dir = Path(run["run_dir"])
+    run_dir = Path(run["run_dir"] if run_dir is None else run_dir)
     points = store.run_points(run_id)
-    names = [b.name for b in task.free]
     best_entry = max(points, key=lambda e: (e["point"]["objective"], -e["point"]["index"]))
     if run.get("best") and run["best"].get("index") is not None:
         best_entry = points[run["best"]["index"]]
@@ -522,12 +550,16 @@ def write_outputs(
     finger_files = write_fingers(
         geometry, design, task.gripper, run_dir / "fingers", run_dir, units=units
     )
+    written = [run_dir / RESOLVED_TASK, run_dir / "best.yaml"]
+    written += [run_dir / "fingers" / name for name in finger_files[:-1]]
+    written.append(run_dir / finger_files[-1])  # gripper.urdf
     stage_images, stage_rows = [], []
     if design.family in STAGE1_FAMILIES:
         from gripopt.jobs.sms import write_stage1
 
         stage = evaluator.fingers.stage
         pictures = write_stage1(stage, run_dir)
+        written += [run_dir / "selection.json", *(run_dir / "plots" / name for name in pictures)]
         stage_images = [
             ("Stage 1: A(B, t) and the feasible set (SMS paper §3.3)", pictures["feasibility.png"]),
             ("Stage 1: the part, its variants and the SMS envelope", pictures["envelope.png"]),
@@ -542,12 +574,7 @@ def write_outputs(
             ),
             ("stage 2", "coordinate search of (B, t) by the simulated objective, from (B*, t*)"),
         ]
-    zero_reasons = {}
-    for entry in points:
-        if entry["point"]["objective"] == 0 and entry["key"] not in zero_reasons:
-            evaluation = store.get_evaluation(entry["key"]) or {}
-            zero_reasons[entry["key"]] = evaluation.get("zero_reasons", [])
-    rows = history_rows(points, names, zero_reasons)
+    rows = run_history(store, run_id, task, points)
     write_text_atomic(run_dir / "history.csv", _csv(rows))
     write_text_atomic(run_dir / "trials.csv", trials_csv(trials))
 
@@ -650,7 +677,10 @@ def write_outputs(
         "reproduce": f"gripopt optimize {run_dir / RESOLVED_TASK}",
     }
     html.write_report(report, run_dir / "report.html")
-    return run_dir
+    written += [run_dir / name for name in ("history.csv", "trials.csv")]
+    written += [run_dir / "plots" / name
+                for name in ("slices.png", "history.png", "grasp.png", "finger.png")]
+    return [*written, run_dir / "report.html"]
 
 
 def _best_design_pictures(task: Task, evaluator: Evaluator, design: Design, geometry):
@@ -704,3 +734,250 @@ def _csv(rows: list[dict]) -> str:
     writer.writeheader()
     writer.writerows(rows)
     return buffer.getvalue()
+
+
+# ---------------------------------------------------------------------------------------
+# The job
+
+
+def rebuild_outputs(
+    store_path: Path,
+    run_id: str,
+    task: Task,
+    run_dir: Path | None = None,
+    *,
+    units: str = "mm",
+    wall_time: float | None = None,
+) -> list[Path]:
+    """Rebuild a run's files from the store into its directory, or ``run_dir``: what
+    ``gripopt report`` does (the trials come from the store; only the best design's
+    reference trial is rendered again)."""
+    from gripopt.evaluation.parallel import Executor
+
+    with Store(store_path) as store, Executor(n_jobs=1) as executor:
+        return write_outputs(store, run_id, task, Evaluator(task, executor),
+                             wall_time=wall_time, units=units, run_dir=run_dir)
+
+
+def check_units(units: str) -> None:
+    if units not in STL_UNIT_NAMES:
+        raise JobError(f"units {units!r}: accepted are 'mm' and 'm'")
+
+
+@dataclass(frozen=True, repr=False)
+class RunResult(JobResult):
+    """One optimization run: its best design, the history, the validation and its files."""
+
+    run_id: str
+    run_dir: Path  #: the run directory, ``<out>/<task>/<run_id>/``
+    status: str  #: "completed" or "interrupted"
+    task: Task  #: the task searched (after overrides)
+    best: Design | None  #: the best design (None for an interrupted run)
+    objective: float | None  #: its objective f on the search's trial set, in [0, 1]
+    indices: dict  #: its indices S C A W R T V K (nan where not defined)
+    history: tuple[dict, ...]  #: the rows of ``history.csv``, one per point
+    validation: dict | None  #: the top designs on a fresh trial set (validate_top_designs)
+    stop_reason: str  #: why the optimizer stopped ("zero_objective": f = 0 everywhere)
+    zero_reasons: tuple[str, ...]  #: why the best design's f = 0, if it is
+    n_points: int  #: points of the history
+    n_designs_simulated: int  #: designs simulated by this run
+    n_designs_reused: int  #: designs taken from the store
+    n_designs_infeasible: int  #: SMS designs outside stage 1's feasible set (not simulated)
+    n_trials_simulated: int  #: trials simulated by this run
+    wall_time: float  #: s, the search, its validation and the files
+    store: Path  #: the output root holding ``gripopt.sqlite``
+    units: str  #: unit of the finger STLs
+    files: tuple[Path, ...] = ()  #: the files of the run directory written
+    resume_command: str = ""  #: the command that continues an interrupted run
+
+    @property
+    def f(self) -> float | None:
+        """The best design's objective f (same as ``objective``)."""
+        return self.objective
+
+    @property
+    def is_completed(self) -> bool:
+        """True when the run finished (not interrupted)."""
+        return self.status == "completed"
+
+    def summary(self) -> str:
+        lines = [
+            f"run {self.run_id}: {self.status}, {self.n_points} points, "
+            f"{self.n_designs_simulated} designs simulated "
+            f"({self.n_trials_simulated} trials), {self.n_designs_reused} taken from the store, "
+            + (
+                f"{self.n_designs_infeasible} outside the SMS feasible set, "
+                if self.n_designs_infeasible
+                else ""
+            )
+            + f"{self.wall_time:.1f} s"
+        ]
+        if not self.is_completed:
+            return lines[0]
+        lines.append(f"best: {self.best.describe()}  f = {self.objective:.4f}")
+        lines.append(
+            "indices: " + ", ".join(f"{k} {v:.3f}" for k, v in self.indices.items() if v == v)
+        )
+        lines += validation_lines(self.validation)
+        if self.stop_reason == "zero_objective":
+            lines.append(
+                "stopped early: the start and every design of the first slice scored f = 0"
+            )
+        lines += [f"why f = 0: {reason}" for reason in self.zero_reasons]
+        lines.append(f"results: {self.run_dir}/report.html")
+        return "\n".join(lines)
+
+    def tables(self) -> dict[str, list[dict]]:
+        """``history``: every point (as ``history.csv``); ``validation``: the top designs
+        on the search's and on a fresh trial set (design values in display units)."""
+        rows = []
+        for rank, row in enumerate((self.validation or {}).get("designs", ()), 1):
+            entry = {"rank": rank}
+            for name, value in row["values"].items():
+                unit, size = display_unit(DESIGN_VARIABLES[name].dimension)
+                entry[f"{name}_{unit}"] = value / size
+            for key in ("f_search", "f_fresh", "S_fresh"):
+                low, high = row[f"{key}_interval"]
+                entry.update({key: row[key], f"{key}_low": low, f"{key}_high": high})
+            rows.append(entry)
+        return {"history": [dict(row) for row in self.history], "validation": rows}
+
+    def write(self, out) -> list[Path]:
+        """Write the run directory's files (best fingers, ``gripper.urdf``, ``best.yaml``,
+        ``history.csv``, ``trials.csv``, plots, ``report.html``) into ``out``, rebuilt
+        from the store; returns their paths."""
+        if not self.is_completed:
+            raise JobError(
+                f"run {self.run_id} was interrupted: it has no files yet; continue it with "
+                f"{self.resume_command}"
+            )
+        out = check_writable(Path(out))
+        return rebuild_outputs(self.store, self.run_id, self.task, out, units=self.units,
+                               wall_time=self.wall_time)
+
+
+def optimize(
+    task,
+    *,
+    method: str | None = None,
+    out=None,
+    resume: bool = False,
+    units: str = "mm",
+    overrides=(),
+    engine: str | None = None,
+    jobs: int | None = None,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    progress: Progress | None = None,
+    on_point: Callable[[optimizers.Point, int], None] | None = None,
+) -> RunResult:
+    """Search the free design variables of the task's finger family and write the run.
+
+    Every evaluation goes through the store ``<out>/gripopt.sqlite``: a design evaluated
+    before (in this run, an interrupted one or another run) is not simulated again. The
+    run writes ``<out>/<task>/<run-id>/``: the best fingers (STL, URDF), ``best.yaml``,
+    ``history.csv``, ``trials.csv``, plots and ``report.html``. The best designs are
+    validated on a fresh trial set. A Ctrl-C (KeyboardInterrupt) during the search ends
+    the run as "interrupted" (``resume=True`` continues it to the same result).
+
+    Parameters
+    ----------
+    task : Task or path
+        The task, or its YAML file; it needs at least one free design variable
+        (``finger.d: {min: 0 mm, max: 10 mm}``).
+    method : {"coordinate", "nelder-mead", "differential-evolution"}, optional
+        The search method (default the task's ``optimizer.method``).
+    out : path, optional
+        Output root holding the store and the run directories (default the task's
+        output).
+    resume : bool
+        Continue the latest unfinished run of this task with the same settings.
+    units : {"mm", "m"}
+        Unit of the finger STLs (mm is what slicers read); the URDF stays in SI.
+    overrides : sequence of str
+        Task field overrides, e.g. ``["evaluation.n_trials=20", "gripper.max_force=5 N"]``.
+    engine : {"pybullet", "mujoco"}, optional
+        Physics engine of the trials (default the task's ``evaluation.engine``).
+    jobs : int, optional
+        Worker processes (default all cores; at most 4 per core).
+    backend : {"loky", "dask"}
+        Where the workers run; ``"dask"`` with ``scheduler``, e.g. ``"tcp://HOST:8786"``.
+    scheduler : str, optional
+        The Dask scheduler's address.
+    progress : callable, optional
+        ``progress("points", done, total)`` after each point of the history; ``total``
+        is an upper bound of the points (a search may stop before it).
+    on_point : callable, optional
+        ``on_point(point, n_trials)`` with each new history point
+        (:class:`~gripopt.search.optimizers.Point`: ``index``, ``stage``, ``values`` in
+        m and rad, ``objective``, ``indices``) and the trials simulated so far; called
+        before ``progress``.
+
+    Returns
+    -------
+    RunResult
+        The best design, its f and indices, the history, the validation, the counts and
+        the files written (``status`` "interrupted" after a Ctrl-C: then no files).
+
+    Examples
+    --------
+    >>> import gripopt
+    >>> run = gripopt.optimize("tasks/magnet.yaml", method="coordinate", jobs=2,
+    ...                        overrides=["evaluation.n_trials=10"], out="results")
+    >>> run.best.describe(), run.f  # lengths in mm, angles in degrees; f in [0, 1]
+    """
+    from gripopt.task import Optimizer, declared_field, option_value
+
+    option_value("--method", method, declared_field(Optimizer, "method"))
+    check_units(units)
+    given = task
+    task = resolve_task(task, overrides, engine)
+    root = Path(out) if out else task.output
+    check_output_root(root)
+    resume_command = (
+        f"gripopt optimize {given if not isinstance(given, Task) else given.source} --resume"
+        + (f" --out {out}" if out else "")
+    )
+    with make_executor(jobs, backend, scheduler) as executor, Store(root) as store:
+        evaluator = Evaluator(task, executor)
+        if task.free:
+            warn_limits(evaluator, evaluator.fingers.stage1_design(task.design) or task.design)
+            for warning in evaluator.fingers.stage1_bound_warnings():
+                warn(warning)
+        total = planned_evaluations(task, method or task.optimizer.method) if task.free else 0
+        counter = ProgressCounter(progress, "points", total)
+
+        def point_seen(point: optimizers.Point) -> None:
+            if on_point is not None:
+                on_point(point, evaluator.n_trials_simulated)
+            counter.update()
+
+        summary = run_optimization(
+            task, evaluator, store, root, method=method, resume=resume, units=units,
+            on_point=point_seen,
+        )
+        history = tuple(run_history(store, summary.run_id, task))
+    best = summary.best
+    return RunResult(
+        run_id=summary.run_id,
+        run_dir=summary.run_dir,
+        status=summary.status,
+        task=task,
+        best=None if best is None else task.design.with_values(best.values),
+        objective=None if best is None else best.objective,
+        indices={} if best is None else dict(best.indices),
+        history=history,
+        validation=summary.validation,
+        stop_reason=summary.stop_reason,
+        zero_reasons=summary.zero_reasons,
+        n_points=summary.n_points,
+        n_designs_simulated=summary.n_evaluations_simulated,
+        n_designs_reused=summary.n_evaluations_reused,
+        n_designs_infeasible=summary.n_evaluations_infeasible,
+        n_trials_simulated=summary.n_trials_simulated,
+        wall_time=summary.wall_time,
+        store=root,
+        units=units,
+        files=summary.files,
+        resume_command=resume_command,
+    )
