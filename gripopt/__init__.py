@@ -51,7 +51,7 @@ _PUBLIC = {
     "MeasurementResult": "gripopt.jobs.camera",
     "runs": "gripopt.jobs.runs",
     "RunsResult": "gripopt.jobs.runs",
-    "report": "gripopt.jobs.runs",
+    "rebuild_report": "gripopt.jobs.runs",  # the report command (gripopt.report is the figures)
     "ReportResult": "gripopt.jobs.runs",
     "bench": "gripopt.jobs.bench",
     "BenchResult": "gripopt.jobs.bench",

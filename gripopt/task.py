@@ -905,6 +905,13 @@ def task_from_document(document: dict, path: Path) -> Task:
                 f"{path}: finger.d max ({format_si(bound.upper, 'length')}) must be smaller than "
                 f"gripper.finger_thickness ({format_si(gripper.finger_thickness, 'length')})"
             )
+    z_base, z_tip = -gripper.tcp_offset, gripper.finger_length - gripper.tcp_offset
+    if finger.family == "cutout" and not z_base <= finger.cut_position <= z_tip:
+        raise TaskError(
+            f"{path}: finger.cut_position ({format_si(finger.cut_position, 'length')}) must lie "
+            f"on the finger, between {format_si(z_base, 'length')} (its base: -tcp_offset) and "
+            f"{format_si(z_tip, 'length')} (its tip: finger_length - tcp_offset), TCP frame"
+        )
 
     grasp: Grasp = sections["grasp"]
     raw_grasp = document.get("grasp")

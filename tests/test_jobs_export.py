@@ -60,9 +60,35 @@ def test_notes_go_to_the_gripopt_logger_and_no_job_prints(tmp_path, capsys, capl
     assert capsys.readouterr().out == ""
 
 
-def test_help_of_the_public_jobs_shows_units_and_an_example():
+def test_help_of_optimize_shows_the_arguments_with_units_and_an_example():
     text = subprocess.run(
-        [sys.executable, "-c", "import gripopt; help(gripopt.export)"],
+        [sys.executable, "-c", "import gripopt; help(gripopt.optimize)"],
         capture_output=True, text=True, check=True, cwd=ROOT,
     ).stdout
+    assert "optimize(task, *, method:" in text and "out : path, optional" in text
     assert "units : {\"mm\", \"m\"}" in text and "Examples" in text and ">>> " in text
+
+
+JOBS = ["optimize", "evaluate", "export", "replay", "sms", "baselines", "sweep", "compare",
+        "crosscheck", "plan", "calibrate", "measure", "runs", "rebuild_report", "bench"]
+
+
+@pytest.mark.parametrize("name", JOBS)
+def test_every_job_is_public_documented_and_returns_a_job_result(name):
+    import inspect
+    import typing
+
+    job = getattr(gripopt, name)
+    doc = inspect.getdoc(job)
+    assert "Parameters" in doc and "Examples" in doc and ">>> " in doc, name
+    result_class = typing.get_type_hints(job)["return"]
+    assert issubclass(result_class, gripopt.JobResult)
+    assert result_class.__name__ in gripopt.__all__
+    assert result_class.__repr__ is gripopt.JobResult.__repr__  # the summary, not a dump
+
+
+def test_the_public_names_are_the_jobs_their_results_and_the_task():
+    import inspect
+
+    functions = {n for n in gripopt.__all__ if inspect.isfunction(getattr(gripopt, n))}
+    assert functions == {*JOBS, "load_task"}

@@ -13,7 +13,7 @@ import pytest
 from gripopt.cli import main
 from gripopt.jobs._base import JobError
 from gripopt.jobs.optimize import RunResult, optimize
-from gripopt.jobs.runs import ReportResult, RunsResult, report, runs
+from gripopt.jobs.runs import ReportResult, RunsResult, rebuild_report, runs
 from gripopt.search.store import Store
 from gripopt.task import load_task
 
@@ -219,7 +219,7 @@ def test_report_job_rebuilds_the_files_the_cli_rebuilds(both, capsys):
     base, _, result, _, _ = both
     run_dir = result.run_dir
     (run_dir / "report.html").unlink()
-    rebuilt = report(run_dir)
+    rebuilt = rebuild_report(run_dir)
     assert isinstance(rebuilt, ReportResult) and rebuilt.run_id == result.run_id
     assert (run_dir / "report.html").is_file()
     assert sorted(rebuilt.files) == sorted(result.files)
@@ -233,4 +233,4 @@ def test_report_job_rebuilds_the_files_the_cli_rebuilds(both, capsys):
     for name in DETERMINISTIC:
         assert again[name] == by_job[name], name
     with pytest.raises(JobError, match="is not a run directory"):
-        report(base / "job")
+        rebuild_report(base / "job")

@@ -257,3 +257,11 @@ def test_console_script_reports_without_traceback(tmp_path):
     )
     assert debug.returncode == 2
     assert "Traceback" in debug.stderr
+
+
+def test_a_cutout_off_the_finger_is_a_task_error_naming_the_finger_ends():
+    """The finger spans z from -tcp_offset (base) to finger_length - tcp_offset (tip)."""
+    with pytest.raises(TaskError, match=r"finger.cut_position \(30 mm\) must lie on the finger, "
+                                        r"between -75 mm .* and 25 mm"):
+        load_task(MAGNET, ["finger.cut_position=30 mm"])
+    assert load_task(MAGNET, ["finger.cut_position=25 mm"]).finger.cut_position == 0.025

@@ -1,24 +1,15 @@
-"""What the commands share: arguments, loading the task and the design, workers,
-progress, output files and the user error every command raises."""
+"""What the commands share: the common arguments, the progress display and the user
+error (the job layer's :class:`~gripopt.jobs._base.JobError`)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 import time
-from pathlib import Path
 
-from gripopt.jobs._base import (
-    JobError,
-    check_trial_options,
-    checked_output_file,
-    make_executor,
-    resolve_design,
-    resolve_task,
-)
+from gripopt.jobs._base import JobError
 
 EXIT_USAGE = 2
-
 
 #: A problem the user can fix: exit 2, no traceback (the job layer's error).
 UserError = JobError
@@ -109,18 +100,6 @@ def add_output_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 
-def store_remedy(args, root: Path) -> str:
-    """What to tell the user when a store-backed command could not write its files."""
-    import shlex
-
-    from gripopt.search.store import FILE_NAME
-
-    store = root if root.suffix == ".sqlite" else root / FILE_NAME
-    return (
-        f"the simulated trials are in the store {store}: fix the output and run "
-        f"'{shlex.join(['gripopt', *args.argv])}' again; it takes them from the store "
-        "(nothing is simulated again)"
-    )
 
 
 def progress_bar(total: int, description: str):
@@ -167,67 +146,20 @@ class ProgressLines:
 
 
 
-def index_table(evaluation, weights: dict[str, float]) -> str:
-    from gripopt.evaluation.quality import INDEX_LABELS
-
-    lines = ["index            value   weight  95% interval"]
-    for key, label in INDEX_LABELS.items():
-        value = evaluation.indices[key]
-        shown = "   n/a" if value != value else f"{value:6.3f}"
-        interval = evaluation.intervals.get(key)
-        text = f"[{interval[0]:.3f}, {interval[1]:.3f}]" if interval else ""
-        lines.append(f"{key} {label:<13} {shown}  {weights[key]:6.3g}  {text}")
-    lines.append(f"objective f      {evaluation.objective:6.3f}")
-    fractions = evaluation.fractions
-    lines.append(f"S counts every held grasp: success {fractions['success']:.3f} + "
-                 f"misaligned {fractions['misaligned']:.3f}")
-    return "\n".join(lines)
 
 
-def store_root(args, task) -> Path:
-    from gripopt.jobs.optimize import check_output_root
-
-    root = Path(args.store) if args.store else task.output
-    check_output_root(root)
-    return root
 
 
-def simulated_sweep(args, task, design, trials, fingers=None):
-    """Simulate a sweep trial set, or take it from the store (``--store``)."""
-    from gripopt.evaluation.evaluator import Evaluator
-    from gripopt.evidence import sweeps as evidence
-    from gripopt.search.store import Store
-
-    with executor_from_args(args) as executor, Store(store_root(args, task)) as store:
-        evaluator = Evaluator(task, executor, fingers=fingers)
-        with progress_bar(len(trials), "trials") as bar:
-            return evidence.simulate_sweep(evaluator, store, design, trials, bar.update)
 
 
-# ---------------------------------------------------------------------------------------
-# From the arguments to the job's parameters
 
 
-def task_from_args(args):
-    """The task of the arguments: the file, its ``--set`` overrides and ``--engine``."""
-    return resolve_task(args.task, args.overrides, getattr(args, "engine", None))
 
 
-def design_from_args(args, task, fingers=None):
-    """The design of ``--design`` / ``--run`` (see :func:`gripopt.jobs._base.resolve_design`)."""
-    return resolve_design(task, args.design, getattr(args, "from_run", None), fingers)
 
 
-def executor_from_args(args):
-    return make_executor(args.jobs, args.backend, args.scheduler)
 
 
-def trial_options(args) -> None:
-    check_trial_options(args.trials, args.seed)
-
-
-def output_file(value: str | None, flag: str) -> Path | None:
-    return checked_output_file(value, flag)
 
 
 class TerminalProgress:

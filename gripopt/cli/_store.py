@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from gripopt.cli._common import TerminalProgress, store_remedy
+import shlex
+
+from gripopt.cli._common import TerminalProgress
 
 
 def run_store_backed(args, job, *arguments, **options):
@@ -29,3 +31,12 @@ def run_store_backed(args, job, *arguments, **options):
         raise
     finally:
         progress.close()
+
+
+def store_remedy(args, store) -> str:
+    """What to tell the user when a store-backed command could not write its files."""
+    return (
+        f"the simulated trials are in the store {store}: fix the output and run "
+        f"'{shlex.join(['gripopt', *args.argv])}' again; it takes them from the store "
+        "(nothing is simulated again)"
+    )

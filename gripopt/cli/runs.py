@@ -36,7 +36,7 @@ def add_report(subparsers) -> None:
 
 
 def run_report(args) -> int:
-    from gripopt.jobs.runs import report
+    from gripopt.jobs.runs import rebuild_report
 
-    print(report(args.run_dir, units=args.units).summary())
+    print(rebuild_report(args.run_dir, units=args.units).summary())
     return 0

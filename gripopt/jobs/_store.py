@@ -37,6 +37,9 @@ def kept_in_store(store: Path):
     except WorkInStoreError:
         raise
     except OSError as error:
+        from gripopt.search.store import FILE_NAME
+
         kept = WorkInStoreError(error.errno, error.strerror, error.filename)
-        kept.store = Path(store)
+        store = Path(store)
+        kept.store = store if store.suffix == ".sqlite" else store / FILE_NAME
         raise kept from error

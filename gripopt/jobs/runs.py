@@ -100,7 +100,7 @@ class ReportResult(JobResult):
         return rebuild_outputs(self.store, self.run_id, self.task, out, units=self.units)
 
 
-def report(run_dir, *, units: str = "mm") -> ReportResult:
+def rebuild_report(run_dir, *, units: str = "mm") -> ReportResult:
     """Rebuild a run's report, plots and files from the store (nothing is simulated; the
     best design's reference trial is rendered again).
 
@@ -120,7 +120,7 @@ def report(run_dir, *, units: str = "mm") -> ReportResult:
     Examples
     --------
     >>> import gripopt
-    >>> rebuilt = gripopt.report("results/magnet/20261213T040000Z-1a2b3c4d", units="mm")
+    >>> rebuilt = gripopt.rebuild_report("results/magnet/20261213T040000Z-1a2b3c4d", units="mm")
     >>> rebuilt.files[-1]  # .../report.html
     """
     from gripopt.jobs.optimize import RESOLVED_TASK, check_units, rebuild_outputs
