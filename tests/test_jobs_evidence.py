@@ -246,3 +246,11 @@ def test_baselines_job_writes_and_prints_what_the_command_does(tmp_path, capsys)
     other = baselines(task, cutout=cutout, store=store, jobs=1)
     assert other.designs["cutout"].describe() == first.designs["cutout"].describe()
     assert other.tables() == first.tables() and other.files == ()
+
+
+def test_baselines_of_a_task_without_a_feasible_stage_1_leave_k_undefined(tmp_path):
+    """The magnet task's stage 1 has no feasible (B, t): its nominal_cut baseline is
+    scored without K instead of failing after the flat and cutout trials."""
+    result = baselines(MAGNET, overrides=["evaluation.n_trials=2"], store=tmp_path, jobs=1)
+    assert [row["concept"] for row in result.tables()["baselines"]] == [
+        "flat", "cutout", "nominal_cut"]

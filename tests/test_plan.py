@@ -199,3 +199,13 @@ def test_grasps_data_draws_the_fingers_at_the_contacts():
     fig = plot_grasps(data)
     assert len(fig.axes) == 2
     assert [t.get_text() for t in fig.legends[0].get_texts()][1:] == list(data.legend)
+
+
+def test_a_part_far_wider_than_the_stroke_is_never_pinched_at_one_point():
+    """A 200 mm cube only dips a corner into the fingers' footprint: no grasp may close
+    both fingers on one point (width 0)."""
+    from gripopt.planning.grasps import MIN_WIDTH
+
+    cube = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    grasps = plan_grasps(cube, stroke=0.05, top_k=20, rng=make_rng(0), **FINGER)
+    assert all(grasp.width >= MIN_WIDTH for grasp in grasps)

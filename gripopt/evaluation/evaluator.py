@@ -546,6 +546,22 @@ class Evaluator:
         body_from_mesh = np.linalg.inv(self.parts[variant].mesh_from_body)
         return vector_from_matrix(matrix_from_vector(body_pose) @ body_from_mesh)
 
+    def _stage1_selection(self, design: Design):
+        """Stage 1's selection that K compares ``design`` with, or None where K is not
+        defined: a family without stage 1, or a part-shaped baseline (``gripopt baselines``
+        puts a nominal_cut finger beside a cutout task's) of a task whose stage 1 has no
+        feasible (B, t). For the task's own family an infeasible stage 1 is the error."""
+        from gripopt.part_shaped.stage1 import SMSError
+
+        if design.family not in COMPACTNESS_FAMILIES:
+            return None
+        try:
+            return self.fingers.stage.selection
+        except SMSError:
+            if design.family == self.task.design.family:
+                raise
+            return None
+
     def _evaluation(
         self,
         design: Design,
@@ -594,8 +610,8 @@ class Evaluator:
         stress = quality.stress_index(sigma_max, self.task.finger.material.stress_limit)
         volume = quality.volume_index(2 * geometry.volume, self.task.objective.volume_limit)
         compactness = math.nan  # K is defined against stage 1's selection only
-        if design.family in COMPACTNESS_FAMILIES:
-            selection = self.fingers.stage.selection
+        selection = self._stage1_selection(design)
+        if selection is not None:
             compactness = quality.compactness_index(design.B, design.t, selection.B, selection.t)
         indices = {
             "S": summary.S,

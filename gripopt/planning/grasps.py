@@ -129,6 +129,11 @@ CONTACT_TOLERANCE = 2e-4
 #: from the support plane.
 CLEARANCE = 1e-3
 
+#: m. The narrowest grasp: the two contact patches at least this far apart. Without it a
+#: part far wider than the stroke was "grasped" at width 0 where one corner alone dipped
+#: into the fingers' footprint (the two fingers closing on one point).
+MIN_WIDTH = 1e-3
+
 #: Candidates whose robustness is computed exactly, per grasp kept.
 N_ROBUST_PER_K = 20
 
@@ -545,6 +550,7 @@ def _close(surface: _Surface, tcp_from_parts: np.ndarray, gripper: _Gripper, sup
     x_right = np.where(in_footprint, x, -np.inf).max(axis=1)
     # Symmetric open fingers: the part must clear both (the perturbation moves it).
     is_ok &= (x_left >= -gripper.stroke / 2) & (x_right <= gripper.stroke / 2)
+    is_ok &= x_right - x_left >= MIN_WIDTH
     patch_left = (in_footprint & (x <= x_left[:, None] + CONTACT_TOLERANCE)).astype(float)
     patch_right = (in_footprint & (x >= x_right[:, None] - CONTACT_TOLERANCE)).astype(float)
     with np.errstate(invalid="ignore", divide="ignore"):
