@@ -107,7 +107,7 @@ def test_charuco_calibration_recovers_the_focal_length_within_1_percent(tmp_path
         found = find_charuco(image, model)
         n_corners.append(0 if found is None else len(found[0]))
     assert min(n_corners[:2]) >= 6 and max(n_corners[:2]) < 54  # partial views
-    camera = gripopt.calibrate(paths, board="9x6", square="25 mm", charuco_marker="18 mm")
+    camera = gripopt.calibrate(paths, board="9x6", square="25 mm", charuco="18 mm")
     relative = np.abs(np.array(camera.focal_length) / CAMERA_MATRIX[0, 0] - 1.0)
     print(  # noqa: T201 -- the figures quoted in docs/real_trials.md (pytest -s)
         f"\nChArUco calibration: focal length error {100 * relative.max():.3f} %, "
