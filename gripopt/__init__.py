@@ -8,8 +8,8 @@ result that holds the numbers, prints a summary and writes the command's files::
 
     run = gripopt.optimize("tasks/magnet.yaml", out="results")
     print(run)                        # the summary the command prints
-    run.best_design                   # the optimum
-    fingers = gripopt.export("tasks/magnet.yaml", design=run.best_design, out="fingers")
+    run.best                          # the optimum, a Design
+    fingers = gripopt.export("tasks/magnet.yaml", design=run.best, out="fingers")
 
 ``docs/api.md`` lists the functions with an example each. The names are imported on
 first use, so ``import gripopt`` stays cheap (the simulator and the plotting stack load

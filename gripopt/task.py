@@ -504,6 +504,17 @@ class Task:
     output: Path
     raw: dict  # the task document after overrides, for task.resolved.yaml
 
+    def with_engine(self, engine: str) -> Task:
+        """This task on another physics engine (``evaluation.engine``), as if the file
+        said so: its resolved document says it too."""
+        accepted = declared_field(Evaluation, "engine").metadata["choices"]
+        if engine not in accepted:
+            raise TaskError(f"{self.source}: evaluation.engine must be one of "
+                            f"{', '.join(accepted)}; got {engine!r}")
+        raw = {**self.raw, "evaluation": {**(self.raw.get("evaluation") or {}), "engine": engine}}
+        evaluation = dataclasses.replace(self.evaluation, engine=engine)
+        return dataclasses.replace(self, evaluation=evaluation, raw=raw)
+
 
 _TOP_LEVEL = {
     "name": "task name (default: the file name)",

@@ -53,6 +53,15 @@ def test_a_loaded_task_with_overrides_is_refused():
         gripopt.export(gripopt.load_task(MAGNET), overrides=["gripper.max_force=5 N"])
 
 
+def test_a_loaded_task_takes_engine_as_if_its_file_said_so():
+    from gripopt.jobs._base import resolve_task
+
+    task = resolve_task(gripopt.load_task(MAGNET), engine="mujoco")
+    assert task.evaluation.engine == "mujoco" and task.raw["evaluation"]["engine"] == "mujoco"
+    with pytest.raises(gripopt.TaskError, match="pybullet, mujoco"):
+        resolve_task(gripopt.load_task(MAGNET), engine="bullet")
+
+
 def test_notes_go_to_the_gripopt_logger_and_no_job_prints(tmp_path, capsys, caplog):
     with caplog.at_level("INFO", logger="gripopt"), warnings.catch_warnings():
         warnings.simplefilter("error")  # a clean export raises no warning either

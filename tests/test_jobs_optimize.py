@@ -234,3 +234,24 @@ def test_report_job_rebuilds_the_files_the_cli_rebuilds(both, capsys):
         assert again[name] == by_job[name], name
     with pytest.raises(JobError, match="is not a run directory"):
         rebuild_report(base / "job")
+
+
+def test_the_resume_command_of_an_interrupted_run_repeats_its_settings(both, tmp_path, capsys):
+    """The command said after a Ctrl-C resumes the same run: it carries the --set
+    overrides and the method it was started with (the run is found by its settings)."""
+    import shlex
+
+    base, *_ = both
+    shutil.copy(base / "job" / "gripopt.sqlite", tmp_path / "gripopt.sqlite")
+
+    def stop_after_two(point, n_trials):
+        if point.index == 1:
+            raise KeyboardInterrupt
+
+    interrupted = optimize(MAGNET, method="coordinate", overrides=TINY, out=tmp_path, jobs=1,
+                           on_point=stop_after_two)
+    argv = shlex.split(interrupted.resume_command)
+    assert argv[:4] == ["gripopt", "optimize", str(MAGNET), "--resume"]
+    assert argv.count("--set") == len(TINY) and "--method" in argv
+    assert main([*argv[1:], "--jobs", "1"]) == 0
+    assert f"run {interrupted.run_id}" in capsys.readouterr().out

@@ -342,7 +342,6 @@ def test_a_sweep_whose_files_cannot_be_written_says_the_trials_are_in_the_store(
 def test_an_optimization_whose_files_cannot_be_written_says_how_to_rebuild_them(
     tmp_path, capsys, monkeypatch
 ):
-    from gripopt import geometry
     from gripopt.jobs import optimize as runs
 
     real_write = runs.write_text_atomic
@@ -360,7 +359,6 @@ def test_an_optimization_whose_files_cannot_be_written_says_how_to_rebuild_them(
         (run,) = store.runs()
     assert run["status"] == "completed"
     monkeypatch.undo()
-    assert geometry  # the rebuild below writes the fingers through geometry.design
     code, out, _ = _run(capsys, "report", run["run_dir"])
     assert code == 0 and (Path(run["run_dir"]) / "best.yaml").is_file()
 

@@ -14,7 +14,7 @@ import sys
 import traceback
 import warnings
 
-from gripopt.cli._common import EXIT_USAGE, UserError
+from gripopt.cli._common import EXIT_USAGE
 from gripopt.cli.baselines import add_baselines
 from gripopt.cli.bench import add_bench
 from gripopt.cli.camera import add_calibrate, add_measure
@@ -27,7 +27,7 @@ from gripopt.cli.replay import add_replay
 from gripopt.cli.runs import add_report, add_runs
 from gripopt.cli.sms import add_sms
 from gripopt.cli.sweep import add_compare, add_sweep
-from gripopt.jobs._base import GripoptWarning
+from gripopt.jobs._base import GripoptWarning, JobError
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:
@@ -41,7 +41,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from gripopt.task import TaskError
 
     return (
-        UserError,
+        JobError,
         TaskError,
         ParallelError,
         RunError,
@@ -96,7 +96,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     if issubclass(category, GripoptWarning):
         print(f"warning: {message}", file=sys.stderr)
     else:
-        print(warnings.formatwarning(message, category, filename, lineno, line), file=sys.stderr)
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 @contextlib.contextmanager

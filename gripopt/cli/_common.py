@@ -7,12 +7,7 @@ import argparse
 import sys
 import time
 
-from gripopt.jobs._base import JobError
-
 EXIT_USAGE = 2
-
-#: A problem the user can fix: exit 2, no traceback (the job layer's error).
-UserError = JobError
 
 
 def add_command(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
@@ -54,10 +49,6 @@ def add_parallel_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", default=None, help="Dask scheduler, e.g. tcp://HOST:8786")
 
 
-
-
-
-
 def add_units_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--units", choices=("mm", "m"), default="mm",
@@ -82,24 +73,6 @@ def add_output_arguments(parser: argparse.ArgumentParser) -> None:
     """``--out`` and ``--store`` of the commands that simulate through the store."""
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--store", default=None, help="store root (default: the task's output)")
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 
 def progress_bar(total: int, description: str):
@@ -140,26 +113,6 @@ class ProgressLines:
             remaining = f", about {elapsed / self.done * (self.total - self.done):.0f} s left"
         text = f"{self.description}: {self.done}/{self.total}{extra}, {elapsed:.0f} s{remaining}"
         print(text, file=sys.stderr, flush=True)
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 
 class TerminalProgress:

@@ -21,7 +21,7 @@ def add_sweep(subparsers) -> None:
         description="Simulate the reference grasp offset along one axis at a time (the "
         "cutout paper's §4 experiments) and write sweep.csv and plots/sweep.png (stacked "
         "success / misaligned / failure per offset, the paper's Fig. 6). Ranges default to "
-        "twice the task's uncertainty bounds, steps to a tenth of the range.",
+        "twice the task's uncertainty bounds, steps to a fifth of the range.",
         epilog="example: gripopt sweep tasks/magnet.yaml --axes x,z,Rx,Ry "
         "--range z=3mm,Rx=10deg --step 0.5mm,1deg --out sweep/",
     )

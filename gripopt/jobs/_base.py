@@ -75,16 +75,16 @@ def resolve_task(task, overrides: Sequence[str] = (), engine: str | None = None)
     from gripopt.planning.grasps import LOW_SCORE, with_planned_grasp
     from gripopt.task import Task, TaskError, load_task
 
-    overrides = list(overrides)
-    if engine is not None:  # engine= is a shorthand of this override
-        overrides.append(f"evaluation.engine={engine}")
     if isinstance(task, Task):
         if overrides:
             raise JobError("overrides apply to a task file: pass its path, not a loaded Task")
         source = task.source
+        if engine is not None:
+            task = task.with_engine(engine)
     else:
         source = task
-        task = load_task(task, overrides)
+        engine_override = [] if engine is None else [f"evaluation.engine={engine}"]
+        task = load_task(task, [*overrides, *engine_override])
     try:
         task, planned = with_planned_grasp(task)
     except ValueError as error:
@@ -240,6 +240,15 @@ def check_trial_options(trials: int | None, seed: int | None) -> None:
 
 # ---------------------------------------------------------------------------------------
 # Output files
+
+#: The units finger STLs are written in, and their names in reports.
+STL_UNIT_NAMES = {"mm": "millimetres", "m": "metres"}
+
+
+def check_units(units: str) -> None:
+    """The STL unit of ``--units`` / ``units=``: "mm" (what slicers read) or "m"."""
+    if units not in STL_UNIT_NAMES:
+        raise JobError(f"units {units!r}: accepted are 'mm' and 'm'")
 
 
 def checked_output_file(value, what: str) -> Path | None:

@@ -31,9 +31,7 @@ def _cutout_design(task, cutout):
         return cutout
     if isinstance(cutout, Mapping):
         cutout = ",".join(f"{key}={value}" for key, value in cutout.items())
-    as_cutout = dataclasses.replace(
-        task, design=task.design.with_values({}).__class__("cutout", B=task.design.B)
-    )
+    as_cutout = dataclasses.replace(task, design=Design("cutout", B=task.design.B))
     return parse_design_values(str(cutout), as_cutout, "--cutout")
 
 

@@ -1066,7 +1066,8 @@ def bench(
         Also run the end-to-end stages (optimizations, baselines); False is
         ``--no-optimization``.
     json : path, optional
-        Write the figures as JSON (``--json``); checked before the work.
+        Write the figures as JSON (``--json``), or as the markdown table of
+        ``docs/performance.md`` when the path ends in ``.md``; checked before the work.
     repeats : int
         Repeats of each timed measurement (the best is reported).
     optimization_overrides, part_shaped_overrides : sequence of str

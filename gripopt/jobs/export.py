@@ -6,7 +6,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gripopt.jobs._base import JobError, JobResult, check_writable, resolve_design, resolve_task
+from gripopt.jobs._base import (
+    JobError,
+    JobResult,
+    check_units,
+    check_writable,
+    resolve_design,
+    resolve_task,
+)
 
 
 @dataclass(frozen=True, repr=False)
@@ -85,8 +92,7 @@ def export(
     """
     from gripopt.evaluation.fingers import FingerBuilder
 
-    if units not in ("mm", "m"):
-        raise JobError(f"units {units!r}: accepted are 'mm' and 'm'")
+    check_units(units)
     if out is not None:
         check_writable(Path(out))
     task = resolve_task(task, overrides)

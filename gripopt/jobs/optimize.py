@@ -21,6 +21,7 @@ import io
 import json
 import math
 import os
+import shlex
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -33,10 +34,12 @@ from gripopt.common.units import display_unit, format_si
 from gripopt.evaluation.evaluator import Evaluation, Evaluator, TrialRecord, trials_csv
 from gripopt.evaluation.quality import INDEX_LABELS, INDEX_NAMES
 from gripopt.jobs._base import (
+    STL_UNIT_NAMES,
     JobError,
     JobResult,
     Progress,
     ProgressCounter,
+    check_units,
     check_writable,
     make_executor,
     resolve_task,
@@ -55,7 +58,6 @@ from gripopt.task import (
 )
 
 RESOLVED_TASK = "task.resolved.yaml"
-STL_UNIT_NAMES = {"mm": "millimetres", "m": "metres"}
 
 
 class RunError(ValueError):
@@ -759,11 +761,6 @@ def rebuild_outputs(
                              wall_time=wall_time, units=units, run_dir=run_dir)
 
 
-def check_units(units: str) -> None:
-    if units not in STL_UNIT_NAMES:
-        raise JobError(f"units {units!r}: accepted are 'mm' and 'm'")
-
-
 @dataclass(frozen=True, repr=False)
 class RunResult(JobResult):
     """One optimization run: its best design, the history, the validation and its files."""
@@ -934,10 +931,15 @@ def optimize(
     task = resolve_task(task, overrides, engine)
     root = Path(out) if out else task.output
     check_output_root(root)
-    resume_command = (
-        f"gripopt optimize {given if not isinstance(given, Task) else given.source} --resume"
-        + (f" --out {out}" if out else "")
-    )
+    # The same settings, or the resumed run would not be this one (it resumes by them).
+    source = given.source if isinstance(given, Task) else given
+    resume_command = shlex.join([
+        "gripopt", "optimize", str(source), "--resume",
+        *(["--out", str(out)] if out else []),
+        *(["--method", method] if method else []),
+        *(["--engine", engine] if engine else []),
+        *(argument for override in overrides for argument in ("--set", override)),
+    ])
     with make_executor(jobs, backend, scheduler) as executor, Store(root) as store:
         evaluator = Evaluator(task, executor)
         if task.free:

@@ -123,7 +123,8 @@ def rebuild_report(run_dir, *, units: str = "mm") -> ReportResult:
     >>> rebuilt = gripopt.rebuild_report("results/magnet/20261213T040000Z-1a2b3c4d", units="mm")
     >>> rebuilt.files[-1]  # .../report.html
     """
-    from gripopt.jobs.optimize import RESOLVED_TASK, check_units, rebuild_outputs
+    from gripopt.jobs._base import check_units
+    from gripopt.jobs.optimize import RESOLVED_TASK, rebuild_outputs
     from gripopt.search.store import FILE_NAME, Store
     from gripopt.task import load_task
 

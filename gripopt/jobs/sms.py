@@ -16,11 +16,11 @@ from pathlib import Path
 from typing import Any
 
 from gripopt.evaluation.fingers import FingerBuilder, SMSStage, write_fingers
-from gripopt.jobs._base import JobError, JobResult, check_writable, resolve_task, warn
+from gripopt.jobs._base import JobResult, check_units, check_writable, resolve_task, warn
 from gripopt.part_shaped.stage1 import SMSError
 from gripopt.task import STAGE1_FAMILIES, Task
 
-__all__ = ["SMSError", "SMSOutcome", "SMSResult", "run_sms_stage", "sms", "write_stage1"]
+__all__ = ["SMSError", "SMSResult", "sms", "write_stage1"]
 
 #: What stage 1 writes besides the finger STLs and the URDF, relative to ``out``.
 STAGE1_FILES = ("selection.json", "plots/feasibility.png", "plots/envelope.png")
@@ -157,18 +157,6 @@ def _stage1(task: Task, builder: FingerBuilder | None, units: str) -> SMSResult:
                      tuple(builder.stage1_bound_warnings()))
 
 
-def run_sms_stage(
-    task: Task, out: Path, builder: FingerBuilder | None = None, units: str = "mm"
-) -> SMSResult:
-    """Run stage 1 for an ``sms`` task and write its outputs into ``out`` (STLs in
-    ``units``)."""
-    result = _stage1(task, builder, units)
-    return dataclasses.replace(result, files=tuple(result.write(out)))
-
-
-#: The former name of :class:`SMSResult`.
-SMSOutcome = SMSResult
-
 
 def sms(task, *, out=None, units: str = "mm", engine: str | None = None,
         overrides=()) -> SMSResult:
@@ -202,8 +190,7 @@ def sms(task, *, out=None, units: str = "mm", engine: str | None = None,
     >>> stage1 = gripopt.sms("tasks/trapezoid_eol.yaml", out="sms")
     >>> stage1.B, stage1.t  # m
     """
-    if units not in ("mm", "m"):
-        raise JobError(f"units {units!r}: accepted are 'mm' and 'm'")
+    check_units(units)
     task = resolve_task(task, overrides, engine)
     if out is not None:
         check_writable(Path(out))

@@ -184,7 +184,7 @@ def sweep(
         Half-range per axis: ``"3mm"`` (every swept axis of that dimension),
         ``"z=3mm,Rx=10deg"``, or ``{"z": 3e-3, "Rx": "10 deg"}`` (numbers in m or rad).
         Default twice the task's uncertainty bound.
-    steps : str, mapping or float, optional
+    steps : str or mapping, optional
         Offset step, the same forms as ``ranges``; default a fifth of the range.
     out : path, optional
         Output directory; nothing is written without it.
