@@ -160,10 +160,11 @@ def test_closed_form_slip_force_lies_between_the_static_limits():
     assert friction_slip(box_spec(1.0), FRICTION_LIMIT) == 0.0  # ramp carried: no slide
 
 
-# pybullet's friction is about 1 % weaker than Coulomb's: at 1.03x the closed-form force
-# the box still slides out; from 1.04x it is held (4.3 mm slide, the closed form's at
-# 1.03x; measured, docs/crosscheck.md). Its bracket is 0.97x / 1.05x; MuJoCo meets the
-# 0.97x / 1.03x bracket of the validation rules.
+# pybullet's sliding friction is weaker than Coulomb's: at 1.03x and 1.04x the closed-form
+# force the box still slides out, at 1.05x it is held (3.6 mm slide, the closed form's
+# 3.0 mm); with friction anchors the outcome is not monotonic just above (dropped at 1.07x
+# and 1.08x, held from 1.09x; measured, docs/crosscheck.md). Its bracket is 0.97x /
+# 1.05x; MuJoCo meets the 0.97x / 1.03x bracket of the validation rules.
 SLIP_BRACKET = {"pybullet": (0.97, 1.05), "mujoco": (0.97, 1.03)}
 
 

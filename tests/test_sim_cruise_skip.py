@@ -5,13 +5,15 @@ part has settled must not change what is measured in the TCP frame. These tests 
 same trials with and without skipping on three scenes: the magnet (lift only), and the
 trapezoid with the motion sequence in SMS and in nominal_cut fingers (stage 1's B*, t*).
 
-How exact "exact" can be is set by the simulator itself: on the part-shaped fingers a
-0.1 µm change of the start pose moves the final pose of some trials by up to 0.6 mm and
-0.7° (measured, docs/decisions.md), because the hard braking of the motion sequence
-amplifies any state difference near the friction limit. Skipping changes the state at
-the start of braking by at most its drift budget (0.025 mm, 0.025°), so trial by trial
-most trials stay within 0.05 mm and 0.05°, and as a set the median difference and the
-median rotation error -- the figure the SMS comparison reports -- stay within them. The
+How exact "exact" can be is set by the simulator itself: the hard braking of the motion
+sequence amplifies any state difference near the friction limit, and skipping changes the
+state at the start of braking by up to its drift budget (0.025 mm, 0.025 deg). With
+friction anchors (``world.set_friction``) a clamped part no longer creeps, so skipping
+fires early and trial by trial the final poses agree within 0.2 um and 0.02 deg on the
+magnet and the SMS trapezoid; on the nominal_cut trapezoid 19 of 20 trials agree within
+0.05 mm and 0.05 deg and one differs by 0.11 mm and 0.30 deg (measured). So the tests ask
+every outcome class to be identical, nine trials in ten or more to agree outright, and the
+medians -- the figures the SMS comparison reports -- to agree within the tolerance. The
 motion is shortened to 100 mm (still a 0.8 s cruise each way) to keep the full-cruise
 runs cheap.
 """
@@ -115,12 +117,10 @@ def test_final_poses_agree_within_the_tolerance(both_ways):
     assert len(shifts) > 0
     assert np.median(shifts) <= POSITION_TOLERANCE, (name, shifts)
     assert np.median(turns) <= ANGLE_TOLERANCE, (name, turns)
-    # Trial by trial, half the trials or more stay inside the tolerance outright; the rest
-    # are the amplifying trials of the module docstring (measured: 0.55 of the
-    # nominal_cut trapezoid's with the torsional-friction contact model, 0.6 and more
-    # for the other scenes).
+    # Trial by trial, nine in ten or more stay inside the tolerance outright; the rest are
+    # the amplifying trials of the module docstring.
     is_within = (shifts <= POSITION_TOLERANCE) & (turns <= ANGLE_TOLERANCE)
-    assert is_within.mean() >= 0.5, (name, shifts, turns)
+    assert is_within.mean() >= 0.9, (name, shifts, turns)
 
 
 @pytest.mark.slow

@@ -2,7 +2,10 @@
 
 Point contacts put no limit on a spin about the line through a part's two contacts, so a
 pinched disc used to turn by up to 27 deg during a lift. The contact patch's torsional
-friction (gripopt.evaluation.contact) resists it; these tests gate the simulator on it:
+friction (gripopt.evaluation.contact) resists it, and friction anchors
+(``world.set_friction``) stop the creep that Bullet's velocity-only friction leaves (a
+disc pushed sideways by the first finger it met used to rock 0.6 mm and 4.7 deg, the disc
+in the groove to turn 0.26 deg). These tests gate the simulator on both engines:
 
 - the torsional friction pybullet applies is the contact model's, measured by the torque
   it takes to spin a clamped sphere;
@@ -58,10 +61,14 @@ def ball():
 ACROSS = Rotation.from_euler("x", 90, degrees=True)  # body z -> y_TCP
 # The magnet optimum's groove: 7.5 mm deep, walls 22.5 deg off the face normal.
 MAGNET_V = v_slot(0.0075, 0.0075 * np.tan(np.radians(22.5)))
+# A 90 deg groove 3 mm deep: the disc's rim edges lock in it near the friction-cone limit
+# (before friction anchors the disc offset along it crept 2.4 deg about the closing axis).
+SHALLOW_V = v_slot(0.003, 0.003)
 
 SCENES = {
     "disc-flat": (FLAT, disc, Rotation.identity()),
     "disc-V": (MAGNET_V, disc, Rotation.identity()),
+    "disc-shallow-V": (SHALLOW_V, disc, Rotation.identity()),
     "cube-flat": (FLAT, cube, Rotation.identity()),
     "side-cylinder-flat": (FLAT, side_cylinder, ACROSS),
     "sphere-flat": (FLAT, ball, Rotation.identity()),
@@ -76,17 +83,6 @@ NO_COUPLE = {
     "z+1mm": ((0, 0, 0.001), (0, 0, 0)),
     "Rx+5deg": ((0, 0, 0), (5, 0, 0)),
 }
-
-# Measured creep of pybullet at the project's settings (1 ms, 50 iterations), which the
-# static-hold limits do not admit (docs/decisions.md, "contact model"): a disc pushed
-# sideways by the first finger it meets rocks about y on the few contact points that
-# pybullet's cylinder-against-hull contact keeps within 0.5 mm of the rim's centre line,
-# and the disc in the groove turns by 0.28 deg in the reference trial.
-KNOWN_CREEP = {
-    ("disc-flat", "x+1mm"): (0.7e-3, 5.5),
-    ("disc-V", "reference"): (0.05e-3, 0.4),
-}
-
 
 def spec_for(scene: str, position, rotation_deg, force: float = GRIP_FORCE) -> TrialSpec:
     fingers, make_part, base = SCENES[scene]
@@ -121,11 +117,12 @@ def relative_motion(result) -> tuple[float, float]:
     return float(np.linalg.norm(after[:3] - before[:3])), float(np.degrees(turn.magnitude()))
 
 
-CASES = [(scene, config) for scene in SCENES for config in NO_COUPLE]
-# Every case on MuJoCo (the second opinion: it holds pybullet's known-creep cases too,
-# docs/crosscheck.md), the cases within the limits on pybullet.
-ENGINE_CASES = [("mujoco", *case) for case in CASES] + [
-    ("pybullet", *case) for case in CASES if case not in KNOWN_CREEP]
+# A disc turned about the closing axis touches the walls of a 90 deg groove at points off
+# y = 0, where the walls' normal forces leave a couple about x (MuJoCo levels it by 3.4
+# deg, pybullet's friction holds it): not a no-couple configuration for that groove.
+CASES = [(scene, config) for scene in SCENES for config in NO_COUPLE
+         if (scene, config) != ("disc-shallow-V", "Rx+5deg")]
+ENGINE_CASES = [(engine, *case) for engine in ("pybullet", "mujoco") for case in CASES]
 
 
 @pytest.mark.parametrize(("engine", "scene", "config"), ENGINE_CASES,
@@ -135,19 +132,6 @@ def test_a_clamped_part_does_not_move_relative_to_the_fingers(engine, scene, con
     assert result.status == "held"
     distance, angle = relative_motion(result)
     max_distance, max_angle = (0.05e-3, 0.2) if config == "reference" else (0.1e-3, 0.5)
-    assert distance <= max_distance
-    assert angle <= max_angle
-
-
-@pytest.mark.parametrize(("scene", "config"), list(KNOWN_CREEP),
-                         ids=[f"{s}-{c}" for s, c in KNOWN_CREEP])
-def test_known_creep_stays_within_its_measured_bound(scene, config):
-    """A regression guard on the two configurations that exceed the static-hold limits
-    (still held; the creep must not grow past what was measured)."""
-    result = run_trial(spec_for(scene, *NO_COUPLE[config]))
-    assert result.status == "held"
-    distance, angle = relative_motion(result)
-    max_distance, max_angle = KNOWN_CREEP[(scene, config)]
     assert distance <= max_distance
     assert angle <= max_angle
 

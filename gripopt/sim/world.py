@@ -535,9 +535,22 @@ def build_support(client: int, z_world: float, is_visual: bool = False) -> int:
 
 
 def set_friction(client: int, body: int, links: Sequence[int], mu: float) -> None:
-    """Set the lateral friction coefficient of ``links`` of ``body`` (-1 = base)."""
+    """Set the lateral friction coefficient of ``links`` of ``body`` (-1 = base), with
+    friction anchors.
+
+    Without anchors Bullet's friction is a velocity constraint only: the velocity the
+    solver leaves after its iterations is never corrected, so a clamped part creeps
+    (0.6 mm and 4.7 deg during a lift on the static-hold test, 0.1 mm/s through the
+    trapezoid's cruise). An anchored contact point keeps the place where it started
+    sticking while its friction impulse stays inside the Coulomb cone, and the solver
+    pulls it back at ``frictionERP`` per step (``btPersistentManifold::replaceContactPoint``,
+    ``btMultiBodyConstraintSolver::setupMultiBodyContactConstraint``); outside the cone the
+    point is replaced, so the part slides as before. The flag acts when either body of a
+    contact has it: setting it on the fingers and the support covers every contact.
+    """
     for link in links:
-        pybullet.changeDynamics(body, link, lateralFriction=mu, physicsClientId=client)
+        pybullet.changeDynamics(body, link, lateralFriction=mu, frictionAnchor=1,
+                                physicsClientId=client)
 
 
 def set_spinning_friction(client: int, body: int, links: Sequence[int], torque_arm: float) -> None:
