@@ -205,3 +205,18 @@ def test_crosscheck_job_writes_the_commands_report_and_figures(tmp_path, capsys)
     (row,) = tables["designs"]
     assert row["trials"] == 1 and row["agreement"] == result.total_agreement
     assert [r["d"] for r in tables["slice"]] == list(result.slice.values)
+
+
+def test_evaluating_a_design_whose_fingers_cannot_be_built_is_a_clear_error(
+        monkeypatch, capsys):
+    from gripopt.cli import main
+    from gripopt.evaluation.fingers import FingerBuilder
+
+    def failing_build(self, design):
+        raise RuntimeError("step 'slot': a manifold3d boolean went wrong")
+
+    monkeypatch.setattr(FingerBuilder, "_build", failing_build)
+    assert main(["evaluate", str(MAGNET), "--trials", "1"]) == 2
+    error = capsys.readouterr().err
+    assert "magnet.yaml" in error and "could not be built: step 'slot'" in error
+    assert "Traceback" not in error

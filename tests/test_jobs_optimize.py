@@ -255,3 +255,26 @@ def test_the_resume_command_of_an_interrupted_run_repeats_its_settings(both, tmp
     assert argv.count("--set") == len(TINY) and "--method" in argv
     assert main([*argv[1:], "--jobs", "1"]) == 0
     assert f"run {interrupted.run_id}" in capsys.readouterr().out
+
+
+def test_a_design_whose_fingers_cannot_be_built_scores_0_and_the_search_goes_on(
+        tmp_path, monkeypatch):
+    """A geometry step that gives no valid solid for one design (a manifold3d boolean gone
+    wrong) ends that design, not the run: f = 0, not simulated, the reason in the history."""
+    from gripopt.evaluation.fingers import FingerBuilder
+
+    build = FingerBuilder._build
+
+    def failing_build(self, design):
+        if design.d > 0:
+            raise RuntimeError("step 'slot': a manifold3d boolean went wrong")
+        return build(self, design)
+
+    monkeypatch.setattr(FingerBuilder, "_build", failing_build)
+    result = optimize(MAGNET, overrides=TINY, out=tmp_path, jobs=1)
+    assert result.status == "completed"
+    unbuilt = [row for row in result.history if float(row["d_mm"]) > 0]
+    assert unbuilt and all(float(row["objective"]) == 0 for row in unbuilt)
+    assert all("could not be built: step 'slot'" in row["why f = 0"] for row in unbuilt)
+    assert result.n_designs_infeasible == 1
+    assert "1 not simulated" in result.summary()

@@ -17,6 +17,7 @@ in the groove to turn 0.26 deg). These tests gate the simulator on both engines:
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -117,12 +118,46 @@ def relative_motion(result) -> tuple[float, float]:
     return float(np.linalg.norm(after[:3] - before[:3])), float(np.degrees(turn.magnitude()))
 
 
-# A disc turned about the closing axis touches the walls of a 90 deg groove at points off
-# y = 0, where the walls' normal forces leave a couple about x (MuJoCo levels it by 3.4
-# deg, pybullet's friction holds it): not a no-couple configuration for that groove.
-CASES = [(scene, config) for scene in SCENES for config in NO_COUPLE
-         if (scene, config) != ("disc-shallow-V", "Rx+5deg")]
-ENGINE_CASES = [(engine, *case) for engine in ("pybullet", "mujoco") for case in CASES]
+def groove_holding_tilt(mu: float, radius: float, thickness: float) -> float:
+    """rad, the largest tilt about the closing axis that friction holds for a disc whose
+    rim sits in 90 deg grooves (both fingers).
+
+    Tilted by θ about x, the rim touches each groove's two walls at its edges, at
+    y = ±(r - h/2)·θ: the walls' normal forces N (45 deg to x and z) make a couple
+    2·√2·N·(r - h/2)·θ about x that would level the disc, and the four contacts' friction
+    resists that turn with up to 4·μ·N·h/2 (the contacts sit h/2 off the axis and slide
+    along y). Friction wins for θ < μ·h / (√2·(r - h/2)).
+    """
+    return mu * thickness / (math.sqrt(2.0) * (radius - thickness / 2.0))
+
+
+CASES = [(scene, config) for scene in SCENES for config in NO_COUPLE]
+# Where an engine breaks the static hold and the analytic check says which is right: the
+# disc turned 5 deg about the closing axis in the 90 deg groove lies well inside the
+# 10.1 deg that friction holds (groove_holding_tilt), so it must keep its turn; MuJoCo's
+# soft friction lets the groove's couple level it by 3.4 deg (pybullet: 0.00004 deg).
+# Guarded at the measured bound (position m, angle deg) until MuJoCo's contact is fixed.
+KNOWN_DEVIATIONS = {("mujoco", "disc-shallow-V", "Rx+5deg"): (0.1e-3, 3.5)}
+ENGINE_CASES = [(engine, *case) for engine in ("pybullet", "mujoco") for case in CASES
+                if (engine, *case) not in KNOWN_DEVIATIONS]
+
+
+def test_the_groove_tilt_of_the_hold_cases_is_held_by_friction():
+    shape, _, _ = disc()
+    radius, thickness = shape.dimensions
+    assert math.degrees(groove_holding_tilt(MU, radius, thickness)) == pytest.approx(10.1, abs=0.1)
+    assert NO_COUPLE["Rx+5deg"][1][0] < math.degrees(groove_holding_tilt(MU, radius, thickness))
+
+
+@pytest.mark.parametrize(("engine", "scene", "config"), list(KNOWN_DEVIATIONS),
+                         ids=[f"{e}-{s}-{c}" for e, s, c in KNOWN_DEVIATIONS])
+def test_known_deviations_stay_within_their_measured_bound(engine, scene, config):
+    result = run_trial(spec_for(scene, *NO_COUPLE[config]), engine)
+    assert result.status == "held"
+    distance, angle = relative_motion(result)
+    max_distance, max_angle = KNOWN_DEVIATIONS[(engine, scene, config)]
+    assert distance <= max_distance
+    assert angle <= max_angle
 
 
 @pytest.mark.parametrize(("engine", "scene", "config"), ENGINE_CASES,

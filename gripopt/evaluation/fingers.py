@@ -300,6 +300,19 @@ class FingerBuilder:
         reason = str(grid.reasons[0])
         return None if reason == "feasible" else reason
 
+    def build_problem(self, design: Design) -> str | None:
+        """Why ``design``'s fingers cannot be built, or None (they are built and kept).
+
+        The geometry steps raise RuntimeError when a boolean gives no valid solid (e.g. a
+        manifold3d union that leaves a ceiling in an undercut-free sweep); for one design
+        of a search that is a design to score 0, not the end of the search.
+        """
+        try:
+            self.geometry(design)
+        except RuntimeError as error:
+            return f"its fingers could not be built: {error}"
+        return None
+
     def insert_contact(self, design: Design, part_mass: float) -> tuple[float | None, float | None]:
         """Contact stiffness (N/m) and damping (N s/m) of the compliant insert, or None.
 

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from gripopt.jobs._base import (
+    JobError,
     JobResult,
     ProgressCounter,
     check_trial_options,
@@ -209,6 +210,9 @@ def evaluate(
     task = resolve_task(task, overrides, engine)
     builder = FingerBuilder(task)
     chosen = resolve_design(task, design, run, builder)
+    problem = builder.build_problem(chosen)
+    if problem is not None:
+        raise JobError(f"{task.source}: the {chosen.family} design {chosen.describe()}: {problem}")
     start = time.perf_counter()
     with make_executor(jobs, backend, scheduler) as executor:
         evaluator = Evaluator(

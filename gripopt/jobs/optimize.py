@@ -77,7 +77,7 @@ class RunSummary:
     n_evaluations_reused: int
     n_trials_simulated: int
     wall_time: float  # s
-    n_evaluations_infeasible: int = 0  # sms designs outside stage 1's feasible set
+    n_evaluations_infeasible: int = 0  # outside stage 1's feasible set, or not buildable
     stop_reason: str = ""  # the optimizer's (optimizers.Result.stop_reason)
     zero_reasons: tuple[str, ...] = ()  # why the best design's f = 0, if it is
     validation: dict | None = None  # validate_top_designs: the top designs on a fresh set
@@ -185,9 +185,13 @@ def run_optimization(
         documents = {key: store.get_evaluation(key) for key in keys}
         n_infeasible = 0
         for design, key in zip(designs, keys):
-            reason = None if documents[key] else evaluator.fingers.infeasibility(design)
+            reason = None
+            if not documents[key]:
+                reason = (evaluator.fingers.infeasibility(design)
+                          or evaluator.fingers.build_problem(design))
             if reason is not None:
-                # Stage 2 stays inside stage 1's feasible set: f = 0, unsimulated.
+                # Stage 2 stays inside stage 1's feasible set, and a design whose fingers
+                # cannot be built is not a crash of the search: f = 0, unsimulated.
                 documents[key] = infeasible_document(design, reason)
                 store.put_evaluation(key, documents[key], [])
                 n_infeasible += 1
@@ -398,7 +402,8 @@ def _validation_warnings(task: Task, rows: list[dict]) -> list[str]:
 
 
 def infeasible_document(design: Design, reason: str) -> dict:
-    """The evaluation of a design outside stage 1's feasible set (never simulated)."""
+    """The evaluation of a design that is never simulated: outside stage 1's feasible set,
+    or its fingers cannot be built (``reason`` says which)."""
     return {
         "design": {"family": design.family, **design.values()},
         "infeasible": reason,
@@ -779,7 +784,7 @@ class RunResult(JobResult):
     n_points: int  #: points of the history
     n_designs_simulated: int  #: designs simulated by this run
     n_designs_reused: int  #: designs taken from the store
-    n_designs_infeasible: int  #: SMS designs outside stage 1's feasible set (not simulated)
+    n_designs_infeasible: int  #: not simulated: outside stage 1's feasible set or not buildable
     n_trials_simulated: int  #: trials simulated by this run
     wall_time: float  #: s, the search, its validation and the files
     store: Path  #: the output root holding ``gripopt.sqlite``
@@ -803,7 +808,8 @@ class RunResult(JobResult):
             f"{self.n_designs_simulated} designs simulated "
             f"({self.n_trials_simulated} trials), {self.n_designs_reused} taken from the store, "
             + (
-                f"{self.n_designs_infeasible} outside the SMS feasible set, "
+                f"{self.n_designs_infeasible} not simulated (outside the SMS feasible set or "
+                "not buildable, history.csv says which), "
                 if self.n_designs_infeasible
                 else ""
             )
