@@ -250,7 +250,9 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
         finger_bodies.append(f"""
       <body name="{name}" pos="{_numbers((position, 0, 0))}" quat="{quaternion}" gravcomp="1">
         <joint name="{name}" type="slide" axis="1 0 0" limited="true"
-               range="0 {float(spec.opening)!r}" damping="{finger_damping!r}"/>
+               range="0 {float(spec.opening)!r}" damping="{finger_damping!r}"
+               solreflimit="{params["support"]["solref"]}"
+               solimplimit="{params["support"]["solimp"]}"/>
         <inertial pos="0 0 0" mass="{float(mass)!r}" diaginertia="{_numbers([mass * 1e-4] * 3)}"/>
         {geoms}
       </body>""")
