@@ -171,6 +171,23 @@ def test_a_clamped_part_does_not_move_relative_to_the_fingers(engine, scene, con
     assert angle <= max_angle
 
 
+@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
+def test_a_disc_tilted_between_flat_faces_keeps_its_tilt(engine):
+    """Tilted about the width axis y, the disc touches each flat face at one rim edge, the
+    two edges h apart along z: the normal forces make a levelling couple N·h, and the two
+    contacts' friction resists the turn with 2·μ·N·r (they sit r off the axis and would
+    slide along z). For the magnet disc 3 mm·N against 7.5 mm·N: friction holds the tilt
+    at any angle, so it must stay through the lift. MuJoCo's soft friction levels it by
+    2.0 deg (guarded at its measured bound); pybullet keeps it to 0.01 deg."""
+    result = run_trial(spec_for("disc-flat", (0, 0, 0), (0, 5, 0)), engine)
+    assert result.status == "held"
+    shape, _, _ = disc()
+    radius, thickness = shape.dimensions
+    assert thickness < 2 * MU * radius  # the couple is below the friction couple
+    _, angle = relative_motion(result)
+    assert angle <= {"pybullet": 0.5, "mujoco": 2.1}[engine]
+
+
 def test_without_torsional_friction_the_pinched_disc_spins():
     """The artefact the contact model removes: point contacts let the disc turn freely
     about the closing axis while it is lifted (measured 4.3 deg in the reference)."""
