@@ -211,9 +211,10 @@ def test_evaluating_a_design_whose_fingers_cannot_be_built_is_a_clear_error(
         monkeypatch, capsys):
     from gripopt.cli import main
     from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.geometry.mesh import GeometryError
 
     def failing_build(self, design):
-        raise RuntimeError("step 'slot': a manifold3d boolean went wrong")
+        raise GeometryError("step 'slot': a manifold3d boolean went wrong")
 
     monkeypatch.setattr(FingerBuilder, "_build", failing_build)
     assert main(["evaluate", str(MAGNET), "--trials", "1"]) == 2

@@ -262,12 +262,13 @@ def test_a_design_whose_fingers_cannot_be_built_scores_0_and_the_search_goes_on(
     """A geometry step that gives no valid solid for one design (a manifold3d boolean gone
     wrong) ends that design, not the run: f = 0, not simulated, the reason in the history."""
     from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.geometry.mesh import GeometryError
 
     build = FingerBuilder._build
 
     def failing_build(self, design):
         if design.d > 0:
-            raise RuntimeError("step 'slot': a manifold3d boolean went wrong")
+            raise GeometryError("step 'slot': a manifold3d boolean went wrong")
         return build(self, design)
 
     monkeypatch.setattr(FingerBuilder, "_build", failing_build)
@@ -278,3 +279,16 @@ def test_a_design_whose_fingers_cannot_be_built_scores_0_and_the_search_goes_on(
     assert all("could not be built: step 'slot'" in row["why f = 0"] for row in unbuilt)
     assert result.n_designs_infeasible == 1
     assert "1 not simulated" in result.summary()
+
+
+def test_a_bug_in_the_finger_builder_is_not_scored_0(tmp_path, monkeypatch):
+    """Only a GeometryError (a step that gave no valid solid) makes a design score 0; any
+    other error is a bug and ends the run."""
+    from gripopt.evaluation.fingers import FingerBuilder
+
+    def buggy_build(self, design):
+        raise RuntimeError("internal error: a slot-side piece does not touch the back slab")
+
+    monkeypatch.setattr(FingerBuilder, "_build", buggy_build)
+    with pytest.raises(RuntimeError, match="internal error"):
+        optimize(MAGNET, overrides=TINY, out=tmp_path, jobs=1)

@@ -7,6 +7,7 @@ import pytest
 import trimesh
 
 from gripopt.geometry.mesh import (
+    GeometryError,
     check_manifold_status,
     check_volume,
     from_manifold,
@@ -97,7 +98,7 @@ def test_manifold_errors_name_the_step():
     box = trimesh.creation.box(extents=(0.02, 0.01, 0.005))
     open_box = box.copy()
     open_box.update_faces(np.arange(len(box.faces)) != 0)
-    with pytest.raises(RuntimeError, match="'finger cavity'.*NotManifold"):
+    with pytest.raises(GeometryError, match="'finger cavity'.*NotManifold"):
         to_manifold(open_box, "finger cavity")
     good = to_manifold(box)
     assert check_manifold_status(good, "anything") is good

@@ -233,8 +233,8 @@ def test_finger_inside_the_support_is_interference(engine):
 
 def test_fingers_closing_on_nothing_stop_at_the_end_stop(engine):
     """The end stop (inner faces at x = 0) is rigid: at 10 N the faces stop on it, not past
-    it (MuJoCo's default soft joint limit let them overshoot 1.1 mm and grip a disc that a
-    10 mm groove should cage)."""
+    it (MuJoCo's default soft joint limit let them overshoot 3.2 mm here, and 1.1 mm on
+    the magnet's 10 mm groove, where they gripped a disc that the groove should cage)."""
     result = run_trial_on(engine, box_spec(10.0, object_pose=np.array(
         [0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 1.0])))  # the box 10 cm beside the fingers
     assert result.status == "failure"  # nothing held

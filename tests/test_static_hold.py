@@ -9,9 +9,10 @@ in the groove to turn 0.26 deg). These tests gate the simulator on both engines:
 
 - the torsional friction pybullet applies is the contact model's, measured by the torque
   it takes to spin a clamped sphere;
-- parts clamped far above their friction limit, in configurations where no couple acts,
-  stay put relative to the fingers between measurement 1 and measurement 2;
-- a part tilted so that a real levelling couple acts turns towards the finger faces.
+- parts clamped far above their friction limit, in configurations where no couple acts
+  or friction holds the couple that does (worked out by hand below), stay put relative
+  to the fingers between measurement 1 and measurement 2;
+- a part tilted so that a levelling couple acts never turns away from the finger faces.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def ball():
 
 
 ACROSS = Rotation.from_euler("x", 90, degrees=True)  # body z -> y_TCP
-# The magnet optimum's groove: 7.5 mm deep, walls 22.5 deg off the face normal.
+# The groove of an earlier magnet optimum: 7.5 mm deep, walls 22.5 deg off the face normal.
 MAGNET_V = v_slot(0.0075, 0.0075 * np.tan(np.radians(22.5)))
 # A 90 deg groove 3 mm deep: the disc's rim edges lock in it near the friction-cone limit
 # (before friction anchors the disc offset along it crept 2.4 deg about the closing axis).
@@ -75,8 +76,10 @@ SCENES = {
     "sphere-flat": (FLAT, ball, Rotation.identity()),
 }
 
-# Perturbations in which no couple acts on the clamped part: none, offsets along each
-# axis, a turn about the closing axis (position m, rotation deg, TCP frame).
+# Perturbations in which no couple acts on the clamped part, or friction holds the one
+# that does (a turn about the closing axis in a groove, groove_holding_tilt): none,
+# offsets along each axis, a turn about the closing axis (position m, rotation deg, TCP
+# frame).
 NO_COUPLE = {
     "reference": ((0, 0, 0), (0, 0, 0)),
     "x+1mm": ((0.001, 0, 0), (0, 0, 0)),
@@ -137,7 +140,12 @@ CASES = [(scene, config) for scene in SCENES for config in NO_COUPLE]
 # 10.1 deg that friction holds (groove_holding_tilt), so it must keep its turn; MuJoCo's
 # soft friction lets the groove's couple level it by 3.4 deg (pybullet: 0.00004 deg).
 # Guarded at the measured bound (position m, angle deg) until MuJoCo's contact is fixed.
-KNOWN_DEVIATIONS = {("mujoco", "disc-shallow-V", "Rx+5deg"): (0.1e-3, 3.5)}
+# The same for a disc tilted 5 deg about y between flat faces (hand-worked in
+# test_a_disc_tilted_between_flat_faces_keeps_its_tilt): MuJoCo levels it by 2.0 deg.
+KNOWN_DEVIATIONS = {("mujoco", "disc-shallow-V", "Rx+5deg"): (0.1e-3, 3.5),
+                    ("mujoco", "disc-flat", "Ry+5deg"): (0.1e-3, 2.1)}
+# Every configuration the tests name: the no-couple ones and the held flat tilt.
+CONFIGS = {**NO_COUPLE, "Ry+5deg": ((0, 0, 0), (0, 5, 0))}
 ENGINE_CASES = [(engine, *case) for engine in ("pybullet", "mujoco") for case in CASES
                 if (engine, *case) not in KNOWN_DEVIATIONS]
 
@@ -152,7 +160,7 @@ def test_the_groove_tilt_of_the_hold_cases_is_held_by_friction():
 @pytest.mark.parametrize(("engine", "scene", "config"), list(KNOWN_DEVIATIONS),
                          ids=[f"{e}-{s}-{c}" for e, s, c in KNOWN_DEVIATIONS])
 def test_known_deviations_stay_within_their_measured_bound(engine, scene, config):
-    result = run_trial(spec_for(scene, *NO_COUPLE[config]), engine)
+    result = run_trial(spec_for(scene, *CONFIGS[config]), engine)
     assert result.status == "held"
     distance, angle = relative_motion(result)
     max_distance, max_angle = KNOWN_DEVIATIONS[(engine, scene, config)]
@@ -171,21 +179,23 @@ def test_a_clamped_part_does_not_move_relative_to_the_fingers(engine, scene, con
     assert angle <= max_angle
 
 
-@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
+@pytest.mark.parametrize("engine", [e for e in ("pybullet", "mujoco")
+                                    if (e, "disc-flat", "Ry+5deg") not in KNOWN_DEVIATIONS])
 def test_a_disc_tilted_between_flat_faces_keeps_its_tilt(engine):
     """Tilted about the width axis y, the disc touches each flat face at one rim edge, the
-    two edges h apart along z: the normal forces make a levelling couple N·h, and the two
-    contacts' friction resists the turn with 2·μ·N·r (they sit r off the axis and would
-    slide along z). For the magnet disc 3 mm·N against 7.5 mm·N: friction holds the tilt
-    at any angle, so it must stay through the lift. MuJoCo's soft friction levels it by
-    2.0 deg (guarded at its measured bound); pybullet keeps it to 0.01 deg."""
-    result = run_trial(spec_for("disc-flat", (0, 0, 0), (0, 5, 0)), engine)
-    assert result.status == "held"
+    contacts at most h apart along z: the normal forces make a levelling couple of at most
+    N·h, and the two contacts' friction resists the turn with 2·μ·N·r (they sit r off the
+    axis and would slide along z). For the magnet disc that is 3 mm·N against 7.5 mm·N:
+    friction holds the tilt at any angle, so it must stay through the lift (pybullet
+    keeps it to 0.01 deg; MuJoCo's guarded deviation above levels it by 2.0 deg)."""
     shape, _, _ = disc()
     radius, thickness = shape.dimensions
     assert thickness < 2 * MU * radius  # the couple is below the friction couple
-    _, angle = relative_motion(result)
-    assert angle <= {"pybullet": 0.5, "mujoco": 2.1}[engine]
+    result = run_trial(spec_for("disc-flat", *CONFIGS["Ry+5deg"]), engine)
+    assert result.status == "held"
+    distance, angle = relative_motion(result)
+    assert distance <= 0.1e-3
+    assert angle <= 0.5
 
 
 def test_without_torsional_friction_the_pinched_disc_spins():
@@ -199,14 +209,15 @@ def test_without_torsional_friction_the_pinched_disc_spins():
     assert angle_with_patch < 0.2
 
 
-# Tilts that leave a real levelling couple: the part must turn towards the finger faces.
+# Tilts that leave a levelling couple at edge contacts (friction may hold it): the part
+# must never turn away from the finger faces.
 LEVELLING = [("disc-flat", (0, 5, 0)), ("cube-flat", (0, 5, 0)), ("cube-flat", (0, 0, 5)),
              ("disc-V", (5, 0, 0))]
 
 
 @pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
 @pytest.mark.parametrize(("scene", "tilt"), LEVELLING, ids=[f"{s}-R{t}" for s, t in LEVELLING])
-def test_a_tilted_part_levels_towards_the_finger_faces(scene, tilt, engine):
+def test_a_tilted_part_never_turns_away_from_the_finger_faces(scene, tilt, engine):
     result = run_trial(spec_for(scene, (0, 0, 0), tilt), engine)
     assert result.status == "held"
     base = SCENES[scene][2]
@@ -220,7 +231,7 @@ def test_a_tilted_part_levels_towards_the_finger_faces(scene, tilt, engine):
     after_close = remaining_tilt(result.pose_after_close)
     after_motion = remaining_tilt(result.pose_after_motion)
     assert after_close <= 5.0 + 0.01  # the close never tilts it further
-    assert after_motion <= after_close + 0.02  # and the hold keeps levelling, never back
+    assert after_motion <= after_close + 0.02  # nor does the lift
 
 
 # -- the torsional friction pybullet applies ------------------------------------------------

@@ -37,7 +37,7 @@ from gripopt.sim import Shape, TrialResult, TrialSpec, engine_version, run_trial
 from gripopt.task import COMPACTNESS_FAMILIES, Design, Task
 
 STATUSES = quality.TRIAL_STATUSES
-SCHEMA = 2  # bump when a change alters what an evaluation key means
+SCHEMA = 3  # bump when a change alters what an evaluation key means
 
 
 @dataclass(frozen=True)

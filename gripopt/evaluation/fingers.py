@@ -18,6 +18,7 @@ import trimesh
 from gripopt.common.poses import matrix_from_xyz_angles
 from gripopt.common.units import format_si
 from gripopt.geometry.finger import FingerGeometry, cutout_finger, flat_finger
+from gripopt.geometry.mesh import GeometryError
 from gripopt.geometry.urdf import gripper_urdf
 from gripopt.part_shaped import stage1
 from gripopt.part_shaped.insert import ConformalFingers, nominal_cut_fingers, sms_fingers
@@ -303,13 +304,14 @@ class FingerBuilder:
     def build_problem(self, design: Design) -> str | None:
         """Why ``design``'s fingers cannot be built, or None (they are built and kept).
 
-        The geometry steps raise RuntimeError when a boolean gives no valid solid (e.g. a
-        manifold3d union that leaves a ceiling in an undercut-free sweep); for one design
-        of a search that is a design to score 0, not the end of the search.
+        The geometry steps raise :class:`GeometryError` when a boolean gives no valid
+        solid (e.g. a manifold3d union that leaves a ceiling in an undercut-free sweep);
+        for one design of a search that is a design to score 0, not the end of the search.
+        Any other error is a bug and propagates.
         """
         try:
             self.geometry(design)
-        except RuntimeError as error:
+        except GeometryError as error:
             return f"its fingers could not be built: {error}"
         return None
 

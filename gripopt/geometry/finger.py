@@ -29,7 +29,7 @@ import manifold3d
 import numpy as np
 import trimesh
 
-from gripopt.geometry.mesh import check_volume, from_manifold, to_manifold
+from gripopt.geometry.mesh import GeometryError, check_volume, from_manifold, to_manifold
 
 __all__ = [
     "FingerGeometry",
@@ -420,7 +420,7 @@ def _finger_geometry(pieces_xz, section, width, thickness_samples) -> FingerGeom
     left = from_manifold(to_manifold(left, "extrusion of the finger section"))
     problems = check_volume(left)
     if problems:
-        raise RuntimeError(f"finger mesh is not a valid solid: {'; '.join(problems)}")
+        raise GeometryError(f"finger mesh is not a valid solid: {'; '.join(problems)}")
     # (x, y, z) -> (-x, -y, z) is a proper rotation, so the winding stays outward.
     right = trimesh.Trimesh(left.vertices * [-1.0, -1.0, 1.0], left.faces.copy(), process=False)
     pieces = tuple(_piece_vertices(piece, width) for piece in pieces_xz)

@@ -16,6 +16,7 @@ import trimesh
 from gripopt.common.files import MAX_MESH_BYTES, input_file_problem, write_bytes_atomic
 
 __all__ = [
+    "GeometryError",
     "check_manifold_status",
     "check_volume",
     "from_manifold",
@@ -23,6 +24,13 @@ __all__ = [
     "to_manifold",
     "write_stl_atomic",
 ]
+
+
+class GeometryError(RuntimeError):
+    """A geometry step gave no valid solid: a manifold3d boolean or construction that
+    failed, left a ceiling in an undercut-free sweep, or left nothing printable. It
+    belongs to the design being built (another design may build fine), not to the code.
+    """
 
 #: Plausible extent of a part or finger after scaling, m (docs/concepts.md): outside it the
 #: units were most likely mixed up (an STL in mm read as m, or the reverse).
@@ -147,12 +155,12 @@ def check_manifold_status(solid: manifold3d.Manifold, step: str) -> manifold3d.M
 
     Raises
     ------
-    RuntimeError
+    GeometryError
         If ``solid.status()`` is not ``NoError``.
     """
     status = solid.status()
     if status != manifold3d.Error.NoError:
-        raise RuntimeError(f"manifold3d failed at step '{step}': {status.name}")
+        raise GeometryError(f"manifold3d failed at step '{step}': {status.name}")
     return solid
 
 
@@ -174,7 +182,7 @@ def to_manifold(
 
     Raises
     ------
-    RuntimeError
+    GeometryError
         If manifold3d rejects the mesh (not an oriented 2-manifold).
     """
     solid = manifold3d.Manifold(

@@ -93,6 +93,7 @@ import trimesh
 
 from gripopt.geometry.finger import N_SECTION_SAMPLES, _check_range, _prism, slot_polygon_xz
 from gripopt.geometry.mesh import (
+    GeometryError,
     check_manifold_status,
     check_volume,
     from_manifold,
@@ -220,7 +221,7 @@ def _mesh(solid: manifold3d.Manifold, step: str) -> trimesh.Trimesh:
     mesh = from_manifold(check_manifold_status(solid, step))
     problems = check_volume(mesh)
     if problems:
-        raise RuntimeError(f"step '{step}' gave an invalid solid: {'; '.join(problems)}")
+        raise GeometryError(f"step '{step}' gave an invalid solid: {'; '.join(problems)}")
     return mesh
 
 
@@ -236,7 +237,7 @@ def _drop_slivers(solid: manifold3d.Manifold, resolution: float, step: str):
     if len(kept) == len(components):
         return solid
     if not kept:
-        raise RuntimeError(f"step '{step}': every component is thinner than the print resolution")
+        raise GeometryError(f"step '{step}': every component is thinner than the print resolution")
     return check_manifold_status(
         manifold3d.Manifold.batch_boolean(kept, manifold3d.OpType.Add), step
     )
@@ -330,7 +331,7 @@ def _check_undercut_free(solid: manifold3d.Manifold, x_top: float, step: str):
     ceiling = (normals[:, 0] > _CEILING_TOLERANCE) & below_top
     area = float(mesh.area_faces[ceiling].sum())
     if area > _CEILING_AREA:
-        raise RuntimeError(
+        raise GeometryError(
             f"step '{step}' is not undercut-free: {area * 1e6:.3g} mm² of its surface faces "
             "+x below its top (a manifold3d boolean went wrong)"
         )
@@ -375,7 +376,7 @@ def _shadow(region: manifold3d.Manifold, x_top: float, step: str) -> manifold3d.
     union = manifold3d.Manifold.batch_boolean(pieces, manifold3d.OpType.Add)
     try:
         return _check_undercut_free(_solid_components(union, step), x_top, step)
-    except RuntimeError:
+    except GeometryError:
         # Where two patch solids meet, their union can keep a sliver of ceiling
         # (measured: 0.27 mm² on the bevel gear's fingers at B = 24.5 mm, t = 7.3 mm).
         # The same shadow as the union of one prism per -x-facing triangle, checked again.
@@ -682,7 +683,7 @@ def nominal_cut_fingers(
     ------
     ValueError
         If a parameter is outside its range, or the part does not reach the footprint.
-    RuntimeError
+    GeometryError
         If a manifold3d step fails (the message names the step).
     """
     name = "nominal_cut_fingers"
@@ -762,7 +763,7 @@ def sms_fingers(
     ValueError
         If a parameter is outside its range, or the envelope does not reach the
         footprint.
-    RuntimeError
+    GeometryError
         If a manifold3d step fails or gives an invalid solid (the message names it).
     """
     name = "sms_fingers"

@@ -94,8 +94,8 @@ RIGID_DAMPING_RATIO = 3.0
 """Rigid contacts' (and the gear's) solref damping ratio. Measured with the force-driven
 fingers: at 1 (critical) a cube clamped between flat fingers sets up a 60 ms
 in-and-out cycle of the fingers, the close never stalls and the cube creeps 0.5 mm
-during the lift; at 3 every static-hold case stays within 0.013 mm; at 10 the disc in
-the V groove creeps 0.3 mm."""
+during the lift; at 3 each of the 25 no-couple static-hold cases stays within
+0.013 mm; at 10 the disc in the V groove creeps 0.3 mm."""
 
 RIGID_IMPEDANCE = (0.99, 0.999, 1.0e-4, 0.5, 2.0)
 """solimp of rigid contacts: d rises from 0.99 to 0.999 over 0.1 mm of penetration."""
