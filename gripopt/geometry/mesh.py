@@ -32,6 +32,7 @@ class GeometryError(RuntimeError):
     belongs to the design being built (another design may build fine), not to the code.
     """
 
+
 #: Plausible extent of a part or finger after scaling, m (docs/concepts.md): outside it the
 #: units were most likely mixed up (an STL in mm read as m, or the reverse).
 PLAUSIBLE_EXTENT = (1e-3, 1.0)

@@ -91,8 +91,8 @@ RIGID_TIME_CONSTANT_STEPS = 2.0
 """Rigid contacts' solref time constant in timesteps (MuJoCo's lower limit)."""
 
 RIGID_DAMPING_RATIO = 3.0
-"""Rigid contacts' (and the gear's) solref damping ratio. Measured with the force-driven
-fingers: at 1 (critical) a cube clamped between flat fingers sets up a 60 ms
+"""Rigid contacts' (and the gear's and the end stop's) solref damping ratio. Measured
+with the force-driven fingers: at 1 (critical) a cube clamped between flat fingers sets up a 60 ms
 in-and-out cycle of the fingers, the close never stalls and the cube creeps 0.5 mm
 during the lift; at 3 each of the 25 no-couple static-hold cases stays within
 0.013 mm; at 10 the disc in the V groove creeps 0.3 mm."""
@@ -197,7 +197,8 @@ def _hull_volume(vertices: np.ndarray) -> float:
 
 
 def _contact_parameters(spec: TrialSpec, timestep: float, object_mass: float) -> dict:
-    """solref/solimp of the finger geoms (rigid or the insert's stiffness) and the support."""
+    """solref/solimp of the finger geoms (rigid or the insert's stiffness), the support and
+    the fingers' end stop (rigid: MuJoCo's default joint limit is soft)."""
     rigid = {
         "solref": _numbers((RIGID_TIME_CONSTANT_STEPS * timestep, RIGID_DAMPING_RATIO)),
         "solimp": _numbers(RIGID_IMPEDANCE),
@@ -215,7 +216,7 @@ def _contact_parameters(spec: TrialSpec, timestep: float, object_mass: float) ->
             "solref": _numbers((-stiffness, -2.0 * math.sqrt(stiffness))),
             "solimp": _numbers((d, d, 1.0e-3, 0.5, 2.0)),
         }
-    return {"finger": finger, "support": rigid}
+    return {"finger": finger, "support": rigid, "end_stop": rigid}
 
 
 def model_xml(spec: TrialSpec, timestep: float) -> str:
@@ -251,8 +252,8 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
       <body name="{name}" pos="{_numbers((position, 0, 0))}" quat="{quaternion}" gravcomp="1">
         <joint name="{name}" type="slide" axis="1 0 0" limited="true"
                range="0 {float(spec.opening)!r}" damping="{finger_damping!r}"
-               solreflimit="{params["support"]["solref"]}"
-               solimplimit="{params["support"]["solimp"]}"/>
+               solreflimit="{params["end_stop"]["solref"]}"
+               solimplimit="{params["end_stop"]["solimp"]}"/>
         <inertial pos="0 0 0" mass="{float(mass)!r}" diaginertia="{_numbers([mass * 1e-4] * 3)}"/>
         {geoms}
       </body>""")
