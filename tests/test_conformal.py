@@ -289,11 +289,14 @@ def test_convex_pieces_are_convex_and_fill_the_finger(fingers, name, side):
         assert distance.max() < 1e-6
         hulls.append(manifold3d.Manifold.hull_points(np.asarray(piece, float)))
     union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
+    # Exact pieces (geometry.mesh.exact_convex_pieces): disjoint, and their union is the
+    # simulated body, base ∪ insert with the key's clearance closed (under 0.1 % here).
+    assert sum(h.volume() for h in hulls) == pytest.approx(union.volume(), rel=1e-9)
     body = getattr(result, f"{side}_base").volume
     insert = getattr(result, f"{side}_insert")
     if insert is not None:
         body += insert.volume
-    assert union.volume() == pytest.approx(body, rel=0.1)
+    assert union.volume() == pytest.approx(body, rel=2e-3)
 
 
 def test_parameters_out_of_range_are_rejected():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import manifold3d
 import numpy as np
 import pytest
 import trimesh
@@ -10,6 +11,7 @@ from gripopt.geometry.mesh import (
     GeometryError,
     check_manifold_status,
     check_volume,
+    exact_convex_pieces,
     from_manifold,
     load_mesh,
     to_manifold,
@@ -127,3 +129,53 @@ def test_write_stl_atomic_keeps_old_file_on_failure(tmp_path, monkeypatch):
     # Readers still see the complete old file, and no temporary file is left behind.
     assert path.read_bytes() == b"old content"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["finger.stl"]
+
+
+def _blank_minus_groove() -> manifold3d.Manifold:
+    """A 30 × 16 × 40 mm blank with a trapezoidal groove across its face and a notch in
+    the groove's flank: the dents of a part-shaped finger, in m."""
+    blank = manifold3d.Manifold.cube((0.030, 0.016, 0.040)).translate((-0.030, -0.008, -0.020))
+    # The groove runs along y; its section in x–z narrows from 16 mm at the face to 6 mm.
+    section = [(0.001, -0.008), (0.001, 0.008), (-0.004, 0.003), (-0.004, -0.003)]
+    groove = manifold3d.Manifold.hull_points(
+        np.array([(x, y, z) for x, z in section for y in (-0.010, 0.010)])
+    )
+    notch = manifold3d.Manifold.cube((0.002, 0.020, 0.002)).translate((-0.003, -0.010, 0.004))
+    return blank - (groove + notch)
+
+
+def _hulls(pieces) -> list[manifold3d.Manifold]:
+    return [manifold3d.Manifold.hull_points(np.asarray(p, float)) for p in pieces]
+
+
+def test_exact_convex_pieces_are_convex_disjoint_and_fill_the_solid():
+    solid = _blank_minus_groove()
+    pieces = exact_convex_pieces(solid, max_pieces=32)
+    assert pieces is not None and 2 <= len(pieces) <= 32
+    hulls = _hulls(pieces)
+    union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
+    # Exact: the union is the solid (nothing added, nothing missing) ...
+    assert (union - solid).volume() < 1e-12  # m³: 0.001 mm³ of round-off
+    assert (solid - union).volume() < 1e-12
+    # ... and the pieces do not overlap: their volumes add up to the solid's.
+    assert sum(h.volume() for h in hulls) == pytest.approx(solid.volume(), rel=1e-9)
+
+
+def test_exact_convex_pieces_of_a_convex_solid_is_the_solid():
+    cube = manifold3d.Manifold.cube((0.01, 0.02, 0.03))
+    (piece,) = exact_convex_pieces(cube, max_pieces=4)
+    assert manifold3d.Manifold.hull_points(piece).volume() == pytest.approx(6e-6, rel=1e-12)
+
+
+def test_exact_convex_pieces_are_the_same_every_time():
+    first = exact_convex_pieces(_blank_minus_groove(), max_pieces=32)
+    second = exact_convex_pieces(_blank_minus_groove(), max_pieces=32)
+    assert len(first) == len(second)
+    for a, b in zip(first, second):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_exact_convex_pieces_give_up_on_a_finely_curved_dent():
+    blank = manifold3d.Manifold.cube((0.03, 0.03, 0.03)).translate((-0.03, -0.015, -0.015))
+    ball = manifold3d.Manifold.sphere(0.01, 96)
+    assert exact_convex_pieces(blank - ball, max_pieces=32) is None

@@ -19,6 +19,7 @@ __all__ = [
     "GeometryError",
     "check_manifold_status",
     "check_volume",
+    "exact_convex_pieces",
     "from_manifold",
     "load_mesh",
     "to_manifold",
@@ -283,3 +284,95 @@ def printable_mesh(mesh: trimesh.Trimesh, tolerance: float = 1e-6) -> trimesh.Tr
     direction = sums[shared] / n_faces[shared, None] - vertices[shared]
     vertices[shared] += tolerance * direction / np.linalg.norm(direction, axis=1, keepdims=True)
     return trimesh.Trimesh(vertices, faces, process=False)
+
+
+#: A piece counts as convex when its convex hull exceeds it by at most this volume (m³,
+#: 0.01 mm³): manifold3d's booleans leave round-off, not shape, below it.
+CONVEX_VOLUME_TOLERANCE = 1e-11
+
+#: A plane cuts a solid when vertices lie farther than this (m) on both of its sides.
+_PLANE_TOLERANCE = 1e-9
+
+#: Planes that agree within these (normal components; offset in m) are one plane.
+_PLANE_DECIMALS = (9, 10)
+
+
+def exact_convex_pieces(
+    solid: manifold3d.Manifold, max_pieces: int, max_planes: int = 200
+) -> tuple[np.ndarray, ...] | None:
+    """Convex pieces whose union is exactly ``solid``, or None if it needs too many.
+
+    The solid is cut along the planes of its own faces until every piece is convex: a
+    non-convex polyhedron always has a face whose plane has material on both sides, and
+    cutting along face planes adds no new surface, so the union of the pieces is the
+    solid (docs/decisions.md, "Exact pieces of part-shaped fingers"). Each cut takes the
+    face plane that leaves the two halves least concave (their hulls' excess volume), so
+    a few cuts suffice for the dents and slots of a blank. Deterministic: manifold3d's
+    booleans are, and ties go to the first plane.
+
+    Parameters
+    ----------
+    solid : manifold3d.Manifold
+        A valid solid, m.
+    max_pieces : int
+        More pieces than this: give up (None) and let the caller approximate.
+    max_planes : int
+        More distinct face planes than this (a finely curved surface): give up at once.
+
+    Returns
+    -------
+    tuple of (n, 3) float arrays or None
+        The pieces' vertices, m (each piece is the convex hull of its vertices).
+    """
+    pieces: list[np.ndarray] = []
+    pending = [solid]
+    while pending:
+        piece = pending.pop()
+        if piece.is_empty() or piece.volume() <= CONVEX_VOLUME_TOLERANCE:
+            continue  # a sliver of round-off a cut left behind
+        if piece.hull().volume() - piece.volume() <= CONVEX_VOLUME_TOLERANCE:
+            pieces.append(np.array(piece.to_mesh64().vert_properties[:, :3], dtype=float))
+            continue
+        if len(pieces) + len(pending) + 2 > max_pieces:
+            return None
+        halves = _least_concave_cut(piece, max_planes)
+        if halves is None:
+            return None
+        pending.extend(halves)
+    return tuple(pieces)
+
+
+def _least_concave_cut(
+    solid: manifold3d.Manifold, max_planes: int
+) -> tuple[manifold3d.Manifold, manifold3d.Manifold] | None:
+    planes = _face_planes(solid)
+    if len(planes) > max_planes:
+        return None
+    vertices = np.array(solid.to_mesh64().vert_properties[:, :3], dtype=float)
+    best, best_excess = None, np.inf
+    for normal, offset in planes:
+        heights = vertices @ normal - offset
+        if heights.max() <= _PLANE_TOLERANCE or heights.min() >= -_PLANE_TOLERANCE:
+            continue  # a supporting plane: all material on one side
+        halves = solid.split_by_plane(tuple(normal), float(offset))
+        excess = sum(h.hull().volume() - h.volume() for h in halves)
+        if excess < best_excess:
+            best, best_excess = halves, excess
+    return best
+
+
+def _face_planes(solid: manifold3d.Manifold) -> list[tuple[np.ndarray, float]]:
+    """The distinct planes (unit normal, offset) of a solid's non-degenerate triangles."""
+    mesh = solid.to_mesh64()
+    vertices = np.array(mesh.vert_properties[:, :3], dtype=float)
+    triangles = vertices[np.array(mesh.tri_verts, dtype=np.int64)]
+    normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    lengths = np.linalg.norm(normals, axis=1)
+    keep = lengths > 1e-14  # twice the area, m²: slivers have no reliable normal
+    normals = normals[keep] / lengths[keep, None]
+    offsets = np.einsum("ij,ij->i", normals, triangles[keep, 0])
+    keys = np.column_stack(
+        [normals.round(_PLANE_DECIMALS[0]), offsets.round(_PLANE_DECIMALS[1])]
+    )
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return [(normals[i], float(offsets[i])) for i in sorted(first)]

@@ -800,7 +800,7 @@ def _stage_engines(ctx: _Context) -> dict:
     magnet = slice_designs(ctx.task)
     scenes = {"magnet": Evaluator(ctx.task, Executor(n_jobs=1), n_trials=ctx.n_trials)
               .specs(magnet[len(magnet) // 2])}
-    trapezoid = load_task(_REPOSITORY / SMS_TASK)
+    trapezoid = load_task(_REPOSITORY / SMS_TASK, list(ctx.part_shaped_overrides))
     selection = FingerBuilder(trapezoid).stage.selection
     design = trapezoid.design.with_values({"B": selection.B, "t": selection.t})
     scenes["trapezoid"] = Evaluator(trapezoid, Executor(n_jobs=1)).specs(design)[
@@ -884,7 +884,8 @@ def run_bench(
     n_part_trials : int
         Trials of the trapezoid and of the bevel gear timed per cruise mode.
     part_shaped_overrides : sequence of str
-        Overrides for the trapezoid's stage 2 and baselines end to end (tests shrink them).
+        Overrides for the trapezoid's stage 2 and baselines end to end and for its trials
+        in the engines stage (tests shrink them).
     part_shaped_tasks : dict or None
         The part-shaped scenes timed per trial (key → task path); None =
         :data:`PART_SHAPED_TASKS`. Must include "trapezoid".

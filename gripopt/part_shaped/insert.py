@@ -73,8 +73,11 @@ Decisions and approximations (also stated where they act):
   an opening (erode + dilate) would remove them too but moves every edge of the contact
   face, which must stay the nominal surface.
 - **Simulated body.** One body per finger: the blank minus the dipped nominal part (base
-  ∪ insert with the key clearance closed), decomposed with CoACD and cached by content
-  hash (`gripopt.geometry.part.convex_pieces`).
+  ∪ insert with the key clearance closed), cut exactly into convex pieces along its own
+  face planes (`gripopt.geometry.mesh.exact_convex_pieces`, at most
+  :data:`MAX_EXACT_PIECES`); a body that needs more (a finely curved or toothed part)
+  is decomposed with CoACD instead, cached by content hash
+  (`gripopt.geometry.part.convex_pieces`).
 - **Bending section.** ``section_thickness`` is the rigid base's depth along x at each z,
   the minimum over the width (the recess, cavity and groove of the finger taken as if
   they spanned the whole width, like a cutout slot): conservative for the cantilever
@@ -96,6 +99,7 @@ from gripopt.geometry.mesh import (
     GeometryError,
     check_manifold_status,
     check_volume,
+    exact_convex_pieces,
     from_manifold,
     to_manifold,
 )
@@ -142,6 +146,10 @@ _KEY_SHRINK = 0.8
 #: manifold3d's 2D CrossSection rounds coordinates to 1e-8 of its unit; footprint tests run
 #: in mm so that rounding is 10 pm.
 _MM = 1e3
+
+#: A finger body cut into more exact convex pieces than this is decomposed with CoACD:
+#: every piece is a collision shape the simulator tests each step.
+MAX_EXACT_PIECES = 32
 
 
 @dataclass(frozen=True)
@@ -493,12 +501,18 @@ def _nominal_cut_side(nominal, B, t, thickness, z_range, tag) -> _Side:
     return _Side(
         base=base,
         insert=None,
-        pieces=convex_pieces(base.vertices, base.faces),
+        pieces=_body_pieces(base_solid, base),
         volume=float(base_solid.volume()),
         face_offset=x_face,
         contact_offset=x_face,
         section_thickness=section,
     )
+
+
+def _body_pieces(solid: manifold3d.Manifold, mesh: trimesh.Trimesh) -> tuple[np.ndarray, ...]:
+    """The simulated body's convex pieces: exact when a few suffice, else CoACD's."""
+    exact = exact_convex_pieces(solid, MAX_EXACT_PIECES)
+    return exact if exact is not None else convex_pieces(mesh.vertices, mesh.faces)
 
 
 def _slot(slot, cavity, blank, B, z_range, x_top, tag) -> manifold3d.Manifold | None:
@@ -596,7 +610,7 @@ def _sms_side(
     return _Side(
         base=base,
         insert=insert,
-        pieces=convex_pieces(body.vertices, body.faces),
+        pieces=_body_pieces(body_solid, body),
         volume=float(base_solid.volume() + insert_solid.volume()),
         face_offset=x_face,
         contact_offset=x_contact,
