@@ -15,12 +15,10 @@ import argparse
 import time
 from pathlib import Path
 
-import manifold3d
-import numpy as np
 import trimesh
 
+import gripopt.part_shaped.insert as insert
 from gripopt.evaluation.fingers import FingerBuilder
-from gripopt.geometry.mesh import from_manifold
 from gripopt.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,24 +46,35 @@ def _coacd(body: trimesh.Trimesh) -> tuple[float, int, float]:
     return seconds, len(parts), proud * 1e3
 
 
+def _recording_bodies(bodies: list) -> None:
+    """Keep each simulated body mesh the finger builder decomposes (left, then right)."""
+    build = insert._body_pieces
+
+    def recorded(solid, mesh):
+        bodies.append(mesh)
+        return build(solid, mesh)
+
+    insert._body_pieces = recorded
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--coacd", action="store_true", help="also time CoACD on each body")
     args = parser.parse_args()
+    bodies: list[trimesh.Trimesh] = []
+    _recording_bodies(bodies)
     for name, task_path, overrides in SCENES:
         task = load_task(ROOT / task_path, overrides)
         builder = FingerBuilder(task)
         selection = builder.stage.selection
+        bodies.clear()
         start = time.perf_counter()
         geometry = builder.geometry(task.design.with_values({"B": selection.B, "t": selection.t}))
         seconds = time.perf_counter() - start
-        for side in ("left", "right"):
+        for side, body in zip(("left", "right"), bodies, strict=True):
             pieces = getattr(geometry, f"{side}_pieces")
             line = f"{name:24s} {side:5s} {len(pieces):3d} exact pieces"
             if args.coacd:
-                hulls = [manifold3d.Manifold.hull_points(np.asarray(p, float)) for p in pieces]
-                union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
-                body = from_manifold(union)
                 coacd_s, n_coacd, proud = _coacd(body)
                 line += f" | CoACD {coacd_s:5.1f} s, {n_coacd} pieces, up to {proud:.2f} mm proud"
             print(line)
