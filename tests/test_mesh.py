@@ -179,3 +179,7 @@ def test_exact_convex_pieces_give_up_on_a_finely_curved_dent():
     blank = manifold3d.Manifold.cube((0.03, 0.03, 0.03)).translate((-0.03, -0.015, -0.015))
     ball = manifold3d.Manifold.sphere(0.01, 96)
     assert exact_convex_pieces(blank - ball, max_pieces=32) is None
+
+
+def test_exact_convex_pieces_give_up_beyond_the_piece_budget():
+    assert exact_convex_pieces(_blank_minus_groove(), max_pieces=1) is None
