@@ -11,7 +11,8 @@ state at the start of braking by up to its drift budget (0.025 mm, 0.025 deg). W
 friction anchors (``world.set_friction``) a clamped part no longer creeps, so skipping
 fires early and trial by trial the final poses agree within 0.2 um and 0.02 deg on the
 magnet and the SMS trapezoid; on the nominal_cut trapezoid 19 of 20 trials agree within
-0.05 mm and 0.05 deg and one differs by 0.11 mm and 0.30 deg (measured). So the tests ask
+0.05 mm and 0.05 deg and one differed by 0.11 mm and 0.30 deg (measured with CoACD finger
+pieces, before the exact ones of docs/decisions.md). So the tests ask
 every outcome class to be identical, nine trials in ten or more to agree outright, and the
 medians -- the figures the SMS comparison reports -- to agree within the tolerance. The
 motion is shortened to 100 mm (still a 0.8 s cruise each way) to keep the full-cruise
