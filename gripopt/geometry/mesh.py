@@ -345,10 +345,11 @@ def exact_convex_pieces(
 def _least_concave_cut(
     solid: manifold3d.Manifold, max_planes: int
 ) -> tuple[manifold3d.Manifold, manifold3d.Manifold] | None:
-    planes = _face_planes(solid)
+    mesh = solid.to_mesh64()
+    vertices = np.array(mesh.vert_properties[:, :3], dtype=float)
+    planes = _face_planes(vertices, np.array(mesh.tri_verts, dtype=np.int64))
     if len(planes) > max_planes:
         return None
-    vertices = np.array(solid.to_mesh64().vert_properties[:, :3], dtype=float)
     best, best_excess = None, np.inf
     for normal, offset in planes:
         heights = vertices @ normal - offset
@@ -361,11 +362,9 @@ def _least_concave_cut(
     return best
 
 
-def _face_planes(solid: manifold3d.Manifold) -> list[tuple[np.ndarray, float]]:
-    """The distinct planes (unit normal, offset) of a solid's non-degenerate triangles."""
-    mesh = solid.to_mesh64()
-    vertices = np.array(mesh.vert_properties[:, :3], dtype=float)
-    triangles = vertices[np.array(mesh.tri_verts, dtype=np.int64)]
+def _face_planes(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, float]]:
+    """The distinct planes (unit normal, offset) of a mesh's non-degenerate triangles."""
+    triangles = vertices[faces]
     normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
     lengths = np.linalg.norm(normals, axis=1)
     keep = lengths > 1e-14  # twice the area, m²: slivers have no reliable normal
