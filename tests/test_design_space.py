@@ -1,5 +1,6 @@
 """One design space: (B, t, d, w, α1, α2) of the sms_cutout finger, K against stage 1."""
 
+import csv
 import dataclasses
 import math
 from pathlib import Path
@@ -7,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import gripopt
 from gripopt.cli import main
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
@@ -51,6 +53,44 @@ def test_sms_cutout_with_a_depth_0_slot_is_the_sms_finger(hybrid):
     # A slot 1 mm deep is another finger: less base material.
     slotted = start.with_values({"d": 1e-3, "w": 0.0})
     assert hybrid.geometry(slotted).volume < hybrid.geometry(plain).volume
+
+
+def test_slotless_designs_are_one_finger_keyed_and_simulated_once():
+    # d = 0 leaves no slot, so w, α1 and α2 shape nothing: a coordinate search that
+    # slices them at d = 0 asks for the same finger again and must not simulate it.
+    task = load_task(MAGNET)
+    slotless = task.design.with_values({"d": 0.0, "w": 0.0})
+    same_finger = slotless.with_values({"w": 2e-3, "alpha1": 1.0, "alpha2": 2.0})
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(task, executor, n_trials=2)
+        assert evaluator.key(slotless) == evaluator.key(same_finger)
+        first, second = evaluator.evaluate_many([slotless, same_finger])
+        assert evaluator.n_trials_simulated == evaluator.trial_count(1)
+    assert first.objective == second.objective
+    assert second.design == same_finger  # each evaluation keeps the design asked for
+    assert evaluator.geometry(slotless) is evaluator.geometry(same_finger)
+    # With a slot, w is a variable again.
+    slot = task.design.with_values({"d": 1e-3, "w": 0.0})
+    assert evaluator.key(slot) != evaluator.key(slot.with_values({"w": 2e-3}))
+
+
+def test_a_search_at_d_0_simulates_the_slotless_finger_once(tmp_path):
+    # The coordinate search over (w, α1, α2) with d fixed at 0: 1 start + 3 slices of 3
+    # points, all the same finger.
+    run = gripopt.optimize(
+        MAGNET,
+        out=tmp_path,
+        jobs=1,
+        overrides=["finger.d=0 mm", "evaluation.n_trials=2", "optimizer.n_points=3",
+                   "optimizer.max_passes=1", "finger.B=25 mm"],
+    )
+    assert run.n_points == 1 + 3 * 3
+    # The 6 new points of the slices are that finger again: taken from the store.
+    assert (run.n_designs_simulated, run.n_designs_reused) == (1, 6)
+    with open(run.run_dir / "history.csv", newline="") as file:
+        rows = list(csv.DictReader(file))
+    assert len({row["w_mm"] for row in rows}) == 3
+    assert len({row["objective"] for row in rows}) == 1
 
 
 def test_compactness_is_1_at_stage_1s_selection_and_less_for_bulkier_fingers(hybrid):

@@ -30,7 +30,7 @@ from gripopt.common.poses import (
 from gripopt.common.units import format_si
 from gripopt.evaluation import quality
 from gripopt.evaluation.contact import ContactModel, contact_model, curvature_radius
-from gripopt.evaluation.fingers import FingerBuilder, Fingers, finger_pieces
+from gripopt.evaluation.fingers import FingerBuilder, Fingers, canonical_design, finger_pieces
 from gripopt.evaluation.parallel import Executor
 from gripopt.geometry.part import PartModel, part_model
 from gripopt.sim import Shape, TrialResult, TrialSpec, engine_version, run_trials
@@ -337,9 +337,11 @@ class Evaluator:
     def key(self, design: Design, trials: TrialSet | None = None) -> str:
         """Content hash of (physics settings, object, design, trial set, tolerances).
 
-        ``trials`` defaults to the evaluation's trial set; a sweep passes its own.
+        ``trials`` defaults to the evaluation's trial set; a sweep passes its own. Designs
+        that name the same finger (:func:`canonical_design`) have the same key.
         """
         e = self.task.evaluation
+        design = canonical_design(design)
         document = {
             "physics": self.physics,
             "object": self._object_digest,
@@ -442,20 +444,24 @@ class Evaluator:
     ) -> list[Evaluation]:
         """Evaluate designs, all their trials in one parallel map.
 
-        ``progress(n)`` is called with the number of trials finished by each chunk.
+        Designs with the same key (the same finger) are simulated once. ``progress(n)``
+        is called with the number of trials finished by each chunk.
         """
-        jobs = []  # (design, trial set) pairs: the nominal set, and the robustness set if any
+        distinct: dict[str, Design] = {}
         for design in designs:
+            distinct.setdefault(self.key(design), design)
+        jobs = []  # (design, trial set) pairs: the nominal set, and the robustness set if any
+        for design in distinct.values():
             jobs.append((design, self.trials))
             if self.robustness_trials is not None:
                 jobs.append((design, self.robustness_trials))
         scored = iter(self.simulate(jobs, progress))
-        evaluations = []
-        for design in designs:
+        simulated = {}
+        for key in distinct:
             nominal = next(scored)
             robustness = next(scored) if self.robustness_trials is not None else None
-            evaluations.append(self._evaluation(design, nominal, robustness))
-        return evaluations
+            simulated[key] = (nominal, robustness)
+        return [self._evaluation(design, *simulated[self.key(design)]) for design in designs]
 
     def simulate(
         self,

@@ -8,6 +8,7 @@ the SMS pipeline (worst-case mesh, envelope, (B, t) selection — docs/concepts.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -17,7 +18,7 @@ import trimesh
 
 from gripopt.common.poses import matrix_from_xyz_angles
 from gripopt.common.units import format_si
-from gripopt.geometry.finger import FingerGeometry, cutout_finger, flat_finger
+from gripopt.geometry.finger import TOLERANCE, FingerGeometry, cutout_finger, flat_finger
 from gripopt.geometry.mesh import GeometryError
 from gripopt.geometry.urdf import gripper_urdf
 from gripopt.part_shaped import stage1
@@ -25,6 +26,23 @@ from gripopt.part_shaped.insert import ConformalFingers, nominal_cut_fingers, sm
 from gripopt.task import DESIGN_VARIABLES, STAGE1_FAMILIES, Design, Gripper, MeshData, Task
 
 Fingers = FingerGeometry | ConformalFingers
+
+
+def canonical_design(design: Design) -> Design:
+    """The one design that names the same finger as ``design``.
+
+    A slot no deeper than the geometry tolerance is no slot (the geometry drops it), so
+    its width and wall angles shape nothing: every such design of a slotted family
+    (``cutout``, ``sms_cutout``) is one finger, keyed, built and simulated once. Its
+    slot variables are set to d = 0 and the defaults of w, α1 and α2.
+    """
+    if "d" not in design.values() or design.d > TOLERANCE:
+        return design
+    return dataclasses.replace(
+        design,
+        d=0.0,
+        **{name: DESIGN_VARIABLES[name].default for name in ("w", "alpha1", "alpha2")},
+    )
 
 
 def finger_geometry(design: Design, gripper: Gripper, cut_position: float = 0.0) -> FingerGeometry:
@@ -190,6 +208,7 @@ class FingerBuilder:
     # -- designs ----------------------------------------------------------------------
 
     def geometry(self, design: Design) -> Fingers:
+        design = canonical_design(design)
         if design not in self._geometries:
             self._geometries[design] = self._build(design)
         return self._geometries[design]

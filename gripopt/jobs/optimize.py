@@ -195,11 +195,12 @@ def run_optimization(
                 documents[key] = infeasible_document(design, reason)
                 store.put_evaluation(key, documents[key], [])
                 n_infeasible += 1
-        missing = [(d, k) for d, k in zip(designs, keys) if documents[k] is None]
+        # One design per missing key: designs that name the same finger are one evaluation.
+        missing = {k: d for d, k in zip(designs, keys) if documents[k] is None}
         counts["infeasible"] += n_infeasible
         counts["reused"] += len(designs) - len(missing) - n_infeasible
         if missing:
-            evaluations = evaluator.evaluate_many([d for d, _ in missing], progress=on_trials)
+            evaluations = evaluator.evaluate_many(list(missing.values()), progress=on_trials)
             for evaluation in evaluations:
                 document = evaluation.document(with_trials=False)
                 trials = [r.as_dict() for r in evaluation.records]
@@ -333,10 +334,13 @@ def validate_top_designs(
         variable, top designs not distinguishable on the fresh set.
     """
     searched: dict[Design, Evaluation] = {}  # the best distinct simulated designs, in order
+    keys = set()  # designs that name the same finger count once
     for point in sorted(history, key=lambda p: (-p.objective, p.index)):
         design = task.design.with_values(point.values)
-        if design in searched:
+        key = evaluator.key(design)
+        if key in keys:
             continue
+        keys.add(key)
         stored = _stored_evaluation(store, evaluator, design)
         if stored is not None:
             searched[design] = stored
