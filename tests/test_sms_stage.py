@@ -1,5 +1,6 @@
 """Uncertainty-aware fingers end to end on the SMS paper's trapezoid (issue: SMS)."""
 
+import csv
 import json
 from pathlib import Path
 
@@ -8,6 +9,7 @@ import trimesh
 import yaml
 
 from gripopt.cli import main
+from gripopt.common.units import to_si
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.task import load_task
@@ -74,6 +76,12 @@ def test_optimize_sms_runs_both_stages(tmp_path, capsys):
     assert (run_dir / "fingers" / "left_insert.stl").is_file()
     best = yaml.safe_load((run_dir / "best.yaml").read_text())["finger"]
     assert best["family"] == "sms" and set(best) == {"family", "B", "t"}
+    # best.yaml gives the run's best design bit for bit (B* is 12.7272... mm), so that
+    # evaluating it reproduces the run's figures.
+    with open(run_dir / "history.csv", newline="") as file:
+        rows = list(csv.DictReader(file))
+    top = max(rows, key=lambda row: (float(row["objective"]), -int(row["index"])))
+    assert to_si(best["B"], "length") * 1e3 == pytest.approx(float(top["B_mm"]), rel=1e-15)
 
 
 def test_variants_in_another_frame_are_a_clear_error(tmp_path, capsys):

@@ -9,10 +9,20 @@ import pytest
 import trimesh
 
 from gripopt.cli import main
-from gripopt.common.units import UnitError, to_si
+from gripopt.common.units import UnitError, format_si_exact, to_si
 from gripopt.task import DESIGN_VARIABLES, FAMILY_VARIABLES, TaskError, load_task
 
 from .conftest import MAGNET
+
+
+def test_exact_formatting_reads_back_bit_for_bit_and_stays_short_when_it_can():
+    rng = np.random.default_rng(0)
+    for dimension, high in (("length", 0.05), ("angle", math.pi), ("force", 100.0)):
+        for value in rng.uniform(0.0, high, 2000):
+            assert to_si(format_si_exact(value, dimension), dimension) == value
+    assert format_si_exact(0.01, "length") == "10 mm"
+    assert format_si_exact(math.radians(110), "angle") == "110 deg"
+    assert format_si_exact(0.1 / 11 + 0.01, "length") == "19.090909090909093 mm"
 
 
 def test_units_convert_to_si():

@@ -145,3 +145,25 @@ def format_si(value: float, dimension: str) -> str:
     shown = value / size
     text = f"{shown:.6g}"
     return f"{text} {unit}".strip()
+
+
+def format_si_exact(value: float, dimension: str) -> str:
+    """Format an SI value so that :func:`to_si` reads back the same float, bit for bit.
+
+    In the display unit, as short as that allows: ``"10 mm"`` where the 6 digits of
+    :func:`format_si` are exact, else the shortest decimal of a float within a few ulps
+    of ``value / unit`` that converts back exactly (``"12.727272727272728 mm"``), else
+    the SI unit, whose conversion is exact.
+    """
+    value = float(value)
+    unit, size = display_unit(dimension)
+    shown = value / size
+    candidates = [f"{shown:.6g}", repr(shown)]
+    below = above = shown
+    for _ in range(4):  # dividing and multiplying by the unit's size each round once
+        below, above = math.nextafter(below, -math.inf), math.nextafter(above, math.inf)
+        candidates += [repr(below), repr(above)]
+    for text in candidates:
+        if float(text) * size == value:
+            return f"{text} {unit}".strip()
+    return f"{value!r} {SI_UNIT[dimension]}".strip()

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
 from gripopt.common.perturb import make_rng
-from gripopt.common.units import display_unit, format_si
+from gripopt.common.units import display_unit, format_si, format_si_exact
 from gripopt.evaluation.evaluator import Evaluation, Evaluator, TrialRecord, trials_csv
 from gripopt.evaluation.quality import INDEX_LABELS, INDEX_NAMES
 from gripopt.jobs._base import (
@@ -469,10 +469,12 @@ def resolved_task_document(task: Task, run_dir: Path) -> dict:
 
 def best_fragment(design: Design, document: dict, validation: dict | None = None) -> str:
     """``best.yaml``: a task-file fragment (``finger:``) that ``evaluate --design`` accepts,
-    with the search's and the validation's figures as comments."""
+    with the search's and the validation's figures as comments. The values read back
+    bit for bit: the physics is sensitive to 0.1 µm, and a rounded design would not
+    reproduce the run's figures."""
     finger = {"family": design.family}
     for name, value in design.values().items():
-        finger[name] = format_si(value, DESIGN_VARIABLES[name].dimension)
+        finger[name] = format_si_exact(value, DESIGN_VARIABLES[name].dimension)
     header = [
         "# Best design of the run; merge into a task file or pass to",
         "#   gripopt evaluate TASK --design best.yaml",
