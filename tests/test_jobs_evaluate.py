@@ -85,6 +85,26 @@ def test_evaluate_job_gives_the_commands_numbers_files_and_text(tmp_path, capsys
     assert [repr(row["z_m"]) for row in tables["trials"]] == [r["z_m"] for r in rows]
 
 
+def test_evaluate_tells_each_part_variant_apart():
+    # A task with worn variants: held count, A and the rotation errors of each variant,
+    # the figures `baselines` gives per concept; and the finger volume.
+    result = evaluate(TRAPEZOID, trials=1, jobs=1,
+                      overrides=[*SMALL_SMS, "evaluation.motion_distance=0 mm"])
+    lines = result.summary().splitlines()
+    start = lines.index("per variant: held, A, rotation error after closure -> after motion "
+                        "(median over held trials)")
+    names = ["nominal", "trapezoid_broken_corner", "trapezoid_buildup", "trapezoid_bent_flank"]
+    assert [line.split()[0] for line in lines[start + 1:]] == names
+    held = [int(line.split()[1].split("/")[0]) for line in lines[start + 1:]]
+    counts = result.evaluation.counts
+    assert sum(held) == counts["success"] + counts["misaligned"]
+    assert all(re.search(r"A \d\.\d{3}  (\d+\.\d\d deg -> \d+\.\d\d deg|—)$", line)
+               for line in lines[start + 1:])
+    assert re.search(r"^finger volume: \d+(\.\d+)? cm\^3 each$", result.summary(), re.M)
+    # Without variants there is no such table.
+    assert "per variant" not in evaluate(MAGNET, trials=1, jobs=1).summary()
+
+
 def test_evaluate_job_checks_its_outputs_before_simulating(tmp_path):
     (tmp_path / "a_directory").mkdir()
     with pytest.raises(JobError, match="--json .* is a directory"):

@@ -67,6 +67,11 @@ def baseline_designs(task, evaluator: Evaluator, cutout: Design | None = None) -
     return designs
 
 
+def variant_names(task) -> tuple[str, ...]:
+    """Names of the task's part variants, in trial order: "nominal", then the file stems."""
+    return ("nominal", *(mesh.path.stem for mesh in task.variants))
+
+
 def _quartiles(values: Sequence[float]) -> tuple[float, float, float]:
     finite = np.asarray([v for v in values if math.isfinite(v)], float)
     if len(finite) == 0:

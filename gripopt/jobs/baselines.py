@@ -232,7 +232,7 @@ def baselines(
     task_path = str(task.source) if isinstance(task, Task) else str(task)
     task = resolve_task(task, overrides, engine)
     chosen = _cutout_design(task, cutout)
-    variant_names = ("nominal", *(m.path.stem for m in task.variants))
+    names = evidence.variant_names(task)
     with (
         make_executor(jobs, backend, scheduler) as executor,
         Store(store_root(store, task)) as opened,
@@ -242,19 +242,13 @@ def baselines(
         counter = ProgressCounter(progress, "trials", evaluator.trial_count(len(designs)))
         rows = evidence.run_baselines(task, evaluator, opened, designs, counter.update)
     result = BaselinesResult(
-        task, designs, tuple(rows), variant_names, len(evaluator.trials), opened.path, task_path
+        task, designs, tuple(rows), names, len(evaluator.trials), opened.path, task_path
     )
     if out is None:
         return result
     with kept_in_store(opened.path):
         files = result.write(out)
     return BaselinesResult(
-        task,
-        designs,
-        tuple(rows),
-        variant_names,
-        len(evaluator.trials),
-        opened.path,
-        task_path,
+        task, designs, tuple(rows), names, len(evaluator.trials), opened.path, task_path,
         tuple(files),
     )

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json as json_module
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from gripopt.common.units import format_si
 from gripopt.jobs._base import (
     JobError,
     JobResult,
@@ -53,6 +56,8 @@ class EvaluationResult(JobResult):
     n_references: int  # unperturbed reference trials (one per part variant)
     coverage_note: str  # how C was counted, with a warning when it is coarse
     files: tuple[Path, ...] = ()
+    variant_rows: tuple = ()  # BaselineRow per part variant, when the task has variants
+    variant_names: tuple[str, ...] = ()
 
     @property
     def design(self):
@@ -105,11 +110,29 @@ class EvaluationResult(JobResult):
             f"trials: {evaluation.n_trials} perturbed (+{self.n_references} reference), "
             f"seed {evaluation.seed}, {self.wall_time:.1f} s",
             "outcomes: " + ", ".join(f"{k} {v}" for k, v in evaluation.counts.items()),
+            f"finger volume: {format_si(evaluation.finger_volume, 'volume')} each",
             index_table(evaluation, self.task.objective.weights.as_dict()),
             self.coverage_note,
             *(f"why f = 0: {reason}" for reason in evaluation.zero_reasons),
+            *self._variant_lines(),
         ]
         return "\n".join(lines)
+
+    def _variant_lines(self) -> list[str]:
+        if not self.variant_rows:
+            return []
+        width = max(len(name) for name in self.variant_names)
+        lines = ["per variant: held, A, rotation error after closure -> after motion "
+                 "(median over held trials)"]
+        for row in self.variant_rows:
+            held = round(row.S * row.n_trials)
+            errors = "—"
+            if math.isfinite(row.rotation_close[1]):
+                errors = (f"{math.degrees(row.rotation_close[1]):.2f} deg -> "
+                          f"{math.degrees(row.rotation_motion[1]):.2f} deg")
+            lines.append(f"  {self.variant_names[row.variant]:<{width}}  "
+                         f"{held}/{row.n_trials}  A {row.A:.3f}  {errors}")
+        return lines
 
     def tables(self) -> dict[str, list[dict]]:
         from gripopt.evaluation.evaluator import TRIALS_CSV_COLUMNS
@@ -203,6 +226,7 @@ def evaluate(
     """
     from gripopt.evaluation.evaluator import Evaluator
     from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.evidence.baselines import baseline_rows, variant_names
 
     check_trial_options(trials, seed)
     json_path = checked_output_file(json, "--json")
@@ -227,14 +251,15 @@ def evaluate(
         counter = ProgressCounter(progress, "trials", evaluator.trial_count())
         evaluation = evaluator.evaluate(chosen, progress=counter.update)
     wall = time.perf_counter() - start
+    variants = {}
+    if task.variants:
+        variants = dict(variant_rows=tuple(baseline_rows("design", evaluation, evaluator)),
+                        variant_names=variant_names(task))
     result = EvaluationResult(task, evaluation, wall, len(evaluator.parts),
-                              evaluator.coverage_note())
+                              evaluator.coverage_note(), **variants)
     files = []
     if json_path:
         files.append(result.write_json(json_path))
     if csv_path:
         files.append(result.write_trials_csv(csv_path))
-    if not files:
-        return result
-    return EvaluationResult(task, evaluation, wall, result.n_references, result.coverage_note,
-                            tuple(files))
+    return dataclasses.replace(result, files=tuple(files))
