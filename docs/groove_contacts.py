@@ -1,0 +1,71 @@
+"""Why MuJoCo levels a disc that friction should hold: contact points and friction.
+
+Two static-hold cases of `tests/test_static_hold.py` where MuJoCo turns a clamped disc
+that Coulomb friction holds (docs/crosscheck.md): the disc turned 5° about the closing
+axis in the 3 mm 90° groove, and the disc tilted 5° about the width axis between flat
+faces. For each, on both engines, this prints the contact points per finger piece at
+the end of the trial and how far the disc turned relative to the fingers; on MuJoCo
+also with its no-slip post-solver (`noslip_iterations`), which removes the soft
+constraint's creep in the friction directions.
+
+    python docs/groove_contacts.py
+"""
+
+from __future__ import annotations
+
+import collections
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from gripopt.sim import mujoco_trial, trial
+from tests.test_static_hold import CONFIGS, relative_motion, spec_for
+
+CASES = (("disc-shallow-V", "Rx+5deg"), ("disc-flat", "Ry+5deg"))
+
+
+def _count_contacts(engine, record: list) -> None:
+    """After each step, record the contact points per (finger piece) of the part."""
+    step = engine._Trial._step
+
+    def counted_step(self):
+        step(self)
+        counts = collections.Counter()
+        if engine is trial:
+            for contact in trial.world.contacts(self.client, self.object, self.gripper.body):
+                counts[f"finger link {contact.link_b}"] += 1
+        else:
+            model, data = self.model, self.data
+            for contact in data.contact[: data.ncon]:
+                names = {model.geom(int(contact.geom1)).name, model.geom(int(contact.geom2)).name}
+                counts[" ".join(sorted(n for n in names if n.startswith(("left", "right"))))] += 1
+        record[:] = [dict(counts)]
+
+    engine._Trial._step = counted_step
+
+
+def main() -> None:
+    runs = [("pybullet", trial, None), ("mujoco", mujoco_trial, 0), ("mujoco", mujoco_trial, 10)]
+    for scene, config in CASES:
+        spec = spec_for(scene, *CONFIGS[config])
+        for name, engine, noslip in runs:
+            record: list = [{}]
+            original_step = engine._Trial._step
+            _count_contacts(engine, record)
+            if noslip is not None:
+                mujoco_trial.NOSLIP_ITERATIONS = noslip
+            try:
+                result = engine.run_trial(spec)
+            finally:
+                engine._Trial._step = original_step
+                mujoco_trial.NOSLIP_ITERATIONS = 0
+            distance, angle = relative_motion(result)
+            label = name if noslip is None else f"{name} noslip {noslip}"
+            contacts = {k: v for k, v in record[0].items() if k}
+            print(f"{scene} {config}, {label}: {result.status}, turned {angle:.3f} deg, moved "
+                  f"{1e3 * distance:.4f} mm; contact points at the end {contacts}")
+
+
+if __name__ == "__main__":
+    main()
