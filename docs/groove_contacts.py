@@ -1,12 +1,11 @@
-"""Why MuJoCo levels a disc that friction should hold: contact points and friction.
+"""Two static-hold cases where MuJoCo turned a clamped disc that friction holds.
 
-Two static-hold cases of `tests/test_static_hold.py` where MuJoCo turns a clamped disc
-that Coulomb friction holds (docs/crosscheck.md): the disc turned 5° about the closing
-axis in the 3 mm 90° groove, and the disc tilted 5° about the width axis between flat
-faces. For each, on both engines, this prints the contact points per finger piece at
-the end of the trial and how far the disc turned relative to the fingers; on MuJoCo
-also with its no-slip post-solver (`noslip_iterations`), which removes the soft
-constraint's creep in the friction directions.
+The disc turned 5° about the closing axis in the 3 mm 90° groove, and the disc tilted 5°
+about the width axis between flat faces (`tests/test_static_hold.py`,
+docs/crosscheck.md). For each, on both engines, this prints how far the disc turned
+relative to the fingers and the contact points per finger piece at the end of the
+trial; on MuJoCo also with its no-slip post-solver (`noslip_iterations`), which removes
+the soft constraint's creep in the friction directions.
 
     python docs/groove_contacts.py
 """

@@ -135,15 +135,14 @@ def groove_holding_tilt(mu: float, radius: float, thickness: float) -> float:
 
 
 CASES = [(scene, config) for scene in SCENES for config in NO_COUPLE]
-# Where an engine breaks the static hold and the analytic check says which is right: the
-# disc turned 5 deg about the closing axis in the 90 deg groove lies well inside the
-# 10.1 deg that friction holds (groove_holding_tilt), so it must keep its turn; MuJoCo's
-# soft friction lets the groove's couple level it by 3.4 deg (pybullet: 0.00004 deg).
-# Guarded at the measured bound (position m, angle deg) until MuJoCo's contact is fixed.
-# The same for a disc tilted 5 deg about y between flat faces (hand-worked in
-# test_a_disc_tilted_between_flat_faces_keeps_its_tilt): MuJoCo levels it by 2.0 deg.
-KNOWN_DEVIATIONS = {("mujoco", "disc-shallow-V", "Rx+5deg"): (0.1e-3, 3.5),
-                    ("mujoco", "disc-flat", "Ry+5deg"): (0.1e-3, 2.1)}
+# Where an engine breaks the static hold and the analytic check says which is right: a
+# disc tilted 5 deg about y between flat faces must keep its tilt (hand-worked in
+# test_a_disc_tilted_between_flat_faces_keeps_its_tilt); MuJoCo's soft friction levels
+# it by 1.18 deg (2.0 deg before its rigid contacts' impedance rose over 1 mm instead of
+# 0.1 mm; pybullet: 0.005 deg). Guarded at the measured bound (position m, angle deg)
+# until MuJoCo's contact is fixed. (The disc turned 5 deg in the 90 deg groove, levelled
+# by 3.4 deg before that change, now keeps its turn on both engines.)
+KNOWN_DEVIATIONS = {("mujoco", "disc-flat", "Ry+5deg"): (0.1e-3, 1.2)}
 # Every configuration the tests name: the no-couple ones and the held flat tilt.
 CONFIGS = {**NO_COUPLE, "Ry+5deg": ((0, 0, 0), (0, 5, 0))}
 ENGINE_CASES = [(engine, *case) for engine in ("pybullet", "mujoco") for case in CASES
@@ -187,7 +186,7 @@ def test_a_disc_tilted_between_flat_faces_keeps_its_tilt(engine):
     N·h, and the two contacts' friction resists the turn with 2·μ·N·r (they sit r off the
     axis and would slide along z). For the magnet disc that is 3 mm·N against 7.5 mm·N:
     friction holds the tilt at any angle, so it must stay through the lift (pybullet
-    keeps it to 0.01 deg; MuJoCo's guarded deviation above levels it by 2.0 deg)."""
+    keeps it to 0.01 deg; MuJoCo's guarded deviation above levels it by 1.18 deg)."""
     shape, _, _ = disc()
     radius, thickness = shape.dimensions
     assert thickness < 2 * MU * radius  # the couple is below the friction couple

@@ -29,7 +29,8 @@ Contact parameters (docs/decisions.md, "MuJoCo engine"):
 - ``condim`` 4 (tangential + torsional friction, elliptic cone) on the fingers, 3 on the
   support (the contact model has no torsional friction against the table).
 - Rigid contacts are as stiff as the timestep allows: ``solref = (2 dt, 1)`` (MuJoCo's
-  time constant must be at least two steps) and a nearly hard impedance ``solimp``.
+  time constant must be at least two steps) and a nearly hard impedance ``solimp`` that
+  rises over 1 mm of penetration (:data:`RIGID_IMPEDANCE`).
 - A compliant insert's stiffness k (N/m) and damping (N s/m) use solref's direct form
   (negative values). The direct form is an acceleration per metre of penetration, so it
   is k divided by the part's mass, corrected for the impedance ``d`` the solver applies:
@@ -97,8 +98,19 @@ in-and-out cycle of the fingers, the close never stalls and the cube creeps 0.5 
 during the lift; at 3 each of the 25 no-couple static-hold cases stays within
 0.013 mm; at 10 the disc in the V groove creeps 0.3 mm."""
 
-RIGID_IMPEDANCE = (0.99, 0.999, 1.0e-4, 0.5, 2.0)
-"""solimp of rigid contacts: d rises from 0.99 to 0.999 over 0.1 mm of penetration."""
+RIGID_IMPEDANCE = (0.99, 0.999, 1.0e-3, 0.5, 2.0)
+"""solimp of rigid contacts (fingers without an insert, the support): d rises from 0.99
+to 0.999 over 1 mm of penetration. Measured (docs/crosscheck.md): over 0.1 mm the
+impedance jumps within the penetration a 100 N grip sets up, and the fingers closing on
+the trapezoid fell into a 90 ms in-and-out cycle (every flat-finger close ran to its
+time limit, half the trials were then dropped); over 1 mm they stall (65 of 68), and
+the disc turned 5° in the shallow groove keeps its turn (3.4° of it levelled before).
+A constant 0.99 also stalls, but the close tilts a disc between flat faces further; a
+constant 0.995 chatters again."""
+
+JOINT_IMPEDANCE = (0.99, 0.999, 1.0e-4, 0.5, 2.0)
+"""solimp of the fingers' end stop and of the gear: d rises to 0.999 within 0.1 mm. At the
+contacts' 1 mm the fingers closing on nothing pass the end stop by more than 0.05 mm."""
 
 INSERT_IMPEDANCE = 0.99
 """Constant impedance d (solimp) of compliant-insert contacts (the direct stiffness is
@@ -197,8 +209,8 @@ def _hull_volume(vertices: np.ndarray) -> float:
 
 
 def _contact_parameters(spec: TrialSpec, timestep: float, object_mass: float) -> dict:
-    """solref/solimp of the finger geoms (rigid or the insert's stiffness), the support and
-    the fingers' end stop (rigid: MuJoCo's default joint limit is soft)."""
+    """solref/solimp of the finger geoms (rigid or the insert's stiffness), the support, the
+    fingers' end stop (rigid: MuJoCo's default joint limit is soft) and the gear."""
     rigid = {
         "solref": _numbers((RIGID_TIME_CONSTANT_STEPS * timestep, RIGID_DAMPING_RATIO)),
         "solimp": _numbers(RIGID_IMPEDANCE),
@@ -216,7 +228,8 @@ def _contact_parameters(spec: TrialSpec, timestep: float, object_mass: float) ->
             "solref": _numbers((-stiffness, -2.0 * math.sqrt(stiffness))),
             "solimp": _numbers((d, d, 1.0e-3, 0.5, 2.0)),
         }
-    return {"finger": finger, "support": rigid, "end_stop": rigid}
+    joint = {**rigid, "solimp": _numbers(JOINT_IMPEDANCE)}
+    return {"finger": finger, "support": rigid, "end_stop": joint, "gear": joint}
 
 
 def model_xml(spec: TrialSpec, timestep: float) -> str:
@@ -326,7 +339,7 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
   </worldbody>
   <equality>
     <joint joint1="left" joint2="right" polycoef="0 1 0 0 0"
-           solref="{params["support"]["solref"]}" solimp="{params["support"]["solimp"]}"/>
+           solref="{params["gear"]["solref"]}" solimp="{params["gear"]["solimp"]}"/>
   </equality>
   <actuator>
     <velocity name="lift" joint="lift" {carriage}/>
