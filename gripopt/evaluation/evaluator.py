@@ -37,7 +37,10 @@ from gripopt.sim import Shape, TrialResult, TrialSpec, engine_version, run_trial
 from gripopt.task import COMPACTNESS_FAMILIES, Design, Task
 
 STATUSES = quality.TRIAL_STATUSES
-SCHEMA = 3  # bump when a change alters what an evaluation key means
+# Bump when a change alters what an evaluation key means. 3: friction anchors and the
+# rigid end stop; 4: exact convex pieces of part-shaped fingers (their CoACD pieces stood
+# up to 0.6 mm proud) and MuJoCo's rigid-contact impedance, both of which change trials.
+SCHEMA = 4
 
 
 @dataclass(frozen=True)
