@@ -165,7 +165,9 @@ def test_trial_counts_are_consistent(bench):
     assert o["n_trials_simulated"] == o["n_designs_simulated"] * o["trials_per_design"]
     assert o["n_points"] == 1 + 4 * 2  # start + 4 variables × 2 grid points × 1 pass
     assert 1 <= o["n_designs_simulated"] <= o["n_points"]
-    assert o["n_designs_reused"] == 0  # a fresh store: nothing reused from earlier runs
+    # A fresh store: what is reused is a finger this run simulated before (at d = 0 the
+    # slot's w, α1 and α2 shape nothing); a point the search repeats is neither.
+    assert o["n_designs_simulated"] + o["n_designs_reused"] <= o["n_points"]
 
 
 def test_part_shaped_trials_are_timed_both_ways_in_one_run(bench):

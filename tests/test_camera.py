@@ -538,4 +538,24 @@ def test_the_bundled_photographs_come_from_their_script(tmp_path):
             old = cv2.imread(str(DATA / name), cv2.IMREAD_GRAYSCALE).astype(int)
             assert np.abs(new - old).max() <= 2, name
         else:
-            assert (tmp_path / name).read_text() == (DATA / name).read_text(), name
+            # the same comments and structure; numbers to the last few bits (another CPU's
+            # or numpy build's square roots may differ in the last one)
+            new, old = (path.read_text() for path in (tmp_path / name, DATA / name))
+            assert _comments(new) == _comments(old), name
+            assert _numbers_close(yaml.safe_load(new), yaml.safe_load(old)), name
+
+
+def _comments(text: str) -> list[str]:
+    return [line for line in text.splitlines() if line.lstrip().startswith("#")]
+
+
+def _numbers_close(new, old) -> bool:
+    if isinstance(old, dict):
+        return isinstance(new, dict) and new.keys() == old.keys() and all(
+            _numbers_close(new[key], old[key]) for key in old)
+    if isinstance(old, list):
+        return isinstance(new, list) and len(new) == len(old) and all(
+            _numbers_close(a, b) for a, b in zip(new, old))
+    if isinstance(old, float) and not isinstance(new, bool):
+        return isinstance(new, (int, float)) and new == pytest.approx(old, rel=1e-12, abs=0)
+    return new == old

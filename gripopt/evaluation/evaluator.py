@@ -450,9 +450,10 @@ class Evaluator:
         Designs with the same key (the same finger) are simulated once. ``progress(n)``
         is called with the number of trials finished by each chunk.
         """
+        keys = [self.key(design) for design in designs]
         distinct: dict[str, Design] = {}
-        for design in designs:
-            distinct.setdefault(self.key(design), design)
+        for key, design in zip(keys, designs):
+            distinct.setdefault(key, design)
         jobs = []  # (design, trial set) pairs: the nominal set, and the robustness set if any
         for design in distinct.values():
             jobs.append((design, self.trials))
@@ -464,7 +465,7 @@ class Evaluator:
             nominal = next(scored)
             robustness = next(scored) if self.robustness_trials is not None else None
             simulated[key] = (nominal, robustness)
-        return [self._evaluation(design, *simulated[self.key(design)]) for design in designs]
+        return [self._evaluation(design, *simulated[key]) for key, design in zip(keys, designs)]
 
     def simulate(
         self,

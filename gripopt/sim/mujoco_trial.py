@@ -103,8 +103,9 @@ RIGID_IMPEDANCE = (0.99, 0.999, 1.0e-3, 0.5, 2.0)
 to 0.999 over 1 mm of penetration. Measured (docs/crosscheck.md): over 0.1 mm the
 impedance jumps within the penetration a 100 N grip sets up, and the fingers closing on
 the trapezoid fell into a 90 ms in-and-out cycle (every flat-finger close ran to its
-time limit, half the trials were then dropped); over 1 mm they stall (65 of 68), and
-the disc turned 5° in the shallow groove keeps its turn (3.4° of it levelled before).
+time limit, half the trials were then dropped); over 1 mm 63 of 68 flat-finger closes
+stall, and the disc turned 5° in the shallow groove keeps its turn (3.4° of it levelled
+before).
 A constant 0.99 also stalls, but the close tilts a disc between flat faces further; a
 constant 0.995 chatters again."""
 
