@@ -6,7 +6,7 @@ with skipping and the full run, and between the full run and the same run with t
 start pose moved 0.1 µm along y: the simulator's own sensitivity, which bounds how
 exact any change of a trial can be (docs/decisions.md, "How exact skipping can be").
 
-    python docs/cruise_skip_check.py [sms|nominal_cut] [N]
+    python docs/cruise_skip_check.py [sms|nominal_cut] [N] [pybullet|mujoco]
 """
 
 import math
@@ -36,17 +36,17 @@ def difference(a, b) -> tuple[float, float]:
     return float(shift), turn
 
 
-def main(family: str = "sms", n_trials: int = 20) -> None:
+def main(family: str = "sms", n_trials: int = 20, engine: str = "pybullet") -> None:
     task = load_task(TASK, [f"finger.family={family}"])
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
         design = task.design  # the middle of the task's (B, t) range
         specs = evaluator.specs(design)[:n_trials]
     start = time.perf_counter()
-    full = run_trials([replace(s, skip_cruise=False) for s in specs])
+    full = run_trials([replace(s, skip_cruise=False) for s in specs], engine)
     full_s = time.perf_counter() - start
     start = time.perf_counter()
-    skipped = run_trials([replace(s, skip_cruise=True) for s in specs])
+    skipped = run_trials([replace(s, skip_cruise=True) for s in specs], engine)
     skipped_s = time.perf_counter() - start
     nudged = run_trials(
         [
@@ -56,9 +56,10 @@ def main(family: str = "sms", n_trials: int = 20) -> None:
                 object_pose=np.asarray(s.object_pose) + [0, NUDGE, 0, 0, 0, 0, 0],
             )
             for s in specs
-        ]
+        ],
+        engine,
     )
-    print(f"{family} fingers, B = {design.B * 1e3:.1f} mm, t = {design.t * 1e3:.2f} mm")
+    print(f"{engine}: {family} fingers, B = {design.B * 1e3:.1f} mm, t = {design.t * 1e3:.2f} mm")
     print("status full/skip/nudge  steps full/skip  skip vs full (mm, deg)  nudge vs full")
     for a, b, c in zip(full, skipped, nudged):
         print(
@@ -72,4 +73,6 @@ def main(family: str = "sms", n_trials: int = 20) -> None:
 
 
 if __name__ == "__main__":
-    main(*(sys.argv[1:2] or ["sms"]), *(int(a) for a in sys.argv[2:3]))
+    family = sys.argv[1] if len(sys.argv) > 1 else "sms"
+    n_trials = int(sys.argv[2]) if len(sys.argv) > 2 else 20
+    main(family, n_trials, *sys.argv[3:4])

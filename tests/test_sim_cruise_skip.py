@@ -2,8 +2,9 @@
 
 At constant velocity the gripper frame is inertial, so cutting a cruise short once the
 part has settled must not change what is measured in the TCP frame. These tests run the
-same trials with and without skipping on three scenes: the magnet (lift only), and the
-trapezoid with the motion sequence in SMS and in nominal_cut fingers (stage 1's B*, t*).
+same trials with and without skipping, on each engine, on three scenes: the magnet (lift
+only), and the trapezoid with the motion sequence in SMS and in nominal_cut fingers
+(stage 1's B*, t*).
 
 How exact "exact" can be is set by the simulator itself: the hard braking of the motion
 sequence amplifies any state difference near the friction limit, and skipping changes the
@@ -12,11 +13,14 @@ friction anchors (``world.set_friction``) a clamped part no longer creeps, so sk
 fires early and trial by trial the final poses agree within 0.2 um and 0.02 deg on the
 magnet and the SMS trapezoid; on the nominal_cut trapezoid 19 of 20 trials agree within
 0.05 mm and 0.05 deg and one differed by 0.11 mm and 0.30 deg (measured with CoACD finger
-pieces, before the exact ones of docs/decisions.md). So the tests ask
-every outcome class to be identical, nine trials in ten or more to agree outright, and the
-medians -- the figures the SMS comparison reports -- to agree within the tolerance. The
-motion is shortened to 100 mm (still a 0.8 s cruise each way) to keep the full-cruise
-runs cheap.
+pieces, before the exact ones of docs/decisions.md). On MuJoCo (``python
+docs/cruise_skip_check.py nominal_cut 20 mujoco``) all 20 nominal_cut trials agree within
+0.3 um and 0.0002 deg with a third of the steps; in the SMS fingers the part keeps
+chattering in MuJoCo's soft insert contacts, so skipping fires in 3 of 20 trials only
+(and changes nothing). So the tests ask every outcome class to be identical, nine trials
+in ten or more to agree outright, and the medians -- the figures the SMS comparison
+reports -- to agree within the tolerance. The motion is shortened to 100 mm (still a
+0.8 s cruise each way) to keep the full-cruise runs cheap.
 """
 
 from __future__ import annotations
@@ -30,14 +34,14 @@ import pytest
 from gripopt.common.poses import rotation_angle_between
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.sim import run_trials
-from gripopt.sim.trial import (
+from gripopt.sim import ENGINES, run_trials
+from gripopt.sim.protocol import (
     CRUISE_DRIFT_ANGLE,
     CRUISE_DRIFT_POSITION,
     REST_TIME,
-    _cruise_steps,
-    _is_settled,
-    _speed_profile,
+    cruise_steps,
+    is_settled,
+    speed_profile,
 )
 from gripopt.task import TaskError, load_task
 from tests.conftest import ROOT
@@ -75,12 +79,14 @@ SCENES = {
 }
 
 
-@pytest.fixture(scope="module", params=list(SCENES))
+@pytest.fixture(scope="module", params=[(scene, engine) for engine in ENGINES
+                                        for scene in SCENES], ids="-".join)
 def both_ways(request):
-    specs, variants = SCENES[request.param]()
-    full = run_trials([replace(s, skip_cruise=False) for s in specs])
-    skipped = run_trials([replace(s, skip_cruise=True) for s in specs])
-    return request.param, variants, full, skipped
+    scene, engine = request.param
+    specs, variants = SCENES[scene]()
+    full = run_trials([replace(s, skip_cruise=False) for s in specs], engine)
+    skipped = run_trials([replace(s, skip_cruise=True) for s in specs], engine)
+    return scene, variants, full, skipped
 
 
 def _differences(full, skipped):
@@ -144,35 +150,35 @@ def test_the_motion_cruise_is_cut_short(both_ways):
 
 
 def test_cruise_steps_are_the_plateau_of_a_trapezoid():
-    speeds = _speed_profile(0.1, 0.1, 2.0, 10.0, 1e-3)
-    start, end = _cruise_steps(speeds)
+    speeds = speed_profile(0.1, 0.1, 2.0, 10.0, 1e-3)
+    start, end = cruise_steps(speeds)
     assert np.all(speeds[start:end] == speeds.max())
     assert np.all(speeds[:start] < speeds.max()) and np.all(speeds[end:] < speeds.max())
     assert end - start > 900  # 1 s profile: 50 ms up, 10 ms down
-    assert _cruise_steps(-speeds) == (start, end)
+    assert cruise_steps(-speeds) == (start, end)
 
 
 def test_a_triangular_profile_has_no_cruise():
-    speeds = _speed_profile(0.001, 1.0, 2.0, 2.0, 1e-3)  # never reaches 1 m/s
-    start, end = _cruise_steps(speeds)
+    speeds = speed_profile(0.001, 1.0, 2.0, 2.0, 1e-3)  # never reaches 1 m/s
+    start, end = cruise_steps(speeds)
     assert end - start <= 1
 
 
 def test_settling_needs_three_poses_and_a_drift_within_budget():
     pose = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    assert not _is_settled([pose, pose], 1.0)
-    assert _is_settled([pose, pose, pose], 10.0)
+    assert not is_settled([pose, pose], 1.0)
+    assert is_settled([pose, pose, pose], 10.0)
     # A drift whose extrapolation over the skipped time just fits, then just does not.
     step = CRUISE_DRIFT_POSITION * REST_TIME / 1.0
     drifting = [pose + np.r_[i * step, 0, 0, 0, 0, 0, 0] for i in range(3)]
-    assert _is_settled(drifting, 0.99)
-    assert not _is_settled(drifting, 1.01)
+    assert is_settled(drifting, 0.99)
+    assert not is_settled(drifting, 1.01)
     half_turn = 0.5 * CRUISE_DRIFT_ANGLE * REST_TIME / 1.0
     turning = [
         np.r_[0, 0, 0, math.sin(i * half_turn), 0, 0, math.cos(i * half_turn)] for i in range(3)
     ]
-    assert _is_settled(turning, 0.99)
-    assert not _is_settled(turning, 1.01)
+    assert is_settled(turning, 0.99)
+    assert not is_settled(turning, 1.01)
 
 
 def test_skip_cruise_is_a_task_flag_in_the_evaluation_key():

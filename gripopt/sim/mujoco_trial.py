@@ -1,12 +1,13 @@
 """One grasp trial in MuJoCo: the second engine behind the same interface (docs/concepts.md).
 
-``run_trial(spec) -> TrialResult`` runs the protocol of :mod:`gripopt.sim.trial` (same
-phases, same constants and speed profiles from :mod:`gripopt.sim.protocol`, same
-classification) with MuJoCo's contact solver, so every verdict of pybullet can be checked
-against an independently written engine. A trial is a pure function of its spec: the
-model is compiled from an XML string built from the spec's numbers (``repr`` floats, so
-nothing is rounded), MuJoCo steps deterministically, and the same spec gives the same
-result bit for bit in any process (only ``wall_time`` differs).
+``run_trial(spec) -> TrialResult`` runs the protocol of
+:class:`gripopt.sim.protocol.ProtocolTrial` (the same phases, constants, speed profiles,
+cruise skipping and classification as pybullet's) with MuJoCo's contact solver, so every
+verdict of pybullet can be checked against an independently written engine. A trial is a
+pure function of its spec: the model is compiled from an XML string built from the
+spec's numbers (``repr`` floats, so nothing is rounded), MuJoCo steps deterministically,
+and the same spec gives the same result bit for bit in any process (only ``wall_time``
+differs).
 
 The world is pybullet's, body for body: a lift carriage (slide along -z_TCP) carrying a
 motion carriage (slide along +y_TCP; its frame is the TCP frame) carrying two finger
@@ -52,13 +53,9 @@ from gripopt.sim.protocol import (
     INTERFERENCE_TOLERANCE,
     REST_ANGULAR_SPEED,
     REST_SPEED,
-    REST_TIME,
-    STALL_SPEED_FRACTION,
-    STALL_TIME,
+    ProtocolTrial,
     TrialResult,
     TrialSpec,
-    close_time,
-    speed_profile,
 )
 
 GRAVITY = 9.81
@@ -354,7 +351,7 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
 # -- the trial ----------------------------------------------------------------------------
 
 
-class _Trial:
+class _Trial(ProtocolTrial):
     """The state of one attempt: model, data, clock, measurements."""
 
     def __init__(self, spec: TrialSpec, timestep: float) -> None:
@@ -392,33 +389,24 @@ class _Trial:
         self._geom_role = np.full(m.ngeom, 4, dtype=np.int64)
         self._geom_role[list(self.finger_of_geom)] = 1
         self._geom_role[list(self.object_geoms)] = 2
-        self._bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         mujoco.mj_forward(m, self.data)
+        # Views into MuJoCo's buffers, read every step (each lookup costs ~0.3 us; the
+        # per-step checks cost as much as a step of these small scenes).
+        data = self.data
+        self._bad_qacc = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
+        self._object_q = data.qpos[self.object_qpos:self.object_qpos + 7]
+        self._object_v = data.qvel[self.object_dof:self.object_dof + 6]
+        self._object_x = data.xpos[self.object_body]
+        self._tcp_x = data.xpos[self.tcp_body]
+        # The carriages slide and never turn the TCP frame: its rotation is constant.
+        self._tcp_matrix = data.xmat[self.tcp_body].reshape(3, 3).copy()
 
-    # -- protocol ---------------------------------------------------------------------
-
-    def run(self) -> str:
-        if self._interferes():
-            return "interference"
-        self._close()
-        self._set_gravity(True)
-        self._advance(self.spec.settle_time)
-        self.pose_after_close = self._object_in_tcp()
-        carry_status = self._carry()
-        self.pose_after_motion = self._object_in_tcp()
-        if carry_status == "failure":
-            return "failure"
-        slip = np.linalg.norm(self.pose_after_motion[:3] - self.pose_after_close[:3])
-        if slip > self.spec.drop_distance:
-            return "failure"
-        touched = {self.finger_of_geom[g] for g, *_ in self._finger_contacts()}
-        return "held" if touched == {0, 1} else "failure"
+    # -- engine hooks of the protocol (gripopt.sim.protocol.ProtocolTrial) -------------
 
     def _set_gravity(self, is_on: bool) -> None:
         self.model.opt.gravity[:] = (0.0, 0.0, -GRAVITY if is_on else 0.0)
 
     def _interferes(self) -> bool:
-        """An open finger deeper than the tolerance in the object or the support."""
         data = self.data
         for i in range(data.ncon):
             contact = data.contact[i]
@@ -431,65 +419,22 @@ class _Trial:
                 return True
         return False
 
-    def _drive(self, name: str, velocity: float) -> None:
-        self.data.ctrl[self.actuator[name]] = velocity
-
-    def _close(self) -> None:
-        spec = self.spec
+    def _start_closing(self) -> None:
         # Each finger pushes with the grip force; its damping caps the speed (model_xml).
-        direction = 1.0 if spec.closing_speed >= 0 else -1.0
-        self.data.ctrl[self.actuator["left"]] = direction * spec.grip_force
-        self.data.ctrl[self.actuator["right"]] = direction * spec.grip_force
-        n_max = self._n_steps(close_time(spec))
-        n_stall = max(1, self._n_steps(STALL_TIME))
-        stall_speed = STALL_SPEED_FRACTION * abs(spec.closing_speed)
-        n_slow = 0
-        for _ in range(n_max):
-            self._step()
-            speed = self.data.qvel[self.finger_dof]
-            n_slow = n_slow + 1 if abs(speed) <= stall_speed else 0
-            if n_slow >= n_stall:
-                return
+        direction = 1.0 if self.spec.closing_speed >= 0 else -1.0
+        self.data.ctrl[self.actuator["left"]] = direction * self.spec.grip_force
+        self.data.ctrl[self.actuator["right"]] = direction * self.spec.grip_force
 
-    def _carry(self) -> str:
-        """Lift, motion sequence, hold; "failure" if the part slipped out on the way."""
-        spec = self.spec
-        dt = self.timestep
-        lift = speed_profile(spec.lift_distance, spec.lift_speed, spec.acceleration,
-                             spec.acceleration, dt)
-        profiles = [("lift", lift)]
-        if spec.motion_distance > 0:
-            out = speed_profile(spec.motion_distance, spec.motion_speed, spec.acceleration,
-                                spec.motion_acceleration, dt)
-            back = speed_profile(spec.motion_distance, spec.motion_speed,
-                                 spec.motion_acceleration, spec.motion_acceleration, dt)
-            profiles += [("motion", out), ("motion", -back)]
-        for joint, speeds in profiles:
-            for speed in speeds:
-                self._drive(joint, float(speed))
-                self._step()
-                if self._has_slipped():
-                    return "failure"
-            self._drive(joint, 0.0)
-        n_rest = max(1, self._n_steps(REST_TIME))
-        n_still = 0
-        for _ in range(self._n_steps(spec.hold_time)):
-            self._step()
-            if self._has_slipped():
-                return "failure"
-            n_still = n_still + 1 if self._is_at_rest() else 0
-            if n_still >= n_rest:
-                break
-        return "held"
+    def _finger_speed(self) -> float:
+        return float(self.data.qvel[self.finger_dof])
+
+    def _drive_carriage(self, axis: str, speed: float) -> None:
+        self.data.ctrl[self.actuator[axis]] = speed
+
+    def _touched_fingers(self) -> set[int]:
+        return {self.finger_of_geom[g] for g, *_ in self._finger_contacts()}
 
     # -- stepping and monitoring -------------------------------------------------------
-
-    def _n_steps(self, duration: float) -> int:
-        return max(0, int(round(duration / self.timestep)))
-
-    def _advance(self, duration: float) -> None:
-        for _ in range(self._n_steps(duration)):
-            self._step()
 
     def _step(self) -> None:
         mujoco.mj_step(self.model, self.data)
@@ -498,33 +443,34 @@ class _Trial:
 
     def _check(self) -> None:
         """Raise :class:`_Invalid` when the simulation has left the physical."""
-        # Runs every step: a few array reads, no per-contact Python loop.
-        data = self.data
-        if data.warning[self._bad_qacc].number:  # MuJoCo reset the state to recover
+        # Runs every step: cached views and plain floats, the contact pairs sorted out only
+        # when some contact is deeper than the deepest finger-object one so far.
+        if self._bad_qacc.number:  # MuJoCo reset the state to recover
             raise _Invalid
-        q = data.qpos[self.object_qpos:self.object_qpos + 7]
-        v = data.qvel[self.object_dof:self.object_dof + 6]
-        if not math.isfinite(float(q.sum() + v.sum())):
+        v = self._object_v.tolist()
+        if not math.isfinite(sum(self._object_q.tolist()) + sum(v)):
             raise _Invalid
         if math.hypot(v[0], v[1], v[2]) > self.spec.max_speed:
             raise _Invalid
-        n = data.ncon
-        if n:
-            contact = data.contact
-            pair = self._geom_role[contact.geom1[:n]] + self._geom_role[contact.geom2[:n]]
-            depths = contact.dist[:n][pair == _FINGER_OBJECT]
-            if depths.size:
-                depth = -float(depths.min())
-                self.max_penetration = max(self.max_penetration, depth)
-                if not math.isfinite(depth) or depth > self.spec.max_penetration:
-                    raise _Invalid
-
-    def _tcp_rotation(self) -> np.ndarray:
-        return self.data.xmat[self.tcp_body].reshape(3, 3)
+        n = self.data.ncon
+        if not n:
+            return
+        contact = self.data.contact
+        distances = contact.dist[:n].tolist()
+        deepest = min(distances)
+        if math.isfinite(sum(distances)) and -deepest <= self.max_penetration:
+            return  # no finger-object contact can be deeper than the deepest so far
+        pair = self._geom_role[contact.geom1[:n]] + self._geom_role[contact.geom2[:n]]
+        depths = contact.dist[:n][pair == _FINGER_OBJECT]
+        if depths.size:
+            depth = -float(depths.min())
+            self.max_penetration = max(self.max_penetration, depth)
+            if not math.isfinite(depth) or depth > self.spec.max_penetration:
+                raise _Invalid
 
     def _object_in_tcp(self) -> np.ndarray:
         data = self.data
-        rotation = self._tcp_rotation()
+        rotation = self._tcp_matrix
         position = (data.xpos[self.object_body] - data.xpos[self.tcp_body]) @ rotation
         inverse = np.empty(4)
         mujoco.mju_negQuat(inverse, data.xquat[self.tcp_body])
@@ -533,8 +479,7 @@ class _Trial:
         return np.array([*position, *relative[list(_XYZW_FROM_WXYZ)]], dtype=float)
 
     def _has_slipped(self) -> bool:
-        data = self.data
-        position = (data.xpos[self.object_body] - data.xpos[self.tcp_body]) @ self._tcp_rotation()
+        position = (self._object_x - self._tcp_x) @ self._tcp_matrix
         return math.dist(position, self.pose_after_close[:3]) > self.spec.drop_distance
 
     def _is_at_rest(self) -> bool:

@@ -1,17 +1,63 @@
 """The engine-independent half of a grasp trial: its spec, its result, the protocol's
-constants and the gripper's speed profiles (docs/concepts.md).
+constants, the gripper's speed profiles and the protocol itself (docs/concepts.md).
 
 Every engine (:mod:`gripopt.sim.trial` for pybullet, :mod:`gripopt.sim.mujoco_trial` for
-MuJoCo) takes a :class:`TrialSpec`, runs the same protocol with these constants and speed
-profiles, and returns a :class:`TrialResult`; only the contact solver differs.
+MuJoCo) takes a :class:`TrialSpec` and returns a :class:`TrialResult`. Its trial class
+derives from :class:`ProtocolTrial`, which runs the phases -- close, settle, lift, motion
+sequence, cruise skipping, hold, classification -- once for both; the engine supplies
+how to step, drive and measure. So only the contact solver differs.
+
+Protocol and the decisions taken where docs/concepts.md leaves a choice:
+
+0. World: z up, gravity -9.81 z. The TCP frame starts at the world origin, rotated
+   180 deg about x (the gripper approaches from above). The object is placed at its
+   (perturbed) pose in the TCP frame, at rest.
+1. Interference, before any step: an open finger closer than
+   :data:`INTERFERENCE_TOLERANCE` *into* the object or the support (true geometry, the
+   hull margins taken off) gives ``"interference"`` and no simulation.
+2. Close: both fingers driven at ``closing_speed`` with force limit ``grip_force``
+   (each finger pushes with it; a gear constraint keeps them symmetric; each engine
+   builds this drive its own way, see its module),
+   until the fingers stall (speed below :data:`STALL_SPEED_FRACTION` of the closing
+   speed for :data:`STALL_TIME`) -- which includes the end stop, a joint limit where the
+   inner faces meet at x = 0. **Without a support the part floats at its pose until
+   grasped**: gravity is off during the close and switched on when the fingers have
+   stalled, so the fingers -- not a fall -- decide where the part ends up (this is what
+   self-alignment by a cutout means). With a support, gravity is on from the start and
+   the part rests on the support while the fingers close. Then ``settle_time`` with the
+   fingers squeezing and gravity on; **measurement 1**.
+3. Carry: lift by ``lift_distance`` (trapezoidal speed, ``acceleration`` ramps), then
+   the motion sequence if ``motion_distance > 0`` -- a move along **+y_TCP** (world
+   horizontal, the finger width direction: the inertial load acts along the contact
+   faces and must be carried by friction, the demanding case; along x the drive force
+   would carry it), accelerating at ``acceleration`` and braking at
+   ``motion_acceleration``, then the return at ``motion_acceleration`` both ways --
+   then ``hold_time`` at rest. The carry ends early only when the part has slipped more
+   than ``drop_distance`` from measurement 1 (lost anyway), or during the hold once the
+   part has been at rest relative to the fingers for :data:`REST_TIME`. **Measurement 2**.
+   With ``skip_cruise`` the constant-speed cruise of each move is cut short once the
+   part has settled relative to the fingers (:data:`CRUISE_DRIFT_ANGLE`): at constant
+   velocity the gripper frame is inertial, the part's motion relative to the fingers is
+   that of a hold, and every measurement is taken in the TCP frame, so the distance not
+   travelled changes nothing. The move goes on with its braking ramp from the cruise
+   speed; acceleration and braking are always simulated.
+4. Classify: ``"invalid"`` as soon as a pose/velocity is not finite, the part moves
+   faster than ``max_speed`` or penetrates a finger deeper than ``max_penetration``
+   (then the trial is re-run once at half the timestep); ``"failure"`` if the part
+   slipped more than ``drop_distance`` between the measurements (position in the TCP
+   frame) or touches a finger no more; else ``"held"``. A blown-up simulation never
+   raises.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from gripopt.common.poses import rotation_angle_between
 
 INTERFERENCE_TOLERANCE = 2.0e-4
 """m, penetration of the open fingers into object or support that is not interference."""
@@ -37,6 +83,17 @@ REST_TIME = 0.05
 CONTACT_DISTANCE = 1.0e-4
 """m, a finger-part point closer than this (simulated, margin-inflated surfaces) and with a
 positive normal force is a contact (pybullet keeps manifold points up to 2 cm apart)."""
+
+CRUISE_DRIFT_POSITION = 2.5e-5
+"""m, see :data:`CRUISE_DRIFT_ANGLE`."""
+
+CRUISE_DRIFT_ANGLE = math.radians(0.025)
+"""rad: a cruise is cut short only when the part's pose relative to the fingers, drifting
+on at its fastest rate of the last two :data:`REST_TIME` windows, would change by less
+than this (and :data:`CRUISE_DRIFT_POSITION`) over the cruise time skipped. The hold's
+velocity rule is not used here: step-to-step chatter on a compliant insert (~4 mm/s,
+~0.07 rad/s, the pose unchanged) never passes it, and a creep it passes (up to
+:data:`REST_SPEED`) would add up over a cruise of seconds."""
 
 STATUSES = ("held", "failure", "interference", "invalid")
 
@@ -306,3 +363,174 @@ def friction_slip(spec: TrialSpec, grip_force: float, gravity: float = 9.81) -> 
         if counts:
             slide += distance
     return slide
+
+
+def cruise_steps(speeds: np.ndarray) -> tuple[int, int]:
+    """Steps ``[start, end)`` of the constant-speed cruise of a profile from
+    :func:`speed_profile` (its plateau; empty for a triangular or empty profile)."""
+    if len(speeds) == 0:
+        return 0, 0
+    magnitudes = np.abs(speeds)
+    plateau = np.flatnonzero(magnitudes == magnitudes.max())
+    if len(plateau) < 2:
+        return 0, 0
+    return int(plateau[0]), int(plateau[-1]) + 1
+
+
+def is_settled(poses: Sequence[np.ndarray], skipped_time: float) -> bool:
+    """Whether the rest of a cruise (``skipped_time`` s) may be skipped.
+
+    ``poses`` are the last three (7,) object poses in the TCP frame, :data:`REST_TIME`
+    apart; the drift over each window, extrapolated over ``skipped_time``, must stay
+    within :data:`CRUISE_DRIFT_POSITION` and :data:`CRUISE_DRIFT_ANGLE`. Angles go
+    through scipy, which normalises the quaternions: pybullet's are unit only to ~1e-8,
+    and 2 arccos|q1 . q2| turns that into a phantom 0.03 deg.
+    """
+    if len(poses) < 3:
+        return False
+    windows = list(zip(poses[:-1], poses[1:]))
+    shift = max(float(np.linalg.norm(b[:3] - a[:3])) for a, b in windows)
+    turn = max(rotation_angle_between(a, b) for a, b in windows)
+    scale = skipped_time / REST_TIME
+    return shift * scale <= CRUISE_DRIFT_POSITION and turn * scale <= CRUISE_DRIFT_ANGLE
+
+
+class ProtocolTrial:
+    """The protocol of one attempt (close, settle, carry, classify), for every engine.
+
+    An engine's trial class derives from it, sets ``spec``, ``timestep``, ``n_steps``,
+    ``max_penetration`` and the two measurements in its ``__init__``, and supplies the
+    hooks below; :meth:`run` then gives the trial's status. The phases and their ending
+    rules exist once, here, so the engines cannot drift apart in anything but physics.
+    A hook raises the engine's own exception when the simulation blows up.
+    """
+
+    spec: TrialSpec
+    timestep: float
+    n_steps: int
+    pose_after_close: np.ndarray
+    pose_after_motion: np.ndarray
+
+    # -- engine hooks -----------------------------------------------------------------
+
+    def _interferes(self) -> bool:
+        """An open finger deeper than :data:`INTERFERENCE_TOLERANCE` in object or support."""
+        raise NotImplementedError
+
+    def _start_closing(self) -> None:
+        """Drive both fingers closed (grip force, closing speed); carriages held still."""
+        raise NotImplementedError
+
+    def _finger_speed(self) -> float:
+        """m/s, the left finger's joint speed."""
+        raise NotImplementedError
+
+    def _set_gravity(self, is_on: bool) -> None:
+        raise NotImplementedError
+
+    def _drive_carriage(self, axis: str, speed: float) -> None:
+        """Set the target speed (m/s) of the ``"lift"`` or ``"motion"`` carriage."""
+        raise NotImplementedError
+
+    def _step(self) -> None:
+        """One timestep, then the blow-up checks (they raise)."""
+        raise NotImplementedError
+
+    def _object_in_tcp(self) -> np.ndarray:
+        """(7,) pose of the object in the TCP frame: position m, quaternion (x, y, z, w)."""
+        raise NotImplementedError
+
+    def _has_slipped(self) -> bool:
+        """Slipped past ``drop_distance`` from measurement 1."""
+        raise NotImplementedError
+
+    def _is_at_rest(self) -> bool:
+        """Slower than :data:`REST_SPEED` and :data:`REST_ANGULAR_SPEED` relative to the TCP."""
+        raise NotImplementedError
+
+    def _touched_fingers(self) -> set[int]:
+        """Fingers (0 left, 1 right) with a contact on the object now."""
+        raise NotImplementedError
+
+    # -- the protocol -----------------------------------------------------------------
+
+    def run(self) -> str:
+        """Status of the trial: "held", "failure" or "interference" (invalid raises)."""
+        if self._interferes():
+            return "interference"
+        self._close()
+        self._set_gravity(True)
+        self._advance(self.spec.settle_time)
+        self.pose_after_close = self._object_in_tcp()
+        carry_status = self._carry()
+        self.pose_after_motion = self._object_in_tcp()
+        if carry_status == "failure":
+            return "failure"
+        slip = np.linalg.norm(self.pose_after_motion[:3] - self.pose_after_close[:3])
+        if slip > self.spec.drop_distance:
+            return "failure"
+        return "held" if self._touched_fingers() == {0, 1} else "failure"
+
+    def _close(self) -> None:
+        """Close until the fingers have stalled for :data:`STALL_TIME`, or time is up."""
+        spec = self.spec
+        self._start_closing()
+        n_stall = max(1, self._n_steps(STALL_TIME))
+        stall_speed = STALL_SPEED_FRACTION * abs(spec.closing_speed)
+        n_slow = 0
+        for _ in range(self._n_steps(close_time(spec))):
+            self._step()
+            n_slow = n_slow + 1 if abs(self._finger_speed()) <= stall_speed else 0
+            if n_slow >= n_stall:
+                return
+
+    def _carry(self) -> str:
+        """Lift, motion sequence, hold; "failure" if the part slipped out on the way."""
+        spec = self.spec
+        dt = self.timestep
+        lift = speed_profile(spec.lift_distance, spec.lift_speed, spec.acceleration,
+                             spec.acceleration, dt)
+        profiles = [("lift", lift)]
+        if spec.motion_distance > 0:
+            out = speed_profile(spec.motion_distance, spec.motion_speed, spec.acceleration,
+                                spec.motion_acceleration, dt)
+            back = speed_profile(spec.motion_distance, spec.motion_speed,
+                                 spec.motion_acceleration, spec.motion_acceleration, dt)
+            profiles += [("motion", out), ("motion", -back)]
+        n_rest = max(1, self._n_steps(REST_TIME))
+        for axis, speeds in profiles:
+            cruise_start, cruise_end = cruise_steps(speeds)
+            window_poses: list[np.ndarray] = []  # relative poses every REST_TIME of cruise
+            step = 0
+            while step < len(speeds):
+                self._drive_carriage(axis, float(speeds[step]))
+                self._step()
+                if self._has_slipped():
+                    return "failure"
+                is_sample = (spec.skip_cruise and cruise_start <= step < cruise_end
+                             and (step - cruise_start) % n_rest == 0)
+                step += 1
+                if is_sample:
+                    # The gripper frame is inertial during the cruise: once the part rests
+                    # relative to the fingers the rest of the cruise is a hold, and the
+                    # measurements are in the TCP frame. Go on braking from cruise speed.
+                    window_poses.append(self._object_in_tcp())
+                    if is_settled(window_poses[-3:], (cruise_end - step) * dt):
+                        step = cruise_end
+            self._drive_carriage(axis, 0.0)
+        n_still = 0
+        for _ in range(self._n_steps(spec.hold_time)):
+            self._step()
+            if self._has_slipped():
+                return "failure"
+            n_still = n_still + 1 if self._is_at_rest() else 0
+            if n_still >= n_rest:
+                break
+        return "held"
+
+    def _n_steps(self, duration: float) -> int:
+        return max(0, int(round(duration / self.timestep)))
+
+    def _advance(self, duration: float) -> None:
+        for _ in range(self._n_steps(duration)):
+            self._step()

@@ -5,45 +5,9 @@ opened for it, the world is built from the spec's arrays, every engine parameter
 and the server is closed again. Same spec, same result, bit for bit, in any process and
 in any order (only ``wall_time`` differs).
 
-Protocol and the decisions taken where docs/concepts.md leaves a choice:
-
-0. World: z up, gravity -9.81 z. The TCP frame starts at the world origin, rotated
-   180 deg about x (the gripper approaches from above). The object is placed at its
-   (perturbed) pose in the TCP frame, at rest.
-1. Interference, before any step: an open finger closer than
-   :data:`INTERFERENCE_TOLERANCE` *into* the object or the support (true geometry, the
-   hull margins taken off) gives ``"interference"`` and no simulation.
-2. Close: both finger joints velocity-controlled at ``closing_speed`` with force limit
-   ``grip_force`` (each finger pushes with it; a gear constraint keeps them symmetric),
-   until the fingers stall (speed below :data:`STALL_SPEED_FRACTION` of the closing
-   speed for :data:`STALL_TIME`) -- which includes the end stop, a joint limit where the
-   inner faces meet at x = 0. **Without a support the part floats at its pose until
-   grasped**: gravity is off during the close and switched on when the fingers have
-   stalled, so the fingers -- not a fall -- decide where the part ends up (this is what
-   self-alignment by a cutout means). With a support, gravity is on from the start and
-   the part rests on the support while the fingers close. Then ``settle_time`` with the
-   fingers squeezing and gravity on; **measurement 1**.
-3. Carry: lift by ``lift_distance`` (trapezoidal speed, ``acceleration`` ramps), then
-   the motion sequence if ``motion_distance > 0`` -- a move along **+y_TCP** (world
-   horizontal, the finger width direction: the inertial load acts along the contact
-   faces and must be carried by friction, the demanding case; along x the drive force
-   would carry it), accelerating at ``acceleration`` and braking at
-   ``motion_acceleration``, then the return at ``motion_acceleration`` both ways --
-   then ``hold_time`` at rest. The carry ends early only when the part has slipped more
-   than ``drop_distance`` from measurement 1 (lost anyway), or during the hold once the
-   part has been at rest relative to the fingers for :data:`REST_TIME`. **Measurement 2**.
-   With ``skip_cruise`` the constant-speed cruise of each move is cut short once the
-   part has settled relative to the fingers (:data:`CRUISE_DRIFT_ANGLE`): at constant
-   velocity the gripper frame is inertial, the part's motion relative to the fingers is
-   that of a hold, and every measurement is taken in the TCP frame, so the distance not
-   travelled changes nothing. The move goes on with its braking ramp from the cruise
-   speed; acceleration and braking are always simulated.
-4. Classify: ``"invalid"`` as soon as a pose/velocity is not finite, the part moves
-   faster than ``max_speed`` or penetrates a finger deeper than ``max_penetration``
-   (then the trial is re-run once at half the timestep); ``"failure"`` if the part
-   slipped more than ``drop_distance`` between the measurements (position in the TCP
-   frame) or touches a finger no more; else ``"held"``. A blown-up simulation never
-   raises.
+The protocol itself (phases, ending rules, cruise skipping, classification) is
+:class:`gripopt.sim.protocol.ProtocolTrial`; this module supplies pybullet's world and
+hooks.
 
 ``run_trials(specs)`` runs a chunk on one server, reset and rebuilt per trial: bit-identical
 to ``run_trial`` and ~10 ms per trial cheaper (opening a server costs ~8 ms).
@@ -61,7 +25,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from gripopt.sim import world
 from gripopt.sim.protocol import (  # noqa: F401 (re-exported: the trial's public names)
@@ -74,13 +37,12 @@ from gripopt.sim.protocol import (  # noqa: F401 (re-exported: the trial's publi
     STALL_SPEED_FRACTION,
     STALL_TIME,
     STATUSES,
+    ProtocolTrial,
     Shape,
     TrialResult,
     TrialSpec,
     trial_duration,
 )
-from gripopt.sim.protocol import close_time as _close_time
-from gripopt.sim.protocol import speed_profile as _speed_profile
 
 MANY_PIECES = 16
 """A part of more convex pieces than this has its contacts pruned (``_reachable_pieces``
@@ -92,17 +54,6 @@ sensitivity, but not a change worth making to the bundled results."""
 PIECE_MARGIN = 3.0e-3
 """m, an object piece farther than this from the band the fingers sweep is not simulated
 (see ``_reachable_pieces``)."""
-
-CRUISE_DRIFT_POSITION = 2.5e-5
-"""m, see :data:`CRUISE_DRIFT_ANGLE`."""
-
-CRUISE_DRIFT_ANGLE = math.radians(0.025)
-"""rad: a cruise is cut short only when the part's pose relative to the fingers, drifting
-on at its fastest rate of the last two :data:`REST_TIME` windows, would change by less
-than this (and :data:`CRUISE_DRIFT_POSITION`) over the cruise time skipped. The hold's
-velocity rule is not used here: step-to-step chatter on a compliant insert (~4 mm/s,
-~0.07 rad/s, the pose unchanged) never passes it, and a creep it passes (up to
-:data:`REST_SPEED`) would add up over a cruise of seconds."""
 
 OnStep = Callable[[int, float, world.Pose], None]
 """Callback ``on_step(client, sim_time, tcp_pose)`` after every step (rendering)."""
@@ -193,7 +144,7 @@ def simulate(spec: TrialSpec, timestep: float, on_step: OnStep | None = None,
     return trial.result(status, time.perf_counter() - start)
 
 
-class _Trial:
+class _Trial(ProtocolTrial):
     """The state of one attempt: bodies, clock, measurements."""
 
     def __init__(self, client: int, spec: TrialSpec, timestep: float,
@@ -261,25 +212,7 @@ class _Trial:
                                enumerate(self.gripper.finger_links) for link in links}
         self.object_margin = spec.collision_margin if shape.kind == "hulls" else 0.0
 
-    # -- protocol ---------------------------------------------------------------------
-
-    def run(self) -> str:
-        if self._interferes():
-            return "interference"
-        self._notify()
-        self._close()
-        world.set_gravity(self.client, True)
-        self._advance(self.spec.settle_time)
-        self.pose_after_close = self._object_in_tcp()
-        carry_status = self._carry()
-        self.pose_after_motion = self._object_in_tcp()
-        if carry_status == "failure":
-            return "failure"
-        slip = np.linalg.norm(self.pose_after_motion[:3] - self.pose_after_close[:3])
-        if slip > self.spec.drop_distance:
-            return "failure"
-        touched = {self.finger_of_link[c.link_b] for c in self._finger_contacts()}
-        return "held" if touched == {0, 1} else "failure"
+    # -- engine hooks of the protocol (gripopt.sim.protocol.ProtocolTrial) -------------
 
     def _interferes(self) -> bool:
         finger_margin = self.spec.collision_margin
@@ -295,78 +228,29 @@ class _Trial:
                 return True
         return False
 
-    def _close(self) -> None:
-        spec = self.spec
+    def _start_closing(self) -> None:
+        self._notify()  # the renderer's first frame: the open fingers
         body = self.gripper.body
-        world.drive(self.client, body, self.gripper.finger_joints, spec.closing_speed,
-                    spec.grip_force)
+        world.drive(self.client, body, self.gripper.finger_joints, self.spec.closing_speed,
+                    self.spec.grip_force)
         world.drive(self.client, body, (world.LIFT_JOINT, world.MOTION_JOINT), 0.0,
                     world.CARRIAGE_FORCE)
-        n_max = self._n_steps(_close_time(spec))
-        n_stall = max(1, self._n_steps(STALL_TIME))
-        stall_speed = STALL_SPEED_FRACTION * abs(spec.closing_speed)
-        n_slow = 0
-        for _ in range(n_max):
-            self._step()
-            speed = world.joint_state(self.client, body, self.gripper.finger_joints[0]).velocity
-            n_slow = n_slow + 1 if abs(speed) <= stall_speed else 0
-            if n_slow >= n_stall:
-                return
 
-    def _carry(self) -> str:
-        """Lift, motion sequence, hold; "failure" if the part slipped out on the way."""
-        spec = self.spec
-        dt = self.timestep
-        lift = _speed_profile(spec.lift_distance, spec.lift_speed, spec.acceleration,
-                              spec.acceleration, dt)
-        profiles = [(world.LIFT_JOINT, lift)]
-        if spec.motion_distance > 0:
-            out = _speed_profile(spec.motion_distance, spec.motion_speed, spec.acceleration,
-                                 spec.motion_acceleration, dt)
-            back = _speed_profile(spec.motion_distance, spec.motion_speed,
-                                  spec.motion_acceleration, spec.motion_acceleration, dt)
-            profiles += [(world.MOTION_JOINT, out), (world.MOTION_JOINT, -back)]
-        body = self.gripper.body
-        n_rest = max(1, self._n_steps(REST_TIME))
-        for joint, speeds in profiles:
-            cruise_start, cruise_end = _cruise_steps(speeds)
-            window_poses: list[np.ndarray] = []  # relative poses every REST_TIME of cruise
-            step = 0
-            while step < len(speeds):
-                world.drive(self.client, body, (joint,), float(speeds[step]),
-                            world.CARRIAGE_FORCE)
-                self._step()
-                if self._has_slipped():
-                    return "failure"
-                is_sample = (spec.skip_cruise and cruise_start <= step < cruise_end
-                             and (step - cruise_start) % n_rest == 0)
-                step += 1
-                if is_sample:
-                    # The gripper frame is inertial during the cruise: once the part rests
-                    # relative to the fingers the rest of the cruise is a hold, and the
-                    # measurements are in the TCP frame. Go on braking from cruise speed.
-                    window_poses.append(self._object_in_tcp())
-                    if _is_settled(window_poses[-3:], (cruise_end - step) * dt):
-                        step = cruise_end
-            world.drive(self.client, body, (joint,), 0.0, world.CARRIAGE_FORCE)
-        n_still = 0
-        for _ in range(self._n_steps(spec.hold_time)):
-            self._step()
-            if self._has_slipped():
-                return "failure"
-            n_still = n_still + 1 if self._is_at_rest() else 0
-            if n_still >= n_rest:
-                break
-        return "held"
+    def _finger_speed(self) -> float:
+        return world.joint_state(self.client, self.gripper.body,
+                                 self.gripper.finger_joints[0]).velocity
+
+    def _set_gravity(self, is_on: bool) -> None:
+        world.set_gravity(self.client, is_on)
+
+    def _drive_carriage(self, axis: str, speed: float) -> None:
+        joint = world.LIFT_JOINT if axis == "lift" else world.MOTION_JOINT
+        world.drive(self.client, self.gripper.body, (joint,), speed, world.CARRIAGE_FORCE)
+
+    def _touched_fingers(self) -> set[int]:
+        return {self.finger_of_link[c.link_b] for c in self._finger_contacts()}
 
     # -- stepping and monitoring -------------------------------------------------------
-
-    def _n_steps(self, duration: float) -> int:
-        return max(0, int(round(duration / self.timestep)))
-
-    def _advance(self, duration: float) -> None:
-        for _ in range(self._n_steps(duration)):
-            self._step()
 
     def _step(self) -> None:
         world.step(self.client)
@@ -478,40 +362,3 @@ def _reachable_pieces(spec: TrialSpec, object_pose: np.ndarray) -> tuple[np.ndar
         if np.all(in_tcp.max(axis=0)[1:] >= low) and np.all(in_tcp.min(axis=0)[1:] <= high):
             kept.append(hull)
     return tuple(kept) if kept else tuple(spec.object_shape.hulls)
-
-
-def _is_settled(poses: Sequence[np.ndarray], skipped_time: float) -> bool:
-    """Whether the rest of a cruise (``skipped_time`` s) may be skipped.
-
-    ``poses`` are the last three (7,) object poses in the TCP frame, :data:`REST_TIME`
-    apart; the drift over each window, extrapolated over ``skipped_time``, must stay
-    within :data:`CRUISE_DRIFT_POSITION` and :data:`CRUISE_DRIFT_ANGLE`.
-    """
-    if len(poses) < 3:
-        return False
-    windows = list(zip(poses[:-1], poses[1:]))
-    shift = max(float(np.linalg.norm(b[:3] - a[:3])) for a, b in windows)
-    turn = max(_angle_between(a[3:], b[3:]) for a, b in windows)
-    scale = skipped_time / REST_TIME
-    return shift * scale <= CRUISE_DRIFT_POSITION and turn * scale <= CRUISE_DRIFT_ANGLE
-
-
-def _angle_between(q1: np.ndarray, q2: np.ndarray) -> float:
-    """rad, the rotation angle between two quaternions (x, y, z, w).
-
-    Through scipy, which normalises them: pybullet's are unit only to ~1e-8, and
-    2 arccos|q1 . q2| turns that into a phantom 0.03 deg.
-    """
-    return float((Rotation.from_quat(q1).inv() * Rotation.from_quat(q2)).magnitude())
-
-
-def _cruise_steps(speeds: np.ndarray) -> tuple[int, int]:
-    """Steps ``[start, end)`` of the constant-speed cruise of a profile from
-    :func:`_speed_profile` (its plateau; empty for a triangular or empty profile)."""
-    if len(speeds) == 0:
-        return 0, 0
-    magnitudes = np.abs(speeds)
-    plateau = np.flatnonzero(magnitudes == magnitudes.max())
-    if len(plateau) < 2:
-        return 0, 0
-    return int(plateau[0]), int(plateau[-1]) + 1
