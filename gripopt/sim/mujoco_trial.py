@@ -470,8 +470,7 @@ class _Trial(ProtocolTrial):
 
     def _object_in_tcp(self) -> np.ndarray:
         data = self.data
-        rotation = self._tcp_matrix
-        position = (data.xpos[self.object_body] - data.xpos[self.tcp_body]) @ rotation
+        position = (self._object_x - self._tcp_x) @ self._tcp_matrix
         inverse = np.empty(4)
         mujoco.mju_negQuat(inverse, data.xquat[self.tcp_body])
         relative = np.empty(4)
