@@ -34,13 +34,15 @@ import pytest
 from gripopt.common.poses import rotation_angle_between
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.sim import ENGINES, run_trials
+from gripopt.sim import ENGINES, protocol, run_trials
 from gripopt.sim.protocol import (
     CRUISE_DRIFT_ANGLE,
     CRUISE_DRIFT_POSITION,
+    CYCLE_POSITION,
     REST_TIME,
     cruise_steps,
     is_settled,
+    settled_cycle,
     speed_profile,
 )
 from gripopt.task import TaskError, load_task
@@ -179,6 +181,58 @@ def test_settling_needs_three_poses_and_a_drift_within_budget():
     ]
     assert is_settled(turning, 0.99)
     assert not is_settled(turning, 1.01)
+
+
+def _cycling(offsets_um, n_samples):
+    """Poses every REST_TIME whose x repeats ``offsets_um`` (um) cyclically."""
+    pose = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    return [pose + np.r_[offsets_um[i % len(offsets_um)] * 1e-6, 0, 0, 0, 0, 0, 0]
+            for i in range(n_samples)]
+
+
+def test_a_part_in_a_steady_cycle_is_settled_over_its_cycle_only():
+    rocking = _cycling([0.0, 5.0, 2.0], 7)  # back every 3 samples, 2-5 um between samples
+    assert not is_settled(rocking, 1.0)
+    assert not is_settled(rocking, 1.0, cycle=2)
+    assert is_settled(rocking, 1.0, cycle=3)
+    assert settled_cycle(rocking, 1.0) == 3
+    assert settled_cycle(rocking[:6], 1.0) == 0  # a cycle is seen twice before it counts
+    # The shortest cycle is the one reported (a 2-cycle also repeats over 4 samples).
+    assert settled_cycle(_cycling([0.0, 5.0], 9), 1.0) == 2
+
+
+def test_a_cycle_must_close_on_itself_not_only_fit_the_drift_budget():
+    # Back within 2 um every 3 samples: carried on over 0.1 s that fits the drift budget,
+    # but a cycle must close within CYCLE_POSITION (a restless part does so by chance).
+    almost = _cycling([0.0, 30.0, 10.0], 7)
+    almost[3] = almost[3] + np.r_[2 * CYCLE_POSITION, 0, 0, 0, 0, 0, 0]
+    assert 2 * CYCLE_POSITION * 0.1 / (3 * REST_TIME) <= CRUISE_DRIFT_POSITION
+    assert not is_settled(almost, 0.1, cycle=3)
+    assert settled_cycle(almost, 0.1) == 0
+
+
+@pytest.mark.slow
+def test_whole_cycles_of_a_rocking_part_are_skipped(monkeypatch):
+    """The last trial of stage 1's trial set (a worn variant, the full 300 mm motion)
+    rocks in a steady cycle in the SMS fingers' insert and never comes to rest during the
+    motion's cruises: skipping whole cycles must cut steps that the rest rule keeps and
+    end where the full cruise ends (measured: 3,630 steps against 5,394 and 6,537;
+    0.003 mm and 0.014 deg from the full cruise)."""
+    task = load_task(TASKS / "trapezoid_eol.yaml")
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(task, executor)
+        selection = evaluator.fingers.stage.selection
+        design = task.design.with_values({"B": selection.B, "t": selection.t})
+        spec = evaluator.specs(design)[-1]
+    full, cycles = run_trials([replace(spec, skip_cruise=False), spec])
+    monkeypatch.setattr(protocol, "MAX_CYCLE", 1)  # the rest rule alone
+    (rest_only,) = run_trials([spec])
+    assert cycles.status == full.status == "held"
+    assert cycles.n_steps < 0.9 * rest_only.n_steps < full.n_steps
+    shift = np.linalg.norm(cycles.pose_after_motion[:3] - full.pose_after_motion[:3])
+    assert shift <= POSITION_TOLERANCE
+    turn = rotation_angle_between(cycles.pose_after_motion, full.pose_after_motion)
+    assert turn <= ANGLE_TOLERANCE
 
 
 def test_skip_cruise_is_a_task_flag_in_the_evaluation_key():

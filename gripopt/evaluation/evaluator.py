@@ -40,7 +40,8 @@ STATUSES = quality.TRIAL_STATUSES
 # Bump when a change alters what an evaluation key means. 3: friction anchors and the
 # rigid end stop; 4: exact convex pieces of part-shaped fingers (their CoACD pieces stood
 # up to 0.6 mm proud) and MuJoCo's rigid-contact impedance, both of which change trials;
-# 5: MuJoCo skips cruises as pybullet does (one protocol for both engines).
+# 5: MuJoCo skips cruises as pybullet does (one protocol for both engines), and a part
+# rocking in a steady cycle has whole cycles skipped.
 SCHEMA = 5
 
 

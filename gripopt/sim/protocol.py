@@ -40,7 +40,9 @@ Protocol and the decisions taken where docs/concepts.md leaves a choice:
    velocity the gripper frame is inertial, the part's motion relative to the fingers is
    that of a hold, and every measurement is taken in the TCP frame, so the distance not
    travelled changes nothing. The move goes on with its braking ramp from the cruise
-   speed; acceleration and braking are always simulated.
+   speed; acceleration and braking are always simulated. A part that rocks in a steady
+   cycle instead (:data:`MAX_CYCLE`) has whole cycles of the cruise skipped: its
+   relative motion is autonomous, so they bring it back to where it was.
 4. Classify: ``"invalid"`` as soon as a pose/velocity is not finite, the part moves
    faster than ``max_speed`` or penetrates a finger deeper than ``max_penetration``
    (then the trial is re-run once at half the timestep); ``"failure"`` if the part
@@ -94,6 +96,21 @@ than this (and :data:`CRUISE_DRIFT_POSITION`) over the cruise time skipped. The 
 velocity rule is not used here: step-to-step chatter on a compliant insert (~4 mm/s,
 ~0.07 rad/s, the pose unchanged) never passes it, and a creep it passes (up to
 :data:`REST_SPEED`) would add up over a cruise of seconds."""
+
+MAX_CYCLE = 8
+"""Longest cycle, in :data:`REST_TIME` samples, that cruise skipping looks for. A part
+rocking in a compliant insert can settle into a steady cycle instead of coming to rest
+(measured on a worn trapezoid: its pose repeats every 3 samples to 0.01 um and 0.0005 deg
+while samples 1 apart differ by 4-7 um); whole cycles can then be skipped exactly."""
+
+CYCLE_POSITION = 1.0e-6
+"""m, see :data:`CYCLE_ANGLE`."""
+
+CYCLE_ANGLE = math.radians(0.002)
+"""rad: a cycle longer than one sample counts only when the pose comes back to within
+this (and :data:`CYCLE_POSITION`) over each of the two spans compared: a part that
+keeps moving without a cycle (swings of 10-30 um) passes the extrapolated drift budget
+now and then by chance, a true cycle closes a hundred times tighter."""
 
 STATUSES = ("held", "failure", "interference", "invalid")
 
@@ -377,22 +394,39 @@ def cruise_steps(speeds: np.ndarray) -> tuple[int, int]:
     return int(plateau[0]), int(plateau[-1]) + 1
 
 
-def is_settled(poses: Sequence[np.ndarray], skipped_time: float) -> bool:
-    """Whether the rest of a cruise (``skipped_time`` s) may be skipped.
+def is_settled(poses: Sequence[np.ndarray], skipped_time: float, cycle: int = 1) -> bool:
+    """Whether ``skipped_time`` s of a cruise may be skipped, the part repeating itself
+    every ``cycle`` samples (1: at rest).
 
-    ``poses`` are the last three (7,) object poses in the TCP frame, :data:`REST_TIME`
-    apart; the drift over each window, extrapolated over ``skipped_time``, must stay
-    within :data:`CRUISE_DRIFT_POSITION` and :data:`CRUISE_DRIFT_ANGLE`. Angles go
+    ``poses`` are (7,) object poses in the TCP frame, :data:`REST_TIME` apart, the last
+    one now; the last three ``cycle`` samples apart are compared. The drift over each of
+    their two spans, extrapolated over ``skipped_time``, must stay within
+    :data:`CRUISE_DRIFT_POSITION` and :data:`CRUISE_DRIFT_ANGLE`; a longer cycle must
+    also close on itself within :data:`CYCLE_POSITION` and :data:`CYCLE_ANGLE`. Angles go
     through scipy, which normalises the quaternions: pybullet's are unit only to ~1e-8,
     and 2 arccos|q1 . q2| turns that into a phantom 0.03 deg.
     """
-    if len(poses) < 3:
+    if len(poses) < 2 * cycle + 1:
         return False
-    windows = list(zip(poses[:-1], poses[1:]))
-    shift = max(float(np.linalg.norm(b[:3] - a[:3])) for a, b in windows)
-    turn = max(rotation_angle_between(a, b) for a, b in windows)
-    scale = skipped_time / REST_TIME
-    return shift * scale <= CRUISE_DRIFT_POSITION and turn * scale <= CRUISE_DRIFT_ANGLE
+    compared = poses[-(2 * cycle + 1)::cycle]
+    spans = list(zip(compared[:-1], compared[1:]))
+    scale = skipped_time / (cycle * REST_TIME)
+    shift_limit = CYCLE_POSITION if cycle > 1 else math.inf  # a cycle must close on itself
+    turn_limit = CYCLE_ANGLE if cycle > 1 else math.inf
+    shift = max(float(np.linalg.norm(b[:3] - a[:3])) for a, b in spans)
+    if shift * scale > CRUISE_DRIFT_POSITION or shift > shift_limit:
+        return False  # the cheap test first: the angles need scipy
+    turn = max(rotation_angle_between(a, b) for a, b in spans)
+    return turn * scale <= CRUISE_DRIFT_ANGLE and turn <= turn_limit
+
+
+def settled_cycle(poses: Sequence[np.ndarray], skipped_time: float) -> int:
+    """The shortest cycle, in samples up to :data:`MAX_CYCLE`, over which the part's pose
+    repeats itself (:func:`is_settled`); 0 if none does."""
+    for cycle in range(1, MAX_CYCLE + 1):
+        if is_settled(poses, skipped_time, cycle):
+            return cycle
+    return 0
 
 
 class ProtocolTrial:
@@ -514,9 +548,14 @@ class ProtocolTrial:
                     # The gripper frame is inertial during the cruise: once the part rests
                     # relative to the fingers the rest of the cruise is a hold, and the
                     # measurements are in the TCP frame. Go on braking from cruise speed.
+                    # At rest the rest of the cruise goes; in a steady cycle, whole cycles.
                     window_poses.append(self._object_in_tcp())
-                    if is_settled(window_poses[-3:], (cruise_end - step) * dt):
+                    cycle = settled_cycle(window_poses, (cruise_end - step) * dt)
+                    if cycle == 1:
                         step = cruise_end
+                    elif cycle:
+                        cycle_steps = cycle * n_rest
+                        step += (cruise_end - step) // cycle_steps * cycle_steps
             self._drive_carriage(axis, 0.0)
         n_still = 0
         for _ in range(self._n_steps(spec.hold_time)):
