@@ -390,8 +390,8 @@ class _Trial(ProtocolTrial):
         self._geom_role[list(self.finger_of_geom)] = 1
         self._geom_role[list(self.object_geoms)] = 2
         mujoco.mj_forward(m, self.data)
-        # Views into MuJoCo's buffers, read every step (each lookup costs ~0.3 us; the
-        # per-step checks cost as much as a step of these small scenes).
+        # Views into MuJoCo's buffers, read after every step: each lookup through `data`
+        # costs ~0.3 us, and a step of these small scenes only ~15 us.
         data = self.data
         self._bad_qacc = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
         self._object_q = data.qpos[self.object_qpos:self.object_qpos + 7]
