@@ -680,27 +680,31 @@ class Evaluator:
             return (evaluation.objective, evaluation.objective)
         e = self.task.evaluation
         rng = np.random.default_rng(np.random.SeedSequence([evaluation.seed, 0xB007]))
-        by_variant = [np.flatnonzero([r.variant == v for r in records])
-                      for v in range(len(self.parts))]
+        variants = np.array([r.variant for r in records])
+        by_variant = [np.flatnonzero(variants == v) for v in range(len(self.parts))]
         approach = np.array([_pose6_from_delta(r.delta) for r in records]).reshape(-1, 6)
+        # Each trial's figures are computed once; a resample only gathers them.
+        statuses = [r.status for r in records]
+        is_held = np.array([s in quality.HELD_STATUSES for s in statuses])
+        is_success = np.array([s == "success" for s in statuses])
+        final_poses = np.full((len(records), 7), np.nan)  # only held trials' are read
+        final_poses[is_held] = self._nominal_poses([r for r, h in zip(records, is_held) if h])
+        epsilons = [r.epsilon for r in records]
         weights = {k: w for k, w in self.weights.items() if w > 0}
         fixed = {k: evaluation.indices[k] for k in ("R", "T", "V", "K")}
         objectives = []
         for _ in range(n_resamples):
             picked = np.concatenate([rng.choice(group, len(group)) for group in by_variant
                                      if len(group)])
-            sample = [records[i] for i in picked]
-            statuses = [r.status for r in sample]
-            is_held = np.array([s in quality.HELD_STATUSES for s in statuses])
-            held = [r for r, h in zip(sample, is_held) if h]
+            held = picked[is_held[picked]]
             indices = {
-                "S": quality.success_index(statuses).S,
-                "C": quality.coverage_index(
-                    approach[picked], np.array([s == "success" for s in statuses]),
-                    e.coverage_position_radius, e.coverage_angle_radius),
-                "A": float(np.mean([self.variant_alignment([r for r in held if r.variant == v])
+                "S": quality.success_index([statuses[i] for i in picked]).S,
+                "C": quality.coverage_index(approach[picked], is_success[picked],
+                                            e.coverage_position_radius,
+                                            e.coverage_angle_radius),
+                "A": float(np.mean([self._poses_alignment(final_poses[held[variants[held] == v]])
                                     for v in range(len(self.parts))])),
-                "W": quality.wrench_index([r.epsilon for r in held]),
+                "W": quality.wrench_index([epsilons[i] for i in held]),
                 **fixed,
             }
             usable = {k: v for k, v in indices.items() if k in weights and not math.isnan(v)}
@@ -773,19 +777,26 @@ class Evaluator:
         random sets and the spread of the offsets actually applied for sweeps and
         factorial sets.
         """
+        return self._poses_alignment(self._nominal_poses(held))
+
+    def _nominal_poses(self, records: Sequence[TrialRecord]) -> np.ndarray:
+        """(n, 7) final poses of ``records`` in the nominal object frame, the frame the
+        perturbation axes are defined in."""
+        nominal_inverse = np.linalg.inv(self.grasp)
+        poses = [vector_from_matrix(nominal_inverse @ matrix_from_vector(r.pose_after_motion))
+                 for r in records]
+        return np.array(poses).reshape(-1, 7)
+
+    def _poses_alignment(self, final_poses: np.ndarray) -> float:
+        """A of one variant's held trials, from their :meth:`_nominal_poses`."""
         trials = self.trials
         if not trials.axes_perturbed.any():
-            return 1.0 if held else 0.0
+            return 1.0 if len(final_poses) else 0.0
         if trials.generator in ("sobol", "random"):
             sigma = quality.expected_sigma(trials.bounds, trials.distribution)
         else:
             sigma = trials.deltas[~trials.is_reference].std(axis=0)
-        nominal_inverse = np.linalg.inv(self.grasp)
-        poses = [
-            vector_from_matrix(nominal_inverse @ matrix_from_vector(r.pose_after_motion))
-            for r in held
-        ]
-        return quality.alignment_index(np.array(poses).reshape(-1, 7), trials.axes_perturbed, sigma)
+        return quality.alignment_index(final_poses, trials.axes_perturbed, sigma)
 
     def _load_z(self, results: list[TrialResult], is_held: np.ndarray) -> float:
         """z (TCP frame) of the contact farthest from the finger root: the worst lever arm."""
