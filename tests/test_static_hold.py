@@ -141,7 +141,9 @@ CASES = [(scene, config) for scene in SCENES for config in NO_COUPLE]
 # it by 1.18 deg (2.0 deg before its rigid contacts' impedance rose over 1 mm instead of
 # 0.1 mm; pybullet: 0.005 deg). Guarded at the measured bound (position m, angle deg)
 # until MuJoCo's contact is fixed. (The disc turned 5 deg in the 90 deg groove, levelled
-# by 3.4 deg before that change, now keeps its turn on both engines.)
+# by 3.4 deg between the measurements before that change, now stays put between them on
+# both engines; on MuJoCo only because its close has already levelled it to 0.02 deg,
+# where pybullet keeps 3.77 deg: python docs/mujoco_pair_probe.py --current.)
 KNOWN_DEVIATIONS = {("mujoco", "disc-flat", "Ry+5deg"): (0.1e-3, 1.2)}
 # Every configuration the tests name: the no-couple ones and the held flat tilt.
 CONFIGS = {**NO_COUPLE, "Ry+5deg": ((0, 0, 0), (0, 5, 0))}

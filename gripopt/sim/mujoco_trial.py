@@ -101,8 +101,9 @@ to 0.999 over 1 mm of penetration. Measured (docs/crosscheck.md): over 0.1 mm th
 impedance jumps within the penetration a 100 N grip sets up, and the fingers closing on
 the trapezoid fell into a 90 ms in-and-out cycle (every flat-finger close ran to its
 time limit, half the trials were then dropped); over 1 mm 63 of 68 flat-finger closes
-stall, and the disc turned 5° in the shallow groove keeps its turn (3.4° of it levelled
-before).
+stall. (The disc turned 5° in the shallow groove, levelled by 3.4° between the two
+measurements before, now turns 0.01° between them -- because the close has already
+levelled it to 0.02°, where pybullet keeps 3.77°: docs/mujoco_pair_probe.py --current.)
 A constant 0.99 also stalls, but the close tilts a disc between flat faces further; a
 constant 0.995 chatters again."""
 
