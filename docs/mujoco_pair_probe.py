@@ -61,9 +61,12 @@ def paired_model_xml(setting: dict):
         # Name the part's primitive geom; stop the automatic finger-part collision (the
         # fingers keep colliding with the support, whose conaffinity has bit 2).
         xml = re.sub(r'<geom type="(box|cylinder|sphere)"', r'<geom name="object_0" type="\1"', xml)
-        xml = xml.replace('contype="2" conaffinity="1"', 'contype="2" conaffinity="0"')
+        automatic = 'contype="2" conaffinity="1"'
         fingers = re.findall(r'<geom name="((?:left|right)_\d+)"', xml)
         parts = re.findall(r'<geom name="(object_\d+)"', xml)
+        if xml.count(automatic) != len(fingers) or not parts or "<equality>" not in xml:
+            raise RuntimeError("model_xml no longer builds the MJCF this probe rewrites")
+        xml = xml.replace(automatic, 'contype="2" conaffinity="0"')
         s = setting
         mu, torsion = float(spec.friction), float(spec.spinning_friction)
         pairs = "".join(
