@@ -123,6 +123,7 @@ def crosschecks() -> None:
                   f"{np.degrees(r['median']):.2f} / {np.degrees(r['p95']):.2f} deg "
                   "(median / p95)")
 
+
 if __name__ == "__main__":
     setting = dict(SETTING)
     for argument in sys.argv[1:]:
