@@ -14,7 +14,7 @@ import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import partial
+from functools import cached_property, partial
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -789,14 +789,18 @@ class Evaluator:
 
     def _poses_alignment(self, final_poses: np.ndarray) -> float:
         """A of one variant's held trials, from their :meth:`_nominal_poses`."""
-        trials = self.trials
-        if not trials.axes_perturbed.any():
+        if not self.trials.axes_perturbed.any():
             return 1.0 if len(final_poses) else 0.0
+        return quality.alignment_index(final_poses, self.trials.axes_perturbed,
+                                       self._expected_sigma)
+
+    @cached_property
+    def _expected_sigma(self) -> np.ndarray:
+        """σexp per axis of the trial set (once per evaluator: the bootstrap asks often)."""
+        trials = self.trials
         if trials.generator in ("sobol", "random"):
-            sigma = quality.expected_sigma(trials.bounds, trials.distribution)
-        else:
-            sigma = trials.deltas[~trials.is_reference].std(axis=0)
-        return quality.alignment_index(final_poses, trials.axes_perturbed, sigma)
+            return quality.expected_sigma(trials.bounds, trials.distribution)
+        return trials.deltas[~trials.is_reference].std(axis=0)
 
     def _load_z(self, results: list[TrialResult], is_held: np.ndarray) -> float:
         """z (TCP frame) of the contact farthest from the finger root: the worst lever arm."""
