@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import manifold3d
 import numpy as np
@@ -379,3 +380,71 @@ def test_the_slot_is_cut_from_the_base_face_around_the_cavity(slotted, side):
     assert undercut_free(base, points, (1.0, 0.0, 0.0))
     assert (to_manifold(base) ^ to_manifold(insert)).volume() < 1e-15
     assert cut.section_thickness.min() <= plain.section_thickness.min()
+
+
+# -- building many designs' fingers on the workers ------------------------------------
+
+
+def _trapezoid_designs():
+    from gripopt.task import load_task
+
+    task = load_task(Path(__file__).parents[1] / "tasks" / "trapezoid_eol.yaml")
+    designs = [task.design.with_values({"B": B_mm * MM, "t": t_mm * MM})
+               for B_mm, t_mm in ((12.727272727272727, 8.272727272727272), (25.0, 5.25))]
+    return task, designs
+
+
+def test_fingers_built_on_the_workers_are_those_built_here():
+    from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.evaluation.parallel import Executor
+
+    task, designs = _trapezoid_designs()
+    here, there = FingerBuilder(task), FingerBuilder(task)
+    with Executor(n_jobs=2) as executor:
+        there.build_all(designs, executor)
+    assert len(there._geometries) == 2  # built by build_all, not on first use below
+    for design in designs:
+        a, b = here.geometry(design), there.geometry(design)
+        for side in ("left", "right"):
+            pieces_a, pieces_b = getattr(a, f"{side}_pieces"), getattr(b, f"{side}_pieces")
+            assert len(pieces_a) == len(pieces_b)
+            for piece_a, piece_b in zip(pieces_a, pieces_b):
+                assert np.array_equal(piece_a, piece_b) and not piece_b.flags.writeable
+            for part in ("base", "insert"):
+                mesh_a, mesh_b = getattr(a, f"{side}_{part}"), getattr(b, f"{side}_{part}")
+                assert np.array_equal(mesh_a.vertices, mesh_b.vertices)
+                assert np.array_equal(mesh_a.faces, mesh_b.faces)
+        assert np.array_equal(a.section_thickness, b.section_thickness)
+        assert not b.section_thickness.flags.writeable
+        assert (a.volume, a.face_offset_left, a.contact_offset_right) == (
+            b.volume, b.face_offset_left, b.contact_offset_right)
+
+
+class _SerialExecutor:
+    """An executor stand-in with two "workers" that maps in this process."""
+
+    n_jobs = 2
+
+    def map(self, chunk_function, items):
+        return chunk_function(list(items))
+
+
+def test_a_design_that_cannot_be_built_on_a_worker_keeps_its_reason(monkeypatch):
+    from gripopt.evaluation import fingers as module
+    from gripopt.geometry.mesh import GeometryError
+
+    task, designs = _trapezoid_designs()
+    builder = module.FingerBuilder(task)
+    recipe = builder._recipe
+
+    def failing_step():
+        raise GeometryError("sms (left): blank minus cavity gave no valid solid")
+
+    monkeypatch.setattr(builder, "_recipe", lambda design: (
+        failing_step if design == designs[1] else recipe(design)))
+    builder.build_all(designs, _SerialExecutor())
+    assert builder.build_problem(designs[0]) is None
+    assert builder.build_problem(designs[1]) == (
+        "its fingers could not be built: sms (left): blank minus cavity gave no valid solid")
+    with pytest.raises(GeometryError, match="blank minus cavity"):
+        builder.geometry(designs[1])

@@ -456,6 +456,7 @@ class Evaluator:
         distinct: dict[str, Design] = {}
         for key, design in zip(keys, designs):
             distinct.setdefault(key, design)
+        self.fingers.build_all(list(distinct.values()), self.executor)
         jobs = []  # (design, trial set) pairs: the nominal set, and the robustness set if any
         for design in distinct.values():
             jobs.append((design, self.trials))

@@ -11,13 +11,16 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import trimesh
 
 from gripopt.common.poses import matrix_from_xyz_angles
 from gripopt.common.units import format_si
+from gripopt.evaluation.parallel import Executor
 from gripopt.geometry.finger import TOLERANCE, FingerGeometry, cutout_finger, flat_finger
 from gripopt.geometry.mesh import GeometryError
 from gripopt.geometry.urdf import gripper_urdf
@@ -111,6 +114,7 @@ class FingerBuilder:
     def __init__(self, task: Task):
         self.task = task
         self._geometries: dict[Design, Fingers] = {}
+        self._failures: dict[Design, str] = {}  # why a design's fingers cannot be built
         self._stage: SMSStage | None = None
         self._areas: dict[tuple[float, float], float] = {}
         self._nominal: trimesh.Trimesh | None = None
@@ -208,17 +212,60 @@ class FingerBuilder:
     # -- designs ----------------------------------------------------------------------
 
     def geometry(self, design: Design) -> Fingers:
+        """The fingers of ``design`` (built on first use and kept).
+
+        Raises
+        ------
+        GeometryError
+            If a boolean gives no valid solid (also when that happened in a worker of
+            :meth:`build_all`).
+        """
         design = canonical_design(design)
+        if design in self._failures:
+            raise GeometryError(self._failures[design])
         if design not in self._geometries:
-            self._geometries[design] = self._build(design)
+            try:
+                self._geometries[design] = self._build(design)
+            except GeometryError as error:
+                self._failures[design] = str(error)
+                raise
         return self._geometries[design]
 
+    def build_all(self, designs: Sequence[Design], executor: Executor) -> None:
+        """Build the part-shaped fingers of ``designs`` not built yet on the executor's workers.
+
+        Their manifold3d booleans take 1–2 s a design and run before the designs' trials,
+        when the workers are idle; built in this process they would run one after
+        another. The results are the same as :meth:`geometry`'s (a pure function of the
+        design), and a design whose fingers cannot be built keeps its error for
+        :meth:`geometry` and :meth:`build_problem`. Parametric fingers are built here,
+        when they are needed: they take milliseconds.
+        """
+        missing = []
+        for design in map(canonical_design, designs):
+            if (design.family not in ("flat", "cutout") and design not in missing
+                    and design not in self._geometries and design not in self._failures):
+                missing.append(design)
+        if len(missing) < 2 or executor.n_jobs == 1:
+            return  # nothing to share between workers: geometry() builds it on first use
+        built = executor.map(_build_fingers, [self._recipe(design) for design in missing])
+        for design, result in zip(missing, built):
+            if isinstance(result, str):
+                self._failures[design] = result
+            else:
+                self._geometries[design] = _read_only(result)
+
     def _build(self, design: Design) -> Fingers:
+        return self._recipe(design)()
+
+    def _recipe(self, design: Design) -> Callable[[], Fingers]:
+        """The call that builds ``design``'s fingers (picklable: it runs in workers too)."""
         task, g = self.task, self.task.gripper
         if design.family in ("flat", "cutout"):
-            return finger_geometry(design, g, task.finger.cut_position)
+            return partial(finger_geometry, design, g, task.finger.cut_position)
         if design.family == "nominal_cut":
-            return nominal_cut_fingers(
+            return partial(
+                nominal_cut_fingers,
                 self.nominal,
                 B=design.B,
                 t=design.t,
@@ -231,7 +278,8 @@ class FingerBuilder:
             slot = None
             if design.family == "sms_cutout":
                 slot = (design.d, design.w, design.alpha1, design.alpha2)
-            return sms_fingers(
+            return partial(
+                sms_fingers,
                 stage.nominal,
                 stage.envelope,
                 B=design.B,
@@ -346,6 +394,26 @@ class FingerBuilder:
             s.insert_youngs_modulus, self.contact_area(design), s.insert_thickness
         )
         return k, 2.0 * s.insert_damping_ratio * math.sqrt(k * part_mass)
+
+
+def _build_fingers(recipes: list[Callable[[], Fingers]]) -> list[Fingers | str]:
+    """Worker side of :meth:`FingerBuilder.build_all`: each recipe's fingers, or why they
+    cannot be built (any other error is a bug and propagates)."""
+    built: list[Fingers | str] = []
+    for recipe in recipes:
+        try:
+            built.append(recipe())
+        except GeometryError as error:
+            built.append(str(error))
+    return built
+
+
+def _read_only(fingers: ConformalFingers) -> ConformalFingers:
+    """``fingers`` with its arrays read-only again, as built (unpickling makes them writable)."""
+    for array in (fingers.section_z, fingers.section_thickness,
+                  *fingers.left_pieces, *fingers.right_pieces):
+        array.setflags(write=False)
+    return fingers
 
 
 def finger_pieces(

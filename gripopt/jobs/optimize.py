@@ -183,12 +183,16 @@ def run_optimization(
         designs = [task.design.with_values(values) for values in batch]
         keys = [evaluator.key(design) for design in designs]
         documents = {key: store.get_evaluation(key) for key in keys}
+        fingers = evaluator.fingers
+        reasons = {key: fingers.infeasibility(design)
+                   for design, key in zip(designs, keys) if not documents[key]}
+        fingers.build_all([design for design, key in zip(designs, keys)
+                           if key in reasons and reasons[key] is None], evaluator.executor)
         n_infeasible = 0
         for design, key in zip(designs, keys):
             reason = None
             if not documents[key]:
-                reason = (evaluator.fingers.infeasibility(design)
-                          or evaluator.fingers.build_problem(design))
+                reason = reasons[key] or fingers.build_problem(design)
             if reason is not None:
                 # Stage 2 stays inside stage 1's feasible set, and a design whose fingers
                 # cannot be built is not a crash of the search: f = 0, unsimulated.

@@ -168,8 +168,8 @@ class ConformalFingers:
         Compliant insert of each side, m (``None`` for ``nominal_cut``); its contact face
         is the nominal part's surface, dipped t deep.
     left_pieces, right_pieces : tuple of (n, 3) float arrays, m
-        CoACD convex pieces (vertices) of the simulated body of each finger (base ∪
-        insert), cached on disk by content hash.
+        Convex pieces (vertices) of the simulated body of each finger (base ∪ insert):
+        exact when a few suffice, else CoACD's (cached on disk by content hash).
     volume : float, m^3
         Material volume of one finger, base plus insert, the larger of the two sides.
     face_offset_left, face_offset_right : float, m
