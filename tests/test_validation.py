@@ -122,3 +122,42 @@ def test_a_damaged_store_only_matters_when_its_run_is_asked_for(tmp_path, capsys
     assert main(["export", str(MAGNET), "--design", "best", "--out", str(tmp_path / "b"),
                  *sets]) == 2
     assert "gripopt.sqlite" in capsys.readouterr().err
+
+
+def test_a_factorial_set_is_validated_on_the_search_set_only_and_says_so(tmp_path):
+    """No seed changes a factorial set: a "fresh" set would be the search set again, so
+    the validation does not claim one (nor advise more evaluation.n_trials)."""
+    from gripopt.jobs.optimize import optimize
+
+    result = optimize(MAGNET, overrides=[*SMALL, "uncertainty.generator=factorial"],
+                      out=tmp_path, jobs=1)
+    validation = result.validation
+    assert validation["fresh"] is False and validation["seed"] is None
+    assert validation["generator"] == "factorial"
+    assert validation["n_trials_total"] == 2**4 + 1  # x, z, Rx, Ry corners and the reference
+    rows = validation["designs"]
+    assert rows and all(row["f_fresh"] is None and row["S_fresh"] is None for row in rows)
+    for row in rows:
+        for name in ("f_search", "S_search"):
+            low, high = row[f"{name}_interval"]
+            assert 0.0 <= low <= row[name] <= high <= 1.0, name
+    best_yaml = (result.run_dir / "best.yaml").read_text()
+    assert ("# validated on the search set only: the factorial trial set is the same for "
+            "every seed, so no fresh set can be drawn") in best_yaml
+    assert "fresh set (seed" not in best_yaml
+    table = result.tables()["validation"]
+    assert table[0]["f_search"] == rows[0]["f_search"] and table[0]["f_fresh"] is None
+
+
+def test_overlapping_top_designs_on_a_seedless_set_are_told_how_to_separate_them():
+    from gripopt.jobs.optimize import _validation_warnings
+
+    task = load_task(MAGNET, [*SMALL, "uncertainty.generator=factorial"])
+    rows = [{"values": {"d": 1e-3}, "f_search_interval": [0.50, 0.60], "f_fresh_interval": None},
+            {"values": {"d": 2e-3}, "f_search_interval": [0.55, 0.65], "f_fresh_interval": None}]
+    (warning,) = _validation_warnings(task, rows)
+    assert warning.startswith("the top designs are not distinguishable on the factorial "
+                              "trial set, which no other seed changes (f [0.500, 0.600]")
+    assert "uncertainty.generator: sobol" in warning
+    rows[1]["f_search_interval"] = [0.61, 0.70]  # apart: nothing to say
+    assert _validation_warnings(task, rows) == []

@@ -128,6 +128,11 @@ def perturbations(
     return deltas
 
 
+#: Generators whose trial set the bounds alone fix: the seed draws nothing, so no other
+#: set of the same kind exists (a validation cannot draw a fresh one).
+SEEDLESS_GENERATORS = ("sweep", "factorial")
+
+
 def trial_set(
     n_variants: int,
     generator: str,

@@ -29,7 +29,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
-from gripopt.common.perturb import make_rng
+from gripopt.common.perturb import SEEDLESS_GENERATORS, make_rng
 from gripopt.common.units import display_unit, format_si, format_si_exact
 from gripopt.evaluation.evaluator import Evaluation, Evaluator, TrialRecord, trials_csv
 from gripopt.evaluation.quality import INDEX_LABELS, INDEX_NAMES
@@ -326,16 +326,20 @@ def validate_top_designs(
     The search picks the best of many designs on one trial set, so its f is biased
     upwards (the winner's luck). The :data:`N_VALIDATED` best distinct (simulated)
     designs are evaluated again on a trial set of the same size drawn from
-    :func:`validation_seed`; both figures come with a bootstrap interval (f) and the
-    fresh set's Wilson interval (S). Evaluations go through the store like any other.
+    :func:`validation_seed`; both figures come with a bootstrap interval (f) and a
+    Wilson interval (S). Evaluations go through the store like any other. A factorial or
+    sweep trial set is the same for every seed: then no fresh set is drawn, and the
+    fresh figures are None.
 
     Returns
     -------
     dict
-        ``seed``, ``n_trials`` and per design ``values``, ``f_search``,
-        ``f_search_interval``, ``f_fresh``, ``f_fresh_interval``, ``S_fresh``,
+        ``fresh`` (whether a fresh set was drawn), ``seed`` and ``n_trials`` (per
+        variant) of the fresh set, or ``generator`` and ``n_trials_total`` without one;
+        per design ``values``, ``f_search``, ``f_search_interval``, ``S_search``,
+        ``S_search_interval``, ``f_fresh``, ``f_fresh_interval``, ``S_fresh``,
         ``S_fresh_interval``; ``warnings``: the best design on a bound of a free
-        variable, top designs not distinguishable on the fresh set.
+        variable, top designs not distinguishable (on the fresh set when there is one).
     """
     searched: dict[Design, Evaluation] = {}  # the best distinct simulated designs, in order
     keys = set()  # designs that name the same finger count once
@@ -351,6 +355,14 @@ def validate_top_designs(
         if len(searched) == N_VALIDATED:
             break
     ranked = list(searched)
+    if task.uncertainty.generator in SEEDLESS_GENERATORS:
+        # A factorial or sweep set is the same for every seed: a "fresh" set would be the
+        # search set again, so the search's figures are all there is, and they say so.
+        rows = [_validation_row(design, evaluator, searched[design], None, None)
+                for design in ranked]
+        return {"seed": None, "n_trials_total": len(evaluator.trials), "fresh": False,
+                "generator": task.uncertainty.generator, "designs": rows,
+                "warnings": _validation_warnings(task, rows)}
     fresh = Evaluator(task, evaluator.executor, n_trials=evaluator.n_samples,
                       seed=validation_seed(evaluator.seed), fingers=evaluator.fingers,
                       engine=evaluator.engine)
@@ -366,20 +378,34 @@ def validate_top_designs(
         store.put_evaluation(evaluation.key, evaluation.document(with_trials=False),
                              [r.as_dict() for r in evaluation.records])
         evaluations[design] = evaluation
-    rows = []
-    for design in ranked:
-        validated = evaluations[design]
-        rows.append({
-            "values": design.values(),
-            "f_search": searched[design].objective,
-            "f_search_interval": list(evaluator.objective_interval(searched[design])),
+    rows = [_validation_row(design, evaluator, searched[design], fresh, evaluations[design])
+            for design in ranked]
+    return {"seed": fresh.seed, "n_trials": fresh.n_samples, "fresh": True, "designs": rows,
+            "warnings": _validation_warnings(task, rows)}
+
+
+def _validation_row(
+    design: Design, evaluator: Evaluator, searched: Evaluation, fresh: Evaluator | None,
+    validated: Evaluation | None,
+) -> dict:
+    """One design's figures on the search set and, when one was drawn, on the fresh set
+    (None without one)."""
+    row = {
+        "values": design.values(),
+        "f_search": searched.objective,
+        "f_search_interval": list(evaluator.objective_interval(searched)),
+        "S_search": searched.indices["S"],
+        "S_search_interval": list(searched.intervals["S"]),
+        "f_fresh": None, "f_fresh_interval": None, "S_fresh": None, "S_fresh_interval": None,
+    }
+    if validated is not None:
+        row.update({
             "f_fresh": validated.objective,
             "f_fresh_interval": list(fresh.objective_interval(validated)),
             "S_fresh": validated.indices["S"],
             "S_fresh_interval": list(validated.intervals["S"]),
         })
-    return {"seed": fresh.seed, "n_trials": fresh.n_samples, "designs": rows,
-            "warnings": _validation_warnings(task, rows)}
+    return row
 
 
 def _validation_warnings(task: Task, rows: list[dict]) -> list[str]:
@@ -399,12 +425,20 @@ def _validation_warnings(task: Task, rows: list[dict]) -> list[str]:
                         f"beyond it; widen finger.{bound.name}'s range"
                     )
     if len(rows) >= 2:
-        best, second = rows[0]["f_fresh_interval"], rows[1]["f_fresh_interval"]
+        fresh = rows[0]["f_fresh_interval"] is not None
+        key = "f_fresh_interval" if fresh else "f_search_interval"
+        best, second = rows[0][key], rows[1][key]
         if best[0] <= second[1] and second[0] <= best[1]:
+            where, remedy = "the fresh trial set", "more trials (evaluation.n_trials)"
+            if not fresh:
+                generator = task.uncertainty.generator
+                where = f"the {generator} trial set, which no other seed changes"
+                remedy = ("a sobol trial set (uncertainty.generator: sobol) with more trials "
+                          "(evaluation.n_trials)")
             warnings.append(
-                "the top designs are not distinguishable on the fresh trial set (f "
+                f"the top designs are not distinguishable on {where} (f "
                 f"[{best[0]:.3f}, {best[1]:.3f}] against [{second[0]:.3f}, {second[1]:.3f}]); "
-                "more trials (evaluation.n_trials) would separate them"
+                f"{remedy} would separate them"
             )
     return warnings
 
@@ -495,6 +529,15 @@ def validation_lines(validation: dict | None) -> list[str]:
     if not validation or not validation.get("designs"):
         return []
     best = validation["designs"][0]
+    if best["f_fresh"] is None:
+        lines = [
+            f"validated on the search set only: the {validation['generator']} trial set is "
+            f"the same for every seed, so no fresh set can be drawn; f {best['f_search']:.4f} "
+            f"{_interval_text(best['f_search_interval'])}, S {best['S_search']:.3f} "
+            f"{_interval_text(best['S_search_interval'])} ({validation['n_trials_total']} "
+            "trials: the perturbed ones and each variant's reference)"
+        ]
+        return lines + [f"warning: {text}" for text in validation.get("warnings", ())]
     lines = [
         f"validated: f on the search set {best['f_search']:.4f} "
         f"{_interval_text(best['f_search_interval'])}, on a fresh set (seed "
@@ -850,7 +893,8 @@ class RunResult(JobResult):
                 unit, size = display_unit(DESIGN_VARIABLES[name].dimension)
                 entry[f"{name}_{unit}"] = value / size
             for key in ("f_search", "f_fresh", "S_fresh"):
-                low, high = row[f"{key}_interval"]
+                # None on a trial set no seed changes (factorial, sweep): no fresh set.
+                low, high = row[f"{key}_interval"] or (None, None)
                 entry.update({key: row[key], f"{key}_low": low, f"{key}_high": high})
             rows.append(entry)
         return {"history": [dict(row) for row in self.history], "validation": rows}
