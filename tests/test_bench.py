@@ -7,6 +7,7 @@ performance is measured by ``gripopt bench``, not by timed tests (docs/performan
 import json
 import math
 
+import numpy as np
 import pytest
 
 from gripopt.jobs.bench import (
@@ -175,12 +176,16 @@ def test_part_shaped_trials_are_timed_both_ways_in_one_run(bench):
     section = result["part_shaped"]
     for mode in ("skip", "full"):
         times = section[mode]
-        assert set(times) == {"magnet", "trapezoid", "ratio"}
+        assert set(times) == {"magnet", "trapezoid", "ratio", "ratio_repeats"}
         assert times["magnet"]["n_trials"] == N_TRIALS + 1 and times["trapezoid"]["n_trials"] == 2
-        assert len(times["magnet"]["repeats"]) == REPEATS
-        assert times["ratio"] == pytest.approx(
-            times["trapezoid"]["seconds_per_trial"] / times["magnet"]["seconds_per_trial"]
-        )
+        # Both scenes of the ratio are timed every repeat, and the ratio is the median of
+        # the repeats' own ratios (a slow spell hits both of a repeat alike).
+        magnet, trapezoid = times["magnet"]["repeats"], times["trapezoid"]["repeats"]
+        assert len(magnet) == len(trapezoid) == REPEATS
+        assert times["ratio_repeats"] == pytest.approx([t / m for t, m in zip(trapezoid, magnet)])
+        assert times["ratio"] == pytest.approx(np.median(times["ratio_repeats"]))
+        for scene in ("magnet", "trapezoid"):
+            assert times[scene]["seconds_per_trial"] == min(times[scene]["repeats"])
     # Skipping never adds steps; the full cruise is what the off switch simulates.
     for scene in ("magnet", "trapezoid"):
         assert section["skip"][scene]["mean_steps"] <= section["full"][scene]["mean_steps"]

@@ -697,6 +697,10 @@ def _stage_sms(ctx: _Context) -> dict:
     }
 
 
+#: The part-shaped stage's scenes whose per-trial ratio is a target: timed every repeat.
+RATIO_SCENES = ("magnet", "trapezoid")
+
+
 def _stage_one_specs(task_path: str, n_trials: int, overrides: Sequence[str] = ()) -> list:
     """Trial specs of stage 1's SMS design (B*, t*) of a bundled task: ``n_trials`` spread
     evenly over its trial set (every variant)."""
@@ -713,39 +717,42 @@ def _stage_part_shaped(ctx: _Context) -> dict:
     """Per-trial cost of part-shaped fingers with the motion sequence against the magnet
     trial, each with and without cruise skipping, in this process (bare trial loop).
 
-    The magnet is timed on the start design with ``n_trials`` trials, best of
-    ``repeats``; the trapezoid and the gear on ``n_part_trials`` trials of stage 1's
-    design, once each (a full-cruise trapezoid trial is a second). The modes alternate
-    within each scene, so load on the machine hits both alike.
+    The magnet is timed on the start design with ``n_trials`` trials, the trapezoid and
+    the gear on ``n_part_trials`` trials of stage 1's design. The magnet and the
+    trapezoid, whose ratio is a target, are timed ``repeats`` times, one after the other
+    within each repeat, so a slow spell of the machine hits both alike: the ratio is the
+    median of the repeats' ratios, each scene's time its best. The gear is timed once (a
+    full trial is most of a second). The modes alternate within each scene.
     """
     with Executor(n_jobs=1) as executor:
         magnet = Evaluator(ctx.task, executor, n_trials=ctx.n_trials).specs(ctx.task.design)
-    scenes = {"magnet": (magnet, ctx.repeats)}
+    scenes = {"magnet": magnet}
     for name, task_path in ctx.part_shaped_tasks.items():
-        scenes[name] = (_stage_one_specs(task_path, ctx.n_part_trials), 1)
-    section: dict[str, Any] = {"skip": {}, "full": {}}
-    for name, (specs, repeats) in scenes.items():
-        runs = {"skip": [], "full": []}
-        steps = {}
-        for _ in range(repeats):
-            for mode, runs_of_mode in runs.items():
+        scenes[name] = _stage_one_specs(task_path, ctx.n_part_trials)
+    runs = {mode: {name: [] for name in scenes} for mode in ("skip", "full")}
+    steps: dict[str, dict[str, float]] = {"skip": {}, "full": {}}
+    for repeat in range(ctx.repeats):
+        for name, specs in scenes.items():
+            if repeat > 0 and name not in RATIO_SCENES:
+                continue
+            for mode in ("skip", "full"):
                 chunk = [replace(s, skip_cruise=mode == "skip") for s in specs]
                 start = time.perf_counter()
                 results = run_trials(chunk)
-                runs_of_mode.append((time.perf_counter() - start) / len(chunk))
-                steps[mode] = float(np.mean([r.n_steps for r in results]))
-        for mode, seconds in runs.items():
-            section[mode][name] = {
+                runs[mode][name].append((time.perf_counter() - start) / len(chunk))
+                steps[mode][name] = float(np.mean([r.n_steps for r in results]))
+    section: dict[str, Any] = {"skip": {}, "full": {}}
+    for mode, times in section.items():
+        for name, specs in scenes.items():
+            times[name] = {
                 "n_trials": len(specs),
-                "seconds_per_trial": min(seconds),
-                "repeats": seconds,
-                "mean_steps": steps[mode],
+                "seconds_per_trial": min(runs[mode][name]),
+                "repeats": runs[mode][name],
+                "mean_steps": steps[mode][name],
             }
-    for mode in ("skip", "full"):
-        times = section[mode]
-        times["ratio"] = (
-            times["trapezoid"]["seconds_per_trial"] / times["magnet"]["seconds_per_trial"]
-        )
+        ratios = [t / m for t, m in zip(runs[mode]["trapezoid"], runs[mode]["magnet"])]
+        times["ratio"] = float(np.median(ratios))
+        times["ratio_repeats"] = ratios
     return {"part_shaped": section}
 
 

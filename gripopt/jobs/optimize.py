@@ -885,7 +885,8 @@ class RunResult(JobResult):
 
     def tables(self) -> dict[str, list[dict]]:
         """``history``: every point (as ``history.csv``); ``validation``: the top designs
-        on the search's and on a fresh trial set (design values in display units)."""
+        on the search's and on a fresh trial set (design values in display units; the
+        fresh figures None where no seed changes the set: factorial, sweep)."""
         rows = []
         for rank, row in enumerate((self.validation or {}).get("designs", ()), 1):
             entry = {"rank": rank}
