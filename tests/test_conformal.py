@@ -440,9 +440,13 @@ def test_a_design_that_cannot_be_built_on_a_worker_keeps_its_reason(monkeypatch)
     def failing_step():
         raise GeometryError("sms (left): blank minus cavity gave no valid solid")
 
-    monkeypatch.setattr(builder, "_recipe", lambda design: (
-        failing_step if design == designs[1] else recipe(design)))
+    def one_side_failing(design):
+        (left, right), join = recipe(design)
+        return ([left, failing_step] if design == designs[1] else [left, right]), join
+
+    monkeypatch.setattr(builder, "_recipe", one_side_failing)
     builder.build_all(designs, _SerialExecutor())
+    assert designs[0] in builder._geometries and designs[1] not in builder._geometries
     assert builder.build_problem(designs[0]) is None
     assert builder.build_problem(designs[1]) == (
         "its fingers could not be built: sms (left): blank minus cavity gave no valid solid")

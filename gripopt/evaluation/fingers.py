@@ -25,7 +25,13 @@ from gripopt.geometry.finger import TOLERANCE, FingerGeometry, cutout_finger, fl
 from gripopt.geometry.mesh import GeometryError
 from gripopt.geometry.urdf import gripper_urdf
 from gripopt.part_shaped import stage1
-from gripopt.part_shaped.insert import ConformalFingers, nominal_cut_fingers, sms_fingers
+from gripopt.part_shaped.insert import (
+    SIDES,
+    ConformalFingers,
+    join_sides,
+    nominal_cut_finger_side,
+    sms_finger_side,
+)
 from gripopt.task import DESIGN_VARIABLES, STAGE1_FAMILIES, Design, Gripper, MeshData, Task
 
 Fingers = FingerGeometry | ConformalFingers
@@ -234,63 +240,81 @@ class FingerBuilder:
     def build_all(self, designs: Sequence[Design], executor: Executor) -> None:
         """Build the part-shaped fingers of ``designs`` not built yet on the executor's workers.
 
-        Their manifold3d booleans take 1–2 s a design and run before the designs' trials,
-        when the workers are idle; built in this process they would run one after
-        another. The results are the same as :meth:`geometry`'s (a pure function of the
-        design), and a design whose fingers cannot be built keeps its error for
-        :meth:`geometry` and :meth:`build_problem`. Parametric fingers are built here,
-        when they are needed: they take milliseconds.
+        Their manifold3d booleans take 1–3 s a design, before the designs' trials, when
+        the workers are idle; each side of a pair is built on its own worker (the two
+        are independent) and the pairs are joined here. The results are the same as
+        :meth:`geometry`'s (a pure function of the design), and a design whose fingers
+        cannot be built keeps its error for :meth:`geometry` and :meth:`build_problem`.
+        Parametric fingers are left to :meth:`geometry`: they take milliseconds.
         """
         missing = []
         for design in map(canonical_design, designs):
             if (design.family not in ("flat", "cutout") and design not in missing
                     and design not in self._geometries and design not in self._failures):
                 missing.append(design)
-        if len(missing) < 2 or executor.n_jobs == 1:
-            return  # nothing to share between workers: geometry() builds it on first use
-        built = executor.map(_build_fingers, [self._recipe(design) for design in missing])
-        for design, result in zip(missing, built):
-            if isinstance(result, str):
-                self._failures[design] = result
+        if not missing or executor.n_jobs == 1:
+            return  # geometry() builds them here on first use
+        recipes = [self._recipe(design) for design in missing]
+        built = iter(executor.map(_build_parts, [part for parts, _ in recipes for part in parts]))
+        for design, (parts, join) in zip(missing, recipes):
+            results = [next(built) for _ in parts]
+            problems = [result for result in results if isinstance(result, str)]
+            if problems:
+                self._failures[design] = problems[0]
             else:
-                self._geometries[design] = _read_only(result)
+                self._geometries[design] = join(*results)
 
     def _build(self, design: Design) -> Fingers:
-        return self._recipe(design)()
+        parts, join = self._recipe(design)
+        return join(*(part() for part in parts))
 
-    def _recipe(self, design: Design) -> Callable[[], Fingers]:
-        """The call that builds ``design``'s fingers (picklable: it runs in workers too)."""
+    def _recipe(self, design: Design) -> tuple[list[Callable[[], object]], Callable[..., Fingers]]:
+        """How ``design``'s fingers are built: calls whose results ``join`` combines.
+
+        Part-shaped fingers are two calls, one per side (picklable: they run in workers),
+        joined by :func:`join_sides`; parametric fingers are one call, which ``join``
+        passes through.
+        """
         task, g = self.task, self.task.gripper
         if design.family in ("flat", "cutout"):
-            return partial(finger_geometry, design, g, task.finger.cut_position)
+            return [partial(finger_geometry, design, g, task.finger.cut_position)], _only
+        join = partial(join_sides, finger_length=g.finger_length, tcp_offset=g.tcp_offset)
         if design.family == "nominal_cut":
-            return partial(
-                nominal_cut_fingers,
-                self.nominal,
-                B=design.B,
-                t=design.t,
-                thickness=g.finger_thickness,
-                finger_length=g.finger_length,
-                tcp_offset=g.tcp_offset,
-            )
+            return [
+                partial(
+                    nominal_cut_finger_side,
+                    self.nominal,
+                    side,
+                    B=design.B,
+                    t=design.t,
+                    thickness=g.finger_thickness,
+                    finger_length=g.finger_length,
+                    tcp_offset=g.tcp_offset,
+                )
+                for side in SIDES
+            ], join
         if design.family in STAGE1_FAMILIES:
             stage = self.stage
             slot = None
             if design.family == "sms_cutout":
                 slot = (design.d, design.w, design.alpha1, design.alpha2)
-            return partial(
-                sms_fingers,
-                stage.nominal,
-                stage.envelope,
-                B=design.B,
-                t=design.t,
-                b=task.sms.insert_thickness,
-                H=self.rigid_thickness(design),
-                finger_length=g.finger_length,
-                tcp_offset=g.tcp_offset,
-                print_resolution=task.sms.print_resolution,
-                slot=slot,
-            )
+            return [
+                partial(
+                    sms_finger_side,
+                    stage.nominal,
+                    stage.envelope,
+                    side,
+                    B=design.B,
+                    t=design.t,
+                    b=task.sms.insert_thickness,
+                    H=self.rigid_thickness(design),
+                    finger_length=g.finger_length,
+                    tcp_offset=g.tcp_offset,
+                    print_resolution=task.sms.print_resolution,
+                    slot=slot,
+                )
+                for side in SIDES
+            ], join
         raise ValueError(f"unknown finger family {design.family!r}")
 
     def contact_area(self, design: Design) -> float:
@@ -396,23 +420,20 @@ class FingerBuilder:
         return k, 2.0 * s.insert_damping_ratio * math.sqrt(k * part_mass)
 
 
-def _build_fingers(recipes: list[Callable[[], Fingers]]) -> list[Fingers | str]:
-    """Worker side of :meth:`FingerBuilder.build_all`: each recipe's fingers, or why they
-    cannot be built (any other error is a bug and propagates)."""
-    built: list[Fingers | str] = []
-    for recipe in recipes:
+def _build_parts(parts: list[Callable[[], object]]) -> list[object]:
+    """Worker side of :meth:`FingerBuilder.build_all`: each part's result, or why it cannot
+    be built (any other error is a bug and propagates)."""
+    built: list[object] = []
+    for part in parts:
         try:
-            built.append(recipe())
+            built.append(part())
         except GeometryError as error:
             built.append(str(error))
     return built
 
 
-def _read_only(fingers: ConformalFingers) -> ConformalFingers:
-    """``fingers`` with its arrays read-only again, as built (unpickling makes them writable)."""
-    for array in (fingers.section_z, fingers.section_thickness,
-                  *fingers.left_pieces, *fingers.right_pieces):
-        array.setflags(write=False)
+def _only(fingers: FingerGeometry) -> FingerGeometry:
+    """``join`` of a one-call recipe."""
     return fingers
 
 

@@ -107,10 +107,16 @@ from gripopt.geometry.part import convex_pieces
 
 __all__ = [
     "ConformalFingers",
+    "FingerSide",
+    "join_sides",
+    "nominal_cut_finger_side",
     "nominal_cut_fingers",
+    "sms_finger_side",
     "sms_fingers",
     "undercut_free",
 ]
+
+SIDES = ("left", "right")
 
 #: (x, y, z) -> (-x, -y, z): turns the part's right side into a left side (and back).
 _ROTATE_Z_180 = np.diag([-1.0, -1.0, 1.0])
@@ -203,8 +209,10 @@ class ConformalFingers:
 
 
 @dataclass(frozen=True)
-class _Side:
-    """One finger built in the left-finger frame."""
+class FingerSide:
+    """One finger of a pair, built in the left-finger frame (:func:`join_sides` pairs two).
+
+    The two sides of a pair are independent, so they can be built in two processes."""
 
     base: trimesh.Trimesh
     insert: trimesh.Trimesh | None
@@ -485,7 +493,7 @@ def _extent(*solids: manifold3d.Manifold) -> float:
     return 1.0 + float(np.abs(boxes).max())
 
 
-def _nominal_cut_side(nominal, B, t, thickness, z_range, tag) -> _Side:
+def _nominal_cut_side(nominal, B, t, thickness, z_range, tag) -> FingerSide:
     footprint = _footprint_box(B, z_range, _extent(nominal))
     x_face = _footprint_extreme_x(nominal, footprint, f"nominal part ({tag})") + t
     part = nominal.translate((-x_face, 0.0, 0.0))
@@ -498,7 +506,7 @@ def _nominal_cut_side(nominal, B, t, thickness, z_range, tag) -> _Side:
         section = np.full_like(z, thickness)
     else:
         section = _section_thickness(_mesh(recess, f"nominal_cut ({tag}): recess"), thickness, B, z)
-    return _Side(
+    return FingerSide(
         base=base,
         insert=None,
         pieces=_body_pieces(base_solid, base),
@@ -541,7 +549,7 @@ def _slot(slot, cavity, blank, B, z_range, x_top, tag) -> manifold3d.Manifold | 
 def _sms_side(
     nominal, envelope, B, t, b, H, z_range, print_resolution, key_depth, key_clearance, tag,
     slot=None,
-) -> _Side:
+) -> FingerSide:
     T = H + t + b
     footprint = _footprint_box(B, z_range, _extent(nominal, envelope))
     x_face = _footprint_extreme_x(envelope, footprint, f"envelope ({tag})") + t
@@ -607,7 +615,7 @@ def _sms_side(
         check_manifold_status(removed ^ _blank(1.01 * B, T, z_range), f"sms ({tag}): recess"),
         f"sms ({tag}): recess",
     )
-    return _Side(
+    return FingerSide(
         base=base,
         insert=insert,
         pieces=_body_pieces(body_solid, body),
@@ -627,7 +635,7 @@ def _rotated(solid: manifold3d.Manifold) -> manifold3d.Manifold:
     return check_manifold_status(solid.transform(matrix), "rotation of the right side")
 
 
-def _assemble(left: _Side, right: _Side, z: np.ndarray) -> ConformalFingers:
+def _assemble(left: FingerSide, right: FingerSide, z: np.ndarray) -> ConformalFingers:
     section = np.minimum(left.section_thickness, right.section_thickness)
     for array in (z, section, *left.pieces, *right.pieces):
         array.setflags(write=False)
@@ -700,15 +708,48 @@ def nominal_cut_fingers(
     GeometryError
         If a manifold3d step fails (the message names the step).
     """
+    sides = [nominal_cut_finger_side(nominal, side, B=B, t=t, thickness=thickness,
+                                     finger_length=finger_length, tcp_offset=tcp_offset)
+             for side in SIDES]
+    return join_sides(*sides, finger_length=finger_length, tcp_offset=tcp_offset)
+
+
+def nominal_cut_finger_side(
+    nominal: trimesh.Trimesh,
+    side: str,
+    *,
+    B: float,
+    t: float,
+    thickness: float,
+    finger_length: float,
+    tcp_offset: float,
+) -> FingerSide:
+    """One side (``"left"`` or ``"right"``) of :func:`nominal_cut_fingers`, with the same
+    parameters; :func:`join_sides` pairs the two."""
     name = "nominal_cut_fingers"
     B = _check_range(name, "B", B, 0.0, math.inf, low_open=True)
     thickness = _check_range(name, "thickness", thickness, 0.0, math.inf, low_open=True)
     t = _check_range(name, "t", t, 0.0, thickness, low_open=True, high_open=True)
     z_range = _finger_z_range(name, finger_length, tcp_offset)
-    part = to_manifold(nominal, "conversion of the nominal part")
-    left = _nominal_cut_side(part, B, t, thickness, z_range, "left")
-    right = _nominal_cut_side(_rotated(part), B, t, thickness, z_range, "right")
+    part = _side_frame(to_manifold(nominal, "conversion of the nominal part"), side, name)
+    return _nominal_cut_side(part, B, t, thickness, z_range, side)
+
+
+def join_sides(
+    left: FingerSide, right: FingerSide, *, finger_length: float, tcp_offset: float
+) -> ConformalFingers:
+    """The pair of fingers from its two sides (each built by a ``*_finger_side`` function
+    with the same parameters)."""
+    z_range = _finger_z_range("join_sides", finger_length, tcp_offset)
     return _assemble(left, right, np.linspace(*z_range, N_SECTION_SAMPLES))
+
+
+def _side_frame(solid: manifold3d.Manifold, side: str, function: str) -> manifold3d.Manifold:
+    """``solid`` in the frame a side is built in: the right side's is rotated 180° about z."""
+    if side not in SIDES:
+        raise ValueError(f"The 'side' parameter of {function} must be 'left' or 'right'. "
+                         f"Got {side!r}.")
+    return solid if side == "left" else _rotated(solid)
 
 
 def sms_fingers(
@@ -780,6 +821,31 @@ def sms_fingers(
     GeometryError
         If a manifold3d step fails or gives an invalid solid (the message names it).
     """
+    parameters = dict(B=B, t=t, b=b, H=H, finger_length=finger_length, tcp_offset=tcp_offset,
+                      print_resolution=print_resolution, key_depth=key_depth,
+                      key_clearance=key_clearance, slot=slot)
+    sides = [sms_finger_side(nominal, envelope, side, **parameters) for side in SIDES]
+    return join_sides(*sides, finger_length=finger_length, tcp_offset=tcp_offset)
+
+
+def sms_finger_side(
+    nominal: trimesh.Trimesh,
+    envelope: trimesh.Trimesh,
+    side: str,
+    *,
+    B: float,
+    t: float,
+    b: float,
+    H: float,
+    finger_length: float,
+    tcp_offset: float,
+    print_resolution: float,
+    key_depth: float = 1e-3,
+    key_clearance: float = 1e-4,
+    slot: tuple[float, float, float, float] | None = None,
+) -> FingerSide:
+    """One side (``"left"`` or ``"right"``) of :func:`sms_fingers`, with the same
+    parameters; :func:`join_sides` pairs the two."""
     name = "sms_fingers"
     B = _check_range(name, "B", B, 0.0, math.inf, low_open=True)
     t = _check_range(name, "t", t, 0.0, math.inf, low_open=True)
@@ -789,14 +855,12 @@ def sms_fingers(
     key_depth = _check_range(name, "key_depth", key_depth, 0.0, H, high_open=True)
     key_clearance = _check_range(name, "key_clearance", key_clearance, 0.0, math.inf)
     z_range = _finger_z_range(name, finger_length, tcp_offset)
-    part = to_manifold(nominal, "conversion of the nominal part")
-    hull = to_manifold(envelope, "conversion of the SMS envelope")
-    args = (B, t, b, H, z_range, print_resolution, key_depth, key_clearance)
+    part = _side_frame(to_manifold(nominal, "conversion of the nominal part"), side, name)
+    hull = _side_frame(to_manifold(envelope, "conversion of the SMS envelope"), side, name)
     if slot is not None and slot[0] <= 0:
         slot = None
-    left = _sms_side(part, hull, *args, "left", slot)
-    right = _sms_side(_rotated(part), _rotated(hull), *args, "right", slot)
-    return _assemble(left, right, np.linspace(*z_range, N_SECTION_SAMPLES))
+    return _sms_side(part, hull, B, t, b, H, z_range, print_resolution, key_depth,
+                     key_clearance, side, slot)
 
 
 def undercut_free(
