@@ -22,21 +22,27 @@ from gripopt.jobs.bench import slice_designs
 from gripopt.task import load_task
 
 
+def _fresh_builder(task) -> FingerBuilder:
+    """A builder with no fingers yet and stage 1 (envelope, selection) done: not timed."""
+    builder = FingerBuilder(task)
+    _ = builder.stage
+    return builder
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("task")
     parser.add_argument("--repeats", type=int, default=2)
     arguments = parser.parse_args()
     task = load_task(arguments.task)
-    stage = FingerBuilder(task)
-    designs = [d for d in slice_designs(task) if stage.infeasibility(d) is None]
+    feasible = FingerBuilder(task).infeasibility
+    designs = [d for d in slice_designs(task) if feasible(d) is None]
     print(f"{len(designs)} feasible designs of the first slice ({task.free[0].name})")
     serial, parallel = [], []
     with Executor(n_jobs=2) as executor:
         executor.map(list, [0, 1])  # start the workers before timing
         for _ in range(arguments.repeats):
-            builder = FingerBuilder(task)
-            builder._stage = stage.stage  # stage 1 once: it is not what is timed
+            builder = _fresh_builder(task)
             times = []
             for design in designs:
                 start = time.perf_counter()
@@ -45,8 +51,7 @@ def main() -> None:
             serial.append(sum(times))
             print("  one after another: " + ", ".join(
                 f"B {d.B * 1e3:.1f} mm {s:.2f} s" for d, s in zip(designs, times)))
-            builder = FingerBuilder(task)
-            builder._stage = stage.stage
+            builder = _fresh_builder(task)
             start = time.perf_counter()
             builder.build_all(designs, executor)
             parallel.append(time.perf_counter() - start)

@@ -28,6 +28,7 @@ from gripopt.part_shaped import stage1
 from gripopt.part_shaped.insert import (
     SIDES,
     ConformalFingers,
+    FingerSide,
     join_sides,
     nominal_cut_finger_side,
     sms_finger_side,
@@ -255,9 +256,9 @@ class FingerBuilder:
         if not missing or executor.n_jobs == 1:
             return  # geometry() builds them here on first use
         recipes = [self._recipe(design) for design in missing]
-        built = iter(executor.map(_build_parts, [part for parts, _ in recipes for part in parts]))
-        for design, (parts, join) in zip(missing, recipes):
-            results = [next(built) for _ in parts]
+        built = iter(executor.map(_build_sides, [side for sides, _ in recipes for side in sides]))
+        for design, (sides, join) in zip(missing, recipes):
+            results = [next(built) for _ in sides]
             problems = [result for result in results if isinstance(result, str)]
             if problems:
                 self._failures[design] = problems[0]
@@ -265,19 +266,15 @@ class FingerBuilder:
                 self._geometries[design] = join(*results)
 
     def _build(self, design: Design) -> Fingers:
-        parts, join = self._recipe(design)
-        return join(*(part() for part in parts))
-
-    def _recipe(self, design: Design) -> tuple[list[Callable[[], object]], Callable[..., Fingers]]:
-        """How ``design``'s fingers are built: calls whose results ``join`` combines.
-
-        Part-shaped fingers are two calls, one per side (picklable: they run in workers),
-        joined by :func:`join_sides`; parametric fingers are one call, which ``join``
-        passes through.
-        """
-        task, g = self.task, self.task.gripper
         if design.family in ("flat", "cutout"):
-            return [partial(finger_geometry, design, g, task.finger.cut_position)], _only
+            return finger_geometry(design, self.task.gripper, self.task.finger.cut_position)
+        sides, join = self._recipe(design)
+        return join(*(side() for side in sides))
+
+    def _recipe(self, design: Design) -> tuple[list[Callable[[], FingerSide]], Callable]:
+        """How a part-shaped design's fingers are built: one call per side (picklable:
+        they run in workers too), and the join of the two sides' results."""
+        task, g = self.task, self.task.gripper
         join = partial(join_sides, finger_length=g.finger_length, tcp_offset=g.tcp_offset)
         if design.family == "nominal_cut":
             return [
@@ -420,21 +417,16 @@ class FingerBuilder:
         return k, 2.0 * s.insert_damping_ratio * math.sqrt(k * part_mass)
 
 
-def _build_parts(parts: list[Callable[[], object]]) -> list[object]:
-    """Worker side of :meth:`FingerBuilder.build_all`: each part's result, or why it cannot
+def _build_sides(sides: list[Callable[[], FingerSide]]) -> list[FingerSide | str]:
+    """Worker side of :meth:`FingerBuilder.build_all`: each finger side, or why it cannot
     be built (any other error is a bug and propagates)."""
-    built: list[object] = []
-    for part in parts:
+    built: list[FingerSide | str] = []
+    for side in sides:
         try:
-            built.append(part())
+            built.append(side())
         except GeometryError as error:
             built.append(str(error))
     return built
-
-
-def _only(fingers: FingerGeometry) -> FingerGeometry:
-    """``join`` of a one-call recipe."""
-    return fingers
 
 
 def finger_pieces(
