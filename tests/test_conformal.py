@@ -13,6 +13,7 @@ import trimesh
 from gripopt.geometry.mesh import check_volume, from_manifold, to_manifold
 from gripopt.part_shaped.insert import (
     ConformalFingers,
+    nominal_cut_finger_side,
     nominal_cut_fingers,
     sms_fingers,
     undercut_free,
@@ -319,6 +320,9 @@ def test_parameters_out_of_range_are_rejected():
             print_resolution=RESOLUTION,
             key_depth=H,
         )
+    with pytest.raises(ValueError, match="'side' parameter of nominal_cut_fingers must be"):
+        nominal_cut_finger_side(part, "middle", B=B, t=T_DEPTH, thickness=THICKNESS,
+                                finger_length=LENGTH, tcp_offset=TCP_OFFSET)
     far = part.copy()
     far.apply_translation([0.0, 0.0, 0.1])  # beyond the fingertips
     with pytest.raises(ValueError, match="does not reach into the finger's footprint"):

@@ -635,7 +635,13 @@ def _rotated(solid: manifold3d.Manifold) -> manifold3d.Manifold:
     return check_manifold_status(solid.transform(matrix), "rotation of the right side")
 
 
-def _assemble(left: FingerSide, right: FingerSide, z: np.ndarray) -> ConformalFingers:
+def join_sides(
+    left: FingerSide, right: FingerSide, *, finger_length: float, tcp_offset: float
+) -> ConformalFingers:
+    """The pair of fingers from its two sides (each built by a ``*_finger_side`` function
+    with the same parameters)."""
+    z_range = _finger_z_range("join_sides", finger_length, tcp_offset)
+    z = np.linspace(*z_range, N_SECTION_SAMPLES)
     section = np.minimum(left.section_thickness, right.section_thickness)
     for array in (z, section, *left.pieces, *right.pieces):
         array.setflags(write=False)
@@ -727,29 +733,27 @@ def nominal_cut_finger_side(
     """One side (``"left"`` or ``"right"``) of :func:`nominal_cut_fingers`, with the same
     parameters; :func:`join_sides` pairs the two."""
     name = "nominal_cut_fingers"
+    side = _check_side(name, side)
     B = _check_range(name, "B", B, 0.0, math.inf, low_open=True)
     thickness = _check_range(name, "thickness", thickness, 0.0, math.inf, low_open=True)
     t = _check_range(name, "t", t, 0.0, thickness, low_open=True, high_open=True)
     z_range = _finger_z_range(name, finger_length, tcp_offset)
-    part = _side_frame(to_manifold(nominal, "conversion of the nominal part"), side, name)
+    part = _side_frame(nominal, side, "nominal part")
     return _nominal_cut_side(part, B, t, thickness, z_range, side)
 
 
-def join_sides(
-    left: FingerSide, right: FingerSide, *, finger_length: float, tcp_offset: float
-) -> ConformalFingers:
-    """The pair of fingers from its two sides (each built by a ``*_finger_side`` function
-    with the same parameters)."""
-    z_range = _finger_z_range("join_sides", finger_length, tcp_offset)
-    return _assemble(left, right, np.linspace(*z_range, N_SECTION_SAMPLES))
+def _side_frame(mesh: trimesh.Trimesh, side: str, what: str) -> manifold3d.Manifold:
+    """``mesh`` as a solid in the frame a side is built in: the right side's is rotated
+    180° about z."""
+    solid = to_manifold(mesh, f"conversion of the {what}")
+    return solid if side == "left" else _rotated(solid)
 
 
-def _side_frame(solid: manifold3d.Manifold, side: str, function: str) -> manifold3d.Manifold:
-    """``solid`` in the frame a side is built in: the right side's is rotated 180° about z."""
+def _check_side(function: str, side: str) -> str:
     if side not in SIDES:
         raise ValueError(f"The 'side' parameter of {function} must be 'left' or 'right'. "
                          f"Got {side!r}.")
-    return solid if side == "left" else _rotated(solid)
+    return side
 
 
 def sms_fingers(
@@ -847,6 +851,7 @@ def sms_finger_side(
     """One side (``"left"`` or ``"right"``) of :func:`sms_fingers`, with the same
     parameters; :func:`join_sides` pairs the two."""
     name = "sms_fingers"
+    side = _check_side(name, side)
     B = _check_range(name, "B", B, 0.0, math.inf, low_open=True)
     t = _check_range(name, "t", t, 0.0, math.inf, low_open=True)
     b = _check_range(name, "b", b, 0.0, math.inf, low_open=True)
@@ -855,8 +860,8 @@ def sms_finger_side(
     key_depth = _check_range(name, "key_depth", key_depth, 0.0, H, high_open=True)
     key_clearance = _check_range(name, "key_clearance", key_clearance, 0.0, math.inf)
     z_range = _finger_z_range(name, finger_length, tcp_offset)
-    part = _side_frame(to_manifold(nominal, "conversion of the nominal part"), side, name)
-    hull = _side_frame(to_manifold(envelope, "conversion of the SMS envelope"), side, name)
+    part = _side_frame(nominal, side, "nominal part")
+    hull = _side_frame(envelope, side, "SMS envelope")
     if slot is not None and slot[0] <= 0:
         slot = None
     return _sms_side(part, hull, B, t, b, H, z_range, print_resolution, key_depth,
