@@ -4,8 +4,10 @@ The disc turned 5° about the closing axis in the 3 mm 90° groove, and the disc
 about the width axis between flat faces (`tests/test_static_hold.py`,
 docs/crosscheck.md). For each, on both engines, this prints how far the disc turned
 relative to the fingers and the contact points per finger piece at the end of the
-trial; on MuJoCo also with its no-slip post-solver (`noslip_iterations`), which removes
-the soft constraint's creep in the friction directions.
+trial; on MuJoCo with its stick state (static friction, the engine's setting), without it
+(the soft friction alone) and, without it, with its no-slip post-solver
+(`noslip_iterations`), which removes the soft constraint's creep in the friction
+directions.
 
     python docs/groove_contacts.py
 """
@@ -45,22 +47,22 @@ def _count_contacts(engine, record: list) -> None:
 
 
 def main() -> None:
-    runs = [("pybullet", trial, None), ("mujoco", mujoco_trial, 0), ("mujoco", mujoco_trial, 10)]
+    runs = [("pybullet", trial, True, 0), ("mujoco", mujoco_trial, True, 0),
+            ("mujoco without the stick state", mujoco_trial, False, 0),
+            ("mujoco without the stick state, noslip 10", mujoco_trial, False, 10)]
     for scene, config in CASES:
         spec = spec_for(scene, *CONFIGS[config])
-        for name, engine, noslip in runs:
+        for label, engine, stick, noslip in runs:
             record: list = [{}]
             original_step = engine._Trial._step
             _count_contacts(engine, record)
-            if noslip is not None:
-                mujoco_trial.NOSLIP_ITERATIONS = noslip
+            mujoco_trial.STICK, mujoco_trial.NOSLIP_ITERATIONS = stick, noslip
             try:
                 result = engine.run_trial(spec)
             finally:
                 engine._Trial._step = original_step
-                mujoco_trial.NOSLIP_ITERATIONS = 0
+                mujoco_trial.STICK, mujoco_trial.NOSLIP_ITERATIONS = True, 0
             distance, angle = relative_motion(result)
-            label = name if noslip is None else f"{name} noslip {noslip}"
             contacts = {k: v for k, v in record[0].items() if k}
             print(f"{scene} {config}, {label}: {result.status}, turned {angle:.3f} deg, moved "
                   f"{1e3 * distance:.4f} mm; contact points at the end {contacts}")

@@ -6,7 +6,8 @@ every static-hold case of ``tests/test_static_hold.py`` -- the no-couple configu
 and the disc tilted 5 deg between flat faces -- on MuJoCo, and prints the flat-face tilt
 the lift levels (with that disc's deepest finger contact) and the cases that leave the
 tests' limits (0.05 mm / 0.2 deg for the reference poses, 0.1 mm / 0.5 deg for the
-others).
+others). The engine's stick state is off: it holds a part still whatever these settings
+are, and the sweep measures MuJoCo's soft friction alone (docs/decisions.md).
 
     python docs/mujoco_hold_sweep.py IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO] ...
     python docs/mujoco_hold_sweep.py 1,0,0.99,0.999,1e-3 1,3,0.99,0.999,1e-3 3,0,0.99,0.999,1e-3
@@ -27,6 +28,7 @@ TILTED = ("disc-flat", "Ry+5deg")
 def sweep(impratio: float, noslip: int, impedance: tuple[float, float, float],
           damping_ratio: float = mujoco_trial.RIGID_DAMPING_RATIO) -> None:
     # The module's settings are read when a trial builds its model.
+    mujoco_trial.STICK = False
     mujoco_trial.IMPRATIO = impratio
     mujoco_trial.NOSLIP_ITERATIONS = noslip
     mujoco_trial.RIGID_IMPEDANCE = (*impedance, 0.5, 2.0)

@@ -13,7 +13,9 @@ to pass every static-hold case -- and measures, on MuJoCo only:
   close (and pybullet's) and their deepest finger contact;
 - with ``--crosscheck``, the crosschecks of docs/crosscheck.md (magnet: the concepts and
   both optima; trapezoid: the concepts), in this process (one worker);
-- ``--current`` measures the engine's own setting instead, for comparison;
+- ``--current`` measures the engine's own setting instead, for comparison; with
+  ``--no-stick`` too, without its stick state (MuJoCo's soft friction alone, which the
+  fitted setting was meant to correct: it runs without the stick state);
 - ``NAME=FACTOR`` scales one of the setting's numbers (d0, d1, width, time_constant,
   damping_ratio, friction_damping, impratio), to see how wide the band is.
 
@@ -24,6 +26,7 @@ The engine itself is not changed: the probe rewrites the MJCF that
     python docs/mujoco_pair_probe.py width=0.85
     python docs/mujoco_pair_probe.py --crosscheck
     python docs/mujoco_pair_probe.py --current
+    python docs/mujoco_pair_probe.py --current --no-stick
 """
 
 import re
@@ -131,8 +134,11 @@ if __name__ == "__main__":
             name, factor = argument.split("=")
             setting[name] *= float(factor)
     if "--current" in sys.argv:
-        print("setting: the engine's own")
+        mujoco_trial.STICK = "--no-stick" not in sys.argv
+        print("setting: the engine's own" + ("" if mujoco_trial.STICK else
+                                              ", without the stick state"))
     else:
+        mujoco_trial.STICK = False
         mujoco_trial.IMPRATIO = setting["impratio"]
         mujoco_trial.model_xml = paired_model_xml(setting)
         print("setting: " + ", ".join(f"{k} {v:g}" for k, v in setting.items()))

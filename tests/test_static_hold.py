@@ -135,20 +135,13 @@ def groove_holding_tilt(mu: float, radius: float, thickness: float) -> float:
 
 
 CASES = [(scene, config) for scene in SCENES for config in NO_COUPLE]
-# Where an engine breaks the static hold and the analytic check says which is right: a
-# disc tilted 5 deg about y between flat faces must keep its tilt (hand-worked in
-# test_a_disc_tilted_between_flat_faces_keeps_its_tilt); MuJoCo's soft friction levels
-# it by 1.18 deg (2.0 deg before its rigid contacts' impedance rose over 1 mm instead of
-# 0.1 mm; pybullet: 0.005 deg). Guarded at the measured bound (position m, angle deg)
-# until MuJoCo's contact is fixed. (The disc turned 5 deg in the 90 deg groove, levelled
-# by 3.4 deg between the measurements before that change, now stays put between them on
-# both engines; on MuJoCo only because its close has already levelled it to 0.02 deg,
-# where pybullet keeps 3.77 deg: python docs/mujoco_pair_probe.py --current.)
-KNOWN_DEVIATIONS = {("mujoco", "disc-flat", "Ry+5deg"): (0.1e-3, 1.2)}
 # Every configuration the tests name: the no-couple ones and the held flat tilt.
 CONFIGS = {**NO_COUPLE, "Ry+5deg": ((0, 0, 0), (0, 5, 0))}
-ENGINE_CASES = [(engine, *case) for engine in ("pybullet", "mujoco") for case in CASES
-                if (engine, *case) not in KNOWN_DEVIATIONS]
+ENGINE_CASES = [(engine, *case) for engine in ("pybullet", "mujoco") for case in CASES]
+# (The disc turned 5 deg in the 90 deg groove stays put between the measurements on both
+# engines; on MuJoCo because its close has already levelled it to 0.02 deg, where
+# pybullet keeps 3.77 deg: python docs/mujoco_pair_probe.py --current. The stick state
+# starts at the end of the close, so it does not change that.)
 
 
 def test_the_groove_tilt_of_the_hold_cases_is_held_by_friction():
@@ -156,17 +149,6 @@ def test_the_groove_tilt_of_the_hold_cases_is_held_by_friction():
     radius, thickness = shape.dimensions
     assert math.degrees(groove_holding_tilt(MU, radius, thickness)) == pytest.approx(10.1, abs=0.1)
     assert NO_COUPLE["Rx+5deg"][1][0] < math.degrees(groove_holding_tilt(MU, radius, thickness))
-
-
-@pytest.mark.parametrize(("engine", "scene", "config"), list(KNOWN_DEVIATIONS),
-                         ids=[f"{e}-{s}-{c}" for e, s, c in KNOWN_DEVIATIONS])
-def test_known_deviations_stay_within_their_measured_bound(engine, scene, config):
-    result = run_trial(spec_for(scene, *CONFIGS[config]), engine)
-    assert result.status == "held"
-    distance, angle = relative_motion(result)
-    max_distance, max_angle = KNOWN_DEVIATIONS[(engine, scene, config)]
-    assert distance <= max_distance
-    assert angle <= max_angle
 
 
 @pytest.mark.parametrize(("engine", "scene", "config"), ENGINE_CASES,
@@ -180,15 +162,15 @@ def test_a_clamped_part_does_not_move_relative_to_the_fingers(engine, scene, con
     assert angle <= max_angle
 
 
-@pytest.mark.parametrize("engine", [e for e in ("pybullet", "mujoco")
-                                    if (e, "disc-flat", "Ry+5deg") not in KNOWN_DEVIATIONS])
+@pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
 def test_a_disc_tilted_between_flat_faces_keeps_its_tilt(engine):
     """Tilted about the width axis y, the disc touches each flat face at one rim edge, the
     contacts at most h apart along z: the normal forces make a levelling couple of at most
     N·h, and the two contacts' friction resists the turn with 2·μ·N·r (they sit r off the
     axis and would slide along z). For the magnet disc that is 3 mm·N against 7.5 mm·N:
     friction holds the tilt at any angle, so it must stay through the lift (pybullet
-    keeps it to 0.01 deg; MuJoCo's guarded deviation above levels it by 1.18 deg)."""
+    keeps it to 0.01 deg; MuJoCo levelled it by 1.18 deg through the creep of its soft
+    friction until its stick state held the part)."""
     shape, _, _ = disc()
     radius, thickness = shape.dimensions
     assert thickness < 2 * MU * radius  # the couple is below the friction couple

@@ -41,8 +41,9 @@ STATUSES = quality.TRIAL_STATUSES
 # rigid end stop; 4: exact convex pieces of part-shaped fingers (their CoACD pieces stood
 # up to 0.6 mm proud) and MuJoCo's rigid-contact impedance, both of which change trials;
 # 5: MuJoCo skips cruises as pybullet does (one protocol for both engines), and a part
-# rocking in a steady cycle has whole cycles skipped.
-SCHEMA = 5
+# rocking in a steady cycle has whole cycles skipped; 6: MuJoCo's stick state (static
+# friction on rigid fingers).
+SCHEMA = 6
 
 
 @dataclass(frozen=True)

@@ -36,13 +36,20 @@ Contact parameters (docs/decisions.md, "MuJoCo engine"):
   (negative values). The direct form is an acceleration per metre of penetration, so it
   is k divided by the part's mass, corrected for the impedance ``d`` the solver applies:
   the static contact force at penetration r is m d / (1 - d) |solref0| r.
+
+Static friction (the stick state, docs/decisions.md): MuJoCo's friction is a soft
+constraint without a position term, so a part that friction holds still creeps. On rigid
+fingers a part that rests relative to the TCP frame with the fingers, touches both and
+nothing else, and whose contacts can carry the load of moving with the gripper within their
+friction cones (:func:`gripopt.sim.static_friction.can_hold`) is welded to the TCP frame
+until that load is more than friction holds; while welded its contacts only press.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import replace
 
 import mujoco
@@ -53,10 +60,12 @@ from gripopt.sim.protocol import (
     INTERFERENCE_TOLERANCE,
     REST_ANGULAR_SPEED,
     REST_SPEED,
+    REST_TIME,
     ProtocolTrial,
     TrialResult,
     TrialSpec,
 )
+from gripopt.sim.static_friction import can_hold, cross
 
 GRAVITY = 9.81
 """m/s^2, along world -z (as in pybullet's world)."""
@@ -107,6 +116,15 @@ levelled it to 0.02°, where pybullet keeps 3.77°: docs/mujoco_pair_probe.py --
 A constant 0.99 also stalls, but the close tilts a disc between flat faces further; a
 constant 0.995 chatters again."""
 
+STICK_DAMPING_RATIO = 1.0
+"""solref damping ratio of the stick weld (docs/decisions.md). Critical: a part stuck
+while still moving at up to :data:`REST_SPEED` stops within micrometres; at the rigid
+contacts' 3 the weld's slow mode (a 35 ms time constant) carried such parts on by up to
+0.009 mm after measurement 1 (``python docs/stick_state.py``)."""
+
+STICK_IMPEDANCE = (0.9999, 0.9999, 1.0e-3, 0.5, 2.0)
+"""solimp of the stick weld: as hard as MuJoCo allows."""
+
 JOINT_IMPEDANCE = (0.99, 0.999, 1.0e-4, 0.5, 2.0)
 """solimp of the fingers' end stop and of the gear: d rises to 0.999 within 0.1 mm. At the
 contacts' 1 mm the fingers closing on nothing pass the end stop by more than 0.05 mm."""
@@ -131,11 +149,31 @@ closing axis in the V groove creeps 1.6 deg (0.36 deg at 1; the static-hold limi
 NOSLIP_ITERATIONS = 0
 """MuJoCo's no-slip post-solver iterations (0 = off; see docs/decisions.md)."""
 
+STICK = True
+"""The stick state (static friction, see ``_Trial._update_stick``) on rigid fingers. The
+docs' sweeps of MuJoCo's soft friction switch it off to measure that friction alone."""
+
 MAX_CONTACTS_PER_PAIR = 8
 
-_FINGER_OBJECT = 3  # sum of the geom roles of a finger-object pair (see _Trial)
+FINGER_CONDIM = 4
+"""Finger contacts: normal, two tangential and the torsional friction (elliptic cone)."""
+
+END_STOP_TOLERANCE = 1.0e-5
+"""m: a finger this close to its end stop rests on it (the stop takes part of the grip)."""
+
+_FINGER_OBJECT = 3  # sums of the geom roles of a finger-object pair (see _Trial)
+_OBJECT_OTHER = 6  # and of an object-support pair
+
 _WXYZ_FROM_XYZW = (3, 0, 1, 2)
 _XYZW_FROM_WXYZ = (1, 2, 3, 0)
+
+
+def _acceleration_demand(load: tuple[float, float, float]) -> tuple[float, float, float]:
+    """m/s^2 in the world: what the contacts must accelerate a part stuck to the TCP frame
+    by, from a load (lift and motion carriage accelerations, gravity's z): the TCP's
+    acceleration (the lift along +z, the motion along -y) less gravity's."""
+    lift, motion, gravity = load
+    return (0.0, -motion, lift - gravity)
 
 
 class _Invalid(Exception):
@@ -228,7 +266,10 @@ def _contact_parameters(spec: TrialSpec, timestep: float, object_mass: float) ->
             "solimp": _numbers((d, d, 1.0e-3, 0.5, 2.0)),
         }
     joint = {**rigid, "solimp": _numbers(JOINT_IMPEDANCE)}
-    return {"finger": finger, "support": rigid, "end_stop": joint, "gear": joint}
+    stick = {"solref": _numbers((RIGID_TIME_CONSTANT_STEPS * timestep, STICK_DAMPING_RATIO)),
+             "solimp": _numbers(STICK_IMPEDANCE)}
+    return {"finger": finger, "support": rigid, "end_stop": joint, "gear": joint,
+            "stick": stick}
 
 
 def model_xml(spec: TrialSpec, timestep: float) -> str:
@@ -246,7 +287,7 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
         return geoms
 
     finger_attributes = (
-        f'contype="2" conaffinity="1" priority="1" condim="4" '
+        f'contype="2" conaffinity="1" priority="1" condim="{FINGER_CONDIM}" '
         f'friction="{_numbers((spec.friction, spec.spinning_friction, 0.0))}" '
         f'solref="{params["finger"]["solref"]}" solimp="{params["finger"]["solimp"]}"'
     )
@@ -339,6 +380,8 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
   <equality>
     <joint joint1="left" joint2="right" polycoef="0 1 0 0 0"
            solref="{params["gear"]["solref"]}" solimp="{params["gear"]["solimp"]}"/>
+    <weld name="stick" body1="tcp" body2="object" active="false"
+          solref="{params["stick"]["solref"]}" solimp="{params["stick"]["solimp"]}"/>
   </equality>
   <actuator>
     <velocity name="lift" joint="lift" {carriage}/>
@@ -380,9 +423,29 @@ class _Trial(ProtocolTrial):
                                for g in range(m.ngeom)
                                if m.geom_bodyid[g] in (body["left"], body["right"])}
         self.object_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == body["object"]}
+        self._finger_geoms = np.array(sorted(self.finger_of_geom), dtype=int)
+        self._object_radius = max(float(np.linalg.norm(m.geom_pos[g])) + float(m.geom_rbound[g])
+                                  for g in self.object_geoms)
         self.support_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "support")
         self.actuator = {name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
                          for name in ("lift", "motion", "left", "right")}
+        # The stick state (docs/decisions.md): a weld of the part to the TCP frame,
+        # switched on while the part rests in a grasp its contacts can hold by friction.
+        self._stick = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "stick")
+        # On rigid fingers only: a compliant insert's contacts deflect under load, which a
+        # weld would remove.
+        self._tracks_stick = STICK and spec.insert_stiffness is None
+        self._stuck = False
+        self._stuck_contacts: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._stuck_holds: dict[tuple[float, float, float], bool] = {}  # load -> held
+        self._refused_load: tuple[float, float, float] | None = None
+        self._next_attempt = 0
+        self._carriage_speed = {"lift": 0.0, "motion": 0.0}
+        # The load of moving with the TCP frame in this step: the carriages' accelerations
+        # (m/s^2, rounded: the steps of one speed ramp differ in their last bits) and
+        # gravity's z.
+        self._acceleration = {"lift": 0.0, "motion": 0.0}
+        self._load = (0.0, 0.0, 0.0)
         if spec.support_z is not None:
             self._set_gravity(True)
         # Role of every geom (finger 1, object 2, other 4): a pair's sum is 3 only for a
@@ -406,6 +469,11 @@ class _Trial(ProtocolTrial):
 
     def _set_gravity(self, is_on: bool) -> None:
         self.model.opt.gravity[:] = (0.0, 0.0, -GRAVITY if is_on else 0.0)
+        self._update_load()
+
+    def _update_load(self) -> None:
+        self._load = (self._acceleration["lift"], self._acceleration["motion"],
+                      float(self.model.opt.gravity[2]))
 
     def _interferes(self) -> bool:
         data = self.data
@@ -430,6 +498,12 @@ class _Trial(ProtocolTrial):
         return float(self.data.qvel[self.finger_dof])
 
     def _drive_carriage(self, axis: str, speed: float) -> None:
+        # The servo reaches a new speed within the step: its acceleration for the stick.
+        acceleration = round((speed - self._carriage_speed[axis]) / self.timestep, 6)
+        self._carriage_speed[axis] = speed
+        if acceleration != self._acceleration[axis]:
+            self._acceleration[axis] = acceleration
+            self._update_load()
         self.data.ctrl[self.actuator[axis]] = speed
 
     def _touched_fingers(self) -> set[int]:
@@ -438,9 +512,147 @@ class _Trial(ProtocolTrial):
     # -- stepping and monitoring -------------------------------------------------------
 
     def _step(self) -> None:
+        if self._tracks_stick:
+            self._update_stick()
         mujoco.mj_step(self.model, self.data)
+        if self._load[:2] != (0.0, 0.0):  # the carriages reached their speeds
+            self._acceleration = {"lift": 0.0, "motion": 0.0}
+            self._update_load()
         self.n_steps += 1
         self._check()
+
+    # -- the stick state ---------------------------------------------------------------
+
+    def _update_stick(self) -> None:
+        """Stick a part that rests where friction can hold it; let it slip when not.
+
+        MuJoCo's friction is a soft constraint without a position term: a part that needs
+        friction to stay put creeps at a speed set by the constraint's regularisation,
+        however far inside the friction cone its contact forces are (docs/decisions.md).
+        The stick state is static friction: a weld of the part to the TCP frame, on while
+        the part and the fingers rest relative to it (from the close on), the part touches
+        both fingers and nothing else, and :func:`can_hold` finds contact forces within
+        friction that carry the load of moving with the gripper; off as soon as that load
+        is more than friction holds. A stuck part's contacts stay where they are and its
+        load changes only with the carriages' accelerations and gravity, so each load is
+        checked once per stick; a refused stick is retried when the load changes or after
+        :data:`REST_TIME`.
+        """
+        load = self._load
+        if self._stuck:
+            held = self._stuck_holds.get(load)
+            if held is None:
+                held = self._stuck_holds[load] = (self._between_held_loads(load)
+                                                  or self._can_hold(self._stuck_contacts, load))
+            if not held:
+                self._set_stuck(False)
+                self._refused_load = load
+            return
+        if not self.data.ncon or (self.n_steps < self._next_attempt
+                                  and load == self._refused_load):
+            return
+        if (abs(self._finger_speed()) >= REST_SPEED or not self._contacts_rest()
+                or not self._rests_in_both_fingers()):
+            return
+        contacts = self._contact_geometry()
+        if self._can_hold(contacts, load):
+            self._stuck_contacts, self._stuck_holds = contacts, {load: True}
+            self._set_stuck(True)
+        else:
+            self._refused_load = load
+            self._next_attempt = self.n_steps + max(1, self._n_steps(REST_TIME))
+
+    def _between_held_loads(self, load: tuple[float, float, float]) -> bool:
+        """``load`` lies between two loads this stick holds, so it holds it too: the loads
+        a set of contacts can hold are convex (the lift's all lie on one line)."""
+        held = [_acceleration_demand(other)
+                for other, is_held in self._stuck_holds.items() if is_held]
+        x = _acceleration_demand(load)
+        for i, a in enumerate(held):
+            for b in held[i + 1:]:
+                d = [bj - aj for aj, bj in zip(a, b)]
+                offset = [xj - aj for aj, xj in zip(a, x)]
+                t = sum(o * dj for o, dj in zip(offset, d)) / sum(dj * dj for dj in d)
+                miss = math.dist(offset, [t * dj for dj in d])
+                if 0.0 <= t <= 1.0 and miss <= 1e-9 * (1.0 + math.hypot(*x)):
+                    return True
+        return False
+
+    def _set_stuck(self, is_stuck: bool) -> None:
+        if is_stuck:  # weld the part where it is now: its pose in the TCP frame
+            pose = self._object_in_tcp()
+            self.model.eq_data[self._stick, 3:6] = pose[:3]
+            self.model.eq_data[self._stick, 6:10] = pose[3:][list(_WXYZ_FROM_XYZW)]
+        self.data.eq_active[self._stick] = int(is_stuck)
+        # The weld is the static friction. The contacts' sliding friction would close a
+        # loop of internal forces with it that pushes the fingers open until they bounce
+        # off the part (docs/stick_state.py), so a stuck part's contacts only press.
+        self.model.geom_condim[self._finger_geoms] = 1 if is_stuck else FINGER_CONDIM
+        self._stuck = is_stuck
+
+    def _contacts_rest(self) -> bool:
+        """The part's points in contact move slower than :data:`REST_SPEED` relative to the
+        TCP frame: they would stick. A part creeping about a contact turns faster than the
+        hold's :data:`REST_ANGULAR_SPEED` while its contacts barely move (the disc tilted
+        between flat faces: 0.03 rad/s at 0.3 mm/s)."""
+        v = self._object_v.tolist()
+        qvel = self.data.qvel
+        # TCP world velocity: the lift along world +z, the motion along world -y.
+        relative = (v[0], v[1] + qvel[self.motion_dof], v[2] - qvel[self.lift_dof])
+        linear, turning = math.hypot(*relative), math.hypot(v[3], v[4], v[5])
+        # Every point of the part lies within its bounding sphere: decide from the bounds
+        # where they do, which is nearly always.
+        if linear + turning * self._object_radius < REST_SPEED:
+            return True
+        if linear - turning * self._object_radius >= REST_SPEED:
+            return False
+        n = self.data.ncon
+        # The free joint's angular velocity is in the body frame, its linear one in the world.
+        omega = self.data.xmat[self.object_body].reshape(3, 3) @ v[3:]
+        arms = np.asarray(self.data.contact.pos[:n]) - self._object_x
+        speeds = np.asarray(relative) + cross(omega, arms)
+        return bool(np.max(np.einsum("ij,ij->i", speeds, speeds)) < REST_SPEED**2)
+
+    def _rests_in_both_fingers(self) -> bool:
+        """Touches both fingers and nothing else (a support would share the load)."""
+        data = self.data
+        n = data.ncon
+        near = np.asarray(data.contact.dist[:n]) <= CONTACT_DISTANCE
+        pair = (self._geom_role[data.contact.geom1[:n]]
+                + self._geom_role[data.contact.geom2[:n]])[near]
+        if np.any(pair == _OBJECT_OTHER):
+            return False
+        touching = pair == _FINGER_OBJECT
+        geoms = np.concatenate([data.contact.geom1[:n][near][touching],
+                                data.contact.geom2[:n][near][touching]])
+        return {self.finger_of_geom[g] for g in geoms.tolist() if g in self.finger_of_geom} \
+            == {0, 1}
+
+    def _contact_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World points (relative to the part's centre), normals into the part and fingers
+        of the finger-part contacts, pressing or not (the fingers may share the load
+        differently than the soft contacts do now)."""
+        contacts = list(self._finger_object_contacts())
+        positions = self.data.contact.pos
+        points = [positions[i] - self._object_x for i, _, _ in contacts]
+        return (np.array(points).reshape(-1, 3),
+                np.array([normal for *_, normal in contacts]).reshape(-1, 3),
+                np.array([self.finger_of_geom[g] for _, g, _ in contacts], dtype=int))
+
+    def _can_hold(self, contacts: tuple[np.ndarray, np.ndarray, np.ndarray],
+                  load: tuple[float, float, float]) -> bool:
+        """Whether friction at ``contacts`` can give the part the load of moving with the
+        TCP frame (the carriages' accelerations and gravity, see _update_stick)."""
+        spec = self.spec
+        force = spec.object_mass * np.array(_acceleration_demand(load))
+        direction = 1.0 if spec.closing_speed >= 0 else -1.0
+        closing_axis = direction * self._tcp_matrix[:, 0]
+        stroke = float(self.data.qpos[self.finger_qpos])
+        at_end_stop = stroke >= spec.opening - END_STOP_TOLERANCE if direction > 0 \
+            else stroke <= END_STOP_TOLERANCE
+        return can_hold(*contacts, np.array([closing_axis, -closing_axis]), spec.friction,
+                        spec.spinning_friction, 2.0 * spec.grip_force,
+                        np.concatenate([force, np.zeros(3)]), at_end_stop=at_end_stop)
 
     def _check(self) -> None:
         """Raise :class:`_Invalid` when the simulation has left the physical."""
@@ -492,11 +704,10 @@ class _Trial(ProtocolTrial):
         return bool(np.linalg.norm(linear - tcp) < REST_SPEED
                     and np.linalg.norm(angular) < REST_ANGULAR_SPEED)
 
-    def _finger_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
-        """(finger geom, world point, world normal into the object, normal force N)."""
+    def _finger_object_contacts(self) -> Iterator[tuple[int, int, np.ndarray]]:
+        """(contact index, finger geom, world normal into the object) of every
+        finger-object contact closer than :data:`CONTACT_DISTANCE`."""
         data = self.data
-        found = []
-        wrench = np.zeros(6)
         for i in range(data.ncon):
             contact = data.contact[i]
             g1, g2 = int(contact.geom1), int(contact.geom2)
@@ -506,13 +717,19 @@ class _Trial(ProtocolTrial):
                 finger, sign = g2, -1.0
             else:
                 continue
-            if contact.dist > CONTACT_DISTANCE:
-                continue
-            mujoco.mj_contactForce(self.model, data, i, wrench)
-            if wrench[0] <= 0:
-                continue
-            normal = sign * np.array(contact.frame[:3])
-            found.append((finger, np.array(contact.pos), normal, float(wrench[0])))
+            if contact.dist <= CONTACT_DISTANCE:
+                yield i, finger, sign * np.array(contact.frame[:3])
+
+    def _finger_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
+        """(finger geom, world point, world normal into the object, normal force N) of the
+        contacts that press."""
+        found = []
+        wrench = np.zeros(6)
+        for i, finger, normal in self._finger_object_contacts():
+            mujoco.mj_contactForce(self.model, self.data, i, wrench)
+            if wrench[0] > 0:
+                found.append((finger, np.array(self.data.contact.pos[i]), normal,
+                              float(wrench[0])))
         return found
 
     # -- result ------------------------------------------------------------------------

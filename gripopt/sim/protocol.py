@@ -204,8 +204,8 @@ class TrialSpec:
     skip_cruise : bool
         Cut a constant-speed cruise of the lift or the motion sequence short once the
         part has settled relative to the fingers (the frame is inertial during the
-        cruise); acceleration and braking are always simulated. The pybullet engine
-        honours it; the MuJoCo engine always simulates the whole cruise.
+        cruise); acceleration and braking are always simulated. Both engines honour it
+        (the protocol is theirs in common).
     """
 
     finger_hulls: tuple[np.ndarray, ...]
