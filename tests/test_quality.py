@@ -7,13 +7,13 @@ import pytest
 from scipy.optimize import linprog
 from scipy.spatial.transform import Rotation
 
+from gripopt.common.friction import contact_wrenches
 from gripopt.evaluation.quality import (
     DEFAULT_WEIGHTS,
     INDEX_NAMES,
     alignment_index,
     cantilever_max_stress,
     compactness_index,
-    contact_wrenches,
     count_distinct_poses,
     coverage_index,
     expected_sigma,

@@ -23,6 +23,8 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 from scipy.spatial.transform import Rotation
 
+from gripopt.common.friction import contact_wrenches
+
 INDEX_NAMES: tuple[str, ...] = ("S", "C", "A", "W", "R", "T", "V", "K")
 
 #: What each index is called in tables and reports. S counts every held grasp, success
@@ -445,93 +447,6 @@ def alignment_index(
 # --------------------------------------------------------------------------------------
 # Wrench W: Ferrari–Canny wrench-space quality
 # --------------------------------------------------------------------------------------
-
-
-def friction_cone_edges(normals: np.ndarray, mu: float, n_edges: int = 8) -> np.ndarray:
-    """Edges of the linearised Coulomb friction cones, with unit normal component.
-
-    Parameters
-    ----------
-    normals : (k, 3) float
-        Contact normals pointing into the object (normalised here).
-    mu : float
-        Coulomb friction coefficient, ≥ 0.
-    n_edges : int
-        Edges per cone, evenly spaced around the normal.
-
-    Returns
-    -------
-    (k, n_edges, 3) float, N per N of normal force
-        f_ij = n_i + μ(cos θ_j t1_i + sin θ_j t2_i), θ_j = 2πj/n_edges, so every edge
-        carries a unit normal force (Ferrari & Canny 1992). With μ = 0 the edges
-        coincide with the normal.
-    """
-    normals = np.asarray(normals, dtype=float)
-    normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
-    # Tangent basis from the world axis least aligned with each normal: deterministic
-    # and well conditioned for every normal.
-    helper_axes = np.eye(3)[np.argmin(np.abs(normals), axis=1)]
-    tangents_1 = np.cross(normals, helper_axes)
-    tangents_1 /= np.linalg.norm(tangents_1, axis=1, keepdims=True)
-    tangents_2 = np.cross(normals, tangents_1)
-    angles = 2.0 * np.pi * np.arange(n_edges) / n_edges
-    return normals[:, None, :] + mu * (
-        np.cos(angles)[None, :, None] * tangents_1[:, None, :]
-        + np.sin(angles)[None, :, None] * tangents_2[:, None, :]
-    )
-
-
-def contact_wrenches(
-    points: np.ndarray,
-    normals: np.ndarray,
-    mu: float,
-    max_radius: float,
-    n_edges: int = 8,
-    torsional_friction: float = 0.0,
-) -> np.ndarray:
-    """Wrenches of the linearised contact models of a set of contacts.
-
-    Parameters
-    ----------
-    points : (k, 3) float, m
-        Contact points in the object frame, origin at its centre of mass.
-    normals : (k, 3) float
-        Contact normals pointing into the object.
-    mu : float
-        Coulomb friction coefficient, ≥ 0.
-    max_radius : float, m
-        Largest distance of the object's surface from its centre of mass.
-    n_edges : int
-        Edges per linearised friction cone.
-    torsional_friction : float, m
-        Soft-finger contacts: the torque about the normal a contact resists per newton
-        of normal force (:mod:`gripopt.evaluation.contact`); 0 = point (hard-finger) contacts.
-
-    Returns
-    -------
-    (k·n_edges [+ 2k], 6) float
-        w = (f, p × f / max_radius) per cone edge; dividing the torque by the max radius
-        makes force and torque commensurate and ε independent of the object's scale
-        (W). With μ = 0 one wrench per contact (the edges coincide). Soft fingers add two
-        wrenches per contact, the unit normal force with a torsional moment ±γ·n about
-        the normal (γ = ``torsional_friction``): the linearised soft-finger model, whose
-        generators are the cone's edges and the pure torsions.
-    """
-    points = np.asarray(points, dtype=float).reshape(-1, 3)
-    if mu == 0:
-        n_edges = 1
-    forces = friction_cone_edges(normals, mu, n_edges)
-    torques = np.cross(points[:, None, :], forces) / max_radius
-    wrenches = np.concatenate([forces, torques], axis=2).reshape(-1, 6)
-    if torsional_friction <= 0:
-        return wrenches
-    unit_normals = np.asarray(normals, dtype=float).reshape(-1, 3)
-    unit_normals = unit_normals / np.linalg.norm(unit_normals, axis=1, keepdims=True)
-    moments = np.cross(points, unit_normals) / max_radius
-    torsion = torsional_friction / max_radius * unit_normals
-    spins = [np.concatenate([unit_normals, moments + sign * torsion], axis=1)
-             for sign in (1.0, -1.0)]
-    return np.concatenate([wrenches, *spins])
 
 
 def ferrari_canny_epsilon(

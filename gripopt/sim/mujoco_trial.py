@@ -65,7 +65,7 @@ from gripopt.sim.protocol import (
     TrialResult,
     TrialSpec,
 )
-from gripopt.sim.static_friction import can_hold, cross
+from gripopt.sim.static_friction import can_hold
 
 GRAVITY = 9.81
 """m/s^2, along world -z (as in pybullet's world)."""
@@ -546,7 +546,7 @@ class _Trial(ProtocolTrial):
                                                   or self._can_hold(self._stuck_contacts, load))
             if not held:
                 self._set_stuck(False)
-                self._refused_load = load
+                self._refuse(load)
             return
         if not self.data.ncon or (self.n_steps < self._next_attempt
                                   and load == self._refused_load):
@@ -559,8 +559,12 @@ class _Trial(ProtocolTrial):
             self._stuck_contacts, self._stuck_holds = contacts, {load: True}
             self._set_stuck(True)
         else:
-            self._refused_load = load
-            self._next_attempt = self.n_steps + max(1, self._n_steps(REST_TIME))
+            self._refuse(load)
+
+    def _refuse(self, load: tuple[float, float, float]) -> None:
+        """No stick under ``load`` until it changes or :data:`REST_TIME` has passed."""
+        self._refused_load = load
+        self._next_attempt = self.n_steps + max(1, self._n_steps(REST_TIME))
 
     def _between_held_loads(self, load: tuple[float, float, float]) -> bool:
         """``load`` lies between two loads this stick holds, so it holds it too: the loads
@@ -592,14 +596,10 @@ class _Trial(ProtocolTrial):
 
     def _contacts_rest(self) -> bool:
         """The part's points in contact move slower than :data:`REST_SPEED` relative to the
-        TCP frame: they would stick. A part creeping about a contact turns faster than the
-        hold's :data:`REST_ANGULAR_SPEED` while its contacts barely move (the disc tilted
-        between flat faces: 0.03 rad/s at 0.3 mm/s)."""
-        v = self._object_v.tolist()
-        qvel = self.data.qvel
-        # TCP world velocity: the lift along world +z, the motion along world -y.
-        relative = (v[0], v[1] + qvel[self.motion_dof], v[2] - qvel[self.lift_dof])
-        linear, turning = math.hypot(*relative), math.hypot(v[3], v[4], v[5])
+        TCP frame: they would stick. (A part creeping about a contact can turn faster than
+        the hold's :data:`REST_ANGULAR_SPEED` while its contacts barely move.)"""
+        relative, turning = self._motion_in_tcp()
+        linear = math.hypot(*relative)
         # Every point of the part lies within its bounding sphere: decide from the bounds
         # where they do, which is nearly always.
         if linear + turning * self._object_radius < REST_SPEED:
@@ -608,9 +608,9 @@ class _Trial(ProtocolTrial):
             return False
         n = self.data.ncon
         # The free joint's angular velocity is in the body frame, its linear one in the world.
-        omega = self.data.xmat[self.object_body].reshape(3, 3) @ v[3:]
+        omega = self.data.xmat[self.object_body].reshape(3, 3) @ self._object_v[3:]
         arms = np.asarray(self.data.contact.pos[:n]) - self._object_x
-        speeds = np.asarray(relative) + cross(omega, arms)
+        speeds = np.asarray(relative) + np.cross(omega, arms)
         return bool(np.max(np.einsum("ij,ij->i", speeds, speeds)) < REST_SPEED**2)
 
     def _rests_in_both_fingers(self) -> bool:
@@ -695,14 +695,17 @@ class _Trial(ProtocolTrial):
         return math.dist(position, self.pose_after_close[:3]) > self.spec.drop_distance
 
     def _is_at_rest(self) -> bool:
-        data = self.data
-        v = data.qvel
-        linear = v[self.object_dof:self.object_dof + 3]
-        angular = v[self.object_dof + 3:self.object_dof + 6]  # body frame; the TCP does not turn
-        # TCP world velocity: lift along world +z, motion along world -y (TCP +y).
-        tcp = np.array([0.0, -v[self.motion_dof], v[self.lift_dof]])
-        return bool(np.linalg.norm(linear - tcp) < REST_SPEED
-                    and np.linalg.norm(angular) < REST_ANGULAR_SPEED)
+        relative, turning = self._motion_in_tcp()
+        return math.hypot(*relative) < REST_SPEED and turning < REST_ANGULAR_SPEED
+
+    def _motion_in_tcp(self) -> tuple[tuple[float, float, float], float]:
+        """The part's velocity relative to the TCP frame (world axes, m/s) and its turning
+        speed (rad/s; the TCP frame does not turn)."""
+        v = self._object_v.tolist()
+        qvel = self.data.qvel
+        # TCP world velocity: the lift along world +z, the motion along world -y (TCP +y).
+        relative = (v[0], v[1] + qvel[self.motion_dof], v[2] - qvel[self.lift_dof])
+        return relative, math.hypot(v[3], v[4], v[5])
 
     def _finger_object_contacts(self) -> Iterator[tuple[int, int, np.ndarray]]:
         """(contact index, finger geom, world normal into the object) of every

@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import nnls
 
+from gripopt.common.friction import contact_wrenches
+
 N_EDGES = 16
 """Tangential edges of each contact's linearised friction cone."""
 
@@ -70,33 +72,29 @@ def can_hold(points: np.ndarray, normals: np.ndarray, fingers: np.ndarray,
     fingers = np.asarray(fingers, dtype=int)
     force_demand = np.asarray(wrench[:3], dtype=float)
     length = max(float(np.abs(points).max()), 1e-3)  # torque rows in N, like the force rows
-    # Edge forces (contact, edge, 3): the normal plus mu times a tangent around the cone.
-    first = _tangents(normals, force_demand)
-    second = cross(normals, first)
-    angles = 2.0 * np.pi * np.arange(n_edges) / n_edges
-    edges = normals[:, None, :] + friction * (np.cos(angles)[None, :, None] * first[:, None, :]
-                                              + np.sin(angles)[None, :, None] * second[:, None, :])
-    torques = cross(points[:, None, :], edges)
-    if torsional_friction > 0:  # the cone's two torsional edges: the normal force, +-mu_t N
-        spin = torsional_friction * normals[:, None, :] * np.array([1.0, -1.0])[None, :, None]
-        edges = np.concatenate([edges, np.repeat(normals[:, None, :], 2, axis=1)], axis=1)
-        torques = np.concatenate([torques, cross(points, normals)[:, None, :] + spin], axis=1)
-    n_contacts, per_cone = edges.shape[:2]
-    n_columns = n_contacts * per_cone
-    # The columns' weights are the edges' normal-force shares: a contact's normal force
-    # is the sum of its weights. Rows: the wrench (torques in N over ``length``), the
-    # fingers' squeeze, then each contact's cap. Each inequality gets a slack variable,
-    # and the system has a solution with every weight and slack >= 0 when non-negative
-    # least squares fits it exactly (a linear programme's set-up costs ten times more at
-    # these sizes). At the end stop the squeeze row is an inequality too.
+    n_contacts = len(points)
+    # Generators (columns): each cone's edges, the first along the load's tangential part,
+    # contact by contact, then (soft fingers) each contact's two torsions.
+    generators = contact_wrenches(points, normals, friction, length, n_edges,
+                                  torsional_friction, _tangents(normals, force_demand))
+    n_columns = len(generators)
+    per_cone = 1 if friction == 0 else n_edges
+    contact_of = np.repeat(np.arange(n_contacts), per_cone)
+    if torsional_friction > 0:
+        contact_of = np.concatenate([contact_of, np.arange(n_contacts), np.arange(n_contacts)])
+    # The columns' weights are the generators' normal-force shares: a contact's normal
+    # force is the sum of its weights. Rows: the wrench, the fingers' squeeze, then each
+    # contact's cap. Each inequality gets a slack variable, and the system has a solution
+    # with every weight and slack >= 0 when non-negative least squares fits it exactly (a
+    # linear programme's set-up costs ten times more at these sizes). At the end stop
+    # the squeeze row is an inequality too.
     n_slack = n_contacts + int(at_end_stop)
     system = np.zeros((7 + n_contacts, n_columns + n_slack))
-    system[0:3, :n_columns] = edges.reshape(n_columns, 3).T
-    system[3:6, :n_columns] = torques.reshape(n_columns, 3).T / length
-    system[6, :n_columns] = np.einsum("cek,ck->ce", edges,
-                                      np.asarray(closing, dtype=float)[fingers]).ravel()
+    system[0:6, :n_columns] = generators.T
+    closing = np.asarray(closing, dtype=float)[fingers[contact_of]]
+    system[6, :n_columns] = np.einsum("ck,ck->c", generators[:, :3], closing)
     caps = 7 + np.arange(n_contacts)
-    system[np.repeat(caps, per_cone), np.arange(n_columns)] = 1.0
+    system[caps[contact_of], np.arange(n_columns)] = 1.0
     system[caps, n_columns + np.arange(n_contacts)] = 1.0
     if at_end_stop:
         system[6, -1] = 1.0
@@ -109,17 +107,6 @@ def can_hold(points: np.ndarray, normals: np.ndarray, fingers: np.ndarray,
     return bool(residual <= FIT_TOLERANCE)
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.cross`` along the last axis, without its axis bookkeeping, which costs more
-    than the products on the few vectors of a contact set."""
-    a, b = np.broadcast_arrays(a, b)
-    out = np.empty(a.shape)
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
 def _tangents(normals: np.ndarray, force: np.ndarray) -> np.ndarray:
     """Unit tangents along ``force``'s tangential part at each normal, or any tangent
     where it has none."""
@@ -128,6 +115,6 @@ def _tangents(normals: np.ndarray, force: np.ndarray) -> np.ndarray:
     flat = size <= 1e-9 * max(float(np.sqrt(force @ force)), 1e-12)
     if flat.any():  # the load is normal to these contacts: any tangent will do
         helper = np.eye(3)[np.argmin(np.abs(normals[flat]), axis=1)]
-        tangential[flat] = cross(normals[flat], helper)
+        tangential[flat] = np.cross(normals[flat], helper)
         size[flat] = np.sqrt(np.einsum("ij,ij->i", tangential[flat], tangential[flat]))
     return tangential / size[:, None]
