@@ -47,6 +47,7 @@ until that load is more than friction holds; while welded its contacts only pres
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Iterator, Sequence
@@ -237,10 +238,17 @@ def _quat_wxyz(xyzw) -> str:
 
 
 def _hull_volume(vertices: np.ndarray) -> float:
+    """m^3 of a convex piece (cached: a design's trials share their finger pieces)."""
+    vertices = np.ascontiguousarray(vertices, dtype=float)
+    return _cached_hull_volume(vertices.tobytes(), vertices.shape)
+
+
+@functools.lru_cache(maxsize=1024)
+def _cached_hull_volume(data: bytes, shape: tuple[int, ...]) -> float:
     from scipy.spatial import ConvexHull
 
     try:
-        return float(ConvexHull(vertices).volume)
+        return float(ConvexHull(np.frombuffer(data).reshape(shape)).volume)
     except Exception:  # flat or too few points: the piece has no volume
         return 0.0
 
