@@ -1,5 +1,5 @@
 """Can a gripper's contacts hold a clamped part still? The static-friction check of the
-MuJoCo engine's stick state (docs/decisions.md, "Stick state").
+MuJoCo engine's stick state (docs/decisions.md, "Static friction: the stick state").
 
 A part at rest relative to force-driven fingers stays at rest as long as some set of
 contact forces -- each inside its friction cone, the two fingers together pressing with
