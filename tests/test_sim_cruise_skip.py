@@ -53,6 +53,7 @@ TASKS = ROOT / "tasks"
 N_TRIALS = 20
 POSITION_TOLERANCE = 0.05e-3  # m
 ANGLE_TOLERANCE = math.radians(0.05)
+MAX_ROCKING_SEARCH = 12  # trials searched from the end of the set for one that rocks
 
 
 def _stage1_specs(overrides: list[str]):
@@ -213,22 +214,31 @@ def test_a_cycle_must_close_on_itself_not_only_fit_the_drift_budget():
 
 @pytest.mark.slow
 def test_whole_cycles_of_a_rocking_part_are_skipped(monkeypatch):
-    """The last trial of stage 1's trial set (a worn variant, the full 300 mm motion)
-    rocks in a steady cycle in the SMS fingers' insert and never comes to rest during the
-    motion's cruises: skipping whole cycles must cut steps that the rest rule keeps and
-    end where the full cruise ends (measured: 3,630 steps against 5,394 and 6,537;
-    0.003 mm and 0.014 deg from the full cruise)."""
+    """Some trials of stage 1's trial set (worn variants, the full 300 mm motion) rock in
+    a steady cycle in the SMS fingers' insert and never come to rest during the motion's
+    cruises: skipping whole cycles must cut steps that the rest rule keeps and end where
+    the full cruise ends. Which trials rock depends on the machine's floating point (the
+    physics is bit-identical on one machine, not across machines: one machine rocked the
+    last trial, another the 5th from the end), so the test takes the last trial that
+    does."""
     task = load_task(TASKS / "trapezoid_eol.yaml")
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
         selection = evaluator.fingers.stage.selection
         design = task.design.with_values({"B": selection.B, "t": selection.t})
-        spec = evaluator.specs(design)[-1]
-    full, cycles = run_trials([replace(spec, skip_cruise=False), spec])
-    monkeypatch.setattr(protocol, "MAX_CYCLE", 1)  # the rest rule alone
-    (rest_only,) = run_trials([spec])
+        specs = evaluator.specs(design)
+    for spec in reversed(specs[-MAX_ROCKING_SEARCH:]):
+        (cycles,) = run_trials([spec])
+        with monkeypatch.context() as patch:
+            patch.setattr(protocol, "MAX_CYCLE", 1)  # the rest rule alone
+            (rest_only,) = run_trials([spec])
+        if cycles.n_steps < 0.9 * rest_only.n_steps:
+            break
+    else:
+        pytest.fail(f"none of the last {MAX_ROCKING_SEARCH} trials rocks through a cruise")
+    (full,) = run_trials([replace(spec, skip_cruise=False)])
     assert cycles.status == full.status == "held"
-    assert cycles.n_steps < 0.9 * rest_only.n_steps < full.n_steps
+    assert rest_only.n_steps < full.n_steps
     shift = np.linalg.norm(cycles.pose_after_motion[:3] - full.pose_after_motion[:3])
     assert shift <= POSITION_TOLERANCE
     turn = rotation_angle_between(cycles.pose_after_motion, full.pose_after_motion)
