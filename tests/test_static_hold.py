@@ -139,9 +139,7 @@ CASES = [(scene, config) for scene in SCENES for config in NO_COUPLE]
 CONFIGS = {**NO_COUPLE, "Ry+5deg": ((0, 0, 0), (0, 5, 0))}
 ENGINE_CASES = [(engine, *case) for engine in ("pybullet", "mujoco") for case in CASES]
 # (The disc turned 5 deg in the 90 deg groove stays put between the measurements on both
-# engines; on MuJoCo because its close has already levelled it to 0.02 deg, where
-# pybullet keeps 3.77 deg: python docs/mujoco_pair_probe.py --current. The stick state
-# starts at the end of the close, so it does not change that.)
+# engines, from where the close left it: tests/test_close.py checks the close itself.)
 
 
 def test_the_groove_tilt_of_the_hold_cases_is_held_by_friction():

@@ -42,8 +42,9 @@ STATUSES = quality.TRIAL_STATUSES
 # up to 0.6 mm proud) and MuJoCo's rigid-contact impedance, both of which change trials;
 # 5: MuJoCo skips cruises as pybullet does (one protocol for both engines), and a part
 # rocking in a steady cycle has whole cycles skipped; 6: MuJoCo's stick state (static
-# friction on rigid fingers).
-SCHEMA = 6
+# friction on rigid fingers); 7: MuJoCo's impratio 10 (its friction creeps less in the
+# close).
+SCHEMA = 7
 
 
 @dataclass(frozen=True)

@@ -111,11 +111,9 @@ to 0.999 over 1 mm of penetration. Measured (docs/crosscheck.md): over 0.1 mm th
 impedance jumps within the penetration a 100 N grip sets up, and the fingers closing on
 the trapezoid fell into a 90 ms in-and-out cycle (every flat-finger close ran to its
 time limit, half the trials were then dropped); over 1 mm 63 of 68 flat-finger closes
-stall. (The disc turned 5° in the shallow groove, levelled by 3.4° between the two
-measurements before, now turns 0.01° between them -- because the close has already
-levelled it to 0.02°, where pybullet keeps 3.77°: docs/mujoco_pair_probe.py --current.)
-A constant 0.99 also stalls, but the close tilts a disc between flat faces further; a
-constant 0.995 chatters again."""
+stall. (How much of a turn the close keeps in a groove, at this depth, is checked on its
+own: tests/test_close.py.) A constant 0.99 also stalls, but the close tilts a disc
+between flat faces further; a constant 0.995 chatters again."""
 
 STICK_DAMPING_RATIO = 1.0
 """solref damping ratio of the stick weld (docs/decisions.md). Critical: a part stuck
@@ -139,13 +137,16 @@ SOLVER_TOLERANCE = 1.0e-10
 trials of the magnet's V groove: 0 (always all iterations) and 1e-10 give the same outcomes
 at 75 and 36 ms per trial; 1e-8 flips one of them."""
 
-IMPRATIO = 1.0
-"""MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones). Kept at
-1, measured: at 10 the trapezoid in the SMS fingers' compliant inserts is held at 1 ms
-(at 1 it slides 2 mm into the insert's walls during the motion sequence, the trial is
-invalid and re-run at 0.5 ms, where it is held), but the disc turned 5 deg about the
-closing axis in the V groove creeps 1.6 deg (0.36 deg at 1; the static-hold limit is
-0.5 deg)."""
+IMPRATIO = 10.0
+"""MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones): the
+friction rows' regularisation is the normal row's divided by it, so a friction force
+creeps ten times slower than at 1. The close needs it, where the stick state does not act
+yet: measured with ``python docs/close_check.py``, at 1 the close levelled the disc
+turned 5 deg in a 90 deg groove to 0.49 deg, where Coulomb friction keeps at least
+1.99 deg for MuJoCo's own contact depth (tests/test_close.py); at 10 it keeps 3.13 deg
+(100 gives 3.17 deg: what is left is the depth). Before the stick state, 10 let the disc
+turned in the magnet's V groove creep 1.6 deg during the hold; the stick state holds it
+now."""
 
 NOSLIP_ITERATIONS = 0
 """MuJoCo's no-slip post-solver iterations (0 = off; see docs/decisions.md)."""
