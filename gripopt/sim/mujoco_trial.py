@@ -140,8 +140,8 @@ at 75 and 36 ms per trial; 1e-8 flips one of them."""
 IMPRATIO = 10.0
 """MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones): the
 friction rows' regularisation is the normal row's divided by it, so a friction force
-creeps ten times slower than at 1. The close needs it, where the stick state does not act
-yet: measured with ``python docs/close_check.py``, at 1 the close levelled the disc
+creeps about ten times slower than at 1. The close needs it, where the stick state does
+not act yet: measured with ``python docs/close_check.py``, at 1 the close levelled the disc
 turned 5 deg in a 90 deg groove to 0.49 deg, where Coulomb friction keeps at least
 1.99 deg for MuJoCo's own contact depth (tests/test_close.py); at 10 it keeps 3.13 deg
 (100 gives 3.17 deg: what is left is the depth). Before the stick state, 10 let the disc
