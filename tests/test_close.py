@@ -139,13 +139,12 @@ def turn_after_sink(turn: float, sink: float, wall_angle: float, mu: float,
     rate grows without bound towards the rigid limit, where the integrand vanishes).
     """
     turn = min(turn, rigid_levelling_limit(wall_angle, mu))
+    if levelling_per_sink(turn, wall_angle, mu) == 0.0:
+        # Friction holds the slide down the walls (mu sin(gamma) >= cos(gamma), whatever
+        # the turn): no sink levels the disc.
+        return turn
     turns = np.linspace(turn, turn / n_points, n_points)
     rates = np.array([levelling_per_sink(t, wall_angle, mu) for t in turns])
-    stopped = np.flatnonzero(rates == 0.0)
-    if stopped.size:  # friction holds the slide there: no sink levels the disc past it
-        if stopped[0] == 0:
-            return turn
-        turns, rates = turns[:stopped[0]], rates[:stopped[0]]
     inverse = 1.0 / rates
     needed = np.concatenate([[0.0], np.cumsum(0.5 * (inverse[1:] + inverse[:-1])
                                                * -np.diff(turns))])
@@ -237,6 +236,11 @@ def test_sinking_walls_level_the_disc_at_a_rate_friction_sets():
     assert math.radians(3.9) < kept < math.radians(5.0)
     assert turn_after_sink(math.radians(5.0), 0.0, GROOVE_90, MU) == pytest.approx(
         math.radians(5.0))
+    # Walls that face the part within the friction angle (gamma >= atan(1 / mu), 63.4
+    # deg): friction holds the slide down a sinking wall, and no sink levels the disc.
+    facing = math.radians(70.0)
+    assert levelling_per_sink(math.radians(5.0), facing, MU) == 0.0
+    assert turn_after_sink(math.radians(5.0), 1e-3, facing, MU) == math.radians(5.0)
 
 
 # -- the engines ----------------------------------------------------------------------------
