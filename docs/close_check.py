@@ -80,8 +80,9 @@ def main() -> None:
                       f"{math.degrees(turn_after_close(result)):.2f}° | "
                       f"{result.max_penetration * 1e3:.3f} mm | {math.degrees(floor):.2f}° | "
                       f"{real:.2f}° |")
-        print(f"  ({label}: on rigid walls a levelling slide starts above "
-              f"{min(limit, 45.0):.2f}°{' (none up to 45°)' if limit >= 45.0 else ''})")
+        slide = ("no levelling slide up to 45°" if limit >= 45.0
+                 else f"a levelling slide starts above {limit:.2f}°")
+        print(f"  ({label}: on rigid walls {slide})")
 
 
 if __name__ == "__main__":

@@ -18,8 +18,8 @@ walls at once, each at one rim edge, at the disc's support point towards that wa
   down the walls, and with each contact's friction opposing its slip the contact forces'
   couple would have to go on levelling the disc (:func:`levelling_couple`).
 - **Elastic contacts.** A wall that sinks into the rim moves along it as well: the
-  contact slides down the wall, that slide takes up the contact's friction, and the
-  levelling couple wins. Coulomb friction then levels the disc by
+  contact slides down the wall, that slide takes up the contact's friction, and (for
+  mu < cot(wall_angle)) the levelling couple wins. Coulomb friction then levels the disc by
   :func:`levelling_per_sink` per metre of sink. Integrated over a depth
   (:func:`turn_after_sink`), that is the least turn a groove keeps when its contacts
   sink that deep; the deepest contact of a trial bounds the sink of its close, so an

@@ -238,7 +238,7 @@ def test_whole_cycles_of_a_rocking_part_are_skipped(monkeypatch):
         pytest.fail(f"none of the last {MAX_ROCKING_SEARCH} trials rocks through a cruise")
     (full,) = run_trials([replace(spec, skip_cruise=False)])
     assert cycles.status == full.status == "held"
-    assert rest_only.n_steps < full.n_steps
+    assert cycles.n_steps < 0.9 * rest_only.n_steps < full.n_steps
     shift = np.linalg.norm(cycles.pose_after_motion[:3] - full.pose_after_motion[:3])
     assert shift <= POSITION_TOLERANCE
     turn = rotation_angle_between(cycles.pose_after_motion, full.pose_after_motion)
