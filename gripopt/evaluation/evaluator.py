@@ -43,8 +43,9 @@ STATUSES = quality.TRIAL_STATUSES
 # 5: MuJoCo skips cruises as pybullet does (one protocol for both engines), and a part
 # rocking in a steady cycle has whole cycles skipped; 6: MuJoCo's stick state (static
 # friction on rigid fingers); 7: MuJoCo's impratio 10 (its friction creeps less in the
-# close).
-SCHEMA = 7
+# close); 8: pybullet leaves contact points far apart out of its solver (the same trials
+# bit for bit on every scene measured, but not by construction).
+SCHEMA = 8
 
 
 @dataclass(frozen=True)

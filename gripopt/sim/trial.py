@@ -55,6 +55,16 @@ PIECE_MARGIN = 3.0e-3
 """m, an object piece farther than this from the band the fingers sweep is not simulated
 (see ``_reachable_pieces``)."""
 
+SOLVED_APPROACH_SPEED = 0.3
+"""m/s: contact points of the fingers and the support farther apart than this speed
+times the timestep (0.3 mm at 1 ms) are left out of the solver
+(``world.set_solved_contact_distance``). Such a point would act only if the bodies
+approached faster than this; the fingers close on each other at twice the closing speed
+(0.1 m/s on the bundled grippers), and the farthest-apart point measured with a force,
+over the bundled scenes, was 0.13 mm apart (``docs/performance.md``). On a compliant
+insert 40 % of the points are such stale neighbours of the contact patch, a third of
+the solver's rows; the trials stay the same bit for bit (tested)."""
+
 OnStep = Callable[[int, float, world.Pose], None]
 """Callback ``on_step(client, sim_time, tcp_pose)`` after every step (rendering)."""
 
@@ -200,6 +210,11 @@ class _Trial(ProtocolTrial):
             world.route_support_contacts(client, self.object, self.support_hull_link,
                                          self.support, self.gripper.body, finger_links)
         world.set_friction(client, self.gripper.body, finger_links, spec.friction)
+        solved_distance = SOLVED_APPROACH_SPEED * timestep
+        world.set_solved_contact_distance(client, self.gripper.body, finger_links,
+                                          solved_distance)
+        if self.support is not None:
+            world.set_solved_contact_distance(client, self.support, [-1], solved_distance)
         world.set_spinning_friction(client, self.gripper.body, finger_links,
                                     spec.spinning_friction)
         if spec.insert_stiffness is not None:

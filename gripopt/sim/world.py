@@ -575,6 +575,27 @@ def set_contact_stiffness(client: int, body: int, links: Sequence[int],
                                 contactDamping=damping, physicsClientId=client)
 
 
+def set_solved_contact_distance(client: int, body: int, links: Sequence[int],
+                                distance: float) -> None:
+    """Give the solver only the contact points of ``links`` of ``body`` closer than
+    ``distance`` (m, between the margin-inflated shapes).
+
+    pybullet keeps a pair's points in its manifold until they are
+    ``contactBreakingThreshold`` (2 cm) apart, and by default every one of them becomes a
+    row of the solver, friction rows included. A point ``d`` apart acts only when the
+    bodies approach faster than ``d`` per step (``btMultiBodyConstraintSolver::
+    setupMultiBodyContactConstraint``); until then its impulse stays zero and it changes
+    nothing. Bullet takes the smaller of the two bodies' values
+    (``btCollisionDispatcher::getNewManifold``), so setting it on the fingers and the
+    support covers every contact of the part. The manifold itself, and so what
+    ``getContactPoints`` reports, is unchanged, but a point beyond ``distance`` keeps the
+    normal force of the last step it was solved.
+    """
+    for link in links:
+        pybullet.changeDynamics(body, link, contactProcessingThreshold=distance,
+                                physicsClientId=client)
+
+
 def collision_margin(client: int, body: int, link: int) -> float:
     """Collision margin (m) pybullet actually uses for ``link`` of ``body``."""
     return float(pybullet.getDynamicsInfo(body, link, physicsClientId=client)[11])
