@@ -39,9 +39,12 @@ from gripopt.sim.protocol import (
     CRUISE_DRIFT_ANGLE,
     CRUISE_DRIFT_POSITION,
     CYCLE_POSITION,
+    JITTER_ANGLE,
+    JITTER_SAMPLES,
     REST_TIME,
     cruise_steps,
     is_settled,
+    jitters_in_place,
     settled_cycle,
     speed_profile,
 )
@@ -54,6 +57,7 @@ N_TRIALS = 20
 POSITION_TOLERANCE = 0.05e-3  # m
 ANGLE_TOLERANCE = math.radians(0.05)
 MAX_ROCKING_SEARCH = 12  # trials searched from the end of the set for one that rocks
+WIDE_B = 0.030  # m, the widest fingers of the trapezoid's B slice but one
 
 
 def _stage1_specs(overrides: list[str]):
@@ -75,10 +79,23 @@ def _magnet_specs():
         return evaluator.specs(task.design)[:N_TRIALS], evaluator.trials.variants[:N_TRIALS]
 
 
+def _wide_specs():
+    """Trials spread over the trapezoid's set (every variant) in SMS fingers 30 mm wide,
+    where parts jitter in place through the cruises instead of coming to rest."""
+    task = load_task(TASKS / "trapezoid_eol.yaml", ["evaluation.motion_distance=100 mm"])
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(task, executor)
+        thickness = evaluator.fingers.stage.selection.t
+        specs = evaluator.specs(task.design.with_values({"B": WIDE_B, "t": thickness}))
+    picks = np.linspace(0, len(specs) - 1, N_TRIALS).round().astype(int)
+    return [specs[i] for i in picks], [evaluator.trials.variants[i] for i in picks]
+
+
 SCENES = {
     "magnet": _magnet_specs,
     "trapezoid_sms": lambda: _stage1_specs([]),
     "trapezoid_nominal_cut": lambda: _stage1_specs(["finger.family=nominal_cut"]),
+    "trapezoid_sms_wide": _wide_specs,
 }
 
 
@@ -88,8 +105,20 @@ def both_ways(request):
     scene, engine = request.param
     specs, variants = SCENES[scene]()
     full = run_trials([replace(s, skip_cruise=False) for s in specs], engine)
-    skipped = run_trials([replace(s, skip_cruise=True) for s in specs], engine)
-    return scene, variants, full, skipped
+    jitter_rule = protocol.jitters_in_place
+    jitter_skips = []
+
+    def counted(poses, skipped_time):
+        does = jitter_rule(poses, skipped_time)
+        jitter_skips.append(does)
+        return does
+
+    protocol.jitters_in_place = counted
+    try:
+        skipped = run_trials([replace(s, skip_cruise=True) for s in specs], engine)
+    finally:
+        protocol.jitters_in_place = jitter_rule
+    return scene, variants, full, skipped, sum(jitter_skips)
 
 
 def _differences(full, skipped):
@@ -115,14 +144,14 @@ def _rotation_errors(variants, results):
 
 @pytest.mark.slow
 def test_outcome_classes_are_identical(both_ways):
-    _, variants, full, skipped = both_ways
+    _, variants, full, skipped, _ = both_ways
     assert len(full) >= N_TRIALS
     assert [r.status for r in skipped] == [r.status for r in full]
 
 
 @pytest.mark.slow
 def test_final_poses_agree_within_the_tolerance(both_ways):
-    name, _, full, skipped = both_ways
+    name, _, full, skipped, _ = both_ways
     shifts, turns = _differences(full, skipped)
     assert len(shifts) > 0
     assert np.median(shifts) <= POSITION_TOLERANCE, (name, shifts)
@@ -135,7 +164,7 @@ def test_final_poses_agree_within_the_tolerance(both_ways):
 
 @pytest.mark.slow
 def test_rotation_errors_agree_within_the_tolerance(both_ways):
-    name, variants, full, skipped = both_ways
+    name, variants, full, skipped, _ = both_ways
     errors_full = _rotation_errors(variants, full)
     errors_skipped = _rotation_errors(variants, skipped)
     assert abs(np.median(errors_full) - np.median(errors_skipped)) <= ANGLE_TOLERANCE, name
@@ -144,12 +173,23 @@ def test_rotation_errors_agree_within_the_tolerance(both_ways):
 
 @pytest.mark.slow
 def test_the_motion_cruise_is_cut_short(both_ways):
-    name, _, full, skipped = both_ways
+    name, _, full, skipped, _ = both_ways
     steps_full = sum(r.n_steps for r in full)
     steps_skipped = sum(r.n_steps for r in skipped)
     assert steps_skipped <= steps_full
     if name != "magnet":  # the magnet's lift cruise is 0.45 s: there is little to cut
         assert steps_skipped <= 0.9 * steps_full, (steps_skipped, steps_full)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("both_ways", [("trapezoid_sms_wide", "pybullet")], indirect=True,
+                         ids="-".join)
+def test_parts_jittering_in_place_have_their_cruises_skipped(both_ways):
+    """In the 30 mm fingers parts jitter in place through pybullet's cruises: the jitter
+    rule must be what cuts them there (the tests above hold it to the tolerance)."""
+    _, _, full, skipped, jitter_skips = both_ways
+    assert jitter_skips > 0
+    assert sum(r.n_steps for r in skipped) < sum(r.n_steps for r in full)
 
 
 def test_cruise_steps_are_the_plateau_of_a_trapezoid():
@@ -212,6 +252,41 @@ def test_a_cycle_must_close_on_itself_not_only_fit_the_drift_budget():
     assert settled_cycle(almost, 0.1) == 0
 
 
+# Never repeats, and each half of a window averages 0 (a jitter without a drift).
+JITTER = np.array([-1.0, 0.6, 0.1, 0.3, 0.8, -0.5, -0.9, 0.6])
+
+
+def _jittering(shift_um, turn_deg, drift_um_per_sample=0.0, n_samples=JITTER_SAMPLES):
+    """Poses every REST_TIME jittering up to ``shift_um`` along x and ``turn_deg`` about z
+    either side of a fixed pose, plus a steady drift along y."""
+    poses = []
+    for i in range(n_samples):
+        jitter = JITTER[i % len(JITTER)]
+        half = 0.5 * math.radians(jitter * turn_deg)
+        poses.append(np.r_[jitter * shift_um * 1e-6, i * drift_um_per_sample * 1e-6, 0.0,
+                           0.0, 0.0, math.sin(half), math.cos(half)])
+    return poses
+
+
+def test_a_part_jittering_in_place_within_the_budget_may_skip():
+    # Up to 40 um and 0.024 deg between samples, all within 20 um and 0.012 deg of the
+    # mean: neither at rest nor in a closed cycle, by the rules above.
+    poses = _jittering(20.0, 0.0119)
+    assert settled_cycle(poses, 1.0) == 0
+    assert jitters_in_place(poses, 1.0)
+    assert not jitters_in_place(poses[:-1], 1.0)  # a whole window is needed
+
+
+def test_a_jitter_wider_than_the_band_or_drifting_may_not_skip():
+    band = 1e6 * CRUISE_DRIFT_POSITION
+    assert not jitters_in_place(_jittering(1.1 * band, 0.0), 1.0)
+    assert not jitters_in_place(_jittering(0.0, 1.1 * math.degrees(JITTER_ANGLE)), 1.0)
+    # A drift of the mean by d per sample, extrapolated over 1 s, is d / REST_TIME.
+    fits = 0.99 * band * REST_TIME / 1.0
+    assert jitters_in_place(_jittering(5.0, 0.0, fits), 1.0)
+    assert not jitters_in_place(_jittering(5.0, 0.0, fits), 1.02)
+
+
 @pytest.mark.slow
 def test_whole_cycles_of_a_rocking_part_are_skipped(monkeypatch):
     """Some trials of stage 1's trial set (worn variants, the full 300 mm motion) rock in
@@ -231,6 +306,7 @@ def test_whole_cycles_of_a_rocking_part_are_skipped(monkeypatch):
         (cycles,) = run_trials([spec])
         with monkeypatch.context() as patch:
             patch.setattr(protocol, "MAX_CYCLE", 1)  # the rest rule alone
+            patch.setattr(protocol, "jitters_in_place", lambda poses, skipped_time: False)
             (rest_only,) = run_trials([spec])
         if cycles.n_steps < 0.9 * rest_only.n_steps:
             break

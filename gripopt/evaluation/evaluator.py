@@ -44,7 +44,8 @@ STATUSES = quality.TRIAL_STATUSES
 # rocking in a steady cycle has whole cycles skipped; 6: MuJoCo's stick state (static
 # friction on rigid fingers); 7: MuJoCo's impratio 10 (its friction creeps less in the
 # close); 8: pybullet leaves contact points far apart out of its solver (the same trials
-# bit for bit on every scene measured, but not by construction).
+# bit for bit on every scene measured, but not by construction), and a part jittering in
+# place has the rest of a cruise skipped.
 SCHEMA = 8
 
 

@@ -42,7 +42,9 @@ Protocol and the decisions taken where docs/concepts.md leaves a choice:
    travelled changes nothing. The move goes on with its braking ramp from the cruise
    speed; acceleration and braking are always simulated. A part that rocks in a steady
    cycle instead (:data:`MAX_CYCLE`) has whole cycles of the cruise skipped: its
-   relative motion is autonomous, so they bring it back to where it was.
+   relative motion is autonomous, so they bring it back to where it was. One that
+   jitters within the drift budget of a fixed pose (:func:`jitters_in_place`) has the
+   rest of the cruise skipped.
 4. Classify: ``"invalid"`` as soon as a pose/velocity is not finite, the part moves
    faster than ``max_speed`` or penetrates a finger deeper than ``max_penetration``
    (then the trial is re-run once at half the timestep); ``"failure"`` if the part
@@ -58,6 +60,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from gripopt.common.poses import rotation_angle_between
 
@@ -111,6 +114,21 @@ CYCLE_ANGLE = math.radians(0.002)
 this (and :data:`CYCLE_POSITION`) over each of the two spans compared: a part that
 keeps moving without a cycle (swings of 10-30 um) passes the extrapolated drift budget
 now and then by chance, a true cycle closes a hundred times tighter."""
+
+JITTER_SAMPLES = 8
+"""Samples (:data:`REST_TIME` apart: 0.4 s) over which a part that neither rests nor
+cycles is checked for jittering in place (:func:`jitters_in_place`). Measured on the
+trapezoid in fingers 30 mm wide: a part moves up to 34 um and 0.026 deg between samples
+through a 2.5 s cruise while staying within 25 um and 0.033 deg of where the cruise
+began, so neither rule above fires and the cruise runs whole
+(``python docs/cruise_jitter_check.py trace=60``)."""
+
+JITTER_ANGLE = 0.5 * CRUISE_DRIFT_ANGLE
+"""rad, how far from their mean orientation the jittering poses may lie. Half the drift
+budget: skipping starts the braking from another moment of the jitter, and the braking
+turns an orientation difference into a larger one. With the whole budget one of the
+68 trapezoid trials in 30 mm fingers ended 0.054 deg from where the full cruise left
+it; with half, every one within 0.035 deg (``python docs/cruise_jitter_check.py``)."""
 
 STATUSES = ("held", "failure", "interference", "invalid")
 
@@ -429,6 +447,34 @@ def settled_cycle(poses: Sequence[np.ndarray], skipped_time: float) -> int:
     return 0
 
 
+def jitters_in_place(poses: Sequence[np.ndarray], skipped_time: float) -> bool:
+    """Whether the part jitters about a fixed pose, so that ``skipped_time`` s of a
+    cruise may be skipped although it neither rests nor cycles.
+
+    Over the last :data:`JITTER_SAMPLES` poses (see :func:`is_settled`) every pose must
+    lie within :data:`CRUISE_DRIFT_POSITION` and :data:`JITTER_ANGLE` of their mean, and
+    the drift of the mean from the window's first half to its second, extrapolated over
+    ``skipped_time``, within :data:`CRUISE_DRIFT_POSITION` and :data:`CRUISE_DRIFT_ANGLE`.
+    The relative motion during a cruise is autonomous, so the skipped time would have
+    kept the part in that band; the braking starts from another moment of the same
+    jitter, not from the same state, which is why the band is held to the drift budget.
+    """
+    if len(poses) < JITTER_SAMPLES:
+        return False
+    window = np.asarray(poses[-JITTER_SAMPLES:])
+    positions = window[:, :3]
+    if np.linalg.norm(positions - positions.mean(axis=0), axis=1).max() > CRUISE_DRIFT_POSITION:
+        return False
+    rotations = Rotation.from_quat(window[:, 3:])
+    if (rotations.mean().inv() * rotations).magnitude().max() > JITTER_ANGLE:
+        return False
+    half = JITTER_SAMPLES // 2
+    scale = skipped_time / (half * REST_TIME)
+    shift = float(np.linalg.norm(positions[half:].mean(axis=0) - positions[:half].mean(axis=0)))
+    turn = float((rotations[:half].mean().inv() * rotations[half:].mean()).magnitude())
+    return shift * scale <= CRUISE_DRIFT_POSITION and turn * scale <= CRUISE_DRIFT_ANGLE
+
+
 class ProtocolTrial:
     """The protocol of one attempt (close, settle, carry, classify), for every engine.
 
@@ -548,10 +594,13 @@ class ProtocolTrial:
                     # The gripper frame is inertial during the cruise: once the part rests
                     # relative to the fingers the rest of the cruise is a hold, and the
                     # measurements are in the TCP frame. Go on braking from cruise speed.
-                    # At rest the rest of the cruise goes; in a steady cycle, whole cycles.
+                    # At rest (or jittering in place) the rest of the cruise goes; in a
+                    # steady cycle, whole cycles.
                     window_poses.append(self._object_in_tcp())
-                    cycle = settled_cycle(window_poses, (cruise_end - step) * dt)
-                    if cycle == 1:
+                    skipped_time = (cruise_end - step) * dt
+                    cycle = settled_cycle(window_poses, skipped_time)
+                    if cycle == 1 or (not cycle
+                                      and jitters_in_place(window_poses, skipped_time)):
                         step = cruise_end
                     elif cycle:
                         cycle_steps = cycle * n_rest
