@@ -2,9 +2,10 @@
 
 At constant velocity the gripper frame is inertial, so cutting a cruise short once the
 part has settled must not change what is measured in the TCP frame. These tests run the
-same trials with and without skipping, on each engine, on three scenes: the magnet (lift
+same trials with and without skipping, on each engine, on four scenes: the magnet (lift
 only), and the trapezoid with the motion sequence in SMS and in nominal_cut fingers
-(stage 1's B*, t*).
+(stage 1's B*, t*) and in SMS fingers 30 mm wide, where the part jitters in place
+through the cruises (``protocol.jitters_in_place``).
 
 How exact "exact" can be is set by the simulator itself: the hard braking of the motion
 sequence amplifies any state difference near the friction limit, and skipping changes the

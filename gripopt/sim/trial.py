@@ -61,9 +61,10 @@ times the timestep (0.3 mm at 1 ms) are left out of the solver
 (``world.set_solved_contact_distance``). Such a point would act only if the bodies
 approached faster than this; the fingers close on each other at twice the closing speed
 (0.1 m/s on the bundled grippers), and the farthest-apart point measured with a force,
-over the bundled scenes, was 0.13 mm apart (``docs/performance.md``). On a compliant
-insert 40 % of the points are such stale neighbours of the contact patch, a third of
-the solver's rows; the trials stay the same bit for bit (tested)."""
+over the bundled scenes, was 0.133 mm apart. In stage 1's SMS fingers a quarter of the
+trapezoid's contact points are such stale neighbours of the contact patch, and the
+trials stay the same bit for bit (``python docs/solved_contacts.py``, docs/decisions.md;
+tested)."""
 
 OnStep = Callable[[int, float, world.Pose], None]
 """Callback ``on_step(client, sim_time, tcp_pose)`` after every step (rendering)."""
