@@ -15,40 +15,35 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 import pybullet
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
+from gripopt.jobs.bench import _REPOSITORY, GEAR_TASK, _stage_one_specs
 from gripopt.sim import trial
 from gripopt.task import load_task
 
 EVERY_POINT_SPEED = 1.0e21  # m/s: every manifold point within 1e18 m is solved
 
-#: name: (task, design values, start from stage 1's (B*, t*), trials spread over the set)
+TRAPEZOID = "tasks/trapezoid_eol.yaml"
+ALL = 10**6  # more trials than any set has
+
+#: name: specs of the scene (stage 1's are the bench's: every trial, or n spread over them)
 SCENES = {
-    "magnet, start design": ("tasks/magnet.yaml", {}, False, None),
-    "magnet, 5 mm groove": ("tasks/magnet.yaml", {"d": 0.005}, False, None),
-    "trapezoid, stage 1 SMS": ("tasks/trapezoid_eol.yaml", {}, True, None),
-    "trapezoid, stage 1 nominal_cut": ("tasks/trapezoid_eol.yaml", {}, True, None),
-    "bevel gear, stage 1 SMS": ("tasks/bevel_gear.yaml", {}, True, 8),
+    "magnet, start design": lambda: _magnet_specs({}),
+    "magnet, 5 mm groove": lambda: _magnet_specs({"d": 0.005}),
+    "trapezoid, stage 1 SMS": lambda: _stage_one_specs(TRAPEZOID, ALL),
+    "trapezoid, stage 1 nominal_cut":
+        lambda: _stage_one_specs(TRAPEZOID, ALL, ["finger.family=nominal_cut"]),
+    "bevel gear, stage 1 SMS": lambda: _stage_one_specs(GEAR_TASK, 8),
 }
 
 
-def _specs(path: str, values: dict, stage1: bool, n_trials: int | None, family: str | None):
-    overrides = [f"finger.family={family}"] if family else []
-    task = load_task(path, overrides)
+def _magnet_specs(values: dict):
+    task = load_task(_REPOSITORY / "tasks/magnet.yaml")
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
-        design = task.design
-        if stage1:
-            selection = evaluator.fingers.stage.selection
-            design = design.with_values({"B": selection.B, "t": selection.t})
-        specs = evaluator.specs(design.with_values(values) if values else design)
-    if n_trials:
-        picks = np.unique(np.linspace(0, len(specs) - 1, n_trials).round().astype(int))
-        specs = [specs[i] for i in picks]
-    return specs
+        return evaluator.specs(task.design.with_values(values) if values else task.design)
 
 
 def _fields(result: trial.TrialResult) -> tuple:
@@ -60,7 +55,7 @@ def _fields(result: trial.TrialResult) -> tuple:
 def _measure(specs) -> dict:
     """Both ways over ``specs``: trials the same, points left out, farthest active, time."""
     default_speed = trial.SOLVED_APPROACH_SPEED
-    limit = default_speed * specs[0].timestep
+    limit = trial.solved_contact_distance(specs[0], specs[0].timestep)
     counts = {"points": 0, "left_out": 0, "farthest_active": 0.0}
 
     def watch(client, sim_time, tcp_pose):
@@ -91,9 +86,8 @@ def _measure(specs) -> dict:
 
 
 def main() -> None:
-    for name, (path, values, stage1, n_trials) in SCENES.items():
-        family = "nominal_cut" if "nominal_cut" in name else None
-        specs = _specs(path, values, stage1, n_trials, family)
+    for name, scene_specs in SCENES.items():
+        specs = scene_specs()
         m = _measure(specs)
         print(f"{name}: {len(specs)} trials, {m['same']} the same bit for bit; "
               f"{100 * m['left_out']:.0f} % of the points left out; farthest apart with a "

@@ -11,6 +11,8 @@ something.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pybullet
 import pytest
@@ -20,6 +22,7 @@ from gripopt.evaluation.parallel import Executor
 from gripopt.sim import trial
 from gripopt.task import load_task
 from tests.conftest import ROOT
+from tests.test_sim import box_spec
 
 TASKS = ROOT / "tasks"
 N_TRIALS = 6
@@ -57,7 +60,7 @@ def test_points_left_out_of_the_solver_change_no_trial(scene, monkeypatch):
 
     def count_left_out(client, sim_time, tcp_pose):
         nonlocal left_out
-        limit = trial.SOLVED_APPROACH_SPEED * specs[0].timestep
+        limit = trial.solved_contact_distance(specs[0], specs[0].timestep)
         left_out += sum(p[8] > limit for p in pybullet.getContactPoints(physicsClientId=client))
 
     pruned = [_fields(trial.simulate(s, s.timestep, on_step=count_left_out)) for s in specs]
@@ -65,3 +68,11 @@ def test_points_left_out_of_the_solver_change_no_trial(scene, monkeypatch):
     every_point = [_fields(trial.simulate(s, s.timestep)) for s in specs]
     assert left_out > 0, "no contact point was left out: the comparison says nothing"
     assert pruned == every_point
+
+
+def test_a_faster_gripper_solves_points_farther_apart():
+    spec = replace(box_spec(1.0), closing_speed=0.05)
+    assert trial.solved_contact_distance(spec, 1e-3) == pytest.approx(3e-4)  # 50 mm/s
+    fast = replace(spec, closing_speed=0.5)  # the fingers close on each other at 1 m/s
+    assert trial.solved_contact_distance(fast, 1e-3) == pytest.approx(3e-3)
+    assert trial.solved_contact_distance(fast, 5e-4) == pytest.approx(1.5e-3)

@@ -58,13 +58,18 @@ PIECE_MARGIN = 3.0e-3
 SOLVED_APPROACH_SPEED = 0.3
 """m/s: contact points of the fingers and the support farther apart than this speed
 times the timestep (0.3 mm at 1 ms) are left out of the solver
-(``world.set_solved_contact_distance``). Such a point would act only if the bodies
-approached faster than this; the fingers close on each other at twice the closing speed
-(0.1 m/s on the bundled grippers), and the farthest-apart point measured with a force,
-over the bundled scenes, was 0.133 mm apart. In stage 1's SMS fingers a quarter of the
+(``world.set_solved_contact_distance``); a faster gripper raises it (see
+:func:`solved_contact_distance`). Such a point would act only if the bodies approached
+faster than this; the fingers close on each other at twice the closing speed (0.1 m/s
+on the bundled grippers), and the farthest-apart point measured with a force, over the
+bundled scenes, was 0.133 mm apart. In stage 1's SMS fingers a quarter of the
 trapezoid's contact points are such stale neighbours of the contact patch, and the
-trials stay the same bit for bit (``python docs/solved_contacts.py``, docs/decisions.md;
-tested)."""
+trials stay the same bit for bit (``python docs/solved_contacts.py``,
+docs/decisions.md; tested)."""
+
+SOLVED_CLOSING_FACTOR = 3.0
+"""The solved approach speed is at least this many times the speed at which the fingers
+close on each other (twice the closing speed): 0.3 m/s for the bundled 50 mm/s."""
 
 OnStep = Callable[[int, float, world.Pose], None]
 """Callback ``on_step(client, sim_time, tcp_pose)`` after every step (rendering)."""
@@ -211,7 +216,7 @@ class _Trial(ProtocolTrial):
             world.route_support_contacts(client, self.object, self.support_hull_link,
                                          self.support, self.gripper.body, finger_links)
         world.set_friction(client, self.gripper.body, finger_links, spec.friction)
-        solved_distance = SOLVED_APPROACH_SPEED * timestep
+        solved_distance = solved_contact_distance(spec, timestep)
         world.set_solved_contact_distance(client, self.gripper.body, finger_links,
                                           solved_distance)
         if self.support is not None:
@@ -353,6 +358,14 @@ class _Trial(ProtocolTrial):
             timestep=self.timestep,
             wall_time=wall_time,
         )
+
+
+def solved_contact_distance(spec: TrialSpec, timestep: float) -> float:
+    """m, how far apart a contact point may be and still be solved: the faster of
+    :data:`SOLVED_APPROACH_SPEED` and :data:`SOLVED_CLOSING_FACTOR` times the fingers'
+    speed towards each other, over one step."""
+    closing = 2.0 * abs(spec.closing_speed)
+    return max(SOLVED_APPROACH_SPEED, SOLVED_CLOSING_FACTOR * closing) * timestep
 
 
 def _reachable_pieces(spec: TrialSpec, object_pose: np.ndarray) -> tuple[np.ndarray, ...]:
