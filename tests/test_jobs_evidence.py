@@ -254,3 +254,13 @@ def test_baselines_of_a_task_without_a_feasible_stage_1_leave_k_undefined(tmp_pa
     result = baselines(MAGNET, overrides=["evaluation.n_trials=2"], store=tmp_path, jobs=1)
     assert [row["concept"] for row in result.tables()["baselines"]] == [
         "flat", "cutout", "nominal_cut"]
+
+
+def test_a_store_given_as_a_new_database_file_is_made_as_that_file(tmp_path, capsys):
+    store = tmp_path / "new" / "trials.sqlite"
+    options = dict(axes="z", ranges="z=1mm", steps="1mm", overrides=HOLD, jobs=1)
+    result = sweep(MAGNET, out=tmp_path / "job", store=store, **options)
+    assert result.store == store and store.is_file() and result.n_simulated > 0
+    argv = ["sweep", MAGNET, "--axes", "z", "--range", "z=1mm", "--step", "1mm"]
+    printed = _cli(capsys, *argv, "--out", tmp_path / "cli", "--store", store, *_sets(HOLD))
+    assert f"{len(result.trials)} trials (0 simulated, the rest from the store)" in printed

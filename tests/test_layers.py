@@ -135,3 +135,19 @@ def test_ruff_is_clean():
         check=False,
     )
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_a_worker_does_not_import_what_only_the_coordinator_uses():
+    # A worker unpickles its task from the evaluation layer; these imports are the
+    # slowest of a worker's start and it never draws a trial set or a figure.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, gripopt.evaluation.evaluator, gripopt.evaluation.fingers; "
+        "print(sorted({'scipy.stats', 'matplotlib'} & set(sys.modules)))"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    assert result.stdout.strip() == "[]", result.stdout

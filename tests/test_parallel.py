@@ -10,7 +10,13 @@ import pytest
 
 from gripopt.cli import main
 from gripopt.evaluation.evaluator import Evaluator
-from gripopt.evaluation.parallel import Executor, ParallelError
+from gripopt.evaluation.parallel import (
+    CHUNKS_PER_WORKER,
+    MAX_CHUNK,
+    TAIL_SHARE,
+    Executor,
+    ParallelError,
+)
 from gripopt.task import load_task
 
 from .conftest import MAGNET
@@ -114,3 +120,53 @@ def test_bad_parallel_arguments_exit_2(capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert fragment in err and "Traceback" not in err
+
+
+def _doubled(chunk: list[int]) -> list[int]:
+    return [2 * item for item in chunk]
+
+
+def _makespan(costs: list[float], sizes: list[int], n_workers: int) -> float:
+    """When the last worker finishes: each chunk goes to the first worker free (joblib)."""
+    free, start = [0.0] * n_workers, 0
+    for size in sizes:
+        worker = free.index(min(free))
+        free[worker] += sum(costs[start : start + size])
+        start += size
+    return max(free)
+
+
+@pytest.mark.parametrize("n_items", [1, 5, 6, 68, 204, 272, 1000])
+@pytest.mark.parametrize("n_jobs", [1, 2, 4])
+def test_chunks_cover_the_items_in_order_and_shrink_towards_the_end(n_items, n_jobs):
+    executor = Executor(n_jobs=n_jobs)
+    sizes = executor.chunk_sizes(n_items)
+    assert sum(sizes) == n_items and min(sizes) >= 1
+    assert sizes == sorted(sizes, reverse=True)
+    assert max(sizes) <= MAX_CHUNK
+    # The first chunks: enough for a few per worker; the last ones: single items.
+    assert sizes[0] == max(1, min(MAX_CHUNK, -(-n_items // (n_jobs * CHUNKS_PER_WORKER))))
+    assert sizes[-1] == 1
+    remaining = n_items
+    for size in sizes:
+        assert size <= -(-remaining // (TAIL_SHARE * n_jobs))
+        remaining -= size
+
+
+def test_two_workers_return_every_chunk_in_order():
+    items = list(range(203))
+    with Executor(n_jobs=2) as executor:
+        assert executor.map(_doubled, items) == [2 * item for item in items]
+        chunks = list(executor.imap(_doubled, items))
+    assert [len(chunk) for chunk in chunks] == executor.chunk_sizes(len(items))
+
+
+def test_shrinking_chunks_keep_workers_busy_to_the_end():
+    # 204 trials whose last third costs 4x: the wide fingers of a slice come last.
+    costs = [1.0] * 136 + [4.0] * 68
+    executor = Executor(n_jobs=2)
+    ideal = sum(costs) / 2
+    equal_size = executor.chunk_sizes(len(costs))[0]
+    equal = [equal_size] * (len(costs) // equal_size) + [len(costs) % equal_size]
+    assert _makespan(costs, equal, 2) > 1.1 * ideal
+    assert _makespan(costs, executor.chunk_sizes(len(costs)), 2) < 1.01 * ideal

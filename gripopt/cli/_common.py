@@ -72,7 +72,12 @@ def add_design_argument(parser: argparse.ArgumentParser) -> None:
 def add_output_arguments(parser: argparse.ArgumentParser) -> None:
     """``--out`` and ``--store`` of the commands that simulate through the store."""
     parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument("--store", default=None, help="store root (default: the task's output)")
+    parser.add_argument(
+        "--store",
+        default=None,
+        help="the result store: a directory (its gripopt.sqlite) or a .sqlite file "
+        "(default: the task's output)",
+    )
 
 
 def progress_bar(total: int, description: str):

@@ -15,7 +15,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import norm, qmc
 
 AXES = ("x", "y", "z", "Rx", "Ry", "Rz")
 TRUNCATION = (
@@ -104,6 +103,9 @@ def perturbations(
         deltas[:, active] = signs * bounds[active]
         return deltas
     if generator == "sobol":
+        # Imported here: scipy.stats is the slowest import of a worker, which never draws.
+        from scipy.stats import qmc
+
         sampler = qmc.Sobol(d=len(active), scramble=True, rng=rng)
         with warnings.catch_warnings():
             # Any n is fine here: the balance of 2^m points is a bonus, not a requirement.
@@ -119,6 +121,8 @@ def perturbations(
         scaled = (2.0 * unit - 1.0) * bounds[active]
     elif distribution == "gaussian":
         # Inverse CDF of the normal truncated at ±TRUNCATION σ.
+        from scipy.stats import norm
+
         low = norm.cdf(-TRUNCATION)
         scaled = norm.ppf(low + unit * (1 - 2 * low)) * bounds[active]
     else:

@@ -15,8 +15,11 @@ from typing import Any
 import joblib
 
 BACKENDS = ("loky", "dask")
-CHUNKS_PER_WORKER = 4  # enough chunks to balance uneven trial durations between workers
+CHUNKS_PER_WORKER = 4  # the first chunks: a few per worker, so the pool starts at once
 MAX_CHUNK = 32
+#: A chunk holds at most the remaining items / (this × workers): the last chunks shrink,
+#: so that no worker is left with a long chunk while the others idle at the end.
+TAIL_SHARE = 2
 
 
 class ParallelError(RuntimeError):
@@ -111,9 +114,21 @@ class Executor:
             self._client.close()
             self._client = None
 
-    def chunk_size(self, n_items: int) -> int:
-        """Items per task: a few chunks per worker, at most :data:`MAX_CHUNK`."""
-        return max(1, min(MAX_CHUNK, math.ceil(n_items / (self.n_jobs * CHUNKS_PER_WORKER))))
+    def chunk_sizes(self, n_items: int) -> list[int]:
+        """Items per task, in order: a few chunks per worker (at most :data:`MAX_CHUNK`
+        items), shrinking towards the end (guided scheduling).
+
+        Trials differ in cost severalfold (a part that keeps moving in wide fingers runs
+        its cruises whole), and equal chunks leave one worker busy with the last of them
+        while the others wait (``docs/chunk_balance.py``, docs/performance.md).
+        """
+        first = max(1, min(MAX_CHUNK, math.ceil(n_items / (self.n_jobs * CHUNKS_PER_WORKER))))
+        sizes, remaining = [], n_items
+        while remaining > 0:
+            size = min(first, math.ceil(remaining / (TAIL_SHARE * self.n_jobs)))
+            sizes.append(size)
+            remaining -= size
+        return sizes
 
     def imap(
         self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any]
@@ -127,8 +142,10 @@ class Executor:
         items = list(items)
         if not items:
             return
-        size = self.chunk_size(len(items))
-        chunks = [items[i : i + size] for i in range(0, len(items), size)]
+        chunks, start = [], 0
+        for size in self.chunk_sizes(len(items)):
+            chunks.append(items[start : start + size])
+            start += size
         if self.n_jobs == 1 and self.backend == "loky":
             for chunk in chunks:
                 yield chunk_function(chunk)

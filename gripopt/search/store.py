@@ -27,13 +27,30 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FILE_NAME", "RUN_STATUSES", "SCHEMA_VERSION", "Store", "StoreError", "content_hash"]
+__all__ = [
+    "FILE_NAME",
+    "RUN_STATUSES",
+    "SCHEMA_VERSION",
+    "Store",
+    "StoreError",
+    "content_hash",
+    "database_file",
+]
 
 #: File name of the store inside a results directory.
 FILE_NAME = "gripopt.sqlite"
 #: A path ending in one of these names the SQLite file itself; any other path is a
 #: results directory holding ``FILE_NAME``.
 _FILE_SUFFIXES = (".sqlite", ".sqlite3", ".db")
+
+
+def database_file(path: str | Path) -> Path:
+    """The SQLite file a store path names: the path itself when it ends in ``.sqlite``,
+    ``.sqlite3`` or ``.db``, else ``FILE_NAME`` in that directory."""
+    path = Path(path)
+    return path if path.suffix in _FILE_SUFFIXES else path / FILE_NAME
+
+
 #: Version of the table layout below; a store written by a newer layout is refused.
 SCHEMA_VERSION = 1
 #: What ``meta.application`` holds in every gripopt store.
@@ -238,8 +255,7 @@ class Store:
     """
 
     def __init__(self, path: str | Path) -> None:
-        path = Path(path)
-        self.path = path if path.suffix in _FILE_SUFFIXES else path / FILE_NAME
+        self.path = database_file(path)
         self.n_evaluations_written = 0
         self._connection: sqlite3.Connection | None = None
         try:

@@ -1,0 +1,82 @@
+"""Equal chunks of trials against chunks that shrink towards the end, on two workers.
+
+Simulates the first slice of the task's coordinate search from stage 1's design (for the
+trapezoid the B slice: the feasible designs' 204 trials, the wide fingers' costly ones
+among them) through the worker pool twice per repeat, alternating: cut into equal
+chunks (the pool before 2026-12-24) and into shrinking ones
+(``Executor.chunk_sizes``). Prints each map's wall time, the work per worker (the
+trials' own wall times summed, over two) and, replayed on the trials' measured times,
+when each way of chunking would have finished: the first free worker takes the next
+chunk, as joblib hands them out.
+
+    python docs/chunk_balance.py tasks/trapezoid_eol.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
+from gripopt.task import load_task
+
+N_WORKERS = 2
+
+
+def _equal_sizes(guided_sizes, n_items: int) -> list[int]:
+    """Chunks all as large as the first shrinking one: how the pool cut them before."""
+    size = guided_sizes(n_items)[0]
+    return [size] * (n_items // size) + ([n_items % size] if n_items % size else [])
+
+
+def _finish(costs: list[float], sizes: list[int]) -> float:
+    """When the last worker is done, each chunk going to the first worker free."""
+    free, start = [0.0] * N_WORKERS, 0
+    for size in sizes:
+        worker = free.index(min(free))
+        free[worker] += sum(costs[start : start + size])
+        start += size
+    return max(free)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("task")
+    parser.add_argument("--repeats", type=int, default=2)
+    arguments = parser.parse_args()
+    task = load_task(arguments.task)
+    with Executor(n_jobs=N_WORKERS) as executor:
+        evaluator = Evaluator(task, executor)
+        fingers = evaluator.fingers
+        start_design = fingers.stage1_design(task.design) or task.design
+        bound = task.free[0]
+        designs = [
+            start_design.with_values({bound.name: float(value)})
+            for value in np.linspace(bound.lower, bound.upper, task.optimizer.n_points)
+        ]
+        designs = [d for d in designs if fingers.infeasibility(d) is None]
+        fingers.build_all(designs, executor)
+        jobs = [(design, evaluator.trials) for design in designs]
+        n_items = len(designs) * len(evaluator.trials)
+        guided_sizes = executor.chunk_sizes
+        ways = {"equal chunks": lambda n: _equal_sizes(guided_sizes, n), "shrinking": guided_sizes}
+        print(f"{len(designs)} designs of the {bound.name} slice, {n_items} trials; chunks: "
+              + "; ".join(f"{name} {way(n_items)}" for name, way in ways.items()))
+        for repeat in range(arguments.repeats):
+            for name, way in ways.items():
+                executor.chunk_sizes = way
+                start = time.perf_counter()
+                grouped = evaluator.simulate(jobs)
+                wall = time.perf_counter() - start
+                costs = [result.wall_time for results in grouped for result, _ in results]
+                replayed = ", ".join(f"{other} {_finish(costs, w(n_items)):.1f} s"
+                                     for other, w in ways.items())
+                print(f"  repeat {repeat + 1}, {name}: {wall:.1f} s; work per worker "
+                      f"{sum(costs) / N_WORKERS:.1f} s; replayed: {replayed}")
+
+
+if __name__ == "__main__":
+    main()
