@@ -422,3 +422,17 @@ def test_right_finger_may_differ_from_the_left(engine):
     assert symmetric.status == shifted.status == "held"
     assert abs(symmetric.pose_after_close[0]) < 2e-4
     assert shifted.pose_after_close[0] == pytest.approx(0.001, abs=3e-4)
+
+
+def test_a_finger_piece_volume_is_its_hull_volume_and_computed_once():
+    from scipy.spatial import ConvexHull
+
+    from gripopt.sim.protocol import _cached_piece_volume, piece_volume
+
+    piece = np.array([[0, 0, 0], [0.01, 0, 0], [0, 0.02, 0], [0, 0, 0.03], [0.004, 0.004, 0.004]])
+    expected = ConvexHull(piece).volume
+    assert piece_volume(piece) == pytest.approx(1e-6, rel=1e-12) == expected
+    hits = _cached_piece_volume.cache_info().hits
+    assert piece_volume(piece.copy()) == expected  # the same vertices: from the cache
+    assert _cached_piece_volume.cache_info().hits == hits + 1
+    assert piece_volume(piece * [1, 1, 0]) == 0.0  # flat: no volume, no error

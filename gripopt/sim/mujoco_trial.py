@@ -47,7 +47,6 @@ until that load is more than friction holds; while welded its contacts only pres
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from collections.abc import Iterator, Sequence
@@ -58,6 +57,7 @@ import numpy as np
 
 from gripopt.sim.protocol import (
     CONTACT_DISTANCE,
+    FINGER_DENSITY,
     INTERFERENCE_TOLERANCE,
     REST_ANGULAR_SPEED,
     REST_SPEED,
@@ -65,14 +65,12 @@ from gripopt.sim.protocol import (
     ProtocolTrial,
     TrialResult,
     TrialSpec,
+    piece_volume,
 )
 from gripopt.sim.static_friction import can_hold
 
 GRAVITY = 9.81
 """m/s^2, along world -z (as in pybullet's world)."""
-
-FINGER_DENSITY = 1240.0
-"""kg/m^3, printed PLA (the finger bodies' mass, as in pybullet's world)."""
 
 CARRIAGE_MASS = 1.0
 """kg of each carriage body."""
@@ -238,22 +236,6 @@ def _quat_wxyz(xyzw) -> str:
     return _numbers(q[list(_WXYZ_FROM_XYZW)])
 
 
-def _hull_volume(vertices: np.ndarray) -> float:
-    """m^3 of a convex piece (cached: a design's trials share their finger pieces)."""
-    vertices = np.ascontiguousarray(vertices, dtype=float)
-    return _cached_hull_volume(vertices.tobytes(), vertices.shape)
-
-
-@functools.lru_cache(maxsize=1024)
-def _cached_hull_volume(data: bytes, shape: tuple[int, ...]) -> float:
-    from scipy.spatial import ConvexHull
-
-    try:
-        return float(ConvexHull(np.frombuffer(data).reshape(shape)).volume)
-    except Exception:  # flat or too few points: the piece has no volume
-        return 0.0
-
-
 def _contact_parameters(spec: TrialSpec, timestep: float, object_mass: float) -> dict:
     """solref/solimp of the finger geoms (rigid or the insert's stiffness), the support, the
     fingers' end stop (rigid: MuJoCo's default joint limit is soft) and the gear."""
@@ -308,7 +290,7 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
         hulls = [np.asarray(h, dtype=float) for h in sides[side]]
         if not hulls:
             raise ValueError("each finger must have at least one convex piece")
-        mass = max(sum(_hull_volume(h) for h in hulls) * FINGER_DENSITY, 1.0e-4)
+        mass = max(sum(piece_volume(h) for h in hulls) * FINGER_DENSITY, 1.0e-4)
         geoms = "\n".join(mesh_geoms(f"{name}_", hulls, finger_attributes))
         finger_bodies.append(f"""
       <body name="{name}" pos="{_numbers((position, 0, 0))}" quat="{quaternion}" gravcomp="1">
@@ -701,7 +683,7 @@ class _Trial(ProtocolTrial):
 
     def _has_slipped(self) -> bool:
         position = (self._object_x - self._tcp_x) @ self._tcp_matrix
-        return math.dist(position, self.pose_after_close[:3]) > self.spec.drop_distance
+        return math.dist(position, self.position_after_close) > self.spec.drop_distance
 
     def _is_at_rest(self) -> bool:
         relative, turning = self._motion_in_tcp()

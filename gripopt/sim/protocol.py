@@ -55,6 +55,7 @@ Protocol and the decisions taken where docs/concepts.md leaves a choice:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -131,6 +132,9 @@ turns an orientation difference into a larger one. With the whole budget one of 
 it; with half, every one within 0.035 deg (``python docs/cruise_jitter_check.py``)."""
 
 STATUSES = ("held", "failure", "interference", "invalid")
+
+FINGER_DENSITY = 1240.0
+"""kg/m^3, printed PLA: gives the finger pieces their mass (their momentum at impact)."""
 
 
 @dataclass(frozen=True)
@@ -305,6 +309,26 @@ class TrialResult:
     n_steps: int
     timestep: float
     wall_time: float
+
+
+def piece_volume(vertices: np.ndarray) -> float:
+    """m^3 of the convex hull of a finger piece's vertices (n, 3) m; 0 if it is flat.
+
+    Cached: every trial of a design builds the same pieces, and a 3-D hull per piece and
+    trial was a few per cent of a magnet trial.
+    """
+    vertices = np.ascontiguousarray(vertices, dtype=float)
+    return _cached_piece_volume(vertices.tobytes(), vertices.shape)
+
+
+@functools.lru_cache(maxsize=1024)
+def _cached_piece_volume(data: bytes, shape: tuple[int, ...]) -> float:
+    from scipy.spatial import ConvexHull
+
+    try:
+        return float(ConvexHull(np.frombuffer(data).reshape(shape)).volume)
+    except Exception:  # flat or too few points: qhull refuses, the piece has no volume
+        return 0.0
 
 
 def trial_duration(spec: TrialSpec) -> float:
@@ -490,6 +514,7 @@ class ProtocolTrial:
     n_steps: int
     pose_after_close: np.ndarray
     pose_after_motion: np.ndarray
+    position_after_close: tuple[float, float, float]  # set with measurement 1
 
     # -- engine hooks -----------------------------------------------------------------
 
@@ -542,6 +567,8 @@ class ProtocolTrial:
         self._set_gravity(True)
         self._advance(self.spec.settle_time)
         self.pose_after_close = self._object_in_tcp()
+        # Plain floats: the slip check compares against them at every step of the carry.
+        self.position_after_close = tuple(self.pose_after_close[:3].tolist())
         carry_status = self._carry()
         self.pose_after_motion = self._object_in_tcp()
         if carry_status == "failure":

@@ -175,6 +175,8 @@ class _Trial(ProtocolTrial):
         self.pose_after_motion = np.full(7, np.nan)
         world.configure_engine(client, timestep, spec.solver_iterations)
         self.object_pose: world.Pose | None = None  # of the last step, set by _check
+        # The carriages' last target speeds (m/s), set when the close starts them at 0.
+        self.carriage_speeds = {"lift": math.nan, "motion": math.nan}
         self.support = None
         if spec.support_z is not None:
             # TCP z maps to world -z at the start pose (TCP at the world origin).
@@ -256,6 +258,7 @@ class _Trial(ProtocolTrial):
                     self.spec.grip_force)
         world.drive(self.client, body, (world.LIFT_JOINT, world.MOTION_JOINT), 0.0,
                     world.CARRIAGE_FORCE)
+        self.carriage_speeds = {"lift": 0.0, "motion": 0.0}
 
     def _finger_speed(self) -> float:
         return world.joint_state(self.client, self.gripper.body,
@@ -265,6 +268,9 @@ class _Trial(ProtocolTrial):
         world.set_gravity(self.client, is_on)
 
     def _drive_carriage(self, axis: str, speed: float) -> None:
+        if self.carriage_speeds[axis] == speed:
+            return  # a motor keeps its target: through a cruise nothing is to be set
+        self.carriage_speeds[axis] = speed
         joint = world.LIFT_JOINT if axis == "lift" else world.MOTION_JOINT
         world.drive(self.client, self.gripper.body, (joint,), speed, world.CARRIAGE_FORCE)
 
@@ -307,7 +313,7 @@ class _Trial(ProtocolTrial):
     def _has_slipped(self) -> bool:
         """Slipped past ``drop_distance`` from measurement 1 (uses the pose of this step)."""
         pose = world.relative(self._tcp(), self.object_pose)
-        return math.dist(pose.position, self.pose_after_close[:3]) > self.spec.drop_distance
+        return math.dist(pose.position, self.position_after_close) > self.spec.drop_distance
 
     def _is_at_rest(self) -> bool:
         linear, angular = world.base_velocity(self.client, self.object)

@@ -38,15 +38,13 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from gripopt.sim._quiet_import import pybullet
+from gripopt.sim.protocol import FINGER_DENSITY, piece_volume
 
 GRAVITY = 9.81
 """m/s^2, magnitude of gravity along world -z."""
 
 TCP_ORIENTATION = (1.0, 0.0, 0.0, 0.0)
 """Quaternion (x, y, z, w) of the TCP frame in the world: 180 deg about world x."""
-
-FINGER_DENSITY = 1240.0
-"""kg/m^3, printed PLA: gives the finger links their mass (their momentum at impact)."""
 
 CARRIAGE_MASS = 1.0
 """kg of each carriage link (lift, motion); driven kinematically, so it hardly matters."""
@@ -189,14 +187,6 @@ def set_gravity(client: int, is_on: bool) -> None:
     pybullet.setGravity(0.0, 0.0, -GRAVITY if is_on else 0.0, physicsClientId=client)
 
 
-def hull_volume(vertices: np.ndarray) -> float:
-    """Volume (m^3) of the convex hull of ``vertices`` (n, 3) m; 0 if degenerate."""
-    try:
-        return float(ConvexHull(vertices).volume)
-    except Exception:  # flat or too few points: qhull refuses, the piece has no volume
-        return 0.0
-
-
 def hull_faces(vertices: np.ndarray) -> np.ndarray:
     """Outward-wound triangles (m, 3) int of the convex hull of ``vertices`` (n, 3) m."""
     hull = ConvexHull(vertices)
@@ -287,7 +277,7 @@ def build_gripper(
             if is_visual
             else [-1] * len(hulls)
         )
-        masses = np.maximum(np.array([hull_volume(h) for h in hulls]) * FINGER_DENSITY, 1.0e-4)
+        masses = np.maximum(np.array([piece_volume(h) for h in hulls]) * FINGER_DENSITY, 1.0e-4)
         return shapes, visuals, masses
 
     # Per link: mass, collision, visual, position, orientation, parent (0 = base), type,
