@@ -146,6 +146,9 @@ def test_chunks_cover_the_items_in_order_and_shrink_towards_the_end(n_items, n_j
     assert max(sizes) <= MAX_CHUNK
     # The first chunks: enough for a few per worker; the last ones: single items.
     assert sizes[0] == max(1, min(MAX_CHUNK, -(-n_items // (n_jobs * CHUNKS_PER_WORKER))))
+    if n_jobs == 1:  # nobody waits for the last chunk: equal ones, the fewest
+        assert all(size == sizes[0] for size in sizes[:-1])
+        return
     assert sizes[-1] == 1
     remaining = n_items
     for size in sizes:

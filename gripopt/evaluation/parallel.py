@@ -116,13 +116,16 @@ class Executor:
 
     def chunk_sizes(self, n_items: int) -> list[int]:
         """Items per task, in order: a few chunks per worker (at most :data:`MAX_CHUNK`
-        items), shrinking towards the end (guided scheduling).
+        items), shrinking towards the end when there are several workers (guided
+        scheduling).
 
         Trials differ in cost severalfold (a part that keeps moving in wide fingers runs
         its cruises whole), and equal chunks leave one worker busy with the last of them
         while the others wait (``docs/chunk_balance.py``, docs/performance.md).
         """
         first = max(1, min(MAX_CHUNK, math.ceil(n_items / (self.n_jobs * CHUNKS_PER_WORKER))))
+        if self.n_jobs == 1:  # one worker waits for nobody: equal chunks, fewest connections
+            return [first] * (n_items // first) + ([n_items % first] if n_items % first else [])
         sizes, remaining = [], n_items
         while remaining > 0:
             size = min(first, math.ceil(remaining / (TAIL_SHARE * self.n_jobs)))
