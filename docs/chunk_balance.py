@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from gripopt.evaluation.evaluator import Evaluator
-from gripopt.evaluation.parallel import Executor
+from gripopt.evaluation.parallel import Executor, finish_time
 from gripopt.task import load_task
 
 N_WORKERS = 2
@@ -30,16 +30,6 @@ def _equal_sizes(guided_sizes, n_items: int) -> list[int]:
     """Chunks all as large as the first shrinking one: how the pool cut them before."""
     size = guided_sizes(n_items)[0]
     return [size] * (n_items // size) + ([n_items % size] if n_items % size else [])
-
-
-def _finish(costs: list[float], sizes: list[int]) -> float:
-    """When the last worker is done, each chunk going to the first worker free."""
-    free, start = [0.0] * N_WORKERS, 0
-    for size in sizes:
-        worker = free.index(min(free))
-        free[worker] += sum(costs[start : start + size])
-        start += size
-    return max(free)
 
 
 def main() -> None:
@@ -72,7 +62,7 @@ def main() -> None:
                 grouped = evaluator.simulate(jobs)
                 wall = time.perf_counter() - start
                 costs = [result.wall_time for results in grouped for result, _ in results]
-                replayed = ", ".join(f"{other} {_finish(costs, w(n_items)):.1f} s"
+                replayed = ", ".join(f"{other} {finish_time(costs, w(n_items), N_WORKERS):.1f} s"
                                      for other, w in ways.items())
                 print(f"  repeat {repeat + 1}, {name}: {wall:.1f} s; work per worker "
                       f"{sum(costs) / N_WORKERS:.1f} s; replayed: {replayed}")

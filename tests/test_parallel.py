@@ -16,6 +16,7 @@ from gripopt.evaluation.parallel import (
     TAIL_SHARE,
     Executor,
     ParallelError,
+    finish_time,
 )
 from gripopt.task import load_task
 
@@ -126,16 +127,6 @@ def _doubled(chunk: list[int]) -> list[int]:
     return [2 * item for item in chunk]
 
 
-def _makespan(costs: list[float], sizes: list[int], n_workers: int) -> float:
-    """When the last worker finishes: each chunk goes to the first worker free (joblib)."""
-    free, start = [0.0] * n_workers, 0
-    for size in sizes:
-        worker = free.index(min(free))
-        free[worker] += sum(costs[start : start + size])
-        start += size
-    return max(free)
-
-
 @pytest.mark.parametrize("n_items", [1, 5, 6, 68, 204, 272, 1000])
 @pytest.mark.parametrize("n_jobs", [1, 2, 4])
 def test_chunks_cover_the_items_in_order_and_shrink_towards_the_end(n_items, n_jobs):
@@ -164,6 +155,13 @@ def test_two_workers_return_every_chunk_in_order():
     assert [len(chunk) for chunk in chunks] == executor.chunk_sizes(len(items))
 
 
+def test_the_finish_time_of_chunks_is_that_of_the_busiest_worker():
+    # Chunks of 3, 1, 1 and 1 on two workers: 3 on one, then 1, 1, 1 on the other.
+    assert finish_time([1.0, 1.0, 1.0, 1.0, 1.0, 1.0], [3, 1, 1, 1], 2) == 3.0
+    assert finish_time([4.0, 1.0, 1.0, 1.0], [1, 1, 1, 1], 2) == 4.0
+    assert finish_time([1.0, 1.0], [2], 3) == 2.0
+
+
 def test_shrinking_chunks_keep_workers_busy_to_the_end():
     # 204 trials whose last third costs 4x: the wide fingers of a slice come last.
     costs = [1.0] * 136 + [4.0] * 68
@@ -171,5 +169,5 @@ def test_shrinking_chunks_keep_workers_busy_to_the_end():
     ideal = sum(costs) / 2
     equal_size = executor.chunk_sizes(len(costs))[0]
     equal = [equal_size] * (len(costs) // equal_size) + [len(costs) % equal_size]
-    assert _makespan(costs, equal, 2) > 1.1 * ideal
-    assert _makespan(costs, executor.chunk_sizes(len(costs)), 2) < 1.01 * ideal
+    assert finish_time(costs, equal, 2) > 1.1 * ideal
+    assert finish_time(costs, executor.chunk_sizes(len(costs)), 2) < 1.01 * ideal

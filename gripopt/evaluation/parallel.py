@@ -22,6 +22,19 @@ MAX_CHUNK = 32
 TAIL_SHARE = 2
 
 
+def finish_time(costs: Sequence[float], sizes: Sequence[int], n_workers: int) -> float:
+    """When the last of ``n_workers`` workers is done with items of these ``costs`` (s)
+    cut into chunks of these ``sizes``, each chunk going to the first worker free, as
+    joblib hands them out: how well a way of chunking balances (``docs/chunk_balance.py``).
+    """
+    free, start = [0.0] * n_workers, 0
+    for size in sizes:
+        worker = free.index(min(free))
+        free[worker] += sum(costs[start : start + size])
+        start += size
+    return max(free)
+
+
 class ParallelError(RuntimeError):
     """The requested backend cannot run (missing extra, unreachable scheduler)."""
 
