@@ -315,7 +315,8 @@ def piece_volume(vertices: np.ndarray) -> float:
     """m^3 of the convex hull of a finger piece's vertices (n, 3) m; 0 if it is flat.
 
     Cached: every trial of a design builds the same pieces, and a 3-D hull per piece and
-    trial was a few per cent of a magnet trial.
+    trial showed in a profile of the magnet's trials (``py-spy record -- python
+    docs/trial_phases.py tasks/magnet.yaml 41``: about 2 % of their time).
     """
     vertices = np.ascontiguousarray(vertices, dtype=float)
     return _cached_piece_volume(vertices.tobytes(), vertices.shape)
