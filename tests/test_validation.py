@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gripopt.cli import main
-from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.evaluator import Evaluator, objective_intervals
 from gripopt.evaluation.parallel import Executor
 from gripopt.jobs.optimize import N_VALIDATED, validation_seed
 from gripopt.search.store import Store
@@ -161,3 +161,16 @@ def test_overlapping_top_designs_on_a_seedless_set_are_told_how_to_separate_them
     assert "uncertainty.generator: sobol" in warning
     rows[1]["f_search_interval"] = [0.61, 0.70]  # apart: nothing to say
     assert _validation_warnings(task, rows) == []
+
+
+def test_intervals_computed_on_the_workers_are_those_computed_here():
+    task = load_task(MAGNET, SMALL)
+    with Executor(n_jobs=2) as executor:
+        evaluator = Evaluator(task, executor)
+        evaluations = evaluator.evaluate_many(
+            [task.design, task.design.with_values({"d": 2.5e-3})]
+        )
+        here = [evaluator.objective_interval(evaluation) for evaluation in evaluations]
+        inputs = [evaluator.bootstrap_inputs(evaluation) for evaluation in evaluations]
+        assert objective_intervals(executor, inputs) == here
+    assert here[0] != here[1]

@@ -679,44 +679,35 @@ class Evaluator:
         W are recomputed from each resample, the geometry indices (T, V, K) and R kept;
         the interval is the central ``level`` of the resampled objectives. The resamples
         come from a generator seeded by the trial set, so the interval is reproducible.
+        :func:`objective_intervals` computes several at once on the workers.
         """
+        return _bootstrap_interval(self.bootstrap_inputs(evaluation), n_resamples, level)
+
+    def bootstrap_inputs(self, evaluation: Evaluation) -> BootstrapInputs:
+        """What :meth:`objective_interval` resamples, free of the evaluator (picklable)."""
         records = [r for r in evaluation.records if not r.is_reference]
-        if not records:
-            return (evaluation.objective, evaluation.objective)
-        e = self.task.evaluation
-        rng = np.random.default_rng(np.random.SeedSequence([evaluation.seed, 0xB007]))
-        variants = np.array([r.variant for r in records])
-        by_variant = [np.flatnonzero(variants == v) for v in range(len(self.parts))]
-        approach = np.array([_pose6_from_delta(r.delta) for r in records]).reshape(-1, 6)
-        # Each trial's figures are computed once; a resample only gathers them.
         statuses = [r.status for r in records]
-        is_held = np.array([s in quality.HELD_STATUSES for s in statuses])
-        is_success = np.array([s == "success" for s in statuses])
+        is_held = np.array([s in quality.HELD_STATUSES for s in statuses], dtype=bool)
+        # Each trial's figures are computed once; a resample only gathers them.
         final_poses = np.full((len(records), 7), np.nan)  # only held trials' are read
         final_poses[is_held] = self._nominal_poses([r for r, h in zip(records, is_held) if h])
-        epsilons = [r.epsilon for r in records]
-        weights = {k: w for k, w in self.weights.items() if w > 0}
-        fixed = {k: evaluation.indices[k] for k in ("R", "T", "V", "K")}
-        objectives = []
-        for _ in range(n_resamples):
-            picked = np.concatenate([rng.choice(group, len(group)) for group in by_variant
-                                     if len(group)])
-            held = picked[is_held[picked]]
-            indices = {
-                "S": quality.success_index([statuses[i] for i in picked]).S,
-                "C": quality.coverage_index(approach[picked], is_success[picked],
-                                            e.coverage_position_radius,
-                                            e.coverage_angle_radius),
-                "A": float(np.mean([self._poses_alignment(final_poses[held[variants[held] == v]])
-                                    for v in range(len(self.parts))])),
-                "W": quality.wrench_index([epsilons[i] for i in held]),
-                **fixed,
-            }
-            usable = {k: v for k, v in indices.items() if k in weights and not math.isnan(v)}
-            objectives.append(quality.objective(usable, {k: weights[k] for k in usable}))
-        tail = 50.0 * (1.0 - level)
-        low, high = np.percentile(objectives, [tail, 100.0 - tail])
-        return float(low), float(high)
+        e = self.task.evaluation
+        return BootstrapInputs(
+            objective=evaluation.objective,
+            seed=evaluation.seed,
+            variants=np.array([r.variant for r in records], dtype=int),
+            n_parts=len(self.parts),
+            approach=np.array([_pose6_from_delta(r.delta) for r in records]).reshape(-1, 6),
+            statuses=tuple(statuses),
+            is_held=is_held,
+            final_poses=final_poses,
+            epsilons=tuple(r.epsilon for r in records),
+            fixed={k: evaluation.indices[k] for k in ("R", "T", "V", "K")},
+            weights={k: w for k, w in self.weights.items() if w > 0},
+            coverage_radii=(e.coverage_position_radius, e.coverage_angle_radius),
+            axes_perturbed=self.trials.axes_perturbed,
+            expected_sigma=self._expected_sigma,
+        )
 
     def coverage_note(self) -> str:
         """How C is counted on this trial set, with a warning when it is coarse."""
@@ -794,10 +785,7 @@ class Evaluator:
 
     def _poses_alignment(self, final_poses: np.ndarray) -> float:
         """A of one variant's held trials, from their :meth:`_nominal_poses`."""
-        if not self.trials.axes_perturbed.any():
-            return 1.0 if len(final_poses) else 0.0
-        return quality.alignment_index(final_poses, self.trials.axes_perturbed,
-                                       self._expected_sigma)
+        return _poses_alignment(final_poses, self.trials.axes_perturbed, self._expected_sigma)
 
     @cached_property
     def _expected_sigma(self) -> np.ndarray:
@@ -815,6 +803,85 @@ class Evaluator:
                 pose = matrix_from_vector(result.pose_after_motion)
                 zs.append((result.contact_points @ pose[:3, :3].T + pose[:3, 3])[:, 2].max())
         return float(max(zs)) if zs else self.task.finger.cut_position
+
+
+@dataclass(frozen=True)
+class BootstrapInputs:
+    """One evaluation's perturbed trials as the bootstrap of f resamples them
+    (:meth:`Evaluator.bootstrap_inputs`): per trial its variant, approach pose (position
+    and rotation vector), status, final pose in the nominal object frame (NaN unless
+    held) and ε; the indices kept fixed and the objective's weights."""
+
+    objective: float
+    seed: int
+    variants: np.ndarray
+    n_parts: int
+    approach: np.ndarray
+    statuses: tuple[str, ...]
+    is_held: np.ndarray
+    final_poses: np.ndarray
+    epsilons: tuple[float, ...]
+    fixed: dict[str, float]
+    weights: dict[str, float]
+    coverage_radii: tuple[float, float]
+    axes_perturbed: np.ndarray
+    expected_sigma: np.ndarray
+
+
+def objective_intervals(
+    executor: Executor, inputs: Sequence[BootstrapInputs], n_resamples: int = 500,
+    level: float = 0.95,
+) -> list[tuple[float, float]]:
+    """:meth:`Evaluator.objective_interval` of several evaluations, one per worker task:
+    the same intervals, computed while the workers would otherwise idle."""
+    chunk_function = partial(_bootstrap_intervals, n_resamples=n_resamples, level=level)
+    return executor.map(chunk_function, inputs)
+
+
+def _bootstrap_intervals(
+    inputs: list[BootstrapInputs], n_resamples: int, level: float
+) -> list[tuple[float, float]]:
+    return [_bootstrap_interval(b, n_resamples, level) for b in inputs]
+
+
+def _bootstrap_interval(b: BootstrapInputs, n_resamples: int, level: float) -> tuple[float, float]:
+    if not len(b.statuses):
+        return (b.objective, b.objective)
+    rng = np.random.default_rng(np.random.SeedSequence([b.seed, 0xB007]))
+    by_variant = [np.flatnonzero(b.variants == v) for v in range(b.n_parts)]
+    is_success = np.array([s == "success" for s in b.statuses])
+    position_radius, angle_radius = b.coverage_radii
+    objectives = []
+    for _ in range(n_resamples):
+        picked = np.concatenate([rng.choice(group, len(group)) for group in by_variant
+                                 if len(group)])
+        held = picked[b.is_held[picked]]
+        indices = {
+            "S": quality.success_index([b.statuses[i] for i in picked]).S,
+            "C": quality.coverage_index(b.approach[picked], is_success[picked],
+                                        position_radius, angle_radius),
+            "A": float(np.mean([
+                _poses_alignment(b.final_poses[held[b.variants[held] == v]], b.axes_perturbed,
+                                 b.expected_sigma)
+                for v in range(b.n_parts)
+            ])),
+            "W": quality.wrench_index([b.epsilons[i] for i in held]),
+            **b.fixed,
+        }
+        usable = {k: v for k, v in indices.items() if k in b.weights and not math.isnan(v)}
+        objectives.append(quality.objective(usable, {k: b.weights[k] for k in usable}))
+    tail = 50.0 * (1.0 - level)
+    low, high = np.percentile(objectives, [tail, 100.0 - tail])
+    return float(low), float(high)
+
+
+def _poses_alignment(
+    final_poses: np.ndarray, axes_perturbed: np.ndarray, expected_sigma: np.ndarray
+) -> float:
+    """A of one variant's held trials from their final poses in the nominal object frame."""
+    if not axes_perturbed.any():
+        return 1.0 if len(final_poses) else 0.0
+    return quality.alignment_index(final_poses, axes_perturbed, expected_sigma)
 
 
 def _pose6_from_delta(delta: Sequence[float]) -> np.ndarray:

@@ -31,7 +31,13 @@ from pathlib import Path
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
 from gripopt.common.perturb import SEEDLESS_GENERATORS, make_rng
 from gripopt.common.units import display_unit, format_si, format_si_exact
-from gripopt.evaluation.evaluator import Evaluation, Evaluator, TrialRecord, trials_csv
+from gripopt.evaluation.evaluator import (
+    Evaluation,
+    Evaluator,
+    TrialRecord,
+    objective_intervals,
+    trials_csv,
+)
 from gripopt.evaluation.quality import INDEX_LABELS, INDEX_NAMES
 from gripopt.jobs._base import (
     STL_UNIT_NAMES,
@@ -358,8 +364,10 @@ def validate_top_designs(
     if task.uncertainty.generator in SEEDLESS_GENERATORS:
         # A factorial or sweep set is the same for every seed: a "fresh" set would be the
         # search set again, so the search's figures are all there is, and they say so.
-        rows = [_validation_row(design, evaluator, searched[design], None, None)
-                for design in ranked]
+        intervals = objective_intervals(
+            evaluator.executor, [evaluator.bootstrap_inputs(searched[d]) for d in ranked])
+        rows = [_validation_row(design, searched[design], interval, None, None)
+                for design, interval in zip(ranked, intervals)]
         return {"seed": None, "n_trials_total": len(evaluator.trials), "fresh": False,
                 "generator": task.uncertainty.generator, "designs": rows,
                 "warnings": _validation_warnings(task, rows)}
@@ -378,22 +386,31 @@ def validate_top_designs(
         store.put_evaluation(evaluation.key, evaluation.document(with_trials=False),
                              [r.as_dict() for r in evaluation.records])
         evaluations[design] = evaluation
-    rows = [_validation_row(design, evaluator, searched[design], fresh, evaluations[design])
-            for design in ranked]
+    # Every interval at once, on the workers (idle by now): two per design.
+    intervals = objective_intervals(evaluator.executor, [
+        *(evaluator.bootstrap_inputs(searched[design]) for design in ranked),
+        *(fresh.bootstrap_inputs(evaluations[design]) for design in ranked),
+    ])
+    rows = [
+        _validation_row(design, searched[design], search_interval, evaluations[design],
+                        fresh_interval)
+        for design, search_interval, fresh_interval in zip(
+            ranked, intervals[: len(ranked)], intervals[len(ranked) :])
+    ]
     return {"seed": fresh.seed, "n_trials": fresh.n_samples, "fresh": True, "designs": rows,
             "warnings": _validation_warnings(task, rows)}
 
 
 def _validation_row(
-    design: Design, evaluator: Evaluator, searched: Evaluation, fresh: Evaluator | None,
-    validated: Evaluation | None,
+    design: Design, searched: Evaluation, search_interval: tuple[float, float],
+    validated: Evaluation | None, fresh_interval: tuple[float, float] | None,
 ) -> dict:
     """One design's figures on the search set and, when one was drawn, on the fresh set
-    (None without one)."""
+    (None without one), with the bootstrap intervals of f on each."""
     row = {
         "values": design.values(),
         "f_search": searched.objective,
-        "f_search_interval": list(evaluator.objective_interval(searched)),
+        "f_search_interval": list(search_interval),
         "S_search": searched.indices["S"],
         "S_search_interval": list(searched.intervals["S"]),
         "f_fresh": None, "f_fresh_interval": None, "S_fresh": None, "S_fresh_interval": None,
@@ -401,7 +418,7 @@ def _validation_row(
     if validated is not None:
         row.update({
             "f_fresh": validated.objective,
-            "f_fresh_interval": list(fresh.objective_interval(validated)),
+            "f_fresh_interval": list(fresh_interval),
             "S_fresh": validated.indices["S"],
             "S_fresh_interval": list(validated.intervals["S"]),
         })
