@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from gripopt.evaluation.evaluator import Evaluator
-from gripopt.evaluation.parallel import Executor, finish_time
+from gripopt.evaluation.parallel import Executor, equal_chunk_sizes, finish_time
 from gripopt.task import load_task
 
 N_WORKERS = 2
@@ -28,8 +28,7 @@ N_WORKERS = 2
 
 def _equal_sizes(guided_sizes, n_items: int) -> list[int]:
     """Chunks all as large as the first shrinking one: how the pool cut them before."""
-    size = guided_sizes(n_items)[0]
-    return [size] * (n_items // size) + ([n_items % size] if n_items % size else [])
+    return equal_chunk_sizes(n_items, guided_sizes(n_items)[0])
 
 
 def main() -> None:

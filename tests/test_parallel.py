@@ -16,6 +16,7 @@ from gripopt.evaluation.parallel import (
     TAIL_SHARE,
     Executor,
     ParallelError,
+    equal_chunk_sizes,
     finish_time,
 )
 from gripopt.task import load_task
@@ -155,6 +156,12 @@ def test_two_workers_return_every_chunk_in_order():
     assert [len(chunk) for chunk in chunks] == executor.chunk_sizes(len(items))
 
 
+def test_equal_chunks_hold_the_rest_in_the_last():
+    assert equal_chunk_sizes(204, 26) == [26] * 7 + [22]
+    assert equal_chunk_sizes(6, 3) == [3, 3]
+    assert equal_chunk_sizes(0, 3) == []
+
+
 def test_the_finish_time_of_chunks_is_that_of_the_busiest_worker():
     # Chunks of 3, 1, 1 and 1 on two workers: 3 on one, then 1, 1, 1 on the other.
     assert finish_time([1.0, 1.0, 1.0, 1.0, 1.0, 1.0], [3, 1, 1, 1], 2) == 3.0
@@ -167,7 +174,6 @@ def test_shrinking_chunks_keep_workers_busy_to_the_end():
     costs = [1.0] * 136 + [4.0] * 68
     executor = Executor(n_jobs=2)
     ideal = sum(costs) / 2
-    equal_size = executor.chunk_sizes(len(costs))[0]
-    equal = [equal_size] * (len(costs) // equal_size) + [len(costs) % equal_size]
+    equal = equal_chunk_sizes(len(costs), executor.chunk_sizes(len(costs))[0])
     assert finish_time(costs, equal, 2) > 1.1 * ideal
     assert finish_time(costs, executor.chunk_sizes(len(costs)), 2) < 1.01 * ideal

@@ -22,6 +22,11 @@ MAX_CHUNK = 32
 TAIL_SHARE = 2
 
 
+def equal_chunk_sizes(n_items: int, size: int) -> list[int]:
+    """``n_items`` cut into chunks of ``size`` items, the last one holding the rest."""
+    return [size] * (n_items // size) + ([n_items % size] if n_items % size else [])
+
+
 def finish_time(costs: Sequence[float], sizes: Sequence[int], n_workers: int) -> float:
     """When the last of ``n_workers`` workers is done with items of these ``costs`` (s)
     cut into chunks of these ``sizes``, each chunk going to the first worker free, as
@@ -138,7 +143,7 @@ class Executor:
         """
         first = max(1, min(MAX_CHUNK, math.ceil(n_items / (self.n_jobs * CHUNKS_PER_WORKER))))
         if self.n_jobs == 1:  # one worker waits for nobody: equal chunks, fewest connections
-            return [first] * (n_items // first) + ([n_items % first] if n_items % first else [])
+            return equal_chunk_sizes(n_items, first)
         sizes, remaining = [], n_items
         while remaining > 0:
             size = min(first, math.ceil(remaining / (TAIL_SHARE * self.n_jobs)))
