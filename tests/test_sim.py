@@ -11,6 +11,7 @@ import dataclasses
 import multiprocessing
 
 import numpy as np
+import pybullet
 import pytest
 from scipy.optimize import brentq
 
@@ -303,6 +304,24 @@ def test_reused_connection_gives_identical_results(engine):
     fresh = run_all(specs, engine)
     for a, b in zip(fresh, run_trials(specs, engine), strict=True):
         assert_identical(a, b)
+
+
+def test_kept_server_outlives_chunks_and_leaves_no_state_behind():
+    specs = determinism_specs()
+    fresh = run_all(specs)
+    client = world.kept_client()
+    first_chunk = run_trials(specs[::-1])[::-1]  # another order: other state left behind
+    second_chunk = run_trials(specs)
+    assert world.kept_client() == client  # the same server for every chunk of this thread
+    for a, b, c in zip(fresh, first_chunk, second_chunk, strict=True):
+        assert_identical(a, b)
+        assert_identical(a, c)
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        assert pool.submit(world.kept_client).result() != client  # one server per thread
+    pybullet.disconnect(physicsClientId=client)
+    reopened = world.kept_client()
+    assert pybullet.isConnected(physicsClientId=reopened)
+    assert_identical(fresh[0], run_trials(specs[:1])[0])
 
 
 def test_same_spec_gives_identical_results_in_another_process(engine):

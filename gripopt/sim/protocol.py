@@ -608,10 +608,11 @@ class ProtocolTrial:
         n_rest = max(1, self._n_steps(REST_TIME))
         for axis, speeds in profiles:
             cruise_start, cruise_end = cruise_steps(speeds)
+            targets = speeds.tolist()  # plain floats: read at every step
             window_poses: list[np.ndarray] = []  # relative poses every REST_TIME of cruise
             step = 0
-            while step < len(speeds):
-                self._drive_carriage(axis, float(speeds[step]))
+            while step < len(targets):
+                self._drive_carriage(axis, targets[step])
                 self._step()
                 if self._has_slipped():
                     return "failure"

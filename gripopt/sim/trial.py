@@ -9,8 +9,9 @@ The protocol itself (phases, ending rules, cruise skipping, classification) is
 :class:`gripopt.sim.protocol.ProtocolTrial`; this module supplies pybullet's world and
 hooks.
 
-``run_trials(specs)`` runs a chunk on one server, reset and rebuilt per trial: bit-identical
-to ``run_trial`` and ~10 ms per trial cheaper (opening a server costs ~8 ms).
+``run_trials(specs)`` runs a chunk on the thread's kept server (``world.kept_client``),
+reset and rebuilt per trial: bit-identical to ``run_trial``, without the ~20 ms of opening
+and closing a server per trial or per chunk.
 
 Friction: pybullet multiplies the coefficients of the two bodies in contact, so the
 object gets 1.0, the fingers ``friction`` and the support ``support_friction``: each
@@ -100,12 +101,13 @@ def run_trial(spec: TrialSpec) -> TrialResult:
 
 
 def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
-    """Run a chunk of trials on one pybullet server, rebuilt from scratch for each trial.
+    """Run a chunk of trials on this thread's kept pybullet server (``world.kept_client``),
+    rebuilt from scratch for each trial.
 
     Bit-identical to ``[run_trial(s) for s in specs]`` (tested, also after failed and
-    invalid trials: ``resetSimulation`` plus a full rebuild leaves no state behind, unlike
-    ``restoreState``) and ~10 ms per trial cheaper: opening and closing a server costs
-    ~8 ms, more than the world rebuild.
+    invalid trials and after other chunks: ``resetSimulation`` plus a full rebuild leaves
+    no state behind, unlike ``restoreState``) and cheaper: opening and closing a server
+    costs ~20 ms, more than a world rebuild, and a worker's server outlives its chunks.
 
     Parameters
     ----------
@@ -117,13 +119,13 @@ def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
         In the order of ``specs``.
     """
     results = []
-    with world.connect() as client:
-        for spec in specs:
-            start = time.perf_counter()
-            result = simulate(spec, spec.timestep, client=client)
-            if result.status == "invalid":
-                result = simulate(spec, 0.5 * spec.timestep, client=client)
-            results.append(replace(result, wall_time=time.perf_counter() - start))
+    client = world.kept_client()
+    for spec in specs:
+        start = time.perf_counter()
+        result = simulate(spec, spec.timestep, client=client)
+        if result.status == "invalid":
+            result = simulate(spec, 0.5 * spec.timestep, client=client)
+        results.append(replace(result, wall_time=time.perf_counter() - start))
     return results
 
 
@@ -292,12 +294,13 @@ class _Trial(ProtocolTrial):
     def _check(self) -> None:
         """Raise :class:`_Invalid` when the simulation has left the physical."""
         # Runs every step: plain floats, no numpy or named tuples (they doubled its cost).
-        self.object_pose = world.base_pose(self.client, self.object)
-        linear, angular = world.base_velocity_tuple(self.client, self.object)
-        values = (*self.object_pose.position, *self.object_pose.orientation, *linear, *angular)
+        client = self.client
+        position, orientation = self.object_pose = world.base_pose(client, self.object)
+        linear, angular = world.base_velocity(client, self.object)
+        values = (*position, *orientation, *linear, *angular)
         if not all(map(math.isfinite, values)) or math.hypot(*linear) > self.spec.max_speed:
             raise _Invalid
-        distance = world.min_contact_distance(self.client, self.object, self.gripper.body)
+        distance = world.min_contact_distance(client, self.object, self.gripper.body)
         if distance is not None:
             self.max_penetration = max(self.max_penetration, -distance)
             if not math.isfinite(distance) or -distance > self.spec.max_penetration:
@@ -319,8 +322,8 @@ class _Trial(ProtocolTrial):
         linear, angular = world.base_velocity(self.client, self.object)
         tcp_linear, tcp_angular = world.link_velocity(self.client, self.gripper.body,
                                                       world.TCP_LINK)
-        return bool(np.linalg.norm(linear - tcp_linear) < REST_SPEED
-                    and np.linalg.norm(angular - tcp_angular) < REST_ANGULAR_SPEED)
+        return (math.dist(linear, tcp_linear) < REST_SPEED
+                and math.dist(angular, tcp_angular) < REST_ANGULAR_SPEED)
 
     def _finger_contacts(self) -> list[world.Contact]:
         points = world.contacts(self.client, self.object, self.gripper.body)

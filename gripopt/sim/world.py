@@ -30,6 +30,8 @@ depth-first whatever the order they are passed in, so they are passed depth-firs
 
 from __future__ import annotations
 
+import operator
+import threading
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import NamedTuple
@@ -158,6 +160,32 @@ def connect() -> Iterator[int]:
         yield client
     finally:
         pybullet.disconnect(physicsClientId=client)
+
+
+_kept = threading.local()
+
+
+def kept_client() -> int:
+    """This thread's own headless pybullet server, opened on its first use and kept open.
+
+    A chunk of trials runs on it (:func:`gripopt.sim.trial.run_trials`): every trial resets
+    the world and sets every engine parameter (:func:`configure_engine`), so a trial on a
+    kept server is bit-identical to one on a fresh server (tested), and a worker does not
+    pay for a new server per chunk: opening and closing one costs ~20 ms, most of a magnet
+    trial (docs/performance.md). One per thread, since a server runs one world at a time.
+
+    Returns
+    -------
+    client : int
+        The ``physicsClientId`` to pass to every pybullet call.
+    """
+    client = getattr(_kept, "client", None)
+    if client is None or not pybullet.isConnected(physicsClientId=client):
+        client = pybullet.connect(pybullet.DIRECT)
+        if client < 0:
+            raise RuntimeError("pybullet could not open a DIRECT physics server")
+        _kept.client = client
+    return client
 
 
 def configure_engine(client: int, timestep: float, solver_iterations: int) -> None:
@@ -608,8 +636,13 @@ def min_contact_distance(client: int, body_a: int, body_b: int) -> float | None:
 
     The per-step fast path of :func:`contacts` (no named tuples built).
     """
-    points = pybullet.getContactPoints(bodyA=body_a, bodyB=body_b, physicsClientId=client)
-    return min(point[8] for point in points) if points else None
+    # Positional arguments (link -2: all links, pybullet's default) on the per-step paths:
+    # parsing keywords costs ~0.5 us a call (docs/step_checks.py).
+    points = pybullet.getContactPoints(body_a, body_b, -2, -2, client)
+    return min(points, key=_DISTANCE)[8] if points else None
+
+
+_DISTANCE = operator.itemgetter(8)  # of a raw contact point
 
 
 def _contact(raw: tuple) -> Contact:
@@ -622,7 +655,7 @@ def _contact(raw: tuple) -> Contact:
 
 def joint_state(client: int, body: int, joint: int) -> JointState:
     """Position and velocity of a one-dof joint."""
-    position, velocity, _, _ = pybullet.getJointState(body, joint, physicsClientId=client)
+    position, velocity, _, _ = pybullet.getJointState(body, joint, client)
     return JointState(position, velocity)
 
 
@@ -637,33 +670,26 @@ def drive(client: int, body: int, joints: Sequence[int], velocity: float, force:
 
 def base_pose(client: int, body: int) -> Pose:
     """World pose of a body's base frame (= its centre of mass frame here)."""
-    position, orientation = pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
+    position, orientation = pybullet.getBasePositionAndOrientation(body, client)
     return Pose(position, orientation)
 
 
-def base_velocity(client: int, body: int) -> tuple[np.ndarray, np.ndarray]:
-    """Linear (m/s) and angular (rad/s) world velocity of a body's base."""
-    linear, angular = pybullet.getBaseVelocity(body, physicsClientId=client)
-    return np.array(linear), np.array(angular)
-
-
-def base_velocity_tuple(client: int, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """:func:`base_velocity` as plain tuples (per-step fast path)."""
-    return pybullet.getBaseVelocity(body, physicsClientId=client)
+def base_velocity(client: int, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Linear (m/s) and angular (rad/s) world velocity of a body's base, as plain tuples
+    (read at every step)."""
+    return pybullet.getBaseVelocity(body, client)
 
 
 def link_pose(client: int, body: int, link: int) -> Pose:
     """World pose of a link frame, forward kinematics of the current state (not a step old)."""
-    state = pybullet.getLinkState(body, link, computeForwardKinematics=1,
-                                  physicsClientId=client)
+    state = pybullet.getLinkState(body, link, 0, 1, client)  # no velocity; forward kinematics
     return Pose(state[4], state[5])
 
 
-def link_velocity(client: int, body: int, link: int) -> tuple[np.ndarray, np.ndarray]:
-    """Linear (m/s) and angular (rad/s) world velocity of a link frame."""
-    state = pybullet.getLinkState(body, link, computeLinkVelocity=1,
-                                  computeForwardKinematics=1, physicsClientId=client)
-    return np.array(state[6]), np.array(state[7])
+def link_velocity(client: int, body: int, link: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Linear (m/s) and angular (rad/s) world velocity of a link frame, as plain tuples."""
+    state = pybullet.getLinkState(body, link, 1, 1, client)  # velocity; forward kinematics
+    return state[6], state[7]
 
 
 def compose(a: Pose, b: Pose) -> Pose:
@@ -675,8 +701,9 @@ def compose(a: Pose, b: Pose) -> Pose:
 
 def relative(frame: Pose, pose: Pose) -> Pose:
     """``pose`` (world) expressed in ``frame`` (world): ``frame^-1 * pose``."""
-    inverse = pybullet.invertTransform(frame.position, frame.orientation)
-    return compose(Pose(*inverse), pose)
+    position, orientation = pybullet.invertTransform(frame.position, frame.orientation)
+    return Pose(*pybullet.multiplyTransforms(position, orientation, pose.position,
+                                             pose.orientation))
 
 
 def rotation_matrix(orientation: Sequence[float]) -> np.ndarray:
@@ -712,4 +739,4 @@ def camera_image(client: int, width: int, height: int, eye: Sequence[float],
 
 def step(client: int) -> None:
     """Advance the simulation by one fixed timestep."""
-    pybullet.stepSimulation(physicsClientId=client)
+    pybullet.stepSimulation(client)
