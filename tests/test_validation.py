@@ -174,3 +174,24 @@ def test_intervals_computed_on_the_workers_are_those_computed_here():
         inputs = [evaluator.bootstrap_inputs(evaluation) for evaluation in evaluations]
         assert objective_intervals(executor, inputs) == here
     assert here[0] != here[1]
+
+
+@pytest.mark.parametrize("weight_of_c, n_resampled", [(0, 0), (0.1, 500)])
+def test_the_bootstrap_resamples_only_the_indices_f_weighs(weight_of_c, n_resampled,
+                                                           monkeypatch):
+    # f reads only the indices of weight > 0: C (a kd-tree merge per resample) is left
+    # out of the magnet's resamples, where its weight is 0.
+    from gripopt.evaluation import quality
+
+    task = load_task(MAGNET, [*SMALL, f"objective.weights.C={weight_of_c}"])
+    calls = []
+    coverage_index = quality.coverage_index
+    monkeypatch.setattr(quality, "coverage_index",
+                        lambda *args: calls.append(1) or coverage_index(*args))
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(task, executor)
+        evaluation = evaluator.evaluate(task.design.with_values({"d": 2.5e-3}))
+        calls.clear()
+        low, high = evaluator.objective_interval(evaluation)
+    assert len(calls) == n_resampled
+    assert low <= evaluation.objective <= high

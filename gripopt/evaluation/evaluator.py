@@ -851,23 +851,29 @@ def _bootstrap_interval(b: BootstrapInputs, n_resamples: int, level: float) -> t
     by_variant = [np.flatnonzero(b.variants == v) for v in range(b.n_parts)]
     is_success = np.array([s == "success" for s in b.statuses])
     position_radius, angle_radius = b.coverage_radii
+    # f reads only the indices of weight > 0 (quality.objective): the others are not
+    # resampled, C above all (a kd-tree merge per resample), and f is the same bit for bit.
+    weighted = {name for name, weight in b.weights.items() if weight > 0}
     objectives = []
     for _ in range(n_resamples):
         picked = np.concatenate([rng.choice(group, len(group)) for group in by_variant
                                  if len(group)])
         held = picked[b.is_held[picked]]
-        indices = {
-            "S": quality.success_index([b.statuses[i] for i in picked]).S,
-            "C": quality.coverage_index(b.approach[picked], is_success[picked],
-                                        position_radius, angle_radius),
-            "A": float(np.mean([
+        indices = {}  # in the order S, C, A, W, then the fixed ones: f's sum runs in it
+        if "S" in weighted:
+            indices["S"] = quality.success_index([b.statuses[i] for i in picked]).S
+        if "C" in weighted:
+            indices["C"] = quality.coverage_index(b.approach[picked], is_success[picked],
+                                                  position_radius, angle_radius)
+        if "A" in weighted:
+            indices["A"] = float(np.mean([
                 _poses_alignment(b.final_poses[held[b.variants[held] == v]], b.axes_perturbed,
                                  b.expected_sigma)
                 for v in range(b.n_parts)
-            ])),
-            "W": quality.wrench_index([b.epsilons[i] for i in held]),
-            **b.fixed,
-        }
+            ]))
+        if "W" in weighted:
+            indices["W"] = quality.wrench_index([b.epsilons[i] for i in held])
+        indices.update(b.fixed)
         usable = {k: v for k, v in indices.items() if k in b.weights and not math.isnan(v)}
         objectives.append(quality.objective(usable, {k: b.weights[k] for k in usable}))
     tail = 50.0 * (1.0 - level)
