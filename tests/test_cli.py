@@ -195,3 +195,25 @@ def test_progress_without_a_terminal_is_one_line_per_slice(tmp_path, capsys):
     assert lines[0].startswith("evaluations: 1/9 after coordinate start, 3 trials, best f ")
     assert lines[-1].startswith("evaluations: 9/9 after coordinate pass 1 alpha2, ")
     assert "about" in lines[1] and " s left" in lines[1]
+
+
+def test_a_slice_line_is_dated_by_the_slice_not_by_the_next_one(monkeypatch, capsys):
+    """A slice's line is printed when the next slice's first point comes, after that
+    slice's trials; its time is the moment its own last point came."""
+    import time
+    from types import SimpleNamespace
+
+    from gripopt.cli.optimize import _SearchProgress
+
+    now = [0.0]
+    monkeypatch.setattr(time, "perf_counter", lambda: now[0])
+    display = _SearchProgress()
+    display.is_terminal = False
+    display("evaluations", 0, 4)  # the bar starts at 0 s
+    now[0] = 3.0
+    display.point(SimpleNamespace(stage="coordinate start", objective=0.5), 3)
+    display("evaluations", 1, 4)
+    now[0] = 10.0  # the next slice's trials took 7 s
+    display.point(SimpleNamespace(stage="coordinate pass 1 d", objective=0.6), 9)
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("evaluations: 1/4 after coordinate start, 3 trials, best f 0.500, 3 s")

@@ -111,8 +111,10 @@ class ProgressLines:
             self.next_tenth = self.done * 10 // self.total + 1
             self.line()
 
-    def line(self, extra: str = "") -> None:
-        elapsed = time.perf_counter() - self.start
+    def line(self, extra: str = "", at: float | None = None) -> None:
+        """Print the line now; ``at`` (a ``time.perf_counter()``) dates what it reports
+        when that happened earlier (default: now)."""
+        elapsed = (time.perf_counter() if at is None else at) - self.start
         remaining = ""
         if 0 < self.done < self.total:
             remaining = f", about {elapsed / self.done * (self.total - self.done):.0f} s left"

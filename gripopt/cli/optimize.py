@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 
 from gripopt.cli._common import (
     ProgressLines,
@@ -79,7 +80,7 @@ class _SearchProgress:
     def __init__(self):
         self.is_terminal = sys.stderr.isatty()
         self.bar, self.shown = None, 0
-        self.stage, self.best_f, self.trials = None, -1.0, 0
+        self.stage, self.best_f, self.trials, self.stage_end = None, -1.0, 0, 0.0
 
     def __call__(self, what: str, done: int, total: int) -> None:
         if self.bar is None:
@@ -107,9 +108,13 @@ class _SearchProgress:
         self.stage = point.stage
         self.best_f = max(self.best_f, point.objective)
         self.trials = n_trials
+        # The stage's line is printed when the next stage's first point comes, after that
+        # stage's trials: it is dated by its own last point.
+        self.stage_end = time.perf_counter()
 
     def _stage_line(self) -> None:
-        self.bar.line(f" after {self.stage}, {self.trials} trials, best f {self.best_f:.3f}")
+        self.bar.line(f" after {self.stage}, {self.trials} trials, best f {self.best_f:.3f}",
+                      at=self.stage_end)
 
     def finish(self) -> None:
         """The last stage's line, once the run is done."""
