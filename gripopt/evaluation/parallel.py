@@ -142,7 +142,7 @@ class Executor:
         while the others wait (``docs/chunk_balance.py``, docs/performance.md).
         """
         first = max(1, min(MAX_CHUNK, math.ceil(n_items / (self.n_jobs * CHUNKS_PER_WORKER))))
-        if self.n_jobs == 1:  # one worker waits for nobody: equal chunks, fewest connections
+        if self.n_jobs == 1:  # one worker waits for nobody: equal chunks, the fewest
             return equal_chunk_sizes(n_items, first)
         sizes, remaining = [], n_items
         while remaining > 0:
