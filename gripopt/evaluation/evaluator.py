@@ -810,7 +810,7 @@ class BootstrapInputs:
     """One evaluation's perturbed trials as the bootstrap of f resamples them
     (:meth:`Evaluator.bootstrap_inputs`): per trial its variant, approach pose (position
     and rotation vector), status, final pose in the nominal object frame (NaN unless
-    held) and ε; the indices kept fixed and the objective's weights."""
+    held) and ε; the indices kept fixed and the objective's weights (those > 0 only)."""
 
     objective: float
     seed: int
@@ -851,27 +851,26 @@ def _bootstrap_interval(b: BootstrapInputs, n_resamples: int, level: float) -> t
     by_variant = [np.flatnonzero(b.variants == v) for v in range(b.n_parts)]
     is_success = np.array([s == "success" for s in b.statuses])
     position_radius, angle_radius = b.coverage_radii
-    # f reads only the indices of weight > 0 (quality.objective): the others are not
-    # resampled, C above all (a kd-tree merge per resample), and f is the same bit for bit.
-    weighted = {name for name, weight in b.weights.items() if weight > 0}
+    # f reads only the indices of weight > 0 (quality.objective), the ones b.weights
+    # holds: the others are not resampled, C above all (a kd-tree merge per resample).
     objectives = []
     for _ in range(n_resamples):
         picked = np.concatenate([rng.choice(group, len(group)) for group in by_variant
                                  if len(group)])
         held = picked[b.is_held[picked]]
         indices = {}  # in the order S, C, A, W, then the fixed ones: f's sum runs in it
-        if "S" in weighted:
+        if "S" in b.weights:
             indices["S"] = quality.success_index([b.statuses[i] for i in picked]).S
-        if "C" in weighted:
+        if "C" in b.weights:
             indices["C"] = quality.coverage_index(b.approach[picked], is_success[picked],
                                                   position_radius, angle_radius)
-        if "A" in weighted:
+        if "A" in b.weights:
             indices["A"] = float(np.mean([
                 _poses_alignment(b.final_poses[held[b.variants[held] == v]], b.axes_perturbed,
                                  b.expected_sigma)
                 for v in range(b.n_parts)
             ]))
-        if "W" in weighted:
+        if "W" in b.weights:
             indices["W"] = quality.wrench_index([b.epsilons[i] for i in held])
         indices.update(b.fixed)
         usable = {k: v for k, v in indices.items() if k in b.weights and not math.isnan(v)}
