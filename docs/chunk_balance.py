@@ -17,10 +17,9 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor, equal_chunk_sizes, finish_time
+from gripopt.evidence.crosscheck import slice_designs
 from gripopt.task import load_task
 
 N_WORKERS = 2
@@ -42,10 +41,7 @@ def main() -> None:
         fingers = evaluator.fingers
         start_design = fingers.stage1_design(task.design) or task.design
         bound = task.free[0]
-        designs = [
-            start_design.with_values({bound.name: float(value)})
-            for value in np.linspace(bound.lower, bound.upper, task.optimizer.n_points)
-        ]
+        _, designs = slice_designs(task, start_design, bound.name)
         designs = [d for d in designs if fingers.infeasibility(d) is None]
         fingers.build_all(designs, executor)
         jobs = [(design, evaluator.trials) for design in designs]

@@ -17,10 +17,9 @@ import pickle
 import time
 from dataclasses import replace
 
-import numpy as np
-
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
+from gripopt.evidence.crosscheck import slice_designs
 from gripopt.sim import trial, world
 from gripopt.sim._quiet_import import pybullet
 from gripopt.task import load_task
@@ -74,8 +73,7 @@ def main() -> None:
         evaluator = Evaluator(task, executor)
         start_design = evaluator.fingers.stage1_design(task.design) or task.design
         first = task.free[0]
-        designs = [start_design.with_values({first.name: float(value)})
-                   for value in np.linspace(first.lower, first.upper, task.optimizer.n_points)]
+        _, designs = slice_designs(task, start_design, first.name)
         designs = [d for d in designs if evaluator.fingers.infeasibility(d) is None]
         evaluator.fingers.build_all(designs, executor)
         specs = [spec for design in designs for spec in evaluator.specs(design)]
