@@ -21,19 +21,28 @@ from scipy.spatial.transform import Rotation
 
 from gripopt.common.perturb import AXES, TrialSet, trial_set
 from gripopt.common.poses import (
+    matrices_from_vectors,
     matrix_from_delta,
     matrix_from_vector,
     matrix_from_xyz_angles,
-    rotation_angle_between,
+    rotation_angles_between,
     vector_from_matrix,
+    vectors_from_matrices,
 )
 from gripopt.common.units import format_si
 from gripopt.evaluation import quality
 from gripopt.evaluation.contact import ContactModel, contact_model, curvature_radius
 from gripopt.evaluation.fingers import FingerBuilder, Fingers, canonical_design, finger_pieces
 from gripopt.evaluation.parallel import Executor
+from gripopt.evaluation.worker import (
+    BootstrapInputs,
+    bootstrap_interval,
+    bootstrap_intervals,
+    poses_alignment,
+    simulate_and_score,
+)
 from gripopt.geometry.part import PartModel, part_model
-from gripopt.sim import Shape, TrialResult, TrialSpec, engine_version, run_trials
+from gripopt.sim import Shape, TrialResult, TrialSpec, engine_version
 from gripopt.task import COMPACTNESS_FAMILIES, Design, Task
 
 STATUSES = quality.TRIAL_STATUSES
@@ -168,33 +177,6 @@ class Evaluation:
             n_approach_poses=document.get("n_approach_poses", 0),
             records=records,
         )
-
-
-def simulate_and_score(
-    specs: list[TrialSpec], max_radius: float, wrench_torsion: float = 0.0,
-    engine: str = "pybullet",
-) -> list[tuple[TrialResult, float]]:
-    """Run a chunk of trials and the Ferrari–Canny ε of each held one (a worker's task).
-
-    ε is computed here, next to the simulation, rather than by the coordinating process:
-    its 6-D convex hull is the costliest part of scoring a trial, and serial work after
-    the parallel map caps the speed-up (measured: 1.1 s of 1.3 s of scoring a slice).
-    ``wrench_torsion`` (m) is the soft-finger torsional friction of W, 0 for point
-    contacts. ``engine`` names the physics engine ("pybullet" | "mujoco").
-    """
-    scored = []
-    for spec, result in zip(specs, run_trials(specs, engine)):
-        epsilon = 0.0
-        if result.status == "held":
-            epsilon = quality.ferrari_canny_epsilon(
-                result.contact_points,
-                result.contact_normals,
-                spec.friction,
-                max_radius,
-                torsional_friction=wrench_torsion,
-            )
-        scored.append((result, epsilon))
-    return scored
 
 
 def task_contact_model(task: Task, part: PartModel, vertices: np.ndarray) -> ContactModel:
@@ -514,40 +496,42 @@ class Evaluator:
         """Classify trials (success vs misaligned against each variant's reference)."""
         e = self.task.evaluation
         nominal = vector_from_matrix(self.grasp)
-        mesh_poses_close = [
-            self._mesh_pose(r.pose_after_close, trials.variants[i]) for i, r in enumerate(results)
-        ]
-        mesh_poses_motion = [
-            self._mesh_pose(r.pose_after_motion, trials.variants[i]) for i, r in enumerate(results)
-        ]
+        variants = np.asarray(trials.variants, dtype=int)
+        # All trials' poses at once: per trial, scipy's rotations cost more than the rest.
+        mesh_poses_close = self._mesh_poses([r.pose_after_close for r in results], variants)
+        mesh_poses_motion = self._mesh_poses([r.pose_after_motion for r in results], variants)
         references = {}
         for i in np.flatnonzero(trials.is_reference):
-            variant = int(trials.variants[i])
+            variant = int(variants[i])
             held = results[i].status == "held"
             # Without a held reference the intended grasp pose is the reference outcome.
             references[variant] = mesh_poses_motion[i] if held else nominal
+        reference_poses = np.array([references[v] for v in variants]).reshape(-1, 7)
+        angle_errors = _angles_or_nan(mesh_poses_motion, reference_poses)
+        rotation_errors_close = _angles_or_nan(mesh_poses_close, nominal)
+        rotation_errors_motion = _angles_or_nan(mesh_poses_motion, nominal)
         records = []
         for i, result in enumerate(results):
             status = result.status
             if status == "held":
-                reference = references[int(trials.variants[i])]
+                reference = reference_poses[i]
                 position_error = float(np.linalg.norm(mesh_poses_motion[i][:3] - reference[:3]))
-                angle_error = rotation_angle_between(mesh_poses_motion[i], reference)
                 aligned = (
-                    position_error <= e.position_tolerance and angle_error <= e.angle_tolerance
+                    position_error <= e.position_tolerance
+                    and float(angle_errors[i]) <= e.angle_tolerance
                 )
                 status = "success" if aligned else "misaligned"
             records.append(
                 TrialRecord(
                     index=i,
-                    variant=int(trials.variants[i]),
+                    variant=int(variants[i]),
                     is_reference=bool(trials.is_reference[i]),
                     delta=tuple(float(v) for v in trials.deltas[i]),
                     status=status,
                     pose_after_close=tuple(float(v) for v in mesh_poses_close[i]),
                     pose_after_motion=tuple(float(v) for v in mesh_poses_motion[i]),
-                    rotation_error_close=_angle_or_nan(mesh_poses_close[i], nominal),
-                    rotation_error_motion=_angle_or_nan(mesh_poses_motion[i], nominal),
+                    rotation_error_close=float(rotation_errors_close[i]),
+                    rotation_error_motion=float(rotation_errors_motion[i]),
                     max_penetration=float(result.max_penetration),
                     n_contacts=len(result.contact_forces),
                     sim_time=float(result.sim_time),
@@ -556,12 +540,23 @@ class Evaluator:
             )
         return records
 
-    def _mesh_pose(self, body_pose: np.ndarray, variant: int) -> np.ndarray:
-        """Pose of the part's mesh frame in the TCP frame, from its body-frame pose."""
-        if not np.all(np.isfinite(body_pose)):
-            return np.full(7, np.nan)
-        body_from_mesh = np.linalg.inv(self.parts[variant].mesh_from_body)
-        return vector_from_matrix(matrix_from_vector(body_pose) @ body_from_mesh)
+    def _mesh_poses(self, body_poses: Sequence[np.ndarray], variants: np.ndarray) -> np.ndarray:
+        """(n, 7) poses of the parts' mesh frames in the TCP frame, from their (7,)
+        body-frame poses and variants; a pose that is not finite gives a row of NaN."""
+        body_poses = np.array(body_poses, dtype=float).reshape(-1, 7)
+        poses = np.full(body_poses.shape, np.nan)
+        finite = np.all(np.isfinite(body_poses), axis=1)
+        if finite.any():
+            body_from_mesh = self._body_from_mesh[variants[finite]]
+            poses[finite] = vectors_from_matrices(
+                matrices_from_vectors(body_poses[finite]) @ body_from_mesh
+            )
+        return poses
+
+    @cached_property
+    def _body_from_mesh(self) -> np.ndarray:
+        """(n_parts, 4, 4) pose of each variant's mesh frame in its body frame."""
+        return np.array([np.linalg.inv(part.mesh_from_body) for part in self.parts])
 
     def _stage1_selection(self, design: Design):
         """Stage 1's selection that K compares ``design`` with, or None where K is not
@@ -681,7 +676,7 @@ class Evaluator:
         come from a generator seeded by the trial set, so the interval is reproducible.
         :func:`objective_intervals` computes several at once on the workers.
         """
-        return _bootstrap_interval(self.bootstrap_inputs(evaluation), n_resamples, level)
+        return bootstrap_interval(self.bootstrap_inputs(evaluation), n_resamples, level)
 
     def bootstrap_inputs(self, evaluation: Evaluation) -> BootstrapInputs:
         """What :meth:`objective_interval` resamples, free of the evaluator (picklable)."""
@@ -778,14 +773,14 @@ class Evaluator:
     def _nominal_poses(self, records: Sequence[TrialRecord]) -> np.ndarray:
         """(n, 7) final poses of ``records`` in the nominal object frame, the frame the
         perturbation axes are defined in."""
-        nominal_inverse = np.linalg.inv(self.grasp)
-        poses = [vector_from_matrix(nominal_inverse @ matrix_from_vector(r.pose_after_motion))
-                 for r in records]
-        return np.array(poses).reshape(-1, 7)
+        if not records:
+            return np.zeros((0, 7))
+        motion = matrices_from_vectors([r.pose_after_motion for r in records])
+        return vectors_from_matrices(np.linalg.inv(self.grasp) @ motion)
 
     def _poses_alignment(self, final_poses: np.ndarray) -> float:
         """A of one variant's held trials, from their :meth:`_nominal_poses`."""
-        return _poses_alignment(final_poses, self.trials.axes_perturbed, self._expected_sigma)
+        return poses_alignment(final_poses, self.trials.axes_perturbed, self._expected_sigma)
 
     @cached_property
     def _expected_sigma(self) -> np.ndarray:
@@ -805,88 +800,14 @@ class Evaluator:
         return float(max(zs)) if zs else self.task.finger.cut_position
 
 
-@dataclass(frozen=True)
-class BootstrapInputs:
-    """One evaluation's perturbed trials as the bootstrap of f resamples them
-    (:meth:`Evaluator.bootstrap_inputs`): per trial its variant, approach pose (position
-    and rotation vector), status, final pose in the nominal object frame (NaN unless
-    held) and ε; the indices kept fixed and the objective's weights (those > 0 only)."""
-
-    objective: float
-    seed: int
-    variants: np.ndarray
-    n_parts: int
-    approach: np.ndarray
-    statuses: tuple[str, ...]
-    is_held: np.ndarray
-    final_poses: np.ndarray
-    epsilons: tuple[float, ...]
-    fixed: dict[str, float]
-    weights: dict[str, float]
-    coverage_radii: tuple[float, float]
-    axes_perturbed: np.ndarray
-    expected_sigma: np.ndarray
-
-
 def objective_intervals(
     executor: Executor, inputs: Sequence[BootstrapInputs], n_resamples: int = 500,
     level: float = 0.95,
 ) -> list[tuple[float, float]]:
     """:meth:`Evaluator.objective_interval` of several evaluations, one per worker task:
     the same intervals, computed while the workers would otherwise idle."""
-    chunk_function = partial(_bootstrap_intervals, n_resamples=n_resamples, level=level)
+    chunk_function = partial(bootstrap_intervals, n_resamples=n_resamples, level=level)
     return executor.map(chunk_function, inputs)
-
-
-def _bootstrap_intervals(
-    inputs: list[BootstrapInputs], n_resamples: int, level: float
-) -> list[tuple[float, float]]:
-    return [_bootstrap_interval(b, n_resamples, level) for b in inputs]
-
-
-def _bootstrap_interval(b: BootstrapInputs, n_resamples: int, level: float) -> tuple[float, float]:
-    if not len(b.statuses):
-        return (b.objective, b.objective)
-    rng = np.random.default_rng(np.random.SeedSequence([b.seed, 0xB007]))
-    by_variant = [np.flatnonzero(b.variants == v) for v in range(b.n_parts)]
-    is_success = np.array([s == "success" for s in b.statuses])
-    position_radius, angle_radius = b.coverage_radii
-    # f reads only the indices of weight > 0 (quality.objective), the ones b.weights
-    # holds: the others are not resampled, C above all (a kd-tree merge per resample).
-    objectives = []
-    for _ in range(n_resamples):
-        picked = np.concatenate([rng.choice(group, len(group)) for group in by_variant
-                                 if len(group)])
-        held = picked[b.is_held[picked]]
-        indices = {}  # in the order S, C, A, W, then the fixed ones: f's sum runs in it
-        if "S" in b.weights:
-            indices["S"] = quality.success_index([b.statuses[i] for i in picked]).S
-        if "C" in b.weights:
-            indices["C"] = quality.coverage_index(b.approach[picked], is_success[picked],
-                                                  position_radius, angle_radius)
-        if "A" in b.weights:
-            indices["A"] = float(np.mean([
-                _poses_alignment(b.final_poses[held[b.variants[held] == v]], b.axes_perturbed,
-                                 b.expected_sigma)
-                for v in range(b.n_parts)
-            ]))
-        if "W" in b.weights:
-            indices["W"] = quality.wrench_index([b.epsilons[i] for i in held])
-        indices.update(b.fixed)
-        usable = {k: v for k, v in indices.items() if k in b.weights and not math.isnan(v)}
-        objectives.append(quality.objective(usable, {k: b.weights[k] for k in usable}))
-    tail = 50.0 * (1.0 - level)
-    low, high = np.percentile(objectives, [tail, 100.0 - tail])
-    return float(low), float(high)
-
-
-def _poses_alignment(
-    final_poses: np.ndarray, axes_perturbed: np.ndarray, expected_sigma: np.ndarray
-) -> float:
-    """A of one variant's held trials from their final poses in the nominal object frame."""
-    if not axes_perturbed.any():
-        return 1.0 if len(final_poses) else 0.0
-    return quality.alignment_index(final_poses, axes_perturbed, expected_sigma)
 
 
 def _pose6_from_delta(delta: Sequence[float]) -> np.ndarray:
@@ -895,10 +816,15 @@ def _pose6_from_delta(delta: Sequence[float]) -> np.ndarray:
     return np.concatenate([np.asarray(delta[:3]), rotvec])
 
 
-def _angle_or_nan(pose: np.ndarray, reference: np.ndarray) -> float:
-    if not np.all(np.isfinite(pose)):
-        return math.nan
-    return rotation_angle_between(pose, reference)
+def _angles_or_nan(poses: np.ndarray, references: np.ndarray) -> np.ndarray:
+    """(n,) rotation angles (rad) between (n, 7) poses and their references (one (7,)
+    pose or (n, 7)), NaN where either is not finite."""
+    references = np.broadcast_to(references, poses.shape)
+    angles = np.full(len(poses), np.nan)
+    finite = np.all(np.isfinite(poses), axis=1) & np.all(np.isfinite(references), axis=1)
+    if finite.any():
+        angles[finite] = rotation_angles_between(poses[finite], references[finite])
+    return angles
 
 
 TRIALS_CSV_COLUMNS = (
