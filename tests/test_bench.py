@@ -249,3 +249,25 @@ def test_rows_of_stages_not_run_are_left_out():
 def test_invalid_settings_are_refused(keyword, value):
     with pytest.raises(ValueError, match=f"'{keyword}' parameter of run_bench"):
         run_bench(MAGNET, **{keyword: value})
+
+
+def test_a_workers_peak_memory_is_its_own_not_its_parents():
+    # ru_maxrss of a reaped child counts the parent's memory the child held between the
+    # fork and the exec, so the largest worker is read from each live worker's VmHWM.
+    import subprocess
+    import sys
+
+    from gripopt.jobs import bench
+
+    child = subprocess.Popen([sys.executable, "-c", "print('up', flush=True); input()"],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "up"  # the interpreter runs: exec is done
+        peaks = bench._live_children_peaks_kib()
+    finally:
+        child.communicate("")
+    assert peaks and 0 < min(peaks) < 100 * 1024  # a bare interpreter: well under 100 MB
+    samples = [[100 * 1024, 200 * 1024], [150 * 1024, 120 * 1024]]
+    peak = bench.peak_rss_mb(samples)
+    assert (peak["largest_child"], peak["workers"]) == (200.0, 300.0)
+    assert peak["total"] == peak["process"] + 300.0

@@ -508,7 +508,8 @@ class _Context:
     n_part_trials: int = 8
     part_shaped_overrides: tuple[str, ...] = ()
     part_shaped_tasks: dict[str, str] = field(default_factory=lambda: dict(PART_SHAPED_TASKS))
-    children_peak_kib: list[int] = field(default_factory=list)  # Σ VmHWM of live workers
+    # Per sample, the peak RSS (VmHWM, KiB) of each live worker.
+    children_peaks_kib: list[list[int]] = field(default_factory=list)
 
 
 # ---------------------------------------------------------------------------------------
@@ -588,7 +589,7 @@ def _stage_throughput(ctx: _Context) -> dict:
                 n_simulated = evaluator.n_trials_simulated
                 rates.append(n_simulated / seconds)
                 simulation.append(sum(r.wall_time for e in evaluations for r in e.records))
-            ctx.children_peak_kib.append(_live_children_peak_kib())
+            ctx.children_peaks_kib.append(_live_children_peaks_kib())
         section[str(n_jobs)] = {
             "n_jobs": n_jobs,
             "n_trials": n_simulated,
@@ -616,7 +617,7 @@ def _stage_optimization(ctx: _Context) -> dict:
             summary = run_optimization(task, evaluator, store, root)
             n_jobs = executor.n_jobs
             trials_per_design = evaluator.trial_count(1)
-            ctx.children_peak_kib.append(_live_children_peak_kib())
+            ctx.children_peaks_kib.append(_live_children_peaks_kib())
     wall_time = time.perf_counter() - start
     return {
         "optimization": {
@@ -962,7 +963,7 @@ def run_bench(
             }
         )
     ctx.progress("peak memory")
-    result["peak_rss_mb"] = peak_rss_mb(ctx.children_peak_kib)
+    result["peak_rss_mb"] = peak_rss_mb(ctx.children_peaks_kib)
     result["machine"]["load_average_end"] = _load_average()
     result["targets"] = dict(TARGETS)
     result["measurements"] = measurement_rows(result)
@@ -1151,19 +1152,25 @@ def machine() -> dict:
     }
 
 
-def peak_rss_mb(children_peak_kib: Sequence[int] = ()) -> dict:
+def peak_rss_mb(children_peaks_kib: Sequence[Sequence[int]] = ()) -> dict:
     """Peak resident memory (MB) of this process and of its worker processes.
 
-    ``ru_maxrss`` of RUSAGE_CHILDREN is the largest single child reaped so far, so the
-    worker pool is shut down first; the total adds the largest sum of the live workers'
-    own peaks (``VmHWM``) sampled while they ran, or, where ``/proc`` is missing, the
-    largest child once per usable core (an upper bound).
+    ``children_peaks_kib`` holds samples taken while the workers ran, each the live
+    workers' own peaks (``VmHWM``, KiB): the largest worker is the largest of them, the
+    workers' total the largest sum of one sample. Where ``/proc`` is missing (no
+    samples), both come from ``ru_maxrss`` of RUSAGE_CHILDREN, the largest child reaped
+    so far (the worker pool is shut down first), once per usable core for the total.
+    That is an upper bound: a forked child's ``ru_maxrss`` counts the parent's memory it
+    held before it executed the worker, so every worker reads at least as large as this
+    process was when the pool started.
     """
     _shutdown_worker_pool()
     process = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / _MB
-    largest_child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / _MB
-    workers = max(children_peak_kib, default=0) / _MB
+    largest_child = max((max(sample, default=0) for sample in children_peaks_kib),
+                        default=0) / _MB
+    workers = max((sum(sample) for sample in children_peaks_kib), default=0) / _MB
     if workers == 0.0:
+        largest_child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / _MB
         workers = largest_child * default_jobs()
     return {
         "process": process,
@@ -1324,18 +1331,18 @@ def _shutdown_worker_pool() -> None:
     get_reusable_executor().shutdown(wait=True)
 
 
-def _live_children_peak_kib() -> int:
-    """Σ of the peak RSS (VmHWM, KiB) of this process's live children; 0 without /proc."""
-    total = 0
+def _live_children_peaks_kib() -> list[int]:
+    """The peak RSS (VmHWM, KiB) of each of this process's live children; none without
+    /proc."""
+    peaks = []
     for pid in _children_pids():
         try:
             status = Path(f"/proc/{pid}/status").read_text()
         except OSError:  # exited meanwhile
             continue
-        for line in status.splitlines():
-            if line.startswith("VmHWM:"):
-                total += int(line.split()[1])
-    return total
+        peaks += [int(line.split()[1]) for line in status.splitlines()
+                  if line.startswith("VmHWM:")]
+    return peaks
 
 
 def _children_pids() -> list[int]:
