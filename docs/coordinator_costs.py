@@ -50,8 +50,11 @@ def main() -> None:
     task = load_task(_REPOSITORY / "tasks" / "magnet.yaml")
     with Executor(n_jobs=2) as executor:
         evaluator = Evaluator(task, executor)
-        first = best_of(lambda: evaluator.evaluate(task.design), n=1)
-        second = best_of(lambda: evaluator.evaluate(task.design.with_values({"d": 0.001})), n=1)
+        start = time.perf_counter()
+        evaluator.evaluate(task.design)
+        first = time.perf_counter() - start
+        evaluator.evaluate(task.design.with_values({"d": 0.001}))
+        second = time.perf_counter() - start - first
     print(f"on a fresh pool of 2 workers: the first evaluation {first:.2f} s, "
           f"the second {second:.2f} s")
     design = task.design.with_values({"d": 0.005})

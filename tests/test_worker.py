@@ -21,8 +21,6 @@ COORDINATOR_ONLY = ("gripopt.evaluation.evaluator", "gripopt.evaluation.fingers"
 class _Capture:
     """An executor that records the tasks it is given instead of running them."""
 
-    n_jobs = 2
-
     def __init__(self):
         self.tasks = []
 

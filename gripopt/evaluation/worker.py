@@ -4,9 +4,9 @@ held ones, and bootstrap intervals of f.
 Kept apart from ``evaluator``, which builds the fingers, the part models and the trial
 specs (trimesh, manifold3d): a worker unpickles its task by importing the module the
 function lives in, and this one needs only the simulator and the quality indices. A
-worker then starts in about 0.4 s of imports instead of 1.0 s, and both workers wait
-for those imports before a run's first trials (docs/performance.md, "A worker's
-imports").
+worker then starts in about 0.65 s of imports instead of 0.95–1.15 s, and both workers
+wait for those imports before a run's first trials (docs/performance.md, "A worker's
+imports and the coordinator's scoring").
 """
 
 from __future__ import annotations
