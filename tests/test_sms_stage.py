@@ -154,3 +154,22 @@ def test_rotation_error_data_converts_and_orders():
     assert data.close[0, 0].tolist() == pytest.approx([1, 2, 3])
     assert data.motion[1, 0, 1] == pytest.approx(1.5)
     assert [name for name, _ in increase_ranking(data)] == ["sms", "flat"]
+
+
+def test_a_concept_that_held_nothing_ranks_last_without_a_warning():
+    import math
+    import warnings
+
+    from gripopt.evidence.baselines import BaselineRow
+    from gripopt.report.baselines import increase_ranking, rotation_error_data
+
+    nan, rad = math.nan, math.radians
+    rows = [
+        BaselineRow("flat", 0, 4, 0.0, 0.0, (nan, nan, nan), (nan, nan, nan)),
+        BaselineRow("sms", 0, 4, 1.0, 0.9, (rad(1), rad(1), rad(1)), (rad(2), rad(2), rad(2))),
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the bevel gear's baselines printed numpy's warning
+        ranking = increase_ranking(rotation_error_data(rows, ["nominal"]))
+    assert [name for name, _ in ranking] == ["sms", "flat"]
+    assert ranking[0][1] == pytest.approx(1.0) and math.isnan(ranking[1][1])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -77,6 +78,10 @@ def plot_rotation_error(data: RotationErrorData, fig: Figure | None = None) -> F
 def increase_ranking(data: RotationErrorData) -> list[tuple[str, float]]:
     """Concepts by their mean increase of the median rotation error from closure to
     motion over the variants (deg), smallest first — the SMS paper's finding."""
-    increases = np.nanmean(data.motion[:, :, 1] - data.close[:, :, 1], axis=1)
+    with warnings.catch_warnings():
+        # A concept that held no trial on any variant has no increase: NaN, said so in
+        # the table, not numpy's "Mean of empty slice" on the user's terminal.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        increases = np.nanmean(data.motion[:, :, 1] - data.close[:, :, 1], axis=1)
     order = np.argsort(np.where(np.isfinite(increases), increases, math.inf))
     return [(data.concepts[i], float(increases[i])) for i in order]
