@@ -18,7 +18,7 @@ import time
 
 from gripopt.evaluation.evaluator import Evaluator, objective_intervals
 from gripopt.evaluation.parallel import Executor
-from gripopt.jobs.optimize import _stored_evaluation, validation_seed
+from gripopt.search.run import _stored_evaluation, validation_seed
 from gripopt.search.store import Store
 from gripopt.task import load_task
 

@@ -423,12 +423,16 @@ class Evaluation:
 @dataclass(frozen=True)
 class Optimizer:
     method: str = choice(
-        "coordinate", ("coordinate", "nelder-mead", "differential-evolution"), "search method"
+        "auto", ("auto", "coordinate", "nelder-mead", "differential-evolution"),
+        "search method (auto: screen, race on more trials, refine, call ties)",
     )
     n_points: int = integer(5, 2, 101, "grid points per slice (coordinate search)")
     max_passes: int = integer(2, 1, 20, "passes over all variables (coordinate search)")
     refine: int = integer(0, 0, 10, "shrinking refinement rounds around the optimum")
     max_evaluations: int = integer(60, 1, 100000, "evaluation budget (nelder-mead, DE)")
+    budget: int = integer(
+        0, 0, 10**8, "trials the auto search may use (0: 24 designs' worth of the trial set)"
+    )
 
 
 @dataclass(frozen=True)

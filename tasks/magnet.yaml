@@ -59,7 +59,7 @@ evaluation:
   hold_time: 0.2 s
 
 optimizer:
-  method: coordinate
+  method: auto
   n_points: 5
   max_passes: 2
 

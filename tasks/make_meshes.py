@@ -21,10 +21,19 @@ def magnet() -> trimesh.Trimesh:
     return trimesh.creation.cylinder(radius=7.5, height=3.0, sections=96)
 
 
+def pin() -> trimesh.Trimesh:
+    """A Ø8 × 30 mm dowel pin (mm), axis along z, centred at the origin: ISO 8734's
+    hardened steel pin, ≈ 11.8 g at 7.85 g/cm³. Grasped across its axis, it is the
+    second cutout task (tasks/pin.yaml): a round part that a slot centres in two
+    directions, where the magnet's rim enters the slot edge-on."""
+    return trimesh.creation.cylinder(radius=4.0, height=30.0, sections=96)
+
+
 def main() -> None:
     HERE.mkdir(exist_ok=True)
-    magnet().export(HERE / "magnet.stl")
-    print(f"wrote {HERE / 'magnet.stl'}")
+    for name, make in (("magnet", magnet), ("pin", pin)):
+        make().export(HERE / f"{name}.stl")
+        print(f"wrote {HERE / f'{name}.stl'}")
 
 
 if __name__ == "__main__":

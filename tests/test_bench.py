@@ -25,7 +25,8 @@ from .conftest import MAGNET
 
 N_TRIALS = 4
 REPEATS = 2
-OVERRIDES = ["evaluation.n_trials=2", "optimizer.n_points=2", "optimizer.max_passes=1"]
+OVERRIDES = ["evaluation.n_trials=2", "optimizer.method=coordinate", "optimizer.n_points=2",
+             "optimizer.max_passes=1"]
 # The trapezoid shrunk to one variant, two trials per design and a 20 mm motion; the
 # bevel gear (minutes of CoACD on a cold cache) is left out of the timed scenes.
 PART_SHAPED_OVERRIDES = [
@@ -36,6 +37,10 @@ PART_SHAPED_OVERRIDES = [
     "optimizer.n_points=2",
 ]
 PART_SHAPED_TASKS = {"trapezoid": "tasks/trapezoid_eol.yaml"}
+
+
+#: The search stage on a 2-design grid of the magnet (d alone).
+SEARCH_GRIDS = {"magnet": ("tasks/magnet.yaml", {"d": (2.5e-3, 5e-3, 2)})}
 
 
 @pytest.fixture(scope="module")
@@ -51,6 +56,7 @@ def bench():
         n_part_trials=2,
         part_shaped_overrides=PART_SHAPED_OVERRIDES,
         part_shaped_tasks=PART_SHAPED_TASKS,
+        search_grids=SEARCH_GRIDS,
     )
     return result, messages
 
@@ -203,7 +209,8 @@ def test_pass_flags_cover_the_measured_targets(bench):
 
 def test_tables_show_every_measurement(bench):
     result, _ = bench
-    measured = [m.name for m in MEASUREMENTS if not m.name.startswith("gear_")]  # not run
+    measured = [m.name for m in MEASUREMENTS  # the gear and the pin are not run here
+                if not m.name.startswith(("gear_", "search_pin_"))]
     assert [row["name"] for row in result["measurements"]] == measured
     table, markdown = format_table(result), format_markdown(result)
     for row in result["measurements"]:
@@ -271,3 +278,13 @@ def test_a_workers_peak_memory_is_its_own_not_its_parents():
     peak = bench.peak_rss_mb(samples)
     assert (peak["largest_child"], peak["workers"]) == (200.0, 300.0)
     assert peak["total"] == peak["process"] + 300.0
+
+
+def test_the_search_stage_sets_auto_beside_coordinate_and_the_grid(bench):
+    result, _ = bench
+    row = result["search"]["magnet"]
+    assert row["grid_designs"] == 2
+    assert row["regret"] == pytest.approx(row["grid_best_f"] - row["auto_f"])
+    assert row["time_ratio"] == pytest.approx(row["auto_s"] / row["coordinate_s"])
+    assert 0 <= row["auto_f"] <= 1 and 0 <= row["grid_best_f"] <= 1
+    assert row["auto_trials"] > 0 and row["coordinate_trials"] > 0

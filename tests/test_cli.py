@@ -185,7 +185,8 @@ def test_stls_are_written_in_the_unit_slicers_read(tmp_path, units, per_metre):
 def test_progress_without_a_terminal_is_one_line_per_slice(tmp_path, capsys):
     """stderr is no terminal under pytest: instead of a silent bar, one line per slice
     (evaluations done, trials, best f, elapsed time, time left)."""
-    sets = ["evaluation.n_trials=2", "optimizer.n_points=2", "optimizer.max_passes=1"]
+    sets = ["evaluation.n_trials=2", "optimizer.method=coordinate", "optimizer.n_points=2",
+            "optimizer.max_passes=1"]
     args = ["optimize", str(MAGNET), "--out", str(tmp_path), "--jobs", "1"]
     assert main(args + [a for o in sets for a in ("--set", o)]) == 0
     lines = [line for line in capsys.readouterr().err.splitlines()

@@ -81,7 +81,8 @@ def test_a_search_at_d_0_simulates_the_slotless_finger_once(tmp_path):
         MAGNET,
         out=tmp_path,
         jobs=1,
-        overrides=["finger.d=0 mm", "evaluation.n_trials=2", "optimizer.n_points=3",
+        overrides=["finger.d=0 mm", "evaluation.n_trials=2", "optimizer.method=coordinate",
+                   "optimizer.n_points=3",
                    "optimizer.max_passes=1", "finger.B=25 mm"],
     )
     assert run.n_points == 1 + 3 * 3

@@ -23,6 +23,7 @@ from .conftest import MAGNET
 # two designs per slice: the start and one slice, then 3 designs validated.
 TINY = [
     "evaluation.n_trials=2",
+    "optimizer.method=coordinate",
     "optimizer.n_points=2",
     "optimizer.max_passes=1",
     "finger.w=2 mm",

@@ -675,7 +675,7 @@ def test_two_runs_started_in_the_same_second_get_their_own_ids(tmp_path):
 
 
 def test_two_optimizations_in_the_same_second_do_not_share_a_run(tmp_path, monkeypatch, capsys):
-    from gripopt.jobs import optimize as runs
+    from gripopt.search import run as runs
 
     monkeypatch.setattr(runs, "new_run_id", lambda task, settings: "20260101T000000Z-same")
     for _ in range(2):

@@ -6,7 +6,7 @@ import pytest
 from gripopt.cli import main
 from gripopt.evaluation.evaluator import Evaluator, objective_intervals
 from gripopt.evaluation.parallel import Executor
-from gripopt.jobs.optimize import N_VALIDATED, validation_seed
+from gripopt.search.run import N_VALIDATED, validation_seed
 from gripopt.search.store import Store
 from gripopt.task import load_task
 
@@ -14,7 +14,8 @@ from .conftest import MAGNET
 
 # d alone free and capped at 2.5 mm (deeper is better on the magnet: the best design sits
 # on that bound), 4 trials per variant, a 3-point slice.
-SMALL = ["evaluation.n_trials=4", "optimizer.n_points=3", "optimizer.max_passes=1",
+SMALL = ["evaluation.n_trials=4", "optimizer.method=coordinate", "optimizer.n_points=3",
+         "optimizer.max_passes=1",
          "finger.d={min: 0 mm, max: 2.5 mm}", "finger.w=0 mm", "finger.alpha1=90 deg",
          "finger.alpha2=90 deg"]
 
@@ -150,7 +151,7 @@ def test_a_factorial_set_is_validated_on_the_search_set_only_and_says_so(tmp_pat
 
 
 def test_overlapping_top_designs_on_a_seedless_set_are_told_how_to_separate_them():
-    from gripopt.jobs.optimize import _validation_warnings
+    from gripopt.search.run import _validation_warnings
 
     task = load_task(MAGNET, [*SMALL, "uncertainty.generator=factorial"])
     rows = [{"values": {"d": 1e-3}, "f_search_interval": [0.50, 0.60], "f_fresh_interval": None},

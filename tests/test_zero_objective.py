@@ -60,8 +60,11 @@ def test_evaluate_json_carries_the_reasons(tmp_path):
     assert document["zero_reasons"][0].startswith("V = 0: ")
 
 
-def test_an_optimization_on_a_flat_zero_objective_stops_after_the_first_slice(tmp_path, capsys):
-    args = ["optimize", str(MAGNET), "--out", str(tmp_path), "--jobs", "1",
+@pytest.mark.parametrize("method", ["coordinate", "auto"])
+def test_an_optimization_on_a_flat_zero_objective_stops_after_the_first_batch(
+    tmp_path, capsys, method
+):
+    args = ["optimize", str(MAGNET), "--out", str(tmp_path), "--jobs", "1", "--method", method,
             *_sets(["objective.volume_limit=50 cm^3", "evaluation.n_trials=2"])]
     assert main(args) == 0
     printed = capsys.readouterr().out
@@ -69,8 +72,12 @@ def test_an_optimization_on_a_flat_zero_objective_stops_after_the_first_slice(tm
     assert "why f = 0: V = 0" in printed
     run_dir = next((tmp_path / "magnet").iterdir())
     history = (run_dir / "history.csv").read_text().splitlines()
-    n_points = load_task(MAGNET).optimizer.n_points
-    assert len(history) == 1 + 1 + n_points  # header, the start, the first slice
+    if method == "coordinate":
+        n_points = load_task(MAGNET).optimizer.n_points
+        assert len(history) == 1 + 1 + n_points  # header, the start, the first slice
+    else:  # the screen: the start and a Sobol set, 2^m designs in all, then nothing
+        assert (len(history) - 1) & (len(history) - 2) == 0
+        assert all(",screen 2 trials," in line for line in history[1:])
     assert "why f = 0" in history[0] and "V = 0: finger volume" in history[1]
     report = (run_dir / "report.html").read_text()
     assert "stopped early" in report and "V = 0: finger volume" in report

@@ -26,14 +26,17 @@ def add_optimize(subparsers) -> None:
         "OUT/gripopt.sqlite: a design evaluated before costs nothing, and an interrupted "
         "run (Ctrl-C) continues with --resume.",
         epilog="examples:\n  gripopt optimize tasks/magnet.yaml\n"
-        "  gripopt optimize tasks/magnet.yaml --method nelder-mead --jobs 2\n"
+        "  gripopt optimize tasks/magnet.yaml --method coordinate --jobs 2\n"
+        "  gripopt optimize tasks/magnet.yaml --set optimizer.budget=2000\n"
         "  gripopt optimize tasks/magnet.yaml --resume",
     )
     add_task_arguments(parser)
     add_engine_argument(parser)
     parser.add_argument("--out", default=None, help="output root (default: the task's output)")
     parser.add_argument(
-        "--method", default=None, help="coordinate | nelder-mead | differential-evolution"
+        "--method", default=None,
+        help="auto (the default: screen, race, refine, ties) | coordinate | nelder-mead | "
+        "differential-evolution",
     )
     parser.add_argument(
         "--resume", action="store_true", help="continue the last interrupted run of this task"
@@ -61,6 +64,7 @@ def run_optimize(args) -> int:
             scheduler=args.scheduler,
             progress=display,
             on_point=display.point,
+            on_leader=display.leader,
         )
         display.finish()
     finally:
@@ -111,6 +115,18 @@ class _SearchProgress:
         # The stage's line is printed when the next stage's first point comes, after that
         # stage's trials: it is dated by its own last point.
         self.stage_end = time.perf_counter()
+
+    def leader(self, point, interval, trials_used: int, budget: int) -> None:
+        """The auto search's leader after a step of the race, and the budget used."""
+        low, high = interval
+        text = (f"leader f {point.objective:.3f} [{low:.3f}, {high:.3f}] on "
+                f"{point.n_trials} trials, {trials_used}/{budget} trials of the budget")
+        if self.is_terminal:
+            if self.bar is not None:
+                self.bar.set_postfix_str(text)
+            return
+        if self.bar is not None:
+            self.bar.line(f" ({text})")
 
     def _stage_line(self) -> None:
         self.bar.line(f" after {self.stage}, {self.trials} trials, best f {self.best_f:.3f}",

@@ -8,6 +8,7 @@ parallel map.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
@@ -247,16 +248,7 @@ class Evaluator:
         self.contact = task_contact_model(task, self.parts[0], task.part.vertices)
         self.weights = task.objective.weights.as_dict()
         self.trials = self._trial_set(1.0)
-        # C's denominator: the distinct approach poses of the trial set (same for every
-        # design), merged within the task's radii.
-        e = task.evaluation
-        self.n_approach_poses = quality.count_distinct_poses(
-            np.array([_pose6_from_delta(d) for d, is_reference in
-                      zip(self.trials.deltas, self.trials.is_reference) if not is_reference]
-                     ).reshape(-1, 6),
-            e.coverage_position_radius,
-            e.coverage_angle_radius,
-        )
+        self.n_approach_poses = self._count_approach_poses()
         self.robustness_trials = (
             self._trial_set(task.uncertainty.robustness_scale)
             if with_robustness or self.weights["R"] > 0
@@ -266,7 +258,9 @@ class Evaluator:
         self.physics = self._physics_settings()
         self._object_digest = self._object_key()
         self.fingers = FingerBuilder(task) if fingers is None else fingers
-        self.n_trials_simulated = 0  # counter for tests and the benchmark
+        # Trials simulated, for tests and the benchmark; one list shared with the
+        # first_trials evaluators, so their trials count here too.
+        self._n_simulated = [0]
 
     @property
     def wrench_torsion(self) -> float:
@@ -275,7 +269,47 @@ class Evaluator:
             return 0.0
         return self.contact.torsional_friction
 
+    def first_trials(self, n_trials: int) -> Evaluator:
+        """This evaluator on the first ``n_trials`` perturbed trials of each variant (and
+        every reference): a fidelity step of the auto search.
+
+        The trials are those of the whole set, so a design's evaluation on them is what
+        the whole set's first trials give; their digest differs, so each fidelity step
+        is an evaluation of its own in the store. Parts, fingers, executor and the
+        robustness set are shared (the counter of trials simulated is not).
+        """
+        if not 1 <= n_trials <= self.n_samples:
+            raise ValueError(f"The 'n_trials' parameter of first_trials must be an int in "
+                             f"the range [1, {self.n_samples}]. Got {n_trials!r} instead.")
+        if n_trials == self.n_samples:
+            return self
+        per_variant = len(self.trials) // len(self.parts)
+        position = np.arange(len(self.trials)) % per_variant  # 0: the variant's reference
+        fewer = copy.copy(self)
+        fewer.trials = self.trials.subset(position <= n_trials)
+        fewer.n_samples = n_trials
+        fewer.n_approach_poses = fewer._count_approach_poses()
+        fewer.__dict__.pop("_expected_sigma", None)  # a sweep's spread is its trials'
+        return fewer
+
+    @property
+    def n_trials_simulated(self) -> int:
+        """Trials simulated by this evaluator and its :meth:`first_trials` evaluators."""
+        return self._n_simulated[0]
+
     # -- preparation ----------------------------------------------------------------
+
+    def _count_approach_poses(self) -> int:
+        """C's denominator: the distinct approach poses of the trial set (same for every
+        design), merged within the task's radii."""
+        e = self.task.evaluation
+        return quality.count_distinct_poses(
+            np.array([_pose6_from_delta(d) for d, is_reference in
+                      zip(self.trials.deltas, self.trials.is_reference) if not is_reference]
+                     ).reshape(-1, 6),
+            e.coverage_position_radius,
+            e.coverage_angle_radius,
+        )
 
     def _trial_set(self, scale: float) -> TrialSet:
         u = self.task.uncertainty
@@ -478,7 +512,7 @@ class Evaluator:
             results.extend(chunk)
             if progress is not None:
                 progress(len(chunk))
-        self.n_trials_simulated += len(results)
+        self._n_simulated[0] += len(results)
         grouped, start = [], 0
         for specs in spec_lists:
             grouped.append(results[start : start + len(specs)])

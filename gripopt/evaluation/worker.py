@@ -83,14 +83,34 @@ def bootstrap_interval(b: BootstrapInputs, n_resamples: int, level: float) -> tu
     each variant's resampled with replacement (``Evaluator.objective_interval``)."""
     if not len(b.statuses):
         return (b.objective, b.objective)
+    tail = 50.0 * (1.0 - level)
+    low, high = np.percentile(bootstrap_objectives(b, n_resamples), [tail, 100.0 - tail])
+    return float(low), float(high)
+
+
+def bootstrap_samples(inputs: list[BootstrapInputs], n_resamples: int) -> list[np.ndarray]:
+    """:func:`bootstrap_objectives` of each of ``inputs`` (a worker's task)."""
+    return [bootstrap_objectives(b, n_resamples) for b in inputs]
+
+
+def bootstrap_objectives(b: BootstrapInputs, n_resamples: int) -> np.ndarray:
+    """(n_resamples,) f recomputed on resamples of ``b``'s trials, each variant's
+    resampled with replacement.
+
+    The resamples come from a generator seeded by the trial set's seed, and pick trial
+    positions within each variant: two evaluations on the same trial set get the same
+    resamples, so the difference of their arrays is the paired bootstrap of the
+    difference of their f (the auto search's race and ties)."""
+    if not len(b.statuses):
+        return np.full(n_resamples, b.objective)
     rng = np.random.default_rng(np.random.SeedSequence([b.seed, 0xB007]))
     by_variant = [np.flatnonzero(b.variants == v) for v in range(b.n_parts)]
     is_success = np.array([s == "success" for s in b.statuses])
     position_radius, angle_radius = b.coverage_radii
     # f reads only the indices of weight > 0 (quality.objective), the ones b.weights
     # holds: the others are not resampled, C above all (a kd-tree merge per resample).
-    objectives = []
-    for _ in range(n_resamples):
+    objectives = np.empty(n_resamples)
+    for r in range(n_resamples):
         picked = np.concatenate([rng.choice(group, len(group)) for group in by_variant
                                  if len(group)])
         held = picked[b.is_held[picked]]
@@ -110,10 +130,8 @@ def bootstrap_interval(b: BootstrapInputs, n_resamples: int, level: float) -> tu
             indices["W"] = quality.wrench_index([b.epsilons[i] for i in held])
         indices.update(b.fixed)
         usable = {k: v for k, v in indices.items() if k in b.weights and not math.isnan(v)}
-        objectives.append(quality.objective(usable, {k: b.weights[k] for k in usable}))
-    tail = 50.0 * (1.0 - level)
-    low, high = np.percentile(objectives, [tail, 100.0 - tail])
-    return float(low), float(high)
+        objectives[r] = quality.objective(usable, {k: b.weights[k] for k in usable})
+    return objectives
 
 
 def poses_alignment(

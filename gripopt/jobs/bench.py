@@ -75,6 +75,20 @@ TARGETS = {
     "sms_optimization_s": 90.0,  # s, stage 2 of the trapezoid end to end
     "sms_baselines_s": 60.0,  # s, baselines of the trapezoid end to end
     "engine_ratio": 0.5,  # MuJoCo's per-trial cost / pybullet's on the magnet scene
+    "search_regret": 0.01,  # the dense grid's best f - the auto search's chosen f
+    "search_time_ratio": 1.5,  # the auto search's wall time / the coordinate search's
+}
+
+#: The search stage's cutout tasks, each with its dense reference grid: per free variable
+#: (lower, upper, points) in SI units, 4 x 5 x 4 x 4 = 320 designs over the region the
+#: good designs of the magnet lie in (the full box's edges score 0: caging, no slot).
+SEARCH_GRIDS = {
+    "magnet": ("tasks/magnet.yaml", {"d": (2.5e-3, 10e-3, 4), "w": (0.0, 5e-3, 5),
+                                     "alpha1": (np.radians(30), np.radians(120), 4),
+                                     "alpha2": (np.radians(30), np.radians(120), 4)}),
+    "pin": ("tasks/pin.yaml", {"d": (2.5e-3, 10e-3, 4), "w": (0.0, 5e-3, 5),
+                               "alpha1": (np.radians(30), np.radians(120), 4),
+                               "alpha2": (np.radians(30), np.radians(120), 4)}),
 }
 
 #: Most trials per repeat of the trapezoid scene in the engine stage (its trials carry the
@@ -467,6 +481,24 @@ MEASUREMENTS = (
         2,
         "engine_ratio",
     ),
+    *(
+        row
+        for key in SEARCH_GRIDS
+        for row in (
+            Measurement(f"search_{key}_auto", f"{key}: auto search end to end",
+                        ("search", key, "auto_s"), "s", 1.0, 1),
+            Measurement(f"search_{key}_coordinate", f"{key}: coordinate search end to end",
+                        ("search", key, "coordinate_s"), "s", 1.0, 1),
+            Measurement(f"search_{key}_ratio", f"{key}: auto / coordinate wall time",
+                        ("search", key, "time_ratio"), "×", 1.0, 2, "search_time_ratio"),
+            Measurement(f"search_{key}_grid", f"{key}: best f of the 320-design grid",
+                        ("search", key, "grid_best_f"), "", 1.0, 4),
+            Measurement(f"search_{key}_chosen", f"{key}: auto search's chosen f",
+                        ("search", key, "auto_f"), "", 1.0, 4),
+            Measurement(f"search_{key}_regret", f"{key}: regret (grid best - chosen)",
+                        ("search", key, "regret"), "", 1.0, 4, "search_regret"),
+        )
+    ),
     Measurement(
         "engine_trapezoid_pybullet",
         "pybullet per trial, trapezoid SMS fingers",
@@ -508,6 +540,7 @@ class _Context:
     n_part_trials: int = 8
     part_shaped_overrides: tuple[str, ...] = ()
     part_shaped_tasks: dict[str, str] = field(default_factory=lambda: dict(PART_SHAPED_TASKS))
+    search_grids: dict[str, tuple] = field(default_factory=lambda: dict(SEARCH_GRIDS))
     # Per sample, the peak RSS (VmHWM, KiB) of each live worker.
     children_peaks_kib: list[list[int]] = field(default_factory=list)
 
@@ -792,6 +825,52 @@ def _end_to_end(job: Callable, task_path: Path, overrides: Sequence[str]) -> tup
     return time.perf_counter() - start, result
 
 
+def _stage_search(ctx: _Context) -> dict:
+    """The auto search against the coordinate search (end to end, each into a fresh
+    store, cold pools, alternately) and against the best of a dense grid evaluated on
+    the same trial set (kept in ``$GRIPOPT_CACHE/bench-grid``: the grid is the same from
+    one bench to the next while the code is)."""
+    import itertools
+
+    from gripopt.geometry.part import cache_dir
+    from gripopt.jobs.optimize import run_optimization
+    from gripopt.search.run import StoredEvaluations
+
+    section = {}
+    for key, (task_path, grid) in ctx.search_grids.items():
+        path = _resolve_task_path(task_path)
+        overrides = list(ctx.optimization_overrides)
+        row = {}
+        for method in ("coordinate", "auto"):
+            seconds, summary = _end_to_end(run_optimization, path,
+                                           [*overrides, f"optimizer.method={method}"])
+            row[f"{method}_s"] = seconds
+            row[f"{method}_f"] = summary.best.objective
+            row[f"{method}_values"] = dict(summary.best.values)
+            row[f"{method}_trials"] = summary.n_trials_simulated
+        task = load_task(path, overrides)
+        names = list(grid)
+        axes = [np.linspace(low, high, n) for low, high, n in grid.values()]
+        designs = [dict(zip(names, map(float, values))) for values in itertools.product(*axes)]
+        root = cache_dir() / "bench-grid"
+        root.mkdir(parents=True, exist_ok=True)
+        with Executor() as executor, Store(root) as store:
+            evaluator = Evaluator(task, executor)
+            scored = StoredEvaluations(task, store).evaluate(evaluator, designs)
+        objectives = [f for f, _ in scored]
+        best = int(np.argmax(objectives))
+        row.update({
+            "grid_designs": len(designs),
+            "grid_best_f": objectives[best],
+            "grid_best_values": designs[best],
+            "grid_better_than_coordinate": int(sum(f > row["coordinate_f"] for f in objectives)),
+            "regret": objectives[best] - row["auto_f"],
+            "time_ratio": row["auto_s"] / row["coordinate_s"],
+        })
+        section[key] = row
+    return {"search": section}
+
+
 def _baselines(task: Task, evaluator: Evaluator, store: Store, root: Path):
     from gripopt.evidence import baselines
 
@@ -853,6 +932,8 @@ STAGES = (
         needs_optimization=True,
     ),
     Stage("engines", "per-trial cost of pybullet and MuJoCo", _stage_engines),
+    Stage("search", "auto search vs coordinate search and a dense grid", _stage_search,
+          needs_optimization=True),
 )
 
 
@@ -871,6 +952,7 @@ def run_bench(
     n_part_trials: int = 8,
     part_shaped_overrides: Sequence[str] = (),
     part_shaped_tasks: dict[str, str] | None = None,
+    search_grids: dict[str, tuple] | None = None,
 ) -> dict:
     """Measure the figures of docs/performance.md side by side in one run.
 
@@ -897,6 +979,9 @@ def run_bench(
     part_shaped_tasks : dict or None
         The part-shaped scenes timed per trial (key → task path); None =
         :data:`PART_SHAPED_TASKS`. Must include "trapezoid".
+    search_grids : dict or None
+        The search stage's tasks and reference grids (:data:`SEARCH_GRIDS`, the
+        default); the optimization overrides apply to them too.
 
     Returns
     -------
@@ -931,6 +1016,7 @@ def run_bench(
         part_shaped_tasks=dict(
             PART_SHAPED_TASKS if part_shaped_tasks is None else part_shaped_tasks
         ),
+        search_grids=dict(SEARCH_GRIDS if search_grids is None else search_grids),
     )
     result: dict[str, Any] = {
         "machine": machine(),
@@ -943,6 +1029,7 @@ def run_bench(
             "n_part_trials": n_part_trials,
             "part_shaped_overrides": list(part_shaped_overrides),
             "part_shaped_tasks": dict(ctx.part_shaped_tasks),
+            "search_tasks": {key: path for key, (path, _) in ctx.search_grids.items()},
         },
         "stages": [],
     }
@@ -1052,6 +1139,7 @@ def bench(
     optimization_overrides: Sequence[str] = (),
     part_shaped_overrides: Sequence[str] = (),
     part_shaped_tasks: dict[str, str] | None = None,
+    search_grids: dict[str, tuple] | None = None,
     progress: Progress | None = None,
 ) -> BenchResult:
     """Measure the performance figures of docs/performance.md side by side in one run.
@@ -1085,6 +1173,9 @@ def bench(
     part_shaped_tasks : dict, optional
         The part-shaped scenes timed per trial (key -> task path), default
         :data:`PART_SHAPED_TASKS`; must include "trapezoid".
+    search_grids : dict, optional
+        The search stage's cutout tasks and their reference grids, default
+        :data:`SEARCH_GRIDS` (key -> (task path, {variable: (lower, upper, points)})).
     progress : callable, optional
         ``progress(stage, 0, 1)`` as each stage starts, ``progress(stage, 1, 1)`` as it
         ends (``stage`` its label).
@@ -1118,6 +1209,7 @@ def bench(
         n_part_trials=part_trials,
         part_shaped_overrides=part_shaped_overrides,
         part_shaped_tasks=part_shaped_tasks,
+        search_grids=search_grids,
     )
     stages.finish()
     result = BenchResult(figures)

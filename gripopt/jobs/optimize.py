@@ -1,44 +1,29 @@
-"""``optimize``: one optimization run of a task: store-backed evaluation, resume, and its
-outputs. The job :func:`optimize` (the ``gripopt optimize`` command) returns a
-:class:`RunResult`; :func:`run_optimization` is the run on a given evaluator and store.
+"""``optimize``: the main job, one optimization run of a task and its run directory.
 
-A run is a history of immutable points in the store. Every evaluation is
-keyed by the content hash of (physics settings, object, design, trial set), so a design
-evaluated before — in this run, an interrupted one or another run — costs nothing. An
-interrupted run resumes by replaying the optimizer against the store: the optimizers
-ask for designs as a function of the returned values only, so the replay asks for the
-same designs and ends with exactly the same history as an uninterrupted run.
-
-Outputs (docs/decisions.md) are rebuilt from the store by :func:`write_outputs`, which is also
-what ``gripopt report RUN_DIR`` calls.
+The search itself — store-backed evaluation, resume, the auto search's race, the
+validation of the best designs — is :mod:`gripopt.search.run`; this module writes the
+run directory from the store (:func:`write_outputs`, which is also what
+``gripopt report RUN_DIR`` calls; docs/decisions.md) and holds the job :func:`optimize`
+(the ``gripopt optimize`` command), which returns a :class:`RunResult`.
+:func:`run_optimization` is the search and the files on a given evaluator and store.
 """
 
 from __future__ import annotations
 
 import csv
-import hashlib
+import dataclasses
 import io
 import json
-import math
 import os
 import shlex
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
-from gripopt.common.perturb import SEEDLESS_GENERATORS, make_rng
 from gripopt.common.units import display_unit, format_si, format_si_exact
-from gripopt.evaluation.evaluator import (
-    Evaluation,
-    Evaluator,
-    TrialRecord,
-    objective_intervals,
-    trials_csv,
-)
-from gripopt.evaluation.quality import INDEX_LABELS, INDEX_NAMES
+from gripopt.evaluation.evaluator import Evaluator, trials_csv
+from gripopt.evaluation.quality import INDEX_LABELS
 from gripopt.jobs._base import (
     STL_UNIT_NAMES,
     JobError,
@@ -53,73 +38,24 @@ from gripopt.jobs._base import (
     warn_limits,
 )
 from gripopt.search import optimizers
+from gripopt.search.run import (
+    RunError,
+    RunSummary,
+    _ordered,
+    check_output_root,
+    planned_evaluations,
+    run_search,
+)
 from gripopt.search.store import Store
 from gripopt.task import (
     DESIGN_VARIABLES,
     STAGE1_FAMILIES,
     Design,
     Task,
-    path_component_problem,
     to_yaml,
 )
 
 RESOLVED_TASK = "task.resolved.yaml"
-
-
-class RunError(ValueError):
-    """A run cannot start (nothing to optimize, output not writable, nothing to resume)."""
-
-
-@dataclass(frozen=True)
-class RunSummary:
-    """What a finished (or interrupted) run did."""
-
-    run_id: str
-    run_dir: Path
-    status: str  # "completed" | "interrupted"
-    best: optimizers.Point | None
-    n_points: int
-    n_evaluations_simulated: int
-    n_evaluations_reused: int
-    n_trials_simulated: int
-    wall_time: float  # s
-    n_evaluations_infeasible: int = 0  # outside stage 1's feasible set, or not buildable
-    stop_reason: str = ""  # the optimizer's (optimizers.Result.stop_reason)
-    zero_reasons: tuple[str, ...] = ()  # why the best design's f = 0, if it is
-    validation: dict | None = None  # validate_top_designs: the top designs on a fresh set
-    files: tuple[Path, ...] = ()  # the files of the run directory written
-
-
-def settings_of(task: Task, method: str) -> dict:
-    """What identifies a run: the task document (after overrides) and the method."""
-    return {"task": json.loads(json.dumps(task.raw, default=str)), "method": method}
-
-
-def new_run_id(task: Task, settings: dict) -> str:
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:8]
-    return f"{stamp}-{digest}"
-
-
-def planned_evaluations(task: Task, method: str) -> int:
-    """An upper bound of the points a run records (for the progress bar)."""
-    o, n_free = task.optimizer, len(task.free)
-    if method == "coordinate":
-        return 1 + n_free * o.n_points * (o.max_passes + o.refine)
-    return o.max_evaluations
-
-
-def check_output_root(root: Path) -> None:
-    try:
-        root.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise RunError(f"cannot create the output directory {root}: {error.strerror}") from None
-    probe = root / ".gripopt-write-test"
-    try:
-        probe.write_text("")
-        probe.unlink()
-    except OSError as error:
-        raise RunError(f"the output directory {root} is not writable ({error.strerror})") from None
 
 
 def run_optimization(
@@ -132,367 +68,32 @@ def run_optimization(
     resume: bool = False,
     on_point: Callable[[optimizers.Point], None] | None = None,
     on_trials: Callable[[int], None] | None = None,
+    on_leader: Callable[..., None] | None = None,
     units: str = "mm",
 ) -> RunSummary:
-    """Optimize the task's free design variables and write the run's outputs.
-
-    Parameters
-    ----------
-    task : Task
-    evaluator : Evaluator
-        Runs the trials (its executor decides where).
-    store : Store
-        The SQLite store in the output root.
-    root : Path
-        Output root; the run writes ``root/<task>/<run-id>/``.
-    method : str, optional
-        Overrides ``optimizer.method``.
-    resume : bool
-        Continue the latest unfinished run of this task with the same settings.
-    on_point, on_trials : callable, optional
-        Progress callbacks: each new history point; trials finished.
-    units : {"mm", "m"}
-        Unit of the finger STLs (mm: what slicers read).
-    """
-    method = method or task.optimizer.method
-    if method not in optimizers.METHODS:
-        raise RunError(
-            f"unknown optimizer method {method!r}; accepted: {', '.join(optimizers.METHODS)}"
-        )
-    if not task.free:
-        raise RunError(
-            f"{task.source}: the {task.design.family!r} finger has no free design variable; "
-            "give at least one variable as {min, max} in the finger section, e.g. "
-            "finger.d: {min: 0 mm, max: 10 mm}"
-        )
-    settings = settings_of(task, method)
-    run_id = _resumable_run(store, task, settings) if resume else None
-    if resume and run_id is None:
-        raise RunError(
-            f"nothing to resume: no unfinished run of task {task.name!r} with these settings "
-            f"in {store.path}"
-        )
-    runs_dir = root.resolve() / task.name
-    if run_id is None:
-        run_id = store.create_run(new_run_id(task, settings), task.name, method, settings, runs_dir)
-    else:
-        problem = path_component_problem(run_id)
-        if problem:  # ids are made by gripopt; this one was not
-            raise RunError(f"{store.path}: run id {run_id!r} {problem}; it cannot be resumed")
-        store.start_run(run_id, task.name, method, settings, str(runs_dir / run_id))
-    run_dir = runs_dir / run_id
-
-    start = time.perf_counter()
-    counts = {"simulated": 0, "reused": 0, "infeasible": 0}
-
-    def evaluate_batch(batch: list[dict[str, float]]) -> list[tuple[float, dict]]:
-        designs = [task.design.with_values(values) for values in batch]
-        keys = [evaluator.key(design) for design in designs]
-        documents = {key: store.get_evaluation(key) for key in keys}
-        fingers = evaluator.fingers
-        reasons = {key: fingers.infeasibility(design)
-                   for design, key in zip(designs, keys) if not documents[key]}
-        fingers.build_all([design for design, key in zip(designs, keys)
-                           if key in reasons and reasons[key] is None], evaluator.executor)
-        n_infeasible = 0
-        for design, key in zip(designs, keys):
-            reason = None
-            if not documents[key]:
-                reason = reasons[key] or fingers.build_problem(design)
-            if reason is not None:
-                # Stage 2 stays inside stage 1's feasible set, and a design whose fingers
-                # cannot be built is not a crash of the search: f = 0, unsimulated.
-                documents[key] = infeasible_document(design, reason)
-                store.put_evaluation(key, documents[key], [])
-                n_infeasible += 1
-        # One design per missing key: designs that name the same finger are one evaluation.
-        missing = {k: d for d, k in zip(designs, keys) if documents[k] is None}
-        counts["infeasible"] += n_infeasible
-        counts["reused"] += len(designs) - len(missing) - n_infeasible
-        if missing:
-            evaluations = evaluator.evaluate_many(list(missing.values()), progress=on_trials)
-            for evaluation in evaluations:
-                document = evaluation.document(with_trials=False)
-                trials = [r.as_dict() for r in evaluation.records]
-                store.put_evaluation(evaluation.key, document, trials)
-                documents[evaluation.key] = document
-            counts["simulated"] += len(missing)
-        return [(documents[k]["objective"], _indices(documents[k])) for k in keys]
-
-    def record(point: optimizers.Point) -> None:
-        design = task.design.with_values(point.values)
-        store.add_run_point(run_id, point.index, evaluator.key(design), point.to_dict())
-        if on_point is not None:
-            on_point(point)
-
-    # Stage 2 starts from stage 1's (B*, t*) where the family has a stage 1.
-    start_design = evaluator.fingers.stage1_design(task.design) or task.design
-    variables = [
-        optimizers.Variable(
-            b.name, b.lower, b.upper, min(max(getattr(start_design, b.name), b.lower), b.upper)
-        )
-        for b in task.free
-    ]
-    o = task.optimizer
-    options = {
-        "coordinate": dict(n_points=o.n_points, max_passes=o.max_passes, refine=o.refine),
-        "nelder-mead": dict(max_evaluations=o.max_evaluations),
-        "differential-evolution": dict(
-            rng=make_rng(task.evaluation.seed), max_generations=max(1, o.max_evaluations // 10)
-        ),
-    }[method]
+    """The search of the task's design space (:func:`gripopt.search.run.run_search`,
+    whose parameters these are), then the run directory's files, rebuilt from the store
+    (finger STLs in ``units``: "mm", what slicers read, or "m")."""
+    summary = run_search(task, evaluator, store, root, method=method, resume=resume,
+                         on_point=on_point, on_trials=on_trials, on_leader=on_leader)
+    if summary.status != "completed":
+        return summary
     try:
-        result = optimizers.METHODS[method](variables, evaluate_batch, on_point=record, **options)
-    except KeyboardInterrupt:
-        store.finish_run(run_id, {}, "interrupted")
-        return RunSummary(
-            run_id,
-            run_dir,
-            "interrupted",
-            None,
-            len(store.run_points(run_id)),
-            counts["simulated"],
-            counts["reused"],
-            evaluator.n_trials_simulated,
-            time.perf_counter() - start,
-            counts["infeasible"],
-        )
-    best = {
-        "values": result.best.values,
-        "objective": result.best.objective,
-        "index": result.best.index,
-        "stop_reason": result.stop_reason,
-        "validation": validate_top_designs(task, evaluator, store, result.history),
-    }
-    wall_time = time.perf_counter() - start
-    # The history is complete in the store before any file is written: a failed write
-    # (disk full, permissions) loses nothing, and the files can be rebuilt from it.
-    store.finish_run(run_id, best, "completed")
-    try:
-        files = write_outputs(store, run_id, task, evaluator, wall_time=wall_time, units=units)
+        files = write_outputs(store, summary.run_id, task, evaluator,
+                              wall_time=summary.wall_time, units=units)
     except OSError as error:
+        run_dir = summary.run_dir
         rebuild = (
             f"rebuild them with 'gripopt report {run_dir}'"
             if (run_dir / RESOLVED_TASK).is_file()
             else "run the same optimization again: every evaluation comes from the store"
         )
         raise RunError(
-            f"run {run_id} is complete in the store {store.path}, but its files could not be "
-            f"written ({error.strerror}: {error.filename}); free the space or fix the "
-            f"permissions, then {rebuild}"
+            f"run {summary.run_id} is complete in the store {store.path}, but its files "
+            f"could not be written ({error.strerror}: {error.filename}); free the space or "
+            f"fix the permissions, then {rebuild}"
         ) from None
-    best_document = store.get_evaluation(
-        evaluator.key(task.design.with_values(result.best.values))
-    )
-    return RunSummary(
-        run_id,
-        run_dir,
-        "completed",
-        result.best,
-        len(result.history),
-        counts["simulated"],
-        counts["reused"],
-        evaluator.n_trials_simulated,
-        wall_time,
-        counts["infeasible"],
-        result.stop_reason,
-        tuple(best_document.get("zero_reasons", ())),
-        best["validation"],
-        tuple(files),
-    )
-
-
-#: The fresh trial set of the validation draws from seed + this (mod 2^32): far from the
-#: neighbouring seeds a user tries (1, 2, 3, ...), so it is never a set searched on.
-VALIDATION_SEED_OFFSET = 1_000_003
-
-#: How many of the best distinct designs are re-evaluated on the fresh set.
-N_VALIDATED = 3
-
-
-def validation_seed(seed: int) -> int:
-    """Seed of the fresh trial set that validates a run searched on ``seed``."""
-    return (seed + VALIDATION_SEED_OFFSET) % 2**32
-
-
-def _stored_evaluation(store: Store, evaluator: Evaluator, design: Design) -> Evaluation | None:
-    key = evaluator.key(design)
-    document = store.get_evaluation(key)
-    if document is None or "infeasible" in document:
-        return None
-    records = tuple(TrialRecord.from_dict(t) for t in store.get_trials(key))
-    return Evaluation.from_document(document, design, records)
-
-
-def validate_top_designs(
-    task: Task, evaluator: Evaluator, store: Store, history: Sequence[optimizers.Point]
-) -> dict:
-    """Re-evaluate the best design and the next ones on a fresh trial set.
-
-    The search picks the best of many designs on one trial set, so its f is biased
-    upwards (the winner's luck). The :data:`N_VALIDATED` best distinct (simulated)
-    designs are evaluated again on a trial set of the same size drawn from
-    :func:`validation_seed`; both figures come with a bootstrap interval (f) and a
-    Wilson interval (S). Evaluations go through the store like any other. A factorial or
-    sweep trial set is the same for every seed: then no fresh set is drawn, and the
-    fresh figures are None.
-
-    Returns
-    -------
-    dict
-        ``fresh`` (whether a fresh set was drawn), ``seed`` and ``n_trials`` (per
-        variant) of the fresh set, or ``generator`` and ``n_trials_total`` without one;
-        per design ``values``, ``f_search``, ``f_search_interval``, ``S_search``,
-        ``S_search_interval``, ``f_fresh``, ``f_fresh_interval``, ``S_fresh``,
-        ``S_fresh_interval``; ``warnings``: the best design on a bound of a free
-        variable, top designs not distinguishable (on the fresh set when there is one).
-    """
-    searched: dict[Design, Evaluation] = {}  # the best distinct simulated designs, in order
-    keys = set()  # designs that name the same finger count once
-    for point in sorted(history, key=lambda p: (-p.objective, p.index)):
-        design = task.design.with_values(point.values)
-        key = evaluator.key(design)
-        if key in keys:
-            continue
-        keys.add(key)
-        stored = _stored_evaluation(store, evaluator, design)
-        if stored is not None:
-            searched[design] = stored
-        if len(searched) == N_VALIDATED:
-            break
-    ranked = list(searched)
-    if task.uncertainty.generator in SEEDLESS_GENERATORS:
-        # A factorial or sweep set is the same for every seed: a "fresh" set would be the
-        # search set again, so the search's figures are all there is, and they say so.
-        intervals = objective_intervals(
-            evaluator.executor, [evaluator.bootstrap_inputs(searched[d]) for d in ranked])
-        rows = [_validation_row(design, searched[design], interval, None, None)
-                for design, interval in zip(ranked, intervals)]
-        return {"seed": None, "n_trials_total": len(evaluator.trials), "fresh": False,
-                "generator": task.uncertainty.generator, "designs": rows,
-                "warnings": _validation_warnings(task, rows)}
-    fresh = Evaluator(task, evaluator.executor, n_trials=evaluator.n_samples,
-                      seed=validation_seed(evaluator.seed), fingers=evaluator.fingers,
-                      engine=evaluator.engine)
-    evaluations = {}
-    missing = []
-    for design in ranked:
-        stored = _stored_evaluation(store, fresh, design)
-        if stored is None:
-            missing.append(design)
-        else:
-            evaluations[design] = stored
-    for design, evaluation in zip(missing, fresh.evaluate_many(missing)):
-        store.put_evaluation(evaluation.key, evaluation.document(with_trials=False),
-                             [r.as_dict() for r in evaluation.records])
-        evaluations[design] = evaluation
-    # Every interval at once, on the workers (idle by now): two per design.
-    intervals = objective_intervals(evaluator.executor, [
-        *(evaluator.bootstrap_inputs(searched[design]) for design in ranked),
-        *(fresh.bootstrap_inputs(evaluations[design]) for design in ranked),
-    ])
-    rows = [
-        _validation_row(design, searched[design], search_interval, evaluations[design],
-                        fresh_interval)
-        for design, search_interval, fresh_interval in zip(
-            ranked, intervals[: len(ranked)], intervals[len(ranked) :])
-    ]
-    return {"seed": fresh.seed, "n_trials": fresh.n_samples, "fresh": True, "designs": rows,
-            "warnings": _validation_warnings(task, rows)}
-
-
-def _validation_row(
-    design: Design, searched: Evaluation, search_interval: tuple[float, float],
-    validated: Evaluation | None, fresh_interval: tuple[float, float] | None,
-) -> dict:
-    """One design's figures on the search set and, when one was drawn, on the fresh set
-    (None without one), with the bootstrap intervals of f on each."""
-    row = {
-        "values": design.values(),
-        "f_search": searched.objective,
-        "f_search_interval": list(search_interval),
-        "S_search": searched.indices["S"],
-        "S_search_interval": list(searched.intervals["S"]),
-        "f_fresh": None, "f_fresh_interval": None, "S_fresh": None, "S_fresh_interval": None,
-    }
-    if validated is not None:
-        row.update({
-            "f_fresh": validated.objective,
-            "f_fresh_interval": list(fresh_interval),
-            "S_fresh": validated.indices["S"],
-            "S_fresh_interval": list(validated.intervals["S"]),
-        })
-    return row
-
-
-def _validation_warnings(task: Task, rows: list[dict]) -> list[str]:
-    warnings = []
-    if rows:
-        for bound in task.free:
-            value = rows[0]["values"][bound.name]
-            variable = DESIGN_VARIABLES[bound.name]
-            for limit, side, absolute in ((bound.lower, "lower", variable.lower),
-                                          (bound.upper, "upper", variable.upper)):
-                # A bound the task chose, not the variable's own limit (w >= 0, α <= 180°).
-                if limit != absolute and math.isclose(value, limit, rel_tol=1e-9,
-                                                      abs_tol=1e-12):
-                    warnings.append(
-                        f"the best design sits on the {side} bound of {bound.name} "
-                        f"({format_si(limit, variable.dimension)}): the optimum may lie "
-                        f"beyond it; widen finger.{bound.name}'s range"
-                    )
-    if len(rows) >= 2:
-        fresh = rows[0]["f_fresh_interval"] is not None
-        key = "f_fresh_interval" if fresh else "f_search_interval"
-        best, second = rows[0][key], rows[1][key]
-        if best[0] <= second[1] and second[0] <= best[1]:
-            where, remedy = "the fresh trial set", "more trials (evaluation.n_trials)"
-            if not fresh:
-                generator = task.uncertainty.generator
-                where = f"the {generator} trial set, which no other seed changes"
-                remedy = ("a sobol trial set (uncertainty.generator: sobol) with more trials "
-                          "(evaluation.n_trials)")
-            warnings.append(
-                f"the top designs are not distinguishable on {where} (f "
-                f"[{best[0]:.3f}, {best[1]:.3f}] against [{second[0]:.3f}, {second[1]:.3f}]); "
-                f"{remedy} would separate them"
-            )
-    return warnings
-
-
-def infeasible_document(design: Design, reason: str) -> dict:
-    """The evaluation of a design that is never simulated: outside stage 1's feasible set,
-    or its fingers cannot be built (``reason`` says which)."""
-    return {
-        "design": {"family": design.family, **design.values()},
-        "infeasible": reason,
-        "counts": {},
-        "fractions": {},
-        "n_trials": 0,
-        "indices": {k: None for k in INDEX_NAMES},
-        "intervals": {},
-        "objective": 0.0,
-        "zero_reasons": [f"not simulated: {reason}"],
-    }
-
-
-def _ordered(indices: dict) -> list[tuple[str, float | None]]:
-    """Indices in the papers' order S C A W R T V K (the store keeps JSON keys sorted)."""
-    return [(k, indices[k]) for k in INDEX_NAMES if k in indices]
-
-
-def _indices(document: dict) -> dict[str, float]:
-    """The indices of a stored evaluation in the usual order S C A W R T V K."""
-    return {k: (math.nan if v is None else v) for k, v in _ordered(document["indices"])}
-
-
-def _resumable_run(store: Store, task: Task, settings: dict) -> str | None:
-    candidates = [
-        run
-        for run in store.runs()
-        if run["task"] == task.name and run["settings"] == settings and run["status"] != "completed"
-    ]
-    return candidates[-1]["run_id"] if candidates else None
+    return dataclasses.replace(summary, files=tuple(files))
 
 
 # ---------------------------------------------------------------------------------------
@@ -522,7 +123,24 @@ def resolved_task_document(task: Task, run_dir: Path) -> dict:
     return document
 
 
-def best_fragment(design: Design, document: dict, validation: dict | None = None) -> str:
+def tie_lines(ties: list[dict], points: list[dict], task: Task) -> list[str]:
+    """The auto search's ties as sentences: each design the paired comparison cannot
+    separate from the highest f, with f and the interval of its difference."""
+    if len(ties) < 2:
+        return []
+    lines = [f"{len(ties)} designs tie with the highest f on the whole trial set (paired "
+             "95 % interval of the difference contains 0); chosen among them: more compact "
+             "(K), then less material (V), then lower stress (T)"]
+    for tie in ties:
+        design = task.design.with_values(points[tie["index"]]["point"]["values"])
+        low, high = tie["difference"]
+        lines.append(f"{design.describe()}: f {tie['objective']:.4f}, difference "
+                     f"[{low:+.4f}, {high:+.4f}]")
+    return lines
+
+
+def best_fragment(design: Design, document: dict, validation: dict | None = None,
+                  ties: Sequence[str] = ()) -> str:
     """``best.yaml``: a task-file fragment (``finger:``) that ``evaluate --design`` accepts,
     with the search's and the validation's figures as comments. The values read back
     bit for bit: the physics is sensitive to 0.1 µm, and a rounded design would not
@@ -538,6 +156,7 @@ def best_fragment(design: Design, document: dict, validation: dict | None = None
         + ", ".join(f"{k} {v:.3f}" for k, v in _ordered(document["indices"]) if v is not None),
     ]
     header += [f"# {line}" for line in validation_lines(validation)]
+    header += [f"# {line}" for line in ties]
     return "\n".join(header) + "\n" + to_yaml({"finger": finger})
 
 
@@ -622,7 +241,9 @@ def write_outputs(
 
     write_text_atomic(run_dir / RESOLVED_TASK, to_yaml(resolved_task_document(task, run_dir)))
     validation = (run.get("best") or {}).get("validation")
-    write_text_atomic(run_dir / "best.yaml", best_fragment(design, document, validation))
+    ties = (run.get("best") or {}).get("ties") or []
+    write_text_atomic(run_dir / "best.yaml", best_fragment(
+        design, document, validation, tie_lines(ties, points, task)))
     geometry = evaluator.geometry(design)
     finger_files = write_fingers(
         geometry, design, task.gripper, run_dir / "fingers", run_dir, units=units
@@ -665,15 +286,35 @@ def write_outputs(
         for b in task.free
     ]
     weights = task.objective.weights.as_dict()
-    slices = plots.slices_data(
-        [e["point"] for e in points], variables, weights, best_point["values"]
-    )
+    whole_set = [e["point"] for e in points
+                 if e["point"].get("n_trials") in (None, evaluator.n_samples)]
+    slices = plots.slices_data(whole_set, variables, weights, best_point["values"])
     slices_png = plots.figure_png_bytes(plots.plot_slices(slices))
     history_png = plots.figure_png_bytes(
         plots.plot_history(plots.history_data([e["point"] for e in points])).figure
     )
     write_bytes_atomic(run_dir / "plots" / "slices.png", slices_png)
     write_bytes_atomic(run_dir / "plots" / "history.png", history_png)
+    search_images = []
+    ties = (run.get("best") or {}).get("ties") or []
+    race = (run.get("best") or {}).get("race") or []
+    if race:
+        from gripopt.report import search_plots
+
+        space = search_plots.design_space_data([e["point"] for e in points], variables,
+                                               best_point["values"], [t["index"] for t in ties])
+        space_png = plots.figure_png_bytes(search_plots.plot_design_space(space))
+        race_png = plots.figure_png_bytes(search_plots.plot_race(
+            search_plots.race_data(race, [e["point"] for e in points])))
+        write_bytes_atomic(run_dir / "plots" / "design_space.png", space_png)
+        write_bytes_atomic(run_dir / "plots" / "race.png", race_png)
+        written += [run_dir / "plots" / "design_space.png", run_dir / "plots" / "race.png"]
+        search_images = [
+            ("Every evaluated design, coloured by f (large dots: on the whole trial set); "
+             "the ties ringed, the chosen design starred", space_png),
+            ("The race: each contender's f with its 95 % interval at each fidelity step "
+             "(red: dropped as worse than the leader)", race_png),
+        ]
     grasp_png, finger_png = _best_design_pictures(task, evaluator, design, geometry)
     write_bytes_atomic(run_dir / "plots" / "grasp.png", grasp_png)
     write_bytes_atomic(run_dir / "plots" / "finger.png", finger_png)
@@ -713,11 +354,13 @@ def write_outputs(
         ]
         + stage_rows
         + [("coverage", evaluator.coverage_note())]
+        + [("ties", line) for line in tie_lines(ties, points, task)]
         + [("validation", line) for line in validation_lines(validation)]
         + [("warning", text) for text in evaluator.fingers.stage1_bound_warnings()]
         + [("why f = 0", text) for text in document.get("zero_reasons", ())]
         + (
-            [("stopped early", "every design of the first slice scored f = 0")]
+            [("stopped early", "every design of the first batch (slice, simplex, "
+              "population or screen) scored f = 0")]
             if (run.get("best") or {}).get("stop_reason") == "zero_objective"
             else []
         )
@@ -735,9 +378,12 @@ def write_outputs(
         ]
         + stage_images
         + [
-            ("Slices of the design space (cutout paper, Fig. 4)", slices_png),
+            ("Slices of the design space (cutout paper, Fig. 4)" if not race else
+             "f of every design on the whole trial set against each variable, the chosen "
+             "design marked", slices_png),
             ("Objective of every evaluation", history_png),
-        ],
+        ]
+        + search_images,
         "history": rows,
         "history_columns": list(rows[0]) if rows else [],
         "files": [
@@ -861,6 +507,7 @@ class RunResult(JobResult):
     units: str  #: unit of the finger STLs
     files: tuple[Path, ...] = ()  #: the files of the run directory written
     resume_command: str = ""  #: the command that continues an interrupted run
+    ties: tuple[str, ...] = ()  #: the auto search's ties with the highest f, as sentences
 
     @property
     def f(self) -> float | None:
@@ -892,9 +539,11 @@ class RunResult(JobResult):
             "indices: " + ", ".join(f"{k} {v:.3f}" for k, v in self.indices.items() if v == v)
         )
         lines += validation_lines(self.validation)
+        lines += list(self.ties)
         if self.stop_reason == "zero_objective":
             lines.append(
-                "stopped early: the start and every design of the first slice scored f = 0"
+                "stopped early: the start and every design of the first batch (slice, "
+                "simplex, population or screen) scored f = 0"
             )
         lines += [f"why f = 0: {reason}" for reason in self.zero_reasons]
         lines.append(f"results: {self.run_dir}/report.html")
@@ -945,6 +594,7 @@ def optimize(
     scheduler: str | None = None,
     progress: Progress | None = None,
     on_point: Callable[[optimizers.Point, int], None] | None = None,
+    on_leader: Callable[..., None] | None = None,
 ) -> RunResult:
     """Search the free design variables of the task's finger family and write the run.
 
@@ -960,8 +610,9 @@ def optimize(
     task : Task or path
         The task, or its YAML file; it needs at least one free design variable
         (``finger.d: {min: 0 mm, max: 10 mm}``).
-    method : {"coordinate", "nelder-mead", "differential-evolution"}, optional
-        The search method (default the task's ``optimizer.method``).
+    method : {"auto", "coordinate", "nelder-mead", "differential-evolution"}, optional
+        The search method (default the task's ``optimizer.method``, itself ``"auto"``
+        by default: docs/search.md).
     out : path, optional
         Output root holding the store and the run directories (default the task's
         output).
@@ -987,6 +638,10 @@ def optimize(
         (:class:`~gripopt.search.optimizers.Point`: ``index``, ``stage``, ``values`` in
         m and rad, ``objective``, ``indices``) and the trials simulated so far; called
         before ``progress``.
+    on_leader : callable, optional
+        The auto search: ``on_leader(point, interval, trials_used, budget=budget)`` when
+        a fidelity step of the race is decided and when the design is chosen: the
+        leader, the bootstrap interval of its f, and the trials used of the budget.
 
     Returns
     -------
@@ -1034,9 +689,11 @@ def optimize(
 
         summary = run_optimization(
             task, evaluator, store, root, method=method, resume=resume, units=units,
-            on_point=point_seen,
+            on_point=point_seen, on_leader=on_leader,
         )
         history = tuple(run_history(store, summary.run_id, task))
+        ties = tie_lines((store.get_run(summary.run_id).get("best") or {}).get("ties") or [],
+                         store.run_points(summary.run_id), task)
     best = summary.best
     return RunResult(
         run_id=summary.run_id,
@@ -1060,4 +717,5 @@ def optimize(
         units=units,
         files=summary.files,
         resume_command=resume_command,
+        ties=tuple(ties),
     )

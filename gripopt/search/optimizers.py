@@ -132,6 +132,9 @@ class Point:
         ``"nelder-mead"``, ``"de generation 3"``.
     slice_variable : str or None
         For coordinate-search slices, the variable varied in the slice; else None.
+    n_trials : int or None
+        The fidelity of the evaluation: perturbed trials per variant, the first ones of
+        the trial set (the auto search's screen and race); None for the whole set.
     """
 
     index: int
@@ -140,6 +143,7 @@ class Point:
     indices: dict[str, Any] = field(default_factory=dict)
     stage: str = ""
     slice_variable: str | None = None
+    n_trials: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", int(self.index))
@@ -156,6 +160,7 @@ class Point:
             "indices": dict(self.indices),
             "stage": self.stage,
             "slice_variable": self.slice_variable,
+            "n_trials": self.n_trials,
         }
 
     @classmethod
@@ -168,6 +173,7 @@ class Point:
             indices=document.get("indices", {}),
             stage=document.get("stage", ""),
             slice_variable=document.get("slice_variable"),
+            n_trials=document.get("n_trials"),
         )
 
 
@@ -191,13 +197,20 @@ class Result:
         (Nelder–Mead), ``"max_generations"`` (differential evolution) or
         ``"zero_objective"``: every design of the start and the first slice, simplex or
         population scored f = 0, so the search stopped instead of wandering on a flat
-        landscape.
+        landscape. The auto search (``race.auto_search``) has reasons of its own.
+    ties : tuple of race.Tie
+        The auto search: the designs the paired comparison cannot separate from the
+        highest f, that one first; empty for the other methods.
+    race : tuple of race.RaceStep
+        The auto search: every contender's f and intervals per fidelity step.
     """
 
     best: Point
     history: tuple[Point, ...]
     n_evaluations: int
     stop_reason: str
+    ties: tuple = ()
+    race: tuple = ()
 
 
 #: Evaluates designs (name → SI value) and returns ``(objective, indices)`` for each, in
@@ -467,13 +480,14 @@ def nelder_mead(
     evaluate_batch: EvaluateBatch,
     *,
     max_evaluations: int = 60,
+    step: float = _SIMPLEX_STEP,
     on_point: OnPoint | None = None,
 ) -> Result:
     """Nelder–Mead simplex search on -f within the bounds.
 
     Runs ``scipy.optimize.minimize(method="Nelder-Mead", bounds=...)`` on the variables
     scaled to [0, 1] (so one simplex shape suits metres and radians alike). The initial
-    simplex — the start and one vertex 10 % of the span away along each variable,
+    simplex — the start and one vertex ``step`` of the span away along each variable,
     stepped inward at the upper bound — is evaluated as one batch; the later steps of the
     method are sequential by nature and go one design per batch.
 
@@ -486,6 +500,8 @@ def nelder_mead(
     max_evaluations : int, default 60
         Designs handed to ``evaluate_batch`` at most, >= number of variables + 1 (the
         initial simplex). Reaching it stops the search (``"max_evaluations"``).
+    step : float, default 0.1
+        Edge of the initial simplex as a fraction of each variable's span, in (0, 1).
     on_point : callable, optional
         Called with each new point of the history.
 
@@ -498,6 +514,9 @@ def nelder_mead(
     variables = _check_variables(variables, function)
     n_variables = len(variables)
     max_evaluations = _check_int(max_evaluations, "max_evaluations", function, n_variables + 1)
+    if not 0.0 < step < 1.0:
+        raise ValueError(f"The 'step' parameter of {function} must be a float in the range "
+                         f"(0, 1). Got {step!r} instead.")
     run = _Run(variables, evaluate_batch, on_point, max_evaluations=max_evaluations,
                zero_stop_after=n_variables + 1)
     lowers = np.array([variable.lower for variable in variables])
@@ -509,8 +528,8 @@ def nelder_mead(
     start = np.array([(variable.start - variable.lower) for variable in variables]) / spans
     simplex = np.tile(start, (n_variables + 1, 1))
     for position in range(n_variables):
-        step = _SIMPLEX_STEP if start[position] + _SIMPLEX_STEP <= 1.0 else -_SIMPLEX_STEP
-        simplex[position + 1, position] += step
+        edge = step if start[position] + step <= 1.0 else -step
+        simplex[position + 1, position] += edge
     stage = "nelder-mead"
     try:
         run.evaluate([values_from_unit(vertex) for vertex in simplex], stage)

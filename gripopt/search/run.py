@@ -1,0 +1,566 @@
+"""A resumable optimization run: the search of a task's design space through the store.
+
+A run is a history of immutable points in the store. Every evaluation is keyed by the
+content hash of (physics settings, object, design, trial set), so a design evaluated
+before — in this run, an interrupted one or another run — costs nothing. An interrupted
+run resumes by replaying the optimizer against the store: the optimizers ask for
+designs as a function of the returned values only, so the replay asks for the same
+designs and ends with exactly the same history as an uninterrupted run.
+
+:func:`run_search` runs the search and validates its best designs on a fresh trial set;
+the job (``gripopt.jobs.optimize``) writes the run directory from the store.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from gripopt.common.perturb import SEEDLESS_GENERATORS, make_rng
+from gripopt.common.units import format_si
+from gripopt.evaluation.evaluator import (
+    Evaluation,
+    Evaluator,
+    TrialRecord,
+    objective_intervals,
+)
+from gripopt.evaluation.quality import INDEX_NAMES
+from gripopt.evaluation.worker import bootstrap_samples
+from gripopt.search import optimizers, race
+from gripopt.search.store import Store
+from gripopt.task import DESIGN_VARIABLES, Design, Task, path_component_problem
+
+#: The search methods a task or the command line names: the auto search (``race``) and
+#: the single-fidelity optimizers (``optimizers.METHODS``).
+METHOD_NAMES = ("auto", *optimizers.METHODS)
+
+
+class RunError(ValueError):
+    """A run cannot start (nothing to optimize, output not writable, nothing to resume)."""
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a finished (or interrupted) run did."""
+
+    run_id: str
+    run_dir: Path
+    status: str  # "completed" | "interrupted"
+    best: optimizers.Point | None
+    n_points: int
+    n_evaluations_simulated: int
+    n_evaluations_reused: int
+    n_trials_simulated: int
+    wall_time: float  # s
+    n_evaluations_infeasible: int = 0  # outside stage 1's feasible set, or not buildable
+    stop_reason: str = ""  # the optimizer's (optimizers.Result.stop_reason)
+    zero_reasons: tuple[str, ...] = ()  # why the best design's f = 0, if it is
+    validation: dict | None = None  # validate_top_designs: the top designs on a fresh set
+    files: tuple[Path, ...] = ()  # the files of the run directory written
+
+
+def settings_of(task: Task, method: str) -> dict:
+    """What identifies a run: the task document (after overrides) and the method."""
+    return {"task": json.loads(json.dumps(task.raw, default=str)), "method": method}
+
+
+def new_run_id(task: Task, settings: dict) -> str:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:8]
+    return f"{stamp}-{digest}"
+
+
+def planned_evaluations(task: Task, method: str) -> int:
+    """An upper bound of the points a run records (for the progress bar)."""
+    o, n_free = task.optimizer, len(task.free)
+    if method == "coordinate":
+        return 1 + n_free * o.n_points * (o.max_passes + o.refine)
+    if method == "auto":
+        # costs per variant: the ratio of budget to cost is what sizes the search
+        levels = fidelity_levels(task)
+        budget = o.budget or DEFAULT_BUDGET_DESIGNS * (levels[-1] + 1)
+        plan = race.plan_screen(levels, lambda k: k + 1, budget)
+        n_rounds = max(0, budget - plan.screen_cost) // plan.round_cost
+        n_round_points = sum(race._race_counts(race.N_LOCAL, len(levels)))
+        return sum(plan.n_per_step) + n_rounds * n_round_points
+    return o.max_evaluations
+
+
+def check_output_root(root: Path) -> None:
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise RunError(f"cannot create the output directory {root}: {error.strerror}") from None
+    probe = root / ".gripopt-write-test"
+    try:
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        raise RunError(f"the output directory {root} is not writable ({error.strerror})") from None
+
+
+class StoredEvaluations:
+    """Designs evaluated through the store: a design stored before costs nothing, one
+    that cannot be simulated (outside stage 1's feasible set, or its fingers cannot be
+    built) gets f = 0 with the reason, unsimulated; the rest are simulated in one batch
+    and stored with their trials. Counts what it did."""
+
+    def __init__(self, task: Task, store: Store,
+                 on_trials: Callable[[int], None] | None = None) -> None:
+        self.task, self.store, self.on_trials = task, store, on_trials
+        self.n_simulated = self.n_reused = self.n_infeasible = self.n_trials_simulated = 0
+
+    def evaluate(self, evaluator: Evaluator, batch: list[dict[str, float]]
+                 ) -> list[tuple[float, dict]]:
+        """``(objective, indices)`` of each design (values by name, SI) on ``evaluator``'s
+        trial set."""
+        designs = [self.task.design.with_values(values) for values in batch]
+        keys = [evaluator.key(design) for design in designs]
+        documents = {key: self.store.get_evaluation(key) for key in keys}
+        fingers = evaluator.fingers
+        reasons = {key: fingers.infeasibility(design)
+                   for design, key in zip(designs, keys) if not documents[key]}
+        fingers.build_all([design for design, key in zip(designs, keys)
+                           if key in reasons and reasons[key] is None], evaluator.executor)
+        n_infeasible = 0
+        for design, key in zip(designs, keys):
+            reason = None
+            if not documents[key]:
+                reason = reasons[key] or fingers.build_problem(design)
+            if reason is not None:
+                # Stage 2 stays inside stage 1's feasible set, and a design whose fingers
+                # cannot be built is not a crash of the search: f = 0, unsimulated.
+                documents[key] = infeasible_document(design, reason)
+                self.store.put_evaluation(key, documents[key], [])
+                n_infeasible += 1
+        # One design per missing key: designs that name the same finger are one evaluation.
+        missing = {k: d for d, k in zip(designs, keys) if documents[k] is None}
+        self.n_infeasible += n_infeasible
+        self.n_reused += len(designs) - len(missing) - n_infeasible
+        if missing:
+            evaluations = evaluator.evaluate_many(list(missing.values()), progress=self.on_trials)
+            for evaluation in evaluations:
+                document = evaluation.document(with_trials=False)
+                trials = [r.as_dict() for r in evaluation.records]
+                self.store.put_evaluation(evaluation.key, document, trials)
+                documents[evaluation.key] = document
+            self.n_simulated += len(missing)
+            self.n_trials_simulated += evaluator.trial_count(len(missing))
+        return [(documents[k]["objective"], _indices(documents[k])) for k in keys]
+
+    def evaluation(self, evaluator: Evaluator, design: Design) -> Evaluation | None:
+        """The stored simulated evaluation of ``design`` on ``evaluator``'s trial set,
+        with its trials; None when it is not stored or was never simulated."""
+        return _stored_evaluation(self.store, evaluator, design)
+
+
+#: Fidelity steps halve the trials down to no fewer than this many per variant.
+MIN_FIDELITY_TRIALS = 5
+#: Without ``optimizer.budget`` the auto search may use this many designs' worth of the
+#: whole trial set (the magnet: 24 x 41 = 984 trials, a run of under a minute on 2 cores).
+DEFAULT_BUDGET_DESIGNS = 24
+#: Resamples of each paired bootstrap in the race and the ties.
+N_RESAMPLES = 500
+
+
+def fidelity_levels(task: Task) -> tuple[int, ...]:
+    """The auto search's fidelity steps, perturbed trials per variant: the whole set,
+    halved while at least ``MIN_FIDELITY_TRIALS`` remain (40: 5, 10, 20, 40). A sweep or
+    factorial set is ordered by axis, so its first trials are no sample of it: one step."""
+    n_trials = task.evaluation.n_trials
+    if task.uncertainty.generator in SEEDLESS_GENERATORS:
+        return (n_trials,)
+    levels = [n_trials]
+    while levels[0] // 2 >= MIN_FIDELITY_TRIALS:
+        levels.insert(0, levels[0] // 2)
+    return tuple(levels)
+
+
+def search_budget(task: Task, evaluator: Evaluator) -> int:
+    """Trials the auto search may use: ``optimizer.budget``, or by default
+    ``DEFAULT_BUDGET_DESIGNS`` designs' worth of the whole trial set."""
+    return task.optimizer.budget or DEFAULT_BUDGET_DESIGNS * evaluator.trial_count(1)
+
+
+def preference(point: optimizers.Point) -> tuple[float, float, float]:
+    """How the auto search picks among tied designs: more compact (K), then less
+    material (V), then lower stress (T); an index the family lacks (K of a cutout) is
+    NaN and decides nothing."""
+    return tuple(float(point.indices.get(k, math.nan)) for k in ("K", "V", "T"))
+
+
+def _auto_search(task: Task, evaluator: Evaluator, stored: StoredEvaluations,
+                 variables: list[optimizers.Variable], on_point, on_leader
+                 ) -> optimizers.Result:
+    levels = fidelity_levels(task)
+    evaluators = {k: evaluator.first_trials(k) for k in levels}
+
+    def evaluate_at(batch: list[dict[str, float]], n_trials: int) -> list[tuple[float, dict]]:
+        return stored.evaluate(evaluators[n_trials], batch)
+
+    def resample_at(batch: list[dict[str, float]], n_trials: int) -> list[np.ndarray]:
+        fidelity = evaluators[n_trials]
+        inputs = []
+        for values in batch:
+            evaluation = stored.evaluation(fidelity, task.design.with_values(values))
+            # never simulated (infeasible, unbuildable): f = 0 on every resample
+            inputs.append(None if evaluation is None else fidelity.bootstrap_inputs(evaluation))
+        arrays = iter(fidelity.executor.map(
+            partial(bootstrap_samples, n_resamples=N_RESAMPLES),
+            [b for b in inputs if b is not None]))
+        return [np.zeros(N_RESAMPLES) if b is None else next(arrays) for b in inputs]
+
+    budget = search_budget(task, evaluator)
+    return race.auto_search(
+        variables, evaluate_at, resample_at, levels=levels,
+        trial_cost=lambda k: evaluators[k].trial_count(1), budget=budget,
+        seed=task.evaluation.seed, preference=preference, on_point=on_point,
+        on_leader=None if on_leader is None else partial(on_leader, budget=budget),
+    )
+
+
+def run_search(
+    task: Task,
+    evaluator: Evaluator,
+    store: Store,
+    root: Path,
+    *,
+    method: str | None = None,
+    resume: bool = False,
+    on_point: Callable[[optimizers.Point], None] | None = None,
+    on_trials: Callable[[int], None] | None = None,
+    on_leader: Callable[..., None] | None = None,
+) -> RunSummary:
+    """Optimize the task's free design variables through the store and validate the best.
+
+    The run's history, its best design, the ties and the validation are in the store
+    when this returns (``status`` "completed"), or the history so far ("interrupted":
+    a KeyboardInterrupt during the search); the job writes the files from it.
+
+    Parameters
+    ----------
+    task : Task
+    evaluator : Evaluator
+        Runs the trials (its executor decides where).
+    store : Store
+        The SQLite store in the output root.
+    root : Path
+        Output root; the run's directory is ``root/<task>/<run-id>/``.
+    method : str, optional
+        Overrides ``optimizer.method``.
+    resume : bool
+        Continue the latest unfinished run of this task with the same settings.
+    on_point, on_trials : callable, optional
+        Progress callbacks: each new history point; trials finished.
+    on_leader : callable, optional
+        The auto search: ``on_leader(point, interval, trials_used, budget=...)`` when a
+        fidelity step is decided.
+    """
+    method = method or task.optimizer.method
+    if method not in METHOD_NAMES:
+        raise RunError(
+            f"unknown optimizer method {method!r}; accepted: {', '.join(METHOD_NAMES)}"
+        )
+    if not task.free:
+        raise RunError(
+            f"{task.source}: the {task.design.family!r} finger has no free design variable; "
+            "give at least one variable as {min, max} in the finger section, e.g. "
+            "finger.d: {min: 0 mm, max: 10 mm}"
+        )
+    settings = settings_of(task, method)
+    run_id = _resumable_run(store, task, settings) if resume else None
+    if resume and run_id is None:
+        raise RunError(
+            f"nothing to resume: no unfinished run of task {task.name!r} with these settings "
+            f"in {store.path}"
+        )
+    runs_dir = root.resolve() / task.name
+    if run_id is None:
+        run_id = store.create_run(new_run_id(task, settings), task.name, method, settings, runs_dir)
+    else:
+        problem = path_component_problem(run_id)
+        if problem:  # ids are made by gripopt; this one was not
+            raise RunError(f"{store.path}: run id {run_id!r} {problem}; it cannot be resumed")
+        store.start_run(run_id, task.name, method, settings, str(runs_dir / run_id))
+    run_dir = runs_dir / run_id
+
+    start = time.perf_counter()
+    stored = StoredEvaluations(task, store, on_trials)
+    fidelity_of: dict[int | None, Evaluator] = {None: evaluator}
+
+    def record(point: optimizers.Point) -> None:
+        if point.n_trials not in fidelity_of:
+            fidelity_of[point.n_trials] = evaluator.first_trials(point.n_trials)
+        design = task.design.with_values(point.values)
+        store.add_run_point(run_id, point.index, fidelity_of[point.n_trials].key(design),
+                            point.to_dict())
+        if on_point is not None:
+            on_point(point)
+
+    # Stage 2 starts from stage 1's (B*, t*) where the family has a stage 1.
+    start_design = evaluator.fingers.stage1_design(task.design) or task.design
+    variables = [
+        optimizers.Variable(
+            b.name, b.lower, b.upper, min(max(getattr(start_design, b.name), b.lower), b.upper)
+        )
+        for b in task.free
+    ]
+    o = task.optimizer
+
+    def evaluate_batch(batch: list[dict[str, float]]) -> list[tuple[float, dict]]:
+        return stored.evaluate(evaluator, batch)
+
+    def summary(status: str, best=None, result=None, validation=None) -> RunSummary:
+        best_document = {} if best is None else store.get_evaluation(
+            evaluator.key(task.design.with_values(best.values)))
+        return RunSummary(
+            run_id, run_dir, status, best,
+            len(store.run_points(run_id)) if result is None else len(result.history),
+            stored.n_simulated, stored.n_reused, stored.n_trials_simulated,
+            time.perf_counter() - start, stored.n_infeasible,
+            "" if result is None else result.stop_reason,
+            tuple(best_document.get("zero_reasons", ())), validation,
+        )
+
+    try:
+        if method == "auto":
+            result = _auto_search(task, evaluator, stored, variables, record, on_leader)
+        else:
+            options = {
+                "coordinate": dict(n_points=o.n_points, max_passes=o.max_passes,
+                                   refine=o.refine),
+                "nelder-mead": dict(max_evaluations=o.max_evaluations),
+                "differential-evolution": dict(
+                    rng=make_rng(task.evaluation.seed),
+                    max_generations=max(1, o.max_evaluations // 10)
+                ),
+            }[method]
+            result = optimizers.METHODS[method](variables, evaluate_batch, on_point=record,
+                                                **options)
+    except KeyboardInterrupt:
+        store.finish_run(run_id, {}, "interrupted")
+        return summary("interrupted")
+    validation = validate_top_designs(task, evaluator, store, result.history, result.best)
+    best = {
+        "values": result.best.values,
+        "objective": result.best.objective,
+        "index": result.best.index,
+        "stop_reason": result.stop_reason,
+        "validation": validation,
+        "ties": [tie.to_dict() for tie in result.ties],
+        "race": [step.to_dict() for step in result.race],
+    }
+    # The history is complete in the store before any file is written: a failed write
+    # (disk full, permissions) loses nothing, and the files can be rebuilt from it.
+    store.finish_run(run_id, best, "completed")
+    return summary("completed", result.best, result, validation)
+
+
+#: The fresh trial set of the validation draws from seed + this (mod 2^32): far from the
+#: neighbouring seeds a user tries (1, 2, 3, ...), so it is never a set searched on.
+VALIDATION_SEED_OFFSET = 1_000_003
+
+#: How many of the best distinct designs are re-evaluated on the fresh set.
+N_VALIDATED = 3
+
+
+def validation_seed(seed: int) -> int:
+    """Seed of the fresh trial set that validates a run searched on ``seed``."""
+    return (seed + VALIDATION_SEED_OFFSET) % 2**32
+
+
+def _stored_evaluation(store: Store, evaluator: Evaluator, design: Design) -> Evaluation | None:
+    key = evaluator.key(design)
+    document = store.get_evaluation(key)
+    if document is None or "infeasible" in document:
+        return None
+    records = tuple(TrialRecord.from_dict(t) for t in store.get_trials(key))
+    return Evaluation.from_document(document, design, records)
+
+
+def validate_top_designs(
+    task: Task, evaluator: Evaluator, store: Store, history: Sequence[optimizers.Point],
+    best: optimizers.Point | None = None,
+) -> dict:
+    """Re-evaluate the best design and the next ones on a fresh trial set.
+
+    The search picks the best of many designs on one trial set, so its f is biased
+    upwards (the winner's luck). The chosen design ``best`` (default: the highest f)
+    and the next best distinct (simulated) designs, :data:`N_VALIDATED` in all, of the
+    points on the whole trial set (not the auto search's fewer-trial steps) are
+    evaluated again on a trial set of the same size drawn from :func:`validation_seed`;
+    both figures come with a bootstrap interval (f) and a Wilson interval (S).
+    Evaluations go through the store like any other. A factorial or sweep trial set is
+    the same for every seed: then no fresh set is drawn, and the fresh figures are None.
+
+    Returns
+    -------
+    dict
+        ``fresh`` (whether a fresh set was drawn), ``seed`` and ``n_trials`` (per
+        variant) of the fresh set, or ``generator`` and ``n_trials_total`` without one;
+        per design ``values``, ``f_search``, ``f_search_interval``, ``S_search``,
+        ``S_search_interval``, ``f_fresh``, ``f_fresh_interval``, ``S_fresh``,
+        ``S_fresh_interval``; ``warnings``: the best design on a bound of a free
+        variable, top designs not distinguishable (on the fresh set when there is one).
+    """
+    searched: dict[Design, Evaluation] = {}  # the best distinct simulated designs, in order
+    keys = set()  # designs that name the same finger count once
+    whole = [p for p in history if p.n_trials in (None, evaluator.n_samples)]
+    ranked_points = sorted(whole, key=lambda p: (-p.objective, p.index))
+    if best is not None:
+        ranked_points.insert(0, best)
+    for point in ranked_points:
+        design = task.design.with_values(point.values)
+        key = evaluator.key(design)
+        if key in keys:
+            continue
+        keys.add(key)
+        stored = _stored_evaluation(store, evaluator, design)
+        if stored is not None:
+            searched[design] = stored
+        if len(searched) == N_VALIDATED:
+            break
+    ranked = list(searched)
+    if task.uncertainty.generator in SEEDLESS_GENERATORS:
+        # A factorial or sweep set is the same for every seed: a "fresh" set would be the
+        # search set again, so the search's figures are all there is, and they say so.
+        intervals = objective_intervals(
+            evaluator.executor, [evaluator.bootstrap_inputs(searched[d]) for d in ranked])
+        rows = [_validation_row(design, searched[design], interval, None, None)
+                for design, interval in zip(ranked, intervals)]
+        return {"seed": None, "n_trials_total": len(evaluator.trials), "fresh": False,
+                "generator": task.uncertainty.generator, "designs": rows,
+                "warnings": _validation_warnings(task, rows)}
+    fresh = Evaluator(task, evaluator.executor, n_trials=evaluator.n_samples,
+                      seed=validation_seed(evaluator.seed), fingers=evaluator.fingers,
+                      engine=evaluator.engine)
+    evaluations = {}
+    missing = []
+    for design in ranked:
+        stored = _stored_evaluation(store, fresh, design)
+        if stored is None:
+            missing.append(design)
+        else:
+            evaluations[design] = stored
+    for design, evaluation in zip(missing, fresh.evaluate_many(missing)):
+        store.put_evaluation(evaluation.key, evaluation.document(with_trials=False),
+                             [r.as_dict() for r in evaluation.records])
+        evaluations[design] = evaluation
+    # Every interval at once, on the workers (idle by now): two per design.
+    intervals = objective_intervals(evaluator.executor, [
+        *(evaluator.bootstrap_inputs(searched[design]) for design in ranked),
+        *(fresh.bootstrap_inputs(evaluations[design]) for design in ranked),
+    ])
+    rows = [
+        _validation_row(design, searched[design], search_interval, evaluations[design],
+                        fresh_interval)
+        for design, search_interval, fresh_interval in zip(
+            ranked, intervals[: len(ranked)], intervals[len(ranked) :])
+    ]
+    return {"seed": fresh.seed, "n_trials": fresh.n_samples, "fresh": True, "designs": rows,
+            "warnings": _validation_warnings(task, rows)}
+
+
+def _validation_row(
+    design: Design, searched: Evaluation, search_interval: tuple[float, float],
+    validated: Evaluation | None, fresh_interval: tuple[float, float] | None,
+) -> dict:
+    """One design's figures on the search set and, when one was drawn, on the fresh set
+    (None without one), with the bootstrap intervals of f on each."""
+    row = {
+        "values": design.values(),
+        "f_search": searched.objective,
+        "f_search_interval": list(search_interval),
+        "S_search": searched.indices["S"],
+        "S_search_interval": list(searched.intervals["S"]),
+        "f_fresh": None, "f_fresh_interval": None, "S_fresh": None, "S_fresh_interval": None,
+    }
+    if validated is not None:
+        row.update({
+            "f_fresh": validated.objective,
+            "f_fresh_interval": list(fresh_interval),
+            "S_fresh": validated.indices["S"],
+            "S_fresh_interval": list(validated.intervals["S"]),
+        })
+    return row
+
+
+def _validation_warnings(task: Task, rows: list[dict]) -> list[str]:
+    warnings = []
+    if rows:
+        for bound in task.free:
+            value = rows[0]["values"][bound.name]
+            variable = DESIGN_VARIABLES[bound.name]
+            for limit, side, absolute in ((bound.lower, "lower", variable.lower),
+                                          (bound.upper, "upper", variable.upper)):
+                # A bound the task chose, not the variable's own limit (w >= 0, α <= 180°).
+                if limit != absolute and math.isclose(value, limit, rel_tol=1e-9,
+                                                      abs_tol=1e-12):
+                    warnings.append(
+                        f"the best design sits on the {side} bound of {bound.name} "
+                        f"({format_si(limit, variable.dimension)}): the optimum may lie "
+                        f"beyond it; widen finger.{bound.name}'s range"
+                    )
+    if len(rows) >= 2:
+        fresh = rows[0]["f_fresh_interval"] is not None
+        key = "f_fresh_interval" if fresh else "f_search_interval"
+        best, second = rows[0][key], rows[1][key]
+        if best[0] <= second[1] and second[0] <= best[1]:
+            where, remedy = "the fresh trial set", "more trials (evaluation.n_trials)"
+            if not fresh:
+                generator = task.uncertainty.generator
+                where = f"the {generator} trial set, which no other seed changes"
+                remedy = ("a sobol trial set (uncertainty.generator: sobol) with more trials "
+                          "(evaluation.n_trials)")
+            warnings.append(
+                f"the top designs are not distinguishable on {where} (f "
+                f"[{best[0]:.3f}, {best[1]:.3f}] against [{second[0]:.3f}, {second[1]:.3f}]); "
+                f"{remedy} would separate them"
+            )
+    return warnings
+
+
+def infeasible_document(design: Design, reason: str) -> dict:
+    """The evaluation of a design that is never simulated: outside stage 1's feasible set,
+    or its fingers cannot be built (``reason`` says which)."""
+    return {
+        "design": {"family": design.family, **design.values()},
+        "infeasible": reason,
+        "counts": {},
+        "fractions": {},
+        "n_trials": 0,
+        "indices": {k: None for k in INDEX_NAMES},
+        "intervals": {},
+        "objective": 0.0,
+        "zero_reasons": [f"not simulated: {reason}"],
+    }
+
+
+def _ordered(indices: dict) -> list[tuple[str, float | None]]:
+    """Indices in the papers' order S C A W R T V K (the store keeps JSON keys sorted)."""
+    return [(k, indices[k]) for k in INDEX_NAMES if k in indices]
+
+
+def _indices(document: dict) -> dict[str, float]:
+    """The indices of a stored evaluation in the usual order S C A W R T V K."""
+    return {k: (math.nan if v is None else v) for k, v in _ordered(document["indices"])}
+
+
+def _resumable_run(store: Store, task: Task, settings: dict) -> str | None:
+    candidates = [
+        run
+        for run in store.runs()
+        if run["task"] == task.name and run["settings"] == settings and run["status"] != "completed"
+    ]
+    return candidates[-1]["run_id"] if candidates else None
+
+
