@@ -62,6 +62,7 @@ evaluation:
   motion_speed: 7000 mm/min
 
 optimizer:
-  method: coordinate
-  n_points: 4
+  method: auto                # no race on a factorial set: a screen and rounds on all of it
+  budget: 544                 # trials: 8 designs x 68, what a 4-point coordinate pass costs
+  n_points: 4                 # for --method coordinate
   max_passes: 1

@@ -67,6 +67,7 @@ evaluation:
   motion_speed: 7000 mm/min
 
 optimizer:
-  method: coordinate
-  n_points: 3
+  method: auto                # no race on a factorial set: a screen and rounds on all of it
+  budget: 884                 # trials: 13 designs x 68, what a 3-point coordinate pass costs
+  n_points: 3                 # for --method coordinate
   max_passes: 1

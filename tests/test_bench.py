@@ -34,6 +34,7 @@ PART_SHAPED_OVERRIDES = [
     "uncertainty.generator=sobol",
     "evaluation.n_trials=1",
     "evaluation.motion_distance=20 mm",
+    "optimizer.method=coordinate",
     "optimizer.n_points=2",
 ]
 PART_SHAPED_TASKS = {"trapezoid": "tasks/trapezoid_eol.yaml"}

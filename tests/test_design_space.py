@@ -137,7 +137,8 @@ def test_sms_cutout_frees_all_six_variables_in_the_declared_order():
 def test_a_six_variable_optimization_runs_end_to_end_and_repeats_bit_for_bit(tmp_path, capsys):
     # The nominal part alone: the six slices and the repeat are what is tested here; the
     # variants' physics is tested with the other part-shaped tests.
-    overrides = [*FAST, "optimizer.n_points=2", "object.variants=[]"]
+    overrides = [*FAST, "optimizer.method=coordinate", "optimizer.n_points=2",
+                 "object.variants=[]"]
     sets = [a for o in overrides for a in ("--set", o)]
     for out in ("first", "second"):
         assert main(["optimize", str(HYBRID), "--out", str(tmp_path / out), *sets]) == 0

@@ -62,6 +62,7 @@ def test_nominal_cut_fingers_are_simulated(tmp_path):
 def test_optimize_sms_runs_both_stages(tmp_path, capsys):
     overrides = [
         *FAST,
+        "optimizer.method=coordinate",
         "optimizer.n_points=2",
         "sms.grid_points=6",
         "uncertainty.bounds.Rz=0 deg",

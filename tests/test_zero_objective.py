@@ -8,6 +8,7 @@ import pytest
 from gripopt.cli import main
 from gripopt.evaluation.fingers import FingerBuilder
 from gripopt.evaluation.quality import zero_index_reasons
+from gripopt.search import race
 from gripopt.task import load_task
 
 from .conftest import MAGNET
@@ -75,8 +76,8 @@ def test_an_optimization_on_a_flat_zero_objective_stops_after_the_first_batch(
     if method == "coordinate":
         n_points = load_task(MAGNET).optimizer.n_points
         assert len(history) == 1 + 1 + n_points  # header, the start, the first slice
-    else:  # the screen: the start and a Sobol set, 2^m designs in all, then nothing
-        assert (len(history) - 1) & (len(history) - 2) == 0
+    else:  # the screen (the start, its axes, a Sobol set), then nothing
+        assert len(history) - 1 >= race.MIN_SCREEN
         assert all(",screen 2 trials," in line for line in history[1:])
     assert "why f = 0" in history[0] and "V = 0: finger volume" in history[1]
     report = (run_dir / "report.html").read_text()

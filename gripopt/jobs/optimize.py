@@ -270,7 +270,8 @@ def write_outputs(
                 f"A* = {sel.A * 1e6:.1f} mm² ≥ Amin {sel.Amin * 1e6:.1f} mm², "
                 f"H = {sel.H * 1e3:.2f} mm",
             ),
-            ("stage 2", "coordinate search of (B, t) by the simulated objective, from (B*, t*)"),
+            ("stage 2", f"{run['method']} search of the design variables by the simulated "
+                        "objective, from (B*, t*)"),
         ]
     rows = run_history(store, run_id, task, points)
     write_text_atomic(run_dir / "history.csv", _csv(rows))

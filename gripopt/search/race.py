@@ -6,7 +6,8 @@ change of a design moves f by about 0.01). A search that walks it coordinate by
 coordinate misses a diagonal ridge; a search that takes the highest f ranks noise. So:
 
 1. **Screen.** A scrambled Sobol set of designs over the whole box (seeded from the
-   task), and the start design, each on the *first* trials of the task's trial set.
+   task), the start design and 3 values of each variable through it (what a coordinate
+   search's first pass sees), each on the *first* trials of the task's trial set.
    Every design sees the same trials (common random numbers), so differences between
    designs are not differences of luck.
 2. **Race** (successive halving with paired elimination). At each fidelity step the
@@ -14,10 +15,11 @@ coordinate misses a diagonal ridge; a search that takes the highest f ranks nois
    leaves as soon as a *paired* interval of f(design) - f(leader), over the trials
    both ran (the bootstrap's error of the difference), lies wholly below 0.
 3. **Refine.** Rounds of the same race in a box around the best design on the whole
-   set, half as wide each round, while the budget lasts: a Sobol set of designs in the
-   box, raced up to the whole set. Only designs that reach the whole set can be chosen,
-   and every step is a batch of designs that runs in parallel (a simplex method asks
-   for one design at a time, and two workers then idle half the time).
+   set, half as wide each round, while the budget lasts: a Sobol set of 16 designs in
+   the box (the last round as many as fit, down to 4), raced up to the whole set.
+   Only designs that reach the whole set can be chosen, and every step is a batch of
+   designs that runs in parallel (a simplex method asks for one design at a time, and
+   two workers then idle half the time).
 4. **Ties.** Every design run on the whole set whose paired interval against the
    highest f contains 0 ties with it. The run picks among the ties by the caller's
    ``preference`` (gripopt: more compact K, then less material V, then lower stress T)
@@ -72,16 +74,24 @@ ETA = 3
 #: The share of the budget the global screen's race may take; refinement rounds get the
 #: rest.
 SCREEN_SHARE = 0.5
-#: Screens have 2^m designs (a Sobol set's balanced sizes), at least this many.
+#: Screens have 2^m designs (a Sobol set's balanced sizes), at least this many, beside
+#: AXIS_POINTS values of each variable through the start.
 MIN_SCREEN = 8
-#: Designs of each refinement round (a power of two).
+AXIS_POINTS = 3
+#: Designs of each refinement round (a power of two); the last round has as many as the
+#: budget leaves room for, down to MIN_LOCAL.
 N_LOCAL = 16
+MIN_LOCAL = 4
 #: Half-width of the first refinement box, as a fraction of each span; each further
 #: round halves it. The global screen's spacing is ~0.3 of the span in 4 variables.
 LOCAL_WIDTH = 0.15
 #: The paired test drops designs only from this many trials per variant on: on fewer, a
 #: bootstrap under-states the spread, and the best-third cut alone decides.
-MIN_PAIRED_TRIALS = 10
+#: (From 10 on, the pin's screen kept a design of f 0.818 and dropped the region of the
+#: grid's best, 0.831.)
+MIN_PAIRED_TRIALS = 20
+#: Each step keeps at least this many designs (the best-third cut of a small race).
+MIN_KEPT = 2
 #: Central level of the paired intervals (two-sided).
 LEVEL = 0.95
 #: Sobol stream of the screen, apart from the trial set's streams of the same seed;
@@ -180,7 +190,7 @@ class ScreenPlan:
 def _race_counts(n_designs: int, n_levels: int) -> tuple[int, ...]:
     counts = [n_designs]
     for _ in range(n_levels - 1):
-        counts.append(max(1, math.ceil(counts[-1] / ETA)))
+        counts.append(min(counts[-1], max(MIN_KEPT, math.ceil(counts[-1] / ETA))))
     return tuple(counts)
 
 
@@ -188,15 +198,16 @@ def _race_cost(n_designs: int, levels: Sequence[int], trial_cost: Callable[[int]
     return sum(n * trial_cost(k) for n, k in zip(_race_counts(n_designs, len(levels)), levels))
 
 
-def plan_screen(levels: Sequence[int], trial_cost: Callable[[int], int], budget: int
-                ) -> ScreenPlan:
-    """The largest global screen (2^m designs, at least ``MIN_SCREEN``) whose race takes
-    at most ``SCREEN_SHARE`` of ``budget`` (trials)."""
+def plan_screen(levels: Sequence[int], trial_cost: Callable[[int], int], budget: int,
+                n_axis: int = 0) -> ScreenPlan:
+    """The largest global screen — a Sobol set of 2^m designs (at least ``MIN_SCREEN``)
+    beside ``n_axis`` designs on the start's axes — whose race takes at most
+    ``SCREEN_SHARE`` of ``budget`` (trials)."""
     n_screen = MIN_SCREEN
-    while _race_cost(2 * n_screen, levels, trial_cost) <= SCREEN_SHARE * budget:
+    while _race_cost(2 * n_screen + n_axis, levels, trial_cost) <= SCREEN_SHARE * budget:
         n_screen *= 2
-    return ScreenPlan(n_screen, _race_counts(n_screen, len(levels)),
-                      _race_cost(n_screen, levels, trial_cost),
+    return ScreenPlan(n_screen, _race_counts(n_screen + n_axis, len(levels)),
+                      _race_cost(n_screen + n_axis, levels, trial_cost),
                       _race_cost(N_LOCAL, levels, trial_cost))
 
 
@@ -375,7 +386,6 @@ def auto_search(
                          f"increasing sequence of int. Got {levels!r} instead.")
     full = levels[-1]
     race = _Race(variables, evaluate_at, resample_at, trial_cost, on_point)
-    plan = plan_screen(levels, trial_cost, budget)
     lowers = np.array([v.lower for v in variables])
     uppers = np.array([v.upper for v in variables])
     steps: list[RaceStep] = []
@@ -390,25 +400,35 @@ def auto_search(
     def as_designs(rows: np.ndarray) -> list[dict[str, float]]:
         return [dict(zip(race.names, (float(x) for x in row))) for row in rows]
 
-    # 1. The global screen: the start design, then a Sobol set (2^m designs in all).
+    # 1. The global screen: the start design, the start's axes (what a coordinate search's
+    # first pass sees), then a Sobol set (2^m designs with the start).
     start = {v.name: v.start for v in variables}
+    axes = _axis_designs(variables)
+    plan = plan_screen(levels, trial_cost, budget, len(axes))
     unit = sobol(plan.n_screen, SCREEN_STREAM)[: plan.n_screen - 1]
-    designs = [start, *as_designs(lowers + unit * (uppers - lowers))]
+    designs = [start, *axes, *as_designs(lowers + unit * (uppers - lowers))]
     screened = _distinct(race.evaluate(designs, levels[0], f"screen {levels[0]} trials"), race)
     if all(p.objective == 0 for p in screened):
         return Result(best=screened[0], history=tuple(race.history),
                       n_evaluations=race.n_evaluations, stop_reason="zero_objective")
     _race_round(race, screened, levels, "screen", steps, on_leader)
 
-    # 2. Refinement rounds around the best design on the whole set, while one fits.
+    # 2. Refinement rounds around the best design on the whole set, while one fits: of
+    # N_LOCAL designs, or the largest power of two down to MIN_LOCAL that fits the rest.
     round_number = 0
-    while race.n_trials_used + plan.round_cost <= budget:
+    while True:
+        n_local = N_LOCAL
+        while (n_local > MIN_LOCAL
+               and race.n_trials_used + _race_cost(n_local, levels, trial_cost) > budget):
+            n_local //= 2
+        if race.n_trials_used + _race_cost(n_local, levels, trial_cost) > budget:
+            break
         round_number += 1
         center = np.array([_ranked(race.on_whole_set(full))[0].values[n] for n in race.names])
         half = LOCAL_WIDTH / 2 ** (round_number - 1) * (uppers - lowers)
         low = np.maximum(lowers, center - half)
         high = np.minimum(uppers, center + half)
-        unit = sobol(N_LOCAL, SCREEN_STREAM + round_number)
+        unit = sobol(n_local, SCREEN_STREAM + round_number)
         name = f"refine {round_number}"
         local = _distinct(race.evaluate(as_designs(low + unit * (high - low)), levels[0],
                                         f"{name} {levels[0]} trials"), race)
@@ -445,7 +465,7 @@ def _race_round(race: _Race, alive: list[Point], levels: Sequence[int], name: st
                                   f"{name} {n_trials} trials")
         is_last = position == len(levels) - 1
         ranked = [p for p in _ranked(alive) if p.objective > 0] or _ranked(alive)[:1]
-        n_keep = len(ranked) if is_last else max(1, math.ceil(len(alive) / ETA))
+        n_keep = len(ranked) if is_last else max(MIN_KEPT, math.ceil(len(alive) / ETA))
         contenders = ranked[:n_keep]
         arrays = race.resampled(contenders, n_trials)
         leader = contenders[0]
@@ -471,6 +491,21 @@ def _race_round(race: _Race, alive: list[Point], levels: Sequence[int], name: st
         if on_leader is not None:
             on_leader(leader, _interval(arrays[0]), race.n_trials_used)
         alive = kept
+
+
+def _axis_designs(variables: Sequence[Variable]) -> list[dict[str, float]]:
+    """``AXIS_POINTS`` evenly spaced values of each variable, the others at the start
+    (the start itself left out): on a task whose best design lies on an axis through
+    the start, the screen then sees it as the coordinate search's first pass does (the
+    dowel pin: f 0.831 at d 5 mm, w 1.25 mm, α 90°/60°, off every design of a Sobol
+    screen of 32)."""
+    start = {v.name: v.start for v in variables}
+    designs = []
+    for variable in variables:
+        for value in np.linspace(variable.lower, variable.upper, AXIS_POINTS):
+            if float(value) != variable.start:
+                designs.append({**start, variable.name: float(value)})
+    return designs
 
 
 def _orderable(values: tuple) -> tuple:

@@ -88,7 +88,8 @@ def planned_evaluations(task: Task, method: str) -> int:
         # costs per variant: the ratio of budget to cost is what sizes the search
         levels = fidelity_levels(task)
         budget = o.budget or DEFAULT_BUDGET_DESIGNS * (levels[-1] + 1)
-        plan = race.plan_screen(levels, lambda k: k + 1, budget)
+        n_axis = sum(race.AXIS_POINTS - 1 for _ in task.free)  # about: a start on the grid
+        plan = race.plan_screen(levels, lambda k: k + 1, budget, n_axis)
         n_rounds = max(0, budget - plan.screen_cost) // plan.round_cost
         n_round_points = sum(race._race_counts(race.N_LOCAL, len(levels)))
         return sum(plan.n_per_step) + n_rounds * n_round_points

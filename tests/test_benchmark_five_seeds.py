@@ -1,0 +1,68 @@
+"""benchmarks/five_seeds.py compares the chosen design with the grid best, seed by seed."""
+
+import importlib.util
+import math
+import sys
+
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
+from gripopt.task import load_task
+from tests.conftest import MAGNET, ROOT
+
+SCRIPT = ROOT / "benchmarks" / "five_seeds.py"
+#: 4 trials: one fidelity step of 5 trials a design (the reference too); 60 trials: the
+#: auto search's screen of 8 designs and a little more, seconds a seed.
+OVERRIDES = ["evaluation.n_trials=4", "optimizer.budget=60"]
+#: Two designs of the dense grid, one the search could never land on exactly.
+GRID = [
+    {"d": 5e-3, "w": 2.5e-3, "alpha1": math.radians(60), "alpha2": math.radians(90)},
+    {"d": 7.5e-3, "w": 1.25e-3, "alpha1": math.radians(90), "alpha2": math.radians(60)},
+]
+FIELDS = (
+    "seed", "fresh_seed", "chosen_values", "chosen_f_search", "chosen_f_fresh",
+    "chosen_f_fresh_reevaluated", "reevaluation_matches", "grid_best_values",
+    "grid_best_f_search", "grid_best_f_fresh", "grid_best_f_fresh_interval", "verdict",
+    "passes",
+)
+
+
+def _load_script(monkeypatch):
+    # benchmarks/ is no package: import the script by its path
+    spec = importlib.util.spec_from_file_location("five_seeds", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    # dataclasses and pickling look the module up in sys.modules while it is executed
+    monkeypatch.setitem(sys.modules, spec.name, module)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_row_per_seed_with_the_chosen_and_the_grid_best(tmp_path, monkeypatch):
+    script = _load_script(monkeypatch)
+    # One worker in this process: for 5-trial batches a pool costs more than it saves.
+    rows = script.measure([1, 2], tmp_path / "store", OVERRIDES, grid=GRID, n_jobs=1)
+    assert [row["seed"] for row in rows] == [1, 2]
+    for row in rows:
+        assert all(field in row for field in FIELDS), set(FIELDS) - set(row)
+        assert row["grid_best_values"] in GRID
+        assert set(row["chosen_values"]) == {"d", "w", "alpha1", "alpha2"}
+        for key in ("chosen_f_search", "chosen_f_fresh", "grid_best_f_search",
+                    "grid_best_f_fresh"):
+            assert 0.0 <= row[key] <= 1.0, (key, row[key])
+        low, high = row["grid_best_f_fresh_interval"]
+        assert low <= high
+        assert row["verdict"] in ("inside", "above", "below")
+        assert row["passes"] == (row["verdict"] != "below")
+        assert row["chosen_f_fresh_reevaluated"] == row["chosen_f_fresh"]
+        assert row["reevaluation_matches"]
+
+    # The chosen fresh f is what an evaluator of the test's own gives on the fresh set.
+    row = rows[1]
+    task = load_task(MAGNET, [*OVERRIDES, "evaluation.seed=2"])
+    with Executor(n_jobs=1) as executor:
+        fresh = Evaluator(task, executor, seed=row["fresh_seed"])
+        evaluation = fresh.evaluate(task.design.with_values(row["chosen_values"]))
+    assert evaluation.objective == row["chosen_f_fresh"]
+
+    table = script.markdown_table(rows)
+    assert sum(line.startswith("| ") for line in table.splitlines()) == 1 + len(rows)
+    assert "mm" in table and "°" in table

@@ -1,0 +1,182 @@
+"""The auto search as a run: fidelity steps in the store, ties on the record, its
+figures, and runs that repeat and resume bit for bit."""
+
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
+from gripopt.jobs.optimize import optimize
+from gripopt.report import search_plots
+from gripopt.search import race
+from gripopt.search.run import fidelity_levels, search_budget
+from gripopt.search.store import Store
+from gripopt.task import load_task
+
+from .conftest import MAGNET
+
+# The magnet with two free variables (d, α1), 10 trials (fidelity steps 5 and 10) and a
+# budget of 300 trials: a screen of 8, then one refinement round of 16.
+AUTO = [
+    "evaluation.n_trials=10",
+    "optimizer.method=auto",
+    "optimizer.budget=300",
+    "finger.w=0 mm",
+    "finger.alpha2=60 deg",
+    "finger.alpha1={min: 30 deg, max: 120 deg, start: 90 deg}",
+    "finger.d={min: 2.5 mm, max: 10 mm, start: 5 mm}",
+]
+#: The files whose bytes do not depend on the run id, the time or the directory.
+DETERMINISTIC = (
+    "task.resolved.yaml", "best.yaml", "fingers/left.stl", "fingers/right.stl",
+    "history.csv", "trials.csv", "plots/slices.png", "plots/design_space.png",
+    "plots/race.png",
+)
+
+
+def _run_dir(root: Path) -> Path:
+    (run_dir,) = (root / "magnet").iterdir()
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def first(tmp_path_factory):
+    root = tmp_path_factory.mktemp("auto")
+    return root, optimize(MAGNET, out=root, jobs=2, overrides=AUTO)
+
+
+def test_the_levels_halve_the_trial_set_and_a_sweep_has_one():
+    assert fidelity_levels(load_task(MAGNET)) == (5, 10, 20, 40)
+    assert fidelity_levels(load_task(MAGNET, ["evaluation.n_trials=12"])) == (6, 12)
+    assert fidelity_levels(load_task(MAGNET, ["evaluation.n_trials=8"])) == (8,)
+    sweep = load_task(MAGNET, ["uncertainty.generator=sweep"])
+    assert fidelity_levels(sweep) == (sweep.evaluation.n_trials,)
+
+
+def test_a_fidelity_step_is_the_first_trials_of_the_one_set():
+    task = load_task(MAGNET, ["evaluation.n_trials=10"])
+    with Executor(n_jobs=1) as executor:
+        whole = Evaluator(task, executor)
+        five = whole.first_trials(5)
+        drawn = Evaluator(task, executor, n_trials=5)  # the same seed, 5 drawn
+    assert len(five.trials) == 6 and five.trials.is_reference[0]
+    np.testing.assert_array_equal(five.trials.deltas, whole.trials.deltas[:6])
+    # a Sobol set's first trials are those a smaller set of the same seed draws
+    np.testing.assert_array_equal(five.trials.deltas, drawn.trials.deltas)
+    design = task.design
+    assert five.key(design) != whole.key(design)  # each step is an evaluation of its own
+    assert whole.first_trials(10) is whole
+    with pytest.raises(ValueError, match="n_trials"):
+        whole.first_trials(11)
+    assert search_budget(task, whole) == 24 * whole.trial_count(1)
+
+
+def test_every_step_is_in_the_store_and_the_budget_is_kept(first):
+    root, result = first
+    assert result.is_completed
+    with Store(root) as store:
+        run = store.get_run(result.run_id)
+        points = [entry["point"] for entry in store.run_points(result.run_id)]
+        keys = {entry["key"] for entry in store.run_points(result.run_id)}
+        assert all(store.get_evaluation(key) is not None for key in keys)
+    stages = [p["stage"] for p in points]
+    assert stages[0] == "screen 5 trials"
+    assert any(s == "screen 10 trials" for s in stages)
+    assert any(s.startswith("refine 1 ") for s in stages)
+    assert {p["n_trials"] for p in points} == {5, 10}
+    used = {(p["n_trials"], tuple(p["values"].values())) for p in points}
+    assert sum(k + 1 for k, _ in used) <= 300
+    best = run["best"]
+    chosen = points[best["index"]]
+    assert chosen["n_trials"] == 10 and chosen["values"] == best["values"]
+    assert best["ties"][0]["difference"] == [0.0, 0.0]
+    assert best["index"] in [t["index"] for t in best["ties"]]
+    # the validation starts with the chosen design
+    assert best["validation"]["designs"][0]["values"] == pytest.approx(
+        {**load_task(MAGNET, AUTO).design.values(), **best["values"]})
+    rounds = {step["round"] for step in best["race"]}
+    assert {"screen", "refine 1"} <= rounds
+    assert all(r == "screen" or r.startswith("refine ") for r in rounds)
+
+
+def test_the_ties_are_in_the_summary_and_best_yaml(first):
+    _, result = first
+    best_yaml = (result.run_dir / "best.yaml").read_text()
+    summary = result.summary()
+    if len(result.ties):
+        assert "tie with the highest f" in summary and "tie with the highest f" in best_yaml
+        assert re.search(r"difference \[[-+]\d\.\d{4}, [-+]\d\.\d{4}\]", best_yaml)
+    report = (result.run_dir / "report.html").read_text()
+    assert "The race:" in report and "Every evaluated design" in report
+
+
+def test_the_figures_data_come_from_the_history(first):
+    root, result = first
+    with Store(root) as store:
+        run = store.get_run(result.run_id)
+        points = [entry["point"] for entry in store.run_points(result.run_id)]
+    task = load_task(MAGNET, AUTO)
+    variables = [{"name": b.name, "lower": b.lower, "upper": b.upper,
+                  "dimension": "length" if b.name == "d" else "angle"} for b in task.free]
+    ties = [t["index"] for t in run["best"]["ties"]]
+    space = search_plots.design_space_data(points, variables, run["best"]["values"], ties)
+    n_designs = len({tuple(p["values"].values()) for p in points})
+    assert len(space.values) == n_designs == len(space.objectives)
+    assert space.is_whole_set.sum() == len({tuple(p["values"].values()) for p in points
+                                            if p["n_trials"] == 10})
+    assert space.chosen == pytest.approx([run["best"]["values"]["d"] * 1e3,
+                                          np.degrees(run["best"]["values"]["alpha1"])])
+    assert len(space.ties) == len(ties)
+    racing = search_plots.race_data(run["best"]["race"], points)
+    compared = [s for s in run["best"]["race"] if s["interval"] is not None]
+    assert len(racing.objectives) == len(compared)
+    assert np.all(racing.lows <= racing.objectives + 1e-12)
+    assert np.all(racing.objectives <= racing.highs + 1e-12)
+    assert set(racing.n_trials) <= {5, 10}
+
+
+def _files(run_dir: Path) -> dict[str, bytes]:
+    return {name: (run_dir / name).read_bytes() for name in DETERMINISTIC}
+
+
+def test_two_runs_are_byte_identical(first, tmp_path):
+    _, result = first
+    again = optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO)
+    assert _files(_run_dir(tmp_path)) == _files(result.run_dir)
+    assert again.history == result.history and again.ties == result.ties
+
+
+def test_a_run_killed_in_the_race_resumes_to_the_same_files(first, tmp_path):
+    root, result = first
+    shutil.copy(root / "gripopt.sqlite", tmp_path / "gripopt.sqlite")  # its evaluations
+
+    def stop_in_the_race(point, n_trials):
+        if point.stage.startswith("refine 1"):
+            raise KeyboardInterrupt
+
+    interrupted = optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO,
+                           on_point=stop_in_the_race)
+    assert interrupted.status == "interrupted"
+    resumed = optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO, resume=True)
+    assert resumed.run_id == interrupted.run_id and resumed.is_completed
+    assert _files(resumed.run_dir) == _files(result.run_dir)
+
+
+def test_the_leader_is_reported_with_its_interval_and_the_budget(tmp_path):
+    seen = []
+    optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO,
+             on_leader=lambda point, interval, used, budget: seen.append(
+                 (point.n_trials, interval, used, budget)))
+    assert seen and all(budget == 300 and used <= 300 for _, _, used, budget in seen)
+    assert all(low <= high for _, (low, high), _, _ in seen)
+    assert [used for _, _, used, _ in seen] == sorted(used for _, _, used, _ in seen)
+    assert seen[-1][0] == 10  # the chosen design, on the whole set
+
+
+def test_plan_counts_match_a_budget():
+    plan = race.plan_screen((5, 10), lambda k: k + 1, 300)
+    assert plan.n_screen == 8 and plan.round_cost == 16 * 6 + 6 * 11
