@@ -32,3 +32,17 @@ def write_task(tmp_path):
         return path
 
     return write
+
+
+def load_benchmark(name: str, monkeypatch):
+    """The measurement script ``benchmarks/<name>.py`` as a module (benchmarks/ is no
+    package: it is imported by its path)."""
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    # dataclasses and pickling look the module up in sys.modules while it is executed
+    monkeypatch.setitem(sys.modules, spec.name, module)
+    spec.loader.exec_module(module)
+    return module

@@ -1,15 +1,12 @@
 """benchmarks/five_seeds.py compares the chosen design with the grid best, seed by seed."""
 
-import importlib.util
 import math
-import sys
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.task import load_task
-from tests.conftest import MAGNET, ROOT
+from tests.conftest import MAGNET, load_benchmark
 
-SCRIPT = ROOT / "benchmarks" / "five_seeds.py"
 #: 4 trials: one fidelity step of 5 trials a design (the reference too); 60 trials: the
 #: auto search's screen of 8 designs and a little more, seconds a seed.
 OVERRIDES = ["evaluation.n_trials=4", "optimizer.budget=60"]
@@ -27,13 +24,7 @@ FIELDS = (
 
 
 def _load_script(monkeypatch):
-    # benchmarks/ is no package: import the script by its path
-    spec = importlib.util.spec_from_file_location("five_seeds", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    # dataclasses and pickling look the module up in sys.modules while it is executed
-    monkeypatch.setitem(sys.modules, spec.name, module)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("five_seeds", monkeypatch)
 
 
 def test_a_row_per_seed_with_the_chosen_and_the_grid_best(tmp_path, monkeypatch):

@@ -1,24 +1,15 @@
 """benchmarks/search_methods.py runs every method within one small trial budget."""
 
-import importlib.util
-import sys
 
-from tests.conftest import MAGNET, ROOT
+from tests.conftest import MAGNET, load_benchmark
 
-SCRIPT = ROOT / "benchmarks" / "search_methods.py"
 #: The auto search's global screen always runs, and it has at least 8 designs: on a
 #: single-step trial set (5 trials) a budget under 8 designs would be overrun by design.
 BUDGET_DESIGNS = 8
 
 
 def _load_script(monkeypatch):
-    # benchmarks/ is no package: import the script by its path
-    spec = importlib.util.spec_from_file_location("search_methods", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    # dataclasses look their module up in sys.modules while the script is executed
-    monkeypatch.setitem(sys.modules, spec.name, module)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("search_methods", monkeypatch)
 
 
 def test_every_method_stays_within_the_budget(tmp_path, monkeypatch):

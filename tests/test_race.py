@@ -162,3 +162,15 @@ def test_bad_levels_are_refused(levels):
     with pytest.raises(ValueError, match="levels"):
         race.auto_search(VARIABLES, objective.evaluate_at, objective.resample_at,
                          levels=levels, trial_cost=cost, budget=100, seed=1)
+
+
+def test_the_screen_keeps_to_the_budget_without_the_axes_where_they_do_not_fit():
+    variables = [Variable(name, 0.0, 1.0, 0.5) for name in ("x", "y", "a", "b", "c", "e")]
+    objective = Synthetic(lambda d: 0.5 + 0.1 * d["a"], sigma=0.01, noise_seed=1)  # 12 axes
+    result = race.auto_search(variables, objective.evaluate_at, objective.resample_at,
+                              levels=(N_TRIALS,), trial_cost=cost, budget=13 * cost(N_TRIALS),
+                              seed=1)
+    screened = [p for p in result.history if p.stage.startswith("screen")]
+    assert len(screened) == race.MIN_SCREEN  # the Sobol set alone
+    used = {tuple(p.values.values()) for p in result.history}
+    assert len(used) * cost(N_TRIALS) <= 13 * cost(N_TRIALS)

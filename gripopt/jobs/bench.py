@@ -13,7 +13,10 @@ One run measures, in this order and on this machine,
 4. the **part-shaped fingers**: per-trial cost of the trapezoid's and the bevel gear's
    SMS fingers with the motion sequence against the magnet trial, and the trapezoid's
    stage 2 and baselines end to end, each with and without cruise skipping;
-5. **peak memory** of this process and of its worker processes.
+5. **peak memory** of this process and of its worker processes;
+6. the **search**: on each cutout task of :data:`SEARCH_GRIDS`, the default auto search
+   against the coordinate search (end to end) and against the best of a dense grid on
+   the same trial set (the regret).
 
 The result is one JSON-serialisable dict; :data:`MEASUREMENTS` says which of its values
 are the rows of the table and which target each is held to. A new figure (e.g. the SMS
@@ -67,7 +70,7 @@ __all__ = [
 TARGETS = {
     "overhead_ratio": 1.25,  # evaluator / bare loop, per trial
     "speedup": 1.8,  # throughput with 2 workers / with 1
-    "optimization_s": 30.0,  # s, the magnet task's optimization end to end
+    "optimization_s": 60.0,  # s, the magnet task's optimization end to end (the auto search)
     "peak_rss_mb": 1024.0,  # MB, this process and its workers together
     "planning_s": 10.0,  # s, grasp planning per part (issue: ≤ 10 s)
     "sms_stage_s": 5.0,  # s, SMS stage 1 (envelope + (B, t) selection) of the trapezoid

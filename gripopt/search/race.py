@@ -404,6 +404,8 @@ def auto_search(
     # first pass sees), then a Sobol set (2^m designs with the start).
     start = {v.name: v.start for v in variables}
     axes = _axis_designs(variables)
+    if _race_cost(MIN_SCREEN + len(axes), levels, trial_cost) > SCREEN_SHARE * budget:
+        axes = []  # the smallest screen with them would overrun the budget's share
     plan = plan_screen(levels, trial_cost, budget, len(axes))
     unit = sobol(plan.n_screen, SCREEN_STREAM)[: plan.n_screen - 1]
     designs = [start, *axes, *as_designs(lowers + unit * (uppers - lowers))]

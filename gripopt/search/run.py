@@ -89,6 +89,9 @@ def planned_evaluations(task: Task, method: str) -> int:
         levels = fidelity_levels(task)
         budget = o.budget or DEFAULT_BUDGET_DESIGNS * (levels[-1] + 1)
         n_axis = sum(race.AXIS_POINTS - 1 for _ in task.free)  # about: a start on the grid
+        if race._race_cost(race.MIN_SCREEN + n_axis, levels, lambda k: k + 1) > (
+                race.SCREEN_SHARE * budget):
+            n_axis = 0
         plan = race.plan_screen(levels, lambda k: k + 1, budget, n_axis)
         n_rounds = max(0, budget - plan.screen_cost) // plan.round_cost
         n_round_points = sum(race._race_counts(race.N_LOCAL, len(levels)))
