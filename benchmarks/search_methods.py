@@ -31,6 +31,7 @@ evaluated only on fewer trials does not count. Each method has a fresh temporary
 by default (so it pays for its own simulations and the wall times compare); ``--store``
 shares one. The worker pool is shared and warmed up once, outside every method's time.
 
+    pip install -e ".[bench]"   # optuna, cmaes, nevergrad (the test extra has them too)
     python benchmarks/search_methods.py --out /tmp/search_methods.json
 """
 
