@@ -14,6 +14,17 @@ MAGNET = ROOT / "tasks" / "magnet.yaml"
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _outside_the_checkout(tmp_path_factory):
+    """Every test runs in a directory of its session's own, not in the checkout: a task's
+    relative output root (``results``) is then never the user's, whose runs (the
+    README's first command) would change what the commands print. Tests name the
+    repository's files by absolute paths (``ROOT``)."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(tmp_path_factory.mktemp("cwd"))
+        yield
+
+
 @pytest.fixture
 def magnet_document():
     """The magnet task as a dict (a fresh copy per test)."""
