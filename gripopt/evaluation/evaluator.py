@@ -33,6 +33,7 @@ from gripopt.common.poses import (
 from gripopt.common.units import format_si
 from gripopt.evaluation import quality
 from gripopt.evaluation.contact import ContactModel, contact_model, curvature_radius
+from gripopt.evaluation.fingerprint import current_code_fingerprint
 from gripopt.evaluation.fingers import FingerBuilder, Fingers, canonical_design, finger_pieces
 from gripopt.evaluation.parallel import Executor
 from gripopt.evaluation.worker import (
@@ -47,7 +48,9 @@ from gripopt.sim import Shape, TrialResult, TrialSpec, engine_version
 from gripopt.task import COMPACTNESS_FAMILIES, Design, Task
 
 STATUSES = quality.TRIAL_STATUSES
-# Bump when a change alters what an evaluation key means. 3: friction anchors and the
+# Bump when a change alters what an evaluation key means beyond the code the key's
+# fingerprint covers (evaluation.fingerprint: sim, geometry, part_shaped, evaluation,
+# common), e.g. a task field's meaning. 3: friction anchors and the
 # rigid end stop; 4: exact convex pieces of part-shaped fingers (their CoACD pieces stood
 # up to 0.6 mm proud) and MuJoCo's rigid-contact impedance, both of which change trials;
 # 5: MuJoCo skips cruises as pybullet does (one protocol for both engines), and a part
@@ -329,6 +332,7 @@ class Evaluator:
         e = t.evaluation
         return {
             "schema": SCHEMA,
+            "code": current_code_fingerprint(),  # a change to the code makes new keys
             "engine": engine_version(self.engine),
             "friction": t.object.friction,
             "support_friction": t.object.support_friction,

@@ -11,7 +11,15 @@ from gripopt.jobs._base import JobError, JobResult, check_writable
 #: The columns of ``RunsResult.tables()["runs"]`` (the store's run rows, without the
 #: settings and the best-design document).
 RUN_COLUMNS = ("run_id", "task", "date", "method", "status", "best_objective", "n_points",
-               "run_dir")
+               "run_dir", "is_current_code")
+
+
+def is_current_code(run: dict) -> bool:
+    """Whether ``run`` was made by this installation's code (its settings' fingerprint,
+    ``evaluation.fingerprint``); runs from before fingerprints were recorded are not."""
+    from gripopt.evaluation.fingerprint import current_code_fingerprint
+
+    return (run.get("settings") or {}).get("code") == current_code_fingerprint()
 
 
 @dataclass(frozen=True, repr=False)
@@ -31,16 +39,24 @@ class RunsResult(JobResult):
         for run in self.runs:
             best = run.get("best_objective")
             shown = f"{best:7.4f}" if isinstance(best, (int, float)) else "      -"
+            mark = "" if is_current_code(run) else " *"
             lines.append(
                 f"{run['task']:<16} {run['date'][:19]:<20} {run['method']:<12} "
-                f"{run['status']:<11} {shown}  {run['run_dir']}"
+                f"{run['status']:<11} {shown}  {run['run_dir']}{mark}"
+            )
+        if not all(is_current_code(run) for run in self.runs):
+            lines.append(
+                "* made by other code than this installation's: its files and figures stay "
+                "as they were ('gripopt report' rebuilds them from its own records), but a "
+                "new run simulates its designs again"
             )
         return "\n".join(lines)
 
     def tables(self) -> dict[str, list[dict]]:
         """``runs``: run_id, task, date (UTC ISO), method, status, best_objective (f, None
-        until finished), n_points, run_dir."""
-        return {"runs": [{name: run.get(name) for name in RUN_COLUMNS} for run in self.runs]}
+        until finished), n_points, run_dir, is_current_code (made by this code)."""
+        return {"runs": [{**{name: run.get(name) for name in RUN_COLUMNS[:-1]},
+                          "is_current_code": is_current_code(run)} for run in self.runs]}
 
 
 def runs(out="results") -> RunsResult:

@@ -33,6 +33,7 @@ from gripopt.evaluation.evaluator import (
     TrialRecord,
     objective_intervals,
 )
+from gripopt.evaluation.fingerprint import current_code_fingerprint
 from gripopt.evaluation.quality import INDEX_NAMES
 from gripopt.evaluation.worker import bootstrap_samples
 from gripopt.search import optimizers, race
@@ -69,8 +70,10 @@ class RunSummary:
 
 
 def settings_of(task: Task, method: str) -> dict:
-    """What identifies a run: the task document (after overrides) and the method."""
-    return {"task": json.loads(json.dumps(task.raw, default=str)), "method": method}
+    """What identifies a run: the task document (after overrides), the method and the
+    code that computes the numbers (a run resumes only under the code it began with)."""
+    return {"task": json.loads(json.dumps(task.raw, default=str)), "method": method,
+            "code": current_code_fingerprint()}
 
 
 def new_run_id(task: Task, settings: dict) -> str:
