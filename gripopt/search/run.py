@@ -205,11 +205,12 @@ def preference(point: optimizers.Point) -> tuple[float, float, float]:
     return tuple(float(point.indices.get(k, math.nan)) for k in ("K", "V", "T"))
 
 
-def _auto_search(task: Task, evaluator: Evaluator, stored: StoredEvaluations,
+def _auto_search(task: Task, stored: StoredEvaluations, evaluators: dict[int, Evaluator],
                  variables: list[optimizers.Variable], on_point, on_leader
                  ) -> optimizers.Result:
+    """The auto search through the store; ``evaluators`` holds one evaluator per
+    fidelity step (``Evaluator.first_trials``), the whole set's among them."""
     levels = fidelity_levels(task)
-    evaluators = {k: evaluator.first_trials(k) for k in levels}
 
     def evaluate_at(batch: list[dict[str, float]], n_trials: int) -> list[tuple[float, dict]]:
         return stored.evaluate(evaluators[n_trials], batch)
@@ -226,7 +227,7 @@ def _auto_search(task: Task, evaluator: Evaluator, stored: StoredEvaluations,
             [b for b in inputs if b is not None]))
         return [np.zeros(N_RESAMPLES) if b is None else next(arrays) for b in inputs]
 
-    budget = search_budget(task, evaluator)
+    budget = search_budget(task, evaluators[levels[-1]])
     return race.auto_search(
         variables, evaluate_at, resample_at, levels=levels,
         trial_cost=lambda k: evaluators[k].trial_count(1), budget=budget,
@@ -302,11 +303,12 @@ def run_search(
 
     start = time.perf_counter()
     stored = StoredEvaluations(task, store, on_trials)
+    # The evaluator of each fidelity step (the auto search's; None: the whole set).
     fidelity_of: dict[int | None, Evaluator] = {None: evaluator}
+    if method == "auto":
+        fidelity_of.update({k: evaluator.first_trials(k) for k in fidelity_levels(task)})
 
     def record(point: optimizers.Point) -> None:
-        if point.n_trials not in fidelity_of:
-            fidelity_of[point.n_trials] = evaluator.first_trials(point.n_trials)
         design = task.design.with_values(point.values)
         store.add_run_point(run_id, point.index, fidelity_of[point.n_trials].key(design),
                             point.to_dict())
@@ -340,7 +342,8 @@ def run_search(
 
     try:
         if method == "auto":
-            result = _auto_search(task, evaluator, stored, variables, record, on_leader)
+            evaluators = {k: e for k, e in fidelity_of.items() if k is not None}
+            result = _auto_search(task, stored, evaluators, variables, record, on_leader)
         else:
             options = {
                 "coordinate": dict(n_points=o.n_points, max_passes=o.max_passes,
