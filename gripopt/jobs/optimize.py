@@ -240,8 +240,9 @@ def write_outputs(
     trials = store.get_trials(best_entry["key"])
 
     write_text_atomic(run_dir / RESOLVED_TASK, to_yaml(resolved_task_document(task, run_dir)))
-    validation = (run.get("best") or {}).get("validation")
-    ties = (run.get("best") or {}).get("ties") or []
+    best_record = run.get("best") or {}
+    validation = best_record.get("validation")
+    ties = best_record.get("ties") or []
     write_text_atomic(run_dir / "best.yaml", best_fragment(
         design, document, validation, tie_lines(ties, points, task)))
     geometry = evaluator.geometry(design)
@@ -297,8 +298,7 @@ def write_outputs(
     write_bytes_atomic(run_dir / "plots" / "slices.png", slices_png)
     write_bytes_atomic(run_dir / "plots" / "history.png", history_png)
     search_images = []
-    ties = (run.get("best") or {}).get("ties") or []
-    race = (run.get("best") or {}).get("race") or []
+    race = best_record.get("race") or []
     if race:
         from gripopt.report import search_plots
 
@@ -362,7 +362,7 @@ def write_outputs(
         + (
             [("stopped early", "every design of the first batch (slice, simplex, "
               "population or screen) scored f = 0")]
-            if (run.get("best") or {}).get("stop_reason") == "zero_objective"
+            if best_record.get("stop_reason") == "zero_objective"
             else []
         )
         + ([("wall time", f"{wall_time:.1f} s")] if wall_time is not None else []),

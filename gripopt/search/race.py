@@ -86,9 +86,9 @@ MIN_LOCAL = 4
 #: round halves it. The global screen's spacing is ~0.3 of the span in 4 variables.
 LOCAL_WIDTH = 0.15
 #: The paired test drops designs only from this many trials per variant on: on fewer, a
-#: bootstrap under-states the spread, and the best-third cut alone decides.
-#: (From 10 on, the pin's screen kept a design of f 0.818 and dropped the region of the
-#: grid's best, 0.831.)
+#: bootstrap under-states the spread and the first trials are a small sample of the set
+#: (a dowel-pin design scored f 0.82 on 5 trials and 0.51 on 10), so the best-third cut
+#: alone decides.
 MIN_PAIRED_TRIALS = 20
 #: Each step keeps at least this many designs (the best-third cut of a small race).
 MIN_KEPT = 2
@@ -179,12 +179,15 @@ class Tie:
 class ScreenPlan:
     """How a budget is spent (:func:`plan_screen`): the global screen's size, the designs
     at each of its fidelity steps (at most: the paired test may leave fewer), its cost,
-    and the cost of one refinement round of ``N_LOCAL`` designs (trials)."""
+    the cost (trials) and the points of one refinement round of ``N_LOCAL`` designs, and
+    whether the start's axes are in the screen."""
 
     n_screen: int
     n_per_step: tuple[int, ...]
     screen_cost: int
     round_cost: int
+    round_points: int
+    with_axes: bool = True
 
 
 def _race_counts(n_designs: int, n_levels: int) -> tuple[int, ...]:
@@ -202,13 +205,17 @@ def plan_screen(levels: Sequence[int], trial_cost: Callable[[int], int], budget:
                 n_axis: int = 0) -> ScreenPlan:
     """The largest global screen — a Sobol set of 2^m designs (at least ``MIN_SCREEN``)
     beside ``n_axis`` designs on the start's axes — whose race takes at most
-    ``SCREEN_SHARE`` of ``budget`` (trials)."""
+    ``SCREEN_SHARE`` of ``budget`` (trials). The axes are left out
+    (``with_axes=False``) where even the smallest screen with them would take more."""
+    with_axes = _race_cost(MIN_SCREEN + n_axis, levels, trial_cost) <= SCREEN_SHARE * budget
+    n_axis = n_axis if with_axes else 0
     n_screen = MIN_SCREEN
     while _race_cost(2 * n_screen + n_axis, levels, trial_cost) <= SCREEN_SHARE * budget:
         n_screen *= 2
     return ScreenPlan(n_screen, _race_counts(n_screen + n_axis, len(levels)),
                       _race_cost(n_screen + n_axis, levels, trial_cost),
-                      _race_cost(N_LOCAL, levels, trial_cost))
+                      _race_cost(N_LOCAL, levels, trial_cost),
+                      sum(_race_counts(N_LOCAL, len(levels))), with_axes)
 
 
 class _Race:
@@ -404,9 +411,9 @@ def auto_search(
     # first pass sees), then a Sobol set (2^m designs with the start).
     start = {v.name: v.start for v in variables}
     axes = _axis_designs(variables)
-    if _race_cost(MIN_SCREEN + len(axes), levels, trial_cost) > SCREEN_SHARE * budget:
-        axes = []  # the smallest screen with them would overrun the budget's share
     plan = plan_screen(levels, trial_cost, budget, len(axes))
+    if not plan.with_axes:
+        axes = []
     unit = sobol(plan.n_screen, SCREEN_STREAM)[: plan.n_screen - 1]
     designs = [start, *axes, *as_designs(lowers + unit * (uppers - lowers))]
     screened = _distinct(race.evaluate(designs, levels[0], f"screen {levels[0]} trials"), race)

@@ -83,7 +83,8 @@ def new_run_id(task: Task, settings: dict) -> str:
 
 
 def planned_evaluations(task: Task, method: str) -> int:
-    """An upper bound of the points a run records (for the progress bar)."""
+    """The points a run records at most (for the progress bar); for the auto search an
+    estimate, as its paired test and its last, smaller round change the count."""
     o, n_free = task.optimizer, len(task.free)
     if method == "coordinate":
         return 1 + n_free * o.n_points * (o.max_passes + o.refine)
@@ -91,14 +92,10 @@ def planned_evaluations(task: Task, method: str) -> int:
         # costs per variant: the ratio of budget to cost is what sizes the search
         levels = fidelity_levels(task)
         budget = o.budget or DEFAULT_BUDGET_DESIGNS * (levels[-1] + 1)
-        n_axis = sum(race.AXIS_POINTS - 1 for _ in task.free)  # about: a start on the grid
-        if race._race_cost(race.MIN_SCREEN + n_axis, levels, lambda k: k + 1) > (
-                race.SCREEN_SHARE * budget):
-            n_axis = 0
+        n_axis = (race.AXIS_POINTS - 1) * len(task.free)  # a start on its axes' grid
         plan = race.plan_screen(levels, lambda k: k + 1, budget, n_axis)
         n_rounds = max(0, budget - plan.screen_cost) // plan.round_cost
-        n_round_points = sum(race._race_counts(race.N_LOCAL, len(levels)))
-        return sum(plan.n_per_step) + n_rounds * n_round_points
+        return sum(plan.n_per_step) + n_rounds * plan.round_points
     return o.max_evaluations
 
 
