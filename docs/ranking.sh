@@ -18,3 +18,19 @@ print(f"seed {sys.argv[3]}  {sys.argv[2]:<6} f={d['objective']:.3f}  S={i['S']:.
 PY
   done
 done
+# The totals of docs/quality.md: the smallest gap in f between neighbours of the ranking
+# on any seed, and the largest seed-to-seed spread of one design.
+python3 - "$out" <<'PY'
+import json, pathlib, sys
+f = {}
+for path in pathlib.Path(sys.argv[1]).glob("*.json"):
+    name, seed = path.stem.rsplit("-", 1)
+    f.setdefault(name, {})[seed] = json.loads(path.read_text())["objective"]
+order = ["deepV", "paper", "flat"]
+seeds = sorted(f["flat"])
+holds = all(f[a][s] > f[b][s] for s in seeds for a, b in zip(order, order[1:]))
+gap = min(f[a][s] - f[b][s] for s in seeds for a, b in zip(order, order[1:]))
+spread = max(max(v.values()) - min(v.values()) for v in f.values())
+print(f"ranking deepV > paper > flat on every seed: {holds}; smallest gap in f {gap:.3f}; "
+      f"largest seed-to-seed spread of one design {spread:.3f}")
+PY

@@ -43,6 +43,8 @@ _PUBLIC = {
     "ComparisonResult": "gripopt.jobs.compare",
     "crosscheck": "gripopt.jobs.crosscheck",
     "CrosscheckResult": "gripopt.jobs.crosscheck",
+    "crosscheck_tasks": "gripopt.jobs.crosscheck",
+    "CrosscheckTotal": "gripopt.jobs.crosscheck",
     "plan": "gripopt.jobs.plan",
     "PlanResult": "gripopt.jobs.plan",
     "calibrate": "gripopt.jobs.camera",

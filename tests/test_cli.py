@@ -218,3 +218,22 @@ def test_a_slice_line_is_dated_by_the_slice_not_by_the_next_one(monkeypatch, cap
     display.point(SimpleNamespace(stage="coordinate pass 1 d", objective=0.6), 9)
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith("evaluations: 1/4 after coordinate start, 3 trials, best f 0.500, 3 s")
+
+
+def test_the_best_f_in_progress_is_that_of_the_most_trials_seen(capsys):
+    """A screen on 5 trials scores some designs above anything on the whole set: the line
+    shows the best of the highest fidelity so far, named with its trials."""
+    from types import SimpleNamespace
+
+    from gripopt.cli.optimize import _SearchProgress
+
+    display = _SearchProgress()
+    display.is_terminal = False
+    display("evaluations", 0, 3)
+    for stage, f, n_trials in (("screen 5 trials", 0.79, 5), ("race 10 trials", 0.70, 10),
+                               ("race 40 trials", 0.60, None)):
+        display.point(SimpleNamespace(stage=stage, objective=f, n_trials=n_trials), 0)
+    display.finish()
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split("best f ")[1].split(",")[0] for line in lines] == [
+        "0.790 on 5 trials", "0.700 on 10 trials", "0.600"]

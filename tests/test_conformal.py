@@ -456,3 +456,107 @@ def test_a_design_that_cannot_be_built_on_a_worker_keeps_its_reason(monkeypatch)
         "its fingers could not be built: sms (left): blank minus cavity gave no valid solid")
     with pytest.raises(GeometryError, match="blank minus cavity"):
         builder.geometry(designs[1])
+
+
+# --------------------------------------------------------------------------------------
+# The collision model on the record: the exact sweep, its fallbacks, and their names
+
+
+def _c_shape() -> manifold3d.Manifold:
+    """A 'C' along x: a 10 × 8 × 12 mm box (x from -10 mm) with a slot 4 mm high in x cut
+    from its +z side, 8 mm deep: the slot's ceiling faces -x above the box's own floor,
+    so the lower surface overlaps itself in projection."""
+    block = manifold3d.Manifold.cube((10 * MM, 8 * MM, 12 * MM)).translate(
+        (-10 * MM, -4 * MM, -6 * MM))
+    slot = manifold3d.Manifold.cube((4 * MM, 10 * MM, 9 * MM)).translate(
+        (-7 * MM, -5 * MM, -2 * MM))
+    return block - slot
+
+
+def test_prisms_sweep_each_triangle_exactly_to_the_top_plane():
+    from gripopt.part_shaped.insert import _prisms
+
+    rng = np.random.default_rng(3)
+    triangles = rng.uniform(-5 * MM, 0.0, size=(6, 3, 3))
+    x_top = 1 * MM
+    for triangle, prism in zip(triangles, _prisms(triangles, x_top)):
+        # A prism under a plane triangle: its projected area times its mean height.
+        (y0, z0), (y1, z1), (y2, z2) = triangle[:, 1:]
+        area = 0.5 * abs((y1 - y0) * (z2 - z0) - (y2 - y0) * (z1 - z0))
+        assert prism.volume() == pytest.approx(area * np.mean(x_top - triangle[:, 0]),
+                                               rel=1e-9)
+
+
+def test_a_region_with_an_overhang_is_swept_triangle_by_triangle():
+    """The C's lower surface is one patch that overlaps itself in projection, so it is not
+    swept as one mesh: its triangles are, and the shadow still spans each column from the
+    region's lowest point (the C's floor at x = -10 mm) to the top plane."""
+    from gripopt.part_shaped.insert import _column_solid, _shadow
+
+    region, x_top = _c_shape(), 1 * MM
+    mesh = from_manifold(region)
+    lower = np.flatnonzero(mesh.face_normals[:, 0] <= 1e-9)
+    pairs = mesh.face_adjacency[np.all(np.isin(mesh.face_adjacency, lower), axis=1)]
+    (patch,) = trimesh.graph.connected_components(pairs, nodes=lower, min_len=1)
+    assert _column_solid(mesh, np.asarray(patch), x_top) is None
+    shadow, triangle_sweep = _shadow(region, x_top, "test")
+    assert not triangle_sweep  # the patch-by-patch union passed its check
+    assert shadow.volume() == pytest.approx(11 * MM * 8 * MM * 12 * MM, rel=1e-9)
+
+
+def test_a_shadow_that_keeps_a_ceiling_is_rebuilt_prism_by_prism(monkeypatch):
+    """When the union of the patch solids fails the undercut check (manifold3d left a
+    sliver of ceiling where two of them meet: measured on the bevel gear's fingers), the
+    shadow is rebuilt from one prism per -x-facing triangle, checked again, and says so."""
+    from gripopt.geometry.mesh import GeometryError
+    from gripopt.part_shaped import insert
+
+    region, x_top = to_manifold(trapezoid()), 20 * MM
+    exact, fell_back = insert._shadow(region, x_top, "test")
+    assert not fell_back
+    check, calls = insert._check_undercut_free, []
+
+    def first_check_fails(solid, top, step):
+        calls.append(step)
+        if len(calls) == 1:
+            raise GeometryError(f"step '{step}' is not undercut-free: 0.27 mm² (test)")
+        return check(solid, top, step)
+
+    monkeypatch.setattr(insert, "_check_undercut_free", first_check_fails)
+    rebuilt, fell_back = insert._shadow(region, x_top, "test")
+    assert fell_back and len(calls) == 2
+    assert rebuilt.volume() == pytest.approx(exact.volume(), rel=1e-9)
+    assert (rebuilt - exact).volume() == pytest.approx(0.0, abs=1e-15)
+
+
+def test_fingers_name_their_collision_model(fingers):
+    for name, (_, pair) in fingers.items():
+        assert pair.collision_model == "exact", name
+
+
+def test_a_body_over_the_piece_budget_is_decomposed_by_coacd_and_says_so(monkeypatch):
+    from gripopt.part_shaped import insert
+
+    monkeypatch.setattr(insert, "MAX_EXACT_PIECES", 1)
+    side = nominal_cut_finger_side(
+        box(), "left", B=B, t=T_DEPTH, thickness=THICKNESS, finger_length=LENGTH,
+        tcp_offset=TCP_OFFSET)
+    assert side.collision_model == "coacd"
+    assert len(side.pieces) >= 1
+
+
+def test_a_pair_takes_the_fallbacks_of_both_sides():
+    from gripopt.part_shaped.insert import FingerSide, join_sides
+
+    def side(model):
+        return FingerSide(base=None, insert=None, pieces=(), volume=1.0, face_offset=0.0,
+                          contact_offset=0.0, section_thickness=np.ones(201),
+                          collision_model=model)
+
+    def joined(left, right):
+        return join_sides(side(left), side(right), finger_length=LENGTH,
+                          tcp_offset=TCP_OFFSET).collision_model
+
+    assert joined("exact", "exact") == "exact"
+    assert joined("coacd", "exact") == "coacd"
+    assert joined("triangle-sweep", "coacd") == "coacd+triangle-sweep"

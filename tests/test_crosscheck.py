@@ -97,3 +97,43 @@ def test_crosscheck_rejects_a_slice_of_no_free_variable(tmp_path, capsys):
                  "--out", str(tmp_path / "cc")])
     assert code == 2
     assert "not a free design variable" in capsys.readouterr().err
+
+
+PIN = MAGNET.parent / "pin.yaml"
+TRAPEZOID = MAGNET.parent / "trapezoid_eol.yaml"
+
+
+def test_crosscheck_of_several_tasks_totals_all_their_trials(tmp_path, capsys):
+    out, figures = tmp_path / "cc", tmp_path / "cc.json"
+    code = main(["crosscheck", str(MAGNET), str(PIN), "--design", GROOVE, "--trials", "2",
+                 "--jobs", "1", "--out", str(out), "--json", str(figures)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    document = json.loads(figures.read_text())
+    assert set(document["tasks"]) == {"magnet", "pin"}
+    agreeing = trials = 0
+    for name, task_document in document["tasks"].items():
+        (design,) = task_document["designs"]  # the one design goes to both cutout tasks
+        matrix = np.array(design["confusion"]["rows_pybullet_columns_mujoco"])
+        agreeing, trials = agreeing + int(np.trace(matrix)), trials + int(matrix.sum())
+        assert (out / name / "report.html").is_file()
+        assert f"task: {name}" in printed
+    assert trials == 2 * 2  # 2 perturbed trials of each task (references not compared)
+    assert (document["n_agreeing"], document["n_trials"]) == (agreeing, trials)
+    assert document["total_agreement"] == pytest.approx(agreeing / trials)
+    assert (f"all tasks ({trials} trials): agreement {agreeing / trials:.3f} "
+            f"({agreeing} of {trials}: magnet ") in printed
+
+
+def test_a_design_that_fits_none_of_the_tasks_is_an_error(tmp_path, capsys):
+    code = main(["crosscheck", str(MAGNET), str(PIN), "--design", "B=12mm,t=5mm",
+                 "--trials", "1", "--out", str(tmp_path / "cc")])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "fits none of the tasks" in err and "magnet:" in err and "pin:" in err
+
+
+def test_a_slice_takes_one_task(tmp_path, capsys):
+    code = main(["crosscheck", str(MAGNET), str(PIN), "--slice", "d", "--trials", "1",
+                 "--out", str(tmp_path / "cc")])
+    assert code == 2 and "--slice takes one task" in capsys.readouterr().err

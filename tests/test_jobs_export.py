@@ -79,7 +79,8 @@ def test_help_of_optimize_shows_the_arguments_with_units_and_an_example():
 
 
 JOBS = ["optimize", "evaluate", "export", "replay", "sms", "baselines", "sweep", "compare",
-        "crosscheck", "plan", "calibrate", "measure", "runs", "rebuild_report", "bench"]
+        "crosscheck", "crosscheck_tasks", "plan", "calibrate", "measure", "runs",
+        "rebuild_report", "bench"]
 
 
 @pytest.mark.parametrize("name", JOBS)

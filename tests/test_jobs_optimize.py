@@ -115,6 +115,9 @@ def test_the_numbers_are_those_of_the_run(both):
     assert f"{result.n_designs_simulated} designs simulated" in printed
     assert result.n_trials_simulated > 0 and result.wall_time > 0
     assert result.validation["designs"][0]["values"] == result.best.values()
+    # Cutout fingers are their exact pieces: no fallback, no note.
+    assert {row["collision model"] for row in result.history} == {"exact"}
+    assert "fallback" not in result.summary()
     with Store(base / "job") as store:
         (run,) = store.runs()
     assert run["best_objective"] == result.f and run["status"] == "completed"

@@ -174,3 +174,61 @@ def test_a_concept_that_held_nothing_ranks_last_without_a_warning():
         ranking = increase_ranking(rotation_error_data(rows, ["nominal"]))
     assert [name for name, _ in ranking] == ["sms", "flat"]
     assert ranking[0][1] == pytest.approx(1.0) and math.isnan(ranking[1][1])
+
+
+def test_designs_simulated_on_a_fallback_collision_model_are_flagged(tmp_path, monkeypatch):
+    """Every evaluation names its collision model; a run whose designs fell back to
+    CoACD's pieces (here: a piece budget of 1, so every body exceeds it) says so in its
+    summary, its report, history.csv and trials.csv."""
+    from gripopt.jobs.optimize import optimize
+    from gripopt.part_shaped import insert
+
+    monkeypatch.setattr(insert, "MAX_EXACT_PIECES", 1)
+    overrides = [*FAST, "optimizer.method=coordinate", "optimizer.n_points=2",
+                 "optimizer.max_passes=1", "sms.grid_points=6", "evaluation.n_trials=2",
+                 "uncertainty.bounds.Rz=0 deg", "uncertainty.bounds.Ry=0 deg"]
+    run = optimize(TRAPEZOID, out=tmp_path, jobs=1, overrides=overrides)
+    simulated = [row for row in run.history if row["collision model"]]
+    assert simulated and all(row["collision model"] == "coacd" for row in simulated)
+    assert f"{len(simulated)} of {len(simulated)} simulated points ran on a fallback " \
+           "collision model (coacd" in run.summary()
+    with open(run.run_dir / "history.csv", newline="") as file:
+        assert {row["collision model"] for row in csv.DictReader(file)} - {""} == {"coacd"}
+    with open(run.run_dir / "trials.csv", newline="") as file:
+        assert {row["collision_model"] for row in csv.DictReader(file)} == {"coacd"}
+    report = (run.run_dir / "report.html").read_text()
+    assert "coacd (the best design&#x27;s: a fallback, CoACD" in report or \
+           "coacd (the best design's: a fallback, CoACD" in report
+    # gripopt evaluate says it too, and its JSON and trials table carry the name.
+    from gripopt.jobs.evaluate import evaluate
+
+    result = evaluate(TRAPEZOID, run=run.run_dir, jobs=1, overrides=overrides)
+    assert "note: collision model coacd: the fingers were simulated on CoACD's " \
+           "approximate pieces" in result.summary()
+    assert json.loads(result.json_text())["collision_model"] == "coacd"
+    assert {row["collision_model"] for row in result.tables()["trials"]} == {"coacd"}
+
+
+def test_a_run_on_exact_pieces_has_no_fallback_note(tmp_path):
+    from gripopt.jobs.optimize import fallback_lines
+
+    rows = [{"collision model": model} for model in ("exact", "", "exact")]
+    assert fallback_lines(rows) == []
+    rows.append({"collision model": "coacd+triangle-sweep"})
+    (line,) = fallback_lines(rows)
+    assert line.startswith("note: 1 of 3 simulated points ran on a fallback collision model "
+                           "(coacd+triangle-sweep 1;")
+
+
+def test_the_bevel_gears_fingers_take_the_triangle_sweep_where_it_was_measured():
+    """The one fallback of the bundled tasks found by building their fingers: the bevel
+    gear's at B = 24.5 mm, t = 0.5 + 10 × 7.5/11 mm = 7.318 mm, where the union of the
+    sweep's patch solids keeps 0.27 mm² of ceiling. Its neighbour at t = 7.3 mm does not."""
+    from gripopt.evaluation.fingers import FingerBuilder
+
+    task = load_task(TASKS / "bevel_gear.yaml")
+    fingers = FingerBuilder(task)
+    on_grid = task.design.with_values({"B": 0.0245, "t": 0.0005 + 10 * 0.0075 / 11})
+    assert fingers.geometry(on_grid).collision_model == "triangle-sweep"
+    beside = task.design.with_values({"B": 0.0245, "t": 0.0073})
+    assert fingers.geometry(beside).collision_model == "exact"

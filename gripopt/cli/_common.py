@@ -17,8 +17,11 @@ def add_command(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
     )
 
 
-def add_task_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("task", help="task file (YAML)")
+def add_task_arguments(parser: argparse.ArgumentParser, several: bool = False) -> None:
+    if several:
+        parser.add_argument("task", nargs="+", help="task file(s) (YAML)")
+    else:
+        parser.add_argument("task", help="task file (YAML)")
     parser.add_argument(
         "--set",
         dest="overrides",

@@ -14,11 +14,16 @@ def add_crosscheck(subparsers) -> None:
         "confusion matrix of the outcomes, agreement and Cohen's kappa, final-pose and "
         "rotation-error differences, every index and f side by side; with --slice the "
         "objective along that variable's slice on both engines and its rank correlation. "
-        "Writes report.html and plots/ to --out.",
-        epilog="example: gripopt crosscheck tasks/magnet.yaml --design d=7.5mm "
-        "--trials 20 --slice d --out crosscheck/",
+        "Writes report.html and plots/ to --out. With several tasks: each task's report "
+        "in --out/<task name>/, each --design checked on the tasks whose finger family "
+        "takes it, and the agreement over all their trials.",
+        epilog="examples:\n"
+        "  gripopt crosscheck tasks/magnet.yaml --design d=7.5mm --trials 20 --slice d "
+        "--out crosscheck/\n"
+        "  gripopt crosscheck tasks/magnet.yaml tasks/trapezoid_eol.yaml --concepts "
+        "--out crosscheck/",
     )
-    add_task_arguments(parser)
+    add_task_arguments(parser, several=True)
     parser.add_argument(
         "--design",
         action="append",
@@ -39,20 +44,17 @@ def add_crosscheck(subparsers) -> None:
 
 
 def run_crosscheck(args) -> int:
-    from gripopt.jobs.crosscheck import crosscheck
+    from gripopt.jobs._base import JobError
+    from gripopt.jobs.crosscheck import crosscheck, crosscheck_tasks
 
-    result = crosscheck(
-        args.task,
-        args.design,
-        concepts=args.concepts,
-        trials=args.trials,
-        slice=args.slice,
-        out=args.out,
-        json=args.json,
-        overrides=args.overrides,
-        jobs=args.jobs,
-        backend=args.backend,
-        scheduler=args.scheduler,
-    )
+    common = dict(concepts=args.concepts, trials=args.trials, out=args.out, json=args.json,
+                  overrides=args.overrides, jobs=args.jobs, backend=args.backend,
+                  scheduler=args.scheduler)
+    if len(args.task) == 1:
+        result = crosscheck(args.task[0], args.design, slice=args.slice, **common)
+    elif args.slice is not None:
+        raise JobError("--slice takes one task: a slice is of one task's design variable")
+    else:
+        result = crosscheck_tasks(args.task, args.design, **common)
     print(result.summary())
     return 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -79,12 +80,30 @@ def run_optimize(args) -> int:
 class _SearchProgress:
     """The search's progress on stderr: on a terminal a bar of the evaluations with the
     best f so far; elsewhere one line per slice / simplex step / generation (a new stage
-    marks the previous one finished: its trials are all simulated by then)."""
+    marks the previous one finished: its trials are all simulated by then).
+
+    The best f is that of the points on the most trials seen so far: the auto search's
+    screen on 5 trials scores some designs higher than any will score on the whole set
+    (the maximum of many noisy estimates), so it is named with its trials until points on
+    the whole set come."""
 
     def __init__(self):
         self.is_terminal = sys.stderr.isatty()
         self.bar, self.shown = None, 0
         self.stage, self.best_f, self.trials, self.stage_end = None, -1.0, 0, 0.0
+        self.best_level = 0.0  # trials per variant of best_f's points (inf: the whole set)
+
+    def _see(self, point) -> None:
+        n_trials = getattr(point, "n_trials", None)
+        level = math.inf if n_trials is None else float(n_trials)
+        if level > self.best_level:
+            self.best_level, self.best_f = level, point.objective
+        elif level == self.best_level:
+            self.best_f = max(self.best_f, point.objective)
+
+    def _best_text(self) -> str:
+        on = "" if self.best_level == math.inf else f" on {int(self.best_level)} trials"
+        return f"{self.best_f:.3f}{on}"
 
     def __call__(self, what: str, done: int, total: int) -> None:
         if self.bar is None:
@@ -103,14 +122,14 @@ class _SearchProgress:
 
     def point(self, point, n_trials: int) -> None:
         if self.is_terminal:
-            self.best_f = max(self.best_f, point.objective)
+            self._see(point)
             if self.bar is not None:
-                self.bar.set_postfix(best_f=f"{self.best_f:.3f}")
+                self.bar.set_postfix(best_f=self._best_text())
             return
         if self.stage is not None and point.stage != self.stage:
             self._stage_line()
         self.stage = point.stage
-        self.best_f = max(self.best_f, point.objective)
+        self._see(point)
         self.trials = n_trials
         # The stage's line is printed when the next stage's first point comes, after that
         # stage's trials: it is dated by its own last point.
@@ -129,7 +148,7 @@ class _SearchProgress:
             self.bar.line(f" ({text})")
 
     def _stage_line(self) -> None:
-        self.bar.line(f" after {self.stage}, {self.trials} trials, best f {self.best_f:.3f}",
+        self.bar.line(f" after {self.stage}, {self.trials} trials, best f {self._best_text()}",
                       at=self.stage_end)
 
     def finish(self) -> None:

@@ -43,11 +43,14 @@ from gripopt.evaluation.worker import (
     poses_alignment,
     simulate_and_score,
 )
+from gripopt.geometry.finger import EXACT_PIECES
 from gripopt.geometry.part import PartModel, part_model
 from gripopt.sim import Shape, TrialResult, TrialSpec, engine_version
 from gripopt.task import COMPACTNESS_FAMILIES, Design, Task
 
 STATUSES = quality.TRIAL_STATUSES
+#: The collision model of an evaluation stored before evaluations named theirs.
+NOT_RECORDED = "not recorded"
 # Bump when a change alters what an evaluation key means beyond the code the key's
 # fingerprint covers (evaluation.fingerprint: sim, geometry, part_shaped, evaluation,
 # common), e.g. a task field's meaning. 3: friction anchors and the
@@ -138,6 +141,10 @@ class Evaluation:
     zero_reasons: tuple[str, ...] = ()  # why f = 0: one sentence per zero weighted index
     n_approach_poses: int = 0  # distinct approach poses sampled (C's denominator)
     records: tuple[TrialRecord, ...] = field(repr=False, default=())
+    #: How the fingers became collision shapes: ``exact`` or the fallbacks taken
+    #: (geometry.finger.collision_model_name); ``not recorded`` in results stored before
+    #: the name was kept.
+    collision_model: str = EXACT_PIECES
 
     def document(self, with_trials: bool = True) -> dict:
         """The JSON document of ``gripopt evaluate --json``."""
@@ -155,6 +162,7 @@ class Evaluation:
             "finger_volume": self.finger_volume,
             "zero_reasons": list(self.zero_reasons),
             "n_approach_poses": self.n_approach_poses,
+            "collision_model": self.collision_model,
         }
         if with_trials:
             doc["trials"] = [r.as_dict() for r in self.records]
@@ -180,6 +188,7 @@ class Evaluation:
             zero_reasons=tuple(document.get("zero_reasons", ())),
             n_approach_poses=document.get("n_approach_poses", 0),
             records=records,
+            collision_model=document.get("collision_model", NOT_RECORDED),
         )
 
 
@@ -701,6 +710,7 @@ class Evaluator:
             zero_reasons=zero_reasons,
             n_approach_poses=self.n_approach_poses,
             records=tuple(records),
+            collision_model=geometry.collision_model,
         )
 
     def objective_interval(
@@ -879,23 +889,32 @@ TRIALS_CSV_COLUMNS = (
     "rotation_error_close_rad",
     "rotation_error_motion_rad",
     "max_penetration_m",
+    "collision_model",
 )
 
 
-def trials_csv(trials: Sequence[dict]) -> str:
-    """One row per trial (SI units in the header), from :meth:`TrialRecord.as_dict` dicts."""
-    rows = [",".join(TRIALS_CSV_COLUMNS)]
-    for t in trials:
-        delta = [t["delta"][axis] for axis in AXES]
-        values = [
+def trial_rows(trials: Sequence[dict], collision_model: str) -> list[dict]:
+    """One row per trial, keyed by :data:`TRIALS_CSV_COLUMNS`, from
+    :meth:`TrialRecord.as_dict` dicts; ``collision_model`` is the evaluation's."""
+    return [
+        dict(zip(TRIALS_CSV_COLUMNS, (
             t["index"],
             t["variant"],
             int(t["is_reference"]),
             t["status"],
-            *delta,
+            *(t["delta"][axis] for axis in AXES),
             t["rotation_error_close"],
             t["rotation_error_motion"],
             t["max_penetration"],
-        ]
-        rows.append(",".join(v if isinstance(v, str) else repr(v) for v in values))
-    return "\n".join(rows) + "\n"
+            collision_model,
+        )))
+        for t in trials
+    ]
+
+
+def trials_csv(trials: Sequence[dict], collision_model: str) -> str:
+    """``trials.csv``: :func:`trial_rows` as CSV (SI units in the header)."""
+    lines = [",".join(TRIALS_CSV_COLUMNS)]
+    for row in trial_rows(trials, collision_model):
+        lines.append(",".join(v if isinstance(v, str) else repr(v) for v in row.values()))
+    return "\n".join(lines) + "\n"

@@ -140,6 +140,26 @@ class SliceCrosscheck:
         }
 
 
+def agreement_of(designs: Sequence[DesignCrosscheck]) -> tuple[int, int]:
+    """(trials with the same outcome on both engines, trials) over ``designs``, which may
+    come from several tasks: the totals of one crosscheck or of several."""
+    confusion = sum((d.confusion for d in designs), np.zeros((1, 1), int))
+    return int(np.trace(confusion)), int(confusion.sum())
+
+
+def held_agreement_of(designs: Sequence[DesignCrosscheck]) -> float:
+    """Held-or-lost agreement over every trial of ``designs``."""
+    n = [int(d.confusion.sum()) for d in designs]
+    return float(np.dot([d.held_agreement for d in designs], n) / max(1, sum(n)))
+
+
+def cost_ratio_of(designs: Sequence[DesignCrosscheck]) -> float:
+    """MuJoCo's wall time per trial over pybullet's, over ``designs`` (one run)."""
+    mine = sum(d.wall_time["mujoco"] for d in designs)
+    theirs = sum(d.wall_time["pybullet"] for d in designs)
+    return mine / theirs if theirs > 0 else math.nan
+
+
 @dataclass(frozen=True)
 class Crosscheck:
     designs: tuple[DesignCrosscheck, ...]
@@ -149,21 +169,18 @@ class Crosscheck:
     @property
     def total_agreement(self) -> float:
         """Agreement over every trial of every design."""
-        confusion = sum(d.confusion for d in self.designs)
-        return float(np.trace(confusion) / max(1, confusion.sum()))
+        same, n = agreement_of(self.designs)
+        return same / max(1, n)
 
     @property
     def total_held_agreement(self) -> float:
         """Held-or-lost agreement over every trial of every design."""
-        n = [int(d.confusion.sum()) for d in self.designs]
-        return float(np.dot([d.held_agreement for d in self.designs], n) / max(1, sum(n)))
+        return held_agreement_of(self.designs)
 
     @property
     def cost_ratio(self) -> float:
         """MuJoCo's wall time per trial over pybullet's, all designs, one run."""
-        mine = sum(d.wall_time["mujoco"] for d in self.designs)
-        theirs = sum(d.wall_time["pybullet"] for d in self.designs)
-        return mine / theirs if theirs > 0 else math.nan
+        return cost_ratio_of(self.designs)
 
     def document(self) -> dict:
         return {

@@ -32,7 +32,12 @@ import trimesh
 from gripopt.geometry.mesh import GeometryError, check_volume, from_manifold, to_manifold
 
 __all__ = [
+    "COACD_PIECES",
+    "EXACT_PIECES",
+    "TRIANGLE_SWEEP",
     "FingerGeometry",
+    "collision_model_name",
+    "fallback_description",
     "cutout_finger",
     "cutout_section",
     "flat_finger",
@@ -50,6 +55,43 @@ TOLERANCE = 1e-7
 #: Number of evenly spaced z samples of ``section_thickness`` (the slot's corners are
 #: added to these).
 N_SECTION_SAMPLES = 201
+
+#: How a finger body became the simulator's collision shapes, recorded with every
+#: evaluation (docs/reliability.md): ``exact`` is the one model of parametric fingers and
+#: the intended one of part-shaped fingers (exact convex pieces of a cavity swept patch by
+#: patch); each fallback a part-shaped finger took adds its name.
+EXACT_PIECES = "exact"
+#: Fallback: the body needed more exact pieces than the budget, so CoACD decomposed it
+#: (approximate pieces, which can stand proud of the nominal surface).
+COACD_PIECES = "coacd"
+#: Fallback: the patch-by-patch sweep of the cavity kept a ceiling, so it was rebuilt as
+#: the union of one prism per triangle.
+TRIANGLE_SWEEP = "triangle-sweep"
+
+
+def collision_model_name(fallbacks) -> str:
+    """The collision model's name from the fallbacks taken (an iterable of
+    :data:`COACD_PIECES` and :data:`TRIANGLE_SWEEP`): ``exact`` without any, else their
+    names joined by ``+`` in sorted order (``coacd+triangle-sweep``)."""
+    names = sorted(set(fallbacks) - {EXACT_PIECES})
+    return "+".join(names) if names else EXACT_PIECES
+
+
+_FALLBACK_SENTENCES = {
+    COACD_PIECES: "CoACD's approximate pieces (the body needed more exact pieces than "
+                  "the budget)",
+    TRIANGLE_SWEEP: "a cavity swept prism by prism (the patch-by-patch sweep kept a "
+                    "ceiling)",
+}
+
+
+def fallback_description(model: str) -> str | None:
+    """What a fallback collision model means, as a clause; None for :data:`EXACT_PIECES`
+    (or a name that holds no fallback, such as that of a result stored before names)."""
+    clauses = [_FALLBACK_SENTENCES[name] for name in model.split("+")
+               if name in _FALLBACK_SENTENCES]
+    return " and ".join(clauses) or None
+
 
 # Defaults of the original gripper-optimization software (docs/concepts.md), m.
 DEFAULT_LENGTH = 0.1
@@ -90,6 +132,11 @@ class FingerGeometry:
     pieces: tuple[np.ndarray, ...]
     section_z: np.ndarray
     section_thickness: np.ndarray
+
+    @property
+    def collision_model(self) -> str:
+        """Always :data:`EXACT_PIECES`: the pieces are the section's convex prisms."""
+        return EXACT_PIECES
 
 
 def _check_range(

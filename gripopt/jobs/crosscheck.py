@@ -22,7 +22,7 @@ from gripopt.jobs._base import (
     resolve_task,
 )
 
-__all__ = ["CrosscheckResult", "crosscheck"]
+__all__ = ["CrosscheckResult", "CrosscheckTotal", "crosscheck", "crosscheck_tasks"]
 
 
 def _design_text(design) -> str:
@@ -207,11 +207,7 @@ class CrosscheckResult(JobResult):
 
     def write_json(self, path) -> Path:
         """Write every figure as JSON to ``path`` (``--json``)."""
-        from gripopt.common.files import write_text_atomic
-
-        path = Path(path)
-        write_text_atomic(path, json_module.dumps(self.document(), indent=1) + "\n")
-        return path
+        return _write_json(self.document(), path)
 
 
 def crosscheck(
@@ -272,48 +268,259 @@ def crosscheck(
     ...                              out="crosscheck")
     >>> checked.total_agreement
     """
+    resolved = resolve_task(task, overrides)
+    if trials is not None and trials < 1:
+        raise JobError(f"--trials must be at least 1; got {trials}")
+    if out is not None:
+        check_writable(Path(out))
+    with make_executor(jobs, backend, scheduler) as executor:
+        result = _crosscheck_task(task, resolved, _designs_given(designs), concepts, trials,
+                                  slice, overrides, out, executor)
+    return _with_files(result, out, json)
+
+
+def _with_files(result, out, json):
+    """``result`` with its report written to ``out`` and its figures to ``json``."""
+    files = []
+    if out is not None:
+        files += result.write(out)
+    if json is not None:
+        files.append(_write_json(result.document(), json))
+    return replace(result, files=tuple(files)) if files else result
+
+
+def _write_json(document: dict, path) -> Path:
+    from gripopt.common.files import write_text_atomic
+
+    path = Path(path)
+    write_text_atomic(path, json_module.dumps(document, indent=1) + "\n")
+    return path
+
+
+def _designs_given(designs) -> list:
+    """``designs`` as a list (one design, a sequence of them, or None)."""
+    from gripopt.task import Design
+
+    if designs is None:
+        return []
+    if isinstance(designs, (str, Path, Design, Mapping)):
+        return [designs]
+    return list(designs)
+
+
+def _crosscheck_task(source, task, given, concepts, trials, slice_variable, overrides, out,
+                     executor) -> CrosscheckResult:
+    """One task's crosscheck on ``executor`` (``source`` as given, ``task`` resolved)."""
     from gripopt.evidence.crosscheck import crosscheck as crosscheck_engines
     from gripopt.task import Design, parse_design_values
 
-    source = task
-    task = resolve_task(task, overrides)
-    if trials is not None and trials < 1:
-        raise JobError(f"--trials must be at least 1; got {trials}")
-    if designs is None:
-        given = []
-    elif isinstance(designs, (str, Path, Design, Mapping)):
-        given = [designs]
-    else:
-        given = list(designs)
     texts = [_design_text(d) for d in given]
     chosen = [d if isinstance(d, Design) else parse_design_values(text, task)
               for d, text in zip(given, texts)]
     if not chosen and not concepts:
         chosen = [task.design]
+    try:
+        numbers = crosscheck_engines(task, chosen, executor, n_trials=trials,
+                                     slice_variable=slice_variable, with_concepts=concepts)
+    except ValueError as error:
+        raise JobError(str(error)) from None
+    command = _command([_source_path(source, task)], overrides, texts, concepts, trials,
+                       slice_variable, out)
+    return CrosscheckResult(task, numbers, command)
+
+
+def _source_path(source, task) -> str:
+    """The task file a command line names: the path given, or the Task's own file."""
+    from gripopt.task import Task
+
+    return str(task.source if isinstance(source, Task) else source)
+
+
+@dataclass(frozen=True, repr=False)
+class CrosscheckTotal(JobResult):
+    """Crosschecks of several tasks and the totals over all their trials: the figures
+    docs/crosscheck.md sums (``gripopt crosscheck TASK TASK ...``)."""
+
+    results: tuple[CrosscheckResult, ...]  # one per task, in the order given
+    command: str
+    files: tuple[Path, ...] = ()
+
+    @property
+    def designs(self):
+        """Every task's :class:`~gripopt.evidence.crosscheck.DesignCrosscheck` in order."""
+        return [item for result in self.results for item in result.designs]
+
+    @property
+    def n_agreeing(self) -> int:
+        """Trials of every task with the same outcome on both engines."""
+        from gripopt.evidence.crosscheck import agreement_of
+
+        return agreement_of(self.designs)[0]
+
+    @property
+    def n_trials(self) -> int:
+        """Trials of every task (each design's on both engines counted once)."""
+        from gripopt.evidence.crosscheck import agreement_of
+
+        return agreement_of(self.designs)[1]
+
+    @property
+    def total_agreement(self) -> float:
+        """Fraction of all trials of all tasks with the same outcome on both engines."""
+        return self.n_agreeing / max(1, self.n_trials)
+
+    @property
+    def total_held_agreement(self) -> float:
+        from gripopt.evidence.crosscheck import held_agreement_of
+
+        return held_agreement_of(self.designs)
+
+    @property
+    def cost_ratio(self) -> float:
+        from gripopt.evidence.crosscheck import cost_ratio_of
+
+        return cost_ratio_of(self.designs)
+
+    def total_line(self) -> str:
+        """The totals as one sentence."""
+        from gripopt.evidence.crosscheck import agreement_of
+
+        held = round(self.total_held_agreement * self.n_trials)
+        parts = ", ".join(f"{r.task.name} {same} of {n}" for r in self.results
+                          for same, n in [agreement_of(r.designs)])
+        return (f"all tasks ({self.n_trials} trials): agreement {self.total_agreement:.3f} "
+                f"({self.n_agreeing} of {self.n_trials}: {parts}), held-or-lost agreement "
+                f"{self.total_held_agreement:.3f} ({held} of {self.n_trials}); MuJoCo's wall "
+                f"time per trial {self.cost_ratio:.2f}x pybullet's")
+
+    def summary(self) -> str:
+        blocks = [f"task: {r.task.name} ({r.task.source})\n{r.summary()}" for r in self.results]
+        return "\n".join([*blocks, self.total_line()])
+
+    def tables(self) -> dict[str, list[dict]]:
+        """``designs``: every task's designs (as :meth:`CrosscheckResult.tables`, with the
+        task); ``tasks``: the agreement per task and over all."""
+        from gripopt.evidence.crosscheck import agreement_of, held_agreement_of
+
+        designs, tasks = [], []
+        for result in self.results:
+            designs += [{"task": result.task.name, **row}
+                        for row in result.tables()["designs"]]
+            same, n = agreement_of(result.designs)
+            tasks.append({"task": result.task.name, "trials": n, "agreeing": same,
+                          "agreement": same / max(1, n),
+                          "held_agreement": held_agreement_of(result.designs)})
+        tasks.append({"task": "all", "trials": self.n_trials, "agreeing": self.n_agreeing,
+                      "agreement": self.total_agreement,
+                      "held_agreement": self.total_held_agreement})
+        return {"designs": designs, "tasks": tasks}
+
+    def document(self) -> dict:
+        """Every figure (``--json``): each task's document and the totals."""
+        return {
+            "tasks": {r.task.name: r.document() for r in self.results},
+            "n_trials": self.n_trials,
+            "n_agreeing": self.n_agreeing,
+            "total_agreement": self.total_agreement,
+            "total_held_agreement": self.total_held_agreement,
+            "cost_ratio_mujoco_over_pybullet": self.cost_ratio,
+        }
+
+    def write(self, out) -> list[Path]:
+        """Each task's report into ``out/<task name>/``; returns the paths."""
+        out = check_writable(Path(out))
+        return [path for r in self.results for path in r.write(out / r.task.name)]
+
+    def write_json(self, path) -> Path:
+        """Write every figure as JSON to ``path`` (``--json``)."""
+        return _write_json(self.document(), path)
+
+
+def crosscheck_tasks(
+    tasks,
+    designs=None,
+    *,
+    concepts: bool = False,
+    trials: int | None = None,
+    out=None,
+    json=None,
+    overrides=(),
+    jobs: int | None = None,
+    backend: str = "loky",
+    scheduler: str | None = None,
+) -> CrosscheckTotal:
+    """:func:`crosscheck` of several tasks, and the agreement over all their trials.
+
+    Each design goes to every task whose finger family takes it (``d=1mm,...`` to the
+    cutout tasks; a ``best.yaml`` to the tasks of its family); a design no task takes is
+    an error. The overrides apply to every task. Without designs each task is checked on
+    its own design, or on its concepts with ``concepts``.
+
+    Parameters
+    ----------
+    tasks : sequence of Task or path
+        Two or more tasks (task names must differ: each report goes to ``out/<name>/``).
+    designs, concepts, trials, overrides, jobs, backend, scheduler
+        As :func:`crosscheck` (no slice: a slice is of one task).
+    out : path, optional
+        Directory of the reports, one per task in ``out/<task name>/``.
+    json : path, optional
+        Every figure of every task and the totals as JSON.
+
+    Returns
+    -------
+    CrosscheckTotal
+        ``result.results`` per task; ``total_agreement``, ``n_agreeing`` of ``n_trials``.
+
+    Examples
+    --------
+    >>> import gripopt
+    >>> total = gripopt.crosscheck_tasks(["tasks/magnet.yaml", "tasks/trapezoid_eol.yaml"],
+    ...                                  concepts=True, out="crosscheck")
+    >>> total.total_agreement
+    """
+    from gripopt.task import Design, TaskError, parse_design_values
+
+    resolved = [resolve_task(task, overrides) for task in tasks]
+    names = [task.name for task in resolved]
+    if len(set(names)) != len(names):
+        raise JobError(f"crosscheck: the tasks must have different names (their reports go "
+                       f"to OUT/<name>/); got {', '.join(names)}")
+    if trials is not None and trials < 1:
+        raise JobError(f"--trials must be at least 1; got {trials}")
+    given = _designs_given(designs)
+    per_task: list[list] = [[] for _ in resolved]
+    for design in given:
+        errors = []
+        for chosen, task in zip(per_task, resolved):
+            try:
+                if not isinstance(design, Design):
+                    parse_design_values(_design_text(design), task)
+                elif design.family != task.design.family:
+                    raise TaskError(f"a {design.family} design is not of the task's "
+                                    f"{task.design.family} family")
+            except TaskError as error:
+                errors.append(f"{task.name}: {error}")
+                continue
+            chosen.append(design)
+        if len(errors) == len(resolved):
+            raise JobError(f"--design {_design_text(design)!r} fits none of the tasks: "
+                           + "; ".join(errors))
     if out is not None:
         check_writable(Path(out))
     with make_executor(jobs, backend, scheduler) as executor:
-        try:
-            numbers = crosscheck_engines(task, chosen, executor, n_trials=trials,
-                                         slice_variable=slice, with_concepts=concepts)
-        except ValueError as error:
-            raise JobError(str(error)) from None
-    command = _command(source, task, overrides, texts, concepts, trials, slice, out)
-    result = CrosscheckResult(task, numbers, command)
-    files = []
-    if out is not None:
-        files += result.write(out)
-    if json is not None:
-        files.append(result.write_json(json))
-    return replace(result, files=tuple(files)) if files else result
+        results = tuple(
+            _crosscheck_task(source, task, chosen, concepts, trials, None, overrides,
+                             None if out is None else Path(out) / task.name, executor)
+            for source, task, chosen in zip(tasks, resolved, per_task))
+    command = _command([_source_path(s, t) for s, t in zip(tasks, resolved)], overrides,
+                       [_design_text(d) for d in given], concepts, trials, None, out)
+    return _with_files(CrosscheckTotal(results, command), out, json)
 
 
-def _command(source, task, overrides, designs, concepts, trials, slice_variable, out) -> str:
-    """The command line that reproduces this crosscheck."""
-    from gripopt.task import Task
-
-    path = task.source if isinstance(source, Task) else source
-    parts = ["gripopt crosscheck", str(path), *(f"--set {o}" for o in overrides)]
+def _command(paths, overrides, designs, concepts, trials, slice_variable, out) -> str:
+    """The command line that reproduces a crosscheck of the task files ``paths``."""
+    parts = ["gripopt crosscheck", *paths, *(f"--set {o}" for o in overrides)]
     parts += [f"--design {d}" for d in designs]
     if concepts:
         parts.append("--concepts")

@@ -82,7 +82,8 @@ class EvaluationResult(JobResult):
         """The table of ``--trials-csv``: one row per trial, SI units in the header."""
         from gripopt.evaluation.evaluator import trials_csv
 
-        return trials_csv([r.as_dict() for r in self.evaluation.records])
+        return trials_csv([r.as_dict() for r in self.evaluation.records],
+                          self.evaluation.collision_model)
 
     def write_json(self, path) -> Path:
         """Write the evaluation as JSON to ``path`` (``--json``); when the write fails the
@@ -114,9 +115,19 @@ class EvaluationResult(JobResult):
             index_table(evaluation, self.task.objective.weights.as_dict()),
             self.coverage_note,
             *(f"why f = 0: {reason}" for reason in evaluation.zero_reasons),
+            *self._collision_model_lines(),
             *self._variant_lines(),
         ]
         return "\n".join(lines)
+
+    def _collision_model_lines(self) -> list[str]:
+        from gripopt.geometry.finger import fallback_description
+
+        fallback = fallback_description(self.evaluation.collision_model)
+        if fallback is None:
+            return []
+        return [f"note: collision model {self.evaluation.collision_model}: the fingers "
+                f"were simulated on {fallback}, not on their exact pieces"]
 
     def _variant_lines(self) -> list[str]:
         if not self.variant_rows:
@@ -135,7 +146,7 @@ class EvaluationResult(JobResult):
         return lines
 
     def tables(self) -> dict[str, list[dict]]:
-        from gripopt.evaluation.evaluator import TRIALS_CSV_COLUMNS
+        from gripopt.evaluation.evaluator import trial_rows
         from gripopt.evaluation.quality import INDEX_LABELS
 
         weights = self.task.objective.weights.as_dict()
@@ -150,12 +161,8 @@ class EvaluationResult(JobResult):
                 "low": interval[0] if interval else None,
                 "high": interval[1] if interval else None,
             })
-        trials = [
-            dict(zip(TRIALS_CSV_COLUMNS, (r.index, r.variant, int(r.is_reference), r.status,
-                                          *r.delta, r.rotation_error_close,
-                                          r.rotation_error_motion, r.max_penetration)))
-            for r in self.evaluation.records
-        ]
+        trials = trial_rows([r.as_dict() for r in self.evaluation.records],
+                            self.evaluation.collision_model)
         return {"indices": indices, "trials": trials}
 
 

@@ -16,14 +16,16 @@ import io
 import json
 import os
 import shlex
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
 from gripopt.common.units import display_unit, format_si, format_si_exact
-from gripopt.evaluation.evaluator import Evaluator, trials_csv
+from gripopt.evaluation.evaluator import NOT_RECORDED, Evaluator, trials_csv
 from gripopt.evaluation.quality import INDEX_LABELS
+from gripopt.geometry.finger import fallback_description
 from gripopt.jobs._base import (
     STL_UNIT_NAMES,
     JobError,
@@ -185,9 +187,11 @@ def validation_lines(validation: dict | None) -> list[str]:
 
 
 def history_rows(
-    points: list[dict], variables: list[str], zero_reasons: dict[str, list[str]]
+    points: list[dict], variables: list[str], zero_reasons: dict[str, list[str]],
+    collision_models: dict[str, str],
 ) -> list[dict]:
-    """One row per point; ``zero_reasons`` maps an evaluation key to why its f = 0."""
+    """One row per point; ``zero_reasons`` maps an evaluation key to why its f = 0,
+    ``collision_models`` to its collision model ("" for a design never simulated)."""
     rows = []
     for entry in points:
         point = entry["point"]
@@ -198,20 +202,47 @@ def history_rows(
         row["objective"] = point["objective"]
         row.update(dict(_ordered(point["indices"])))
         row["why f = 0"] = "; ".join(zero_reasons.get(entry["key"], ()))
+        row["collision model"] = collision_models.get(entry["key"], "")
         rows.append(row)
     return rows
 
 
 def run_history(store: Store, run_id: str, task: Task, points: list[dict] | None = None
                 ) -> list[dict]:
-    """The rows of a run's ``history.csv``: one per point, with why f = 0 where it is."""
+    """The rows of a run's ``history.csv``: one per point, with why f = 0 where it is and
+    the collision model each design was simulated on."""
     points = store.run_points(run_id) if points is None else points
-    zero_reasons = {}
-    for entry in points:
-        if entry["point"]["objective"] == 0 and entry["key"] not in zero_reasons:
-            evaluation = store.get_evaluation(entry["key"]) or {}
-            zero_reasons[entry["key"]] = evaluation.get("zero_reasons", [])
-    return history_rows(points, [b.name for b in task.free], zero_reasons)
+    zero_reasons, collision_models = {}, {}
+    for key in dict.fromkeys(entry["key"] for entry in points):
+        evaluation = store.get_evaluation(key) or {}
+        zero_reasons[key] = evaluation.get("zero_reasons", [])
+        collision_models[key] = collision_model_of(evaluation)
+    return history_rows(points, [b.name for b in task.free], zero_reasons, collision_models)
+
+
+def collision_model_of(document: dict) -> str:
+    """The collision model of a stored evaluation: "" when it was never simulated,
+    ``not recorded`` when it was stored before evaluations named theirs."""
+    if not document or "infeasible" in document:
+        return ""
+    return document.get("collision_model", NOT_RECORDED)
+
+
+def fallback_lines(rows: list[dict]) -> list[str]:
+    """A note on the points of a run's history simulated on a fallback collision model
+    (none when every design ran on exact pieces)."""
+    models = Counter(row["collision model"] for row in rows
+                     if fallback_description(row["collision model"]))
+    if not models:
+        return []
+    n_simulated = sum(1 for row in rows if row["collision model"])
+    counts = ", ".join(f"{model} {n}" for model, n in sorted(models.items()))
+    return [
+        f"note: {sum(models.values())} of {n_simulated} simulated points ran on a fallback "
+        f"collision model ({counts}; the collision model column of history.csv says "
+        "which); a difference in f between them and the designs on exact pieces may be "
+        "the model's"
+    ]
 
 
 def write_outputs(
@@ -250,6 +281,7 @@ def write_outputs(
         geometry, design, task.gripper, run_dir / "fingers", run_dir, units=units
     )
     written = [run_dir / RESOLVED_TASK, run_dir / "best.yaml"]
+    collision_model = collision_model_of(document)
     written += [run_dir / "fingers" / name for name in finger_files[:-1]]
     written.append(run_dir / finger_files[-1])  # gripper.urdf
     stage_images, stage_rows = [], []
@@ -276,7 +308,7 @@ def write_outputs(
         ]
     rows = run_history(store, run_id, task, points)
     write_text_atomic(run_dir / "history.csv", _csv(rows))
-    write_text_atomic(run_dir / "trials.csv", trials_csv(trials))
+    write_text_atomic(run_dir / "trials.csv", trials_csv(trials, collision_model))
 
     variables = [
         {
@@ -352,7 +384,9 @@ def write_outputs(
             ),
             ("evaluations", str(len(points))),
             ("run", run_id),
+            ("collision model", _collision_model_text(collision_model)),
         ]
+        + [("collision model", line) for line in fallback_lines(rows)]
         + stage_rows
         + [("coverage", evaluator.coverage_note())]
         + [("ties", line) for line in tie_lines(ties, points, task)]
@@ -405,6 +439,14 @@ def write_outputs(
     written += [run_dir / "plots" / name
                 for name in ("slices.png", "history.png", "grasp.png", "finger.png")]
     return [*written, run_dir / "report.html"]
+
+
+def _collision_model_text(model: str) -> str:
+    """The report's line on the best design's collision model."""
+    fallback = fallback_description(model)
+    if fallback is None:
+        return f"{model} (the best design's)"
+    return f"{model} (the best design's: a fallback, {fallback})"
 
 
 def _best_design_pictures(task: Task, evaluator: Evaluator, design: Design, geometry):
@@ -509,6 +551,7 @@ class RunResult(JobResult):
     files: tuple[Path, ...] = ()  #: the files of the run directory written
     resume_command: str = ""  #: the command that continues an interrupted run
     ties: tuple[str, ...] = ()  #: the auto search's ties with the highest f, as sentences
+    fallbacks: tuple[str, ...] = ()  #: a note on points simulated on a fallback collision model
 
     @property
     def f(self) -> float | None:
@@ -541,6 +584,7 @@ class RunResult(JobResult):
         )
         lines += validation_lines(self.validation)
         lines += list(self.ties)
+        lines += list(self.fallbacks)
         if self.stop_reason == "zero_objective":
             lines.append(
                 "stopped early: the start and every design of the first batch (slice, "
@@ -719,4 +763,5 @@ def optimize(
         files=summary.files,
         resume_command=resume_command,
         ties=tuple(ties),
+        fallbacks=tuple(fallback_lines(list(history))),
     )

@@ -78,6 +78,11 @@ Decisions and approximations (also stated where they act):
   :data:`MAX_EXACT_PIECES`); a body that needs more (a finely curved or toothed part)
   is decomposed with CoACD instead, cached by content hash
   (`gripopt.geometry.part.convex_pieces`).
+- **Collision model on the record.** Each finger names how its body became collision
+  shapes (``collision_model``, `gripopt.geometry.finger.collision_model_name`): ``exact``,
+  or the fallbacks it took, ``coacd`` (the pieces) and ``triangle-sweep`` (the cavity's
+  sweep rebuilt prism by prism). Every evaluation stores the name, so two designs of a run
+  simulated on different models can be told apart.
 - **Bending section.** ``section_thickness`` is the rigid base's depth along x at each z,
   the minimum over the width (the recess, cavity and groove of the finger taken as if
   they spanned the whole width, like a cutout slot): conservative for the cantilever
@@ -94,7 +99,16 @@ import manifold3d
 import numpy as np
 import trimesh
 
-from gripopt.geometry.finger import N_SECTION_SAMPLES, _check_range, _prism, slot_polygon_xz
+from gripopt.geometry.finger import (
+    COACD_PIECES,
+    EXACT_PIECES,
+    N_SECTION_SAMPLES,
+    TRIANGLE_SWEEP,
+    _check_range,
+    _prism,
+    collision_model_name,
+    slot_polygon_xz,
+)
 from gripopt.geometry.mesh import (
     GeometryError,
     check_manifold_status,
@@ -191,6 +205,9 @@ class ConformalFingers:
     section_thickness : (n,) float, m
         Depth along x of the rigid base at ``section_z``, the minimum over the width
         (conservative for the cantilever stress index T, docs/concepts.md).
+    collision_model : str
+        How the two bodies became collision pieces: ``exact``, or the fallbacks either
+        side took (``coacd``, ``triangle-sweep``; module docstring).
     """
 
     left_base: trimesh.Trimesh
@@ -206,6 +223,7 @@ class ConformalFingers:
     contact_offset_right: float
     section_z: np.ndarray
     section_thickness: np.ndarray
+    collision_model: str = EXACT_PIECES
 
 
 @dataclass(frozen=True)
@@ -221,6 +239,7 @@ class FingerSide:
     face_offset: float  # in the (possibly rotated) frame the side was built in
     contact_offset: float
     section_thickness: np.ndarray
+    collision_model: str = EXACT_PIECES  # exact, or the fallbacks taken (module docstring)
 
 
 # --------------------------------------------------------------------------------------
@@ -354,7 +373,8 @@ def _check_undercut_free(solid: manifold3d.Manifold, x_top: float, step: str):
     return solid
 
 
-def _shadow(region: manifold3d.Manifold, x_top: float, step: str) -> manifold3d.Manifold:
+def _shadow(region: manifold3d.Manifold, x_top: float, step: str
+            ) -> tuple[manifold3d.Manifold, bool]:
     """Everything from ``region``'s lowest x up to ``x_top``, column by column (exact).
 
     The union of the sweeps up to the plane x = x_top of the region's lower surface:
@@ -370,6 +390,9 @@ def _shadow(region: manifold3d.Manifold, x_top: float, step: str) -> manifold3d.
     one order lost 2 mm³ of a trapezoid's shadow and left a ceiling in it, so the base
     kept a loose 0.08 mm wedge under the ceiling, which the sliver filter then dropped,
     a void between base and insert. The result is checked to be undercut-free.
+
+    Returns the shadow, and whether it had to be rebuilt as one prism per triangle (the
+    ``triangle-sweep`` fallback, on the record of every evaluation).
     """
     mesh = from_manifold(region)
     nx = mesh.face_normals[:, 0]
@@ -388,17 +411,17 @@ def _shadow(region: manifold3d.Manifold, x_top: float, step: str) -> manifold3d.
             continue
         pieces.extend(_prisms(mesh.triangles[patch[facing[patch]]], x_top))
     if not pieces:
-        return manifold3d.Manifold()
+        return manifold3d.Manifold(), False
     union = manifold3d.Manifold.batch_boolean(pieces, manifold3d.OpType.Add)
     try:
-        return _check_undercut_free(_solid_components(union, step), x_top, step)
+        return _check_undercut_free(_solid_components(union, step), x_top, step), False
     except GeometryError:
         # Where two patch solids meet, their union can keep a sliver of ceiling
         # (measured: 0.27 mm² on the bevel gear's fingers at B = 24.5 mm, t = 7.3 mm).
         # The same shadow as the union of one prism per -x-facing triangle, checked again.
         prisms = _prisms(mesh.triangles[facing], x_top)
         union = manifold3d.Manifold.batch_boolean(prisms, manifold3d.OpType.Add)
-        return _check_undercut_free(_solid_components(union, step), x_top, step)
+        return _check_undercut_free(_solid_components(union, step), x_top, step), True
 
 
 def _prisms(triangles: np.ndarray, x_top: float) -> list[manifold3d.Manifold]:
@@ -506,21 +529,27 @@ def _nominal_cut_side(nominal, B, t, thickness, z_range, tag) -> FingerSide:
         section = np.full_like(z, thickness)
     else:
         section = _section_thickness(_mesh(recess, f"nominal_cut ({tag}): recess"), thickness, B, z)
+    pieces, model = _body_pieces(base_solid, base)
     return FingerSide(
         base=base,
         insert=None,
-        pieces=_body_pieces(base_solid, base),
+        pieces=pieces,
         volume=float(base_solid.volume()),
         face_offset=x_face,
         contact_offset=x_face,
         section_thickness=section,
+        collision_model=model,
     )
 
 
-def _body_pieces(solid: manifold3d.Manifold, mesh: trimesh.Trimesh) -> tuple[np.ndarray, ...]:
-    """The simulated body's convex pieces: exact when a few suffice, else CoACD's."""
+def _body_pieces(solid: manifold3d.Manifold, mesh: trimesh.Trimesh
+                 ) -> tuple[tuple[np.ndarray, ...], str]:
+    """The simulated body's convex pieces: exact when a few suffice, else CoACD's; and
+    which of the two (:data:`EXACT_PIECES` or :data:`COACD_PIECES`)."""
     exact = exact_convex_pieces(solid, MAX_EXACT_PIECES)
-    return exact if exact is not None else convex_pieces(mesh.vertices, mesh.faces)
+    if exact is not None:
+        return exact, EXACT_PIECES
+    return convex_pieces(mesh.vertices, mesh.faces), COACD_PIECES
 
 
 def _slot(slot, cavity, blank, B, z_range, x_top, tag) -> manifold3d.Manifold | None:
@@ -569,7 +598,9 @@ def _sms_side(
     union = check_manifold_status(hull + part, f"sms ({tag}): envelope ∪ dipped part")
     region = check_manifold_status(union ^ region_box, f"sms ({tag}): immersion region")
     x_top = b + 1e-3  # past the face plane even after the copies move by -b
-    shadow = _shadow(region, x_top, f"sms ({tag}): undercut-free sweep of the region")
+    shadow, triangle_sweep = _shadow(
+        region, x_top, f"sms ({tag}): undercut-free sweep of the region"
+    )
     if shadow.is_empty():
         raise ValueError(f"sms ({tag}): the envelope does not dip into the finger (t = {t:g} m)")
     cavity = _grown(shadow, b, f"sms ({tag}): cavity grown by b")
@@ -615,14 +646,16 @@ def _sms_side(
         check_manifold_status(removed ^ _blank(1.01 * B, T, z_range), f"sms ({tag}): recess"),
         f"sms ({tag}): recess",
     )
+    pieces, model = _body_pieces(body_solid, body)
     return FingerSide(
         base=base,
         insert=insert,
-        pieces=_body_pieces(body_solid, body),
+        pieces=pieces,
         volume=float(base_solid.volume() + insert_solid.volume()),
         face_offset=x_face,
         contact_offset=x_contact,
         section_thickness=_section_thickness(removed_mesh, T, B, z),
+        collision_model=collision_model_name([model] + [TRIANGLE_SWEEP] * triangle_sweep),
     )
 
 
@@ -660,6 +693,9 @@ def join_sides(
         contact_offset_right=-right.contact_offset,
         section_z=z,
         section_thickness=section,
+        collision_model=collision_model_name(
+            left.collision_model.split("+") + right.collision_model.split("+")
+        ),
     )
 
 
