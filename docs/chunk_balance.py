@@ -53,8 +53,10 @@ def main() -> None:
         for repeat in range(arguments.repeats):
             for name, way in ways.items():
                 executor.chunk_sizes = way
+                # A fresh evaluator (the same fingers): one keeps the trials it simulated.
+                fresh = Evaluator(task, executor, fingers=fingers)
                 start = time.perf_counter()
-                grouped = evaluator.simulate(jobs)
+                grouped = fresh.simulate(jobs)
                 wall = time.perf_counter() - start
                 costs = [result.wall_time for results in grouped for result, _ in results]
                 replayed = ", ".join(f"{other} {finish_time(costs, w(n_items), N_WORKERS):.1f} s"

@@ -75,6 +75,27 @@ def test_a_fidelity_step_is_the_first_trials_of_the_one_set():
     assert search_budget(task, whole) == 24 * whole.trial_count(1)
 
 
+def test_a_higher_step_reuses_the_trials_a_lower_one_ran_bit_for_bit():
+    """The step of 10 trials runs only the 5 trials the step of 5 did not; its evaluation
+    is the one a fresh evaluator simulating all 11 gives (wall times aside)."""
+    import dataclasses
+
+    task = load_task(MAGNET, ["evaluation.n_trials=10"])
+    design = task.design.with_values({"d": 5e-3})
+    with Executor(n_jobs=1) as executor:
+        whole = Evaluator(task, executor)
+        whole.first_trials(5).evaluate(design)
+        assert whole.n_trials_simulated == 6  # 5 perturbed + the reference
+        stepped = whole.evaluate(design)
+        assert whole.n_trials_simulated == 11  # not 6 + 11
+        fresh = Evaluator(task, executor)
+        direct = fresh.evaluate(design)
+        assert fresh.n_trials_simulated == 11
+    assert stepped.objective == direct.objective and stepped.indices == direct.indices
+    for a, b in zip(stepped.records, direct.records, strict=True):
+        assert dataclasses.replace(a, wall_time=0) == dataclasses.replace(b, wall_time=0)
+
+
 def test_every_step_is_in_the_store_and_the_budget_is_kept(first):
     root, result = first
     assert result.is_completed
@@ -88,8 +109,16 @@ def test_every_step_is_in_the_store_and_the_budget_is_kept(first):
     assert any(s == "screen 10 trials" for s in stages)
     assert any(s.startswith("refine 1 ") for s in stages)
     assert {p["n_trials"] for p in points} == {5, 10}
-    used = {(p["n_trials"], tuple(p["values"].values())) for p in points}
+    # The budget holds the search; the slices through the chosen design come after it.
+    searched = [p for p in points if not p["stage"].startswith("slice ")]
+    used = {(p["n_trials"], tuple(p["values"].values())) for p in searched}
     assert sum(k + 1 for k, _ in used) <= 300
+    sliced = [p for p in points if p["stage"].startswith("slice ")]
+    assert {p["stage"] for p in sliced} == {"slice d 5 trials", "slice alpha1 5 trials"}
+    chosen = result.best.values()
+    for point in sliced:
+        others = {n: v for n, v in point["values"].items() if n != point["slice_variable"]}
+        assert all(v == chosen[n] for n, v in others.items())
     best = run["best"]
     chosen = points[best["index"]]
     assert chosen["n_trials"] == 10 and chosen["values"] == best["values"]

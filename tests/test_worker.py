@@ -1,5 +1,6 @@
 """What a worker imports: the evaluator's tasks unpickle and run without the finger stack."""
 
+import contextlib
 import pickle
 import subprocess
 import sys
@@ -39,7 +40,8 @@ def _tasks() -> list:
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
         evaluator.executor = capture
-        evaluator.simulate([(task.design, evaluator.trials)])
+        with contextlib.suppress(KeyError):  # the capture runs nothing: no result to return
+            evaluator.simulate([(task.design, evaluator.trials)])
     inputs = worker.BootstrapInputs(
         objective=0.5, seed=1, variants=np.zeros(3, int), n_parts=1,
         approach=np.zeros((3, 6)), statuses=("success", "success", "failure"),

@@ -273,6 +273,11 @@ class Evaluator:
         # Trials simulated, for tests and the benchmark; one list shared with the
         # first_trials evaluators, so their trials count here too.
         self._n_simulated = [0]
+        # Every trial simulated, by (design, variant, perturbation): a trial is a pure
+        # function of its spec (the determinism tests), so one that a lower fidelity step
+        # of the auto search ran is taken from here, bit for bit, not simulated again.
+        # Shared with the first_trials evaluators, like the counter.
+        self._simulated: dict[tuple, tuple[TrialResult, float]] = {}
 
     @property
     def wrench_torsion(self) -> float:
@@ -511,9 +516,21 @@ class Evaluator:
         """Simulate (design, trial set) pairs in one parallel map.
 
         Returns, per pair, each trial's result with the Ferrari–Canny ε of the held ones.
+        A trial this evaluator (or one of its :meth:`first_trials` evaluators) ran before
+        is not simulated again: the auto search's fidelity steps share their first
+        trials, and a trial's result depends on its spec alone.
         """
         spec_lists = [self.specs(design, trials) for design, trials in jobs]
-        all_specs = [spec for specs in spec_lists for spec in specs]
+        key_lists = [[(self._design_identity(design), int(variant), delta.tobytes())
+                      for variant, delta in zip(trials.variants, trials.deltas)]
+                     for design, trials in jobs]
+        missing: dict[tuple, TrialSpec] = {}
+        for specs, keys in zip(spec_lists, key_lists):
+            for spec, key in zip(specs, keys):
+                if key not in self._simulated:
+                    missing.setdefault(key, spec)
+        if progress is not None and sum(map(len, key_lists)) > len(missing):
+            progress(sum(map(len, key_lists)) - len(missing))  # reused: done already
         chunk_function = partial(
             simulate_and_score,
             max_radius=self.max_radius,
@@ -521,16 +538,18 @@ class Evaluator:
             engine=self.engine,
         )
         results: list[tuple[TrialResult, float]] = []
-        for chunk in self.executor.imap(chunk_function, all_specs):
+        for chunk in self.executor.imap(chunk_function, list(missing.values())):
             results.extend(chunk)
             if progress is not None:
                 progress(len(chunk))
+        self._simulated.update(zip(missing, results))
         self._n_simulated[0] += len(results)
-        grouped, start = [], 0
-        for specs in spec_lists:
-            grouped.append(results[start : start + len(specs)])
-            start += len(specs)
-        return grouped
+        return [[self._simulated[key] for key in keys] for keys in key_lists]
+
+    def _design_identity(self, design: Design) -> tuple:
+        """What a trial's spec takes from the design: the finger it names."""
+        design = canonical_design(design)
+        return (design.family, tuple(sorted(design.values().items())))
 
     def trial_count(self, n_designs: int = 1) -> int:
         """Trials simulated for ``n_designs`` designs (references and robustness included)."""

@@ -320,9 +320,14 @@ def write_outputs(
         for b in task.free
     ]
     weights = task.objective.weights.as_dict()
+    # The auto search's slices through its chosen design (on a fidelity step), else every
+    # point on the whole set (a coordinate search's slices among them).
+    auto_slices = [e["point"] for e in points
+                   if e["point"].get("slice_variable") and e["point"].get("n_trials")]
     whole_set = [e["point"] for e in points
                  if e["point"].get("n_trials") in (None, evaluator.n_samples)]
-    slices = plots.slices_data(whole_set, variables, weights, best_point["values"])
+    slices = plots.slices_data(auto_slices or whole_set, variables, weights,
+                               best_point["values"])
     slices_png = plots.figure_png_bytes(plots.plot_slices(slices))
     history_png = plots.figure_png_bytes(
         plots.plot_history(plots.history_data([e["point"] for e in points])).figure
@@ -413,9 +418,7 @@ def write_outputs(
         ]
         + stage_images
         + [
-            ("Slices of the design space (cutout paper, Fig. 4)" if not race else
-             "f of every design on the whole trial set against each variable, the chosen "
-             "design marked", slices_png),
+            (_slices_caption(race, auto_slices), slices_png),
             ("Objective of every evaluation", history_png),
         ]
         + search_images,
@@ -439,6 +442,18 @@ def write_outputs(
     written += [run_dir / "plots" / name
                 for name in ("slices.png", "history.png", "grasp.png", "finger.png")]
     return [*written, run_dir / "report.html"]
+
+
+def _slices_caption(race: list, auto_slices: list[dict]) -> str:
+    """The report's caption of ``plots/slices.png``: which slices it draws."""
+    if auto_slices:
+        return (f"Slices of the design space through the chosen design, on the first "
+                f"{auto_slices[0]['n_trials']} trials of the set (cutout paper, Fig. 4)")
+    if race:
+        return ("f of every design on the whole trial set against each variable, the "
+                "chosen design marked (a sweep or factorial set has no cheaper step to "
+                "slice on)")
+    return "Slices of the design space (cutout paper, Fig. 4)"
 
 
 def _collision_model_text(model: str) -> str:

@@ -7,12 +7,14 @@ run resumes by replaying the optimizer against the store: the optimizers ask for
 designs as a function of the returned values only, so the replay asks for the same
 designs and ends with exactly the same history as an uninterrupted run.
 
-:func:`run_search` runs the search and validates its best designs on a fresh trial set;
-the job (``gripopt.jobs.optimize``) writes the run directory from the store.
+:func:`run_search` runs the search (for the auto search, then slices through its chosen
+design) and validates its best designs on a fresh trial set; the job
+(``gripopt.jobs.optimize``) writes the run directory from the store.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -95,7 +97,8 @@ def planned_evaluations(task: Task, method: str) -> int:
         n_axis = (race.AXIS_POINTS - 1) * len(task.free)  # a start on its axes' grid
         plan = race.plan_screen(levels, lambda k: k + 1, budget, n_axis)
         n_rounds = max(0, budget - plan.screen_cost) // plan.round_cost
-        return sum(plan.n_per_step) + n_rounds * plan.round_points
+        n_slices = n_free * (o.n_points + 1) if len(levels) > 1 else 0
+        return sum(plan.n_per_step) + n_rounds * plan.round_points + n_slices
     return o.max_evaluations
 
 
@@ -151,6 +154,7 @@ class StoredEvaluations:
         self.n_infeasible += n_infeasible
         self.n_reused += len(designs) - len(missing) - n_infeasible
         if missing:
+            simulated_before = evaluator.n_trials_simulated
             evaluations = evaluator.evaluate_many(list(missing.values()), progress=self.on_trials)
             for evaluation in evaluations:
                 document = evaluation.document(with_trials=False)
@@ -158,7 +162,8 @@ class StoredEvaluations:
                 self.store.put_evaluation(evaluation.key, document, trials)
                 documents[evaluation.key] = document
             self.n_simulated += len(missing)
-            self.n_trials_simulated += evaluator.trial_count(len(missing))
+            # The trials simulated: those an earlier fidelity step ran are reused.
+            self.n_trials_simulated += evaluator.n_trials_simulated - simulated_before
         return [(documents[k]["objective"], _indices(documents[k])) for k in keys]
 
     def evaluation(self, evaluator: Evaluator, design: Design) -> Evaluation | None:
@@ -341,6 +346,9 @@ def run_search(
         if method == "auto":
             evaluators = {k: e for k, e in fidelity_of.items() if k is not None}
             result = _auto_search(task, stored, evaluators, variables, record, on_leader)
+            if len(evaluators) > 1 and result.stop_reason != "zero_objective":
+                result = dataclasses.replace(result, history=result.history + tuple(
+                    _slices_through(task, stored, evaluators, result, record)))
         else:
             options = {
                 "coordinate": dict(n_points=o.n_points, max_passes=o.max_passes,
@@ -370,6 +378,44 @@ def run_search(
     # (disk full, permissions) loses nothing, and the files can be rebuilt from it.
     store.finish_run(run_id, best, "completed")
     return summary("completed", result.best, result, validation)
+
+
+def slice_trials(task: Task) -> int:
+    """Perturbed trials per variant of the auto search's slices: its first fidelity step's
+    (the magnet's 5), the screen's. On 10 they cost a third more trials than the whole
+    search simulates; on 5 the cliffs and ridges of f stand well above the noise."""
+    return fidelity_levels(task)[0]
+
+
+def _slices_through(task: Task, stored: StoredEvaluations, evaluators: dict[int, Evaluator],
+                    result: optimizers.Result, record: Callable[[optimizers.Point], None]
+                    ) -> list[optimizers.Point]:
+    """Slices through the auto search's chosen design: ``optimizer.n_points`` values of
+    each free variable over its bounds (and the chosen value), the others at the chosen
+    design, on :func:`slice_trials` trials, all in one batch. Recorded as history points
+    (stage ``slice d 5 trials``); they are outside the budget and never chosen. Only
+    where a fidelity step cheaper than the whole set exists: a sweep or factorial set,
+    one step, would pay the whole set for every slice point."""
+    n_trials = slice_trials(task)
+    chosen = result.best.values
+    slices = []
+    for bound in task.free:
+        values = sorted({*np.linspace(bound.lower, bound.upper, task.optimizer.n_points),
+                         chosen[bound.name]})
+        slices.append((bound.name, [{**chosen, bound.name: float(v)} for v in values]))
+    scored = iter(stored.evaluate(evaluators[n_trials],
+                                  [design for _, designs in slices for design in designs]))
+    points = []
+    for name, designs in slices:
+        for values in designs:
+            objective, indices = next(scored)
+            point = optimizers.Point(
+                index=len(result.history) + len(points), values=values, objective=objective,
+                indices=indices, stage=f"slice {name} {n_trials} trials", slice_variable=name,
+                n_trials=n_trials)
+            record(point)
+            points.append(point)
+    return points
 
 
 #: The fresh trial set of the validation draws from seed + this (mod 2^32): far from the
