@@ -61,3 +61,34 @@ def test_decomposition_is_cached_and_a_corrupt_entry_is_rebuilt(tmp_path, monkey
     rebuilt = convex_pieces(shape.vertices, shape.faces)
     assert len(calls) == 1  # rebuilt and written again
     assert all(np.array_equal(p, q) for p, q in zip(first, rebuilt))
+
+
+def abort_decomposition(vertices, faces, max_pieces, threshold):
+    """A stand-in decomposition that dies as CoACD does on some meshes."""
+    import os
+
+    os.abort()
+
+
+def fail_decomposition(vertices, faces, max_pieces, threshold):
+    raise RuntimeError("no pieces for this mesh")
+
+
+@pytest.mark.parametrize("stand_in, how", [
+    ("abort_decomposition", "CoACD aborted (its process died of SIGABRT) on a mesh of"),
+    ("fail_decomposition", "CoACD failed (exit code 1): RuntimeError: no pieces for this mesh"),
+])
+def test_a_decomposition_that_dies_is_an_error_not_the_end(
+        tmp_path, monkeypatch, stand_in, how):
+    from gripopt.geometry.part import DecompositionError
+
+    monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(part_module, "DECOMPOSITION", f"tests.test_part:{stand_in}")
+    shape = _l_shape()
+    with pytest.raises(DecompositionError) as caught:
+        convex_pieces(shape.vertices, shape.faces)
+    assert how in str(caught.value)
+    assert not (tmp_path / "coacd").exists() or not list((tmp_path / "coacd").glob("*.npz"))
+    # this process lives on and decomposes with CoACD again
+    monkeypatch.setattr(part_module, "DECOMPOSITION", "gripopt.geometry.decomposition:run_coacd")
+    assert len(convex_pieces(shape.vertices, shape.faces)) >= 2

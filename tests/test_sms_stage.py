@@ -232,3 +232,62 @@ def test_the_bevel_gears_fingers_take_the_triangle_sweep_where_it_was_measured()
     assert fingers.geometry(on_grid).collision_model == "triangle-sweep"
     beside = task.design.with_values({"B": 0.0245, "t": 0.0073})
     assert fingers.geometry(beside).collision_model == "exact"
+
+
+def abort_when_deep(vertices, faces, max_pieces, threshold):
+    """A stand-in decomposition that dies, as CoACD does on some meshes, on finger bodies
+    deeper than 30 mm along x (the blank's H + t + b), and runs CoACD on the others and
+    on the part and its variants (which are not all at x <= 0)."""
+    import os
+
+    import numpy as np
+
+    from gripopt.geometry.decomposition import run_coacd
+
+    x = np.asarray(vertices)[:, 0]
+    if x.max() <= 1e-9 and np.ptp(x) > 0.03:  # a finger body: all at x <= 0, the face plane
+        os.abort()
+    return run_coacd(vertices, faces, max_pieces, threshold)
+
+
+def test_a_decomposition_that_aborts_ends_its_design_not_the_run(tmp_path, monkeypatch, capsys):
+    """Every body goes to CoACD (a piece budget of 1), which dies on the deep ones: those
+    designs score 0 with the reason, the others are simulated, the run completes; the
+    same design asked for by gripopt evaluate is an exit 2 with the reason."""
+    from gripopt.geometry import part
+    from gripopt.jobs.optimize import optimize
+    from gripopt.part_shaped import insert
+
+    monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path / "cache"))  # no piece cached before
+    monkeypatch.setattr(insert, "MAX_EXACT_PIECES", 1)
+    monkeypatch.setattr(part, "DECOMPOSITION", "tests.test_sms_stage:abort_when_deep")
+    overrides = [*FAST, "optimizer.method=coordinate", "optimizer.n_points=2",
+                 "optimizer.max_passes=1", "sms.grid_points=6", "evaluation.n_trials=2",
+                 "uncertainty.bounds.Rz=0 deg", "uncertainty.bounds.Ry=0 deg"]
+    run = optimize(TRAPEZOID, out=tmp_path / "out", jobs=1, overrides=overrides)
+    assert run.is_completed
+    aborted = [row for row in run.history if "CoACD aborted" in row["why f = 0"]]
+    simulated = [row for row in run.history if row["collision model"] == "coacd"]
+    assert aborted and simulated
+    # t = 10 mm makes the body 33.6 mm deep, stage 1's t = 6.2 mm 27.9 mm
+    assert all(float(row["t_mm"]) == 10 and float(row["objective"]) == 0 for row in aborted)
+    assert "not simulated" in run.summary()
+    deep = f"B={aborted[0]['B_mm']}mm,t={aborted[0]['t_mm']}mm"
+    code = main(["evaluate", str(TRAPEZOID), "--design", deep, "--jobs", "1",
+                 *[a for o in overrides for a in ("--set", o)]])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "the finger body could not be decomposed into convex pieces: CoACD aborted" in err
+
+
+def test_a_part_that_cannot_be_decomposed_is_an_exit_2_naming_its_file(
+        tmp_path, monkeypatch, capsys):
+    from gripopt.geometry import part
+
+    monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(part, "DECOMPOSITION", "tests.test_part:abort_decomposition")
+    code = main(["evaluate", str(TRAPEZOID), "--trials", "1", "--jobs", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "trapezoid.stl: the part could not be decomposed into convex pieces: CoACD " \
+           "aborted (its process died of SIGABRT)" in err

@@ -35,6 +35,8 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from gripopt.evaluation.parallel import ParallelError
     from gripopt.evidence.sim_vs_real import RealTrialsError
     from gripopt.evidence.sweeps import EvidenceError
+    from gripopt.geometry.mesh import GeometryError
+    from gripopt.geometry.part import DecompositionError
     from gripopt.jobs.optimize import RunError
     from gripopt.part_shaped.stage1 import SMSError
     from gripopt.search.store import StoreError
@@ -50,6 +52,8 @@ def _user_errors() -> tuple[type[BaseException], ...]:
         EvidenceError,
         SMSError,
         CameraError,
+        GeometryError,  # the task's own design cannot be built (a search scores it 0)
+        DecompositionError,  # CoACD died on the part itself
     )
 
 

@@ -44,7 +44,7 @@ from gripopt.evaluation.worker import (
     simulate_and_score,
 )
 from gripopt.geometry.finger import EXACT_PIECES
-from gripopt.geometry.part import PartModel, part_model
+from gripopt.geometry.part import DecompositionError, PartModel, part_model
 from gripopt.sim import Shape, TrialResult, TrialSpec, engine_version
 from gripopt.task import COMPACTNESS_FAMILIES, Design, Task
 
@@ -192,6 +192,16 @@ class Evaluation:
         )
 
 
+def _part_model_of(mesh, task: Task) -> PartModel:
+    """The simulated model of one of the task's part meshes; a decomposition that dies
+    names the mesh's file."""
+    try:
+        return part_model(mesh.vertices, mesh.faces, task.object.mass, task.object.primitive)
+    except DecompositionError as error:
+        raise DecompositionError(f"{mesh.path}: the part could not be decomposed into "
+                                 f"convex pieces: {error}") from None
+
+
 def task_contact_model(task: Task, part: PartModel, vertices: np.ndarray) -> ContactModel:
     """The task's finger–part contact model (one for the simulator and for W).
 
@@ -252,9 +262,7 @@ class Evaluator:
         self.seed = task.evaluation.seed if seed is None else seed
         self.n_samples = task.evaluation.n_trials if n_trials is None else n_trials
         meshes = (task.part, *task.variants)
-        self.parts: tuple[PartModel, ...] = tuple(
-            part_model(m.vertices, m.faces, task.object.mass, task.object.primitive) for m in meshes
-        )
+        self.parts: tuple[PartModel, ...] = tuple(_part_model_of(m, task) for m in meshes)
         self.part_meshes = meshes
         self.max_radius = max(p.max_radius for p in self.parts)  # torque scale of W
         self.contact = task_contact_model(task, self.parts[0], task.part.vertices)

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+import signal
+import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -177,30 +180,68 @@ def mesh_hash(vertices: np.ndarray, faces: np.ndarray, max_pieces: int = -1) -> 
     return digest.hexdigest()
 
 
+class DecompositionError(RuntimeError):
+    """CoACD could not decompose a mesh: its process died (it aborts on some meshes) or
+    failed. For a finger body the design scores 0 with the reason; for the part itself
+    the command stops with it."""
+
+
+#: The decomposition the child process runs (``module:function``, called with vertices,
+#: faces, max_pieces and the threshold); tests put a stand-in here that aborts.
+DECOMPOSITION = "gripopt.geometry.decomposition:run_coacd"
+
+
 def convex_pieces(
     vertices: np.ndarray, faces: np.ndarray, max_pieces: int = -1
 ) -> tuple[np.ndarray, ...]:
     """CoACD convex pieces of a mesh (mesh frame), cached on disk by content hash.
 
-    ``max_pieces`` > 0 lets CoACD merge pieces down to that many (-1: no limit).
+    ``max_pieces`` > 0 lets CoACD merge pieces down to that many (-1: no limit). CoACD
+    runs in a child process (`gripopt.geometry.decomposition`): on some meshes it aborts
+    its process, and that must end this decomposition, not the run. A child that dies
+    or fails raises :class:`DecompositionError` with the reason.
     """
     key = mesh_hash(vertices, faces, max_pieces)
     path = cache_dir() / "coacd" / f"{key}.npz"
     cached = _read_pieces(path)
     if cached is not None:
         return cached
-    import coacd
-
-    coacd.set_log_level("error")
-    parts = coacd.run_coacd(
-        coacd.Mesh(np.asarray(vertices, float), np.asarray(faces, np.int64)),
-        threshold=COACD_THRESHOLD,
-        max_convex_hull=max_pieces,
-        seed=0,
-    )
-    pieces = tuple(np.asarray(v, float) for v, _ in parts)
+    pieces = _decompose_in_child(vertices, faces, max_pieces)
     _write_pieces(path, pieces)
     return pieces
+
+
+def _decompose_in_child(vertices: np.ndarray, faces: np.ndarray, max_pieces: int
+                        ) -> tuple[np.ndarray, ...]:
+    """:data:`DECOMPOSITION` of the mesh in a child Python process, through files."""
+    with tempfile.TemporaryDirectory(prefix="gripopt-coacd-") as scratch:
+        source, target = Path(scratch) / "mesh.npz", Path(scratch) / "pieces.npz"
+        np.savez(source, vertices=np.asarray(vertices, np.float64),
+                 faces=np.asarray(faces, np.int64), max_pieces=max_pieces,
+                 threshold=COACD_THRESHOLD)
+        # The child imports what this process can (the same sys.path).
+        environment = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        child = subprocess.run(
+            [sys.executable, "-m", "gripopt.geometry.decomposition", DECOMPOSITION,
+             str(source), str(target)],
+            capture_output=True, text=True, env=environment, check=False,
+        )
+        pieces = _read_pieces(target) if child.returncode == 0 else None
+    if pieces is None:
+        raise DecompositionError(f"CoACD {_how_it_ended(child)} on a mesh of {len(faces)} "
+                                 "faces")
+    return pieces
+
+
+def _how_it_ended(child: subprocess.CompletedProcess) -> str:
+    """A child's end as a clause: the signal that killed it, or its exit and last line."""
+    last = (child.stderr or "").strip().splitlines()[-1:]
+    said = f": {last[0]}" if last else ""
+    if child.returncode < 0:
+        return f"aborted (its process died of {signal.Signals(-child.returncode).name}){said}"
+    if child.returncode > 0:
+        return f"failed (exit code {child.returncode}){said}"
+    return "returned no pieces"
 
 
 def _read_pieces(path: Path) -> tuple[np.ndarray, ...] | None:

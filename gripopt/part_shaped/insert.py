@@ -117,7 +117,7 @@ from gripopt.geometry.mesh import (
     from_manifold,
     to_manifold,
 )
-from gripopt.geometry.part import convex_pieces
+from gripopt.geometry.part import DecompositionError, convex_pieces
 
 __all__ = [
     "ConformalFingers",
@@ -549,7 +549,11 @@ def _body_pieces(solid: manifold3d.Manifold, mesh: trimesh.Trimesh
     exact = exact_convex_pieces(solid, MAX_EXACT_PIECES)
     if exact is not None:
         return exact, EXACT_PIECES
-    return convex_pieces(mesh.vertices, mesh.faces), COACD_PIECES
+    try:
+        return convex_pieces(mesh.vertices, mesh.faces), COACD_PIECES
+    except DecompositionError as error:  # the design's to score 0, not the run's end
+        raise GeometryError(f"the finger body could not be decomposed into convex pieces: "
+                            f"{error}") from None
 
 
 def _slot(slot, cavity, blank, B, z_range, x_top, tag) -> manifold3d.Manifold | None:
