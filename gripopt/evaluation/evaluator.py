@@ -529,9 +529,9 @@ class Evaluator:
         trials, and a trial's result depends on its spec alone.
         """
         spec_lists = [self.specs(design, trials) for design, trials in jobs]
-        key_lists = [[(self._design_identity(design), int(variant), delta.tobytes())
+        key_lists = [[(finger, int(variant), delta.tobytes())
                       for variant, delta in zip(trials.variants, trials.deltas)]
-                     for design, trials in jobs]
+                     for finger, trials in ((self._design_identity(d), t) for d, t in jobs)]
         missing: dict[tuple, TrialSpec] = {}
         for specs, keys in zip(spec_lists, key_lists):
             for spec, key in zip(specs, keys):
