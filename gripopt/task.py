@@ -28,6 +28,11 @@ from gripopt.common.units import UnitError, format_si, quoted, to_si
 
 REQUIRED = object()  # sentinel default: the field must be given
 
+#: The directory of the mount presets (``gripper.mount: generic_m5``), YAML files.
+MOUNT_PRESET_DIRECTORY = Path(__file__).resolve().parent / "mounts"
+#: The names of the mount presets.
+MOUNT_PRESETS = tuple(sorted(p.stem for p in MOUNT_PRESET_DIRECTORY.glob("*.yaml")))
+
 
 class TaskError(ValueError):
     """A task file (or an override) is invalid. The message names file and field."""
@@ -201,6 +206,64 @@ class Material:
     poisson_ratio: float = quantity(
         "dimensionless", 0.4, 0.0, 0.5, "finger material Poisson's ratio (contact patch)"
     )
+    density: float = quantity(
+        "density", 1010.0, 0.0, 25000.0,
+        "finger material density, for the printed fingers' mass (PA12 ≈ 1.01 g/cm^3)",
+        lower_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class Counterbore:
+    """A counterbore at a through hole's head end (the face opposite the jaw)."""
+
+    diameter: float = quantity("length", 0.0, 0.0, 0.2, "counterbore diameter (0: none)")
+    depth: float = quantity("length", 0.0, 0.0, 0.2, "counterbore depth")
+
+
+@dataclass(frozen=True)
+class MountHole:
+    """One hole of the jaw interface (docs/mount.md): a bolt hole or a locating-pin hole."""
+
+    at: tuple = field(
+        default=REQUIRED,
+        metadata=dict(
+            kind="vector", dimension="length", n=2,
+            help="position in the plane normal to the axis (axis x: y, z; axis z: x, y)",
+        ),
+    )
+    diameter: float = quantity("length", REQUIRED, 0.0, 0.1, "hole diameter", lower_open=True)
+    depth: float | None = quantity(
+        "length", None, 0.0, 1.0,
+        "blind depth from the jaw face (omitted: through the finger)", lower_open=True,
+    )
+    counterbore: Counterbore = section(Counterbore, "a counterbore at the head end")
+
+
+@dataclass(frozen=True)
+class Mount:
+    """The jaw interface cut into both fingers (docs/mount.md); no holes: no mount."""
+
+    axis: str = choice(
+        "x", ("x", "z"),
+        "hole axis in the finger frame: x (through the finger, closing direction; the jaw "
+        "against its outer face) or z (into its base end, the jaw at the base)",
+    )
+    origin: str = choice(
+        "tcp", ("tcp", "base"),
+        "where the positions are measured from: the TCP (the finger frame) or, along z, "
+        "the finger's base end",
+    )
+    holes: tuple = field(
+        default=(), metadata=dict(kind="list", cls=MountHole, help="bolt holes")
+    )
+    pins: tuple = field(
+        default=(), metadata=dict(kind="list", cls=MountHole, help="locating-pin holes")
+    )
+
+    @property
+    def is_empty(self) -> bool:
+        return not (self.holes or self.pins)
 
 
 @dataclass(frozen=True)
@@ -214,6 +277,15 @@ class Gripper:
     finger_thickness: float = quantity("length", 0.02, 0.001, 0.2, "finger thickness along x")
     tcp_offset: float = quantity(
         "length", 0.075, 0.0, 1.0, "distance from the finger base to the TCP along z"
+    )
+    mount: Mount = section(
+        Mount,
+        "the jaw interface cut into both fingers: a mapping, a preset name "
+        f"({', '.join(MOUNT_PRESETS)}) or a YAML file",
+    )
+    min_wall: float = quantity(
+        "length", 1.5e-3, 0.0, 0.05, "thinnest printable wall around holes and cutouts",
+        lower_open=True,
     )
 
 
@@ -813,6 +885,9 @@ def apply_override(document: dict, override: str, path: Path) -> None:
         child = node.get(part)
         if child is None:
             child = node[part] = {}
+        if parts[: depth + 1] == ["gripper", "mount"] and isinstance(child, str):
+            # a preset or a file, named in the task: its fields are what the override edits
+            child = node[part] = read_mount(child, path)
         if not isinstance(child, dict):
             raise TaskError(f"{label}: {'.'.join(parts[: depth + 1])} is not a section in {path}")
         node = child
@@ -875,6 +950,11 @@ def task_from_document(document: dict, path: Path) -> Task:
     output = document.get("output", "results")
     if not isinstance(output, str) or not output.strip():
         raise TaskError(f"{path}: output must be a directory path; got {quoted(output)}")
+    raw_gripper = document.get("gripper")
+    if isinstance(raw_gripper, dict) and isinstance(raw_gripper.get("mount"), str):
+        # The preset's or file's fields go into the resolved document: a run records the
+        # holes it cut, not a name whose file may change.
+        document["gripper"] = {**raw_gripper, "mount": read_mount(raw_gripper["mount"], path)}
     sections = {}
     for name, spec in _TOP_LEVEL.items():
         if isinstance(spec, type):
@@ -928,6 +1008,8 @@ def task_from_document(document: dict, path: Path) -> Task:
             f"{format_si(z_tip, 'length')} (its tip: finger_length - tcp_offset), TCP frame"
         )
 
+    _check_mount(gripper.mount, path)
+
     grasp: Grasp = sections["grasp"]
     raw_grasp = document.get("grasp")
     if grasp.mode == "auto" and isinstance(raw_grasp, dict):
@@ -957,6 +1039,63 @@ def task_from_document(document: dict, path: Path) -> Task:
         output=Path(output),
         raw=document,
     )
+
+
+def read_mount(name: str, path: Path) -> dict:
+    """The mapping of a mount named in a task: a preset (:data:`MOUNT_PRESETS`) or a YAML
+    file (``.yaml``/``.yml``, relative to the task file) holding the mount's fields."""
+    if name.endswith((".yaml", ".yml")):
+        # Relative to the task file, as every path a task names; a file named on the
+        # command line (--set) may also sit in the working directory.
+        source = path.parent / name
+        if not source.exists() and Path(name).exists():
+            source = Path(name)
+        what = "mount file"
+    elif name in MOUNT_PRESETS:
+        source = MOUNT_PRESET_DIRECTORY / f"{name}.yaml"
+        what = "mount preset"
+    else:
+        raise TaskError(
+            f"{path}: gripper.mount {quoted(name)} is neither a preset nor a YAML file"
+            f"{_did_you_mean(name, list(MOUNT_PRESETS))}; give a preset, a path ending in "
+            ".yaml (relative to the task file) or the mapping itself"
+        )
+    mount = read_yaml(source, what)
+    if not isinstance(mount.get("holes", []), list) or "mount" in mount:
+        raise TaskError(
+            f"{source}: a {what} holds the fields of gripper.mount (axis, origin, holes, "
+            "pins) at its top level"
+        )
+    return mount
+
+
+def _check_mount(mount: Mount, path: Path) -> None:
+    """What a mount must say whatever the finger: a blind depth where a through hole
+    makes no sense, counterbores wider than their holes and on through holes only."""
+    for kind in ("holes", "pins"):
+        for i, hole in enumerate(getattr(mount, kind)):
+            where = f"gripper.mount.{kind}[{i}]"
+            bore = hole.counterbore
+            if mount.axis == "z" and hole.depth is None:
+                raise TaskError(
+                    f"{path}: {where}: a hole along z (into the finger's base end) needs its "
+                    "depth; give depth, e.g. 12 mm"
+                )
+            if (bore.diameter > 0) != (bore.depth > 0):
+                raise TaskError(
+                    f"{path}: {where}.counterbore needs both diameter and depth (or neither)"
+                )
+            if bore.diameter > 0 and hole.depth is not None:
+                raise TaskError(
+                    f"{path}: {where}: a counterbore sits at a through hole's head end; this "
+                    "hole is blind (depth given): remove the counterbore or the depth"
+                )
+            if 0 < bore.diameter <= hole.diameter:
+                raise TaskError(
+                    f"{path}: {where}.counterbore.diameter "
+                    f"({format_si(bore.diameter, 'length')}) must be larger than the hole's "
+                    f"({format_si(hole.diameter, 'length')})"
+                )
 
 
 def _did_you_mean(key: str, allowed: list[str]) -> str:
@@ -1028,11 +1167,24 @@ def _parse_value(meta: dict, value: Any, where: str, path: Path):
                 f"got {quoted(value)}"
             )
         return tuple(_parse_quantity(v, meta, f"{where}[{i}]", path) for i, v in enumerate(value))
+    if kind == "list":
+        if not isinstance(value, (list, tuple)):
+            raise TaskError(
+                f"{path}: {where} must be a list of mappings ({_fields_of(meta['cls'])}); "
+                f"got {quoted(value)}"
+            )
+        return tuple(
+            _parse_section(meta["cls"], item, f"{where}[{i}]", path) for i, item in enumerate(value)
+        )
     if kind == "paths":
         if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
             raise TaskError(f"{path}: {where} must be a list of mesh paths; got {quoted(value)}")
         return tuple(value)
     raise AssertionError(f"unknown field kind {kind}")
+
+
+def _fields_of(cls) -> str:
+    return ", ".join(f.name for f in dataclasses.fields(cls))
 
 
 def _parse_quantity(value, meta: dict, where: str, path: Path) -> float | None:

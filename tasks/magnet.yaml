@@ -18,6 +18,7 @@ gripper:
   finger_length: 100 mm       # defaults of the original gripper-optimization software
   finger_thickness: 20 mm
   tcp_offset: 75 mm
+  mount: generic_m5            # two counterbored M5 bolt holes near the base (docs/mount.md)
 
 grasp:
   position: [0 mm, 0 mm, 0 mm]  # the disc's centre at the TCP: its 3 mm rim meets the slot

@@ -156,7 +156,8 @@ def test_sms_job_writes_the_commands_files_and_text(tmp_path, capsys):
     cli_files, job_files = _files(cli_out), _files(job_out)
     assert set(cli_files) == set(job_files) == {
         "left_base.stl", "right_base.stl", "left_insert.stl", "right_insert.stl",
-        "gripper.urdf", "selection.json", "plots/feasibility.png", "plots/envelope.png"}
+        "print_sheet.yaml", "gripper.urdf", "selection.json", "plots/feasibility.png",
+        "plots/envelope.png"}
     for name in cli_files:
         if name == "selection.json":
             assert _without_wall_times(json.loads(job_files[name])) == _without_wall_times(
@@ -165,7 +166,8 @@ def test_sms_job_writes_the_commands_files_and_text(tmp_path, capsys):
             assert job_files[name] == cli_files[name], name
     assert [str(p) for p in result.files] == [str(job_out / n) for n in (
         "left_base.stl", "right_base.stl", "left_insert.stl", "right_insert.stl",
-        "gripper.urdf", "selection.json", "plots/feasibility.png", "plots/envelope.png")]
+        "print_sheet.yaml", "gripper.urdf", "selection.json", "plots/feasibility.png",
+        "plots/envelope.png")]
     assert _untimed(result.summary().replace(str(job_out), str(cli_out))) == _untimed(
         printed.rstrip("\n"))
     assert result.A >= result.Amin > 0 and result.B > 0 and result.t > 0

@@ -24,7 +24,8 @@ def test_export_job_writes_the_cli_files_byte_for_byte(tmp_path, capsys):
     printed = capsys.readouterr().out
     result = gripopt.export(MAGNET, design="d=1mm", out=tmp_path / "job")
     assert _files(tmp_path / "job") == _files(tmp_path / "cli")
-    assert [p.name for p in result.files] == ["left.stl", "right.stl", "gripper.urdf"]
+    assert [p.name for p in result.files] == [
+        "left.stl", "right.stl", "print_sheet.yaml", "gripper.urdf"]
     assert result.summary().replace(str(tmp_path / "job"), "") == printed.strip().replace(
         str(tmp_path / "cli"), ""
     )
@@ -37,7 +38,8 @@ def test_export_without_out_writes_nothing_until_write(tmp_path):
     result = gripopt.export(task, design={"d": "2 mm", "w": "1 mm"}, units="m")
     assert result.files == () and result.design.d == pytest.approx(2e-3)
     paths = result.write(tmp_path / "later")
-    assert sorted(p.name for p in paths) == ["gripper.urdf", "left.stl", "right.stl"]
+    assert sorted(p.name for p in paths) == [
+        "gripper.urdf", "left.stl", "print_sheet.yaml", "right.stl"]
     metres = result.write(tmp_path / "mm", units="mm")
     assert metres[0].read_bytes() != paths[0].read_bytes()  # mm STLs, not the metre ones
 

@@ -23,6 +23,7 @@ UNITS: dict[str, dict[str, float]] = {
     "acceleration": {"m/s^2": 1.0, "mm/s^2": 1e-3},
     "volume": {"m^3": 1.0, "cm^3": 1e-6, "mm^3": 1e-9, "l": 1e-3},
     "stiffness": {"N/m": 1.0, "N/mm": 1e3},
+    "density": {"kg/m^3": 1.0, "g/cm^3": 1e3},
     "dimensionless": {"": 1.0, "%": 0.01},
 }
 
@@ -129,6 +130,7 @@ DISPLAY_UNIT = {
     "mass": "g",
     "volume": "cm^3",
     "speed": "mm/s",
+    "density": "g/cm^3",
 }
 """The unit an engineer reads most easily, per dimension (SI where not listed)."""
 

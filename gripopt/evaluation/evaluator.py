@@ -426,6 +426,10 @@ class Evaluator:
             if design.family in COMPACTNESS_FAMILIES
             else None,
         }
+        if self.fingers.holes:
+            # The mount changes no trial, but it decides which designs are feasible: a
+            # design stored as infeasible for one mount must not be served for another.
+            document["mount"] = [repr(self.fingers.holes), self.task.gripper.min_wall]
         text = json.dumps(document, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()
 

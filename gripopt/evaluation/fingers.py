@@ -23,6 +23,7 @@ from gripopt.common.units import format_si
 from gripopt.evaluation.parallel import Executor
 from gripopt.geometry.finger import TOLERANCE, FingerGeometry, cutout_finger, flat_finger
 from gripopt.geometry.mesh import GeometryError
+from gripopt.geometry.mount import Hole, mount_problems, mounted_mesh
 from gripopt.geometry.urdf import gripper_urdf
 from gripopt.part_shaped import stage1
 from gripopt.part_shaped.insert import (
@@ -84,6 +85,21 @@ def finger_geometry(design: Design, gripper: Gripper, cut_position: float = 0.0)
     )
 
 
+def mount_holes(gripper: Gripper) -> tuple[Hole, ...]:
+    """The task's mount (``gripper.mount``) as holes in the left-finger frame: bolt
+    holes first, then pin holes, each numbered from 1."""
+    mount = gripper.mount
+    # origin: base measures z from the finger's base end, at z = -tcp_offset.
+    z_shift = -gripper.tcp_offset if mount.origin == "base" and mount.axis == "x" else 0.0
+    holes = []
+    for kind, label in ((mount.holes, "hole"), (mount.pins, "pin")):
+        for i, hole in enumerate(kind, start=1):
+            a, b = hole.at
+            holes.append(Hole(f"{label} {i}", mount.axis, (a, b + z_shift), hole.diameter,
+                              hole.depth, hole.counterbore.diameter, hole.counterbore.depth))
+    return tuple(holes)
+
+
 def mesh_in_grasp_frame(task: Task, mesh: MeshData) -> trimesh.Trimesh:
     """A part mesh placed at the task's grasp pose (TCP frame, m)."""
     pose = matrix_from_xyz_angles(task.grasp.position, task.grasp.rotation)
@@ -125,6 +141,8 @@ class FingerBuilder:
         self._stage: SMSStage | None = None
         self._areas: dict[tuple[float, float], float] = {}
         self._nominal: trimesh.Trimesh | None = None
+        self.holes = mount_holes(task.gripper)
+        self._contact_z_range: tuple[float, float] | None = None
 
     # -- the part and stage 1 ---------------------------------------------------------
 
@@ -390,18 +408,52 @@ class FingerBuilder:
         return None if reason == "feasible" else reason
 
     def build_problem(self, design: Design) -> str | None:
-        """Why ``design``'s fingers cannot be built, or None (they are built and kept).
+        """Why ``design``'s fingers cannot be built or bolted on, or None (they are built
+        and kept).
 
         The geometry steps raise :class:`GeometryError` when a boolean gives no valid
         solid (e.g. a manifold3d union that leaves a ceiling in an undercut-free sweep);
         for one design of a search that is a design to score 0, not the end of the search.
-        Any other error is a bug and propagates.
+        So is a design whose cutout or cavity leaves no room for the task's mount
+        (:meth:`mount_problem`). Any other error is a bug and propagates.
         """
         try:
-            self.geometry(design)
+            geometry = self.geometry(design)
         except GeometryError as error:
             return f"its fingers could not be built: {error}"
+        return self.mount_problem(geometry)
+
+    def mount_problem(self, geometry: Fingers) -> str | None:
+        """Why the task's mount does not fit these fingers, or None (also without a
+        mount): the first problem :func:`~gripopt.geometry.mount.mount_problems` finds."""
+        if not self.holes:
+            return None
+        bodies = [geometry.left] if isinstance(geometry, FingerGeometry) else [
+            geometry.left_base, geometry.right_base]
+        for body in bodies:
+            problems = mount_problems(body, self.holes, self.task.gripper.min_wall,
+                                      self.contact_z_range)
+            if problems:
+                more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+                return f"the mount does not fit: {problems[0]}{more}"
         return None
+
+    @property
+    def contact_z_range(self) -> tuple[float, float]:
+        """The z range (TCP frame, m) the part can touch the fingers over: the nominal
+        part's at its grasp pose, widened by the largest perturbation of the robustness
+        trial set (its translation along z and its largest rotation swinging the part's
+        farthest point)."""
+        if self._contact_z_range is None:
+            u = self.task.uncertainty
+            bounds = u.bounds.as_array() * u.robustness_scale
+            if u.distribution == "gaussian":
+                bounds = 3.0 * bounds  # truncated at 3 sigma
+            radius = float(np.linalg.norm(self.nominal.vertices, axis=1).max())
+            margin = bounds[2] + radius * math.sin(min(float(bounds[3:].max()), math.pi / 2))
+            low, high = self.nominal.bounds[:, 2]
+            self._contact_z_range = (float(low - margin), float(high + margin))
+        return self._contact_z_range
 
     def insert_contact(self, design: Design, part_mass: float) -> tuple[float | None, float | None]:
         """Contact stiffness (N/m) and damping (N s/m) of the compliant insert, or None.
@@ -438,18 +490,23 @@ def finger_pieces(
     return geometry.pieces, None
 
 
-def finger_meshes(geometry: Fingers) -> dict[str, trimesh.Trimesh]:
-    """The printable meshes by file name (``left.stl`` ... or ``left_base.stl`` ...)."""
+def finger_meshes(geometry: Fingers, holes: Sequence[Hole] = ()) -> dict[str, trimesh.Trimesh]:
+    """The printable meshes by file name (``left.stl`` ... or ``left_base.stl`` ...), the
+    mount's ``holes`` cut into the rigid fingers (each in its own left-finger frame)."""
     if isinstance(geometry, ConformalFingers):
+        bases = [mounted_mesh(base, holes) for base in (geometry.left_base, geometry.right_base)]
         if geometry.left_insert is None:
-            return {"left.stl": geometry.left_base, "right.stl": geometry.right_base}
+            return {"left.stl": bases[0], "right.stl": bases[1]}
         return {
-            "left_base.stl": geometry.left_base,
-            "right_base.stl": geometry.right_base,
+            "left_base.stl": bases[0],
+            "right_base.stl": bases[1],
             "left_insert.stl": geometry.left_insert,
             "right_insert.stl": geometry.right_insert,
         }
-    return {"left.stl": geometry.left, "right.stl": geometry.right}
+    left = mounted_mesh(geometry.left, holes)
+    # The right finger is the left one turned 180° about z, its mount with it.
+    right = trimesh.Trimesh(left.vertices * [-1.0, -1.0, 1.0], left.faces.copy(), process=False)
+    return {"left.stl": left, "right.stl": right}
 
 
 def gripper_urdf_for(
@@ -476,34 +533,93 @@ def gripper_urdf_for(
     )
 
 
+#: The file beside the finger STLs that says how to print each (``print_sheet.yaml``).
+PRINT_SHEET = "print_sheet.yaml"
+
+
+@dataclass(frozen=True)
+class WrittenFingers:
+    """What :func:`write_fingers` wrote: the file names (meshes, the print sheet, the
+    URDF) and each mesh's printability checks, by file name."""
+
+    names: tuple[str, ...]
+    checks: dict  # str -> PrintCheck
+
+    def lines(self, min_wall: float) -> tuple[str, ...]:
+        """For a summary: one line per STL, then a ``warning:`` line per printability
+        problem, naming its file."""
+        return (*(f"print: {check.summary(name)}" for name, check in self.checks.items()),
+                *(f"warning: {name}: {problem}" for name, check in self.checks.items()
+                  for problem in check.problems(min_wall)))
+
+
+def print_sheet_lines(directory, min_wall: float) -> tuple[str, ...]:
+    """The printability lines of the fingers written into ``directory`` (from its
+    :data:`PRINT_SHEET`): one per STL, then a ``warning:`` line per problem; empty when
+    there is no sheet."""
+    from pathlib import Path
+
+    import yaml
+
+    from gripopt.geometry.printability import PrintCheck
+
+    path = Path(directory) / PRINT_SHEET
+    if not path.exists():
+        return ()
+    files = yaml.safe_load(path.read_text(encoding="utf-8"))["files"]
+    names = [field.name for field in dataclasses.fields(PrintCheck)]
+    checks = {name: PrintCheck(**{key: tuple(value) if isinstance(value, list) else value
+                                  for key, value in entry.items() if key in names})
+              for name, entry in files.items()}
+    return WrittenFingers((), checks).lines(min_wall)
+
+
 def write_fingers(
     geometry: Fingers,
     design: Design,
-    gripper: Gripper,
+    task: Task,
     directory,
     urdf_directory=None,
     units: str = "mm",
-) -> list[str]:
-    """Write the printable finger meshes into ``directory`` and ``gripper.urdf``.
+) -> WrittenFingers:
+    """Write the printable finger meshes, their print sheet and ``gripper.urdf``.
 
-    The STLs are in ``units`` ("mm", what slicers read, or "m"); the URDF goes into
-    ``urdf_directory`` (default ``directory``), stays in SI and scales the meshes it
-    names (relative to itself); it carries the rigid parts (an insert is printed
-    separately). Returns the file names written, meshes first.
+    The meshes carry the task's mount (``gripper.mount``). The STLs go into
+    ``directory`` in ``units`` ("mm", what slicers read, or "m"); beside them
+    :data:`PRINT_SHEET` gives, for each, the printability checks
+    (:func:`~gripopt.geometry.printability.check_printability`: watertight, the thinnest
+    wall, the recommended orientation and its overhangs, volume and mass in the finger
+    material). The URDF goes into ``urdf_directory`` (default ``directory``), stays in
+    SI and scales the meshes it names (relative to itself); it carries the rigid parts
+    (an insert is printed separately).
     """
     import os
     from pathlib import Path
 
     from gripopt.common.files import write_text_atomic
     from gripopt.geometry.mesh import STL_UNITS, printable_mesh, write_stl_atomic
+    from gripopt.geometry.printability import check_printability
+    from gripopt.task import to_yaml
 
+    gripper = task.gripper
     directory = Path(directory)
     urdf_directory = directory if urdf_directory is None else Path(urdf_directory)
-    meshes = finger_meshes(geometry)
+    meshes = finger_meshes(geometry, mount_holes(gripper))
+    checks = {}
     for name, mesh in meshes.items():
         # Parametric fingers are exact and clean; part-shaped ones need the STL clean-up.
         is_clean = isinstance(geometry, FingerGeometry)
-        write_stl_atomic(mesh if is_clean else printable_mesh(mesh), directory / name, units)
+        written = mesh if is_clean else printable_mesh(mesh)
+        write_stl_atomic(written, directory / name, units)
+        checks[name] = check_printability(written, task.finger.material.density)
+    sheet = {
+        "units": "SI (m, m^2, m^3, kg); orientation: the finger-frame face that lies on the bed",
+        "material_density": task.finger.material.density,
+        "min_wall": gripper.min_wall,
+        "files": {name: {**check.as_dict(), "problems": check.problems(gripper.min_wall)}
+                  for name, check in checks.items()},
+    }
+    write_text_atomic(directory / PRINT_SHEET, to_yaml(sheet))
     left, right = list(meshes)[:2]
     relative = os.path.relpath(directory, urdf_directory)
     urdf = gripper_urdf_for(
@@ -515,4 +631,4 @@ def write_fingers(
         mesh_scale=1.0 / STL_UNITS[units],
     )
     write_text_atomic(urdf_directory / "gripper.urdf", urdf)
-    return [*meshes, "gripper.urdf"]
+    return WrittenFingers((*meshes, PRINT_SHEET, "gripper.urdf"), checks)

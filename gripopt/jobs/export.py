@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ class ExportResult(JobResult):
     geometry: Any  # FingerGeometry or ConformalFingers
     units: str
     files: tuple[Path, ...] = ()
+    printability: tuple[str, ...] = ()  # one line per STL written, then its problems
 
     @property
     def volume(self) -> float:
@@ -32,18 +34,19 @@ class ExportResult(JobResult):
         return float(self.geometry.volume)
 
     def write(self, out, units: str | None = None) -> list[Path]:
-        """Write the finger STLs (in ``units``, default the result's) and ``gripper.urdf``
-        into ``out``; returns the paths, meshes first."""
+        """Write the finger STLs (in ``units``, default the result's), their print sheet
+        and ``gripper.urdf`` into ``out``; returns the paths, meshes first."""
+        return [Path(out) / name for name in self._write(out, units).names]
+
+    def _write(self, out, units: str | None):
         from gripopt.evaluation.fingers import write_fingers
 
         out = check_writable(Path(out))
         try:
-            names = write_fingers(
-                self.geometry, self.design, self.task.gripper, out, units=units or self.units
-            )
+            return write_fingers(self.geometry, self.design, self.task, out,
+                                 units=units or self.units)
         except OSError as error:
             raise JobError(f"cannot write the fingers to {out} ({error.strerror})") from None
-        return [out / name for name in names]
 
     def summary(self) -> str:
         from gripopt.common.units import format_si
@@ -51,6 +54,7 @@ class ExportResult(JobResult):
         lines = [
             f"design: {self.design.family} {self.design.describe()}",
             f"finger volume {format_si(self.volume, 'volume')} (each, the larger side)",
+            *self.printability,
         ]
         return "\n".join([*lines, *(str(path) for path in self.files)])
 
@@ -98,7 +102,13 @@ def export(
     task = resolve_task(task, overrides)
     builder = FingerBuilder(task)
     chosen = resolve_design(task, design, run, builder)
+    problem = builder.build_problem(chosen)
+    if problem is not None:
+        raise JobError(f"{task.source}: the {chosen.family} design {chosen.describe()}: {problem}")
     result = ExportResult(task, chosen, builder.geometry(chosen), units)
     if out is None:
         return result
-    return ExportResult(task, chosen, result.geometry, units, tuple(result.write(out)))
+    written = result._write(out, units)
+    return dataclasses.replace(
+        result, files=tuple(Path(out) / name for name in written.names),
+        printability=written.lines(task.gripper.min_wall))

@@ -24,8 +24,9 @@ from pathlib import Path
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
 from gripopt.common.units import display_unit, format_si, format_si_exact
 from gripopt.evaluation.evaluator import NOT_RECORDED, Evaluator, trials_csv
+from gripopt.evaluation.fingers import PRINT_SHEET, print_sheet_lines
 from gripopt.evaluation.quality import INDEX_LABELS
-from gripopt.geometry.finger import fallback_description
+from gripopt.geometry.finger import FingerGeometry, fallback_description
 from gripopt.jobs._base import (
     STL_UNIT_NAMES,
     JobError,
@@ -277,13 +278,11 @@ def write_outputs(
     write_text_atomic(run_dir / "best.yaml", best_fragment(
         design, document, validation, tie_lines(ties, points, task)))
     geometry = evaluator.geometry(design)
-    finger_files = write_fingers(
-        geometry, design, task.gripper, run_dir / "fingers", run_dir, units=units
-    )
+    fingers = write_fingers(geometry, design, task, run_dir / "fingers", run_dir, units=units)
     written = [run_dir / RESOLVED_TASK, run_dir / "best.yaml"]
     collision_model = collision_model_of(document)
-    written += [run_dir / "fingers" / name for name in finger_files[:-1]]
-    written.append(run_dir / finger_files[-1])  # gripper.urdf
+    written += [run_dir / "fingers" / name for name in fingers.names[:-1]]
+    written.append(run_dir / fingers.names[-1])  # gripper.urdf
     stage_images, stage_rows = [], []
     if design.family in STAGE1_FAMILIES:
         from gripopt.jobs.sms import write_stage1
@@ -404,6 +403,7 @@ def write_outputs(
             if best_record.get("stop_reason") == "zero_objective"
             else []
         )
+        + [tuple(line.split(": ", 1)) for line in fingers.lines(task.gripper.min_wall)]
         + ([("wall time", f"{wall_time:.1f} s")] if wall_time is not None else []),
         "best": [
             (name, format_si(value, DESIGN_VARIABLES[name].dimension))
@@ -411,8 +411,9 @@ def write_outputs(
         ],
         "indices": _index_rows(document, weights),
         "images": [
-            ("The best fingers holding the part at the reference grasp, after the lift "
-             "(side view along the finger width; oblique view from above)", grasp_png),
+            ("The best fingers with the part seated at its grasp pose: the contact region "
+             "in orange, the mount's holes and the main dimensions labelled; right, the left "
+             "finger's inner face seen along the closing axis", grasp_png),
             ("The best finger, cut through its middle (y = 0), its design variables "
              "labelled", finger_png),
         ]
@@ -427,8 +428,10 @@ def write_outputs(
         "files": [
             *(
                 (f"fingers/{name}", f"printable finger part, STL in {STL_UNIT_NAMES[units]}")
-                for name in finger_files[:-1]
+                for name in fingers.checks
             ),
+            (f"fingers/{PRINT_SHEET}", "how to print each part: orientation, overhangs, "
+                                       "thinnest wall, volume and mass"),
             ("", f"finger volume {format_si(geometry.volume, 'volume')} each"),
             ("gripper.urdf", "two-finger gripper with these fingers (SI, meshes scaled)"),
             ("best.yaml", "the best design as a task-file fragment"),
@@ -465,20 +468,19 @@ def _collision_model_text(model: str) -> str:
 
 
 def _best_design_pictures(task: Task, evaluator: Evaluator, design: Design, geometry):
-    """PNGs of the best fingers holding the part (the reference trial, rendered at its
-    end: what was scored) and of the finger's section with its design variables."""
-    from gripopt.evaluation.fingers import finger_meshes
-    from gripopt.report import finger_figure, plots
-    from gripopt.report.animation import png_bytes
-    from gripopt.sim import render_trial
+    """PNGs of the best fingers with the part seated between them (a shaded view and
+    one along the closing axis, the mount's holes, the contact region and the main
+    dimensions labelled) and of the finger's section with its design variables."""
+    import numpy as np
+    import trimesh
 
-    reference = evaluator.specs(design)[0]  # variant 0's unperturbed trial
-    size = max(part.max_radius for part in evaluator.parts)
-    frames = render_trial(reference, n_frames=2, size=(360, 270),
-                          camera_distance=max(0.06, 12 * size))
+    from gripopt.evaluation.fingers import finger_meshes
+    from gripopt.report import finger_figure, grasp_picture, plots
+
+    holes = evaluator.fingers.holes
+    printed = finger_meshes(geometry, holes)
     parts = {"left.stl": "finger", "left_base.stl": "base", "left_insert.stl": "insert"}
-    meshes = {parts[name]: mesh for name, mesh in finger_meshes(geometry).items()
-              if name in parts}
+    meshes = {parts[name]: mesh for name, mesh in printed.items() if name in parts}
     section = finger_figure.finger_section_data(
         meshes,
         tuple(design.describe().split(", ")),
@@ -486,7 +488,32 @@ def _best_design_pictures(task: Task, evaluator: Evaluator, design: Design, geom
         f"{design.family} finger (left), section at y = 0",
     )
     figure = finger_figure.plot_finger_section(section).figure
-    return png_bytes(frames[-1]), plots.figure_png_bytes(figure)
+    # Both fingers in the left-finger frame, each whole (a base with its insert).
+    if isinstance(geometry, FingerGeometry):
+        sides = [printed["left.stl"]] * 2  # the right one is the left one turned about z
+    elif "left.stl" in printed:  # nominal_cut: rigid fingers, no insert
+        sides = [printed["left.stl"], printed["right.stl"]]
+    else:
+        sides = [trimesh.util.concatenate([printed[f"{side}_base.stl"],
+                                           printed[f"{side}_insert.stl"]])
+                 for side in ("left", "right")]
+    bounds = np.asarray(sides[0].bounds)
+    marks = [grasp_picture.HoleMark(_hole_label(hole), tuple(hole.centre(bounds)),
+                                    tuple(hole.direction()), hole.diameter) for hole in holes]
+    picture = grasp_picture.grasp_picture_data(
+        sides[0], sides[1], evaluator.fingers.nominal, holes=marks,
+        title=f"{design.family} fingers with the part at its grasp pose",
+    )
+    grasp_png = plots.figure_png_bytes(grasp_picture.plot_grasp_picture(picture))
+    return grasp_png, plots.figure_png_bytes(figure)
+
+
+def _hole_label(hole) -> str:
+    """``hole 1 Ø5.5`` (``, counterbore Ø9.5`` if it has one) for the grasp picture."""
+    label = f"{hole.label} Ø{hole.diameter * 1e3:.3g}"
+    if hole.counterbore_diameter > 0:
+        label += f", counterbore Ø{hole.counterbore_diameter * 1e3:.3g}"
+    return label
 
 
 def _index_rows(document: dict, weights: dict[str, float]) -> list[tuple[str, str, str, str]]:
@@ -567,6 +594,7 @@ class RunResult(JobResult):
     resume_command: str = ""  #: the command that continues an interrupted run
     ties: tuple[str, ...] = ()  #: the auto search's ties with the highest f, as sentences
     fallbacks: tuple[str, ...] = ()  #: a note on points simulated on a fallback collision model
+    printability: tuple[str, ...] = ()  #: the written STLs' printability, then its problems
 
     @property
     def f(self) -> float | None:
@@ -584,8 +612,8 @@ class RunResult(JobResult):
             f"{self.n_designs_simulated} designs simulated "
             f"({self.n_trials_simulated} trials), {self.n_designs_reused} taken from the store, "
             + (
-                f"{self.n_designs_infeasible} not simulated (outside the SMS feasible set or "
-                "not buildable, history.csv says which), "
+                f"{self.n_designs_infeasible} not simulated (outside the SMS feasible set, "
+                "not buildable or no room for the mount; history.csv says which), "
                 if self.n_designs_infeasible
                 else ""
             )
@@ -606,6 +634,7 @@ class RunResult(JobResult):
                 "simplex, population or screen) scored f = 0"
             )
         lines += [f"why f = 0: {reason}" for reason in self.zero_reasons]
+        lines += list(self.printability)
         lines.append(f"results: {self.run_dir}/report.html")
         return "\n".join(lines)
 
@@ -779,4 +808,6 @@ def optimize(
         resume_command=resume_command,
         ties=tuple(ties),
         fallbacks=tuple(fallback_lines(list(history))),
+        printability=print_sheet_lines(summary.run_dir / "fingers", task.gripper.min_wall)
+        if summary.status == "completed" else (),
     )

@@ -38,6 +38,7 @@ class SMSResult(JobResult):
     geometry_time: float  # s, base, cavity, insert, convex pieces
     bound_warnings: tuple[str, ...] = ()  # B* or t* on a bound of its grid
     files: tuple[Path, ...] = ()
+    printability: tuple[str, ...] = ()  # one line per STL written, then its problems
 
     @property
     def selection(self):
@@ -88,11 +89,16 @@ class SMSResult(JobResult):
         """Write the base and insert STLs (in ``units``, default the result's),
         ``gripper.urdf``, ``selection.json`` and the plots into ``out``; returns the
         paths, meshes first."""
+        return self._write(out, units)[0]
+
+    def _write(self, out, units: str | None):
+        """:meth:`write`'s paths, and the fingers' printability lines."""
         out = check_writable(Path(out))
-        names = write_fingers(self.geometry, self.design, self.task.gripper, out,
-                              units=units or self.units)
+        written = write_fingers(self.geometry, self.design, self.task, out,
+                                units=units or self.units)
         write_stage1(self.stage, out)
-        return [out / name for name in (*names, *STAGE1_FILES)]
+        paths = [out / name for name in (*written.names, *STAGE1_FILES)]
+        return paths, written.lines(self.task.gripper.min_wall)
 
     def summary(self) -> str:
         lines = [
@@ -102,6 +108,7 @@ class SMSResult(JobResult):
             f"{self.total_thickness * 1e3:.2f} mm",
             "grid cells: " + ", ".join(f"{k} {v}" for k, v in self.counts.items()),
             f"envelope + selection {self.stage_time:.2f} s, fingers {self.geometry_time:.2f} s",
+            *self.printability,
         ]
         return "\n".join([*lines, *(str(path) for path in self.files)])
 
@@ -153,6 +160,10 @@ def _stage1(task: Task, builder: FingerBuilder | None, units: str) -> SMSResult:
     start = time.perf_counter()
     geometry = builder.geometry(design)
     geometry_time = time.perf_counter() - start
+    problem = builder.mount_problem(geometry)
+    if problem is not None:
+        raise SMSError(f"{task.source}: the fingers at stage 1's (B*, t*) = "
+                       f"({design.B * 1e3:.2f} mm, {design.t * 1e3:.2f} mm): {problem}")
     return SMSResult(task, stage, design, geometry, units, geometry_time,
                      tuple(builder.stage1_bound_warnings()))
 
@@ -199,4 +210,5 @@ def sms(task, *, out=None, units: str = "mm", engine: str | None = None,
         warn(warning)
     if out is None:
         return result
-    return dataclasses.replace(result, files=tuple(result.write(out)))
+    paths, printability = result._write(out, None)
+    return dataclasses.replace(result, files=tuple(paths), printability=printability)
