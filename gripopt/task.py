@@ -556,6 +556,7 @@ class MeshData:
     path: Path
     vertices: np.ndarray  # (n, 3) float, m
     faces: np.ndarray  # (m, 3) int
+    repair: str = ""  # what was repaired to make the file a closed volume ("" if nothing)
 
 
 @dataclass(frozen=True, eq=False)
@@ -579,6 +580,12 @@ class Task:
     sms: SMSSettings
     output: Path
     raw: dict  # the task document after overrides, for task.resolved.yaml
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """What loading changed that the user should know: the part's and the variants'
+        mesh repairs."""
+        return tuple(mesh.repair for mesh in (self.part, *self.variants) if mesh.repair)
 
     def with_engine(self, engine: str) -> Task:
         """This task on another physics engine (``evaluation.engine``), as if the file
@@ -1386,7 +1393,7 @@ def _default_weights(objective: Objective, raw_objective, family: str) -> Object
 def _load_part_mesh(mesh_path: Path, units: str, where: str, path: Path) -> MeshData:
     # Imported here so that `load_task` of a bad YAML file stays fast and trimesh is
     # only needed once a mesh is named.
-    from gripopt.geometry.mesh import check_volume, load_mesh
+    from gripopt.geometry.mesh import check_volume, load_mesh, repair_solid
 
     problem = input_file_problem(mesh_path, MAX_MESH_BYTES)
     if problem:
@@ -1397,11 +1404,17 @@ def _load_part_mesh(mesh_path: Path, units: str, where: str, path: Path) -> Mesh
     except Exception as error:  # any reader failure is a user error here
         raise TaskError(f"{path}: {where}: cannot read mesh {str(mesh_path)!r} ({error})") from None
     problems = check_volume(mesh)
+    repair = ""
     if problems:
-        raise TaskError(
-            f"{path}: {where}: mesh {str(mesh_path)!r} is not a closed volume: "
-            + "; ".join(problems)
-        )
+        # Real CAD exports and scans are often open: the repair `gripopt plan` does,
+        # said as a note (Task.notes) with the change of volume it made.
+        try:
+            repaired = repair_solid(mesh, str(mesh_path))
+        except ValueError as error:
+            raise TaskError(f"{path}: {where}: {error}") from None
+        mesh = repaired.mesh
+        repair = (f"{where}: mesh {str(mesh_path)!r} was not a closed volume ("
+                  f"{'; '.join(problems)}); repaired: {repaired.describe()}")
     extent = float(np.max(mesh.extents))
     if not 1e-3 <= extent <= 1.0:
         from gripopt.geometry.mesh import unit_mixup_hint
@@ -1412,7 +1425,8 @@ def _load_part_mesh(mesh_path: Path, units: str, where: str, path: Path) -> Mesh
             + unit_mixup_hint(extent, scale).replace("(units:", "(object.units:")
         )
     return MeshData(
-        path=mesh_path, vertices=np.asarray(mesh.vertices, float), faces=np.asarray(mesh.faces)
+        path=mesh_path, vertices=np.asarray(mesh.vertices, float), faces=np.asarray(mesh.faces),
+        repair=repair,
     )
 
 

@@ -3,6 +3,7 @@
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -167,14 +168,60 @@ def test_missing_mesh(capsys, tmp_path, magnet_document, write_task):
     _assert_clear_error(code, err, "object.mesh", "missing.stl", "does not exist")
 
 
-def test_mesh_not_a_closed_volume(capsys, tmp_path, magnet_document, write_task):
+def test_an_open_mesh_is_repaired_with_a_note(capsys, tmp_path, magnet_document, write_task):
     box = trimesh.creation.box((10, 10, 10))
     open_box = trimesh.Trimesh(box.vertices, box.faces[:-2])  # two triangles missing
     open_box.export(tmp_path / "meshes" / "open.stl")
     magnet_document["object"]["mesh"] = "meshes/open.stl"
     magnet_document["object"]["primitive"] = "none"
+    path = write_task(magnet_document)
+    task = load_task(path)
+    assert task.part.vertices.shape == (9, 3)  # the box's 8 corners and the hole's centre
+    mesh = trimesh.Trimesh(task.part.vertices, task.part.faces)
+    assert mesh.is_volume and mesh.volume == pytest.approx(1e-6, rel=1e-9)
+    [note] = task.notes
+    assert note.startswith("object.mesh: mesh ")
+    assert "open.stl' was not a closed volume (mesh is not watertight); repaired: 1 hole " \
+           "filled (4 open edges); volume 1 cm³ (before the repair: 1 cm³, +0.0 %)" in note
+    code, err = _run_export(capsys, tmp_path, path)
+    assert code == 0 and note in err
+
+
+def test_a_mesh_no_repair_closes_says_how_to_fix_it(capsys, tmp_path, magnet_document,
+                                                     write_task):
+    # an L of two boxes, one side of it gone and a face of the rest flipped: the holes
+    # close, the winding stays inconsistent, and the hull is 1.5 times the volume
+    shape = trimesh.util.concatenate([
+        trimesh.creation.box((30, 10, 10), trimesh.transformations.translation_matrix((0, 0, 0))),
+        trimesh.creation.box((10, 10, 20), trimesh.transformations.translation_matrix((10, 0, 15))),
+    ])
+    faces = shape.faces[2:].copy()
+    faces[5] = faces[5, ::-1]
+    trimesh.Trimesh(shape.vertices, faces).export(tmp_path / "meshes" / "broken.stl")
+    magnet_document["object"]["mesh"] = "meshes/broken.stl"
+    magnet_document["object"]["primitive"] = "none"
     code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
-    _assert_clear_error(code, err, "object.mesh", "open.stl", "not a closed volume")
+    _assert_clear_error(code, err, "object.mesh", "broken.stl", "could not be repaired",
+                        "export it as a watertight solid", "close its holes")
+
+
+def test_the_open_mug_of_pybullet_data_is_repaired(capsys, tmp_path, magnet_document,
+                                                   write_task):
+    """pybullet's mug.obj, centred, 40 mm across and written as an STL in mm, as a user
+    would bring it: open (24 edges), it loads with a note of the repair."""
+    import pybullet_data  # ships with pybullet, a core dependency: never skipped
+
+    mug = trimesh.load(Path(pybullet_data.getDataPath()) / "objects" / "mug.obj", force="mesh")
+    mug.apply_translation(-mug.bounds.mean(axis=0))
+    mug.apply_scale(40.0 / mug.extents.max())
+    mug.export(tmp_path / "meshes" / "mug.stl")
+    assert not trimesh.load(tmp_path / "meshes" / "mug.stl").is_watertight
+    magnet_document["object"].update(mesh="meshes/mug.stl", primitive="none", mass="60 g")
+    magnet_document["gripper"]["stroke"] = "60 mm"
+    [note] = load_task(write_task(magnet_document)).notes
+    assert "mug.stl' was not a closed volume" in note and "2 holes filled (24 open edges)" in note
+    volume = float(note.split("; volume ")[1].split(" cm³")[0])
+    assert 7 < volume < 9  # cm³: the mug's wall, not its hull (about 24 cm³)
 
 
 def test_mesh_in_the_wrong_units(capsys, tmp_path, magnet_document, write_task):

@@ -85,6 +85,8 @@ def resolve_task(task, overrides: Sequence[str] = (), engine: str | None = None)
         source = task
         engine_override = [] if engine is None else [f"evaluation.engine={engine}"]
         task = load_task(task, [*overrides, *engine_override])
+    for text in task.notes:
+        note(text, to_stderr=True)
     try:
         task, planned = with_planned_grasp(task)
     except ValueError as error:

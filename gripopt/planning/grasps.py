@@ -87,15 +87,13 @@ import numpy as np
 import trimesh
 from numpy.lib.stride_tricks import sliding_window_view
 from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from gripopt.common.files import MAX_MESH_BYTES, input_file_problem
 from gripopt.common.perturb import make_rng
 from gripopt.common.poses import matrix_from_delta
-from gripopt.geometry.mesh import PLAUSIBLE_EXTENT, check_volume, load_mesh
+from gripopt.geometry.mesh import PLAUSIBLE_EXTENT, load_mesh, repair_solid
 from gripopt.task import Task
 
 __all__ = [
@@ -136,10 +134,6 @@ MIN_WIDTH = 1e-3
 
 #: Candidates whose robustness is computed exactly, per grasp kept.
 N_ROBUST_PER_K = 20
-
-#: Relative tolerance of the convex-hull repair: the hull replaces an open mesh only if
-#: its volume is within this fraction of the mesh's (holes ignored) volume.
-HULL_TOLERANCE = 0.2
 
 MM = 1e-3
 DEG = math.pi / 180.0
@@ -828,78 +822,9 @@ def plan_grasps(
 # Loading a part
 
 
-def _fill_holes(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """Close every boundary loop with a fan to a new vertex at the loop's centroid.
-
-    No loop ordering is needed: each boundary edge, reversed, makes one triangle with its
-    loop's centre (trimesh's own ``fill_holes`` needs networkx, which gripopt does not
-    depend on). Loops are the connected components of the boundary-edge graph.
-    """
-    boundary = mesh.edges[trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1)]
-    if len(boundary) == 0:
-        return mesh
-    n = len(mesh.vertices)
-    graph = coo_matrix((np.ones(len(boundary)), (boundary[:, 0], boundary[:, 1])), (n, n))
-    _, labels = connected_components(graph, directed=False)
-    loop_vertices = np.unique(boundary)
-    loops, vertex_loop = np.unique(labels[loop_vertices], return_inverse=True)
-    centres = np.zeros((len(loops), 3))
-    np.add.at(centres, vertex_loop, mesh.vertices[loop_vertices])
-    centres /= np.bincount(vertex_loop, minlength=len(loops))[:, None]
-    edge_loop = np.searchsorted(loops, labels[boundary[:, 0]])
-    caps = np.column_stack([boundary[:, 1], boundary[:, 0], n + edge_loop])
-    return trimesh.Trimesh(
-        vertices=np.vstack([mesh.vertices, centres]),
-        faces=np.vstack([mesh.faces, caps]),
-        process=True,
-    )
-
-
-def _flatness(mesh: trimesh.Trimesh) -> str | None:
-    """Why a mesh cannot bound a volume at all (too few triangles, all in one plane)."""
-    if len(mesh.faces) < 4:
-        return f"has {len(mesh.faces)} triangle(s), and a closed solid needs at least 4"
-    centred = mesh.vertices - mesh.vertices.mean(axis=0)
-    singular = np.linalg.svd(centred, compute_uv=False)
-    if singular[2] <= 1e-9 * max(singular[0], 1e-300):
-        return "is flat: all its vertices lie in one plane"
-    return None
-
-
 def _repair(mesh: trimesh.Trimesh, source: str) -> trimesh.Trimesh:
     """Return a valid solid from ``mesh`` or raise a ValueError naming ``source``."""
-    flat = _flatness(mesh)
-    if flat:
-        raise ValueError(f"part mesh '{source}' {flat}; a part must be a solid")
-    if not check_volume(mesh):
-        return mesh
-    mesh = mesh.copy()
-    # OBJ files split vertices by texture coordinate and normal: merge on position only.
-    mesh.merge_vertices(merge_tex=True, merge_norm=True)
-    mesh.update_faces(mesh.unique_faces() & mesh.nondegenerate_faces())
-    mesh.remove_unreferenced_vertices()
-    problems = check_volume(mesh)
-    if problems and not mesh.is_watertight:
-        mesh = _fill_holes(mesh)
-    # fix_inversion only: trimesh's fix_winding needs networkx, which gripopt does not
-    # depend on; a mesh wound inconsistently goes on to the convex-hull test below
-    if mesh.is_winding_consistent:
-        trimesh.repair.fix_inversion(mesh)
-    if not check_volume(mesh):
-        return mesh
-    hull = mesh.convex_hull
-    volume = abs(float(mesh.volume))
-    if abs(hull.volume - volume) <= HULL_TOLERANCE * hull.volume:
-        return hull
-    problems = "; ".join(check_volume(mesh))
-    counts = np.unique(mesh.edges_sorted, axis=0, return_counts=True)[1]
-    raise ValueError(
-        f"part mesh '{source}' is not a closed solid and could not be repaired ({problems}: "
-        f"{np.count_nonzero(counts == 1)} open edges, {np.count_nonzero(counts > 2)} edges "
-        f"shared by more than two faces); its convex hull ({hull.volume * 1e6:.3g} cm^3) "
-        f"differs from its volume ({volume * 1e6:.3g} cm^3) by more than "
-        f"{HULL_TOLERANCE:.0%}: export it as a watertight solid"
-    )
+    return repair_solid(mesh, source).mesh
 
 
 def _urdf_numbers(element, attribute: str, count: int, path: Path, default=None) -> list:
@@ -1013,7 +938,8 @@ def load_part(
     mesh : trimesh.Trimesh
         Watertight, consistently wound, positive volume. An open mesh is repaired (holes
         capped, normals fixed) or, failing that, replaced by its convex hull when the
-        hull's volume is within HULL_TOLERANCE of the mesh's.
+        hull's volume is within
+        ``geometry.mesh.HULL_TOLERANCE`` of the mesh's.
 
     Raises
     ------
