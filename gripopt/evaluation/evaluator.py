@@ -30,6 +30,7 @@ from gripopt.common.poses import (
     vector_from_matrix,
     vectors_from_matrices,
 )
+from gripopt.common.stages import long_step
 from gripopt.common.units import format_si
 from gripopt.evaluation import quality
 from gripopt.evaluation.contact import ContactModel, contact_model, curvature_radius
@@ -195,8 +196,12 @@ class Evaluation:
 def _part_model_of(mesh, task: Task) -> PartModel:
     """The simulated model of one of the task's part meshes; a decomposition that dies
     names the mesh's file."""
+    what = (f"the part {mesh.path.name!r} ({len(mesh.faces):,} faces): convex pieces for "
+            "the simulator")
     try:
-        return part_model(mesh.vertices, mesh.faces, task.object.mass, task.object.primitive)
+        with long_step(what):
+            return part_model(mesh.vertices, mesh.faces, task.object.mass,
+                              task.object.primitive)
     except DecompositionError as error:
         raise DecompositionError(f"{mesh.path}: the part could not be decomposed into "
                                  f"convex pieces: {error}") from None

@@ -19,6 +19,7 @@ import numpy as np
 import trimesh
 
 from gripopt.common.poses import matrix_from_xyz_angles
+from gripopt.common.stages import long_step
 from gripopt.common.units import format_si
 from gripopt.evaluation.parallel import Executor
 from gripopt.geometry.finger import TOLERANCE, FingerGeometry, cutout_finger, flat_finger
@@ -164,7 +165,8 @@ class FingerBuilder:
     def stage(self) -> SMSStage:
         """SMS stage 1: envelope and (B, t) selection (computed on first use)."""
         if self._stage is None:
-            self._stage = self._sms_stage()
+            with long_step("SMS stage 1: the envelope and the (B, t) selection"):
+                self._stage = self._sms_stage()
         return self._stage
 
     def _sms_stage(self) -> SMSStage:
@@ -250,7 +252,8 @@ class FingerBuilder:
             raise GeometryError(self._failures[design])
         if design not in self._geometries:
             try:
-                self._geometries[design] = self._build(design)
+                with long_step(f"building the {design.family} fingers of {design.describe()}"):
+                    self._geometries[design] = self._build(design)
             except GeometryError as error:
                 self._failures[design] = str(error)
                 raise
@@ -274,7 +277,10 @@ class FingerBuilder:
         if not missing or executor.n_jobs == 1:
             return  # geometry() builds them here on first use
         recipes = [self._recipe(design) for design in missing]
-        built = iter(executor.map(_build_sides, [side for sides, _ in recipes for side in sides]))
+        with long_step(f"building the fingers of {len(missing)} design"
+                       f"{'s' * (len(missing) > 1)} on {executor.n_jobs} workers"):
+            built = iter(executor.map(_build_sides,
+                                      [side for sides, _ in recipes for side in sides]))
         for design, (sides, join) in zip(missing, recipes):
             results = [next(built) for _ in sides]
             problems = [result for result in results if isinstance(result, str)]
