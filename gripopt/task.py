@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from gripopt.common.errors import GripoptError
 from gripopt.common.files import MAX_MESH_BYTES, input_file_problem
 from gripopt.common.units import UnitError, format_si, quoted, to_si
 
@@ -34,7 +35,7 @@ MOUNT_PRESET_DIRECTORY = Path(__file__).resolve().parent / "mounts"
 MOUNT_PRESETS = tuple(sorted(p.stem for p in MOUNT_PRESET_DIRECTORY.glob("*.yaml")))
 
 
-class TaskError(ValueError):
+class TaskError(GripoptError, ValueError):
     """A task file (or an override) is invalid. The message names file and field."""
 
 

@@ -151,3 +151,25 @@ def test_a_worker_does_not_import_what_only_the_coordinator_uses():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     )
     assert result.stdout.strip() == "[]", result.stdout
+
+
+def test_every_error_class_is_a_gripopt_error_and_exported():
+    """A library user can ``except gripopt.GripoptError`` (or any one error by its
+    exported name); the CLI turns every GripoptError into one message and exit 2."""
+    import importlib
+
+    import gripopt
+
+    found = {}
+    for path in PACKAGE.rglob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        module = ".".join(("gripopt", *path.relative_to(PACKAGE).with_suffix("").parts))
+        module = module.removesuffix(".__init__")
+        for node in tree.body:
+            if isinstance(node, ast.ClassDef) and node.name.endswith("Error"):
+                found[node.name] = module
+    assert len(found) >= 14
+    for name, module in found.items():
+        error = getattr(importlib.import_module(module), name)
+        assert issubclass(error, gripopt.GripoptError), name
+        assert getattr(gripopt, name) is error, f"gripopt.{name} is not exported"

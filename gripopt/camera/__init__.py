@@ -7,8 +7,10 @@ photographs into a camera file, :mod:`.pose` finds a part's pose in one photogra
 the tests and the bundled example.
 """
 
+from gripopt.common.errors import GripoptError
 
-class CameraError(ValueError):
+
+class CameraError(GripoptError, ValueError):
     """A problem with camera input the user can fix: names the file, exit 2.
 
     Defined here, away from OpenCV, so that the command line can catch it without

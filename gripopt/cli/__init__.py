@@ -27,34 +27,8 @@ from gripopt.cli.replay import add_replay
 from gripopt.cli.runs import add_report, add_runs
 from gripopt.cli.sms import add_sms
 from gripopt.cli.sweep import add_compare, add_sweep
-from gripopt.jobs._base import GripoptWarning, JobError
-
-
-def _user_errors() -> tuple[type[BaseException], ...]:
-    from gripopt.camera import CameraError
-    from gripopt.evaluation.parallel import ParallelError
-    from gripopt.evidence.sim_vs_real import RealTrialsError
-    from gripopt.evidence.sweeps import EvidenceError
-    from gripopt.geometry.mesh import GeometryError
-    from gripopt.geometry.part import DecompositionError
-    from gripopt.jobs.optimize import RunError
-    from gripopt.part_shaped.stage1 import SMSError
-    from gripopt.search.store import StoreError
-    from gripopt.task import TaskError
-
-    return (
-        JobError,
-        TaskError,
-        ParallelError,
-        RunError,
-        StoreError,
-        RealTrialsError,
-        EvidenceError,
-        SMSError,
-        CameraError,
-        GeometryError,  # the task's own design cannot be built (a search scores it 0)
-        DecompositionError,  # CoACD died on the part itself
-    )
+from gripopt.common.errors import GripoptError
+from gripopt.jobs._base import GripoptWarning
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -151,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         return EXIT_USAGE
     except Exception as error:
-        if not isinstance(error, _user_errors()):
+        if not isinstance(error, GripoptError):
             raise  # a bug, not a user error: the full traceback helps us fix it
         if args.debug:
             traceback.print_exc()

@@ -11,6 +11,8 @@ import math
 import re
 import reprlib
 
+from gripopt.common.errors import GripoptError
+
 #: Accepted units per physical dimension, as factors to the SI unit.
 UNITS: dict[str, dict[str, float]] = {
     "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6},
@@ -37,7 +39,7 @@ _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S*)
 _LONGEST_QUANTITY = 100
 
 
-class UnitError(ValueError):
+class UnitError(GripoptError, ValueError):
     """A quantity could not be read: wrong form or a unit of the wrong dimension."""
 
 

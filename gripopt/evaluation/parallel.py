@@ -14,6 +14,8 @@ from typing import Any
 
 import joblib
 
+from gripopt.common.errors import GripoptError
+
 BACKENDS = ("loky", "dask")
 CHUNKS_PER_WORKER = 4  # the first chunks: a few per worker, so the pool starts at once
 MAX_CHUNK = 32
@@ -40,7 +42,7 @@ def finish_time(costs: Sequence[float], sizes: Sequence[int], n_workers: int) ->
     return max(free)
 
 
-class ParallelError(RuntimeError):
+class ParallelError(GripoptError, RuntimeError):
     """The requested backend cannot run (missing extra, unreachable scheduler)."""
 
 

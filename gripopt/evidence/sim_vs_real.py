@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from gripopt.common.errors import GripoptError
 from gripopt.common.perturb import AXES, TrialSet
 from gripopt.common.units import UNITS
 from gripopt.task import TaskError, read_input_text
@@ -364,7 +365,7 @@ def majority_outcomes(table: SweepTable) -> np.ndarray:
 # --------------------------------------------------------------------------- real trials
 
 
-class RealTrialsError(ValueError):
+class RealTrialsError(GripoptError, ValueError):
     """A real trials CSV could not be read; ``problems`` lists every bad row found."""
 
     def __init__(self, problems: Sequence[str], n_more: int = 0):

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gripopt.common.errors import GripoptError
 from gripopt.common.perturb import AXES
 from gripopt.common.units import UnitError, format_si, quoted, to_si
 from gripopt.evaluation.evaluator import Evaluator
@@ -25,7 +26,7 @@ from gripopt.search.store import Store
 from gripopt.task import Design, Task, spaced_unit
 
 
-class EvidenceError(ValueError):
+class EvidenceError(GripoptError, ValueError):
     """Bad sweep or comparison arguments (axes, ranges, steps)."""
 
 

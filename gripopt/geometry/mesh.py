@@ -16,6 +16,7 @@ import trimesh
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from gripopt.common.errors import GripoptError
 from gripopt.common.files import MAX_MESH_BYTES, input_file_problem, write_bytes_atomic
 
 __all__ = [
@@ -31,7 +32,7 @@ __all__ = [
 ]
 
 
-class GeometryError(RuntimeError):
+class GeometryError(GripoptError, RuntimeError):
     """A geometry step gave no valid solid: a manifold3d boolean or construction that
     failed, left a ceiling in an undercut-free sweep, or left nothing printable. It
     belongs to the design being built (another design may build fine), not to the code.

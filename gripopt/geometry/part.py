@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from gripopt.common.errors import GripoptError
+
 COACD_THRESHOLD = 0.03  # concavity; 0.05 (CoACD's default) merges shallow grooves of small parts
 
 MAX_PART_PIECES = 100
@@ -180,7 +182,7 @@ def mesh_hash(vertices: np.ndarray, faces: np.ndarray, max_pieces: int = -1) -> 
     return digest.hexdigest()
 
 
-class DecompositionError(RuntimeError):
+class DecompositionError(GripoptError, RuntimeError):
     """CoACD could not decompose a mesh: its process died (it aborts on some meshes) or
     failed. For a finger body the design scores 0 with the reason; for the part itself
     the command stops with it."""

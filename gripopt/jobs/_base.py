@@ -25,6 +25,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from gripopt.common.errors import GripoptError
 from gripopt.common.files import output_file_problem, write_text_atomic
 
 #: ``progress(what, done, total)``: ``what`` names the unit ("trials", "designs").
@@ -33,7 +34,7 @@ Progress = Callable[[str, int, int], None]
 logger = logging.getLogger("gripopt")
 
 
-class JobError(ValueError):
+class JobError(GripoptError, ValueError):
     """A problem the user can fix (bad input, an unwritable output, a missing service)."""
 
 

@@ -6,8 +6,10 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 
+from gripopt.common.errors import GripoptError
 
-class WorkInStoreError(OSError):
+
+class WorkInStoreError(GripoptError, OSError):
     """Writing a job's files failed after the work; the simulated trials are kept in the
     store :attr:`store` (the database file), so running the job again simulates nothing.
 

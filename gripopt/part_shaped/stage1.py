@@ -33,6 +33,7 @@ import manifold3d
 import numpy as np
 import trimesh
 
+from gripopt.common.errors import GripoptError
 from gripopt.common.perturb import perturbations
 from gripopt.common.poses import matrix_from_delta
 from gripopt.geometry.mesh import from_manifold, to_manifold
@@ -91,7 +92,7 @@ _REMEDIES = {
 }
 
 
-class SMSError(ValueError):
+class SMSError(GripoptError, ValueError):
     """An SMS step failed: a boolean, an input in the wrong frame, an empty feasible set.
 
     ``grid`` holds the evaluated :class:`FeasibilityGrid` when the feasible set was empty

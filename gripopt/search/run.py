@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gripopt.common.errors import GripoptError
 from gripopt.common.perturb import SEEDLESS_GENERATORS, make_rng
 from gripopt.common.units import format_si
 from gripopt.evaluation.evaluator import (
@@ -47,7 +48,7 @@ from gripopt.task import DESIGN_VARIABLES, Design, Task, path_component_problem
 METHOD_NAMES = ("auto", *optimizers.METHODS)
 
 
-class RunError(ValueError):
+class RunError(GripoptError, ValueError):
     """A run cannot start (nothing to optimize, output not writable, nothing to resume)."""
 
 

@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from gripopt.common.errors import GripoptError
+
 __all__ = [
     "FILE_NAME",
     "RUN_STATUSES",
@@ -95,7 +97,7 @@ CREATE TABLE IF NOT EXISTS run_points (
 """
 
 
-class StoreError(Exception):
+class StoreError(GripoptError):
     """The store file cannot be used (not a gripopt store, not writable, corrupt) or a
     write would break its rules (a run's history is append-only)."""
 
