@@ -111,3 +111,29 @@ def test_grasp_auto_warns_on_a_low_planning_score(mug_task, capsys, monkeypatch)
     err = capsys.readouterr().err
     assert "warning: the planned grasp scores" in err and "below 1.0" in err
     assert f"gripopt plan {mug_task} --plot grasps.png" in err
+
+
+def test_the_planned_grasps_check_and_the_job_share_one_finger_builder(monkeypatch):
+    """Stage 1 and the start design's fingers are computed once per task: the check of
+    the planned grasp and the job ask the task's one builder (FingerBuilder.of)."""
+    from gripopt.evaluation.evaluator import Evaluator
+    from gripopt.evaluation.fingers import FingerBuilder
+    from gripopt.evaluation.parallel import Executor
+    from gripopt.jobs._base import warn_if_reference_not_held
+    from gripopt.task import load_task
+
+    from .conftest import ROOT
+
+    task = load_task(ROOT / "tasks" / "trapezoid_eol.yaml", ["evaluation.n_trials=1"])
+    stages = []
+    original = FingerBuilder._sms_stage
+    monkeypatch.setattr(FingerBuilder, "_sms_stage",
+                        lambda self: stages.append(self) or original(self))
+    warn_if_reference_not_held(task)
+    builder = FingerBuilder.of(task)
+    start = builder.stage1_design(task.design)
+    assert start in builder._geometries  # the check simulated stage 1's design
+    with Executor(n_jobs=1) as executor:
+        assert Evaluator(task, executor).fingers is builder
+    assert len(stages) == 1
+    assert FingerBuilder.of(load_task(ROOT / "tasks" / "trapezoid_eol.yaml")) is not builder

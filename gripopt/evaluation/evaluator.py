@@ -282,7 +282,7 @@ class Evaluator:
         self.grasp = matrix_from_xyz_angles(task.grasp.position, task.grasp.rotation)
         self.physics = self._physics_settings()
         self._object_digest = self._object_key()
-        self.fingers = FingerBuilder(task) if fingers is None else fingers
+        self.fingers = FingerBuilder.of(task) if fingers is None else fingers
         # Trials simulated, for tests and the benchmark; one list shared with the
         # first_trials evaluators, so their trials count here too.
         self._n_simulated = [0]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -132,8 +133,18 @@ class SMSStage:
 class FingerBuilder:
     """Finger geometry of any design of one task (part-shaped families included).
 
-    Geometry is a pure function of the design; results are kept per design.
+    Geometry is a pure function of the design; results are kept per design. A job gets
+    the task's one builder with :meth:`of`, so that stage 1 and each design's fingers
+    are computed once per task, whoever asks (the planned grasp's check, the job).
     """
+
+    @classmethod
+    def of(cls, task: Task) -> FingerBuilder:
+        """The builder of ``task`` (made on first use, kept while the task lives)."""
+        builder = _BUILDERS.get(task)
+        if builder is None:
+            builder = _BUILDERS[task] = cls(task)
+        return builder
 
     def __init__(self, task: Task):
         self.task = task
@@ -473,6 +484,10 @@ class FingerBuilder:
             s.insert_youngs_modulus, self.contact_area(design), s.insert_thickness
         )
         return k, 2.0 * s.insert_damping_ratio * math.sqrt(k * part_mass)
+
+
+#: Each task's builder (:meth:`FingerBuilder.of`); a task that is gone takes its along.
+_BUILDERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _build_sides(sides: list[Callable[[], FingerSide]]) -> list[FingerSide | str]:

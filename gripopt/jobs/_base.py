@@ -117,13 +117,16 @@ def warn_if_reference_not_held(task) -> None:
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor, n_trials=1)
         references = evaluator.trials.subset(evaluator.trials.is_reference)
-        (scored,) = evaluator.simulate([(task.design, references)])
+        # The design the job will start from: stage 1's (B*, t*) for an SMS family (its
+        # fingers, like stage 1, are built once: the job's builder is this one).
+        design = evaluator.fingers.stage1_design(task.design) or task.design
+        (scored,) = evaluator.simulate([(design, references)])
     for variant, (result, _) in enumerate(scored):
         if result.status != "held":
             warn(
                 f"the planned grasp's reference trial (variant {variant}) ends "
-                f"'{result.status}' with the task's design: the planned pose may not suit "
-                "these fingers"
+                f"'{result.status}' with the design the job starts from: the planned pose "
+                "may not suit these fingers"
             )
 
 

@@ -225,7 +225,7 @@ def compare(
         check_writable(Path(out))
     task_path = str(task.source) if isinstance(task, Task) else str(task)
     task = resolve_task(task, overrides, engine)
-    builder = FingerBuilder(task)
+    builder = FingerBuilder.of(task)
     chosen = resolve_design(task, design, run, builder)
     trials = sim_vs_real.sweep_trial_set_from_offsets(trials_real.offsets_by_axis())
     outcome, database = simulated_sweep(

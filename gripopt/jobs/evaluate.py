@@ -239,7 +239,7 @@ def evaluate(
     json_path = checked_output_file(json, "--json")
     csv_path = checked_output_file(trials_csv, "--trials-csv")
     task = resolve_task(task, overrides, engine)
-    builder = FingerBuilder(task)
+    builder = FingerBuilder.of(task)
     chosen = resolve_design(task, design, run, builder)
     problem = builder.build_problem(chosen)
     if problem is not None:

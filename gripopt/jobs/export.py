@@ -100,7 +100,7 @@ def export(
     if out is not None:
         check_writable(Path(out))
     task = resolve_task(task, overrides)
-    builder = FingerBuilder(task)
+    builder = FingerBuilder.of(task)
     chosen = resolve_design(task, design, run, builder)
     problem = builder.build_problem(chosen)
     if problem is not None:

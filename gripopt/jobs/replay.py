@@ -174,7 +174,7 @@ def replay(
     if out is not None:
         _checked_out(out)
     task = resolve_task(task, overrides)
-    builder = FingerBuilder(task)
+    builder = FingerBuilder.of(task)
     chosen = resolve_design(task, design, run, builder)
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor, n_trials=trials, seed=seed, fingers=builder)

@@ -154,7 +154,7 @@ def _stage1(task: Task, builder: FingerBuilder | None, units: str) -> SMSResult:
             f"{task.source}: gripopt sms needs finger.family: "
             f"{' or '.join(STAGE1_FAMILIES)}; the task's family is {task.design.family!r}"
         )
-    builder = builder or FingerBuilder(task)
+    builder = builder or FingerBuilder.of(task)
     stage = builder.stage
     design = builder.stage1_design(task.design)
     start = time.perf_counter()

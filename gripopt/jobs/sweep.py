@@ -219,7 +219,7 @@ def sweep(
     from gripopt.evidence import sweeps as evidence
 
     task = resolve_task(task, overrides, engine)
-    builder = FingerBuilder(task)
+    builder = FingerBuilder.of(task)
     chosen = resolve_design(task, design, run, builder)
     if axes is not None and not isinstance(axes, str):
         axes = ",".join(axes)
