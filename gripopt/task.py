@@ -582,6 +582,11 @@ class Task:
     output: Path
     raw: dict  # the task document after overrides, for task.resolved.yaml
 
+    def __getstate__(self) -> dict:
+        # What a job keeps on the task (its finger builder, with every finger built) is
+        # not the task: a worker that unpickles the task builds its own.
+        return {k: v for k, v in self.__dict__.items() if not k.startswith("_")}
+
     @property
     def notes(self) -> tuple[str, ...]:
         """What loading changed that the user should know: the part's and the variants'
@@ -899,6 +904,9 @@ def apply_override(document: dict, override: str, path: Path) -> None:
         if not isinstance(child, dict):
             raise TaskError(f"{label}: {'.'.join(parts[: depth + 1])} is not a section in {path}")
         node = child
+    if parts == ["gripper", "mount"] and isinstance(value, dict) \
+            and isinstance(node.get("mount"), str):
+        node["mount"] = read_mount(node["mount"], path)  # a mapping merges into its fields
     _merge(node, parts, value)
 
 

@@ -136,4 +136,14 @@ def test_the_planned_grasps_check_and_the_job_share_one_finger_builder(monkeypat
     with Executor(n_jobs=1) as executor:
         assert Evaluator(task, executor).fingers is builder
     assert len(stages) == 1
-    assert FingerBuilder.of(load_task(ROOT / "tasks" / "trapezoid_eol.yaml")) is not builder
+    # kept on the task, out of its pickle, and gone with it
+    import gc
+    import pickle
+    import weakref
+
+    assert "_finger_builder" not in pickle.loads(pickle.dumps(task)).__dict__
+    gone = weakref.ref(builder)
+    del task, builder
+    stages.clear()  # the counter's own references
+    gc.collect()
+    assert gone() is None

@@ -71,6 +71,9 @@ def test_the_presets_are_there_and_read_like_a_task_field():
 def test_a_mount_follows_set_and_merges_into_a_preset(tmp_path):
     task = load_task(MAGNET, [M5, "gripper.mount.origin=tcp", "gripper.min_wall=2 mm"])
     assert task.gripper.mount.origin == "tcp" and len(task.gripper.mount.holes) == 2
+    # a mapping merges into the preset the task names, field by field
+    merged = load_task(MAGNET, ["gripper.mount={origin: tcp}"]).gripper.mount
+    assert merged.origin == "tcp" and merged.holes == task.gripper.mount.holes
     assert task.gripper.min_wall == pytest.approx(2e-3)
     # the resolved document records the preset's holes, not its name
     assert task.raw["gripper"]["mount"]["holes"][0]["diameter"] == "5.5 mm"
@@ -238,3 +241,33 @@ def test_the_trials_of_a_design_with_and_without_a_mount_are_identical():
         objective = evaluation.objective
     assert records[0] == records[1]
     assert objective > 0
+
+
+def test_a_hole_off_the_centre_line_turns_with_the_right_finger(tmp_path):
+    mount = "gripper.mount={axis: x, origin: base, holes: [{at: [5 mm, 10 mm], diameter: 4 mm}]}"
+    gripopt.export(MAGNET, design="d=5mm,w=1mm", out=tmp_path, overrides=[mount])
+    [(left, _)] = _hole_loops(trimesh.load(tmp_path / "left.stl"), -10.0)
+    [(right, _)] = _hole_loops(trimesh.load(tmp_path / "right.stl"), 10.0)
+    np.testing.assert_allclose(left, (5.0, -65.0), atol=1e-6)
+    np.testing.assert_allclose(right, (-5.0, -65.0), atol=1e-6)  # (x, y, z) -> (-x, -y, z)
+
+
+@pytest.mark.parametrize("rotation", ["[0 deg, 0 deg, 0 deg]", "[90 deg, 0 deg, 30 deg]"])
+def test_the_contact_range_holds_the_part_in_every_trial(rotation):
+    """The z range a hole may not open in holds the part's vertices at every pose of the
+    trial set and of the robustness set, as the simulator places them (grasp @ delta)."""
+    from gripopt.common.poses import matrix_from_delta, matrix_from_xyz_angles
+
+    task = load_task(MAGNET, [f"grasp.rotation={rotation}", "uncertainty.bounds.z=3 mm",
+                              "uncertainty.bounds.Ry=20 deg"])
+    low, high = FingerBuilder.of(task).contact_z_range
+    grasp = matrix_from_xyz_angles(task.grasp.position, task.grasp.rotation)
+    vertices = np.c_[task.part.vertices, np.ones(len(task.part.vertices))]
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(task, executor, with_robustness=True)
+    zs = [(vertices @ (grasp @ matrix_from_delta(delta)).T)[:, 2]
+          for trials in (evaluator.trials, evaluator.robustness_trials)
+          for delta in trials.deltas]
+    assert low <= min(z.min() for z in zs) and max(z.max() for z in zs) <= high
+    # and it is not far wider than they are (the bound is tight to a few mm)
+    assert high - max(z.max() for z in zs) < 0.01

@@ -434,7 +434,8 @@ class Evaluator:
         if self.fingers.holes:
             # The mount changes no trial, but it decides which designs are feasible: a
             # design stored as infeasible for one mount must not be served for another.
-            document["mount"] = [repr(self.fingers.holes), self.task.gripper.min_wall]
+            document["mount"] = [repr(self.fingers.holes), self.task.gripper.min_wall,
+                                 self.fingers.contact_z_range]
         text = json.dumps(document, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()
 

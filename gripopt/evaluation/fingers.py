@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -19,6 +18,7 @@ from functools import partial
 import numpy as np
 import trimesh
 
+from gripopt.common.perturb import TRUNCATION
 from gripopt.common.poses import matrix_from_xyz_angles
 from gripopt.common.stages import long_step
 from gripopt.common.units import format_si
@@ -39,6 +39,9 @@ from gripopt.part_shaped.insert import (
 from gripopt.task import DESIGN_VARIABLES, STAGE1_FAMILIES, Design, Gripper, MeshData, Task
 
 Fingers = FingerGeometry | ConformalFingers
+
+#: The attribute of a Task that holds its builder (:meth:`FingerBuilder.of`).
+TASK_ATTRIBUTE = "_finger_builder"
 
 
 def canonical_design(design: Design) -> Design:
@@ -140,10 +143,12 @@ class FingerBuilder:
 
     @classmethod
     def of(cls, task: Task) -> FingerBuilder:
-        """The builder of ``task`` (made on first use, kept while the task lives)."""
-        builder = _BUILDERS.get(task)
+        """The builder of ``task``: made on first use and kept on the task, so that it
+        lives as long as the task and no longer (``Task`` leaves it out of a pickle)."""
+        builder = task.__dict__.get(TASK_ATTRIBUTE)
         if builder is None:
-            builder = _BUILDERS[task] = cls(task)
+            builder = cls(task)
+            object.__setattr__(task, TASK_ATTRIBUTE, builder)  # a frozen dataclass
         return builder
 
     def __init__(self, task: Task):
@@ -457,19 +462,29 @@ class FingerBuilder:
 
     @property
     def contact_z_range(self) -> tuple[float, float]:
-        """The z range (TCP frame, m) the part can touch the fingers over: the nominal
-        part's at its grasp pose, widened by the largest perturbation of the robustness
-        trial set (its translation along z and its largest rotation swinging the part's
-        farthest point)."""
+        """The z range (TCP frame, m) over which the part can touch the fingers: the z range
+        of the part and its variants at the grasp pose, widened by the largest pose error of
+        any trial.
+
+        A trial moves the part by its perturbation in the part's frame, about the mesh
+        origin (``grasp @ delta``). So a translation bound b_i moves TCP z by at most
+        |R[2, i]|·b_i, where R is the grasp rotation. A rotation of θ (at most the sum
+        of the Rx, Ry and Rz bounds) moves a point at distance r from the origin by at
+        most 2r·sin(θ/2). The bounds are the robustness set's when it is the wider one.
+        A Gaussian set's are 3σ (its truncation).
+        """
         if self._contact_z_range is None:
-            u = self.task.uncertainty
-            bounds = u.bounds.as_array() * u.robustness_scale
+            task, u = self.task, self.task.uncertainty
+            bounds = u.bounds.as_array() * max(1.0, u.robustness_scale)
             if u.distribution == "gaussian":
-                bounds = 3.0 * bounds  # truncated at 3 sigma
-            radius = float(np.linalg.norm(self.nominal.vertices, axis=1).max())
-            margin = bounds[2] + radius * math.sin(min(float(bounds[3:].max()), math.pi / 2))
-            low, high = self.nominal.bounds[:, 2]
-            self._contact_z_range = (float(low - margin), float(high + margin))
+                bounds = TRUNCATION * bounds
+            rotation = matrix_from_xyz_angles(task.grasp.position, task.grasp.rotation)[:3, :3]
+            meshes = [task.part, *task.variants]
+            radius = max(float(np.linalg.norm(m.vertices, axis=1).max()) for m in meshes)
+            angle = min(float(bounds[3:].sum()), math.pi)
+            margin = float(np.abs(rotation[2]) @ bounds[:3]) + 2 * radius * math.sin(angle / 2)
+            z = np.concatenate([mesh_in_grasp_frame(task, m).vertices[:, 2] for m in meshes])
+            self._contact_z_range = (float(z.min() - margin), float(z.max() + margin))
         return self._contact_z_range
 
     def insert_contact(self, design: Design, part_mass: float) -> tuple[float | None, float | None]:
@@ -484,10 +499,6 @@ class FingerBuilder:
             s.insert_youngs_modulus, self.contact_area(design), s.insert_thickness
         )
         return k, 2.0 * s.insert_damping_ratio * math.sqrt(k * part_mass)
-
-
-#: Each task's builder (:meth:`FingerBuilder.of`); a task that is gone takes its along.
-_BUILDERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _build_sides(sides: list[Callable[[], FingerSide]]) -> list[FingerSide | str]:

@@ -96,7 +96,7 @@ class Hole:
         return 0.5 * max(self.diameter, self.counterbore_diameter)
 
     def describe(self) -> str:
-        """``hole 1 (Ø5.5 mm at y 0 mm, z -65 mm)``."""
+        """``hole 1 (Ø5.5 mm at y 0 mm, z -65 mm)``: z in the finger frame (from the TCP)."""
         names = ("y", "z") if self.axis == "x" else ("x", "y")
         place = ", ".join(f"{n} {v * 1e3:.6g} mm" for n, v in zip(names, self.at))
         return f"{self.label} (Ø{self.diameter * 1e3:.6g} mm at {place})"
@@ -225,10 +225,16 @@ def _wall_problems(hole: Hole, bounds: np.ndarray, min_wall: float) -> list[str]
     names = ("y", "z") if hole.axis == "x" else ("x", "y")
     problems = []
     for name, index, centre in zip(names, across, hole.at):
-        for face in (bounds[0][index], bounds[1][index]):
+        low, high = bounds[0][index], bounds[1][index]
+        if not low <= centre <= high:
+            problems.append(
+                f"{hole.describe()} lies outside the finger ({name} from {low * 1e3:.6g} to "
+                f"{high * 1e3:.6g} mm)"
+            )
+            continue
+        for face in (low, high):
             wall = abs(centre - face) - hole.outer_radius
-            inside = bounds[0][index] <= centre <= bounds[1][index]
-            if not inside or wall < min_wall:
+            if wall < min_wall:
                 problems.append(
                     f"{hole.describe()} leaves {max(wall, 0.0) * 1e3:.3g} mm of wall to the "
                     f"finger's {name} = {face * 1e3:.6g} mm face, less than min_wall "
