@@ -60,6 +60,7 @@ _PUBLIC = {
     # the errors a user can meet: every one is a GripoptError
     "GripoptError": "gripopt.common.errors",
     "UnitError": "gripopt.common.units",
+    "InputFileError": "gripopt.common.files",
     "GeometryError": "gripopt.geometry.mesh",
     "DecompositionError": "gripopt.geometry.part",
     "SMSError": "gripopt.part_shaped.stage1",

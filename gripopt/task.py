@@ -24,7 +24,13 @@ import numpy as np
 import yaml
 
 from gripopt.common.errors import GripoptError
-from gripopt.common.files import MAX_MESH_BYTES, input_file_problem
+from gripopt.common.files import (
+    MAX_INPUT_BYTES,
+    MAX_MESH_BYTES,
+    InputFileError,
+    input_file_problem,
+    read_text_file,
+)
 from gripopt.common.units import UnitError, format_si, quoted, to_si
 
 REQUIRED = object()  # sentinel default: the field must be given
@@ -292,7 +298,11 @@ class Gripper:
 
 @dataclass(frozen=True)
 class ObjectSpec:
-    mesh: str = text(REQUIRED, "part mesh (STL/OBJ/PLY), relative to the task file")
+    mesh: str = text(
+        REQUIRED,
+        "part mesh (STL/OBJ/PLY, or a URDF: its first collision geometry), relative to the "
+        "task file",
+    )
     units: str = choice(REQUIRED, ("mm", "m"), "length unit of the mesh files")
     primitive: str = choice(
         "none",
@@ -651,8 +661,6 @@ def load_task(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> 
     return task_from_document(document, path)
 
 
-#: Largest input file read (task files, best.yaml, real-trial CSVs, URDFs), bytes.
-MAX_INPUT_BYTES = 10 * 2**20
 #: Deepest nesting of mappings and lists accepted in a YAML document.
 MAX_YAML_DEPTH = 50
 #: Largest YAML document accepted after expanding its aliases, in nodes plus scalar
@@ -663,55 +671,11 @@ MAX_NAME_LENGTH = 100
 
 
 def read_input_text(path: str | Path, what: str = "file", max_bytes: int = MAX_INPUT_BYTES) -> str:
-    """The UTF-8 text of an input file, checked before and while it is read.
-
-    The file must be a regular file (a FIFO or a device is refused without opening it, so
-    nothing hangs or reads forever), at most ``max_bytes`` long, free of NUL bytes (a
-    binary file) and valid UTF-8 (a leading byte-order mark is dropped).
-
-    Parameters
-    ----------
-    path : str or Path
-    what : str
-        What the file is, for the message ("task file", "real-trials CSV").
-    max_bytes : int, bytes
-
-    Raises
-    ------
-    TaskError
-        ``"<path>: <what> ... "`` naming the problem.
-    """
-    path = Path(path)
-    if not path.exists() and not path.is_symlink():
-        raise TaskError(f"{path}: {what} not found")
-    problem = input_file_problem(path, max_bytes)
-    if problem:
-        raise TaskError(f"{path}: {what} {problem}")
+    """:func:`~gripopt.common.files.read_text_file`, its problems as :class:`TaskError`."""
     try:
-        with open(path, "rb") as file:
-            # in chunks: read(max_bytes + 1) would allocate the whole cap for a small file;
-            # the cap still holds for a file that grows, or reports size 0, while read
-            chunks, n_read = [], 0
-            while n_read <= max_bytes:
-                chunk = file.read(min(2**20, max_bytes + 1 - n_read))
-                if not chunk:
-                    break
-                chunks.append(chunk)
-                n_read += len(chunk)
-            data = b"".join(chunks)
-    except OSError as error:
-        raise TaskError(f"{path}: cannot read the {what} ({error.strerror})") from None
-    if len(data) > max_bytes:  # it grew since the check
-        raise TaskError(f"{path}: {what} is larger than {max_bytes // 2**20} MB")
-    if b"\0" in data:
-        raise TaskError(f"{path}: {what} is a binary file, not text")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as error:
-        raise TaskError(
-            f"{path}: {what} is not UTF-8 text (byte 0x{data[error.start]:02x} at offset "
-            f"{error.start}); save it as UTF-8"
-        ) from None
+        return read_text_file(path, what, max_bytes)
+    except InputFileError as error:
+        raise TaskError(str(error)) from None
 
 
 def read_yaml(path: Path, what: str = "task file") -> dict:
@@ -1402,16 +1366,31 @@ def _default_weights(objective: Objective, raw_objective, family: str) -> Object
 def _load_part_mesh(mesh_path: Path, units: str, where: str, path: Path) -> MeshData:
     # Imported here so that `load_task` of a bad YAML file stays fast and trimesh is
     # only needed once a mesh is named.
-    from gripopt.geometry.mesh import check_volume, load_mesh, repair_solid
+    from gripopt.geometry.mesh import check_volume, load_mesh, repair_solid, urdf_geometry
 
     problem = input_file_problem(mesh_path, MAX_MESH_BYTES)
     if problem:
         raise TaskError(f"{path}: {where}: mesh file {str(mesh_path)!r} {problem}")
     scale = 1e-3 if units == "mm" else 1.0
-    try:
-        mesh = load_mesh(mesh_path, scale, extent_range=None)  # checked below, naming the unit
-    except Exception as error:  # any reader failure is a user error here
-        raise TaskError(f"{path}: {where}: cannot read mesh {str(mesh_path)!r} ({error})") from None
+    if mesh_path.suffix.lower() == ".urdf":
+        # A URDF is in metres; its mesh's scale says how its mesh file is. The same
+        # reading as `gripopt plan`'s: the first collision geometry, in the link frame.
+        if units != "m":
+            raise TaskError(
+                f"{path}: {where}: {str(mesh_path)!r} is a URDF, which is in metres (its "
+                f"<mesh scale> says how the mesh file is); set object.units: m"
+            )
+        try:
+            mesh, _ = urdf_geometry(mesh_path)
+        except ValueError as error:
+            raise TaskError(f"{path}: {where}: {error}") from None
+    else:
+        try:
+            mesh = load_mesh(mesh_path, scale, extent_range=None)  # checked below, naming the unit
+        except Exception as error:  # any reader failure is a user error here
+            raise TaskError(
+                f"{path}: {where}: cannot read mesh {str(mesh_path)!r} ({error})"
+            ) from None
     problems = check_volume(mesh)
     repair = ""
     if problems:

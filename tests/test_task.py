@@ -322,3 +322,31 @@ def test_a_cutout_off_the_finger_is_a_task_error_naming_the_finger_ends():
                                         r"between -75 mm .* and 25 mm"):
         load_task(MAGNET, ["finger.cut_position=30 mm"])
     assert load_task(MAGNET, ["finger.cut_position=25 mm"]).finger.cut_position == 0.025
+
+
+def test_a_urdf_part_runs_evaluate_end_to_end(capsys, tmp_path, magnet_document, write_task):
+    """``object.mesh`` may name a URDF: its collision mesh, with its scale, read as
+    ``gripopt plan`` reads it. The magnet's STL (mm) through a URDF with scale 0.001 is
+    the same part as the STL itself."""
+    (tmp_path / "magnet.urdf").write_text(
+        '<robot name="magnet"><link name="part"><collision><geometry>'
+        '<mesh filename="meshes/magnet.stl" scale="0.001 0.001 0.001"/>'
+        "</geometry></collision></link></robot>"
+    )
+    magnet_document["object"].update(mesh="magnet.urdf", units="m")
+    path = write_task(magnet_document)
+    by_urdf, by_stl = load_task(path), load_task(MAGNET)
+    np.testing.assert_allclose(by_urdf.part.vertices, by_stl.part.vertices, rtol=1e-12)
+    assert main(["evaluate", str(path), "--trials", "1", "--jobs", "1"]) == 0
+    assert "outcomes: success" in capsys.readouterr().out
+    # in mm it is a mistake; a URDF whose mesh is missing names it
+    magnet_document["object"]["units"] = "mm"
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "object.mesh", "is a URDF, which is in metres")
+    (tmp_path / "broken.urdf").write_text(
+        '<robot name="b"><link name="p"><collision><geometry><mesh filename="gone.stl"/>'
+        "</geometry></collision></link></robot>"
+    )
+    magnet_document["object"].update(mesh="broken.urdf", units="m")
+    code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
+    _assert_clear_error(code, err, "object.mesh", "gone.stl", "does not exist")

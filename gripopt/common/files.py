@@ -1,4 +1,5 @@
-"""Atomic file writes: a reader (or a crash) sees the old file or the new, never half."""
+"""Atomic file writes (a reader, or a crash, sees the old file or the new, never half)
+and checked reads of input files."""
 
 from __future__ import annotations
 
@@ -7,8 +8,16 @@ import stat
 import tempfile
 from pathlib import Path
 
+from gripopt.common.errors import GripoptError
+
 #: Largest mesh file read, bytes (a 10-million-triangle binary STL is 500 MB).
 MAX_MESH_BYTES = 500 * 2**20
+#: Largest input text file read (task files, best.yaml, real-trial CSVs, URDFs), bytes.
+MAX_INPUT_BYTES = 10 * 2**20
+
+
+class InputFileError(GripoptError, ValueError):
+    """An input file cannot be read as text; the message names it and the problem."""
 
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:
@@ -104,3 +113,56 @@ def input_file_problem(path: Path, max_bytes: int | None = None) -> str | None:
     if not os.access(path, os.R_OK):
         return "is not readable (permission denied)"
     return None
+
+
+def read_text_file(path: str | os.PathLike, what: str = "file",
+                   max_bytes: int = MAX_INPUT_BYTES) -> str:
+    """The UTF-8 text of an input file, checked before and while it is read.
+
+    The file must be a regular file (a FIFO or a device is refused without opening it, so
+    nothing hangs or reads forever), at most ``max_bytes`` long, free of NUL bytes (a
+    binary file) and valid UTF-8 (a leading byte-order mark is dropped).
+
+    Parameters
+    ----------
+    path : str or path-like
+    what : str
+        What the file is, for the message ("task file", "real-trials CSV").
+    max_bytes : int, bytes
+
+    Raises
+    ------
+    InputFileError
+        ``"<path>: <what> ... "`` naming the problem.
+    """
+    path = Path(path)
+    if not path.exists() and not path.is_symlink():
+        raise InputFileError(f"{path}: {what} not found")
+    problem = input_file_problem(path, max_bytes)
+    if problem:
+        raise InputFileError(f"{path}: {what} {problem}")
+    try:
+        with open(path, "rb") as file:
+            # in chunks: read(max_bytes + 1) would allocate the whole cap for a small file;
+            # the cap still holds for a file that grows, or reports size 0, while read
+            chunks, n_read = [], 0
+            while n_read <= max_bytes:
+                chunk = file.read(min(2**20, max_bytes + 1 - n_read))
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                n_read += len(chunk)
+            data = b"".join(chunks)
+    except OSError as error:
+        raise InputFileError(f"{path}: cannot read the {what} ({error.strerror})") from None
+    if len(data) > max_bytes:  # it grew since the check
+        raise InputFileError(f"{path}: {what} is larger than {max_bytes // 2**20} MB")
+    if b"\0" in data:
+        raise InputFileError(f"{path}: {what} is a binary file, not text")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        raise InputFileError(
+            f"{path}: {what} is not UTF-8 text (byte 0x{data[error.start]:02x} at offset "
+            f"{error.start}); save it as UTF-8"
+        ) from None

@@ -6,7 +6,9 @@ used for booleans and as the arbiter of "is this an oriented 2-manifold".
 
 from __future__ import annotations
 
+import math
 import os
+import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 from typing import NamedTuple
 
@@ -15,9 +17,15 @@ import numpy as np
 import trimesh
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial.transform import Rotation
 
 from gripopt.common.errors import GripoptError
-from gripopt.common.files import MAX_MESH_BYTES, input_file_problem, write_bytes_atomic
+from gripopt.common.files import (
+    MAX_MESH_BYTES,
+    input_file_problem,
+    read_text_file,
+    write_bytes_atomic,
+)
 
 __all__ = [
     "GeometryError",
@@ -27,6 +35,7 @@ __all__ = [
     "from_manifold",
     "load_mesh",
     "repair_solid",
+    "urdf_geometry",
     "to_manifold",
     "write_stl_atomic",
 ]
@@ -103,6 +112,102 @@ def load_mesh(
                 f"{low:g} … {high:g} m: {unit_mixup_hint(extent, scale)}"
             )
     return mesh
+
+
+def _urdf_numbers(element, attribute: str, count: int, path: Path, default=None) -> list:
+    """``count`` numbers from an attribute of a URDF element, or a ValueError naming it."""
+    text = element.get(attribute, default)
+    try:
+        values = [float(v) for v in text.split()]
+    except (AttributeError, ValueError):
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        shown = "missing" if text is None else repr(text[:60])
+        raise ValueError(
+            f"URDF '{path}': <{element.tag} {attribute}=...> must be {count} number(s) (m, "
+            f"rad); it is {shown}"
+        )
+    return values
+
+
+def _read_urdf(path: Path) -> ElementTree.Element:
+    """Parse a URDF, refusing what an XML parser should not be trusted with."""
+    text = read_text_file(path, "URDF")
+    # A URDF has no use for a DTD; refusing it rules out entity expansion ("billion
+    # laughs") and external entities whatever the XML library does with them.
+    if "<!DOCTYPE" in text or "<!ENTITY" in text:
+        raise ValueError(
+            f"URDF '{path}' declares a DTD or entities (<!DOCTYPE, <!ENTITY), which gripopt "
+            "does not read; remove them"
+        )
+    try:
+        return ElementTree.fromstring(text)
+    except ElementTree.ParseError as error:
+        raise ValueError(f"URDF '{path}' is not well-formed XML: {error}") from None
+
+
+def urdf_geometry(path: str | os.PathLike) -> tuple[trimesh.Trimesh, str]:
+    """The part a URDF describes: its first collision geometry (its first visual one if it
+    has none) in the link frame, m, and where it came from (the mesh file, or the URDF and
+    the primitive).
+
+    A ``<mesh>`` is resolved relative to the URDF (``package://`` stripped) with its
+    ``scale``; a ``<box>``, ``<cylinder>`` or ``<sphere>`` is meshed; the element's
+    ``<origin>`` is applied.
+
+    Raises
+    ------
+    ValueError
+        A URDF that cannot be read, or whose geometry is missing or unreadable; the
+        message names the file.
+    """
+    path = Path(path)
+    root = _read_urdf(path)
+    for tag in ("collision", "visual"):
+        for element in root.iter(tag):
+            geometry = element.find("geometry")
+            if geometry is None or len(geometry) == 0:
+                continue
+            shape = geometry[0]
+            origin = element.find("origin")
+            pose = np.eye(4)
+            if origin is not None:
+                pose[:3, :3] = Rotation.from_euler(
+                    "xyz", _urdf_numbers(origin, "rpy", 3, path, "0 0 0")
+                ).as_matrix()
+                pose[:3, 3] = _urdf_numbers(origin, "xyz", 3, path, "0 0 0")
+            if shape.tag == "mesh":
+                filename = shape.get("filename", "")
+                filename = filename.split("://", 1)[-1] if "://" in filename else filename
+                if not filename.strip():
+                    raise ValueError(f"URDF '{path}': <mesh> has no filename")
+                mesh_path = (path.parent / filename).resolve()
+                problem = input_file_problem(mesh_path, MAX_MESH_BYTES)
+                if problem:
+                    raise ValueError(f"URDF '{path}': mesh file '{mesh_path}' {problem}")
+                # one number scales uniformly, three per axis
+                count = 1 if len(shape.get("scale", "1 1 1").split()) == 1 else 3
+                scale = np.array(_urdf_numbers(shape, "scale", count, path, "1 1 1"))
+                mesh = load_mesh(mesh_path, 1.0, extent_range=None)
+                mesh.apply_transform(np.diag([*np.broadcast_to(scale, 3), 1.0]))
+                source = str(mesh_path)
+            elif shape.tag == "box":
+                mesh = trimesh.creation.box(_urdf_numbers(shape, "size", 3, path))
+                source = f"{path} <box>"
+            elif shape.tag == "cylinder":
+                (radius,) = _urdf_numbers(shape, "radius", 1, path)
+                (length,) = _urdf_numbers(shape, "length", 1, path)
+                mesh = trimesh.creation.cylinder(radius=radius, height=length, sections=64)
+                source = f"{path} <cylinder>"
+            elif shape.tag == "sphere":
+                (radius,) = _urdf_numbers(shape, "radius", 1, path)
+                mesh = trimesh.creation.icosphere(4, radius=radius)
+                source = f"{path} <sphere>"
+            else:
+                continue
+            mesh.apply_transform(pose)
+            return mesh, source
+    raise ValueError(f"URDF '{path}' has no collision or visual geometry gripopt can read")
 
 
 def unit_mixup_hint(extent: float, scale: float) -> str:

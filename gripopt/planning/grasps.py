@@ -79,7 +79,6 @@ import math
 import os
 import time
 import warnings
-import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,10 +89,9 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from gripopt.common.files import MAX_MESH_BYTES, input_file_problem
 from gripopt.common.perturb import make_rng
 from gripopt.common.poses import matrix_from_delta
-from gripopt.geometry.mesh import PLAUSIBLE_EXTENT, load_mesh, repair_solid
+from gripopt.geometry.mesh import PLAUSIBLE_EXTENT, load_mesh, repair_solid, urdf_geometry
 from gripopt.task import Task
 
 __all__ = [
@@ -827,94 +825,6 @@ def _repair(mesh: trimesh.Trimesh, source: str) -> trimesh.Trimesh:
     return repair_solid(mesh, source).mesh
 
 
-def _urdf_numbers(element, attribute: str, count: int, path: Path, default=None) -> list:
-    """``count`` numbers from an attribute of a URDF element, or a ValueError naming it."""
-    text = element.get(attribute, default)
-    try:
-        values = [float(v) for v in text.split()]
-    except (AttributeError, ValueError):
-        values = []
-    if len(values) != count or not all(math.isfinite(v) for v in values):
-        shown = "missing" if text is None else repr(text[:60])
-        raise ValueError(
-            f"URDF '{path}': <{element.tag} {attribute}=...> must be {count} number(s) (m, "
-            f"rad); it is {shown}"
-        )
-    return values
-
-
-def _read_urdf(path: Path) -> ElementTree.Element:
-    """Parse a URDF, refusing what an XML parser should not be trusted with."""
-    from gripopt.task import TaskError, read_input_text
-
-    try:
-        text = read_input_text(path, "URDF")
-    except TaskError as error:
-        raise ValueError(str(error)) from None
-    # A URDF has no use for a DTD; refusing it rules out entity expansion ("billion
-    # laughs") and external entities whatever the XML library does with them.
-    if "<!DOCTYPE" in text or "<!ENTITY" in text:
-        raise ValueError(
-            f"URDF '{path}' declares a DTD or entities (<!DOCTYPE, <!ENTITY), which gripopt "
-            "does not read; remove them"
-        )
-    try:
-        return ElementTree.fromstring(text)
-    except ElementTree.ParseError as error:
-        raise ValueError(f"URDF '{path}' is not well-formed XML: {error}") from None
-
-
-def _urdf_geometry(path: Path) -> tuple[trimesh.Trimesh, str]:
-    """The first collision geometry of a URDF (the first visual mesh if it has none),
-    in the link frame, m."""
-    root = _read_urdf(path)
-    for tag in ("collision", "visual"):
-        for element in root.iter(tag):
-            geometry = element.find("geometry")
-            if geometry is None or len(geometry) == 0:
-                continue
-            shape = geometry[0]
-            origin = element.find("origin")
-            pose = np.eye(4)
-            if origin is not None:
-                pose[:3, :3] = Rotation.from_euler(
-                    "xyz", _urdf_numbers(origin, "rpy", 3, path, "0 0 0")
-                ).as_matrix()
-                pose[:3, 3] = _urdf_numbers(origin, "xyz", 3, path, "0 0 0")
-            if shape.tag == "mesh":
-                filename = shape.get("filename", "")
-                filename = filename.split("://", 1)[-1] if "://" in filename else filename
-                if not filename.strip():
-                    raise ValueError(f"URDF '{path}': <mesh> has no filename")
-                mesh_path = (path.parent / filename).resolve()
-                problem = input_file_problem(mesh_path, MAX_MESH_BYTES)
-                if problem:
-                    raise ValueError(f"URDF '{path}': mesh file '{mesh_path}' {problem}")
-                # one number scales uniformly, three per axis
-                count = 1 if len(shape.get("scale", "1 1 1").split()) == 1 else 3
-                scale = np.array(_urdf_numbers(shape, "scale", count, path, "1 1 1"))
-                mesh = load_mesh(mesh_path, 1.0, extent_range=None)
-                mesh.apply_transform(np.diag([*np.broadcast_to(scale, 3), 1.0]))
-                source = str(mesh_path)
-            elif shape.tag == "box":
-                mesh = trimesh.creation.box(_urdf_numbers(shape, "size", 3, path))
-                source = f"{path} <box>"
-            elif shape.tag == "cylinder":
-                (radius,) = _urdf_numbers(shape, "radius", 1, path)
-                (length,) = _urdf_numbers(shape, "length", 1, path)
-                mesh = trimesh.creation.cylinder(radius=radius, height=length, sections=64)
-                source = f"{path} <cylinder>"
-            elif shape.tag == "sphere":
-                (radius,) = _urdf_numbers(shape, "radius", 1, path)
-                mesh = trimesh.creation.icosphere(4, radius=radius)
-                source = f"{path} <sphere>"
-            else:
-                continue
-            mesh.apply_transform(pose)
-            return mesh, source
-    raise ValueError(f"URDF '{path}' has no collision or visual geometry gripopt can read")
-
-
 def load_part(
     path: str | os.PathLike, *, units: str | None = None, scale: float | None = None
 ) -> trimesh.Trimesh:
@@ -961,7 +871,7 @@ def load_part(
     if path.suffix.lower() == ".urdf":
         if not path.is_file():
             raise FileNotFoundError(f"URDF file '{path}' does not exist")
-        mesh, source = _urdf_geometry(path)
+        mesh, source = urdf_geometry(path)
         mesh.apply_scale(scale)
         extent = float(mesh.extents.max())
         low, high = PLAUSIBLE_EXTENT
