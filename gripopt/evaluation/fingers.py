@@ -268,8 +268,7 @@ class FingerBuilder:
             raise GeometryError(self._failures[design])
         if design not in self._geometries:
             try:
-                with long_step(f"building the {design.family} fingers of {design.describe()}"):
-                    self._geometries[design] = self._build(design)
+                self._geometries[design] = self._build(design)
             except GeometryError as error:
                 self._failures[design] = str(error)
                 raise
@@ -309,7 +308,9 @@ class FingerBuilder:
         if design.family in ("flat", "cutout"):
             return finger_geometry(design, self.task.gripper, self.task.finger.cut_position)
         sides, join = self._recipe(design)
-        return join(*(side() for side in sides))
+        # Parametric fingers take milliseconds; part-shaped ones can take minutes.
+        with long_step(f"building the {design.family} fingers of {design.describe()}"):
+            return join(*(side() for side in sides))
 
     def _recipe(self, design: Design) -> tuple[list[Callable[[], FingerSide]], Callable]:
         """How a part-shaped design's fingers are built: one call per side (picklable:
@@ -572,10 +573,12 @@ PRINT_SHEET = "print_sheet.yaml"
 @dataclass(frozen=True)
 class WrittenFingers:
     """What :func:`write_fingers` wrote: the file names (meshes, the print sheet, the
-    URDF) and each mesh's printability checks, by file name."""
+    URDF), each mesh's printability checks and the mounted meshes themselves (m, each
+    finger in its left-finger frame; for the report's pictures), by file name."""
 
     names: tuple[str, ...]
     checks: dict  # str -> PrintCheck
+    meshes: dict = dataclasses.field(default_factory=dict)  # str -> trimesh.Trimesh
 
     def lines(self, min_wall: float) -> tuple[str, ...]:
         """For a summary: one line per STL, then a ``warning:`` line per printability
@@ -663,4 +666,4 @@ def write_fingers(
         mesh_scale=1.0 / STL_UNITS[units],
     )
     write_text_atomic(urdf_directory / "gripper.urdf", urdf)
-    return WrittenFingers((*meshes, PRINT_SHEET, "gripper.urdf"), checks)
+    return WrittenFingers((*meshes, PRINT_SHEET, "gripper.urdf"), checks, meshes)

@@ -352,7 +352,8 @@ def write_outputs(
             ("The race: each contender's f with its 95 % interval at each fidelity step "
              "(red: dropped as worse than the leader)", race_png),
         ]
-    grasp_png, finger_png = _best_design_pictures(task, evaluator, design, geometry)
+    grasp_png, finger_png = _best_design_pictures(task, evaluator, design, geometry,
+                                                  fingers.meshes)
     write_bytes_atomic(run_dir / "plots" / "grasp.png", grasp_png)
     write_bytes_atomic(run_dir / "plots" / "finger.png", finger_png)
 
@@ -467,18 +468,18 @@ def _collision_model_text(model: str) -> str:
     return f"{model} (the best design's: a fallback, {fallback})"
 
 
-def _best_design_pictures(task: Task, evaluator: Evaluator, design: Design, geometry):
+def _best_design_pictures(task: Task, evaluator: Evaluator, design: Design, geometry,
+                          printed: dict):
     """PNGs of the best fingers with the part seated between them (a shaded view and
     one along the closing axis, the mount's holes, the contact region and the main
-    dimensions labelled) and of the finger's section with its design variables."""
+    dimensions labelled) and of the finger's section with its design variables;
+    ``printed``: the mounted meshes :func:`write_fingers` wrote, by file name."""
     import numpy as np
     import trimesh
 
-    from gripopt.evaluation.fingers import finger_meshes
     from gripopt.report import finger_figure, grasp_picture, plots
 
     holes = evaluator.fingers.holes
-    printed = finger_meshes(geometry, holes)
     parts = {"left.stl": "finger", "left_base.stl": "base", "left_insert.stl": "insert"}
     meshes = {parts[name]: mesh for name, mesh in printed.items() if name in parts}
     section = finger_figure.finger_section_data(
