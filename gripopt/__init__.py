@@ -65,6 +65,8 @@ _PUBLIC = {
     "DecompositionError": "gripopt.geometry.part",
     "SMSError": "gripopt.part_shaped.stage1",
     "ParallelError": "gripopt.evaluation.parallel",
+    "WorkerDiedError": "gripopt.evaluation.parallel",
+    "SimulationCrashError": "gripopt.evaluation.evaluator",
     "StoreError": "gripopt.search.store",
     "RunError": "gripopt.search.run",
     "RealTrialsError": "gripopt.evidence.sim_vs_real",

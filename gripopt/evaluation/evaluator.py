@@ -20,6 +20,7 @@ from functools import cached_property, partial
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from gripopt.common.errors import GripoptError
 from gripopt.common.perturb import AXES, TrialSet, trial_set
 from gripopt.common.poses import (
     matrices_from_vectors,
@@ -36,7 +37,7 @@ from gripopt.evaluation import quality
 from gripopt.evaluation.contact import ContactModel, contact_model, curvature_radius
 from gripopt.evaluation.fingerprint import current_code_fingerprint
 from gripopt.evaluation.fingers import FingerBuilder, Fingers, canonical_design, finger_pieces
-from gripopt.evaluation.parallel import Executor
+from gripopt.evaluation.parallel import Executor, WorkerDeath
 from gripopt.evaluation.worker import (
     BootstrapInputs,
     bootstrap_interval,
@@ -122,6 +123,25 @@ class TrialRecord:
             wall_time=document["wall_time"],
             epsilon=document.get("epsilon", 0.0),
         )
+
+
+class SimulationCrashError(GripoptError, RuntimeError):
+    """A trial crashed the simulator: its worker process died in native code.
+
+    The other designs' trials ran and are kept (asked again, they cost nothing); a
+    search scores the crashed designs 0 with the reason.
+
+    Attributes
+    ----------
+    crashes : dict
+        Evaluation key → (design, how its worker died).
+    """
+
+    def __init__(self, crashes: dict[str, tuple[Design, str]]):
+        self.crashes = dict(crashes)
+        lines = [f"{design.describe()}: a trial crashed the simulator ({reason})"
+                 for design, reason in self.crashes.values()]
+        super().__init__("; ".join(lines))
 
 
 @dataclass(frozen=True)
@@ -555,14 +575,23 @@ class Evaluator:
             wrench_torsion=self.wrench_torsion,
             engine=self.engine,
         )
-        results: list[tuple[TrialResult, float]] = []
-        for chunk in self.executor.imap(chunk_function, list(missing.values())):
+        results: list[tuple[TrialResult, float] | WorkerDeath] = []
+        # survive: a trial that crashes its worker (native code) ends its design only
+        for chunk in self.executor.imap(chunk_function, list(missing.values()), survive=True):
             results.extend(chunk)
             if progress is not None:
                 progress(len(chunk))
         self._simulated.update(zip(missing, results))
         self._n_simulated[0] += len(results)
-        return [[self._simulated[key] for key in keys] for keys in key_lists]
+        scored = [[self._simulated[key] for key in keys] for keys in key_lists]
+        crashes = {}
+        for (design, _), trials in zip(jobs, scored):
+            death = next((r for r in trials if isinstance(r, WorkerDeath)), None)
+            if death is not None:
+                crashes.setdefault(self.key(design), (design, death.reason))
+        if crashes:
+            raise SimulationCrashError(crashes)
+        return scored
 
     def _design_identity(self, design: Design) -> tuple:
         """What a trial's spec takes from the design: the finger it names."""

@@ -22,7 +22,7 @@ from gripopt.common.perturb import TRUNCATION
 from gripopt.common.poses import matrix_from_xyz_angles
 from gripopt.common.stages import long_step
 from gripopt.common.units import format_si
-from gripopt.evaluation.parallel import Executor
+from gripopt.evaluation.parallel import Executor, WorkerDeath
 from gripopt.geometry.finger import TOLERANCE, FingerGeometry, cutout_finger, flat_finger
 from gripopt.geometry.mesh import GeometryError
 from gripopt.geometry.mount import Hole, mount_problems, mounted_mesh
@@ -294,10 +294,14 @@ class FingerBuilder:
         recipes = [self._recipe(design) for design in missing]
         with long_step(f"building the fingers of {len(missing)} design"
                        f"{'s' * (len(missing) > 1)} on {executor.n_jobs} workers"):
+            # survive: a side whose boolean crashes its worker is that design's failure
             built = iter(executor.map(_build_sides,
-                                      [side for sides, _ in recipes for side in sides]))
+                                      [side for sides, _ in recipes for side in sides],
+                                      survive=True))
         for design, (sides, join) in zip(missing, recipes):
             results = [next(built) for _ in sides]
+            results = [f"the geometry kernel crashed: {result.reason}"
+                       if isinstance(result, WorkerDeath) else result for result in results]
             problems = [result for result in results if isinstance(result, str)]
             if problems:
                 self._failures[design] = problems[0]

@@ -3,16 +3,29 @@
 The work items are chunks of trials (tens per task) so that scheduling overhead stays
 small against ~50 ms trials. Results come back in submission order, so the outcome of
 a map never depends on the backend or the number of workers.
+
+A worker can die in native code (a physics engine's step, a manifold3d boolean, a
+segfault or an abort that no ``except`` catches). That must end the item, not the run:
+the executor replaces its workers and runs the unfinished chunks again; the first
+unfinished chunk runs item by item, each alone, so an item that kills its worker once
+more is the one that did. A map called with ``survive=True`` returns a
+:class:`WorkerDeath` in that item's place (the evaluator scores its design 0 with the
+reason); without it the map raises :class:`WorkerDiedError`. Either way the executor
+goes on working.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import re
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import joblib
+from joblib.externals.loky.process_executor import TerminatedWorkerError
 
 from gripopt.common.errors import GripoptError
 
@@ -46,6 +59,42 @@ class ParallelError(GripoptError, RuntimeError):
     """The requested backend cannot run (missing extra, unreachable scheduler)."""
 
 
+class WorkerDiedError(GripoptError, RuntimeError):
+    """An item of a map killed the worker process running it (a crash in native code)."""
+
+
+@dataclass(frozen=True)
+class WorkerDeath:
+    """In a ``survive=True`` map, the result of an item whose worker died running it.
+
+    Parameters
+    ----------
+    reason : str
+        How it died, e.g. "its worker process died: SIGSEGV(-11)".
+    """
+
+    reason: str
+
+
+def _worker_deaths() -> tuple[type[BaseException], ...]:
+    """The exceptions by which a backend reports a dead worker."""
+    deaths: list[type[BaseException]] = [TerminatedWorkerError]
+    try:
+        from distributed import KilledWorker
+    except ImportError:
+        pass
+    else:
+        deaths.append(KilledWorker)
+    return tuple(deaths)
+
+
+def death_reason(error: BaseException) -> str:
+    """A clause for a worker's death: the signal or exit code loky reports, if any."""
+    codes = re.search(r"exit codes of the workers are \{([^}]*)\}", str(error))
+    how = f": {codes.group(1)}" if codes else ""
+    return f"its worker process died{how}"
+
+
 def default_jobs() -> int:
     """All cores this process may use."""
     try:
@@ -69,12 +118,16 @@ class Executor:
     Parameters
     ----------
     n_jobs : int or None
-        Number of worker processes (None = all cores). ``1`` runs in this process.
+        Number of worker processes (None = all cores). ``1`` runs in this process,
+        unless ``isolate``.
     backend : {"loky", "dask"}
     scheduler : str or None
         Dask scheduler address, e.g. ``tcp://127.0.0.1:8786`` (backend "dask" only).
     connect_timeout : float, s
         How long to wait for the scheduler before giving up with a clear error.
+    isolate : bool
+        With ``n_jobs`` 1, run the work in one worker process all the same, so that a
+        crash in native code ends its item and not this process (the commands do).
     """
 
     def __init__(
@@ -83,6 +136,7 @@ class Executor:
         backend: str = "loky",
         scheduler: str | None = None,
         connect_timeout: float = 5.0,
+        isolate: bool = False,
     ):
         if backend not in BACKENDS:
             raise ParallelError(f"unknown backend {backend!r}; accepted: {', '.join(BACKENDS)}")
@@ -91,6 +145,7 @@ class Executor:
         self.backend = backend
         self.scheduler = scheduler
         self.connect_timeout = connect_timeout
+        self.isolate = isolate
         self._client = None
         self._parallel: joblib.Parallel | None = None
         self._config = None
@@ -116,6 +171,11 @@ class Executor:
                 f"cannot reach the Dask scheduler at {self.scheduler} within "
                 f"{self.connect_timeout:g} s ({error.__class__.__name__}); is it running?"
             ) from None
+
+    @property
+    def in_process(self) -> bool:
+        """Whether the work runs in this process (``n_jobs`` 1, not isolated)."""
+        return self.n_jobs == 1 and self.backend == "loky" and not self.isolate
 
     def __enter__(self) -> Executor:
         return self
@@ -154,13 +214,18 @@ class Executor:
         return sizes
 
     def imap(
-        self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any]
+        self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any],
+        *, survive: bool = False,
     ) -> Iterator[list[Any]]:
         """Apply ``chunk_function`` to chunks of the items; yield each chunk's results in order.
 
         ``chunk_function`` maps a list of items to the list of their results (so a chunk can
         share per-process set-up, e.g. one simulator connection). It must be a picklable
         module-level function of picklable items.
+
+        An item that kills its worker (the module's docstring) gives a
+        :class:`WorkerDeath` in its place when ``survive`` is true, and otherwise raises
+        :class:`WorkerDiedError`; the other items' results are unchanged.
         """
         items = list(items)
         if not items:
@@ -169,19 +234,52 @@ class Executor:
         for size in self.chunk_sizes(len(items)):
             chunks.append(items[start : start + size])
             start += size
-        if self.n_jobs == 1 and self.backend == "loky":
+        if self.in_process:
             for chunk in chunks:
                 yield chunk_function(chunk)
             return
-        parallel = self._pool()
-        tasks = (joblib.delayed(chunk_function)(chunk) for chunk in chunks)
-        yield from parallel(tasks)
+        deaths = _worker_deaths()
+        while chunks:
+            finished = 0
+            try:
+                for result in self._pool()(joblib.delayed(chunk_function)(chunk)
+                                           for chunk in chunks):
+                    yield result
+                    finished += 1
+                return
+            except deaths:
+                # Every unfinished chunk died with the pool, the killer among them: the
+                # first runs item by item alone (a death now is its own), the rest again.
+                self._restart()
+                first, chunks = chunks[finished], chunks[finished + 1:]
+                yield [self._alone(chunk_function, item, survive, deaths) for item in first]
+
+    def _alone(self, chunk_function, item, survive: bool, deaths) -> Any:
+        """``chunk_function([item])``'s one result, run alone on a worker."""
+        try:
+            [[result]] = self._pool()([joblib.delayed(chunk_function)([item])])
+        except deaths as error:
+            self._restart()
+            if not survive:
+                raise WorkerDiedError(f"a work item's {death_reason(error)[4:]}") from None
+            return WorkerDeath(death_reason(error))
+        return result
+
+    def _restart(self) -> None:
+        """Drop the broken pool; the next map starts fresh workers."""
+        if self._parallel is not None:
+            # a dead pool may fail to close; it is gone either way
+            with contextlib.suppress(Exception):
+                self._parallel.__exit__(None, None, None)
+            self._parallel = None
 
     def map(
-        self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any]
+        self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any],
+        *, survive: bool = False,
     ) -> list[Any]:
         """Like :meth:`imap`, all results as one list."""
-        return [result for chunk in self.imap(chunk_function, items) for result in chunk]
+        return [result for chunk in self.imap(chunk_function, items, survive=survive)
+                for result in chunk]
 
     def _pool(self) -> joblib.Parallel:
         if self._parallel is None:
@@ -190,9 +288,31 @@ class Executor:
                 self._config = joblib.parallel_config(backend="dask", client=self._client)
                 self._config.__enter__()
                 self._parallel = joblib.Parallel(return_as="generator")
+            elif self.n_jobs == 1:  # isolated: joblib would run one job in this process
+                self._parallel = _OneWorker()
             else:
                 self._parallel = joblib.Parallel(
                     n_jobs=self.n_jobs, backend="loky", return_as="generator"
                 )
             self._parallel.__enter__()
         return self._parallel
+
+
+class _OneWorker:
+    """One loky worker process behind joblib.Parallel's interface (called with
+    ``joblib.delayed`` tasks, results yielded in order)."""
+
+    def __init__(self) -> None:
+        from joblib.externals.loky import ProcessPoolExecutor
+
+        self._pool = ProcessPoolExecutor(max_workers=1)
+
+    def __enter__(self) -> _OneWorker:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._pool.shutdown(wait=True)
+
+    def __call__(self, tasks) -> Iterator[Any]:
+        for function, args, kwargs in tasks:
+            yield self._pool.submit(function, *args, **kwargs).result()

@@ -232,7 +232,8 @@ def make_executor(jobs: int | None = None, backend: str = "loky", scheduler: str
         if jobs > max_jobs():
             warn(f"--jobs {jobs} is more than {max_jobs()} (4 per core); using {max_jobs()}")
             jobs = max_jobs()
-    return Executor(n_jobs=jobs, backend=backend, scheduler=scheduler)
+    # isolate: with --jobs 1 too, a crash in native code ends its item, not the command
+    return Executor(n_jobs=jobs, backend=backend, scheduler=scheduler, isolate=True)
 
 
 def check_trial_options(trials: int | None, seed: int | None) -> None:

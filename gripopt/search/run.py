@@ -33,6 +33,7 @@ from gripopt.common.units import format_si
 from gripopt.evaluation.evaluator import (
     Evaluation,
     Evaluator,
+    SimulationCrashError,
     TrialRecord,
     objective_intervals,
 )
@@ -156,7 +157,19 @@ class StoredEvaluations:
         self.n_reused += len(designs) - len(missing) - n_infeasible
         if missing:
             simulated_before = evaluator.n_trials_simulated
-            evaluations = evaluator.evaluate_many(list(missing.values()), progress=self.on_trials)
+            try:
+                evaluations = evaluator.evaluate_many(list(missing.values()),
+                                                      progress=self.on_trials)
+            except SimulationCrashError as crash:
+                # A crashed design scores 0 with the reason, as an unbuildable one does;
+                # the others' trials ran and are kept, so asking again simulates nothing.
+                for key, (design, reason) in crash.crashes.items():
+                    documents[key] = infeasible_document(
+                        design, f"a trial crashed the simulator ({reason})")
+                    self.store.put_evaluation(key, documents[key], [])
+                    del missing[key]
+                self.n_infeasible += len(crash.crashes)
+                evaluations = evaluator.evaluate_many(list(missing.values()))
             for evaluation in evaluations:
                 document = evaluation.document(with_trials=False)
                 trials = [r.as_dict() for r in evaluation.records]
