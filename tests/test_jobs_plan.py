@@ -121,7 +121,8 @@ def test_plan_without_a_feasible_grasp_says_what_it_tried(monkeypatch, capsys):
     assert main(["plan", str(MAGNET_STL), "--units", "mm"]) == 2
     captured = capsys.readouterr()
     assert captured.out == (
-        "0 grasps of magnet.stl from 0 feasible of 120 candidates; design process time 0.10 s\n"
+        "0 grasps of magnet.stl from 0 feasible of 120 candidates; design process time 0.10 s; "
+        "friction test at μ 0.5 (atan μ = 26.6°)\n"
     )
     assert "no feasible grasp of magnet.stl for a 50 mm stroke" in captured.err
     with pytest.raises(JobError, match="no feasible grasp of magnet.stl"):

@@ -209,3 +209,66 @@ def test_a_part_far_wider_than_the_stroke_is_never_pinched_at_one_point():
     cube = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
     grasps = plan_grasps(cube, stroke=0.05, top_k=20, rng=make_rng(0), **FINGER)
     assert all(grasp.width >= MIN_WIDTH for grasp in grasps)
+
+
+def diamond_prism(flank_deg: float = 35.0):
+    """A prism 30 mm long along y whose xz section is a flat hexagon 40 mm wide at its
+    waist (z = 0) and 10 mm high, each of its four flanks leaning ``flank_deg`` from the
+    vertical: pinched along x, flat fingers meet the flanks at the waist, whose normals
+    lie ``flank_deg`` off the closing direction; its top and bottom (along z) and its
+    ends (along y) are parallel faces."""
+    height = 0.005
+    half_top = 0.02 - height * math.tan(math.radians(flank_deg))
+    section = [(-0.02, 0.0), (-half_top, -height), (half_top, -height), (0.02, 0.0),
+               (half_top, height), (-half_top, height)]
+    return trimesh.convex.convex_hull(
+        np.array([(x, y, z) for x, z in section for y in (-0.015, 0.015)]))
+
+
+def across_the_flanks(grasp) -> bool:
+    return abs(closing_axis(grasp)[0]) > 0.9
+
+
+def test_a_grasp_outside_the_friction_cone_ranks_below_one_inside_it():
+    """At μ 1 (a 45° cone) the pinch across the 35° flanks can hold: it is planned, below
+    the grasps on parallel faces, its cone angles the flanks' (the closing directions
+    are rolled in steps of 30° and tilted by the PCA frame: a few degrees off); at μ 0.5
+    (26.6°) it is squeezed out: rejected and counted, and every grasp returned closes
+    inside both cones."""
+    mesh = diamond_prism(35.0)
+    grippy = plan_grasps(mesh, stroke=0.05, **FINGER, top_k=300, friction=1.0,
+                         rng=make_rng(0))
+    flanks = [g for g in grippy if across_the_flanks(g)]
+    assert flanks and not across_the_flanks(grippy[0])
+    assert grippy.index(flanks[0]) > 10
+    assert all(35.0 - 2.0 <= a <= 35.0 + 3.0 for a in np.degrees(flanks[0].cone_angles))
+    assert flanks[0].friction_margin == pytest.approx(
+        math.atan(1.0) - flanks[0].cone_angles.max())
+
+    slippery = plan_grasps(mesh, stroke=0.05, **FINGER, top_k=300, friction=0.5,
+                           rng=make_rng(0))
+    assert slippery and not any(across_the_flanks(g) for g in slippery)
+    assert slippery.n_outside_cone > grippy.n_outside_cone
+    assert all(g.friction_margin > 0 for g in slippery)
+    assert all(max(g.cone_angles) <= math.atan(0.5) for g in slippery)
+
+
+def test_cone_and_wedge_angles_of_known_faces():
+    from gripopt.planning.grasps import cone_angles, wedge_angle
+
+    tilt = math.radians(30.2)  # the bevel gear's flanks
+    left = np.array([[-math.cos(tilt), 0.0, math.sin(tilt)]])
+    right = np.array([[math.cos(tilt), 0.0, math.sin(tilt)]])
+    assert np.degrees(cone_angles(np.array([1.0, 0.0, 0.0]), left, right)) == \
+        pytest.approx(np.array([[30.2, 30.2]]))
+    assert np.degrees(wedge_angle(left, right)) == pytest.approx([60.4])
+    assert np.degrees(wedge_angle(left, -left)) == pytest.approx([0.0], abs=1e-6)
+
+
+def test_the_friction_test_uses_the_tasks_mu():
+    from gripopt.planning.grasps import plan_for_task
+    from gripopt.task import load_task
+
+    from .conftest import MAGNET
+
+    assert plan_for_task(load_task(MAGNET, ["object.friction=0.3"]), top_k=1).friction == 0.3

@@ -113,19 +113,34 @@ class PlanResult(JobResult):
         return [Path(path) for path in written]
 
     def _head(self) -> str:
-        return (
+        import math
+
+        mu = self.grasps.friction
+        lines = [
             f"{len(self.grasps)} grasps of {self.name} from {self.n_feasible} feasible of "
-            f"{self.n_candidates} candidates; design process time {self.planning_time:.2f} s"
-        )
+            f"{self.n_candidates} candidates; design process time {self.planning_time:.2f} s; "
+            f"friction test at μ {mu:g} (atan μ = {math.degrees(math.atan(mu)):.1f}°)"
+        ]
+        rejected = self.grasps.n_outside_cone
+        if rejected:
+            lines.append(
+                f"rejected {rejected} candidates that cannot hold by friction: the closing "
+                "direction leaves a friction cone, so the faces would squeeze the part out"
+            )
+        return "\n".join(lines)
 
     def summary(self) -> str:
+        import numpy as np
+
         lines = [self._head()]
         for rank, grasp in enumerate(self.grasps, start=1):
             fragment = grasp.to_fragment()
             lines.append(
                 f"{rank}. score {grasp.score:.3f} (quality {grasp.quality:.3f}, robust "
-                f"{grasp.robust_quality:.3f}), width {grasp.width * 1e3:.1f} mm, position "
-                f"[{', '.join(fragment['position'])}], rotation "
+                f"{grasp.robust_quality:.3f}, friction margin "
+                f"{np.degrees(grasp.friction_margin):.1f}°, wedge "
+                f"{np.degrees(grasp.wedge_angle):.1f}°), width {grasp.width * 1e3:.1f} mm, "
+                f"position [{', '.join(fragment['position'])}], rotation "
                 f"[{', '.join(fragment['rotation'])}]"
             )
         lines += [f"wrote {path}" for path in self.files]
@@ -133,7 +148,8 @@ class PlanResult(JobResult):
 
     def tables(self) -> dict[str, list[dict]]:
         """``grasps``: one row per grasp, best first; position (part origin in the TCP
-        frame) and width in m, rotation (XYZ fixed-axis angles) in rad."""
+        frame) and width in m, rotation (XYZ fixed-axis angles), the friction margin, the
+        wedge and the cone angles in rad."""
         rows = []
         for rank, grasp in enumerate(self.grasps, start=1):
             row = {
@@ -141,6 +157,10 @@ class PlanResult(JobResult):
                 "score": float(grasp.score),
                 "quality": float(grasp.quality),
                 "robust_quality": float(grasp.robust_quality),
+                "friction_margin": float(grasp.friction_margin),
+                "wedge_angle": float(grasp.wedge_angle),
+                "cone_angle_left": float(grasp.cone_angles[0]),
+                "cone_angle_right": float(grasp.cone_angles[1]),
                 "width": float(grasp.width),
             }
             row.update({axis: float(v) for axis, v in zip(("x", "y", "z"), grasp.position)})
@@ -226,6 +246,14 @@ def plan(
         result = _plan_mesh(Path(part), top_k, units, scale, support)
     if not result.grasps:
         note(result._head())
+        if result.grasps.n_outside_cone:
+            raise JobError(
+                f"no grasp of {result.name} holds by friction at μ "
+                f"{result.grasps.friction:g}: every candidate that closed has a face "
+                "steeper than the friction cone under a finger; plan it resting on "
+                "another side (--support none, or the task's grasp), or give the grasp "
+                "if part-shaped fingers carry it on a ledge"
+            )
         raise JobError(
             f"no feasible grasp of {result.name} for a {result.gripper.stroke * 1e3:g} mm "
             "stroke; check the part's units and the gripper's stroke"

@@ -49,6 +49,14 @@ Decisions where the paper is silent (also in ``docs/decisions.md`` by the lead):
 - **Quality** (eq. 1–2, whose printed form is lost in the postprint):
   q = |n_l·x| · |n_r·x| · |cos∠(p_r - p_l, x)|, the product of the two contact
   cosines and the antipodality of the contact line; q = 0 for a failed close.
+- **Friction** (force closure of two contacts): the flat fingers push along the
+  closing direction, and a face takes that push only within its friction cone, atan μ
+  about its normal (μ the task's ``object.friction``, 0.5 without a task). A candidate
+  whose closing direction leaves the cone at either contact is squeezed out of the
+  grasp — a cone's flanks steeper than atan μ, as the bevel gear's 30.2° against
+  26.6° — and is rejected; a perturbed pose outside the cone scores q = 0. Each grasp
+  records its two cone angles, the margin atan μ − the larger, and the wedge angle
+  between the two faces.
 - **Robustness**: the mean of q over ``n_perturbations`` Gaussian perturbations
   δ = (x, y, z, Rx, Ry, Rz) ~ N(0, σ) applied in the part frame, as the simulator applies
   them (docs/concepts.md); q of the nominal pose when ``n_perturbations == 0``. It is computed
@@ -136,6 +144,10 @@ N_ROBUST_PER_K = 20
 MM = 1e-3
 DEG = math.pi / 180.0
 
+#: μ between part and fingers when nothing says otherwise (a mesh or URDF planned without
+#: a task): gripopt's default ``object.friction``.
+DEFAULT_FRICTION = 0.5
+
 
 @dataclass(frozen=True, eq=False)
 class Grasp:
@@ -160,6 +172,15 @@ class Grasp:
         Finger opening at contact (distance between the two finger faces).
     is_supported : bool
         Planned with the part on a table (``support: table`` in a task file).
+    cone_angles : (2,) float, rad
+        At the left and right contact, the angle between the closing direction and the
+        face's normal; the grasp holds by friction alone only where both are within
+        atan μ.
+    friction_margin : float, rad
+        atan μ minus the larger cone angle (> 0: inside both friction cones).
+    wedge_angle : float, rad
+        The angle between the two faces under the fingers (0: parallel faces; a wedge
+        whose faces each lean θ from the closing direction has 2θ).
     """
 
     position: np.ndarray
@@ -170,6 +191,9 @@ class Grasp:
     contacts: np.ndarray
     width: float
     is_supported: bool = False
+    cone_angles: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
+    friction_margin: float = math.nan
+    wedge_angle: float = 0.0
 
     @property
     def tcp_from_part(self) -> np.ndarray:
@@ -219,14 +243,22 @@ class GraspList(list):
         Grid positions × direction pairs closed.
     n_feasible : int
         Candidates that passed every rejection test.
+    friction : float
+        The μ of the friction test.
+    n_outside_cone : int
+        Candidates that closed but were rejected by the friction test: the contact line
+        outside a friction cone (the faces would squeeze the part out).
     """
 
-    def __init__(self, grasps, *, planning_time, step, n_candidates, n_feasible):
+    def __init__(self, grasps, *, planning_time, step, n_candidates, n_feasible,
+                 friction=DEFAULT_FRICTION, n_outside_cone=0):
         super().__init__(grasps)
         self.planning_time = float(planning_time)
         self.step = float(step)
         self.n_candidates = int(n_candidates)
         self.n_feasible = int(n_feasible)
+        self.friction = float(friction)
+        self.n_outside_cone = int(n_outside_cone)
 
 
 # ---------------------------------------------------------------------------------------
@@ -494,8 +526,9 @@ def _screen(
 
 def _nominal_quality(
     surface: _Surface, rotation: np.ndarray, left: np.ndarray, right: np.ndarray
-) -> np.ndarray:
-    """Quality of grasps given their contact points in direction-pair axes (eq. 1–2)."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """Quality of grasps given their contact points in direction-pair axes (eq. 1–2),
+    and their (k, 2) cone angles (:func:`cone_angles`)."""
     closing = rotation[0]
     normals_left = surface.normals[surface.tree.query(left @ rotation)[1]]
     normals_right = surface.normals[surface.tree.query(right @ rotation)[1]]
@@ -503,28 +536,63 @@ def _nominal_quality(
     length = np.linalg.norm(line, axis=1)
     antipodality = np.abs(line[:, 0]) / np.where(length > 0, length, 1.0)
     antipodality[length == 0] = 1.0
-    return np.abs(normals_left @ closing) * np.abs(normals_right @ closing) * antipodality
+    quality = np.abs(normals_left @ closing) * np.abs(normals_right @ closing) * antipodality
+    return quality, cone_angles(closing, normals_left, normals_right)
+
+
+def cone_angles(closing: np.ndarray, normals_left: np.ndarray, normals_right: np.ndarray
+                ) -> np.ndarray:
+    """(k, 2) angles, rad, between the closing direction ((3,) or (k, 3), unit) and the
+    face normal at the left and right contact (each (k, 3), unit, either orientation).
+
+    The antipodal test of a parallel-jaw grasp: the flat fingers push along the closing
+    direction, so the two pushes share that line, and a face takes a push only within
+    its friction cone, atan μ about its normal. A grasp whose angles both lie within
+    atan μ holds by friction alone; one beyond it at either contact is squeezed out
+    (the wedge of a cone's flanks). (The line between the two patch centroids is no
+    stand-in for it: on parallel faces of unequal extent the centroids sit off the
+    closing axis, and that line would tilt where the pushes do not.)
+    """
+    angles = np.empty(np.shape(normals_left)[:-1] + (2,))
+    for side, normals in enumerate((normals_left, normals_right)):
+        cosine = np.abs(np.einsum("...i,...i->...", closing, normals))
+        angles[..., side] = np.arccos(np.clip(cosine, 0.0, 1.0))
+    return angles
+
+
+def wedge_angle(normals_left: np.ndarray, normals_right: np.ndarray) -> np.ndarray:
+    """Angle, rad, between the two faces under the fingers (0: parallel faces)."""
+    cosine = np.abs(np.einsum("...i,...i->...", normals_left, normals_right))
+    return np.arccos(np.clip(cosine, 0.0, 1.0))
 
 
 # ---------------------------------------------------------------------------------------
 # Exact kinematic close (nominal and perturbed poses of the shortlisted candidates)
 
 
-def _close(surface: _Surface, tcp_from_parts: np.ndarray, gripper: _Gripper, support: bool):
+def _close(surface: _Surface, tcp_from_parts: np.ndarray, gripper: _Gripper, support: bool,
+           friction: float):
     """Close the fingers at given part poses on the points themselves.
 
     Parameters
     ----------
     tcp_from_parts : (k, 4, 4) float
         Part poses in the TCP frame; the fingers open symmetrically about x = 0.
+    friction : float
+        μ of the friction test.
 
     Returns
     -------
     quality : (k,) float
-        Eq. 2 per pose; 0 where the close fails (no contact, collision, support).
+        Eq. 2 per pose; 0 where the close fails (no contact, collision, support) or the
+        closing direction leaves a friction cone.
     contacts : (k, 2, 3) float, m
         Left and right contact points in the part's mesh frame (NaN where failed).
     width : (k,) float, m
+    angles : (k, 2) float, rad
+        Cone angles of the contacts (:func:`cone_angles`; NaN where the close failed).
+    wedges : (k,) float, rad
+        :func:`wedge_angle` of the faces (NaN where the close failed).
     """
     points = surface.exact_points
     local = points @ tcp_from_parts[:, :3, :3].transpose(0, 2, 1)
@@ -551,6 +619,8 @@ def _close(surface: _Surface, tcp_from_parts: np.ndarray, gripper: _Gripper, sup
         right = (patch_right[:, None, :] @ local)[:, 0] / patch_right.sum(1)[:, None]
     quality = np.zeros(len(tcp_from_parts))
     contacts = np.full((len(tcp_from_parts), 2, 3), np.nan)
+    angles = np.full((len(tcp_from_parts), 2), np.nan)
+    wedges = np.full(len(tcp_from_parts), np.nan)
     width = np.where(is_ok, x_right - x_left, np.nan)
     for k in np.flatnonzero(is_ok):
         # Back to the part frame for the normal lookup (a few poses: a plain loop).
@@ -562,8 +632,11 @@ def _close(surface: _Surface, tcp_from_parts: np.ndarray, gripper: _Gripper, sup
         line = right[k] - left[k]
         length = np.linalg.norm(line)
         antipodality = abs(line[0]) / length if length > 0 else 1.0
-        quality[k] = abs(normals[0, 0]) * abs(normals[1, 0]) * antipodality
-    return quality, contacts, width
+        angles[k] = cone_angles(np.array([1.0, 0.0, 0.0]), normals[0], normals[1])
+        wedges[k] = wedge_angle(normals[0], normals[1])
+        inside = angles[k].max() <= math.atan(friction)
+        quality[k] = abs(normals[0, 0]) * abs(normals[1, 0]) * antipodality * inside
+    return quality, contacts, width, angles, wedges
 
 
 # ---------------------------------------------------------------------------------------
@@ -643,6 +716,7 @@ def plan_grasps(
     top_k: int = 5,
     min_distance: float = 5e-3,
     min_angle: float = 15 * DEG,
+    friction: float = DEFAULT_FRICTION,
     rng: np.random.Generator,
 ) -> GraspList:
     """Plan parallel-jaw grasps of a part with flat fingers (FGAFD paper, §III.A).
@@ -677,6 +751,10 @@ def plan_grasps(
         Diversity: grasp centres closer than this ...
     min_angle : float, rad
         ... and orientations closer than this count as the same grasp.
+    friction : float
+        μ between part and fingers. A candidate whose closing direction leaves the friction
+        cone (atan μ about the face normal) at either contact cannot hold by friction
+        and is rejected (:func:`cone_angles`); ``GraspList.n_outside_cone`` counts them.
     rng : numpy.random.Generator
         From ``gripopt.common.perturb.make_rng`` (surface samples and perturbations).
 
@@ -701,6 +779,7 @@ def plan_grasps(
         ("sigma_position", sigma_position),
         ("sigma_angle", sigma_angle),
         ("min_distance", min_distance),
+        ("friction", friction),
     ):
         _positive(name, value, allow_zero=True)
     if int(top_k) < 1 or int(n_perturbations) < 0:
@@ -715,17 +794,25 @@ def plan_grasps(
 
     # Screen every direction pair on cells.
     rotations, tcps, lefts, rights, qualities, widths = [], [], [], [], [], []
-    n_candidates = 0
+    n_candidates = n_outside_cone = 0
+    cone = math.atan(friction)
     for rotation in _directions(surface, support):
         tcp, (left, right), n = _screen(surface.points, rotation, gripper, support, cell)
         n_candidates += n
         if len(tcp) == 0:
             continue
+        # A candidate outside a friction cone cannot hold: rejected with the others.
+        quality, angles = _nominal_quality(surface, rotation, left, right)
+        inside = angles.max(axis=1, initial=0.0) <= cone
+        n_outside_cone += int((~inside).sum())
+        if not inside.any():
+            continue
+        tcp, left, right = tcp[inside], left[inside], right[inside]
         rotations.append(np.broadcast_to(rotation, (len(tcp), 3, 3)))
         tcps.append(tcp)
         lefts.append(left @ rotation)  # part frame
         rights.append(right @ rotation)
-        qualities.append(_nominal_quality(surface, rotation, left, right))
+        qualities.append(quality[inside])
         widths.append(right[:, 0] - left[:, 0])
     if not tcps:
         return GraspList(
@@ -734,6 +821,8 @@ def plan_grasps(
             step=cell,
             n_candidates=n_candidates,
             n_feasible=0,
+            friction=friction,
+            n_outside_cone=n_outside_cone,
         )
     rotations = np.concatenate(rotations)
     tcps = np.concatenate(tcps)
@@ -767,8 +856,10 @@ def plan_grasps(
                 else np.zeros((0, 4, 4)),
             ]
         )
-        quality, contacts, width = _close(surface, poses, gripper, support)
+        quality, contacts, width, angles, wedges = _close(surface, poses, gripper, support,
+                                                          friction)
         if quality[0] <= 0:
+            n_outside_cone += bool(angles[0].max() > cone)  # the exact close's own test
             continue
         robust = float(quality[1:].mean()) if len(deltas) else float(quality[0])
         centre = contacts[0].mean(axis=0)
@@ -787,6 +878,9 @@ def plan_grasps(
                 contacts=contacts[0],
                 width=float(width[0]),
                 is_supported=bool(support),
+                cone_angles=angles[0].copy(),
+                friction_margin=float(cone - angles[0].max()),
+                wedge_angle=float(wedges[0]),
             )
         )
     # Scores within 1e-3 tie (sampling noise of the patch centroids); ties go to the TCP
@@ -813,6 +907,8 @@ def plan_grasps(
         step=cell,
         n_candidates=n_candidates,
         n_feasible=len(tcps),
+        friction=friction,
+        n_outside_cone=n_outside_cone,
     )
 
 
@@ -912,6 +1008,7 @@ def plan_for_task(task: Task, top_k: int = 5) -> GraspList:
         sigma_position=float(max(spread[:3].max(), 1e-5)),
         sigma_angle=float(max(spread[3:].max(), 1e-5)),
         top_k=top_k,
+        friction=task.object.friction,
         # Its own seed: changing the trial set (evaluation.seed) must not move the grasp.
         rng=make_rng(task.grasp.planning_seed),
     )
