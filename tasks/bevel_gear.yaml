@@ -18,8 +18,13 @@ gripper:
   tcp_offset: 30 mm
 
 grasp:
+  # The gear turned over (a half turn about x keeps the damaged tooth at +x): its back
+  # face towards the gripper, its small end on the table. Its flanks are 30.2° cones,
+  # steeper than the friction angle atan 0.5 = 26.6°: pinched the other way up they
+  # squeeze it out towards the table (docs/sms.md, "The bevel gear"); this way the
+  # fingers' cavities carry it on the cone that widens towards them.
   position: [0 mm, 0 mm, 0 mm]
-  rotation: [0 deg, 0 deg, 0 deg]
+  rotation: [180 deg, 0 deg, 0 deg]
   support: table
 
 uncertainty:

@@ -237,3 +237,21 @@ def test_the_best_f_in_progress_is_that_of_the_most_trials_seen(capsys):
     lines = capsys.readouterr().err.splitlines()
     assert [line.split("best f ")[1].split(",")[0] for line in lines] == [
         "0.790 on 5 trials", "0.700 on 10 trials", "0.600"]
+
+
+def test_a_long_batch_without_a_terminal_says_its_trials_every_10_s(monkeypatch, capsys):
+    """A part-shaped task's first batch can take minutes before its first point: the
+    trials simulated are said every 10 s, and not more often."""
+    import time
+
+    from gripopt.cli.optimize import _SearchProgress
+
+    now = [0.0]
+    monkeypatch.setattr(time, "perf_counter", lambda: now[0])
+    display = _SearchProgress()
+    display.is_terminal = False
+    for second in range(1, 26):  # a chunk of 4 trials each second
+        now[0] = float(second)
+        display.trials(4)
+    assert capsys.readouterr().err.splitlines() == [
+        "trials: 40 simulated, 10 s", "trials: 80 simulated, 20 s"]

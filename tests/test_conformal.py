@@ -429,7 +429,9 @@ class _SerialExecutor:
 
     n_jobs = 2
 
-    def map(self, chunk_function, items):
+    in_process = False
+
+    def map(self, chunk_function, items, *, survive=False):
         return chunk_function(list(items))
 
 

@@ -223,10 +223,12 @@ def test_a_run_on_exact_pieces_has_no_fallback_note(tmp_path):
 def test_the_bevel_gears_fingers_take_the_triangle_sweep_where_it_was_measured():
     """The one fallback of the bundled tasks found by building their fingers: the bevel
     gear's at B = 24.5 mm, t = 0.5 + 10 × 7.5/11 mm = 7.318 mm, where the union of the
-    sweep's patch solids keeps 0.27 mm² of ceiling. Its neighbour at t = 7.3 mm does not."""
+    sweep's patch solids keeps 0.27 mm² of ceiling. Its neighbour at t = 7.3 mm does not.
+    (Measured with the gear the other way up, its back face on the table, as the task
+    had it before it was turned over.)"""
     from gripopt.evaluation.fingers import FingerBuilder
 
-    task = load_task(TASKS / "bevel_gear.yaml")
+    task = load_task(TASKS / "bevel_gear.yaml", ["grasp.rotation=[0 deg, 0 deg, 0 deg]"])
     fingers = FingerBuilder(task)
     on_grid = task.design.with_values({"B": 0.0245, "t": 0.0005 + 10 * 0.0075 / 11})
     assert fingers.geometry(on_grid).collision_model == "triangle-sweep"

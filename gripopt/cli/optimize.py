@@ -66,6 +66,7 @@ def run_optimize(args) -> int:
             progress=display,
             on_point=display.point,
             on_leader=display.leader,
+            on_trials=display.trials,
         )
         display.finish()
     finally:
@@ -87,11 +88,16 @@ class _SearchProgress:
     (the maximum of many noisy estimates), so it is named with its trials until points on
     the whole set come."""
 
+    #: s between two lines of trials simulated within one batch (no terminal).
+    TRIAL_LINE_INTERVAL = 10.0
+
     def __init__(self):
         self.is_terminal = sys.stderr.isatty()
         self.bar, self.shown = None, 0
-        self.stage, self.best_f, self.trials, self.stage_end = None, -1.0, 0, 0.0
+        self.stage, self.best_f, self.n_trials, self.stage_end = None, -1.0, 0, 0.0
         self.best_level = 0.0  # trials per variant of best_f's points (inf: the whole set)
+        self.start = self.last_line = time.perf_counter()
+        self.simulated = 0
 
     def _see(self, point) -> None:
         n_trials = getattr(point, "n_trials", None)
@@ -130,7 +136,7 @@ class _SearchProgress:
             self._stage_line()
         self.stage = point.stage
         self._see(point)
-        self.trials = n_trials
+        self.n_trials = n_trials
         # The stage's line is printed when the next stage's first point comes, after that
         # stage's trials: it is dated by its own last point.
         self.stage_end = time.perf_counter()
@@ -147,9 +153,21 @@ class _SearchProgress:
         if self.bar is not None:
             self.bar.line(f" ({text})")
 
+    def trials(self, n: int) -> None:
+        """``n`` more trials simulated: within a long batch of designs (a part-shaped
+        task's screen can take minutes), a line every ``TRIAL_LINE_INTERVAL`` s."""
+        self.simulated += n
+        now = time.perf_counter()
+        if self.is_terminal or now - self.last_line < self.TRIAL_LINE_INTERVAL:
+            return
+        self.last_line = now
+        print(f"trials: {self.simulated} simulated, {now - self.start:.0f} s", file=sys.stderr,
+              flush=True)
+
     def _stage_line(self) -> None:
-        self.bar.line(f" after {self.stage}, {self.trials} trials, best f {self._best_text()}",
-                      at=self.stage_end)
+        self.last_line = time.perf_counter()
+        self.bar.line(f" after {self.stage}, {self.n_trials} trials, best f "
+                      f"{self._best_text()}", at=self.stage_end)
 
     def finish(self) -> None:
         """The last stage's line, once the run is done."""

@@ -685,6 +685,7 @@ def optimize(
     progress: Progress | None = None,
     on_point: Callable[[optimizers.Point, int], None] | None = None,
     on_leader: Callable[..., None] | None = None,
+    on_trials: Callable[[int], None] | None = None,
 ) -> RunResult:
     """Search the free design variables of the task's finger family and write the run.
 
@@ -732,6 +733,9 @@ def optimize(
         The auto search: ``on_leader(point, interval, trials_used, budget=budget)`` when
         a fidelity step of the race is decided and when the design is chosen: the
         leader, the bootstrap interval of its f, and the trials used of the budget.
+    on_trials : callable, optional
+        ``on_trials(n)`` as each chunk of ``n`` trials finishes (a batch of designs can
+        take minutes: this is what shows it is moving).
 
     Returns
     -------
@@ -779,7 +783,7 @@ def optimize(
 
         summary = run_optimization(
             task, evaluator, store, root, method=method, resume=resume, units=units,
-            on_point=point_seen, on_leader=on_leader,
+            on_point=point_seen, on_leader=on_leader, on_trials=on_trials,
         )
         history = tuple(run_history(store, summary.run_id, task))
         ties = tie_lines((store.get_run(summary.run_id).get("best") or {}).get("ties") or [],

@@ -1,0 +1,31 @@
+"""Every bundled part is held: the reference trial (no pose error) of every variant of
+every bundled task ends held with the task's start design and with each baseline
+concept that applies to it (docs/sms.md, "The bevel gear": the gear was not, before it
+was turned over)."""
+
+import pytest
+
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.parallel import Executor
+from gripopt.evidence.baselines import baseline_designs
+from gripopt.task import load_task
+
+from .conftest import ROOT
+
+TASKS = sorted((ROOT / "tasks").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", TASKS, ids=[p.stem for p in TASKS])
+def test_the_reference_trials_are_held_by_the_start_design_and_every_baseline(path):
+    task = load_task(path)
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(task, executor, n_trials=1)
+        references = evaluator.trials.subset(evaluator.trials.is_reference)
+        start = evaluator.fingers.stage1_design(task.design) or task.design
+        designs = {"start": start, **baseline_designs(task, evaluator)}
+        scored = evaluator.simulate([(design, references) for design in designs.values()])
+    outcomes = {(concept, variant): result.status
+                for concept, trials in zip(designs, scored)
+                for variant, (result, _) in enumerate(trials)}
+    assert len(outcomes) == len(designs) * len(evaluator.parts)
+    assert all(status == "held" for status in outcomes.values()), outcomes
