@@ -769,11 +769,13 @@ def optimize(
     ])
     with make_executor(jobs, backend, scheduler) as executor, Store(root) as store:
         evaluator = Evaluator(task, executor)
+        total = 0
         if task.free:
-            warn_limits(evaluator, evaluator.fingers.stage1_design(task.design) or task.design)
+            start = evaluator.fingers.stage1_design(task.design) or task.design
+            warn_limits(evaluator, start)
             for warning in evaluator.fingers.stage1_bound_warnings():
                 warn(warning)
-        total = planned_evaluations(task, method or task.optimizer.method) if task.free else 0
+            total = planned_evaluations(task, method or task.optimizer.method, start)
         counter = ProgressCounter(progress, "points", total)
 
         def point_seen(point: optimizers.Point) -> None:

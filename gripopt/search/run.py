@@ -86,17 +86,24 @@ def new_run_id(task: Task, settings: dict) -> str:
     return f"{stamp}-{digest}"
 
 
-def planned_evaluations(task: Task, method: str) -> int:
+def planned_evaluations(task: Task, method: str, start: Design | None = None) -> int:
     """The points a run records at most (for the progress bar); for the auto search an
-    estimate, as its paired test and its last, smaller round change the count."""
+    estimate, as its paired test and its last, smaller round change the count.
+
+    ``start`` is the design the search starts from (stage 1's for an SMS family; default
+    the task's): the auto search's screen holds the values of each variable's axis that
+    differ from it, and whether they fit decides the screen's size."""
     o, n_free = task.optimizer, len(task.free)
+    start = task.design if start is None else start
     if method == "coordinate":
         return 1 + n_free * o.n_points * (o.max_passes + o.refine)
     if method == "auto":
         # costs per variant: the ratio of budget to cost is what sizes the search
         levels = fidelity_levels(task)
         budget = o.budget or DEFAULT_BUDGET_DESIGNS * (levels[-1] + 1)
-        n_axis = (race.AXIS_POINTS - 1) * len(task.free)  # a start on its axes' grid
+        n_axis = sum(  # as the search clamps the start into the bounds
+            float(value) != min(max(getattr(start, b.name), b.lower), b.upper)
+            for b in task.free for value in np.linspace(b.lower, b.upper, race.AXIS_POINTS))
         plan = race.plan_screen(levels, lambda k: k + 1, budget, n_axis)
         n_rounds = max(0, budget - plan.screen_cost) // plan.round_cost
         n_slices = n_free * (o.n_points + 1) if len(levels) > 1 else 0
