@@ -25,11 +25,11 @@ class _Capture:
     def __init__(self):
         self.tasks = []
 
-    def imap(self, function, items):
+    def imap(self, function, items, *, survive=False):
         self.tasks.append((function, list(items)))
         return iter(())
 
-    def map(self, function, items):
+    def map(self, function, items, *, survive=False):
         self.tasks.append((function, list(items)))
         return []
 

@@ -76,16 +76,13 @@ class WorkerDeath:
     reason: str
 
 
-def _worker_deaths() -> tuple[type[BaseException], ...]:
+def _worker_deaths(backend: str) -> tuple[type[BaseException], ...]:
     """The exceptions by which a backend reports a dead worker."""
-    deaths: list[type[BaseException]] = [TerminatedWorkerError]
-    try:
-        from distributed import KilledWorker
-    except ImportError:
-        pass
-    else:
-        deaths.append(KilledWorker)
-    return tuple(deaths)
+    if backend == "dask":
+        from distributed import KilledWorker  # the dask extra, there when dask runs
+
+        return (TerminatedWorkerError, KilledWorker)
+    return (TerminatedWorkerError,)
 
 
 def death_reason(error: BaseException) -> str:
@@ -238,7 +235,7 @@ class Executor:
             for chunk in chunks:
                 yield chunk_function(chunk)
             return
-        deaths = _worker_deaths()
+        deaths = _worker_deaths(self.backend)
         while chunks:
             finished = 0
             try:
@@ -261,7 +258,7 @@ class Executor:
         except deaths as error:
             self._restart()
             if not survive:
-                raise WorkerDiedError(f"a work item's {death_reason(error)[4:]}") from None
+                raise WorkerDiedError(f"a work item crashed: {death_reason(error)}") from None
             return WorkerDeath(death_reason(error))
         return result
 
@@ -272,6 +269,9 @@ class Executor:
             with contextlib.suppress(Exception):
                 self._parallel.__exit__(None, None, None)
             self._parallel = None
+        if self._config is not None:  # the dask backend's, entered again with the pool
+            self._config.__exit__(None, None, None)
+            self._config = None
 
     def map(
         self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any],
