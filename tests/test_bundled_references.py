@@ -29,3 +29,26 @@ def test_the_reference_trials_are_held_by_the_start_design_and_every_baseline(pa
                 for variant, (result, _) in enumerate(trials)}
     assert len(outcomes) == len(designs) * len(evaluator.parts)
     assert all(status == "held" for status in outcomes.values()), outcomes
+
+
+@pytest.mark.parametrize("path", TASKS, ids=[p.stem for p in TASKS])
+def test_the_planners_top_grasp_of_every_bundled_part_is_held(path):
+    """The grasp ``grasp: auto`` would take holds the reference trial of every variant
+    with the task's start design; the bevel gear on its table has none: from above,
+    every closing direction meets its 30.2° cones, outside the friction cone."""
+    from gripopt.planning.grasps import plan_for_task
+
+    task = load_task(path)
+    grasps = plan_for_task(task, top_k=1)
+    if path.stem == "bevel_gear":
+        assert not grasps and grasps.n_outside_cone > 0
+        return
+    fragment = grasps[0].to_fragment()
+    planned = load_task(path, [f"grasp.position=[{', '.join(fragment['position'])}]",
+                               f"grasp.rotation=[{', '.join(fragment['rotation'])}]"])
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(planned, executor, n_trials=1)
+        references = evaluator.trials.subset(evaluator.trials.is_reference)
+        start = evaluator.fingers.stage1_design(planned.design) or planned.design
+        (scored,) = evaluator.simulate([(start, references)])
+    assert [result.status for result, _ in scored] == ["held"] * len(evaluator.parts)
