@@ -110,9 +110,7 @@ def measure_part(name: str, directory: Path, executor: Executor, top_k: int = TO
         given = {**document, "grasp": grasp.to_fragment()}
         path.write_text(yaml.safe_dump(given, sort_keys=False))
         task = load_task(path)
-        evaluator = Evaluator(task, executor, n_trials=1)
-        references = evaluator.trials.subset(evaluator.trials.is_reference)
-        ((result, _),) = evaluator.simulate([(task.design, references)])[0]
+        (result,) = Evaluator(task, executor, n_trials=1).reference_results(task.design)
         statuses.append(result.status)
     first_failing = next((rank for rank, status in enumerate(statuses, start=1)
                           if status != "held"), None)

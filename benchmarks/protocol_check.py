@@ -35,7 +35,7 @@ import numpy as np
 from gripopt.evaluation import quality
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.evaluation.worker import bootstrap_objectives, poses_alignment
+from gripopt.evaluation.worker import alignment_of, bootstrap_objectives
 from gripopt.evidence.baselines import PAPER_CUTOUT, baseline_designs
 from gripopt.task import Design, load_task
 
@@ -89,14 +89,7 @@ def _rotation_medians(evaluation, picks: np.ndarray) -> np.ndarray:
 
 def _alignments(inputs, picks: np.ndarray) -> np.ndarray:
     """A of each resample (rows of trial positions), as the evaluator computes it."""
-    values = []
-    for row in picks:
-        held = row[inputs.is_held[row]]
-        values.append(float(np.mean([
-            poses_alignment(inputs.final_poses[held[inputs.variants[held] == v]],
-                            inputs.axes_perturbed, inputs.expected_sigma)
-            for v in range(inputs.n_parts)])))
-    return np.array(values)
+    return np.array([alignment_of(inputs, row) for row in picks])
 
 
 def _paired(today: np.ndarray, changed: np.ndarray, observed: float, negligible: float

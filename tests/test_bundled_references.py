@@ -20,13 +20,11 @@ def test_the_reference_trials_are_held_by_the_start_design_and_every_baseline(pa
     task = load_task(path)
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor, n_trials=1)
-        references = evaluator.trials.subset(evaluator.trials.is_reference)
         start = evaluator.fingers.stage1_design(task.design) or task.design
         designs = {"start": start, **baseline_designs(task, evaluator)}
-        scored = evaluator.simulate([(design, references) for design in designs.values()])
-    outcomes = {(concept, variant): result.status
-                for concept, trials in zip(designs, scored)
-                for variant, (result, _) in enumerate(trials)}
+        outcomes = {(concept, variant): result.status
+                    for concept, design in designs.items()
+                    for variant, result in enumerate(evaluator.reference_results(design))}
     assert len(outcomes) == len(designs) * len(evaluator.parts)
     assert all(status == "held" for status in outcomes.values()), outcomes
 
@@ -48,7 +46,6 @@ def test_the_planners_top_grasp_of_every_bundled_part_is_held(path):
                                f"grasp.rotation=[{', '.join(fragment['rotation'])}]"])
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(planned, executor, n_trials=1)
-        references = evaluator.trials.subset(evaluator.trials.is_reference)
         start = evaluator.fingers.stage1_design(planned.design) or planned.design
-        (scored,) = evaluator.simulate([(start, references)])
-    assert [result.status for result, _ in scored] == ["held"] * len(evaluator.parts)
+        statuses = [result.status for result in evaluator.reference_results(start)]
+    assert statuses == ["held"] * len(evaluator.parts)

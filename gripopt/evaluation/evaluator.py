@@ -593,6 +593,12 @@ class Evaluator:
             raise SimulationCrashError(crashes)
         return scored
 
+    def reference_results(self, design: Design) -> list[TrialResult]:
+        """The unperturbed trial of every variant with ``design`` (the grasp's pose as
+        given or planned), one result per variant, in order."""
+        (scored,) = self.simulate([(design, self.trials.subset(self.trials.is_reference))])
+        return [result for result, _ in scored]
+
     def _design_identity(self, design: Design) -> tuple:
         """What a trial's spec takes from the design: the finger it names."""
         design = canonical_design(design)

@@ -121,17 +121,24 @@ def bootstrap_objectives(b: BootstrapInputs, n_resamples: int) -> np.ndarray:
             indices["C"] = quality.coverage_index(b.approach[picked], is_success[picked],
                                                   position_radius, angle_radius)
         if "A" in b.weights:
-            indices["A"] = float(np.mean([
-                poses_alignment(b.final_poses[held[b.variants[held] == v]], b.axes_perturbed,
-                                b.expected_sigma)
-                for v in range(b.n_parts)
-            ]))
+            indices["A"] = alignment_of(b, picked)
         if "W" in b.weights:
             indices["W"] = quality.wrench_index([b.epsilons[i] for i in held])
         indices.update(b.fixed)
         usable = {k: v for k, v in indices.items() if k in b.weights and not math.isnan(v)}
         objectives[r] = quality.objective(usable, {k: b.weights[k] for k in usable})
     return objectives
+
+
+def alignment_of(b: BootstrapInputs, picked: np.ndarray) -> float:
+    """A of the trials at positions ``picked`` of ``b`` (a resample, or every trial): the
+    mean over the variants of each one's held trials' alignment."""
+    held = picked[b.is_held[picked]]
+    return float(np.mean([
+        poses_alignment(b.final_poses[held[b.variants[held] == v]], b.axes_perturbed,
+                        b.expected_sigma)
+        for v in range(b.n_parts)
+    ]))
 
 
 def poses_alignment(

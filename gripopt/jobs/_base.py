@@ -116,12 +116,11 @@ def warn_if_reference_not_held(task) -> None:
 
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor, n_trials=1)
-        references = evaluator.trials.subset(evaluator.trials.is_reference)
         # The design the job will start from: stage 1's (B*, t*) for an SMS family (its
         # fingers, like stage 1, are built once: the job's builder is this one).
         design = evaluator.fingers.stage1_design(task.design) or task.design
-        (scored,) = evaluator.simulate([(design, references)])
-    for variant, (result, _) in enumerate(scored):
+        results = evaluator.reference_results(design)
+    for variant, result in enumerate(results):
         if result.status != "held":
             warn(
                 f"the planned grasp's reference trial (variant {variant}) ends "
