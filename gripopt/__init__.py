@@ -69,7 +69,7 @@ _PUBLIC = {
     "SimulationCrashError": "gripopt.evaluation.evaluator",
     "StoreError": "gripopt.search.store",
     "RunError": "gripopt.search.run",
-    "RealTrialsError": "gripopt.evidence.sim_vs_real",
+    "RealTrialsError": "gripopt.evidence.real_trials",
     "EvidenceError": "gripopt.evidence.sweeps",
     "CameraError": "gripopt.camera",
     "WorkInStoreError": "gripopt.jobs._store",

@@ -16,7 +16,7 @@ from gripopt.camera.calibration import CameraModel, charuco_board, find_charuco,
 from gripopt.camera.measure import Tolerances, classify
 from gripopt.camera.pose import MarkerTarget, marker_pose, silhouette_pose
 from gripopt.cli import main
-from gripopt.evidence.sim_vs_real import read_real_trials
+from gripopt.evidence.real_trials import read_real_trials
 
 DATA = Path(__file__).resolve().parent / "data" / "camera"
 ROOT = Path(__file__).resolve().parents[1]

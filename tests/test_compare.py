@@ -9,22 +9,18 @@ import pytest
 from matplotlib.figure import Figure
 
 from gripopt.common.perturb import AXES, TrialSet
-from gripopt.evidence.sim_vs_real import (
-    OUTCOMES,
+from gripopt.evidence.agreement import agreement, cohens_kappa
+from gripopt.evidence.outcomes import OUTCOMES, majority_outcomes, outcome_fractions, sweep_table
+from gripopt.evidence.real_trials import (
     RealTrials,
     RealTrialsError,
-    SweepTrialSet,
-    agreement,
-    cohens_kappa,
-    crossing_50,
-    majority_outcomes,
-    median_filter,
-    outcome_fractions,
     read_real_trials,
     real_trials_csv,
-    success_probability,
+)
+from gripopt.evidence.success_filter import crossing_50, median_filter, success_probability
+from gripopt.evidence.sweep_sets import (
+    SweepTrialSet,
     sweep_offsets,
-    sweep_table,
     sweep_trial_set,
     sweep_trial_set_from_offsets,
 )

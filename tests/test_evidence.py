@@ -5,7 +5,10 @@ import csv
 import numpy as np
 
 from gripopt.cli import main
-from gripopt.evidence import sim_vs_real as compare
+from gripopt.common.perturb import AXES
+from gripopt.evidence.outcomes import OUTCOME_OF_STATUS
+from gripopt.evidence.real_trials import read_real_trials, real_trials_csv
+from gripopt.evidence.sweep_sets import sweep_trial_set
 
 from .conftest import MAGNET
 
@@ -62,17 +65,17 @@ def test_compare_with_its_own_simulation_agrees_perfectly(tmp_path, capsys):
     from gripopt.task import load_task
 
     task = load_task(MAGNET, ["evaluation.hold_time=0.05 s", "finger.d=5 mm"])
-    trials = compare.sweep_trial_set(["x", "z"], {"x": 2e-3, "z": 2e-3}, {"x": 1e-3, "z": 1e-3})
+    trials = sweep_trial_set(["x", "z"], {"x": 2e-3, "z": 2e-3}, {"x": 1e-3, "z": 1e-3})
     with Executor(n_jobs=1) as executor, Store(tmp_path / "store") as store:
         outcome = simulate_sweep(Evaluator(task, executor), store, task.design, trials)
     perturbed = ~trials.is_reference
     statuses = [s for s, keep in zip(outcome.statuses, perturbed) if keep]
     real_csv = tmp_path / "real.csv"
     real_csv.write_text(
-        compare.real_trials_csv(
+        real_trials_csv(
             trials.axis_of_trial[perturbed],
             trials.offsets[perturbed],
-            [compare.OUTCOME_OF_STATUS[s] for s in statuses],
+            [OUTCOME_OF_STATUS[s] for s in statuses],
             comment="made from a simulation",
         )
     )
@@ -123,5 +126,5 @@ def test_sweep_rejects_an_unknown_axis_and_a_missing_range(tmp_path, capsys):
 
 
 def test_bundled_real_trials_example_reads():
-    real = compare.read_real_trials(MAGNET.parent / "magnet_real_trials_example.csv")
-    assert len(real) > 0 and set(np.unique(real.table().axes)) <= set(compare.AXES)
+    real = read_real_trials(MAGNET.parent / "magnet_real_trials_example.csv")
+    assert len(real) > 0 and set(np.unique(real.table().axes)) <= set(AXES)

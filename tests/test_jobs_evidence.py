@@ -182,7 +182,7 @@ def test_compare_job_writes_and_prints_what_the_command_does(tmp_path, capsys):
 
 
 def test_compare_job_reports_a_bad_real_file_before_the_work(tmp_path):
-    from gripopt.evidence.sim_vs_real import RealTrialsError
+    from gripopt.evidence.real_trials import RealTrialsError
 
     bad = tmp_path / "bad.csv"
     bad.write_text("axis,offset,unit,outcome\ny,abc,mm,success\n")

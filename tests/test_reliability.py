@@ -163,11 +163,11 @@ def test_a_sweep_range_or_step_that_does_not_fit_is_an_error(extra, named, tmp_p
 
 
 def test_the_sweep_trial_count_is_the_size_of_the_trial_set():
-    from gripopt.evidence import sim_vs_real as compare
     from gripopt.evidence import sweeps as evidence
+    from gripopt.evidence.sweep_sets import sweep_trial_set
 
     ranges, steps = {"y": 2e-3, "Rx": 0.1}, {"y": 0.5e-3, "Rx": 0.03}
-    trials = compare.sweep_trial_set(["y", "Rx"], ranges, steps, n_variants=2)
+    trials = sweep_trial_set(["y", "Rx"], ranges, steps, n_variants=2)
     assert evidence.sweep_trial_count(ranges, steps, 2) == len(trials)
 
 

@@ -41,7 +41,8 @@ from gripopt.camera.pose import (
 from gripopt.common.perturb import AXES
 from gripopt.common.poses import matrix_from_xyz_angles
 from gripopt.common.units import UNITS, UnitError, to_si
-from gripopt.evidence.sim_vs_real import OUTCOMES, axis_dimension
+from gripopt.evidence.outcomes import OUTCOMES
+from gripopt.evidence.sweep_sets import axis_dimension
 
 METHODS = ("marker", "silhouette")
 _TOP_KEYS = ("task", "reference", "object_in_marker", "marker_id", "plane_distance", "trials")

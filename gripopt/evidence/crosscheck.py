@@ -22,8 +22,8 @@ from scipy.stats import spearmanr
 from gripopt.evaluation.evaluator import Evaluation, Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.evaluation.quality import TRIAL_STATUSES
+from gripopt.evidence.agreement import cohens_kappa
 from gripopt.evidence.baselines import baseline_designs
-from gripopt.evidence.sim_vs_real import cohens_kappa
 from gripopt.task import Design, Task
 
 ENGINE_PAIR = ("pybullet", "mujoco")

@@ -1,6 +1,7 @@
 """Evidence an engineer trusts: offset sweeps and simulation beside real trials.
 
-Orchestration only: the numbers come from :mod:`gripopt.evidence.sim_vs_real`; the figures
+Orchestration only: the numbers come from the sweep sets, outcome tables, real trials,
+success filter and agreement modules of :mod:`gripopt.evidence`; the figures
 (:mod:`gripopt.report.sweeps`) and the files are made by the jobs :mod:`gripopt.jobs.sweep`
 and :mod:`gripopt.jobs.compare`. Simulated sweeps are kept in the store under the content
 hash of (physics, object, design, sweep trial set), so ``compare`` re-uses a sweep that
@@ -21,7 +22,9 @@ from gripopt.common.errors import GripoptError
 from gripopt.common.perturb import AXES
 from gripopt.common.units import UnitError, format_si, quoted, to_si
 from gripopt.evaluation.evaluator import Evaluator
-from gripopt.evidence import sim_vs_real as compare
+from gripopt.evidence.agreement import AxisAgreement
+from gripopt.evidence.outcomes import SweepTable, sweep_table
+from gripopt.evidence.sweep_sets import SweepTrialSet, axis_dimension
 from gripopt.search.store import Store
 from gripopt.task import Design, Task, spaced_unit
 
@@ -34,9 +37,9 @@ class EvidenceError(GripoptError, ValueError):
 class SweepOutcome:
     """A simulated sweep: its trial set, per-trial statuses and the outcome table."""
 
-    trials: compare.SweepTrialSet
+    trials: SweepTrialSet
     statuses: tuple[str, ...]
-    table: compare.SweepTable
+    table: SweepTable
     n_simulated: int  # 0 when the store had it
 
 
@@ -69,7 +72,7 @@ def parse_axis_values(text: str | None, axes: Sequence[str], what: str) -> dict[
         targets = [name] if sep else list(axes)
         applied = []
         for axis in targets:
-            dimension = compare.axis_dimension(axis)
+            dimension = axis_dimension(axis)
             try:
                 value = to_si(spaced_unit(raw.strip()), dimension)
             except UnitError as error:
@@ -90,7 +93,7 @@ def parse_axis_values(text: str | None, axes: Sequence[str], what: str) -> dict[
 
 def sweep_trial_count(ranges: dict[str, float], steps: dict[str, float], n_variants: int) -> float:
     """Trials a sweep needs: per variant one reference plus ``2k + 1`` offsets per axis
-    (:func:`~gripopt.evidence.sim_vs_real.sweep_offsets`); a float, so a huge count
+    (:func:`~gripopt.evidence.sweep_sets.sweep_offsets`); a float, so a huge count
     cannot overflow."""
     per_variant = 1.0 + sum(
         2.0 * math.floor(ranges[axis] / steps[axis] + 1e-9) + 1.0 for axis in ranges
@@ -142,7 +145,7 @@ def default_ranges(task_bounds: np.ndarray, axes: Sequence[str]) -> dict[str, fl
         if bound <= 0:
             raise EvidenceError(
                 f"--range: the task has no uncertainty bound on {axis}; give one, e.g. "
-                f"--range {axis}={'2mm' if compare.axis_dimension(axis) == 'length' else '5deg'}"
+                f"--range {axis}={'2mm' if axis_dimension(axis) == 'length' else '5deg'}"
             )
         ranges[axis] = 2.0 * bound
     return ranges
@@ -152,7 +155,7 @@ def simulate_sweep(
     evaluator: Evaluator,
     store: Store,
     design: Design,
-    trials: compare.SweepTrialSet,
+    trials: SweepTrialSet,
     progress: Callable[[int], None] | None = None,
 ) -> SweepOutcome:
     """Simulate a sweep trial set (or take it from the store) and tabulate its outcomes."""
@@ -172,11 +175,11 @@ def simulate_sweep(
         n_simulated = len(records)
     else:
         statuses = tuple(t["status"] for t in store.get_trials(key))
-    table = compare.sweep_table(trials, list(statuses))
+    table = sweep_table(trials, list(statuses))
     return SweepOutcome(trials, statuses, table, n_simulated)
 
 
-def sweep_csv(table: compare.SweepTable) -> str:
+def sweep_csv(table: SweepTable) -> str:
     """Per axis and offset: the outcome fractions (offsets in mm or deg, unit column)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -184,7 +187,7 @@ def sweep_csv(table: compare.SweepTable) -> str:
         ["axis", "offset", "unit", "success", "misaligned", "failure", "n", "n_invalid"]
     )
     for i, axis in enumerate(table.axes):
-        shown = format_si(float(table.offsets[i]), compare.axis_dimension(axis))
+        shown = format_si(float(table.offsets[i]), axis_dimension(axis))
         value, unit = shown.split(" ")
         writer.writerow(
             [
@@ -201,10 +204,10 @@ def sweep_csv(table: compare.SweepTable) -> str:
     return buffer.getvalue()
 
 
-def agreement_rows(result: dict[str, compare.AxisAgreement]) -> list[list]:
+def agreement_rows(result: dict[str, AxisAgreement]) -> list[list]:
     rows = []
     for axis, a in result.items():
-        dimension = compare.axis_dimension(axis)
+        dimension = axis_dimension(axis)
 
         def shown(value: float, dimension: str = dimension) -> str:
             if value is None or not math.isfinite(value):

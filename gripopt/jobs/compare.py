@@ -39,16 +39,16 @@ class ComparisonResult(JobResult):
 
     task: Any  # Task
     design: Any  # Design
-    real: Any  # gripopt.evidence.sim_vs_real.RealTrials
+    real: Any  # gripopt.evidence.real_trials.RealTrials
     outcome: Any  # gripopt.evidence.sweeps.SweepOutcome
-    agreement: dict  # axis -> gripopt.evidence.sim_vs_real.AxisAgreement
+    agreement: dict  # axis -> gripopt.evidence.agreement.AxisAgreement
     store: Path
     task_path: str  # the task file as given (the report's re-run line)
     files: tuple[Path, ...] = ()
 
     @property
     def trials(self):
-        """The simulated trial set (:class:`~gripopt.evidence.sim_vs_real.SweepTrialSet`)."""
+        """The simulated trial set (:class:`~gripopt.evidence.sweep_sets.SweepTrialSet`)."""
         return self.outcome.trials
 
     @property
@@ -177,7 +177,7 @@ def compare(
     real : path or RealTrials
         The CSV of real trials (``docs/real_trials.md``: one grasp a row, with its axis,
         offset in mm or deg and outcome), or the trials read by
-        :func:`~gripopt.evidence.sim_vs_real.read_real_trials`.
+        :func:`~gripopt.evidence.real_trials.read_real_trials`.
     design : Design, str, mapping or None
         ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
         latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
@@ -214,20 +214,19 @@ def compare(
     >>> result.agreement["y"].kappa  # Cohen's κ of the majority outcomes on y
     """
     from gripopt.evaluation.fingers import FingerBuilder
-    from gripopt.evidence import sim_vs_real
+    from gripopt.evidence.agreement import agreement
+    from gripopt.evidence.real_trials import RealTrials, read_real_trials
+    from gripopt.evidence.sweep_sets import sweep_trial_set_from_offsets
     from gripopt.task import Task
 
-    if isinstance(real, sim_vs_real.RealTrials):
-        trials_real = real
-    else:
-        trials_real = sim_vs_real.read_real_trials(real)
+    trials_real = real if isinstance(real, RealTrials) else read_real_trials(real)
     if out is not None:
         check_writable(Path(out))
     task_path = str(task.source) if isinstance(task, Task) else str(task)
     task = resolve_task(task, overrides, engine)
     builder = FingerBuilder.of(task)
     chosen = resolve_design(task, design, run, builder)
-    trials = sim_vs_real.sweep_trial_set_from_offsets(trials_real.offsets_by_axis())
+    trials = sweep_trial_set_from_offsets(trials_real.offsets_by_axis())
     outcome, database = simulated_sweep(
         task,
         chosen,
@@ -239,7 +238,7 @@ def compare(
         scheduler=scheduler,
         progress=progress,
     )
-    agreement = sim_vs_real.agreement(trials_real, outcome.table)
+    agreement = agreement(trials_real, outcome.table)
     result = ComparisonResult(task, chosen, trials_real, outcome, agreement, database, task_path)
     if out is None:
         return result

@@ -53,8 +53,8 @@ def simulated_sweep(
 
 
 def sweep_rows(table) -> list[dict]:
-    """The rows of a :class:`~gripopt.evidence.sim_vs_real.SweepTable` as dicts (SI)."""
-    from gripopt.evidence.sim_vs_real import axis_dimension
+    """The rows of a :class:`~gripopt.evidence.outcomes.SweepTable` as dicts (SI)."""
+    from gripopt.evidence.sweep_sets import axis_dimension
 
     units = {"length": "m", "angle": "rad"}
     return [
@@ -88,13 +88,13 @@ class SweepResult(JobResult):
 
     @property
     def trials(self):
-        """The sweep trial set (:class:`~gripopt.evidence.sim_vs_real.SweepTrialSet`)."""
+        """The sweep trial set (:class:`~gripopt.evidence.sweep_sets.SweepTrialSet`)."""
         return self.outcome.trials
 
     @property
     def table(self):
         """Outcome fractions per axis and offset
-        (:class:`~gripopt.evidence.sim_vs_real.SweepTable`, offsets in m or rad)."""
+        (:class:`~gripopt.evidence.outcomes.SweepTable`, offsets in m or rad)."""
         return self.outcome.table
 
     @property
@@ -215,8 +215,8 @@ def sweep(
     >>> result.tables()["sweep"][0]  # offsets in m or rad
     """
     from gripopt.evaluation.fingers import FingerBuilder
-    from gripopt.evidence import sim_vs_real as compare
     from gripopt.evidence import sweeps as evidence
+    from gripopt.evidence.sweep_sets import sweep_trial_set
 
     task = resolve_task(task, overrides, engine)
     builder = FingerBuilder.of(task)
@@ -232,7 +232,7 @@ def sweep(
     ranges = {axis: ranges.get(axis, defaults.get(axis)) for axis in axes}
     steps = {axis: steps.get(axis, ranges[axis] / 5) for axis in axes}
     evidence.check_sweep_size(ranges, steps, 1 + len(task.variants))
-    trials = compare.sweep_trial_set(axes, ranges, steps, n_variants=1 + len(task.variants))
+    trials = sweep_trial_set(axes, ranges, steps, n_variants=1 + len(task.variants))
     if out is not None:
         check_writable(Path(out))
     outcome, database = simulated_sweep(

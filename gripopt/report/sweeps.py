@@ -1,7 +1,7 @@
 """Plots of offset sweeps and of the sim-vs-real comparison (cutout paper, Figs. 6–7).
 
 Each plot has two halves: ``*_data`` computes the numbers that are drawn
-from :class:`gripopt.evidence.sim_vs_real.SweepTable` (SI) and converts offsets to the display units
+from :class:`gripopt.evidence.outcomes.SweepTable` (SI) and converts offsets to the display units
 (mm, deg); ``plot_*`` only draws them. Outcome fractions stay fractions in [0, 1]; the
 axes show them as percentages.
 """
@@ -17,14 +17,9 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import PercentFormatter
 
 from gripopt.common.perturb import AXES
-from gripopt.evidence.sim_vs_real import (
-    OUTCOMES,
-    SweepTable,
-    axis_dimension,
-    crossing_50,
-    paper_window,
-    table_success_probability,
-)
+from gripopt.evidence.outcomes import OUTCOMES, SweepTable
+from gripopt.evidence.success_filter import crossing_50, table_success_probability
+from gripopt.evidence.sweep_sets import axis_dimension, paper_window
 from gripopt.report.plots import display_unit
 
 #: The cutout paper's Fig. 6 colours: success green, misaligned yellow, failure red.
@@ -155,9 +150,9 @@ def sweep_plot_data(table: SweepTable) -> SweepPlotData:
     Parameters
     ----------
     table : SweepTable
-        From :func:`~gripopt.evidence.sim_vs_real.outcome_fractions`,
-        :func:`~gripopt.evidence.sim_vs_real.sweep_table` or
-        :meth:`~gripopt.evidence.sim_vs_real.RealTrials.table`.
+        From :func:`~gripopt.evidence.outcomes.outcome_fractions`,
+        :func:`~gripopt.evidence.outcomes.sweep_table` or
+        :meth:`~gripopt.evidence.real_trials.RealTrials.table`.
 
     Returns
     -------
@@ -202,8 +197,9 @@ def filtered_comparison_data(
     Returns
     -------
     FilteredComparisonData
-        Probabilities from :func:`gripopt.evidence.sim_vs_real.table_success_probability`, crossings
-        from :func:`gripopt.evidence.sim_vs_real.crossing_50`, offsets in display units.
+        Probabilities from
+        :func:`gripopt.evidence.success_filter.table_success_probability`, crossings from
+        :func:`gripopt.evidence.success_filter.crossing_50`, offsets in display units.
     """
     windows = dict(windows or {})
     panels = []
