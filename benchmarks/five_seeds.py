@@ -41,6 +41,7 @@ import numpy as np
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
+from gripopt.search import race
 from gripopt.search.run import StoredEvaluations, run_search, validation_seed
 from gripopt.search.store import Store
 from gripopt.task import Task, load_task
@@ -274,6 +275,23 @@ def markdown_table(rows: Sequence[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The race's settings a variant may change (gripopt.search.race's module constants).
+RACE_SETTINGS = ("N_LOCAL", "MIN_LOCAL", "LOCAL_WIDTH", "SHRINK", "SCREEN_SHARE", "ETA",
+                 "MIN_KEPT", "MIN_PAIRED_TRIALS")
+
+
+def set_race_setting(setting: str, parser: argparse.ArgumentParser) -> None:
+    """Apply ``NAME=VALUE`` to the race for this process (its type kept)."""
+    name, _, value = setting.partition("=")
+    if name not in RACE_SETTINGS or not value:
+        parser.error(f"--race {setting!r}: expected NAME=VALUE with NAME one of "
+                     f"{', '.join(RACE_SETTINGS)}")
+    try:
+        setattr(race, name, type(getattr(race, name))(value))
+    except ValueError:
+        parser.error(f"--race {setting!r}: {value!r} is not a {type(getattr(race, name)).__name__}")
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS))
@@ -283,7 +301,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="FIELD=VALUE", help="task override (repeatable)")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
+    parser.add_argument("--race", dest="race_settings", action="append", default=[],
+                        metavar="NAME=VALUE",
+                        help="a setting of the auto search's race, one of "
+                             f"{', '.join(RACE_SETTINGS)} (repeatable; a variant to compare)")
     arguments = parser.parse_args(argv)
+    for setting in arguments.race_settings:
+        set_race_setting(setting, parser)
     start = time.perf_counter()
 
     def log(line: str) -> None:
@@ -300,6 +324,7 @@ def main(argv: Sequence[str] | None = None) -> None:
             "task": str(TASK),
             "seeds": arguments.seeds,
             "overrides": arguments.overrides,
+            "race": {name: getattr(race, name) for name in RACE_SETTINGS},
             "grid_seed": GRID_SEED,
             "grid_designs": len(dense_grid()),
             "n_top": N_TOP,

@@ -57,3 +57,23 @@ def test_a_row_per_seed_with_the_chosen_and_the_grid_best(tmp_path, monkeypatch)
     table = script.markdown_table(rows)
     assert sum(line.startswith("| ") for line in table.splitlines()) == 1 + len(rows)
     assert "mm" in table and "°" in table
+
+
+def test_a_race_setting_is_applied_and_a_bad_one_refused(monkeypatch):
+    import argparse
+
+    import pytest
+
+    from gripopt.search import race
+
+    script = _load_script(monkeypatch)
+    for name in ("N_LOCAL", "SHRINK"):
+        monkeypatch.setattr(race, name, getattr(race, name))  # restored after the test
+    parser = argparse.ArgumentParser()
+    script.set_race_setting("N_LOCAL=8", parser)
+    script.set_race_setting("SHRINK=1.41", parser)
+    assert race.N_LOCAL == 8 and isinstance(race.N_LOCAL, int) and race.SHRINK == 1.41
+    for bad in ("BUDGET=3", "N_LOCAL=eight", "N_LOCAL="):
+        with pytest.raises(SystemExit):
+            script.set_race_setting(bad, parser)
+    assert race.N_LOCAL == 8

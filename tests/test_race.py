@@ -99,6 +99,31 @@ def test_the_budget_is_kept_and_every_step_is_on_the_record():
     assert any(step.round == "refine 1" for step in result.race)
 
 
+def test_designs_outside_the_feasible_set_cost_none_of_the_budget():
+    # x < 0.4 is infeasible (never simulated, f = 0, as stage 1 or an unbuildable finger
+    # would make it): those designs cost nothing, so the same budget buys more simulated
+    # designs, and what is simulated still keeps to the budget.
+    def fenced(design):
+        return peak(design) if design["x"] >= 0.4 else 0.0
+
+    def simulated(design, n_trials):
+        return design["x"] >= 0.4
+
+    def costly(result):
+        return {(p.n_trials, tuple(p.values.values())): p for p in result.history
+                if simulated(p.values, p.n_trials)}.values()
+
+    counted = run(Synthetic(fenced, sigma=0.03, noise_seed=3), budget=1200, seed=3)
+    objective = Synthetic(fenced, sigma=0.03, noise_seed=3)
+    free = race.auto_search(VARIABLES, objective.evaluate_at, objective.resample_at,
+                            levels=LEVELS, trial_cost=cost, budget=1200, seed=3,
+                            simulated=simulated)
+    assert sum(not simulated(p.values, p.n_trials) for p in free.history) >= 5
+    assert sum(cost(p.n_trials) for p in costly(free)) <= 1200
+    assert len(costly(free)) > len(costly(counted))
+    assert fenced(free.best.values) >= 0.8 - 0.02
+
+
 def test_the_search_replays_bit_for_bit():
     first = run(Synthetic(peak, sigma=0.03, noise_seed=5))
     second = run(Synthetic(peak, sigma=0.03, noise_seed=5))

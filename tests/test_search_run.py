@@ -1,6 +1,7 @@
 """The auto search as a run: fidelity steps in the store, ties on the record, its
 figures, and runs that repeat and resume bit for bit."""
 
+import math
 import re
 import shutil
 from pathlib import Path
@@ -13,7 +14,7 @@ from gripopt.evaluation.parallel import Executor
 from gripopt.jobs.optimize import optimize
 from gripopt.report import search_plots
 from gripopt.search import race
-from gripopt.search.run import fidelity_levels, search_budget
+from gripopt.search.run import StoredEvaluations, fidelity_levels, search_budget
 from gripopt.search.store import Store
 from gripopt.task import load_task
 
@@ -75,6 +76,21 @@ def test_a_fidelity_step_is_the_first_trials_of_the_one_set():
     assert search_budget(task, whole) == 24 * whole.trial_count(1)
 
 
+def test_a_design_that_cannot_be_built_is_on_the_record_as_not_simulated(tmp_path):
+    # It then costs none of the auto search's budget (tests/test_race.py).
+    task = load_task(MAGNET, ["evaluation.n_trials=5"])
+    # its cutout breaks into a mount hole (a design of the magnet's reference run)
+    unbuildable = {"d": 3.82e-3, "w": 8.79e-3, "alpha1": math.radians(171.6),
+                   "alpha2": math.radians(105.7)}
+    with Executor(n_jobs=1) as executor, Store(tmp_path) as store:
+        evaluator = Evaluator(task, executor)
+        stored = StoredEvaluations(task, store)
+        (f_unbuildable, _), (f_start, _) = stored.evaluate(evaluator, [unbuildable, {}])
+        assert f_unbuildable == 0 and not stored.simulated(evaluator, unbuildable)
+        assert f_start > 0 and stored.simulated(evaluator, {})
+        assert evaluator.n_trials_simulated == evaluator.trial_count(1)  # the start's only
+
+
 def test_a_higher_step_reuses_the_trials_a_lower_one_ran_bit_for_bit():
     """The step of 10 trials runs only the 5 trials the step of 5 did not; its evaluation
     is the one a fresh evaluator simulating all 11 gives (wall times aside)."""
@@ -101,7 +117,8 @@ def test_every_step_is_in_the_store_and_the_budget_is_kept(first):
     assert result.is_completed
     with Store(root) as store:
         run = store.get_run(result.run_id)
-        points = [entry["point"] for entry in store.run_points(result.run_id)]
+        run_points = store.run_points(result.run_id)
+        points = [entry["point"] for entry in run_points]
         keys = {entry["key"] for entry in store.run_points(result.run_id)}
         assert all(store.get_evaluation(key) is not None for key in keys)
     stages = [p["stage"] for p in points]
@@ -110,7 +127,12 @@ def test_every_step_is_in_the_store_and_the_budget_is_kept(first):
     assert any(s.startswith("refine 1 ") for s in stages)
     assert {p["n_trials"] for p in points} == {5, 10}
     # The budget holds the search; the slices through the chosen design come after it.
-    searched = [p for p in points if not p["stage"].startswith("slice ")]
+    # (a design never simulated, outside the feasible set, costs nothing)
+    with Store(root) as store:
+        simulated = {entry["key"] for entry in store.run_points(result.run_id)
+                     if "infeasible" not in store.get_evaluation(entry["key"])}
+    searched = [entry["point"] for entry in run_points
+                if entry["key"] in simulated and not entry["point"]["stage"].startswith("slice ")]
     used = {(p["n_trials"], tuple(p["values"].values())) for p in searched}
     assert sum(k + 1 for k, _ in used) <= 300
     sliced = [p for p in points if p["stage"].startswith("slice ")]
@@ -147,7 +169,8 @@ def test_the_figures_data_come_from_the_history(first):
     root, result = first
     with Store(root) as store:
         run = store.get_run(result.run_id)
-        points = [entry["point"] for entry in store.run_points(result.run_id)]
+        run_points = store.run_points(result.run_id)
+        points = [entry["point"] for entry in run_points]
     task = load_task(MAGNET, AUTO)
     variables = [{"name": b.name, "lower": b.lower, "upper": b.upper,
                   "dimension": "length" if b.name == "d" else "angle"} for b in task.free]

@@ -64,6 +64,7 @@ __all__ = [
     "EvaluateAt",
     "RaceStep",
     "ResampleAt",
+    "Simulated",
     "Tie",
     "auto_search",
     "plan_screen",
@@ -83,8 +84,10 @@ AXIS_POINTS = 3
 N_LOCAL = 16
 MIN_LOCAL = 4
 #: Half-width of the first refinement box, as a fraction of each span; each further
-#: round halves it. The global screen's spacing is ~0.3 of the span in 4 variables.
+#: round divides it by SHRINK. The global screen's spacing is ~0.3 of the span in 4
+#: variables.
 LOCAL_WIDTH = 0.15
+SHRINK = 2.0
 #: The paired test drops designs only from this many trials per variant on: on fewer, a
 #: bootstrap under-states the spread and the first trials are a small sample of the set
 #: (a dowel-pin design scored f 0.82 on 5 trials and 0.51 on 10), so the best-third cut
@@ -101,6 +104,9 @@ SCREEN_STREAM = 0x5C4EE7
 #: Evaluates designs (name → SI value) on the first ``n_trials`` perturbed trials per
 #: variant; returns ``(objective, indices)`` per design, in order.
 EvaluateAt = Callable[[list[dict[str, float]], int], list[tuple[float, dict[str, Any]]]]
+#: Whether a design evaluated on the first ``n_trials`` trials was simulated: one that
+#: was not (outside the feasible set, its fingers cannot be built) costs no trials.
+Simulated = Callable[[dict[str, float], int], bool]
 #: Per design, the objective on each of the common bootstrap resamples of the first
 #: ``n_trials`` trials: a (n_resamples,) array, the same resamples for every design.
 ResampleAt = Callable[[list[dict[str, float]], int], list[np.ndarray]]
@@ -223,11 +229,12 @@ class _Race:
 
     def __init__(self, variables: tuple[Variable, ...], evaluate_at: EvaluateAt,
                  resample_at: ResampleAt, trial_cost: Callable[[int], int],
-                 on_point: OnPoint | None):
+                 simulated: Simulated | None, on_point: OnPoint | None):
         self.variables = variables
         self.names = tuple(v.name for v in variables)
         self.evaluate_at, self.resample_at = evaluate_at, resample_at
         self.trial_cost = trial_cost
+        self.simulated = simulated
         self.on_point = on_point
         self.history: list[Point] = []
         self.cache: dict[tuple[int, tuple[float, ...]], tuple[dict, float, dict]] = {}
@@ -261,7 +268,10 @@ class _Race:
                                      f"{objective!r} for the design {values} instead.")
                 self.cache[(n_trials, key)] = (values, objective, dict(indices or {}))
             self.n_evaluations += len(requested)
-            self.n_trials_used += len(requested) * self.trial_cost(n_trials)
+            # A design never simulated (outside the feasible set) costs nothing.
+            n_costly = sum(1 for values in requested
+                           if self.simulated is None or self.simulated(dict(values), n_trials))
+            self.n_trials_used += n_costly * self.trial_cost(n_trials)
         points = []
         for key in keys:
             values, objective, indices = self.cache[(n_trials, key)]
@@ -341,6 +351,7 @@ def auto_search(
     budget: int,
     seed: int,
     preference: Callable[[Point], tuple] | None = None,
+    simulated: Simulated | None = None,
     on_point: OnPoint | None = None,
     on_leader: Callable[[Point, tuple[float, float], int], None] | None = None,
 ) -> Result:
@@ -368,6 +379,12 @@ def auto_search(
     preference : callable, optional
         Orders the tied designs, higher preferred (a tuple of floats; NaN ranks lowest).
         Without it the highest f is chosen.
+    simulated : callable, optional
+        ``simulated(design, n_trials)``, asked after ``evaluate_at``: False for a design
+        that was never simulated (outside the feasible set), which then costs nothing
+        of the budget. Without it every design costs ``trial_cost``. (Feasibility is a
+        function of the design alone, so the designs asked for still do not depend on
+        what a store holds.)
     on_point : callable, optional
         Called with each new point of the history.
     on_leader : callable, optional
@@ -392,7 +409,7 @@ def auto_search(
         raise ValueError(f"The 'levels' parameter of {function} must be a non-empty, strictly "
                          f"increasing sequence of int. Got {levels!r} instead.")
     full = levels[-1]
-    race = _Race(variables, evaluate_at, resample_at, trial_cost, on_point)
+    race = _Race(variables, evaluate_at, resample_at, trial_cost, simulated, on_point)
     lowers = np.array([v.lower for v in variables])
     uppers = np.array([v.upper for v in variables])
     steps: list[RaceStep] = []
@@ -434,7 +451,7 @@ def auto_search(
             break
         round_number += 1
         center = np.array([_ranked(race.on_whole_set(full))[0].values[n] for n in race.names])
-        half = LOCAL_WIDTH / 2 ** (round_number - 1) * (uppers - lowers)
+        half = LOCAL_WIDTH / SHRINK ** (round_number - 1) * (uppers - lowers)
         low = np.maximum(lowers, center - half)
         high = np.minimum(uppers, center + half)
         unit = sobol(n_local, SCREEN_STREAM + round_number)

@@ -88,7 +88,8 @@ def new_run_id(task: Task, settings: dict) -> str:
 
 def planned_evaluations(task: Task, method: str, start: Design | None = None) -> int:
     """The points a run records at most (for the progress bar); for the auto search an
-    estimate, as its paired test and its last, smaller round change the count.
+    estimate, as its paired test, its last, smaller round and the designs outside the
+    feasible set (which cost none of the budget) change the count.
 
     ``start`` is the design the search starts from (stage 1's for an SMS family; default
     the task's): the auto search's screen holds the values of each variable's axis that
@@ -187,6 +188,13 @@ class StoredEvaluations:
             self.n_trials_simulated += evaluator.n_trials_simulated - simulated_before
         return [(documents[k]["objective"], _indices(documents[k])) for k in keys]
 
+    def simulated(self, evaluator: Evaluator, values: dict[str, float]) -> bool:
+        """Whether the design (values by name, SI), already evaluated on ``evaluator``'s
+        trial set, was simulated: False outside the feasible set, for fingers that cannot
+        be built and for a design whose trial crashed the simulator."""
+        document = self.store.get_evaluation(evaluator.key(self.task.design.with_values(values)))
+        return "infeasible" not in document
+
     def evaluation(self, evaluator: Evaluator, design: Design) -> Evaluation | None:
         """The stored simulated evaluation of ``design`` on ``evaluator``'s trial set,
         with its trials; None when it is not stored or was never simulated."""
@@ -254,7 +262,8 @@ def _auto_search(task: Task, stored: StoredEvaluations, evaluators: dict[int, Ev
     return race.auto_search(
         variables, evaluate_at, resample_at, levels=levels,
         trial_cost=lambda k: evaluators[k].trial_count(1), budget=budget,
-        seed=task.evaluation.seed, preference=preference, on_point=on_point,
+        seed=task.evaluation.seed, preference=preference,
+        simulated=lambda values, k: stored.simulated(evaluators[k], values), on_point=on_point,
         on_leader=None if on_leader is None else partial(on_leader, budget=budget),
     )
 
