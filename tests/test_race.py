@@ -124,6 +124,23 @@ def test_designs_outside_the_feasible_set_cost_none_of_the_budget():
     assert fenced(free.best.values) >= 0.8 - 0.02
 
 
+def test_refinement_ends_when_a_round_simulates_nothing():
+    # Only the start is feasible: every refinement round around it is free, and without
+    # an end the rounds would go on for ever.
+    def only_start(design):
+        return 0.5 if (design["x"], design["y"]) == (0.0, 0.5) else 0.0
+
+    def simulated(design, n_trials):
+        return only_start(design) > 0
+
+    objective = Synthetic(only_start, sigma=0.01, noise_seed=1)
+    result = race.auto_search(VARIABLES, objective.evaluate_at, objective.resample_at,
+                              levels=LEVELS, trial_cost=cost, budget=1200, seed=1,
+                              simulated=simulated)
+    assert result.best.values == {"x": 0.0, "y": 0.5}
+    assert {step.round for step in result.race} == {"screen", "refine 1"}
+
+
 def test_the_search_replays_bit_for_bit():
     first = run(Synthetic(peak, sigma=0.03, noise_seed=5))
     second = run(Synthetic(peak, sigma=0.03, noise_seed=5))

@@ -18,7 +18,7 @@ from gripopt.search.run import StoredEvaluations, fidelity_levels, search_budget
 from gripopt.search.store import Store
 from gripopt.task import load_task
 
-from .conftest import MAGNET
+from .conftest import MAGNET, ROOT
 
 # The magnet with two free variables (d, α1), 10 trials (fidelity steps 5 and 10) and a
 # budget of 300 trials: a screen of 8, then one refinement round of 16.
@@ -227,6 +227,19 @@ def test_the_leader_is_reported_with_its_interval_and_the_budget(tmp_path):
     assert all(low <= high for _, (low, high), _, _ in seen)
     assert [used for _, _, used, _ in seen] == sorted(used for _, _, used, _ in seen)
     assert seen[-1][0] == 10  # the chosen design, on the whole set
+
+
+def test_the_planned_count_reads_the_budget_in_trials_of_every_variant():
+    # The trapezoid: 4 shapes (the nominal part and 3 variants) x (16 + 1) trials = 68 a
+    # design, and a budget of 544: the screen of 8 designs fills it before a round fits.
+    # (A budget read per variant, 544 / 17, would plan 30.)
+    from gripopt.search.run import planned_evaluations
+
+    task = load_task(ROOT / "tasks" / "trapezoid_eol.yaml")
+    assert task.optimizer.budget == 544 and len(task.variants) == 3
+    assert planned_evaluations(task, "auto") == 8
+    # one shape: what results/reference/magnet's run recorded (113 points, slices included)
+    assert planned_evaluations(load_task(MAGNET), "auto") == 113
 
 
 def test_plan_counts_match_a_budget():

@@ -456,9 +456,14 @@ def auto_search(
         high = np.minimum(uppers, center + half)
         unit = sobol(n_local, SCREEN_STREAM + round_number)
         name = f"refine {round_number}"
+        used_before = race.n_trials_used
         local = _distinct(race.evaluate(as_designs(low + unit * (high - low)), levels[0],
                                         f"{name} {levels[0]} trials"), race)
         _race_round(race, local, levels, name, steps, on_leader)
+        if race.n_trials_used == used_before:
+            # Nothing simulated: the box lies outside the feasible set, or has shrunk to
+            # designs already evaluated. Another round would cost nothing and find nothing.
+            break
 
     # 3. Ties with the highest f on the whole set, and the preferred one among them.
     ranked = _ranked(race.on_whole_set(full))

@@ -99,13 +99,17 @@ def planned_evaluations(task: Task, method: str, start: Design | None = None) ->
     if method == "coordinate":
         return 1 + n_free * o.n_points * (o.max_passes + o.refine)
     if method == "auto":
-        # costs per variant: the ratio of budget to cost is what sizes the search
         levels = fidelity_levels(task)
-        budget = o.budget or DEFAULT_BUDGET_DESIGNS * (levels[-1] + 1)
+        n_shapes = 1 + len(task.variants)  # each runs its reference and the k perturbed
+
+        def cost(k: int) -> int:  # the evaluator's trial_count, robustness trials aside
+            return n_shapes * (k + 1)
+
+        budget = o.budget or DEFAULT_BUDGET_DESIGNS * cost(levels[-1])
         n_axis = sum(  # as the search clamps the start into the bounds
             float(value) != min(max(getattr(start, b.name), b.lower), b.upper)
             for b in task.free for value in np.linspace(b.lower, b.upper, race.AXIS_POINTS))
-        plan = race.plan_screen(levels, lambda k: k + 1, budget, n_axis)
+        plan = race.plan_screen(levels, cost, budget, n_axis)
         n_rounds = max(0, budget - plan.screen_cost) // plan.round_cost
         n_slices = n_free * (o.n_points + 1) if len(levels) > 1 else 0
         return sum(plan.n_per_step) + n_rounds * plan.round_points + n_slices
