@@ -20,9 +20,13 @@ LAYERS = [
 ]
 
 
-# The one documented exception (docs/decisions.md): load_task checks meshes through the
-# leaf modules that hold the mesh checks, which import nothing above the bottom layer.
-LEAF_EXCEPTIONS = {("task", "gripopt.geometry.mesh"), ("task", "gripopt.geometry.part")}
+# The one documented exception (docs/decisions.md): the task's mesh loading
+# (task/meshes.py, that module only) checks meshes through the leaf modules that hold
+# the mesh checks, which import nothing above the bottom layer.
+LEAF_EXCEPTIONS = {
+    ("task.meshes", "gripopt.geometry.mesh"),
+    ("task.meshes", "gripopt.geometry.part"),
+}
 
 
 def _imports(path: Path) -> set[str]:
@@ -77,11 +81,12 @@ def test_imports_point_downward():
         if parts[0] == "__init__":
             continue
         own = _layer(parts[0])
+        module = ".".join(parts)
         for name in _imports(path):
             if not name.startswith("gripopt."):
                 continue
             top = name.split(".")[1]
-            if top == parts[0] or (parts[0], name) in LEAF_EXCEPTIONS:
+            if top == parts[0] or (module, name) in LEAF_EXCEPTIONS:
                 continue
             assert _layer(top) >= own, f"{path.name} imports {name}: an upward import"
 
@@ -116,10 +121,12 @@ def test_the_cli_only_parses_calls_jobs_and_prints():
 
 
 def test_the_leaf_exceptions_are_leaves():
-    for _, module in LEAF_EXCEPTIONS:
+    for importer, module in LEAF_EXCEPTIONS:
         path = PACKAGE.joinpath(*module.split(".")[1:]).with_suffix(".py")
         inner = {n for n in _imports(path) if n.startswith("gripopt.")}
         assert {n.split(".")[1] for n in inner} <= LAYERS[-1], (path, inner)
+        # and each exception is still needed: its module imports it
+        assert module in _imports(PACKAGE.joinpath(*importer.split(".")).with_suffix(".py"))
 
 
 def test_ruff_is_clean():
