@@ -85,10 +85,10 @@ def task_document(mesh: Path, units: str, mass: str, stroke_mm: float) -> dict:
 
 def _stroke_mm(mesh_path: Path, units: str) -> float:
     """A stroke that opens 20 mm wider than the part's largest side."""
-    from gripopt.geometry.mesh import load_mesh
+    from gripopt.geometry.exchange import load_mesh
 
     if mesh_path.suffix == ".urdf":
-        from gripopt.geometry.mesh import urdf_geometry
+        from gripopt.geometry.exchange import urdf_geometry
 
         extent = float(np.max(urdf_geometry(mesh_path)[0].extents))
     else:

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from gripopt.geometry.mesh import check_volume, from_manifold, to_manifold
+from gripopt.geometry.mesh import from_manifold, to_manifold
+from gripopt.geometry.repair import check_volume
 from gripopt.part_shaped.insert import (
     ConformalFingers,
     nominal_cut_finger_side,

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from gripopt.geometry.exchange import load_mesh, write_stl_atomic
 from gripopt.geometry.finger import (
     TOLERANCE,
     FingerGeometry,
@@ -18,7 +19,7 @@ from gripopt.geometry.finger import (
     flat_finger,
     slot_opening,
 )
-from gripopt.geometry.mesh import load_mesh, to_manifold, write_stl_atomic
+from gripopt.geometry.mesh import to_manifold
 from gripopt.geometry.urdf import gripper_urdf
 
 MM = 1e-3

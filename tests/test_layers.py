@@ -21,10 +21,12 @@ LAYERS = [
 
 
 # The one documented exception (docs/decisions.md): the task's mesh loading
-# (task/meshes.py, that module only) checks meshes through the leaf modules that hold
-# the mesh checks, which import nothing above the bottom layer.
+# (task/meshes.py, that module only) reads, repairs and checks meshes through the leaf
+# modules that hold the mesh reading, the repair and the primitive fit, which import
+# nothing above the bottom layer.
 LEAF_EXCEPTIONS = {
-    ("task.meshes", "gripopt.geometry.mesh"),
+    ("task.meshes", "gripopt.geometry.exchange"),
+    ("task.meshes", "gripopt.geometry.repair"),
     ("task.meshes", "gripopt.geometry.part"),
 }
 

@@ -1,4 +1,5 @@
-"""Mesh helpers: I/O, solid checks, manifold3d conversions, atomic STL writes."""
+"""Mesh helpers: file I/O and atomic STL writes (geometry.exchange), solid checks
+(geometry.repair), manifold3d conversions and exact pieces (geometry.mesh)."""
 
 from __future__ import annotations
 
@@ -7,16 +8,15 @@ import numpy as np
 import pytest
 import trimesh
 
+from gripopt.geometry.exchange import load_mesh, write_stl_atomic
 from gripopt.geometry.mesh import (
     GeometryError,
     check_manifold_status,
-    check_volume,
     exact_convex_pieces,
     from_manifold,
-    load_mesh,
     to_manifold,
-    write_stl_atomic,
 )
+from gripopt.geometry.repair import check_volume
 
 
 def box_mm() -> trimesh.Trimesh:
@@ -123,7 +123,7 @@ def test_write_stl_atomic_keeps_old_file_on_failure(tmp_path, monkeypatch):
     def failing_replace(source, target):
         raise OSError("disk full")
 
-    monkeypatch.setattr("gripopt.geometry.mesh.os.replace", failing_replace)
+    monkeypatch.setattr("gripopt.geometry.exchange.os.replace", failing_replace)
     with pytest.raises(OSError, match="disk full"):
         write_stl_atomic(trimesh.creation.box(), path)
     # Readers still see the complete old file, and no temporary file is left behind.

@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from gripopt.geometry.mesh import check_volume, from_manifold, load_mesh, to_manifold
+from gripopt.geometry.exchange import load_mesh
+from gripopt.geometry.mesh import from_manifold, to_manifold
+from gripopt.geometry.repair import check_volume
 from gripopt.part_shaped.stage1 import (
     CONSTRAINTS,
     SMSError,

@@ -10,7 +10,8 @@ import pytest
 import trimesh
 from matplotlib.figure import Figure
 
-from gripopt.geometry.mesh import from_manifold, load_mesh
+from gripopt.geometry.exchange import load_mesh
+from gripopt.geometry.mesh import from_manifold
 from gripopt.part_shaped.stage1 import (
     SMSError,
     pose_transforms,

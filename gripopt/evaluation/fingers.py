@@ -636,7 +636,8 @@ def write_fingers(
     from pathlib import Path
 
     from gripopt.common.files import write_text_atomic
-    from gripopt.geometry.mesh import STL_UNITS, printable_mesh, write_stl_atomic
+    from gripopt.geometry.exchange import STL_UNITS, write_stl_atomic
+    from gripopt.geometry.mesh import printable_mesh
     from gripopt.geometry.printability import check_printability
     from gripopt.task import to_yaml
 

@@ -29,7 +29,8 @@ import manifold3d
 import numpy as np
 import trimesh
 
-from gripopt.geometry.mesh import GeometryError, check_volume, from_manifold, to_manifold
+from gripopt.geometry.mesh import GeometryError, from_manifold, to_manifold
+from gripopt.geometry.repair import check_volume
 
 __all__ = [
     "COACD_PIECES",

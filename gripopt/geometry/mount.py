@@ -27,7 +27,8 @@ import manifold3d
 import numpy as np
 import trimesh
 
-from gripopt.geometry.mesh import GeometryError, check_volume, from_manifold, to_manifold
+from gripopt.geometry.mesh import GeometryError, from_manifold, to_manifold
+from gripopt.geometry.repair import check_volume
 
 __all__ = ["Hole", "mount_problems", "mounted_mesh"]
 

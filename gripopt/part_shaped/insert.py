@@ -112,12 +112,12 @@ from gripopt.geometry.finger import (
 from gripopt.geometry.mesh import (
     GeometryError,
     check_manifold_status,
-    check_volume,
     exact_convex_pieces,
     from_manifold,
     to_manifold,
 )
 from gripopt.geometry.part import DecompositionError, convex_pieces
+from gripopt.geometry.repair import check_volume
 
 __all__ = [
     "ConformalFingers",

@@ -99,7 +99,8 @@ from scipy.spatial.transform import Rotation
 
 from gripopt.common.perturb import make_rng
 from gripopt.common.poses import matrix_from_delta
-from gripopt.geometry.mesh import PLAUSIBLE_EXTENT, load_mesh, repair_solid, urdf_geometry
+from gripopt.geometry.exchange import PLAUSIBLE_EXTENT, load_mesh, urdf_geometry
+from gripopt.geometry.repair import repair_solid
 from gripopt.task import Task
 
 __all__ = [
@@ -916,11 +917,6 @@ def plan_grasps(
 # Loading a part
 
 
-def _repair(mesh: trimesh.Trimesh, source: str) -> trimesh.Trimesh:
-    """Return a valid solid from ``mesh`` or raise a ValueError naming ``source``."""
-    return repair_solid(mesh, source).mesh
-
-
 def load_part(
     path: str | os.PathLike, *, units: str | None = None, scale: float | None = None
 ) -> trimesh.Trimesh:
@@ -945,7 +941,7 @@ def load_part(
         Watertight, consistently wound, positive volume. An open mesh is repaired (holes
         capped, normals fixed) or, failing that, replaced by its convex hull when the
         hull's volume is within
-        ``geometry.mesh.HULL_TOLERANCE`` of the mesh's.
+        ``geometry.repair.HULL_TOLERANCE`` of the mesh's.
 
     Raises
     ------
@@ -979,7 +975,7 @@ def load_part(
     else:
         mesh = load_mesh(path, scale)
         source = str(path)
-    return _repair(mesh, source)
+    return repair_solid(mesh, source).mesh
 
 
 def part_mesh(task: Task) -> trimesh.Trimesh:

@@ -3,9 +3,11 @@ mix-up, and the fitted primitive checked against the mesh.
 
 The one module of :mod:`gripopt.task` that reaches into :mod:`gripopt.geometry`
 (docs/decisions.md): a task with a missing, open or wrongly scaled mesh must be refused
-at loading, and the mesh reading, repair and primitive fit belong in one place. The
-geometry modules it uses import nothing above :mod:`gripopt.common`; they are imported
-inside the functions, so that a YAML error is reported without loading trimesh.
+at loading, and the mesh reading (:mod:`gripopt.geometry.exchange`), the repair
+(:mod:`gripopt.geometry.repair`, the one ``gripopt plan`` applies) and the primitive fit
+(:mod:`gripopt.geometry.part`) belong in one place. Those modules import nothing above
+:mod:`gripopt.common`; they are imported inside the functions, so that a YAML error is
+reported without loading trimesh.
 """
 
 from __future__ import annotations
@@ -33,7 +35,8 @@ class MeshData:
 def load_part_mesh(mesh_path: Path, units: str, where: str, path: Path) -> MeshData:
     # Imported here so that `load_task` of a bad YAML file stays fast and trimesh is
     # only needed once a mesh is named.
-    from gripopt.geometry.mesh import check_volume, load_mesh, repair_solid, urdf_geometry
+    from gripopt.geometry.exchange import load_mesh, urdf_geometry
+    from gripopt.geometry.repair import check_volume, repair_solid
 
     problem = input_file_problem(mesh_path, MAX_MESH_BYTES)
     if problem:
@@ -72,7 +75,7 @@ def load_part_mesh(mesh_path: Path, units: str, where: str, path: Path) -> MeshD
                   f"{'; '.join(problems)}); repaired: {repaired.describe()}")
     extent = float(np.max(mesh.extents))
     if not 1e-3 <= extent <= 1.0:
-        from gripopt.geometry.mesh import unit_mixup_hint
+        from gripopt.geometry.exchange import unit_mixup_hint
 
         raise TaskError(
             f"{path}: {where}: mesh {str(mesh_path)!r} is {format_si(extent, 'length')} across "
