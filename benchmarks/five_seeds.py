@@ -115,12 +115,12 @@ def _measure_seed(task_path: Path, overrides: Sequence[str], seed: int, executor
     start = time.perf_counter()
     summary = run_search(task, evaluator, store, root)
     search_s = time.perf_counter() - start
-    if summary.best is None or not summary.validation or not summary.validation["designs"]:
+    if summary.best_point is None or not summary.validation or not summary.validation["designs"]:
         raise RuntimeError(f"seed {seed}: the search ended {summary.status} without a "
                            "validated design")
     validation = summary.validation
     chosen_row = validation["designs"][0]
-    chosen = dict(summary.best.values)
+    chosen = dict(summary.best_point.values)
     fresh_seed = validation_seed(seed)
     if validation["seed"] != fresh_seed:  # the fresh set below must be the validation's
         raise RuntimeError(f"seed {seed}: the validation's fresh set has seed "
@@ -153,10 +153,11 @@ def _measure_seed(task_path: Path, overrides: Sequence[str], seed: int, executor
         "fresh_seed": fresh_seed,
         "n_trials": task.evaluation.n_trials,
         "chosen_values": chosen,
-        "chosen_f_search": summary.best.objective,
+        "chosen_f_search": summary.best_point.objective,
         "chosen_f_search_interval": chosen_row["f_search_interval"],
         # the search's f of its choice is on the whole search set, as the validation's is
-        "chosen_f_search_matches_validation": summary.best.objective == chosen_row["f_search"],
+        "chosen_f_search_matches_validation":
+            summary.best_point.objective == chosen_row["f_search"],
         "chosen_f_fresh": chosen_row["f_fresh"],
         "chosen_f_fresh_interval": chosen_row["f_fresh_interval"],
         "chosen_f_fresh_reevaluated": again.objective,

@@ -226,8 +226,8 @@ def _auto(c: Context) -> dict:
         "trials_simulated": summary.n_trials_simulated,
         "own_trials_used": own.get("trials_used"),
         "own_budget": own.get("budget"),
-        "chosen_f": None if summary.best is None else summary.best.objective,
-        "chosen_values": None if summary.best is None else summary.best.values,
+        "chosen_f": None if summary.best_point is None else summary.best_point.objective,
+        "chosen_values": None if summary.best_point is None else summary.best_point.values,
         "chosen_f_fresh": chosen.get("f_fresh"),
     }
 

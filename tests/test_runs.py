@@ -83,13 +83,13 @@ def test_best_yaml_is_accepted_by_evaluate_design(first_run, tmp_path, capsys):
     )
     assert code == 0
     document = json.loads((tmp_path / "e.json").read_text())
-    assert document["design"] == {"family": "cutout", **summary.best.values} | {"B": 0.025}
+    assert document["design"] == {"family": "cutout", **summary.best_point.values} | {"B": 0.025}
 
 
 def test_same_seed_gives_the_same_best_design_and_history(first_run, tmp_path):
     _, summary, points = first_run
     again, points_again = _optimize(tmp_path)
-    assert again.best.values == summary.best.values
+    assert again.best_point.values == summary.best_point.values
     assert points_again == points
 
 
@@ -97,7 +97,7 @@ def test_a_second_run_reuses_the_store(first_run):
     root, summary, points = first_run
     again, points_again = _optimize(root)
     assert again.n_trials_simulated == 0
-    assert again.n_evaluations_simulated == 0
+    assert again.n_designs_simulated == 0
     assert points_again == points
 
 

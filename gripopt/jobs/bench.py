@@ -668,12 +668,12 @@ def _stage_optimization(ctx: _Context) -> dict:
             "wall_time_s": wall_time,
             "run_wall_time_s": summary.wall_time,
             "n_points": summary.n_points,
-            "n_designs_simulated": summary.n_evaluations_simulated,
-            "n_designs_reused": summary.n_evaluations_reused,
+            "n_designs_simulated": summary.n_designs_simulated,
+            "n_designs_reused": summary.n_designs_reused,
             "n_trials_simulated": summary.n_trials_simulated,
             "trials_per_design": trials_per_design,
-            "best_objective": None if summary.best is None else summary.best.objective,
-            "best_values": None if summary.best is None else dict(summary.best.values),
+            "best_objective": None if summary.best_point is None else summary.best_point.objective,
+            "best_values": _values_of(summary),
         }
     }
 
@@ -805,15 +805,20 @@ def _stage_part_shaped_end_to_end(ctx: _Context) -> dict:
         seconds, summary = _end_to_end(run_optimization, *trapezoid)
         section[mode] = {
             "optimization_s": seconds,
-            "optimization_best": None if summary.best is None else dict(summary.best.values),
+            "optimization_best": _values_of(summary),
             "baselines_s": _end_to_end(_baselines, *trapezoid)[0],
         }
     # The magnet's optimization with cruise skipping is the optimization stage's row.
     magnet = (ctx.task_path, [*ctx.optimization_overrides, *NO_SKIP])
     seconds, summary = _end_to_end(run_optimization, *magnet)
     section["full"]["magnet_optimization_s"] = seconds
-    section["full"]["magnet_best"] = None if summary.best is None else dict(summary.best.values)
+    section["full"]["magnet_best"] = _values_of(summary)
     return {"part_shaped_end_to_end": section}
+
+
+def _values_of(summary) -> dict | None:
+    """The chosen design's values of a run (None if it was interrupted)."""
+    return None if summary.best_point is None else dict(summary.best_point.values)
 
 
 def _end_to_end(job: Callable, task_path: Path, overrides: Sequence[str]) -> tuple[float, Any]:
@@ -851,8 +856,8 @@ def _stage_search(ctx: _Context) -> dict:
             seconds, summary = _end_to_end(run_optimization, path,
                                            [*overrides, f"optimizer.method={method}"])
             row[f"{method}_s"] = seconds
-            row[f"{method}_f"] = summary.best.objective
-            row[f"{method}_values"] = dict(summary.best.values)
+            row[f"{method}_f"] = summary.best_point.objective
+            row[f"{method}_values"] = dict(summary.best_point.values)
             row[f"{method}_trials"] = summary.n_trials_simulated
         task = load_task(path, overrides)
         names = list(grid)

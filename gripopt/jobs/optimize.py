@@ -568,34 +568,36 @@ def rebuild_outputs(
                              wall_time=wall_time, units=units, run_dir=run_dir)
 
 
-@dataclass(frozen=True, repr=False)
-class RunResult(JobResult):
-    """One optimization run: its best design, the history, the validation and its files."""
+@dataclass(frozen=True, repr=False, kw_only=True)
+class RunResult(JobResult, RunSummary):
+    """One optimization run: the search's record (:class:`RunSummary`: its id, status,
+    chosen point, counts, validation and files) with the task, the history and the
+    run's notes; ``best``, ``objective`` and ``indices`` read the chosen point."""
 
-    run_id: str
-    run_dir: Path  #: the run directory, ``<out>/<task>/<run_id>/``
-    status: str  #: "completed" or "interrupted"
     task: Task  #: the task searched (after overrides)
-    best: Design | None  #: the best design (None for an interrupted run)
-    objective: float | None  #: its objective f on the search's trial set, in [0, 1]
-    indices: dict  #: its indices S C A W R T V K (nan where not defined)
     history: tuple[dict, ...]  #: the rows of ``history.csv``, one per point
-    validation: dict | None  #: the top designs on a fresh trial set (validate_top_designs)
-    stop_reason: str  #: why the optimizer stopped ("zero_objective": f = 0 everywhere)
-    zero_reasons: tuple[str, ...]  #: why the best design's f = 0, if it is
-    n_points: int  #: points of the history
-    n_designs_simulated: int  #: designs simulated by this run
-    n_designs_reused: int  #: designs taken from the store
-    n_designs_infeasible: int  #: not simulated: outside stage 1's feasible set or not buildable
-    n_trials_simulated: int  #: trials simulated by this run
-    wall_time: float  #: s, the search, its validation and the files
     store: Path  #: the output root holding ``gripopt.sqlite``
     units: str  #: unit of the finger STLs
-    files: tuple[Path, ...] = ()  #: the files of the run directory written
     resume_command: str = ""  #: the command that continues an interrupted run
     ties: tuple[str, ...] = ()  #: the auto search's ties with the highest f, as sentences
     fallbacks: tuple[str, ...] = ()  #: a note on points simulated on a fallback collision model
     printability: tuple[str, ...] = ()  #: the written STLs' printability, then its problems
+
+    @property
+    def best(self) -> Design | None:
+        """The best design (None for an interrupted run)."""
+        point = self.best_point
+        return None if point is None else self.task.design.with_values(point.values)
+
+    @property
+    def objective(self) -> float | None:
+        """The best design's objective f on the search's trial set, in [0, 1]."""
+        return None if self.best_point is None else self.best_point.objective
+
+    @property
+    def indices(self) -> dict:
+        """The best design's indices S C A W R T V K (nan where not defined)."""
+        return {} if self.best_point is None else dict(self.best_point.indices)
 
     @property
     def f(self) -> float | None:
@@ -790,28 +792,12 @@ def optimize(
         history = tuple(run_history(store, summary.run_id, task))
         ties = tie_lines((store.get_run(summary.run_id).get("best") or {}).get("ties") or [],
                          store.run_points(summary.run_id), task)
-    best = summary.best
     return RunResult(
-        run_id=summary.run_id,
-        run_dir=summary.run_dir,
-        status=summary.status,
+        **{field.name: getattr(summary, field.name) for field in dataclasses.fields(summary)},
         task=task,
-        best=None if best is None else task.design.with_values(best.values),
-        objective=None if best is None else best.objective,
-        indices={} if best is None else dict(best.indices),
         history=history,
-        validation=summary.validation,
-        stop_reason=summary.stop_reason,
-        zero_reasons=summary.zero_reasons,
-        n_points=summary.n_points,
-        n_designs_simulated=summary.n_evaluations_simulated,
-        n_designs_reused=summary.n_evaluations_reused,
-        n_designs_infeasible=summary.n_evaluations_infeasible,
-        n_trials_simulated=summary.n_trials_simulated,
-        wall_time=summary.wall_time,
         store=root,
         units=units,
-        files=summary.files,
         resume_command=resume_command,
         ties=tuple(ties),
         fallbacks=tuple(fallback_lines(list(history))),

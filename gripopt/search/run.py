@@ -55,22 +55,25 @@ class RunError(GripoptError, ValueError):
 
 @dataclass(frozen=True)
 class RunSummary:
-    """What a finished (or interrupted) run did."""
+    """What a finished (or interrupted) run did: the search's record, which the job's
+    :class:`gripopt.jobs.optimize.RunResult` extends with the task, the history and the
+    files' notes."""
 
     run_id: str
-    run_dir: Path
-    status: str  # "completed" | "interrupted"
-    best: optimizers.Point | None
-    n_points: int
-    n_evaluations_simulated: int
-    n_evaluations_reused: int
-    n_trials_simulated: int
-    wall_time: float  # s
-    n_evaluations_infeasible: int = 0  # outside stage 1's feasible set, or not buildable
-    stop_reason: str = ""  # the optimizer's (optimizers.Result.stop_reason)
-    zero_reasons: tuple[str, ...] = ()  # why the best design's f = 0, if it is
-    validation: dict | None = None  # validate_top_designs: the top designs on a fresh set
-    files: tuple[Path, ...] = ()  # the files of the run directory written
+    run_dir: Path  #: the run directory, ``<out>/<task>/<run_id>/``
+    status: str  #: "completed" or "interrupted"
+    best_point: optimizers.Point | None  #: the chosen design's point (None if interrupted)
+    n_points: int  #: points of the history
+    n_designs_simulated: int  #: designs simulated by this run
+    n_designs_reused: int  #: designs taken from the store
+    n_trials_simulated: int  #: trials simulated by this run
+    wall_time: float  #: s, the search, its validation and the files
+    #: not simulated: outside stage 1's feasible set, not buildable, or a crashed trial
+    n_designs_infeasible: int = 0
+    stop_reason: str = ""  #: the optimizer's (``optimizers.Result.stop_reason``)
+    zero_reasons: tuple[str, ...] = ()  #: why the best design's f = 0, if it is
+    validation: dict | None = None  #: the top designs on a fresh trial set
+    files: tuple[Path, ...] = ()  #: the files of the run directory written
 
 
 def settings_of(task: Task, method: str) -> dict:
@@ -368,12 +371,13 @@ def run_search(
         best_document = {} if best is None else store.get_evaluation(
             evaluator.key(task.design.with_values(best.values)))
         return RunSummary(
-            run_id, run_dir, status, best,
-            len(store.run_points(run_id)) if result is None else len(result.history),
-            stored.n_simulated, stored.n_reused, stored.n_trials_simulated,
-            time.perf_counter() - start, stored.n_infeasible,
-            "" if result is None else result.stop_reason,
-            tuple(best_document.get("zero_reasons", ())), validation,
+            run_id=run_id, run_dir=run_dir, status=status, best_point=best,
+            n_points=len(store.run_points(run_id)) if result is None else len(result.history),
+            n_designs_simulated=stored.n_simulated, n_designs_reused=stored.n_reused,
+            n_trials_simulated=stored.n_trials_simulated,
+            wall_time=time.perf_counter() - start, n_designs_infeasible=stored.n_infeasible,
+            stop_reason="" if result is None else result.stop_reason,
+            zero_reasons=tuple(best_document.get("zero_reasons", ())), validation=validation,
         )
 
     try:
