@@ -88,6 +88,19 @@ def test_objective_is_the_weighted_geometric_mean_of_the_indices(magnet_evaluato
     assert len(document["trials"]) == 13
 
 
+def test_scoring_simulated_trials_is_what_evaluate_gives(magnet_evaluator):
+    """``Evaluator.score`` is evaluate's second half, public for the measurement of the
+    coordinator's cost (benchmarks/coordinator_costs.py): the same figures from the same
+    trials, and other trials give other figures."""
+    design = magnet_evaluator.task.design.with_values(V_SLOT)
+    (scored,) = magnet_evaluator.simulate([(design, magnet_evaluator.trials)])
+    scored_here = magnet_evaluator.score(design, scored)
+    evaluated = magnet_evaluator.evaluate(design)
+    assert scored_here.document() == evaluated.document()
+    dropped = [(_result("failure"), 0.0) if i else pair for i, pair in enumerate(scored)]
+    assert magnet_evaluator.score(design, dropped).indices["S"] == 0.0 < scored_here.indices["S"]
+
+
 def test_v_cutout_aligns_better_than_flat_fingers(magnet_evaluator):
     """Issue 4: on the magnet task a V-shaped cutout has a higher A than flat fingers."""
     design = magnet_evaluator.task.design

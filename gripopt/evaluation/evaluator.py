@@ -544,7 +544,7 @@ class Evaluator:
             nominal = next(scored)
             robustness = next(scored) if self.robustness_trials is not None else None
             simulated[key] = (nominal, robustness)
-        return [self._evaluation(design, *simulated[key]) for key, design in zip(keys, designs)]
+        return [self.score(design, *simulated[key]) for key, design in zip(keys, designs)]
 
     def simulate(
         self,
@@ -693,12 +693,28 @@ class Evaluator:
                 raise
             return None
 
-    def _evaluation(
+    def score(
         self,
         design: Design,
         scored: list[tuple[TrialResult, float]],
-        robustness_scored: list[tuple[TrialResult, float]] | None,
+        robustness_scored: list[tuple[TrialResult, float]] | None = None,
     ) -> Evaluation:
+        """The evaluation of ``design`` from its simulated trials: each trial classified and
+        every index and f computed from them -- what :meth:`evaluate` does in this process
+        once the trials are back (the workers wait meanwhile).
+
+        Parameters
+        ----------
+        design : Design
+        scored : list of (TrialResult, float)
+            The design's trials on :attr:`trials`, as :meth:`simulate` returns them.
+        robustness_scored : list of (TrialResult, float) or None
+            Its trials on the robustness set, when the evaluator has one (R).
+
+        Returns
+        -------
+        Evaluation
+        """
         trials = self.trials
         results = [result for result, _ in scored]
         epsilons = [epsilon for _, epsilon in scored]

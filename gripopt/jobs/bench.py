@@ -64,6 +64,8 @@ __all__ = [
     "measurement_rows",
     "pass_flags",
     "run_bench",
+    "slice_designs",
+    "stage_one_specs",
 ]
 
 #: Targets on a 2-core machine (docs/performance.md); units of the values in the result.
@@ -741,9 +743,25 @@ def _stage_sms(ctx: _Context) -> dict:
 RATIO_SCENES = ("magnet", "trapezoid")
 
 
-def _stage_one_specs(task_path: str, n_trials: int, overrides: Sequence[str] = ()) -> list:
-    """Trial specs of stage 1's SMS design (B*, t*) of a bundled task: ``n_trials`` spread
-    evenly over its trial set (every variant)."""
+def stage_one_specs(task_path: str | Path, n_trials: int, overrides: Sequence[str] = ()
+                    ) -> list:
+    """Trial specs of stage 1's SMS design (B*, t*) of a task: ``n_trials`` spread evenly
+    over its trial set (every variant), as the part-shaped stage times them.
+
+    Parameters
+    ----------
+    task_path : str or Path
+        The task's YAML file; a relative path is the repository's (``tasks/...``).
+    n_trials : int
+        How many specs; all of them when the set has fewer.
+    overrides : sequence of str
+        Task field overrides, e.g. ``["finger.family=nominal_cut"]``.
+
+    Returns
+    -------
+    list of TrialSpec
+        In the trial set's order (the measurement scripts of ``benchmarks/`` use them).
+    """
     task = load_task(_REPOSITORY / task_path, list(overrides))
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
@@ -768,7 +786,7 @@ def _stage_part_shaped(ctx: _Context) -> dict:
         magnet = Evaluator(ctx.task, executor, n_trials=ctx.n_trials).specs(ctx.task.design)
     scenes = {"magnet": magnet}
     for name, task_path in ctx.part_shaped_tasks.items():
-        scenes[name] = _stage_one_specs(task_path, ctx.n_part_trials)
+        scenes[name] = stage_one_specs(task_path, ctx.n_part_trials)
     runs = {mode: {name: [] for name in scenes} for mode in ("skip", "full")}
     steps: dict[str, dict[str, float]] = {"skip": {}, "full": {}}
     for repeat in range(ctx.repeats):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from gripopt.sim.protocol import TrialResult, TrialSpec
+from gripopt.sim.protocol import TrialResult, TrialSpec, Watch
 
 ENGINES = ("pybullet", "mujoco")
 DEFAULT_ENGINE = "pybullet"
@@ -21,16 +21,18 @@ def _check(engine: str) -> None:
         raise ValueError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
 
 
-def run_trial(spec: TrialSpec, engine: str = DEFAULT_ENGINE) -> TrialResult:
-    """Simulate one grasp trial on ``engine`` ("pybullet" | "mujoco")."""
+def run_trial(spec: TrialSpec, engine: str = DEFAULT_ENGINE,
+              watch: Watch | None = None) -> TrialResult:
+    """Simulate one grasp trial on ``engine`` ("pybullet" | "mujoco"); ``watch(attempt)``
+    sees each attempt's phases and steps (:data:`gripopt.sim.protocol.Watch`)."""
     _check(engine)
     if engine == "mujoco":
         from gripopt.sim import mujoco_trial
 
-        return mujoco_trial.run_trial(spec)
+        return mujoco_trial.run_trial(spec, watch)
     from gripopt.sim import trial
 
-    return trial.run_trial(spec)
+    return trial.run_trial(spec, watch)
 
 
 def run_trials(specs: Sequence[TrialSpec], engine: str = DEFAULT_ENGINE) -> list[TrialResult]:

@@ -65,6 +65,7 @@ from gripopt.sim.protocol import (
     ProtocolTrial,
     TrialResult,
     TrialSpec,
+    Watch,
     piece_volume,
 )
 from gripopt.sim.static_friction import can_hold
@@ -158,6 +159,11 @@ MAX_CONTACTS_PER_PAIR = 8
 FINGER_CONDIM = 4
 """Finger contacts: normal, two tangential and the torsional friction (elliptic cone)."""
 
+STUCK_CONDIM = 1
+"""Finger contacts while the stick state holds the part: they only press (see
+``_Trial._set_stuck``). ``FINGER_CONDIM`` would keep their sliding friction on, the
+variant ``python docs/stick_state.py`` measures against."""
+
 END_STOP_TOLERANCE = 1.0e-5
 """m: a finger this close to its end stop rests on it (the stop takes part of the grip)."""
 
@@ -185,12 +191,14 @@ def version() -> str:
     return str(mujoco.__version__)
 
 
-def run_trial(spec: TrialSpec) -> TrialResult:
+def run_trial(spec: TrialSpec, watch: Watch | None = None) -> TrialResult:
     """Simulate one grasp trial (docs/concepts.md) in MuJoCo.
 
     Parameters
     ----------
     spec : TrialSpec
+    watch : callable or None
+        A watcher of each attempt (:data:`gripopt.sim.protocol.Watch`; see :func:`simulate`).
 
     Returns
     -------
@@ -199,9 +207,9 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         timestep and again at half of it.
     """
     start = time.perf_counter()
-    result = simulate(spec, spec.timestep)
+    result = simulate(spec, spec.timestep, watch)
     if result.status == "invalid":
-        result = simulate(spec, 0.5 * spec.timestep)
+        result = simulate(spec, 0.5 * spec.timestep, watch)
     return replace(result, wall_time=time.perf_counter() - start)
 
 
@@ -210,13 +218,20 @@ def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
     return [run_trial(spec) for spec in specs]
 
 
-def simulate(spec: TrialSpec, timestep: float) -> TrialResult:
-    """Run the trial protocol once at ``timestep`` (s), without the invalid-retry."""
+def simulate(spec: TrialSpec, timestep: float, watch: Watch | None = None) -> TrialResult:
+    """Run the trial protocol once at ``timestep`` (s), without the invalid-retry.
+
+    ``watch(attempt)`` is called as each phase starts and after every step
+    (:data:`gripopt.sim.protocol.Watch`); the attempt's MuJoCo handles are ``model`` and
+    ``data``, ``finger_of_geom`` (finger geom -> finger), ``object_geoms`` and
+    ``is_stuck`` (the stick state holds the part).
+    """
     start = time.perf_counter()
     try:
         trial = _Trial(spec, timestep)
     except ValueError as error:  # MuJoCo refused the model (e.g. a degenerate piece)
         raise ValueError(f"MuJoCo could not build the trial's world: {error}") from error
+    trial.watch = watch
     try:
         status = trial.run()
     except _Invalid:
@@ -582,8 +597,13 @@ class _Trial(ProtocolTrial):
         # The weld is the static friction. The contacts' sliding friction would close a
         # loop of internal forces with it that pushes the fingers open until they bounce
         # off the part (docs/stick_state.py), so a stuck part's contacts only press.
-        self.model.geom_condim[self._finger_geoms] = 1 if is_stuck else FINGER_CONDIM
+        self.model.geom_condim[self._finger_geoms] = STUCK_CONDIM if is_stuck else FINGER_CONDIM
         self._stuck = is_stuck
+
+    @property
+    def is_stuck(self) -> bool:
+        """Whether the stick state holds the part now (public: a watcher reads it)."""
+        return self._stuck
 
     def _contacts_rest(self) -> bool:
         """The part's points in contact move slower than :data:`REST_SPEED` relative to the

@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -500,6 +500,22 @@ def jitters_in_place(poses: Sequence[np.ndarray], skipped_time: float) -> bool:
     return shift * scale <= CRUISE_DRIFT_POSITION and turn * scale <= CRUISE_DRIFT_ANGLE
 
 
+PHASES = ("close", "settle", "carry", "hold", "end")
+"""The phases a watcher sees (:data:`Watch`), in order: the close (from the fingers' start),
+the settle before measurement 1, the carry (lift and motion sequence), the hold, and the
+end (measurement 2 taken). A slip ends the carry or the hold early; an interference ends
+the trial before the close, a blow-up at any step: the watcher then sees no ``"end"``."""
+
+Watch = Callable[["ProtocolTrial"], None]
+"""``watch(attempt)``, the one way to look inside a running trial (the measurement scripts
+of ``benchmarks/`` do): called with the engine's attempt as each phase of :data:`PHASES`
+starts (``attempt.phase``) and after every step. A watcher reads the attempt through its
+public names: ``phase``, ``spec``, ``timestep``, ``n_steps``, the measurements, the
+methods under "what a watcher reads" below and the engine's own handles (documented by
+each engine's trial class). One that only reads leaves the trial bit-identical; one
+that changes the engine's world measures another protocol, which is its business."""
+
+
 class ProtocolTrial:
     """The protocol of one attempt (close, settle, carry, classify), for every engine.
 
@@ -516,6 +532,10 @@ class ProtocolTrial:
     pose_after_close: np.ndarray
     pose_after_motion: np.ndarray
     position_after_close: tuple[float, float, float]  # set with measurement 1
+    phase: str = "start"
+    """The running phase, one of :data:`PHASES` once the close has started."""
+    watch: Watch | None = None
+    """The attempt's watcher (:data:`Watch`), set by the engine's ``simulate``; None = none."""
 
     # -- engine hooks -----------------------------------------------------------------
 
@@ -558,6 +578,34 @@ class ProtocolTrial:
         """Fingers (0 left, 1 right) with a contact on the object now."""
         raise NotImplementedError
 
+    def _check(self) -> None:
+        """The blow-up checks after a step (raise the engine's exception)."""
+        raise NotImplementedError
+
+    # -- what a watcher reads (public: the protocol's hooks above stay its own) ----------
+
+    def finger_speed(self) -> float:
+        """m/s, the left finger's joint speed now."""
+        return self._finger_speed()
+
+    def object_in_tcp(self) -> np.ndarray:
+        """(7,) pose of the object in the TCP frame now: position m, quaternion (x, y, z, w)."""
+        return self._object_in_tcp()
+
+    def touched_fingers(self) -> set[int]:
+        """Fingers (0 left, 1 right) with a contact on the object now."""
+        return self._touched_fingers()
+
+    def check(self) -> None:
+        """Run the blow-up checks that follow every step on the state now (they raise when
+        it has left the physical); for timing them."""
+        self._check()
+
+    def has_slipped(self) -> bool:
+        """Whether the object has slipped past ``drop_distance`` from measurement 1 (the
+        check of every carry step; from the carry on)."""
+        return self._has_slipped()
+
     # -- the protocol -----------------------------------------------------------------
 
     def run(self) -> str:
@@ -566,12 +614,15 @@ class ProtocolTrial:
             return "interference"
         self._close()
         self._set_gravity(True)
+        self._enter("settle")
         self._advance(self.spec.settle_time)
         self.pose_after_close = self._object_in_tcp()
         # Plain floats: the slip check compares against them at every step of the carry.
         self.position_after_close = tuple(self.pose_after_close[:3].tolist())
+        self._enter("carry")
         carry_status = self._carry()
         self.pose_after_motion = self._object_in_tcp()
+        self._enter("end")
         if carry_status == "failure":
             return "failure"
         slip = np.linalg.norm(self.pose_after_motion[:3] - self.pose_after_close[:3])
@@ -583,11 +634,15 @@ class ProtocolTrial:
         """Close until the fingers have stalled for :data:`STALL_TIME`, or time is up."""
         spec = self.spec
         self._start_closing()
+        self._enter("close")
+        watch = self.watch  # a local: looked up at every step
         n_stall = max(1, self._n_steps(STALL_TIME))
         stall_speed = STALL_SPEED_FRACTION * abs(spec.closing_speed)
         n_slow = 0
         for _ in range(self._n_steps(close_time(spec))):
             self._step()
+            if watch is not None:
+                watch(self)
             n_slow = n_slow + 1 if abs(self._finger_speed()) <= stall_speed else 0
             if n_slow >= n_stall:
                 return
@@ -606,6 +661,7 @@ class ProtocolTrial:
                                  spec.motion_acceleration, spec.motion_acceleration, dt)
             profiles += [("motion", out), ("motion", -back)]
         n_rest = max(1, self._n_steps(REST_TIME))
+        watch = self.watch
         for axis, speeds in profiles:
             cruise_start, cruise_end = cruise_steps(speeds)
             targets = speeds.tolist()  # plain floats: read at every step
@@ -614,6 +670,8 @@ class ProtocolTrial:
             while step < len(targets):
                 self._drive_carriage(axis, targets[step])
                 self._step()
+                if watch is not None:
+                    watch(self)
                 if self._has_slipped():
                     return "failure"
                 is_sample = (spec.skip_cruise and cruise_start <= step < cruise_end
@@ -635,9 +693,12 @@ class ProtocolTrial:
                         cycle_steps = cycle * n_rest
                         step += (cruise_end - step) // cycle_steps * cycle_steps
             self._drive_carriage(axis, 0.0)
+        self._enter("hold")
         n_still = 0
         for _ in range(self._n_steps(spec.hold_time)):
             self._step()
+            if watch is not None:
+                watch(self)
             if self._has_slipped():
                 return "failure"
             n_still = n_still + 1 if self._is_at_rest() else 0
@@ -649,5 +710,14 @@ class ProtocolTrial:
         return max(0, int(round(duration / self.timestep)))
 
     def _advance(self, duration: float) -> None:
+        watch = self.watch
         for _ in range(self._n_steps(duration)):
             self._step()
+            if watch is not None:
+                watch(self)
+
+    def _enter(self, phase: str) -> None:
+        """Start ``phase`` (:data:`PHASES`) and show it to the watcher."""
+        self.phase = phase
+        if self.watch is not None:
+            self.watch(self)

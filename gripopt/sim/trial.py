@@ -42,6 +42,7 @@ from gripopt.sim.protocol import (  # noqa: F401 (re-exported: the trial's publi
     Shape,
     TrialResult,
     TrialSpec,
+    Watch,
     trial_duration,
 )
 
@@ -80,12 +81,14 @@ class _Invalid(Exception):
     """The simulation blew up; caught inside this module only."""
 
 
-def run_trial(spec: TrialSpec) -> TrialResult:
+def run_trial(spec: TrialSpec, watch: Watch | None = None) -> TrialResult:
     """Simulate one grasp trial (docs/concepts.md) in a private pybullet server.
 
     Parameters
     ----------
     spec : TrialSpec
+    watch : callable or None
+        A watcher of each attempt (:data:`gripopt.sim.protocol.Watch`; see :func:`simulate`).
 
     Returns
     -------
@@ -94,9 +97,9 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         spec's timestep and again at half of it.
     """
     start = time.perf_counter()
-    result = simulate(spec, spec.timestep)
+    result = simulate(spec, spec.timestep, watch=watch)
     if result.status == "invalid":
-        result = simulate(spec, 0.5 * spec.timestep)
+        result = simulate(spec, 0.5 * spec.timestep, watch=watch)
     return replace(result, wall_time=time.perf_counter() - start)
 
 
@@ -130,7 +133,8 @@ def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
 
 
 def simulate(spec: TrialSpec, timestep: float, on_step: OnStep | None = None,
-             is_visual: bool = False, client: int | None = None) -> TrialResult:
+             is_visual: bool = False, client: int | None = None,
+             watch: Watch | None = None) -> TrialResult:
     """Run the trial protocol once at ``timestep`` (s), without the invalid-retry.
 
     Parameters
@@ -144,6 +148,11 @@ def simulate(spec: TrialSpec, timestep: float, on_step: OnStep | None = None,
         Give the bodies visual shapes (rendering).
     client : int or None
         An open pybullet client to reset and reuse; None = a private one for this call.
+    watch : callable or None
+        ``watch(attempt)`` as each phase starts and after every step
+        (:data:`gripopt.sim.protocol.Watch`); the attempt's pybullet handles are
+        ``client``, ``object`` (the part's body), ``gripper`` (a :class:`world.Gripper`),
+        ``support`` (None without one) and ``finger_of_link`` (gripper link -> finger).
 
     Returns
     -------
@@ -152,9 +161,10 @@ def simulate(spec: TrialSpec, timestep: float, on_step: OnStep | None = None,
     """
     if client is None:
         with world.connect() as own_client:
-            return simulate(spec, timestep, on_step, is_visual, own_client)
+            return simulate(spec, timestep, on_step, is_visual, own_client, watch)
     start = time.perf_counter()
     trial = _Trial(client, spec, timestep, on_step, is_visual)
+    trial.watch = watch
     try:
         status = trial.run()
     except _Invalid:
