@@ -171,7 +171,7 @@ SLIP_BRACKET = {"pybullet": (0.97, 1.05), "mujoco": (0.97, 1.03)}
 # fingers bounce off the sliding box (a finger off it in 84 of the 431 steps after it is
 # gripped at 1.03x) and it slides 5 % short of the closed form (4.35 mm against 4.58 mm);
 # before the stick state its creep during settle and hold made up the difference
-# (python docs/stick_state.py).
+# (python benchmarks/stick_state.py).
 SLIDE_FLOOR = {"pybullet": 1.0, "mujoco": 0.9}
 
 

@@ -15,7 +15,7 @@ fires early and trial by trial the final poses agree within 0.2 um and 0.02 deg 
 magnet and the SMS trapezoid; on the nominal_cut trapezoid 19 of 20 trials agree within
 0.05 mm and 0.05 deg and one differed by 0.11 mm and 0.30 deg (measured with CoACD finger
 pieces, before the exact ones of docs/decisions.md). On MuJoCo (``python
-docs/cruise_skip_check.py nominal_cut 20 mujoco``) all 20 nominal_cut trials agree within
+benchmarks/cruise_skip_check.py nominal_cut 20 mujoco``) all 20 nominal_cut trials agree within
 0.3 um and 0.0002 deg with a third of the steps; in the SMS fingers the part keeps
 chattering in MuJoCo's soft insert contacts, so skipping fires in 3 of 20 trials only
 (and changes nothing). So the tests ask every outcome class to be identical, nine trials

@@ -45,7 +45,7 @@ def equal_chunk_sizes(n_items: int, size: int) -> list[int]:
 def finish_time(costs: Sequence[float], sizes: Sequence[int], n_workers: int) -> float:
     """When the last of ``n_workers`` workers is done with items of these ``costs`` (s)
     cut into chunks of these ``sizes``, each chunk going to the first worker free, as
-    joblib hands them out: how well a way of chunking balances (``docs/chunk_balance.py``).
+    joblib hands them out: how well a way of chunking balances (``benchmarks/chunk_balance.py``).
     """
     free, start = [0.0] * n_workers, 0
     for size in sizes:
@@ -198,7 +198,7 @@ class Executor:
 
         Trials differ in cost severalfold (a part that keeps moving in wide fingers runs
         its cruises whole), and equal chunks leave one worker busy with the last of them
-        while the others wait (``docs/chunk_balance.py``, docs/performance.md).
+        while the others wait (``benchmarks/chunk_balance.py``, docs/performance.md).
         """
         first = max(1, min(MAX_CHUNK, math.ceil(n_items / (self.n_jobs * CHUNKS_PER_WORKER))))
         if self.n_jobs == 1:  # one worker waits for nobody: equal chunks, the fewest

@@ -118,7 +118,7 @@ STICK_DAMPING_RATIO = 1.0
 """solref damping ratio of the stick weld (docs/decisions.md). Critical: a part stuck
 while still moving at up to :data:`REST_SPEED` stops within micrometres; at the rigid
 contacts' 3 the weld's slow mode (a 35 ms time constant) carried such parts on by up to
-0.009 mm after measurement 1 (``python docs/stick_state.py``)."""
+0.009 mm after measurement 1 (``python benchmarks/stick_state.py``)."""
 
 STICK_IMPEDANCE = (0.9999, 0.9999, 1.0e-3, 0.5, 2.0)
 """solimp of the stick weld: as hard as MuJoCo allows."""
@@ -140,7 +140,7 @@ IMPRATIO = 10.0
 """MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones): the
 friction rows' regularisation is the normal row's divided by it, so a friction force
 creeps about ten times slower than at 1. The close needs it, where the stick state does
-not act yet: measured with ``python docs/close_check.py``, at 1 the close levelled the disc
+not act yet: measured with ``python benchmarks/close_check.py``, at 1 the close levelled the disc
 turned 5 deg in a 90 deg groove to 0.49 deg, where Coulomb friction keeps at least
 1.99 deg for MuJoCo's own contact depth (tests/test_close.py); at 10 it keeps 3.13 deg
 (100 gives 3.17 deg: what is left is the depth). Before the stick state, 10 let the disc
@@ -162,7 +162,7 @@ FINGER_CONDIM = 4
 STUCK_CONDIM = 1
 """Finger contacts while the stick state holds the part: they only press (see
 ``_Trial._set_stuck``). ``FINGER_CONDIM`` would keep their sliding friction on, the
-variant ``python docs/stick_state.py`` measures against."""
+variant ``python benchmarks/stick_state.py`` measures against."""
 
 END_STOP_TOLERANCE = 1.0e-5
 """m: a finger this close to its end stop rests on it (the stop takes part of the grip)."""
@@ -596,7 +596,7 @@ class _Trial(ProtocolTrial):
         self.data.eq_active[self._stick] = int(is_stuck)
         # The weld is the static friction. The contacts' sliding friction would close a
         # loop of internal forces with it that pushes the fingers open until they bounce
-        # off the part (docs/stick_state.py), so a stuck part's contacts only press.
+        # off the part (benchmarks/stick_state.py), so a stuck part's contacts only press.
         self.model.geom_condim[self._finger_geoms] = STUCK_CONDIM if is_stuck else FINGER_CONDIM
         self._stuck = is_stuck
 

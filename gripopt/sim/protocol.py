@@ -122,14 +122,14 @@ cycles is checked for jittering in place (:func:`jitters_in_place`). Measured on
 trapezoid in fingers 30 mm wide: a part moves up to 34 um and 0.026 deg between samples
 through a 2.5 s cruise while staying within 25 um and 0.033 deg of where the cruise
 began, so neither rule above fires and the cruise runs whole
-(``python docs/cruise_jitter_check.py trace=60``)."""
+(``python benchmarks/cruise_jitter_check.py trace=60``)."""
 
 JITTER_ANGLE = 0.5 * CRUISE_DRIFT_ANGLE
 """rad, how far from their mean orientation the jittering poses may lie. Half the drift
 budget: skipping starts the braking from another moment of the jitter, and the braking
 turns an orientation difference into a larger one. With the whole budget one of the
 68 trapezoid trials in 30 mm fingers ended 0.054 deg from where the full cruise left
-it; with half, every one within 0.035 deg (``python docs/cruise_jitter_check.py``)."""
+it; with half, every one within 0.035 deg (``python benchmarks/cruise_jitter_check.py``)."""
 
 STATUSES = ("held", "failure", "interference", "invalid")
 
@@ -316,7 +316,7 @@ def piece_volume(vertices: np.ndarray) -> float:
 
     Cached: every trial of a design builds the same pieces, and a 3-D hull per piece and
     trial showed in a profile of the magnet's trials (``py-spy record -- python
-    docs/trial_phases.py tasks/magnet.yaml 41``: about 2 % of their time).
+    benchmarks/trial_phases.py tasks/magnet.yaml 41``: about 2 % of their time).
     """
     vertices = np.ascontiguousarray(vertices, dtype=float)
     return _cached_piece_volume(vertices.tobytes(), vertices.shape)

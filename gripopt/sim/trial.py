@@ -66,7 +66,7 @@ faster than this; the fingers close on each other at twice the closing speed (0.
 on the bundled grippers), and the farthest-apart point measured with a force, over the
 bundled scenes, was 0.133 mm apart. In stage 1's SMS fingers a quarter of the
 trapezoid's contact points are such stale neighbours of the contact patch, and the
-trials stay the same bit for bit (``python docs/solved_contacts.py``,
+trials stay the same bit for bit (``python benchmarks/solved_contacts.py``,
 docs/decisions.md; tested)."""
 
 SOLVED_CLOSING_FACTOR = 3.0

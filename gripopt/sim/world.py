@@ -172,7 +172,7 @@ def kept_client() -> int:
     the world and sets every engine parameter (:func:`configure_engine`), so a trial on a
     kept server is bit-identical to one on a fresh server (tested), and a worker does not
     pay for a new server per chunk: opening and closing one costs ~24 ms, nearly a magnet
-    trial (``docs/kept_server.py``). One per thread: a server runs one world at a time.
+    trial (``benchmarks/kept_server.py``). One per thread: a server runs one world at a time.
 
     Returns
     -------
@@ -637,7 +637,7 @@ def min_contact_distance(client: int, body_a: int, body_b: int) -> float | None:
     The per-step fast path of :func:`contacts` (no named tuples built).
     """
     # Positional arguments (link -2: all links, pybullet's default) on the per-step paths:
-    # parsing keywords costs 0.2-0.8 us a call (docs/step_checks.py).
+    # parsing keywords costs 0.2-0.8 us a call (benchmarks/step_checks.py).
     points = pybullet.getContactPoints(body_a, body_b, -2, -2, client)
     return min(points, key=_DISTANCE)[8] if points else None
 

@@ -1,6 +1,6 @@
 """Draw docs/concepts_families.png: the design variables of the finger families.
 
-Run from the repository root: python docs/concepts_figure.py
+Run from the repository root: python benchmarks/concepts_figure.py
 The cutout section is the real one of gripopt.geometry.finger; the SMS panel is a sketch.
 """
 

@@ -9,8 +9,8 @@ a kept turn below it means friction weaker than Coulomb's). The last column is w
 friction keeps for the depth of the contact model's Hertz estimate (a sphere of the
 disc's radius on the finger, depth a^2 / R), a real finger's order of magnitude.
 
-    python docs/close_check.py
-    python docs/close_check.py impratio=1     # MuJoCo with another impratio
+    python benchmarks/close_check.py
+    python benchmarks/close_check.py impratio=1     # MuJoCo with another impratio
 """
 
 import math

@@ -6,7 +6,7 @@ time and the steps per trial. Then, on one MuJoCo trial held at the end of its c
 times a step against the per-step checks the protocol runs after it (blow-up checks,
 slip), which are Python.
 
-    python docs/engine_step_cost.py
+    python benchmarks/engine_step_cost.py
 """
 
 import sys

@@ -8,7 +8,8 @@ process (``Evaluator.objective_interval``, how the validation computed them befo
 2026-12-24) and all at once on two workers (``objective_intervals``). Checks that both
 give the same intervals, bit for bit, and prints the times.
 
-    gripopt optimize tasks/magnet.yaml && python docs/validation_intervals.py tasks/magnet.yaml
+    gripopt optimize tasks/magnet.yaml
+    python benchmarks/validation_intervals.py tasks/magnet.yaml
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ side of each pair per worker (``FingerBuilder.build_all``, what an optimization 
 before a slice's trials). Prints each design's build time and both totals, best of
 ``--repeats``.
 
-    python docs/finger_build_time.py tasks/trapezoid_eol.yaml
+    python benchmarks/finger_build_time.py tasks/trapezoid_eol.yaml
 """
 
 from __future__ import annotations

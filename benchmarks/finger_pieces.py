@@ -6,7 +6,7 @@ decomposes the same body with CoACD (uncached) and prints its time, its pieces a
 far their surface stands proud of the body (docs/decisions.md, "Exact pieces of
 part-shaped fingers").
 
-    python docs/finger_pieces.py [--coacd]
+    python benchmarks/finger_pieces.py [--coacd]
 """
 
 from __future__ import annotations

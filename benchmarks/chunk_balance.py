@@ -9,7 +9,7 @@ trials' own wall times summed, over two) and, replayed on the trials' measured t
 when each way of chunking would have finished: the first free worker takes the next
 chunk, as joblib hands them out.
 
-    python docs/chunk_balance.py tasks/trapezoid_eol.yaml
+    python benchmarks/chunk_balance.py tasks/trapezoid_eol.yaml
 """
 
 from __future__ import annotations

@@ -22,11 +22,11 @@ to pass every static-hold case -- and measures, on MuJoCo only:
 The engine itself is not changed: the probe rewrites the MJCF that
 ``gripopt.sim.mujoco_trial.model_xml`` builds.
 
-    python docs/mujoco_pair_probe.py
-    python docs/mujoco_pair_probe.py width=0.85
-    python docs/mujoco_pair_probe.py --crosscheck
-    python docs/mujoco_pair_probe.py --current
-    python docs/mujoco_pair_probe.py --current --no-stick
+    python benchmarks/mujoco_pair_probe.py
+    python benchmarks/mujoco_pair_probe.py width=0.85
+    python benchmarks/mujoco_pair_probe.py --crosscheck
+    python benchmarks/mujoco_pair_probe.py --current
+    python benchmarks/mujoco_pair_probe.py --current --no-stick
 """
 
 import re

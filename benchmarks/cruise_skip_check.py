@@ -6,7 +6,7 @@ with skipping and the full run, and between the full run and the same run with t
 start pose moved 0.1 µm along y: the simulator's own sensitivity, which bounds how
 exact any change of a trial can be (docs/decisions.md, "How exact skipping can be").
 
-    python docs/cruise_skip_check.py [sms|nominal_cut] [N] [pybullet|mujoco]
+    python benchmarks/cruise_skip_check.py [sms|nominal_cut] [N] [pybullet|mujoco]
 """
 
 import math

@@ -7,7 +7,7 @@ engines in this process and counts, per outcome, the trials whose close ran to t
 limit, with the median close time and, for a close that ran out, the fingers' mean speed
 over its last 0.3 s (docs/crosscheck.md).
 
-    python docs/close_stalls.py tasks/trapezoid_eol.yaml
+    python benchmarks/close_stalls.py tasks/trapezoid_eol.yaml
 """
 
 from __future__ import annotations

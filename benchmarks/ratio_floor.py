@@ -9,8 +9,8 @@ bench measures it and the ratio the trapezoid would reach if everything but its 
 cost nothing while the magnet trial stayed as it is (docs/performance.md, "What limits
 the ratio").
 
-    python docs/ratio_floor.py            # 8 trapezoid and 40 magnet trials, 3 repeats
-    python docs/ratio_floor.py 8 40 5
+    python benchmarks/ratio_floor.py            # 8 trapezoid and 40 magnet trials, 3 repeats
+    python benchmarks/ratio_floor.py 8 40 5
 """
 
 from __future__ import annotations

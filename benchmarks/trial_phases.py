@@ -4,8 +4,8 @@ Runs the first N trials of the task's trial set at its start design (stage 1's (
 for an SMS family) in this process, on pybullet, and prints per phase the mean number
 of 1 ms steps, the wall time per step and per trial (docs/performance.md).
 
-    python docs/trial_phases.py tasks/trapezoid_eol.yaml 20
-    python docs/trial_phases.py tasks/magnet.yaml 20
+    python benchmarks/trial_phases.py tasks/trapezoid_eol.yaml 20
+    python benchmarks/trial_phases.py tasks/magnet.yaml 20
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ the trials and computing every index from them) and of its ``records`` on the ma
 slice middle (d = 5 mm, 41 trials), best of ten (docs/performance.md, "A worker's imports
 and the coordinator's scoring").
 
-    python docs/coordinator_costs.py
+    python benchmarks/coordinator_costs.py
 """
 
 from __future__ import annotations

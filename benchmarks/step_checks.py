@@ -8,7 +8,7 @@ keyword arguments (``physicsClientId=...``) and with positional ones, and the tr
 whole per-step checks as they run (best of 3 repeats of 20,000 calls each). Run with the
 code of another commit on ``PYTHONPATH`` it times that code's checks.
 
-    python docs/step_checks.py
+    python benchmarks/step_checks.py
 """
 
 from __future__ import annotations

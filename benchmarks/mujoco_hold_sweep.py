@@ -9,9 +9,10 @@ tests' limits (0.05 mm / 0.2 deg for the reference poses, 0.1 mm / 0.5 deg for t
 others). The engine's stick state is off: it holds a part still whatever these settings
 are, and the sweep measures MuJoCo's soft friction alone (docs/decisions.md).
 
-    python docs/mujoco_hold_sweep.py IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO] ...
-    python docs/mujoco_hold_sweep.py 1,0,0.99,0.999,1e-3 1,3,0.99,0.999,1e-3 3,0,0.99,0.999,1e-3
-    python docs/mujoco_hold_sweep.py 1,0,0.99,0.999,1e-3,2 1,0,0.99,0.999,1e-3,1.5
+    python benchmarks/mujoco_hold_sweep.py IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO] ...
+    python benchmarks/mujoco_hold_sweep.py 1,0,0.99,0.999,1e-3 1,3,0.99,0.999,1e-3 \
+        3,0,0.99,0.999,1e-3
+    python benchmarks/mujoco_hold_sweep.py 1,0,0.99,0.999,1e-3,2 1,0,0.99,0.999,1e-3,1.5
 """
 
 import sys

@@ -7,7 +7,7 @@ alternating: each chunk on a server of its own (the pool before 2026-12-24) and 
 chunk on its worker's kept server (``world.kept_client``). The results are the same bit
 for bit; the script checks it.
 
-    python docs/kept_server.py tasks/magnet.yaml
+    python benchmarks/kept_server.py tasks/magnet.yaml
 """
 
 from __future__ import annotations

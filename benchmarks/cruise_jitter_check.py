@@ -9,9 +9,9 @@ whole angle drift budget of their mean instead of half of it. ``trace=N`` instea
 follows trial N without the rule through each cruise: how far its pose moves between
 samples and how far from the cruise's first sample it gets.
 
-    python docs/cruise_jitter_check.py              # B = 30 mm
-    python docs/cruise_jitter_check.py 20 angle=full
-    python docs/cruise_jitter_check.py trace=60
+    python benchmarks/cruise_jitter_check.py              # B = 30 mm
+    python benchmarks/cruise_jitter_check.py 20 angle=full
+    python benchmarks/cruise_jitter_check.py trace=60
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Objective and indices of three magnet designs under three seeds (docs/quality.md).
-# Run from the repository root: bash docs/ranking.sh
+# Run from the repository root: bash benchmarks/ranking.sh
 set -euo pipefail
 out=$(mktemp -d)
 for seed in 1 2 3; do

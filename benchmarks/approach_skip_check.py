@@ -10,7 +10,7 @@ or once the part has settled by cruise skipping's drift rule (``protocol.is_sett
 0.5 s ahead). It prints the steps saved and how far the final poses move against the
 full close (docs/performance.md).
 
-    python docs/approach_skip_check.py
+    python benchmarks/approach_skip_check.py
 """
 
 from __future__ import annotations

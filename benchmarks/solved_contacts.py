@@ -8,7 +8,7 @@ apart a point with a normal force was (every point solved) and the wall time per
 both ways (``run_trials``, once each: compare within one run; docs/performance.md,
 docs/decisions.md).
 
-    python docs/solved_contacts.py
+    python benchmarks/solved_contacts.py
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ trial; on MuJoCo with its stick state (static friction, the engine's setting), w
 (`noslip_iterations`), which removes the soft constraint's creep in the friction
 directions.
 
-    python docs/groove_contacts.py
+    python benchmarks/groove_contacts.py
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ from the first that both fingers touched it, that a finger was off it:
 - the contacts' sliding friction left on while the part is stuck;
 - no stick state (MuJoCo's soft friction alone).
 
-    python docs/stick_state.py
+    python benchmarks/stick_state.py
 """
 
 import sys

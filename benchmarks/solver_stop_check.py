@@ -9,7 +9,7 @@ trial set) with each threshold given, alternating with the project's 0, and prin
 time a trial and how far the final poses move against the full iterations, against
 cruise skipping's tolerance of 0.05 mm and 0.05 deg.
 
-    python docs/solver_stop_check.py 1e-7 1e-9 1e-11
+    python benchmarks/solver_stop_check.py 1e-7 1e-9 1e-11
 """
 
 from __future__ import annotations
