@@ -29,7 +29,7 @@ class Recorder:
         self.at_end: dict = {}
 
     def __call__(self, attempt) -> None:
-        if not self.phases or self.phases[-1][0] != attempt.phase:
+        if attempt.n_steps == attempt.phase_start:  # a phase starts
             self.phases.append((attempt.phase, attempt.n_steps))
             if attempt.phase == "end":
                 attempt.check()  # a held part has not left the physical: no exception

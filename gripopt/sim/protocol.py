@@ -509,11 +509,12 @@ the trial before the close, a blow-up at any step: the watcher then sees no ``"e
 Watch = Callable[["ProtocolTrial"], None]
 """``watch(attempt)``, the one way to look inside a running trial (the measurement scripts
 of ``benchmarks/`` do): called with the engine's attempt as each phase of :data:`PHASES`
-starts (``attempt.phase``) and after every step. A watcher reads the attempt through its
-public names: ``phase``, ``spec``, ``timestep``, ``n_steps``, the measurements, the
-methods under "what a watcher reads" below and the engine's own handles (documented by
-each engine's trial class). One that only reads leaves the trial bit-identical; one
-that changes the engine's world measures another protocol, which is its business."""
+starts (``attempt.phase``; then ``n_steps == phase_start``) and after every step. A
+watcher reads the attempt through its public names: ``phase``, ``phase_start``,
+``spec``, ``timestep``, ``n_steps``, the measurements, the methods under "what a watcher
+reads" below and the engine's own handles (each engine's ``simulate`` lists them). One
+that only reads leaves the trial bit-identical; one that changes the engine's world
+measures another protocol, which is its business."""
 
 
 class ProtocolTrial:
@@ -534,6 +535,9 @@ class ProtocolTrial:
     position_after_close: tuple[float, float, float]  # set with measurement 1
     phase: str = "start"
     """The running phase, one of :data:`PHASES` once the close has started."""
+    phase_start: int = 0
+    """``n_steps`` when the running phase started: a watcher called with ``n_steps`` equal
+    to it sees the phase start, not a step."""
     watch: Watch | None = None
     """The attempt's watcher (:data:`Watch`), set by the engine's ``simulate``; None = none."""
 
@@ -718,6 +722,6 @@ class ProtocolTrial:
 
     def _enter(self, phase: str) -> None:
         """Start ``phase`` (:data:`PHASES`) and show it to the watcher."""
-        self.phase = phase
+        self.phase, self.phase_start = phase, self.n_steps
         if self.watch is not None:
             self.watch(self)
