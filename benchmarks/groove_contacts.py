@@ -14,59 +14,81 @@ directions.
 
 from __future__ import annotations
 
+import argparse
 import collections
 import sys
 from pathlib import Path
+from unittest import mock
 
+# The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gripopt.sim import mujoco_trial, trial
+from gripopt.sim import mujoco_trial, run_trial, world
 from tests.test_static_hold import CONFIGS, relative_motion, spec_for
 
 CASES = (("disc-shallow-V", "Rx+5deg"), ("disc-flat", "Ry+5deg"))
+#: (label, engine, MuJoCo's stick state on, its no-slip iterations)
+RUNS = (("pybullet", "pybullet", True, 0), ("mujoco", "mujoco", True, 0),
+        ("mujoco without the stick state", "mujoco", False, 0),
+        ("mujoco without the stick state, noslip 10", "mujoco", False, 10))
 
 
-def _count_contacts(engine, record: list) -> None:
-    """After each step, record the contact points per (finger piece) of the part."""
-    step = engine._Trial._step
-
-    def counted_step(self):
-        step(self)
-        counts = collections.Counter()
-        if engine is trial:
-            for contact in trial.world.contacts(self.client, self.object, self.gripper.body):
-                counts[f"finger link {contact.link_b}"] += 1
-        else:
-            model, data = self.model, self.data
-            for contact in data.contact[: data.ncon]:
-                names = {model.geom(int(contact.geom1)).name, model.geom(int(contact.geom2)).name}
-                counts[" ".join(sorted(n for n in names if n.startswith(("left", "right"))))] += 1
-        record[:] = [dict(counts)]
-
-    engine._Trial._step = counted_step
+def contact_points(attempt, engine: str) -> dict[str, int]:
+    """The contact points of the part now, per finger piece (pybullet: the gripper's
+    link; MuJoCo: the finger geoms of the contact)."""
+    counts: collections.Counter = collections.Counter()
+    if engine == "pybullet":
+        for contact in world.contacts(attempt.client, attempt.object, attempt.gripper.body):
+            counts[f"finger link {contact.link_b}"] += 1
+    else:
+        model, data = attempt.model, attempt.data
+        for contact in data.contact[: data.ncon]:
+            names = {model.geom(int(contact.geom1)).name, model.geom(int(contact.geom2)).name}
+            pieces = " ".join(sorted(n for n in names if n.startswith(("left", "right"))))
+            if pieces:
+                counts[pieces] += 1
+    return dict(counts)
 
 
-def main() -> None:
-    runs = [("pybullet", trial, True, 0), ("mujoco", mujoco_trial, True, 0),
-            ("mujoco without the stick state", mujoco_trial, False, 0),
-            ("mujoco without the stick state, noslip 10", mujoco_trial, False, 10)]
-    for scene, config in CASES:
+def run(spec, engine: str, stick: bool = True, noslip: int = 0) -> tuple:
+    """The trial on ``engine`` (MuJoCo with or without its stick state, with ``noslip``
+    no-slip iterations) and its contact points per finger piece at the end."""
+    at_end: dict[str, int] = {}
+
+    def watch(attempt) -> None:
+        if attempt.phase == "end":
+            at_end.clear()
+            at_end.update(contact_points(attempt, engine))
+
+    # The engine's settings are read when a trial builds its model: set for this trial.
+    with mock.patch.multiple(mujoco_trial, STICK=stick, NOSLIP_ITERATIONS=noslip):
+        result = run_trial(spec, engine, watch=watch)
+    return result, at_end
+
+
+def measure(cases=CASES, runs=RUNS) -> list[dict]:
+    """One row per case and run: status, the turn (deg) and the move (m) relative to the
+    fingers between the measurements, and the contact points at the end."""
+    rows = []
+    for scene, config in cases:
         spec = spec_for(scene, *CONFIGS[config])
         for label, engine, stick, noslip in runs:
-            record: list = [{}]
-            original_step = engine._Trial._step
-            _count_contacts(engine, record)
-            mujoco_trial.STICK, mujoco_trial.NOSLIP_ITERATIONS = stick, noslip
-            try:
-                result = engine.run_trial(spec)
-            finally:
-                engine._Trial._step = original_step
-                mujoco_trial.STICK, mujoco_trial.NOSLIP_ITERATIONS = True, 0
+            result, contacts = run(spec, engine, stick, noslip)
             distance, angle = relative_motion(result)
-            contacts = {k: v for k, v in record[0].items() if k}
-            print(f"{scene} {config}, {label}: {result.status}, turned {angle:.3f} deg, moved "
-                  f"{1e3 * distance:.4f} mm; contact points at the end {contacts}")
+            rows.append({"case": f"{scene} {config}", "run": label, "status": result.status,
+                         "turn": angle, "move": distance, "contacts": contacts})
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.parse_args(argv)
+    for row in measure():
+        sys.stdout.write(f"{row['case']}, {row['run']}: {row['status']}, turned "
+                         f"{row['turn']:.3f} deg, moved {1e3 * row['move']:.4f} mm; contact "
+                         f"points at the end {row['contacts']}\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -16,11 +16,17 @@ from the first that both fingers touched it, that a finger was off it:
     python benchmarks/stick_state.py
 """
 
+from __future__ import annotations
+
+import argparse
 import sys
+from contextlib import nullcontext
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
+# The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gripopt.sim import mujoco_trial
@@ -29,62 +35,77 @@ from tests.test_sim import box_spec, slip_force
 from tests.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
 
 TILTED = ("disc-flat", "Ry+5deg")
-_set_stuck = mujoco_trial._Trial._set_stuck
-_step = mujoco_trial._Trial._step
+#: label -> the MuJoCo settings of the variant (read as a trial builds its model)
+VARIANTS = {
+    "engine": {},
+    "weld damping ratio 3": {"STICK_DAMPING_RATIO": 3.0},
+    "sliding friction on while stuck": {"STUCK_CONDIM": mujoco_trial.FINGER_CONDIM},
+    "no stick state": {"STICK": False},
+}
 
 
-def friction_kept(self, is_stuck: bool) -> None:
-    """The stick, with the contacts' friction left as it was."""
-    _set_stuck(self, is_stuck)
-    self.model.geom_condim[self._finger_geoms] = mujoco_trial.FINGER_CONDIM
+class Counter:
+    """A watcher counting the steps, from the first that both fingers touch the part:
+    all of them, those with a finger off it, those while it is stuck and those stuck with
+    a finger off (``counts``, in that order). It only reads."""
 
+    def __init__(self):
+        self.gripped = False
+        self.counts = np.zeros(4, dtype=int)
 
-def counting_step(self) -> None:
-    """Count the steps, from the first that both fingers touch, with a finger off the part:
-    all of them and those while the part is stuck."""
-    _step(self)
-    touching = self._touched_fingers() == {0, 1}
-    self.gripped = getattr(self, "gripped", False) or touching
-    if not self.gripped:
-        return
-    self.counts = getattr(self, "counts", np.zeros(4, dtype=int))
-    self.counts += (1, not touching, self._stuck, self._stuck and not touching)
+    def __call__(self, attempt) -> None:
+        if attempt.n_steps == attempt.phase_start:  # a phase starts: no step
+            return
+        touching = attempt.touched_fingers() == {0, 1}
+        self.gripped = self.gripped or touching
+        if self.gripped:
+            stuck = attempt.is_stuck
+            self.counts += (1, not touching, stuck, stuck and not touching)
 
 
 def run(spec) -> tuple:
-    trial = mujoco_trial._Trial(spec, spec.timestep)
-    result = trial.result(trial.run(), 0.0)
-    return result, getattr(trial, "counts", np.zeros(4, dtype=int))
+    """One attempt of ``spec`` on MuJoCo and its step counts (see :class:`Counter`)."""
+    counter = Counter()
+    return mujoco_trial.simulate(spec, spec.timestep, counter), counter.counts
 
 
-def measure(label: str) -> None:
+def measure(settings: dict, cases=(*CASES, TILTED), box_factor: float = 1.03) -> dict:
+    """Every case and the box at ``box_factor`` x its slip force, with ``settings``."""
     worst, tilt, counts = (0.0, 0.0), 0.0, np.zeros(4, dtype=int)
-    for scene, config in [*CASES, TILTED]:
-        result, trial_counts = run(spec_for(scene, *CONFIGS[config]))
-        distance, angle = relative_motion(result)
-        if (scene, config) == TILTED:
-            tilt = angle
-        worst = (max(worst[0], distance), max(worst[1], angle))
-        counts += trial_counts
-    force = 1.03 * slip_force(box_spec(1.0))
-    box, box_counts = run(box_spec(force))
-    slide = box.pose_after_motion[2] - box.pose_after_close[2]
-    print(f"{label}: static hold worst {worst[0] * 1e3:.4f} mm / {worst[1]:.3f} deg, "
-          f"flat-face tilt levelled {tilt:.3f} deg; a finger off a stuck part in "
-          f"{counts[3]} of {counts[2]} steps; box at 1.03x: {box.status}, slides "
-          f"{slide * 1e3:.2f} mm (closed form {friction_slip(box_spec(1.0), force) * 1e3:.2f}"
-          f" mm), a finger off it in {box_counts[1]} of the {box_counts[0]} steps after it "
-          f"was gripped ({box_counts[3]} of {box_counts[2]} while stuck)")
+    with mock.patch.multiple(mujoco_trial, **settings) if settings else nullcontext():
+        for scene, config in cases:
+            result, trial_counts = run(spec_for(scene, *CONFIGS[config]))
+            distance, angle = relative_motion(result)
+            if (scene, config) == TILTED:
+                tilt = angle
+            worst = (max(worst[0], distance), max(worst[1], angle))
+            counts += trial_counts
+        force = box_factor * slip_force(box_spec(1.0))
+        box, box_counts = run(box_spec(force))
+    return {"worst": worst, "tilt": tilt, "counts": counts, "box": box, "box_factor": box_factor,
+            "box_counts": box_counts,
+            "slide": box.pose_after_motion[2] - box.pose_after_close[2],
+            "closed_form": friction_slip(box_spec(1.0), force)}
+
+
+def format_measurement(label: str, m: dict) -> str:
+    worst, counts, box_counts = m["worst"], m["counts"], m["box_counts"]
+    return (f"{label}: static hold worst {worst[0] * 1e3:.4f} mm / {worst[1]:.3f} deg, "
+            f"flat-face tilt levelled {m['tilt']:.3f} deg; a finger off a stuck part in "
+            f"{counts[3]} of {counts[2]} steps; box at {m['box_factor']:g}x: "
+            f"{m['box'].status}, slides "
+            f"{m['slide'] * 1e3:.2f} mm (closed form {m['closed_form'] * 1e3:.2f} mm), a "
+            f"finger off it in {box_counts[1]} of the {box_counts[0]} steps after it was "
+            f"gripped ({box_counts[3]} of {box_counts[2]} while stuck)\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.parse_args(argv)
+    for label, settings in VARIANTS.items():
+        sys.stdout.write(format_measurement(label, measure(settings)))
+    return 0
 
 
 if __name__ == "__main__":
-    mujoco_trial._Trial._step = counting_step
-    measure("engine")
-    mujoco_trial.STICK_DAMPING_RATIO = 3.0
-    measure("weld damping ratio 3")
-    mujoco_trial.STICK_DAMPING_RATIO = 1.0
-    mujoco_trial._Trial._set_stuck = friction_kept
-    measure("sliding friction on while stuck")
-    mujoco_trial._Trial._set_stuck = _set_stuck
-    mujoco_trial.STICK = False
-    measure("no stick state")
+    sys.exit(main())

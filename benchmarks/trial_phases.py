@@ -2,7 +2,8 @@
 
 Runs the first N trials of the task's trial set at its start design (stage 1's (B*, t*)
 for an SMS family) in this process, on pybullet, and prints per phase the mean number
-of 1 ms steps, the wall time per step and per trial (docs/performance.md).
+of 1 ms steps, the wall time per step and per trial (docs/performance.md). The carry
+is the lift, the motion sequence and the hold.
 
     python benchmarks/trial_phases.py tasks/trapezoid_eol.yaml 20
     python benchmarks/trial_phases.py tasks/magnet.yaml 20
@@ -12,54 +13,105 @@ from __future__ import annotations
 
 import argparse
 import collections
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.sim import trial
+from gripopt.sim import trial, world
 from gripopt.task import load_task
 
-PHASES = ("_close", "_carry")
+ROOT = Path(__file__).resolve().parents[1]
+
+#: phase -> the watcher's phases (gripopt.sim.protocol.PHASES) it spans
+PHASES = {"close": ("close",), "carry": ("carry", "hold")}
 
 
-def _timed(method, record):
-    def wrapper(self, *args, **kwargs):
-        steps, start = self.n_steps, time.perf_counter()
-        outcome = method(self, *args, **kwargs)
-        record.append((self.n_steps - steps, time.perf_counter() - start))
-        return outcome
+class PhaseTimer:
+    """A watcher that adds, per phase of :data:`PHASES`, the steps and the wall time of
+    each attempt to ``rows`` (one (steps, seconds) row per attempt and phase that ended).
+    The timing is the watcher's: its own calls add their little to each phase."""
 
-    return wrapper
+    def __init__(self):
+        self.rows: dict[str, list[tuple[int, float]]] = {name: [] for name in PHASES}
+        self._running: tuple[str, int, float] | None = None
+
+    def __call__(self, attempt) -> None:
+        if attempt.n_steps != attempt.phase_start:  # a step, not a phase's start
+            return
+        now = time.perf_counter()
+        if attempt.phase == "close":
+            self._running = None  # a retry's close: the blown-up attempt is not counted
+        if self._running is not None:
+            name, steps, start = self._running
+            if attempt.phase not in PHASES[name]:  # the phase of PHASES ended
+                self.rows[name].append((attempt.n_steps - steps, now - start))
+                self._running = None
+        if self._running is None:
+            for name, spans in PHASES.items():
+                if attempt.phase == spans[0]:
+                    self._running = (name, attempt.n_steps, now)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("task")
-    parser.add_argument("n_trials", type=int, nargs="?", default=20)
-    args = parser.parse_args()
-    task = load_task(args.task)
-    records = {phase: [] for phase in PHASES}
-    for phase in PHASES:
-        setattr(trial._Trial, phase, _timed(getattr(trial._Trial, phase), records[phase]))
+def start_specs(task, n_trials: int) -> tuple:
+    """The start design (stage 1's (B*, t*) for an SMS family) and its first trials."""
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
         design = evaluator.fingers.stage1_design(task.design) or task.design
-        specs = evaluator.specs(design)[: args.n_trials]
-        start = time.perf_counter()
-        results = trial.run_trials(specs)
-        wall = time.perf_counter() - start
-    print(f"{task.name}, {design.family} {design.describe()}: {len(specs)} trials, "
-          f"{1e3 * wall / len(specs):.0f} ms per trial, "
-          f"{np.mean([r.sim_time for r in results]):.3f} s simulated on average")
-    for phase, rows in records.items():
-        steps, seconds = np.array(rows).T
-        print(f"  {phase.strip('_')}: {steps.mean():.0f} steps, "
-              f"{1e3 * seconds.sum() / steps.sum():.3f} ms per step, "
-              f"{1e3 * seconds.mean():.0f} ms per trial")
-    print("  outcomes:", dict(collections.Counter(r.status for r in results)))
+        return design, evaluator.specs(design)[:n_trials]
+
+
+def measure(specs) -> dict:
+    """The trials on this thread's kept server with a :class:`PhaseTimer`: the results,
+    the wall time of them all (s) and the timer's rows."""
+    timer = PhaseTimer()
+    client = world.kept_client()
+    start = time.perf_counter()
+    results = []
+    for spec in specs:
+        result = trial.simulate(spec, spec.timestep, client=client, watch=timer)
+        if result.status == "invalid":  # as run_trials does
+            result = trial.simulate(spec, 0.5 * spec.timestep, client=client, watch=timer)
+        results.append(result)
+    return {"results": results, "wall": time.perf_counter() - start, "rows": timer.rows}
+
+
+def format_measurement(task, design, m: dict) -> str:
+    results = m["results"]
+    lines = [f"{task.name}, {design.family} {design.describe()}: {len(results)} trials, "
+             f"{1e3 * m['wall'] / len(results):.0f} ms per trial, "
+             f"{np.mean([r.sim_time for r in results]):.3f} s simulated on average"]
+    for phase, rows in m["rows"].items():
+        if not rows:
+            continue
+        steps, seconds = np.array(rows, dtype=float).T
+        lines.append(f"  {phase}: {steps.mean():.0f} steps, "
+                     f"{1e3 * seconds.sum() / max(steps.sum(), 1):.3f} ms per step, "
+                     f"{1e3 * seconds.mean():.0f} ms per trial")
+    lines.append(f"  outcomes: {dict(collections.Counter(r.status for r in results))}")
+    return "\n".join(lines) + "\n"
+
+
+def task_file(text: str) -> Path:
+    """The task file as given, or the repository's (``tasks/...``) when the working
+    directory has none of that name: the docs' commands run from anywhere."""
+    path = Path(text)
+    return path if path.exists() or path.is_absolute() else ROOT / path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("task", type=task_file)
+    parser.add_argument("n_trials", type=int, nargs="?", default=20)
+    args = parser.parse_args(argv)
+    task = load_task(args.task)
+    design, specs = start_specs(task, args.n_trials)
+    sys.stdout.write(format_measurement(task, design, measure(specs)))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
