@@ -15,29 +15,51 @@ chunk, as joblib hands them out.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from collections.abc import Callable
+from pathlib import Path
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor, equal_chunk_sizes, finish_time
 from gripopt.evidence.crosscheck import slice_designs
 from gripopt.task import load_task
 
+ROOT = Path(__file__).resolve().parents[1]
+
 N_WORKERS = 2
 
 
-def _equal_sizes(guided_sizes, n_items: int) -> list[int]:
-    """Chunks all as large as the first shrinking one: how the pool cut them before."""
-    return equal_chunk_sizes(n_items, guided_sizes(n_items)[0])
+class ChunkingExecutor(Executor):
+    """An executor whose chunks are cut by ``way`` (a function of the number of items),
+    or as :meth:`Executor.chunk_sizes` cuts them while ``way`` is None: both ways of
+    chunking run on one pool, so its workers' start is paid once."""
+
+    way: Callable[[int], list[int]] | None = None
+
+    def chunk_sizes(self, n_items: int) -> list[int]:
+        return super().chunk_sizes(n_items) if self.way is None else self.way(n_items)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("task")
-    parser.add_argument("--repeats", type=int, default=2)
-    arguments = parser.parse_args()
-    task = load_task(arguments.task)
-    with Executor(n_jobs=N_WORKERS) as executor:
-        evaluator = Evaluator(task, executor)
+def ways(executor: Executor) -> dict[str, Callable[[int], list[int]]]:
+    """The two ways of chunking: equal chunks as large as the first shrinking one (how the
+    pool cut them before), and the executor's own shrinking ones."""
+    def guided(n_items: int) -> list[int]:
+        return Executor.chunk_sizes(executor, n_items)
+
+    return {"equal chunks": lambda n: equal_chunk_sizes(n, guided(n)[0]), "shrinking": guided}
+
+
+def measure(task_path, repeats: int = 2, n_trials: int | None = None) -> dict:
+    """The slice's trials mapped both ways, alternating, ``repeats`` times.
+
+    Returns the slice (``variable``, ``n_designs``, ``n_items``), each way's ``chunks``,
+    and per map (``maps``: repeat, way, wall s, the trials' own wall times ``costs``, the
+    outcomes in submission order) the replayed finish of both ways on its costs.
+    """
+    task = load_task(task_path)
+    with ChunkingExecutor(n_jobs=N_WORKERS) as executor:
+        evaluator = Evaluator(task, executor, n_trials=n_trials)
         fingers = evaluator.fingers
         start_design = fingers.stage1_design(task.design) or task.design
         bound = task.free[0]
@@ -46,24 +68,54 @@ def main() -> None:
         fingers.build_all(designs, executor)
         jobs = [(design, evaluator.trials) for design in designs]
         n_items = len(designs) * len(evaluator.trials)
-        guided_sizes = executor.chunk_sizes
-        ways = {"equal chunks": lambda n: _equal_sizes(guided_sizes, n), "shrinking": guided_sizes}
-        print(f"{len(designs)} designs of the {bound.name} slice, {n_items} trials; chunks: "
-              + "; ".join(f"{name} {way(n_items)}" for name, way in ways.items()))
-        for repeat in range(arguments.repeats):
-            for name, way in ways.items():
-                executor.chunk_sizes = way
+        chunking = ways(executor)
+        result = {"variable": bound.name, "n_designs": len(designs), "n_items": n_items,
+                  "chunks": {name: way(n_items) for name, way in chunking.items()}, "maps": []}
+        for repeat in range(repeats):
+            for name, way in chunking.items():
+                executor.way = way
                 # A fresh evaluator (the same fingers): one keeps the trials it simulated.
-                fresh = Evaluator(task, executor, fingers=fingers)
+                fresh = Evaluator(task, executor, n_trials=n_trials, fingers=fingers)
                 start = time.perf_counter()
                 grouped = fresh.simulate(jobs)
                 wall = time.perf_counter() - start
-                costs = [result.wall_time for results in grouped for result, _ in results]
-                replayed = ", ".join(f"{other} {finish_time(costs, w(n_items), N_WORKERS):.1f} s"
-                                     for other, w in ways.items())
-                print(f"  repeat {repeat + 1}, {name}: {wall:.1f} s; work per worker "
-                      f"{sum(costs) / N_WORKERS:.1f} s; replayed: {replayed}")
+                costs = [trial.wall_time for trials in grouped for trial, _ in trials]
+                result["maps"].append({
+                    "repeat": repeat + 1, "way": name, "wall": wall, "costs": costs,
+                    "statuses": [trial.status for trials in grouped for trial, _ in trials],
+                    "replayed": {other: finish_time(costs, w(n_items), N_WORKERS)
+                                 for other, w in chunking.items()}})
+        executor.way = None
+    return result
+
+
+def format_result(result: dict) -> str:
+    lines = [f"{result['n_designs']} designs of the {result['variable']} slice, "
+             f"{result['n_items']} trials; chunks: "
+             + "; ".join(f"{name} {sizes}" for name, sizes in result["chunks"].items())]
+    for row in result["maps"]:
+        replayed = ", ".join(f"{other} {seconds:.1f} s"
+                             for other, seconds in row["replayed"].items())
+        lines.append(f"  repeat {row['repeat']}, {row['way']}: {row['wall']:.1f} s; work per "
+                     f"worker {sum(row['costs']) / N_WORKERS:.1f} s; replayed: {replayed}")
+    return "\n".join(lines) + "\n"
+
+
+def task_file(text: str) -> Path:
+    """The task file as given, or the repository's (``tasks/...``) when the working
+    directory has none of that name: the docs' commands run from anywhere."""
+    path = Path(text)
+    return path if path.exists() or path.is_absolute() else ROOT / path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("task", type=task_file)
+    parser.add_argument("--repeats", type=int, default=2)
+    arguments = parser.parse_args(argv)
+    sys.stdout.write(format_result(measure(arguments.task, arguments.repeats)))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

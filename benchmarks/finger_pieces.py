@@ -4,7 +4,8 @@ For stage 1's design (B*, t*) of each bundled part-shaped task, builds the finge
 prints per side the number of exact pieces and the build time; with ``--coacd`` also
 decomposes the same body with CoACD (uncached) and prints its time, its pieces and how
 far their surface stands proud of the body (docs/decisions.md, "Exact pieces of
-part-shaped fingers").
+part-shaped fingers"). The body is the union of its exact pieces: they are the body
+exactly (their volumes add up to its own), so CoACD gets the solid the builder cut.
 
     python benchmarks/finger_pieces.py [--coacd]
 """
@@ -12,26 +13,33 @@ part-shaped fingers").
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
 import trimesh
 
-import gripopt.part_shaped.insert as insert
 from gripopt.evaluation.fingers import FingerBuilder
 from gripopt.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = [
-    ("trapezoid sms", "tasks/trapezoid_eol.yaml", []),
-    ("trapezoid nominal_cut", "tasks/trapezoid_eol.yaml", ["finger.family=nominal_cut"]),
-    ("trapezoid sms_cutout", "tasks/trapezoid_eol_hybrid.yaml", []),
-    ("bevel gear sms", "tasks/bevel_gear.yaml", []),
+    ("trapezoid sms", ROOT / "tasks/trapezoid_eol.yaml", []),
+    ("trapezoid nominal_cut", ROOT / "tasks/trapezoid_eol.yaml", ["finger.family=nominal_cut"]),
+    ("trapezoid sms_cutout", ROOT / "tasks/trapezoid_eol_hybrid.yaml", []),
+    ("bevel gear sms", ROOT / "tasks/bevel_gear.yaml", []),
 ]
+SIDES = ("left", "right")
 
 
-def _coacd(body: trimesh.Trimesh) -> tuple[float, int, float]:
-    """CoACD as gripopt called it before: seconds, pieces, mm proud of the body."""
+def body_of(pieces) -> trimesh.Trimesh:
+    """The solid whose convex pieces these are: the union of their hulls."""
+    hulls = [trimesh.convex.convex_hull(vertices) for vertices in pieces]
+    return hulls[0] if len(hulls) == 1 else trimesh.boolean.union(hulls, engine="manifold")
+
+
+def coacd_pieces(body: trimesh.Trimesh) -> tuple[float, int, float]:
+    """CoACD as gripopt called it before: seconds, pieces, m proud of the body."""
     import coacd
 
     coacd.set_log_level("error")
@@ -43,43 +51,52 @@ def _coacd(body: trimesh.Trimesh) -> tuple[float, int, float]:
         hull = trimesh.convex.convex_hull(vertices)
         points, _ = trimesh.sample.sample_surface(hull, 20000, seed=1)
         proud = max(proud, -trimesh.proximity.signed_distance(body, points).min())
-    return seconds, len(parts), proud * 1e3
+    return seconds, len(parts), float(proud)
 
 
-def _recording_bodies(bodies: list) -> None:
-    """Keep each simulated body mesh the finger builder decomposes (left, then right)."""
-    build = insert._body_pieces
-
-    def recorded(solid, mesh):
-        bodies.append(mesh)
-        return build(solid, mesh)
-
-    insert._body_pieces = recorded
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--coacd", action="store_true", help="also time CoACD on each body")
-    args = parser.parse_args()
-    bodies: list[trimesh.Trimesh] = []
-    _recording_bodies(bodies)
-    for name, task_path, overrides in SCENES:
-        task = load_task(ROOT / task_path, overrides)
+def measure(scenes=SCENES, with_coacd: bool = False) -> list[dict]:
+    """Per scene: the fingers' build time (s), their collision model and per side the
+    exact pieces (and, ``with_coacd``, CoACD's seconds, pieces and m proud)."""
+    rows = []
+    for name, task_path, overrides in scenes:
+        task = load_task(task_path, overrides)
         builder = FingerBuilder(task)
-        selection = builder.stage.selection
-        bodies.clear()
+        selection = builder.stage.selection  # stage 1 is not timed
         start = time.perf_counter()
-        geometry = builder.geometry(task.design.with_values({"B": selection.B, "t": selection.t}))
+        geometry = builder.geometry(task.design.with_values({"B": selection.B,
+                                                             "t": selection.t}))
         seconds = time.perf_counter() - start
-        for side, body in zip(("left", "right"), bodies, strict=True):
+        sides = {}
+        for side in SIDES:
             pieces = getattr(geometry, f"{side}_pieces")
-            line = f"{name:24s} {side:5s} {len(pieces):3d} exact pieces"
-            if args.coacd:
-                coacd_s, n_coacd, proud = _coacd(body)
-                line += f" | CoACD {coacd_s:5.1f} s, {n_coacd} pieces, up to {proud:.2f} mm proud"
-            print(line)
-        print(f"{name:24s} fingers built in {seconds:.2f} s")
+            sides[side] = {"pieces": pieces,
+                           "coacd": coacd_pieces(body_of(pieces)) if with_coacd else None}
+        rows.append({"scene": name, "seconds": seconds, "sides": sides,
+                     "collision_model": geometry.collision_model})
+    return rows
+
+
+def format_rows(rows: list[dict]) -> str:
+    lines = []
+    for row in rows:
+        for side, found in row["sides"].items():
+            line = f"{row['scene']:24s} {side:5s} {len(found['pieces']):3d} exact pieces"
+            if found["coacd"] is not None:
+                coacd_s, n_coacd, proud = found["coacd"]
+                line += (f" | CoACD {coacd_s:5.1f} s, {n_coacd} pieces, up to "
+                         f"{proud * 1e3:.2f} mm proud")
+            lines.append(line)
+        lines.append(f"{row['scene']:24s} fingers built in {row['seconds']:.2f} s")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--coacd", action="store_true", help="also time CoACD on each body")
+    args = parser.parse_args(argv)
+    sys.stdout.write(format_rows(measure(with_coacd=args.coacd)))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -16,48 +16,69 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
 from gripopt.common.poses import rotation_angle_between
-from gripopt.jobs.bench import SMS_TASK, _stage_one_specs
+from gripopt.jobs.bench import SMS_TASK, stage_one_specs
 from gripopt.sim import trial, world
 
+ROOT = Path(__file__).resolve().parents[1]
 N_TRIALS = 16
 
 
-def _run(specs, threshold: float) -> tuple[list, float]:
-    """The trials' results at this residual threshold, and the seconds a trial."""
-    saved = world.ENGINE_PARAMETERS["solverResidualThreshold"]
-    world.ENGINE_PARAMETERS["solverResidualThreshold"] = threshold
-    try:
+def run(specs, threshold: float) -> tuple[list, float]:
+    """The trials' results at this residual threshold ((N s)^2), and the seconds a trial."""
+    # Every trial sets the engine's parameters from this table: changed for these only.
+    with mock.patch.dict(world.ENGINE_PARAMETERS, {"solverResidualThreshold": threshold}):
         start = time.perf_counter()
         results = trial.run_trials(specs)
         return results, (time.perf_counter() - start) / len(specs)
-    finally:
-        world.ENGINE_PARAMETERS["solverResidualThreshold"] = saved
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def measure(specs, thresholds) -> list[dict]:
+    """Per threshold, alternating with the project's 0: seconds and steps a trial both
+    ways, statuses kept, and how far the final poses moved (mm, deg)."""
+    rows = []
+    for threshold in thresholds:
+        full, full_time = run(specs, 0.0)
+        early, early_time = run(specs, threshold)
+        rows.append({
+            "threshold": threshold, "n_trials": len(specs),
+            "seconds": early_time, "seconds_full": full_time,
+            "steps": float(np.mean([r.n_steps for r in early])),
+            "steps_full": float(np.mean([r.n_steps for r in full])),
+            "same_status": sum(a.status == b.status for a, b in zip(full, early)),
+            "shifts_mm": [1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3])
+                          for a, b in zip(full, early)],
+            "turns_deg": [math.degrees(rotation_angle_between(a.pose_after_motion,
+                                                              b.pose_after_motion))
+                          for a, b in zip(full, early)]})
+    return rows
+
+
+def format_row(row: dict) -> str:
+    shifts, turns = row["shifts_mm"], row["turns_deg"]
+    return (f"threshold {row['threshold']:g}: {row['n_trials']} trials, "
+            f"{1e3 * row['seconds']:.0f} ms a trial against {1e3 * row['seconds_full']:.0f} ms; "
+            f"{row['steps']:.0f} steps against {row['steps_full']:.0f}; the same status in "
+            f"{row['same_status']}; final pose moved by {np.median(shifts):.4f} mm and "
+            f"{np.median(turns):.4f} deg (median), {max(shifts):.4f} mm and {max(turns):.4f} "
+            "deg (largest)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("thresholds", type=float, nargs="+", help="(N s)^2, e.g. 1e-7")
-    arguments = parser.parse_args()
-    specs = _stage_one_specs(SMS_TASK, N_TRIALS)
-    for threshold in arguments.thresholds:
-        full, full_time = _run(specs, 0.0)
-        early, early_time = _run(specs, threshold)
-        shifts = [1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3])
-                  for a, b in zip(full, early)]
-        turns = [math.degrees(rotation_angle_between(a.pose_after_motion, b.pose_after_motion))
-                 for a, b in zip(full, early)]
-        print(f"threshold {threshold:g}: {len(specs)} trials, {1e3 * early_time:.0f} ms a "
-              f"trial against {1e3 * full_time:.0f} ms; {np.mean([r.n_steps for r in early]):.0f}"
-              f" steps against {np.mean([r.n_steps for r in full]):.0f}; the same status in "
-              f"{sum(a.status == b.status for a, b in zip(full, early))}; final pose moved by "
-              f"{np.median(shifts):.4f} mm and {np.median(turns):.4f} deg (median), "
-              f"{max(shifts):.4f} mm and {max(turns):.4f} deg (largest)")
+    arguments = parser.parse_args(argv)
+    for row in measure(stage_one_specs(ROOT / SMS_TASK, N_TRIALS), arguments.thresholds):
+        sys.stdout.write(format_row(row) + "\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

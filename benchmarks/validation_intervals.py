@@ -15,23 +15,37 @@ give the same intervals, bit for bit, and prints the times.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
-from gripopt.evaluation.evaluator import Evaluator, objective_intervals
+from gripopt.evaluation.evaluator import Evaluation, Evaluator, TrialRecord, objective_intervals
 from gripopt.evaluation.parallel import Executor
-from gripopt.search.run import _stored_evaluation, validation_seed
+from gripopt.search.run import validation_seed
 from gripopt.search.store import Store
 from gripopt.task import load_task
 
+ROOT = Path(__file__).resolve().parents[1]
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("task")
-    parser.add_argument("--store", help="store (default: the task's output)")
-    parser.add_argument("--repeats", type=int, default=3)
-    arguments = parser.parse_args()
-    task = load_task(arguments.task)
-    with Store(arguments.store or task.output) as store, Executor(n_jobs=2) as executor:
+N_WORKERS = 2
+
+
+def stored_evaluation(store: Store, evaluator: Evaluator, design) -> Evaluation | None:
+    """The evaluation of ``design`` on ``evaluator``'s trial set as the store keeps it,
+    with its trials; None if it holds none (or an infeasible design's)."""
+    key = evaluator.key(design)
+    document = store.get_evaluation(key)
+    if document is None or "infeasible" in document:
+        return None
+    records = tuple(TrialRecord.from_dict(t) for t in store.get_trials(key))
+    return Evaluation.from_document(document, design, records)
+
+
+def measure(task, store_path=None, repeats: int = 3) -> dict:
+    """The latest completed run of ``task`` in the store (default the task's output):
+    its validation's intervals computed both ways, alternating, ``repeats`` times (s).
+    Raises when the workers' intervals differ from this process's."""
+    with Store(store_path or task.output) as store, Executor(n_jobs=N_WORKERS) as executor:
         runs = [r for r in store.runs() if r["task"] == task.name and r["status"] == "completed"]
         if not runs:
             raise SystemExit(f"no completed run of {task.name} in {store.path}")
@@ -42,11 +56,14 @@ def main() -> None:
             evaluators.append(Evaluator(task, executor, n_trials=evaluator.n_samples,
                                         seed=validation_seed(evaluator.seed),
                                         fingers=evaluator.fingers))
-        pairs = [(e, _stored_evaluation(store, e, task.design.with_values(row["values"])))
+        pairs = [(e, stored_evaluation(store, e, task.design.with_values(row["values"])))
                  for e in evaluators for row in validation["designs"]]
-        print(f"run {runs[-1]['run_id']}: {len(pairs)} intervals")
+        if any(evaluation is None for _, evaluation in pairs):
+            raise SystemExit(f"run {runs[-1]['run_id']}: a validated design is not in the "
+                             "store under this code's keys (a run of other code?)")
         executor.map(list, [0, 1])  # start the workers before timing
-        for repeat in range(arguments.repeats):
+        times = []
+        for _ in range(repeats):
             start = time.perf_counter()
             here = [e.objective_interval(evaluation) for e, evaluation in pairs]
             one_by_one = time.perf_counter() - start
@@ -54,10 +71,33 @@ def main() -> None:
             on_workers = objective_intervals(
                 executor, [e.bootstrap_inputs(evaluation) for e, evaluation in pairs])
             at_once = time.perf_counter() - start
-            assert on_workers == here, "the workers' intervals differ"
-            print(f"  repeat {repeat + 1}: one after another {one_by_one:.2f} s, "
-                  f"on two workers {at_once:.2f} s; the same intervals")
+            if on_workers != here:
+                raise RuntimeError("the workers' intervals differ")
+            times.append((one_by_one, at_once))
+    return {"run_id": runs[-1]["run_id"], "n_intervals": len(pairs), "intervals": here,
+            "times": times}
+
+
+def task_file(text: str) -> Path:
+    """The task file as given, or the repository's (``tasks/...``) when the working
+    directory has none of that name: the docs' commands run from anywhere."""
+    path = Path(text)
+    return path if path.exists() or path.is_absolute() else ROOT / path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("task", type=task_file)
+    parser.add_argument("--store", help="store (default: the task's output)")
+    parser.add_argument("--repeats", type=int, default=3)
+    arguments = parser.parse_args(argv)
+    m = measure(load_task(arguments.task), arguments.store, arguments.repeats)
+    sys.stdout.write(f"run {m['run_id']}: {m['n_intervals']} intervals\n")
+    for repeat, (one_by_one, at_once) in enumerate(m["times"], 1):
+        sys.stdout.write(f"  repeat {repeat}: one after another {one_by_one:.2f} s, "
+                         f"on two workers {at_once:.2f} s; the same intervals\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
