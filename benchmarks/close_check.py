@@ -13,10 +13,15 @@ disc's radius on the finger, depth a^2 / R), a real finger's order of magnitude.
     python benchmarks/close_check.py impratio=1     # MuJoCo with another impratio
 """
 
+from __future__ import annotations
+
+import argparse
 import math
 import sys
 from pathlib import Path
+from unittest import mock
 
+# The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gripopt.evaluation.contact import (
@@ -24,7 +29,7 @@ from gripopt.evaluation.contact import (
     effective_modulus,
     hertz_patch_radius,
 )
-from gripopt.sim import mujoco_trial, run_trial
+from gripopt.sim import ENGINES, mujoco_trial, run_trial
 from tests.test_close import (
     GROOVE_90,
     MAGNET_GROOVE,
@@ -49,6 +54,7 @@ TURNS = (2.5, 5.0)  # deg
 
 
 def hertz_depth() -> float:
+    """m, the depth a^2 / R of the contact model's Hertz patch on the disc's rim."""
     shape = disc()[0]
     radius = curvature_radius(shape.kind, shape.dimensions, None)
     modulus = effective_modulus(FINGER_MODULUS, FINGER_POISSON, PART_MODULUS, PART_POISSON)
@@ -56,34 +62,67 @@ def hertz_depth() -> float:
     return patch**2 / radius
 
 
-def main() -> None:
-    for argument in sys.argv[1:]:
-        name, value = argument.split("=")
-        if name != "impratio":
-            raise SystemExit(f"unknown argument {argument!r}; expected impratio=VALUE")
-        mujoco_trial.IMPRATIO = float(value)
+def measure(impratio: float | None = None, grooves=GROOVES, turns=TURNS,
+            engines=ENGINES) -> list[dict]:
+    """One row per groove, turn placed and engine: the trial's status, the turn after the
+    close, its deepest contact and what Coulomb friction keeps at that depth and at the
+    Hertz depth (rad, m). ``impratio`` replaces MuJoCo's for these trials only."""
     depth = hertz_depth()
-    print(f"MuJoCo impratio {mujoco_trial.IMPRATIO:g}; Hertz depth at {GRIP_FORCE:g} N: "
-          f"{depth * 1e3:.3f} mm")
-    print("| groove | turn placed | engine | turn after the close | deepest contact | "
-          "Coulomb keeps at that depth | at the Hertz depth |")
-    print("|---|---|---|---|---|---|---|")
-    for label, scene, wall_angle in GROOVES:
-        limit = math.degrees(rigid_levelling_limit(wall_angle, MU))
-        for degrees in TURNS:
-            turn = math.radians(degrees)
-            real = math.degrees(turn_after_sink(turn, depth, wall_angle, MU))
-            for engine in ("pybullet", "mujoco"):
-                result = run_trial(spec_for(scene, (0, 0, 0), (degrees, 0, 0)), engine)
-                floor = turn_after_sink(turn, result.max_penetration, wall_angle, MU)
-                print(f"| {label} | {degrees:g}° | {engine} ({result.status}) | "
-                      f"{math.degrees(turn_after_close(result)):.2f}° | "
-                      f"{result.max_penetration * 1e3:.3f} mm | {math.degrees(floor):.2f}° | "
-                      f"{real:.2f}° |")
-        slide = ("no levelling slide up to 45°" if limit >= 45.0
-                 else f"a levelling slide starts above {limit:.2f}°")
-        print(f"  ({label}: on rigid walls {slide})")
+    rows = []
+    impratio = mujoco_trial.IMPRATIO if impratio is None else float(impratio)
+    with mock.patch.object(mujoco_trial, "IMPRATIO", impratio):  # read as a model is built
+        for label, scene, wall_angle in grooves:
+            for degrees in turns:
+                turn = math.radians(degrees)
+                for engine in engines:
+                    result = run_trial(spec_for(scene, (0, 0, 0), (degrees, 0, 0)), engine)
+                    rows.append({
+                        "groove": label, "wall_angle": wall_angle, "placed": turn,
+                        "engine": engine, "status": result.status,
+                        "after_close": turn_after_close(result),
+                        "depth": result.max_penetration,
+                        "coulomb": turn_after_sink(turn, result.max_penetration, wall_angle, MU),
+                        "hertz": turn_after_sink(turn, depth, wall_angle, MU)})
+    return rows
+
+
+def format_table(rows: list[dict], impratio: float) -> str:
+    lines = [f"MuJoCo impratio {impratio:g}; Hertz depth at {GRIP_FORCE:g} N: "
+             f"{hertz_depth() * 1e3:.3f} mm",
+             "| groove | turn placed | engine | turn after the close | deepest contact | "
+             "Coulomb keeps at that depth | at the Hertz depth |",
+             "|---|---|---|---|---|---|---|"]
+    for i, row in enumerate(rows):
+        lines.append(f"| {row['groove']} | {math.degrees(row['placed']):g}° | {row['engine']} "
+                     f"({row['status']}) | {math.degrees(row['after_close']):.2f}° | "
+                     f"{row['depth'] * 1e3:.3f} mm | {math.degrees(row['coulomb']):.2f}° | "
+                     f"{math.degrees(row['hertz']):.2f}° |")
+        if i + 1 == len(rows) or rows[i + 1]["groove"] != row["groove"]:
+            limit = math.degrees(rigid_levelling_limit(row["wall_angle"], MU))
+            slide = ("no levelling slide up to 45°" if limit >= 45.0
+                     else f"a levelling slide starts above {limit:.2f}°")
+            lines.append(f"  ({row['groove']}: on rigid walls {slide})")
+    return "\n".join(lines) + "\n"
+
+
+def _setting(text: str) -> float:
+    name, _, value = text.partition("=")
+    if name != "impratio" or not value:
+        raise argparse.ArgumentTypeError(f"unknown argument {text!r}; expected impratio=VALUE")
+    return float(value)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("impratio", nargs="?", type=_setting, metavar="impratio=VALUE",
+                        help=f"MuJoCo's impratio for these trials (default "
+                             f"{mujoco_trial.IMPRATIO:g})")
+    args = parser.parse_args(argv)
+    rows = measure(args.impratio)
+    impratio = mujoco_trial.IMPRATIO if args.impratio is None else args.impratio
+    sys.stdout.write(format_table(rows, impratio))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -1,19 +1,24 @@
 """Draw docs/concepts_families.png: the design variables of the finger families.
 
-Run from the repository root: python benchmarks/concepts_figure.py
 The cutout section is the real one of gripopt.geometry.finger; the SMS panel is a sketch.
+
+    python benchmarks/concepts_figure.py
 """
 
+from __future__ import annotations
+
+import argparse
 import math
+import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-from matplotlib.patches import Polygon, Rectangle
+import matplotlib.figure
+from matplotlib.patches import Circle, Polygon, Rectangle
 
 from gripopt.geometry.finger import cutout_section
+
+ROOT = Path(__file__).resolve().parents[1]
+FIGURE = ROOT / "docs" / "concepts_families.png"
 
 MM = 1e3
 D, W, ALPHA1, ALPHA2 = 5e-3, 3e-3, math.radians(60), math.radians(90)
@@ -59,7 +64,7 @@ def width_panel(ax):
     for sign in (-1, 1):
         x0 = -6.0 - H if sign < 0 else 6.0
         ax.add_patch(Rectangle((x0, -B / 2), H, B, facecolor="#9ecae1", edgecolor="k"))
-    ax.add_patch(plt.Circle((0, 0), 6.0, facecolor="#fdae6b", edgecolor="k"))
+    ax.add_patch(Circle((0, 0), 6.0, facecolor="#fdae6b", edgecolor="k"))
     ax.annotate("", (-6 - H - 1.5, -B / 2), (-6 - H - 1.5, B / 2),
                 arrowprops=dict(arrowstyle="<->"))
     ax.text(-6 - H - 2.2, 0, "B", ha="right", va="center")
@@ -78,7 +83,7 @@ def sms_panel(ax):
                            edgecolor="k", label="rigid base"))
     ax.add_patch(Rectangle((face - t - b, -7), t + b, 14, facecolor="#a1d99b", edgecolor="k",
                            label="compliant insert"))
-    ax.add_patch(plt.Circle((face + 8 - t, 0), 8, facecolor="#fdae6b", edgecolor="k",
+    ax.add_patch(Circle((face + 8 - t, 0), 8, facecolor="#fdae6b", edgecolor="k",
                             alpha=0.9, label="part"))
     for x0, x1, y, label in ((face - t, face, -9.5, "t"), (face - t - b, face - t, 9, "b"),
                              (face - H - t - b, face - t - b, 16, "H (eq. 4)")):
@@ -93,16 +98,27 @@ def sms_panel(ax):
     ax.set_ylim(z0 - 2, z1 + 6)
 
 
-def main() -> None:
-    fig, axes = plt.subplots(1, 3, figsize=(12, 4.6))
-    for draw, ax in zip((cutout_panel, width_panel, sms_panel), axes):
-        draw(ax)
+def draw(out: Path = FIGURE, dpi: int = 110) -> Path:
+    """Draw the three panels into ``out`` (a PNG); returns it."""
+    # A figure of its own, not pyplot's: no backend to choose, no global state left.
+    fig = matplotlib.figure.Figure(figsize=(12, 4.6))
+    axes = fig.subplots(1, 3)
+    for panel, ax in zip((cutout_panel, width_panel, sms_panel), axes):
+        panel(ax)
         ax.set_aspect("equal")
         ax.set_xlabel("mm")
     fig.tight_layout()
-    out = Path(__file__).with_name("concepts_families.png")
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=dpi)
+    return Path(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=FIGURE, help=f"default {FIGURE}")
+    args = parser.parse_args(argv)
+    sys.stdout.write(f"{draw(args.out)}\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

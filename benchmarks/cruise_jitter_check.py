@@ -16,9 +16,12 @@ samples and how far from the cruise's first sample it gets.
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 import time
+from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
@@ -28,17 +31,75 @@ from gripopt.evaluation.parallel import Executor
 from gripopt.sim import protocol, trial
 from gripopt.task import load_task
 
+ROOT = Path(__file__).resolve().parents[1]
+TRAPEZOID = ROOT / "tasks" / "trapezoid_eol.yaml"
+WIDTH = 0.030  # m
 
-def _specs(width: float):
-    task = load_task("tasks/trapezoid_eol.yaml")
+
+def _never(poses, skipped_time) -> bool:
+    return False
+
+
+def wide_specs(task, width: float = WIDTH) -> list:
+    """The task's trial specs in SMS fingers ``width`` wide (m), stage 1's thickness."""
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
         thickness = evaluator.fingers.stage.selection.t
         return evaluator.specs(task.design.with_values({"B": width, "t": thickness}))
 
 
-def _trace(spec) -> None:
-    """Print how the pose moves through each cruise of ``spec``, without the jitter rule."""
+def measure(specs, angle_full: bool = False) -> dict:
+    """The trials of ``specs`` without the jitter rule and with it (the protocol's rule;
+    with ``angle_full`` its angle band the whole drift budget): the results and seconds
+    of both runs and how often the rule fired. The protocol's rule is restored after."""
+    fired = 0
+    rule = protocol.jitters_in_place
+
+    def counted(poses, skipped_time):
+        nonlocal fired
+        does = rule(poses, skipped_time)
+        fired += does
+        return does
+
+    band = protocol.CRUISE_DRIFT_ANGLE if angle_full else protocol.JITTER_ANGLE
+    runs = {}
+    # The protocol's carry calls its module's functions: a rule swapped there is the one
+    # the trials use, for this block only.
+    with mock.patch.object(protocol, "JITTER_ANGLE", band):
+        for name, swapped in (("without", _never), ("with", counted)):
+            with mock.patch.object(protocol, "jitters_in_place", swapped):
+                start = time.perf_counter()
+                runs[name] = (trial.run_trials(specs), time.perf_counter() - start)
+    (full, full_s), (skipped, skipped_s) = runs["without"], runs["with"]
+    return {"full": full, "skipped": skipped, "full_s": full_s, "skipped_s": skipped_s,
+            "fired": fired, "angle_band": band}
+
+
+def format_measurement(m: dict, width: float) -> str:
+    full, skipped = m["full"], m["skipped"]
+    changed = [(a, b) for a, b in zip(full, skipped) if a.n_steps != b.n_steps]
+    lines = [f"trapezoid, SMS B = {1e3 * width:.1f} mm, jitter band "
+             f"{1e6 * protocol.CRUISE_DRIFT_POSITION:.0f} um and "
+             f"{math.degrees(m['angle_band']):.4f} deg: {len(full)} trials, "
+             f"{np.mean([r.n_steps for r in full]):.0f} steps a trial without the rule, "
+             f"{np.mean([r.n_steps for r in skipped]):.0f} with it ({m['full_s']:.1f} s "
+             f"against {m['skipped_s']:.1f} s); the rule fired {m['fired']} times, in "
+             f"{len(changed)} trials; the same status in "
+             f"{sum(a.status == b.status for a, b in zip(full, skipped))}"]
+    if changed:
+        shifts = [1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3])
+                  for a, b in changed]
+        turns = [math.degrees(rotation_angle_between(a.pose_after_motion, b.pose_after_motion))
+                 for a, b in changed]
+        lines.append(f"  final pose changed by at most {max(shifts):.4f} mm and "
+                     f"{max(turns):.4f} deg (median {np.median(shifts):.4f} mm, "
+                     f"{np.median(turns):.4f} deg)")
+    return "\n".join(lines) + "\n"
+
+
+def trace(spec) -> tuple[trial.TrialResult, list[list[np.ndarray]]]:
+    """The trial of ``spec`` without the jitter rule, and its poses at each cruise's
+    samples (one list per cruise), as cruise skipping sampled them."""
     cruises: list[list[np.ndarray]] = []
     settled_cycle = protocol.settled_cycle
 
@@ -48,9 +109,13 @@ def _trace(spec) -> None:
         cruises[-1].append(poses[-1])
         return settled_cycle(poses, skipped_time)
 
-    protocol.settled_cycle = recorded
-    protocol.jitters_in_place = lambda poses, skipped_time: False
-    (result,) = trial.run_trials([spec])
+    with mock.patch.multiple(protocol, settled_cycle=recorded, jitters_in_place=_never):
+        (result,) = trial.run_trials([spec])
+    return result, cruises
+
+
+def format_trace(result, cruises) -> str:
+    lines = []
     for k, poses in enumerate(cruises):
         steps = [(1e6 * math.dist(a[:3], b[:3]), math.degrees(rotation_angle_between(a, b)))
                  for a, b in zip(poses[:-1], poses[1:])]
@@ -58,55 +123,36 @@ def _trace(spec) -> None:
                  math.degrees(rotation_angle_between(poses[0], p))) for p in poses]
         if steps:
             shifts, turns = np.array(steps).T
-            print(f"cruise {k + 1}: {len(poses)} samples; between samples {shifts.min():.1f}-"
-                  f"{shifts.max():.1f} um and {turns.min():.4f}-{turns.max():.4f} deg; at "
-                  f"most {max(a for a, _ in away):.1f} um and {max(t for _, t in away):.4f} "
-                  f"deg from its first sample")
-    print(f"{result.status}, {result.n_steps} steps")
+            lines.append(f"cruise {k + 1}: {len(poses)} samples; between samples "
+                         f"{shifts.min():.1f}-{shifts.max():.1f} um and {turns.min():.4f}-"
+                         f"{turns.max():.4f} deg; at most {max(a for a, _ in away):.1f} um "
+                         f"and {max(t for _, t in away):.4f} deg from its first sample")
+    lines.append(f"{result.status}, {result.n_steps} steps")
+    return "\n".join(lines) + "\n"
 
 
-def main() -> None:
-    args = [a for a in sys.argv[1:] if "=" not in a]
-    width = 1e-3 * float(args[0]) if args else 0.030
-    if "angle=full" in sys.argv[1:]:
-        protocol.JITTER_ANGLE = protocol.CRUISE_DRIFT_ANGLE
-    specs = _specs(width)
-    traced = [a.split("=")[1] for a in sys.argv[1:] if a.startswith("trace=")]
-    if traced:
-        _trace(specs[int(traced[0])])
-        return
-    jitter_rule = protocol.jitters_in_place
-    fired = 0
-
-    def counted(poses, skipped_time):
-        nonlocal fired
-        does = jitter_rule(poses, skipped_time)
-        fired += does
-        return does
-
-    runs = {}
-    for name, rule in (("without", lambda poses, skipped_time: False), ("with", counted)):
-        protocol.jitters_in_place = rule
-        start = time.perf_counter()
-        runs[name] = (trial.run_trials(specs), time.perf_counter() - start)
-    protocol.jitters_in_place = jitter_rule
-    (full, full_s), (skipped, skipped_s) = runs["without"], runs["with"]
-    changed = [(a, b) for a, b in zip(full, skipped) if a.n_steps != b.n_steps]
-    shifts = [1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3])
-              for a, b in changed]
-    turns = [math.degrees(rotation_angle_between(a.pose_after_motion, b.pose_after_motion))
-             for a, b in changed]
-    print(f"trapezoid, SMS B = {1e3 * width:.1f} mm, jitter band "
-          f"{1e6 * protocol.CRUISE_DRIFT_POSITION:.0f} um and "
-          f"{math.degrees(protocol.JITTER_ANGLE):.4f} deg: {len(specs)} trials, "
-          f"{np.mean([r.n_steps for r in full]):.0f} steps a trial without the rule, "
-          f"{np.mean([r.n_steps for r in skipped]):.0f} with it ({full_s:.1f} s against "
-          f"{skipped_s:.1f} s); the rule fired {fired} times, in {len(changed)} trials; "
-          f"the same status in {sum(a.status == b.status for a, b in zip(full, skipped))}")
-    if changed:
-        print(f"  final pose changed by at most {max(shifts):.4f} mm and {max(turns):.4f} "
-              f"deg (median {np.median(shifts):.4f} mm, {np.median(turns):.4f} deg)")
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("arguments", nargs="*", metavar="[WIDTH_MM] [angle=full] [trace=N]",
+                        help="the fingers' width in mm (default 30); angle=full; trace=N")
+    args = parser.parse_args(argv)
+    width, angle_full, traced = WIDTH, False, None
+    for argument in args.arguments:
+        if argument == "angle=full":
+            angle_full = True
+        elif argument.startswith("trace="):
+            traced = int(argument.split("=", 1)[1])
+        elif "=" not in argument:
+            width = 1e-3 * float(argument)
+        else:
+            parser.error(f"unknown argument {argument!r}")
+    specs = wide_specs(load_task(TRAPEZOID), width)
+    if traced is not None:
+        sys.stdout.write(format_trace(*trace(specs[traced])))
+        return 0
+    sys.stdout.write(format_measurement(measure(specs, angle_full), width))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

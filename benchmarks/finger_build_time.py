@@ -6,7 +6,7 @@ builds their fingers twice from scratch: one design after another in this proces
 (``FingerBuilder.geometry``, as before 2026-12-21), then all at once on two workers, a
 side of each pair per worker (``FingerBuilder.build_all``, what an optimization does
 before a slice's trials). Prints each design's build time and both totals, best of
-``--repeats``.
+``--repeats``; the two ways must build the same pieces, bit for bit.
 
     python benchmarks/finger_build_time.py tasks/trapezoid_eol.yaml
 """
@@ -14,12 +14,18 @@ before a slice's trials). Prints each design's build time and both totals, best 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 from gripopt.evaluation.fingers import FingerBuilder
 from gripopt.evaluation.parallel import Executor
 from gripopt.jobs.bench import slice_designs
 from gripopt.task import load_task
+
+ROOT = Path(__file__).resolve().parents[1]
+
+N_WORKERS = 2
 
 
 def _fresh_builder(task) -> FingerBuilder:
@@ -29,35 +35,65 @@ def _fresh_builder(task) -> FingerBuilder:
     return builder
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("task")
-    parser.add_argument("--repeats", type=int, default=2)
-    arguments = parser.parse_args()
-    task = load_task(arguments.task)
+def _pieces(builder: FingerBuilder, designs) -> list[bytes]:
+    """Every design's simulated pieces, both sides, as bytes."""
+    return [b"".join(piece.tobytes() for piece in (*fingers.left_pieces, *fingers.right_pieces))
+            for fingers in map(builder.geometry, designs)]
+
+
+def feasible_slice(task, max_designs: int | None = None) -> list:
+    """The first slice's designs inside stage 1's feasible set (the first ``max_designs``)."""
     feasible = FingerBuilder(task).infeasibility
-    designs = [d for d in slice_designs(task) if feasible(d) is None]
-    print(f"{len(designs)} feasible designs of the first slice ({task.free[0].name})")
+    return [d for d in slice_designs(task) if feasible(d) is None][:max_designs]
+
+
+def measure(task, designs, repeats: int = 2) -> dict:
+    """Per repeat, each design's build time one after another (s) and all of them on
+    :data:`N_WORKERS` workers (s); raises when the two ways build other pieces."""
     serial, parallel = [], []
-    with Executor(n_jobs=2) as executor:
+    with Executor(n_jobs=N_WORKERS) as executor:
         executor.map(list, [0, 1])  # start the workers before timing
-        for _ in range(arguments.repeats):
-            builder = _fresh_builder(task)
+        for _ in range(repeats):
+            here = _fresh_builder(task)
             times = []
             for design in designs:
                 start = time.perf_counter()
-                builder.geometry(design)
+                here.geometry(design)
                 times.append(time.perf_counter() - start)
-            serial.append(sum(times))
-            print("  one after another: " + ", ".join(
-                f"B {d.B * 1e3:.1f} mm {s:.2f} s" for d, s in zip(designs, times)))
-            builder = _fresh_builder(task)
+            serial.append(times)
+            on_workers = _fresh_builder(task)
             start = time.perf_counter()
-            builder.build_all(designs, executor)
+            on_workers.build_all(designs, executor)
             parallel.append(time.perf_counter() - start)
-    print(f"one after another {min(serial):.2f} s, on two workers {min(parallel):.2f} s "
-          f"(best of {arguments.repeats})")
+            if _pieces(on_workers, designs) != _pieces(here, designs):
+                raise RuntimeError("the workers built other fingers than this process")
+    return {"serial": serial, "parallel": parallel}
+
+
+def task_file(text: str) -> Path:
+    """The task file as given, or the repository's (``tasks/...``) when the working
+    directory has none of that name: the docs' commands run from anywhere."""
+    path = Path(text)
+    return path if path.exists() or path.is_absolute() else ROOT / path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("task", type=task_file)
+    parser.add_argument("--repeats", type=int, default=2)
+    arguments = parser.parse_args(argv)
+    task = load_task(arguments.task)
+    designs = feasible_slice(task)
+    sys.stdout.write(f"{len(designs)} feasible designs of the first slice "
+                     f"({task.free[0].name})\n")
+    m = measure(task, designs, arguments.repeats)
+    for times in m["serial"]:
+        sys.stdout.write("  one after another: " + ", ".join(
+            f"B {d.B * 1e3:.1f} mm {s:.2f} s" for d, s in zip(designs, times)) + "\n")
+    sys.stdout.write(f"one after another {min(map(sum, m['serial'])):.2f} s, on two workers "
+                     f"{min(m['parallel']):.2f} s (best of {arguments.repeats})\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -14,21 +14,27 @@ from __future__ import annotations
 
 import argparse
 import pickle
+import sys
 import time
 from dataclasses import replace
+from pathlib import Path
+
+import cloudpickle  # joblib's: it sends the workers their tasks
+import pybullet
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.evidence.crosscheck import slice_designs
 from gripopt.sim import trial, world
-from gripopt.sim._quiet_import import pybullet
 from gripopt.task import load_task
+
+ROOT = Path(__file__).resolve().parents[1]
 
 N_WORKERS = 2
 N_SERVERS = 50
 
 
-def _on_fresh_server(specs):
+def on_fresh_server(specs):
     """``trial.run_trials`` as it was: the chunk on a server of its own."""
     results = []
     with world.connect() as client:
@@ -41,60 +47,85 @@ def _on_fresh_server(specs):
     return results
 
 
-def _server_costs() -> tuple[float, float]:
-    """s to open and close a server; s to reset one."""
+def server_costs(n: int = N_SERVERS) -> tuple[float, float]:
+    """s to open and close a server; s to reset one (means of ``n``)."""
     start = time.perf_counter()
-    for _ in range(N_SERVERS):
+    for _ in range(n):
         with world.connect():
             pass
-    opened = (time.perf_counter() - start) / N_SERVERS
+    opened = (time.perf_counter() - start) / n
     client = world.kept_client()
     start = time.perf_counter()
-    for _ in range(N_SERVERS):
+    for _ in range(n):
         pybullet.resetSimulation(physicsClientId=client)
-    return opened, (time.perf_counter() - start) / N_SERVERS
+    return opened, (time.perf_counter() - start) / n
 
 
-def _outcomes(results) -> bytes:
+def outcomes(results) -> bytes:
     """The results without their wall times, as bytes: equal bytes, the same trials."""
     return pickle.dumps([replace(result, wall_time=0.0) for result in results])
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("task")
-    parser.add_argument("--repeats", type=int, default=3)
-    arguments = parser.parse_args()
-    task = load_task(arguments.task)
-    opened, reset = _server_costs()
-    print(f"a server opened and closed: {1e3 * opened:.1f} ms; reset: {1e3 * reset:.2f} ms "
-          f"(mean of {N_SERVERS})")
-    with Executor(n_jobs=N_WORKERS) as executor:
-        evaluator = Evaluator(task, executor)
+def slice_specs(task, n_trials: int | None = None) -> tuple[str, int, list]:
+    """The first free variable, the number of feasible designs of its slice through the
+    start design and their trials' specs (``n_trials`` perturbed trials a variant)."""
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(task, executor, n_trials=n_trials)
         start_design = evaluator.fingers.stage1_design(task.design) or task.design
         first = task.free[0]
         _, designs = slice_designs(task, start_design, first.name)
         designs = [d for d in designs if evaluator.fingers.infeasibility(d) is None]
-        evaluator.fingers.build_all(designs, executor)
-        specs = [spec for design in designs for spec in evaluator.specs(design)]
+        return first.name, len(designs), [s for d in designs for s in evaluator.specs(d)]
+
+
+def measure(specs, repeats: int = 3) -> dict:
+    """The specs mapped through :data:`N_WORKERS` workers both ways, alternating: the
+    seconds of each map per repeat, and the number of chunks. Raises when the two ways
+    give other trials."""
+    # The workers run this module's chunk function: sent by value (it is no package's).
+    cloudpickle.register_pickle_by_value(sys.modules[on_fresh_server.__module__])
+    ways = {"a server per chunk": on_fresh_server, "kept servers": trial.run_trials}
+    seconds = {name: [] for name in ways}
+    with Executor(n_jobs=N_WORKERS) as executor:
         n_chunks = len(executor.chunk_sizes(len(specs)))
-        print(f"{task.name}: the {first.name} slice, {len(designs)} designs, {len(specs)} "
-              f"trials in {n_chunks} chunks on {N_WORKERS} workers")
         executor.map(trial.run_trials, specs[:N_WORKERS])  # start the workers
         reference = None
-        for repeat in range(arguments.repeats):
-            line = []
-            for name, function in (("a server per chunk", _on_fresh_server),
-                                   ("kept servers", trial.run_trials)):
+        for _ in range(repeats):
+            for name, function in ways.items():
                 start = time.perf_counter()
-                results = _outcomes(executor.map(function, specs))
-                line.append(f"{name} {time.perf_counter() - start:.2f} s")
-                if reference is None:
-                    reference = results
+                results = outcomes(executor.map(function, specs))
+                seconds[name].append(time.perf_counter() - start)
+                reference = results if reference is None else reference
                 if results != reference:
-                    raise SystemExit("the two ways gave different trials")
-            print(f"  repeat {repeat + 1}: " + ", ".join(line))
+                    raise RuntimeError("the two ways gave different trials")
+    return {"n_chunks": n_chunks, "seconds": seconds}
+
+
+def task_file(text: str) -> Path:
+    """The task file as given, or the repository's (``tasks/...``) when the working
+    directory has none of that name: the docs' commands run from anywhere."""
+    path = Path(text)
+    return path if path.exists() or path.is_absolute() else ROOT / path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("task", type=task_file)
+    parser.add_argument("--repeats", type=int, default=3)
+    arguments = parser.parse_args(argv)
+    task = load_task(arguments.task)
+    opened, reset = server_costs()
+    sys.stdout.write(f"a server opened and closed: {1e3 * opened:.1f} ms; reset: "
+                     f"{1e3 * reset:.2f} ms (mean of {N_SERVERS})\n")
+    variable, n_designs, specs = slice_specs(task)
+    m = measure(specs, arguments.repeats)
+    sys.stdout.write(f"{task.name}: the {variable} slice, {n_designs} designs, {len(specs)} "
+                     f"trials in {m['n_chunks']} chunks on {N_WORKERS} workers\n")
+    for repeat in range(arguments.repeats):
+        sys.stdout.write(f"  repeat {repeat + 1}: " + ", ".join(
+            f"{name} {times[repeat]:.2f} s" for name, times in m["seconds"].items()) + "\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -10,14 +10,19 @@ others). The engine's stick state is off: it holds a part still whatever these s
 are, and the sweep measures MuJoCo's soft friction alone (docs/decisions.md).
 
     python benchmarks/mujoco_hold_sweep.py IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO] ...
-    python benchmarks/mujoco_hold_sweep.py 1,0,0.99,0.999,1e-3 1,3,0.99,0.999,1e-3 \
+    python benchmarks/mujoco_hold_sweep.py 1,0,0.99,0.999,1e-3 1,3,0.99,0.999,1e-3 \\
         3,0,0.99,0.999,1e-3
     python benchmarks/mujoco_hold_sweep.py 1,0,0.99,0.999,1e-3,2 1,0,0.99,0.999,1e-3,1.5
 """
 
+from __future__ import annotations
+
+import argparse
 import sys
 from pathlib import Path
+from unittest import mock
 
+# The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gripopt.sim import mujoco_trial
@@ -26,31 +31,66 @@ from tests.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
 TILTED = ("disc-flat", "Ry+5deg")
 
 
+def limits(config: str) -> tuple[float, float]:
+    """m and deg a case may move: the tests' limits."""
+    return (0.05e-3, 0.2) if config == "reference" else (0.1e-3, 0.5)
+
+
 def sweep(impratio: float, noslip: int, impedance: tuple[float, float, float],
-          damping_ratio: float = mujoco_trial.RIGID_DAMPING_RATIO) -> None:
-    # The module's settings are read when a trial builds its model.
-    mujoco_trial.STICK = False
-    mujoco_trial.IMPRATIO = impratio
-    mujoco_trial.NOSLIP_ITERATIONS = noslip
-    mujoco_trial.RIGID_IMPEDANCE = (*impedance, 0.5, 2.0)
-    mujoco_trial.RIGID_DAMPING_RATIO = damping_ratio
+          damping_ratio: float = mujoco_trial.RIGID_DAMPING_RATIO,
+          cases=(*CASES, TILTED)) -> dict:
+    """Every case of ``cases`` on MuJoCo with this setting and no stick state: the tilted
+    disc's levelled tilt (deg) and deepest contact (m), and the cases outside the limits."""
     failures, tilt, depth = [], 0.0, 0.0
-    for scene, config in [*CASES, TILTED]:
-        result = mujoco_trial.run_trial(spec_for(scene, *CONFIGS[config]))
-        distance, angle = relative_motion(result)
-        if (scene, config) == TILTED:
-            tilt, depth = angle, result.max_penetration
-        limit = (0.05e-3, 0.2) if config == "reference" else (0.1e-3, 0.5)
-        if result.status != "held" or distance > limit[0] or angle > limit[1]:
-            failures.append(f"{scene}/{config} {distance * 1e3:.3f} mm {angle:.2f} deg")
-    print(f"impratio {impratio:g}, no-slip {noslip}, solimp {impedance}, damping ratio "
-          f"{damping_ratio:g}: flat-face tilt levelled by {tilt:.2f} deg (deepest finger "
-          f"contact {depth * 1e3:.2f} mm); {len(failures)} cases outside the limits"
-          + "".join(f"\n    {failure}" for failure in failures))
+    # The module's settings are read when a trial builds its model: set for these trials.
+    with mock.patch.multiple(mujoco_trial, STICK=False, IMPRATIO=impratio,
+                             NOSLIP_ITERATIONS=noslip,
+                             RIGID_IMPEDANCE=(*impedance, 0.5, 2.0),
+                             RIGID_DAMPING_RATIO=damping_ratio):
+        for scene, config in cases:
+            result = mujoco_trial.run_trial(spec_for(scene, *CONFIGS[config]))
+            distance, angle = relative_motion(result)
+            if (scene, config) == TILTED:
+                tilt, depth = angle, result.max_penetration
+            distance_limit, angle_limit = limits(config)
+            if result.status != "held" or distance > distance_limit or angle > angle_limit:
+                failures.append((scene, config, result.status, distance, angle))
+    return {"impratio": impratio, "noslip": noslip, "impedance": impedance,
+            "damping_ratio": damping_ratio, "tilt": tilt, "depth": depth,
+            "failures": failures}
+
+
+def format_sweep(row: dict) -> str:
+    return (f"impratio {row['impratio']:g}, no-slip {row['noslip']}, solimp {row['impedance']}, "
+            f"damping ratio {row['damping_ratio']:g}: flat-face tilt levelled by "
+            f"{row['tilt']:.2f} deg (deepest finger contact {row['depth'] * 1e3:.2f} mm); "
+            f"{len(row['failures'])} cases outside the limits"
+            + "".join(f"\n    {scene}/{config} {distance * 1e3:.3f} mm {angle:.2f} deg"
+                      for scene, config, _, distance, angle in row["failures"]) + "\n")
+
+
+def setting(text: str) -> tuple:
+    """``IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO]`` as :func:`sweep`'s arguments."""
+    try:
+        ratio, iterations, d0, d1, width, *damping = text.split(",")
+        if len(damping) > 1:
+            raise ValueError
+        return (float(ratio), int(iterations), (float(d0), float(d1), float(width)),
+                *map(float, damping))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO]") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("settings", nargs="+", type=setting,
+                        metavar="IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO]")
+    args = parser.parse_args(argv)
+    for arguments in args.settings:
+        sys.stdout.write(format_sweep(sweep(*arguments)))
+    return 0
 
 
 if __name__ == "__main__":
-    for argument in sys.argv[1:]:
-        ratio, iterations, d0, d1, width, *damping = argument.split(",")
-        sweep(float(ratio), int(iterations), (float(d0), float(d1), float(width)),
-              *map(float, damping))
+    sys.exit(main())

@@ -212,7 +212,7 @@ def markdown_tables(rows: Sequence[dict], change: Sequence[str]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--change", action="append", required=True, metavar="FIELD=VALUE",
                         help="the protocol change, a task field override (repeatable)")
     parser.add_argument("--trials", type=int, default=N_TRIALS,

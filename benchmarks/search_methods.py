@@ -475,7 +475,7 @@ def markdown_table(rows: Sequence[dict]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default=str(DEFAULT_TASK), help="task file (the magnet)")
     parser.add_argument("--budget-designs", type=int, default=DEFAULT_BUDGET_DESIGNS,
                         help="budget in designs' worth of the whole trial set")
