@@ -26,7 +26,8 @@ from gripopt.evaluation.parallel import Executor
 from gripopt.sim import ENGINES, run_trials
 from gripopt.task import load_task
 
-TASK = Path(__file__).resolve().parents[1] / "tasks" / "trapezoid_eol.yaml"
+ROOT = Path(__file__).resolve().parents[1]
+TASK = ROOT / "tasks" / "trapezoid_eol.yaml"
 NUDGE = 1e-7  # m along y of the start pose
 
 
@@ -77,12 +78,20 @@ def format_measurement(m: dict, engine: str, design) -> str:
     return "\n".join(lines) + "\n"
 
 
+def task_file(text: str) -> Path:
+    """The task file as given, or the repository's (``tasks/...``) when the working
+    directory has none of that name: the docs' commands run from anywhere."""
+    path = Path(text)
+    return path if path.exists() or path.is_absolute() else ROOT / path
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("family", nargs="?", default="sms", help="sms (default), nominal_cut")
     parser.add_argument("n_trials", nargs="?", type=int, default=20)
     parser.add_argument("engine", nargs="?", default="pybullet", choices=ENGINES)
-    parser.add_argument("--task", default=TASK, help="the task (default the trapezoid)")
+    parser.add_argument("--task", type=task_file, default=TASK,
+                        help="the task (default the trapezoid)")
     args = parser.parse_args(argv)
     design, specs = task_specs(args.task, args.family, args.n_trials)
     sys.stdout.write(format_measurement(measure(specs, args.engine), args.engine, design))
