@@ -65,6 +65,7 @@ from gripopt.sim.protocol import (
     ProtocolTrial,
     TrialResult,
     TrialSpec,
+    Watch,
     piece_volume,
 )
 from gripopt.sim.static_friction import can_hold
@@ -117,7 +118,7 @@ STICK_DAMPING_RATIO = 1.0
 """solref damping ratio of the stick weld (docs/decisions.md). Critical: a part stuck
 while still moving at up to :data:`REST_SPEED` stops within micrometres; at the rigid
 contacts' 3 the weld's slow mode (a 35 ms time constant) carried such parts on by up to
-0.009 mm after measurement 1 (``python docs/stick_state.py``)."""
+0.009 mm after measurement 1 (``python benchmarks/stick_state.py``)."""
 
 STICK_IMPEDANCE = (0.9999, 0.9999, 1.0e-3, 0.5, 2.0)
 """solimp of the stick weld: as hard as MuJoCo allows."""
@@ -139,7 +140,7 @@ IMPRATIO = 10.0
 """MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones): the
 friction rows' regularisation is the normal row's divided by it, so a friction force
 creeps about ten times slower than at 1. The close needs it, where the stick state does
-not act yet: measured with ``python docs/close_check.py``, at 1 the close levelled the disc
+not act yet: measured with ``python benchmarks/close_check.py``, at 1 the close levelled the disc
 turned 5 deg in a 90 deg groove to 0.49 deg, where Coulomb friction keeps at least
 1.99 deg for MuJoCo's own contact depth (tests/test_close.py); at 10 it keeps 3.13 deg
 (100 gives 3.17 deg: what is left is the depth). Before the stick state, 10 let the disc
@@ -157,6 +158,11 @@ MAX_CONTACTS_PER_PAIR = 8
 
 FINGER_CONDIM = 4
 """Finger contacts: normal, two tangential and the torsional friction (elliptic cone)."""
+
+STUCK_CONDIM = 1
+"""Finger contacts while the stick state holds the part: they only press (see
+``_Trial._set_stuck``). ``FINGER_CONDIM`` would keep their sliding friction on, the
+variant ``python benchmarks/stick_state.py`` measures against."""
 
 END_STOP_TOLERANCE = 1.0e-5
 """m: a finger this close to its end stop rests on it (the stop takes part of the grip)."""
@@ -185,12 +191,14 @@ def version() -> str:
     return str(mujoco.__version__)
 
 
-def run_trial(spec: TrialSpec) -> TrialResult:
+def run_trial(spec: TrialSpec, watch: Watch | None = None) -> TrialResult:
     """Simulate one grasp trial (docs/concepts.md) in MuJoCo.
 
     Parameters
     ----------
     spec : TrialSpec
+    watch : callable or None
+        A watcher of each attempt (:data:`gripopt.sim.protocol.Watch`; see :func:`simulate`).
 
     Returns
     -------
@@ -199,9 +207,9 @@ def run_trial(spec: TrialSpec) -> TrialResult:
         timestep and again at half of it.
     """
     start = time.perf_counter()
-    result = simulate(spec, spec.timestep)
+    result = simulate(spec, spec.timestep, watch)
     if result.status == "invalid":
-        result = simulate(spec, 0.5 * spec.timestep)
+        result = simulate(spec, 0.5 * spec.timestep, watch)
     return replace(result, wall_time=time.perf_counter() - start)
 
 
@@ -210,13 +218,20 @@ def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
     return [run_trial(spec) for spec in specs]
 
 
-def simulate(spec: TrialSpec, timestep: float) -> TrialResult:
-    """Run the trial protocol once at ``timestep`` (s), without the invalid-retry."""
+def simulate(spec: TrialSpec, timestep: float, watch: Watch | None = None) -> TrialResult:
+    """Run the trial protocol once at ``timestep`` (s), without the invalid-retry.
+
+    ``watch(attempt)`` is called as each phase starts and after every step
+    (:data:`gripopt.sim.protocol.Watch`); the attempt's MuJoCo handles are ``model`` and
+    ``data``, ``finger_of_geom`` (finger geom -> finger), ``object_geoms`` and
+    ``is_stuck`` (the stick state holds the part).
+    """
     start = time.perf_counter()
     try:
         trial = _Trial(spec, timestep)
     except ValueError as error:  # MuJoCo refused the model (e.g. a degenerate piece)
         raise ValueError(f"MuJoCo could not build the trial's world: {error}") from error
+    trial.watch = watch
     try:
         status = trial.run()
     except _Invalid:
@@ -581,9 +596,14 @@ class _Trial(ProtocolTrial):
         self.data.eq_active[self._stick] = int(is_stuck)
         # The weld is the static friction. The contacts' sliding friction would close a
         # loop of internal forces with it that pushes the fingers open until they bounce
-        # off the part (docs/stick_state.py), so a stuck part's contacts only press.
-        self.model.geom_condim[self._finger_geoms] = 1 if is_stuck else FINGER_CONDIM
+        # off the part (benchmarks/stick_state.py), so a stuck part's contacts only press.
+        self.model.geom_condim[self._finger_geoms] = STUCK_CONDIM if is_stuck else FINGER_CONDIM
         self._stuck = is_stuck
+
+    @property
+    def is_stuck(self) -> bool:
+        """Whether the stick state holds the part now (public: a watcher reads it)."""
+        return self._stuck
 
     def _contacts_rest(self) -> bool:
         """The part's points in contact move slower than :data:`REST_SPEED` relative to the
