@@ -68,6 +68,8 @@ evaluation:
 
 optimizer:
   method: auto                # no race on a factorial set: a screen and rounds on all of it
-  budget: 884                 # trials: 13 designs x 68, what a 3-point coordinate pass costs
+  budget: 612                 # trials: 9 designs x 68 (docs/sms.md: a 3-point coordinate pass
+                              # simulates 13; the designs tie within the noise, and 9 keep the
+                              # run within its time)
   n_points: 3                 # for --method coordinate
   max_passes: 1
