@@ -20,6 +20,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from _repository import task_file
+
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor, equal_chunk_sizes, finish_time
 from gripopt.evidence.crosscheck import slice_designs
@@ -99,13 +101,6 @@ def format_result(result: dict) -> str:
         lines.append(f"  repeat {row['repeat']}, {row['way']}: {row['wall']:.1f} s; work per "
                      f"worker {sum(row['costs']) / N_WORKERS:.1f} s; replayed: {replayed}")
     return "\n".join(lines) + "\n"
-
-
-def task_file(text: str) -> Path:
-    """The task file as given, or the repository's (``tasks/...``) when the working
-    directory has none of that name: the docs' commands run from anywhere."""
-    path = Path(text)
-    return path if path.exists() or path.is_absolute() else ROOT / path
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from _repository import task_file
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
@@ -97,13 +98,6 @@ def format_row(row: dict) -> str:
             f"{statistics.median(row['durations'] or [float('nan')]):.3f} s (limit "
             f"{row['limit']:.2f} s)"
             f"{chatter}")
-
-
-def task_file(text: str) -> Path:
-    """The task file as given, or the repository's (``tasks/...``) when the working
-    directory has none of that name: the docs' commands run from anywhere."""
-    path = Path(text)
-    return path if path.exists() or path.is_absolute() else ROOT / path
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,6 +19,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from _repository import task_file
 
 from gripopt.common.poses import rotation_angle_between
 from gripopt.evaluation.evaluator import Evaluator
@@ -76,13 +77,6 @@ def format_measurement(m: dict, engine: str, design) -> str:
     lines.append(f"wall time per trial: full {m['full_s'] * 1e3:.0f} ms, "
                  f"skipped {m['skipped_s'] * 1e3:.0f} ms")
     return "\n".join(lines) + "\n"
-
-
-def task_file(text: str) -> Path:
-    """The task file as given, or the repository's (``tasks/...``) when the working
-    directory has none of that name: the docs' commands run from anywhere."""
-    path = Path(text)
-    return path if path.exists() or path.is_absolute() else ROOT / path
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,6 +18,8 @@ import sys
 import time
 from pathlib import Path
 
+from _repository import task_file
+
 from gripopt.evaluation.fingers import FingerBuilder
 from gripopt.evaluation.parallel import Executor
 from gripopt.jobs.bench import slice_designs
@@ -68,13 +70,6 @@ def measure(task, designs, repeats: int = 2) -> dict:
             if _pieces(on_workers, designs) != _pieces(here, designs):
                 raise RuntimeError("the workers built other fingers than this process")
     return {"serial": serial, "parallel": parallel}
-
-
-def task_file(text: str) -> Path:
-    """The task file as given, or the repository's (``tasks/...``) when the working
-    directory has none of that name: the docs' commands run from anywhere."""
-    path = Path(text)
-    return path if path.exists() or path.is_absolute() else ROOT / path
 
 
 def main(argv: list[str] | None = None) -> int:

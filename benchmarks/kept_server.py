@@ -21,6 +21,7 @@ from pathlib import Path
 
 import cloudpickle  # joblib's: it sends the workers their tasks
 import pybullet
+from _repository import task_file
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
@@ -99,13 +100,6 @@ def measure(specs, repeats: int = 3) -> dict:
                 if results != reference:
                     raise RuntimeError("the two ways gave different trials")
     return {"n_chunks": n_chunks, "seconds": seconds}
-
-
-def task_file(text: str) -> Path:
-    """The task file as given, or the repository's (``tasks/...``) when the working
-    directory has none of that name: the docs' commands run from anywhere."""
-    path = Path(text)
-    return path if path.exists() or path.is_absolute() else ROOT / path
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _repository import task_file
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
@@ -93,13 +94,6 @@ def format_measurement(task, design, m: dict) -> str:
                      f"{1e3 * seconds.mean():.0f} ms per trial")
     lines.append(f"  outcomes: {dict(collections.Counter(r.status for r in results))}")
     return "\n".join(lines) + "\n"
-
-
-def task_file(text: str) -> Path:
-    """The task file as given, or the repository's (``tasks/...``) when the working
-    directory has none of that name: the docs' commands run from anywhere."""
-    path = Path(text)
-    return path if path.exists() or path.is_absolute() else ROOT / path
 
 
 def main(argv: list[str] | None = None) -> int:

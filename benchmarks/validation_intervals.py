@@ -19,26 +19,17 @@ import sys
 import time
 from pathlib import Path
 
-from gripopt.evaluation.evaluator import Evaluation, Evaluator, TrialRecord, objective_intervals
+from _repository import task_file
+
+from gripopt.evaluation.evaluator import Evaluator, objective_intervals
 from gripopt.evaluation.parallel import Executor
-from gripopt.search.run import validation_seed
+from gripopt.search.run import stored_evaluation, validation_seed
 from gripopt.search.store import Store
 from gripopt.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
 
 N_WORKERS = 2
-
-
-def stored_evaluation(store: Store, evaluator: Evaluator, design) -> Evaluation | None:
-    """The evaluation of ``design`` on ``evaluator``'s trial set as the store keeps it,
-    with its trials; None if it holds none (or an infeasible design's)."""
-    key = evaluator.key(design)
-    document = store.get_evaluation(key)
-    if document is None or "infeasible" in document:
-        return None
-    records = tuple(TrialRecord.from_dict(t) for t in store.get_trials(key))
-    return Evaluation.from_document(document, design, records)
 
 
 def measure(task, store_path=None, repeats: int = 3) -> dict:
@@ -76,13 +67,6 @@ def measure(task, store_path=None, repeats: int = 3) -> dict:
             times.append((one_by_one, at_once))
     return {"run_id": runs[-1]["run_id"], "n_intervals": len(pairs), "intervals": here,
             "times": times}
-
-
-def task_file(text: str) -> Path:
-    """The task file as given, or the repository's (``tasks/...``) when the working
-    directory has none of that name: the docs' commands run from anywhere."""
-    path = Path(text)
-    return path if path.exists() or path.is_absolute() else ROOT / path
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -51,6 +51,8 @@ def load_benchmark(name: str, monkeypatch):
     import importlib.util
     import sys
 
+    # as when a script is run: its folder first on the path (benchmarks/_repository.py)
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
     spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     # dataclasses and pickling look the module up in sys.modules while it is executed

@@ -40,7 +40,8 @@ def test_every_cited_script_exists_and_every_script_is_run_by_a_test():
                                      *ROOT.glob("notebooks/*"), *ROOT.rglob("gripopt/**/*.py"))
              if p.is_file()]
     cited = {name for text in texts for name in re.findall(r"benchmarks/(\w+)\.py", text)}
-    scripts = {p.stem for p in (ROOT / "benchmarks").glob("*.py")}
+    # (a name with a leading underscore is the scripts' shared module, no measurement)
+    scripts = {p.stem for p in (ROOT / "benchmarks").glob("*.py") if not p.stem.startswith("_")}
     assert cited and cited <= scripts, cited - scripts
     tests = "".join(p.read_text() for p in (ROOT / "tests").glob("test_*.py"))
     loaded = set(re.findall(r"load_benchmark\(\s*\"(\w+)\"", tests))

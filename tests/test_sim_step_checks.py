@@ -33,13 +33,13 @@ def _plain_check(self) -> None:
     linear, angular = pybullet.getBaseVelocity(self.object, physicsClientId=client)
     values = (*position, *orientation, *linear, *angular)
     if not all(map(math.isfinite, values)) or math.hypot(*linear) > self.spec.max_speed:
-        raise trial._Invalid
+        raise trial.InvalidSimulation
     points = world.contacts(client, self.object, self.gripper.body)
     if points:
         distance = min(point.distance for point in points)
         self.max_penetration = max(self.max_penetration, -distance)
         if not math.isfinite(distance) or -distance > self.spec.max_penetration:
-            raise trial._Invalid
+            raise trial.InvalidSimulation
 
 
 def _plain_tcp(self) -> world.Pose:

@@ -205,7 +205,7 @@ class StoredEvaluations:
     def evaluation(self, evaluator: Evaluator, design: Design) -> Evaluation | None:
         """The stored simulated evaluation of ``design`` on ``evaluator``'s trial set,
         with its trials; None when it is not stored or was never simulated."""
-        return _stored_evaluation(self.store, evaluator, design)
+        return stored_evaluation(self.store, evaluator, design)
 
 
 #: Fidelity steps halve the trials down to no fewer than this many per variant.
@@ -469,7 +469,9 @@ def validation_seed(seed: int) -> int:
     return (seed + VALIDATION_SEED_OFFSET) % 2**32
 
 
-def _stored_evaluation(store: Store, evaluator: Evaluator, design: Design) -> Evaluation | None:
+def stored_evaluation(store: Store, evaluator: Evaluator, design: Design) -> Evaluation | None:
+    """The evaluation of ``design`` on ``evaluator``'s trial set as the store keeps it,
+    with its trials; None if it holds none (or an infeasible design's)."""
     key = evaluator.key(design)
     document = store.get_evaluation(key)
     if document is None or "infeasible" in document:
@@ -515,7 +517,7 @@ def validate_top_designs(
         if key in keys:
             continue
         keys.add(key)
-        stored = _stored_evaluation(store, evaluator, design)
+        stored = stored_evaluation(store, evaluator, design)
         if stored is not None:
             searched[design] = stored
         if len(searched) == N_VALIDATED:
@@ -537,7 +539,7 @@ def validate_top_designs(
     evaluations = {}
     missing = []
     for design in ranked:
-        stored = _stored_evaluation(store, fresh, design)
+        stored = stored_evaluation(store, fresh, design)
         if stored is None:
             missing.append(design)
         else:

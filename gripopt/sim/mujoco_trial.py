@@ -50,7 +50,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -62,11 +61,13 @@ from gripopt.sim.protocol import (
     REST_ANGULAR_SPEED,
     REST_SPEED,
     REST_TIME,
+    InvalidSimulation,
     ProtocolTrial,
     TrialResult,
     TrialSpec,
     Watch,
     piece_volume,
+    with_half_step_retry,
 )
 from gripopt.sim.static_friction import can_hold
 
@@ -182,10 +183,6 @@ def _acceleration_demand(load: tuple[float, float, float]) -> tuple[float, float
     return (0.0, -motion, lift - gravity)
 
 
-class _Invalid(Exception):
-    """The simulation blew up; caught inside this module only."""
-
-
 def version() -> str:
     """MuJoCo's version string (part of every evaluation key that uses this engine)."""
     return str(mujoco.__version__)
@@ -206,11 +203,8 @@ def run_trial(spec: TrialSpec, watch: Watch | None = None) -> TrialResult:
         ``"invalid"`` (never an exception) when the simulation blew up at the spec's
         timestep and again at half of it.
     """
-    start = time.perf_counter()
-    result = simulate(spec, spec.timestep, watch)
-    if result.status == "invalid":
-        result = simulate(spec, 0.5 * spec.timestep, watch)
-    return replace(result, wall_time=time.perf_counter() - start)
+    return with_half_step_retry(lambda timestep: simulate(spec, timestep, watch),
+                                spec.timestep)
 
 
 def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
@@ -234,7 +228,7 @@ def simulate(spec: TrialSpec, timestep: float, watch: Watch | None = None) -> Tr
     trial.watch = watch
     try:
         status = trial.run()
-    except _Invalid:
+    except InvalidSimulation:
         status = "invalid"
     return trial.result(status, time.perf_counter() - start)
 
@@ -666,16 +660,16 @@ class _Trial(ProtocolTrial):
                         np.concatenate([force, np.zeros(3)]), at_end_stop=at_end_stop)
 
     def _check(self) -> None:
-        """Raise :class:`_Invalid` when the simulation has left the physical."""
+        """Raise :class:`InvalidSimulation` when the simulation has left the physical."""
         # Runs every step: cached views and plain floats, the contact pairs sorted out only
         # when some contact is deeper than the deepest finger-object one so far.
         if self._bad_qacc.number:  # MuJoCo reset the state to recover
-            raise _Invalid
+            raise InvalidSimulation
         v = self._object_v.tolist()
         if not math.isfinite(sum(self._object_q.tolist()) + sum(v)):
-            raise _Invalid
+            raise InvalidSimulation
         if math.hypot(v[0], v[1], v[2]) > self.spec.max_speed:
-            raise _Invalid
+            raise InvalidSimulation
         n = self.data.ncon
         if not n:
             return
@@ -690,7 +684,7 @@ class _Trial(ProtocolTrial):
             depth = -float(depths.min())
             self.max_penetration = max(self.max_penetration, depth)
             if not math.isfinite(depth) or depth > self.spec.max_penetration:
-                raise _Invalid
+                raise InvalidSimulation
 
     def _object_in_tcp(self) -> np.ndarray:
         data = self.data
@@ -748,35 +742,17 @@ class _Trial(ProtocolTrial):
 
     # -- result ------------------------------------------------------------------------
 
-    def result(self, status: str, wall_time: float) -> TrialResult:
-        points = normals = np.zeros((0, 3))
-        forces = np.zeros(0)
-        fingers = np.zeros(0, dtype=int)
-        opening = float("nan")
-        if status not in ("interference", "invalid"):
-            contacts = self._finger_contacts()
-            if contacts:
-                data = self.data
-                rotation = data.xmat[self.object_body].reshape(3, 3)
-                centre = data.xpos[self.object_body]
-                points = (np.array([c[1] for c in contacts]) - centre) @ rotation
-                normals = np.array([c[2] for c in contacts]) @ rotation
-                forces = np.array([c[3] for c in contacts])
-                fingers = np.array([self.finger_of_geom[c[0]] for c in contacts])
-        if status != "invalid":
-            opening = self.spec.opening - float(self.data.qpos[self.finger_qpos])
-        return TrialResult(
-            status=status,
-            pose_after_close=self.pose_after_close,
-            pose_after_motion=self.pose_after_motion,
-            contact_points=points,
-            contact_normals=normals,
-            contact_forces=forces,
-            contact_finger=fingers,
-            max_penetration=float(self.max_penetration),
-            finger_opening=float(opening),
-            sim_time=self.n_steps * self.timestep,
-            n_steps=self.n_steps,
-            timestep=self.timestep,
-            wall_time=wall_time,
-        )
+    def _part_contacts(self):
+        contacts = self._finger_contacts()
+        if not contacts:
+            return None
+        data = self.data
+        rotation = data.xmat[self.object_body].reshape(3, 3)
+        centre = data.xpos[self.object_body]
+        return ((np.array([c[1] for c in contacts]) - centre) @ rotation,
+                np.array([c[2] for c in contacts]) @ rotation,
+                np.array([c[3] for c in contacts]),
+                np.array([self.finger_of_geom[c[0]] for c in contacts]))
+
+    def _finger_opening(self) -> float:
+        return self.spec.opening - float(self.data.qpos[self.finger_qpos])

@@ -57,8 +57,9 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -517,6 +518,22 @@ that only reads leaves the trial bit-identical; one that changes the engine's wo
 measures another protocol, which is its business."""
 
 
+class InvalidSimulation(Exception):
+    """The simulation blew up: an engine's hook raises it, and the engine's ``simulate``
+    turns it into an ``"invalid"`` result (it never leaves the engines)."""
+
+
+def with_half_step_retry(attempt: Callable[[float], TrialResult], timestep: float
+                         ) -> TrialResult:
+    """``attempt(timestep)``, and where that blew up ``attempt(timestep / 2)``: a trial's
+    result (``"invalid"`` only when both did), with the wall time of both attempts."""
+    start = time.perf_counter()
+    result = attempt(timestep)
+    if result.status == "invalid":
+        result = attempt(0.5 * timestep)
+    return replace(result, wall_time=time.perf_counter() - start)
+
+
 class ProtocolTrial:
     """The protocol of one attempt (close, settle, carry, classify), for every engine.
 
@@ -524,7 +541,8 @@ class ProtocolTrial:
     ``max_penetration`` and the two measurements in its ``__init__``, and supplies the
     hooks below; :meth:`run` then gives the trial's status. The phases and their ending
     rules exist once, here, so the engines cannot drift apart in anything but physics.
-    A hook raises the engine's own exception when the simulation blows up.
+    A hook raises :class:`InvalidSimulation` when the simulation blows up; the result
+    (:meth:`result`) is assembled here from the two hooks that read contacts and opening.
     """
 
     spec: TrialSpec
@@ -542,6 +560,16 @@ class ProtocolTrial:
     """The attempt's watcher (:data:`Watch`), set by the engine's ``simulate``; None = none."""
 
     # -- engine hooks -----------------------------------------------------------------
+
+    def _part_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """The fingers' contacts on the part, in the part's frame: points (m), normals
+        (into the part), normal forces (N) and the finger of each (0 left, 1 right);
+        None without any."""
+        raise NotImplementedError
+
+    def _finger_opening(self) -> float:
+        """m, the final distance of the left inner face from x = 0 (``finger_opening``)."""
+        raise NotImplementedError
 
     def _interferes(self) -> bool:
         """An open finger deeper than :data:`INTERFERENCE_TOLERANCE` in object or support."""
@@ -611,6 +639,35 @@ class ProtocolTrial:
         return self._has_slipped()
 
     # -- the protocol -----------------------------------------------------------------
+
+    def result(self, status: str, wall_time: float) -> TrialResult:
+        """The attempt's result: the contacts where the part was grasped at all, the
+        fingers' opening wherever the simulation did not blow up."""
+        points = normals = np.zeros((0, 3))
+        forces = np.zeros(0)
+        fingers = np.zeros(0, dtype=int)
+        opening = float("nan")
+        if status not in ("interference", "invalid"):
+            contacts = self._part_contacts()
+            if contacts is not None:
+                points, normals, forces, fingers = contacts
+        if status != "invalid":
+            opening = self._finger_opening()
+        return TrialResult(
+            status=status,
+            pose_after_close=self.pose_after_close,
+            pose_after_motion=self.pose_after_motion,
+            contact_points=points,
+            contact_normals=normals,
+            contact_forces=forces,
+            contact_finger=fingers,
+            max_penetration=float(self.max_penetration),
+            finger_opening=float(opening),
+            sim_time=self.n_steps * self.timestep,
+            n_steps=self.n_steps,
+            timestep=self.timestep,
+            wall_time=wall_time,
+        )
 
     def run(self) -> str:
         """Status of the trial: "held", "failure" or "interference" (invalid raises)."""

@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 
 import numpy as np
 
@@ -38,12 +37,14 @@ from gripopt.sim.protocol import (  # noqa: F401 (re-exported: the trial's publi
     STALL_SPEED_FRACTION,
     STALL_TIME,
     STATUSES,
+    InvalidSimulation,
     ProtocolTrial,
     Shape,
     TrialResult,
     TrialSpec,
     Watch,
     trial_duration,
+    with_half_step_retry,
 )
 
 MANY_PIECES = 16
@@ -77,10 +78,6 @@ OnStep = Callable[[int, float, world.Pose], None]
 """Callback ``on_step(client, sim_time, tcp_pose)`` after every step (rendering)."""
 
 
-class _Invalid(Exception):
-    """The simulation blew up; caught inside this module only."""
-
-
 def run_trial(spec: TrialSpec, watch: Watch | None = None) -> TrialResult:
     """Simulate one grasp trial (docs/concepts.md) in a private pybullet server.
 
@@ -96,11 +93,8 @@ def run_trial(spec: TrialSpec, watch: Watch | None = None) -> TrialResult:
         An ``"invalid"`` result (never an exception) when the simulation blew up at the
         spec's timestep and again at half of it.
     """
-    start = time.perf_counter()
-    result = simulate(spec, spec.timestep, watch=watch)
-    if result.status == "invalid":
-        result = simulate(spec, 0.5 * spec.timestep, watch=watch)
-    return replace(result, wall_time=time.perf_counter() - start)
+    return with_half_step_retry(lambda timestep: simulate(spec, timestep, watch=watch),
+                                spec.timestep)
 
 
 def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
@@ -124,11 +118,8 @@ def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
     results = []
     client = world.kept_client()
     for spec in specs:
-        start = time.perf_counter()
-        result = simulate(spec, spec.timestep, client=client)
-        if result.status == "invalid":
-            result = simulate(spec, 0.5 * spec.timestep, client=client)
-        results.append(replace(result, wall_time=time.perf_counter() - start))
+        results.append(with_half_step_retry(
+            lambda timestep, spec=spec: simulate(spec, timestep, client=client), spec.timestep))
     return results
 
 
@@ -167,7 +158,7 @@ def simulate(spec: TrialSpec, timestep: float, on_step: OnStep | None = None,
     trial.watch = watch
     try:
         status = trial.run()
-    except _Invalid:
+    except InvalidSimulation:
         status = "invalid"
     return trial.result(status, time.perf_counter() - start)
 
@@ -302,19 +293,19 @@ class _Trial(ProtocolTrial):
             self.on_step(self.client, self.n_steps * self.timestep, self._tcp())
 
     def _check(self) -> None:
-        """Raise :class:`_Invalid` when the simulation has left the physical."""
+        """Raise :class:`InvalidSimulation` when the simulation has left the physical."""
         # Runs every step: plain floats, no numpy or named tuples (they doubled its cost).
         client = self.client
         position, orientation = self.object_pose = world.base_pose(client, self.object)
         linear, angular = world.base_velocity(client, self.object)
         values = (*position, *orientation, *linear, *angular)
         if not all(map(math.isfinite, values)) or math.hypot(*linear) > self.spec.max_speed:
-            raise _Invalid
+            raise InvalidSimulation
         distance = world.min_contact_distance(client, self.object, self.gripper.body)
         if distance is not None:
             self.max_penetration = max(self.max_penetration, -distance)
             if not math.isfinite(distance) or -distance > self.spec.max_penetration:
-                raise _Invalid
+                raise InvalidSimulation
 
     def _tcp(self) -> world.Pose:
         return world.link_pose(self.client, self.gripper.body, world.TCP_LINK)
@@ -343,40 +334,22 @@ class _Trial(ProtocolTrial):
 
     # -- result ------------------------------------------------------------------------
 
-    def result(self, status: str, wall_time: float) -> TrialResult:
-        points = normals = np.zeros((0, 3))
-        forces = np.zeros(0)
-        fingers = np.zeros(0, dtype=int)
-        opening = float("nan")
-        if status not in ("interference", "invalid"):
-            contacts = self._finger_contacts()
-            if contacts:
-                pose = world.base_pose(self.client, self.object)
-                rotation = world.rotation_matrix(pose.orientation)
-                world_points = np.array([c.position_on_a for c in contacts])
-                # normal_on_b points from the finger (B) towards the object (A): into it.
-                points = (world_points - np.array(pose.position)) @ rotation
-                normals = np.array([c.normal_on_b for c in contacts]) @ rotation
-                forces = np.array([c.normal_force for c in contacts])
-                fingers = np.array([self.finger_of_link[c.link_b] for c in contacts])
-        if status != "invalid":
-            q = world.joint_state(self.client, self.gripper.body, self.gripper.finger_joints[0])
-            opening = self.spec.opening - q.position
-        return TrialResult(
-            status=status,
-            pose_after_close=self.pose_after_close,
-            pose_after_motion=self.pose_after_motion,
-            contact_points=points,
-            contact_normals=normals,
-            contact_forces=forces,
-            contact_finger=fingers,
-            max_penetration=float(self.max_penetration),
-            finger_opening=float(opening),
-            sim_time=self.n_steps * self.timestep,
-            n_steps=self.n_steps,
-            timestep=self.timestep,
-            wall_time=wall_time,
-        )
+    def _part_contacts(self):
+        contacts = self._finger_contacts()
+        if not contacts:
+            return None
+        pose = world.base_pose(self.client, self.object)
+        rotation = world.rotation_matrix(pose.orientation)
+        world_points = np.array([c.position_on_a for c in contacts])
+        # normal_on_b points from the finger (B) towards the object (A): into it.
+        return ((world_points - np.array(pose.position)) @ rotation,
+                np.array([c.normal_on_b for c in contacts]) @ rotation,
+                np.array([c.normal_force for c in contacts]),
+                np.array([self.finger_of_link[c.link_b] for c in contacts]))
+
+    def _finger_opening(self) -> float:
+        q = world.joint_state(self.client, self.gripper.body, self.gripper.finger_joints[0])
+        return self.spec.opening - q.position
 
 
 def solved_contact_distance(spec: TrialSpec, timestep: float) -> float:

@@ -1,0 +1,17 @@
+"""Where the measurement scripts find the repository: its root and its task files.
+
+The scripts import it by name (``from _repository import task_file``): run as
+``python benchmarks/X.py`` their folder is the first entry of ``sys.path``, and the
+suite's loader (``tests/conftest.py::load_benchmark``) puts it there too.
+"""
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def task_file(text: str) -> Path:
+    """The task file as given, or the repository's (``tasks/...``) when the working
+    directory has none of that name: the docs' commands run from anywhere."""
+    path = Path(text)
+    return path if path.exists() or path.is_absolute() else ROOT / path
