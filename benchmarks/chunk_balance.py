@@ -18,7 +18,6 @@ import argparse
 import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 from _repository import task_file
 
@@ -26,8 +25,6 @@ from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor, equal_chunk_sizes, finish_time
 from gripopt.evidence.crosscheck import slice_designs
 from gripopt.task import load_task
-
-ROOT = Path(__file__).resolve().parents[1]
 
 N_WORKERS = 2
 

@@ -16,7 +16,6 @@ import argparse
 import collections
 import statistics
 import sys
-from pathlib import Path
 
 import numpy as np
 from _repository import task_file
@@ -26,8 +25,6 @@ from gripopt.evaluation.parallel import Executor
 from gripopt.sim import ENGINES, run_trial
 from gripopt.sim.protocol import close_time
 from gripopt.task import Design, load_task
-
-ROOT = Path(__file__).resolve().parents[1]
 
 CONCEPTS = ("flat", "nominal_cut", "sms")  # the cutout behaves as flat fingers here
 TAIL = 0.3  # s, the end of the close over which the finger speed is averaged

@@ -16,16 +16,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from _repository import task_file
 
 from gripopt.evaluation.fingers import FingerBuilder
 from gripopt.evaluation.parallel import Executor
-from gripopt.jobs.bench import slice_designs
+from gripopt.jobs.bench import first_slice_designs
 from gripopt.task import load_task
-
-ROOT = Path(__file__).resolve().parents[1]
 
 N_WORKERS = 2
 
@@ -46,7 +43,7 @@ def _pieces(builder: FingerBuilder, designs) -> list[bytes]:
 def feasible_slice(task, max_designs: int | None = None) -> list:
     """The first slice's designs inside stage 1's feasible set (the first ``max_designs``)."""
     feasible = FingerBuilder(task).infeasibility
-    return [d for d in slice_designs(task) if feasible(d) is None][:max_designs]
+    return [d for d in first_slice_designs(task) if feasible(d) is None][:max_designs]
 
 
 def measure(task, designs, repeats: int = 2) -> dict:

@@ -281,16 +281,39 @@ RACE_SETTINGS = ("N_LOCAL", "MIN_LOCAL", "LOCAL_WIDTH", "SHRINK", "SCREEN_SHARE"
                  "MIN_KEPT", "MIN_PAIRED_TRIALS")
 
 
+def _power_of_two(n: int) -> bool:
+    return n > 0 and n & (n - 1) == 0
+
+
+#: What each setting accepts: a Sobol round has 2^m designs (race.sobol), so its sizes
+#: are powers of two.
+RACE_RANGES = {
+    "N_LOCAL": (_power_of_two, "a power of two"),
+    "MIN_LOCAL": (_power_of_two, "a power of two"),
+    "LOCAL_WIDTH": (lambda x: 0 < x <= 0.5, "in (0, 0.5]"),
+    "SHRINK": (lambda x: x >= 1, "at least 1"),
+    "SCREEN_SHARE": (lambda x: 0 < x <= 1, "in (0, 1]"),
+    "ETA": (lambda n: n >= 2, "at least 2"),
+    "MIN_KEPT": (lambda n: n >= 1, "at least 1"),
+    "MIN_PAIRED_TRIALS": (lambda n: n >= 1, "at least 1"),
+}
+
+
 def set_race_setting(setting: str, parser: argparse.ArgumentParser) -> None:
     """Apply ``NAME=VALUE`` to the race for this process (its type kept)."""
     name, _, value = setting.partition("=")
     if name not in RACE_SETTINGS or not value:
         parser.error(f"--race {setting!r}: expected NAME=VALUE with NAME one of "
                      f"{', '.join(RACE_SETTINGS)}")
+    kind = type(getattr(race, name))
     try:
-        setattr(race, name, type(getattr(race, name))(value))
+        number = kind(value)
     except ValueError:
-        parser.error(f"--race {setting!r}: {value!r} is not a {type(getattr(race, name)).__name__}")
+        parser.error(f"--race {setting!r}: {value!r} is not a {kind.__name__}")
+    valid, accepted = RACE_RANGES[name]
+    if not valid(number):
+        parser.error(f"--race {setting!r}: {name} must be {accepted}")
+    setattr(race, name, number)
 
 
 def main(argv: Sequence[str] | None = None) -> None:

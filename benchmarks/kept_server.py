@@ -17,19 +17,17 @@ import pickle
 import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import cloudpickle  # joblib's: it sends the workers their tasks
-import pybullet
 from _repository import task_file
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.evidence.crosscheck import slice_designs
 from gripopt.sim import trial, world
+from gripopt.sim._quiet_import import pybullet
+from gripopt.sim.protocol import with_half_step_retry
 from gripopt.task import load_task
-
-ROOT = Path(__file__).resolve().parents[1]
 
 N_WORKERS = 2
 N_SERVERS = 50
@@ -40,11 +38,9 @@ def on_fresh_server(specs):
     results = []
     with world.connect() as client:
         for spec in specs:
-            start = time.perf_counter()
-            result = trial.simulate(spec, spec.timestep, client=client)
-            if result.status == "invalid":
-                result = trial.simulate(spec, 0.5 * spec.timestep, client=client)
-            results.append(replace(result, wall_time=time.perf_counter() - start))
+            results.append(with_half_step_retry(
+                lambda timestep, spec=spec: trial.simulate(spec, timestep, client=client),
+                spec.timestep))
     return results
 
 

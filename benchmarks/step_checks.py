@@ -19,11 +19,10 @@ import sys
 import timeit
 from pathlib import Path
 
-import pybullet
-
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.sim import trial, world
+from gripopt.sim._quiet_import import pybullet
 from gripopt.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -15,7 +15,6 @@ import argparse
 import collections
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from _repository import task_file
@@ -23,36 +22,33 @@ from _repository import task_file
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.sim import trial, world
+from gripopt.sim.protocol import with_half_step_retry
 from gripopt.task import load_task
 
-ROOT = Path(__file__).resolve().parents[1]
-
-#: phase -> the watcher's phases (gripopt.sim.protocol.PHASES) it spans
-PHASES = {"close": ("close",), "carry": ("carry", "hold")}
+#: span -> the watcher's phases (gripopt.sim.protocol.PHASES) it covers
+SPANS = {"close": ("close",), "carry": ("carry", "hold")}
 
 
 class PhaseTimer:
-    """A watcher that adds, per phase of :data:`PHASES`, the steps and the wall time of
-    each attempt to ``rows`` (one (steps, seconds) row per attempt and phase that ended).
-    The timing is the watcher's: its own calls add their little to each phase."""
+    """A watcher of one attempt that adds, per span of :data:`SPANS`, its steps and wall
+    time to ``rows`` (one (steps, seconds) row per span that ended). The timing is the
+    watcher's: its own calls add their little to each span."""
 
     def __init__(self):
-        self.rows: dict[str, list[tuple[int, float]]] = {name: [] for name in PHASES}
+        self.rows: dict[str, list[tuple[int, float]]] = {name: [] for name in SPANS}
         self._running: tuple[str, int, float] | None = None
 
     def __call__(self, attempt) -> None:
         if attempt.n_steps != attempt.phase_start:  # a step, not a phase's start
             return
         now = time.perf_counter()
-        if attempt.phase == "close":
-            self._running = None  # a retry's close: the blown-up attempt is not counted
         if self._running is not None:
             name, steps, start = self._running
-            if attempt.phase not in PHASES[name]:  # the phase of PHASES ended
+            if attempt.phase not in SPANS[name]:  # the span ended
                 self.rows[name].append((attempt.n_steps - steps, now - start))
                 self._running = None
         if self._running is None:
-            for name, spans in PHASES.items():
+            for name, spans in SPANS.items():
                 if attempt.phase == spans[0]:
                     self._running = (name, attempt.n_steps, now)
 
@@ -68,16 +64,21 @@ def start_specs(task, n_trials: int) -> tuple:
 def measure(specs) -> dict:
     """The trials on this thread's kept server with a :class:`PhaseTimer`: the results,
     the wall time of them all (s) and the timer's rows."""
-    timer = PhaseTimer()
+    rows: dict[str, list[tuple[int, float]]] = {name: [] for name in SPANS}
     client = world.kept_client()
     start = time.perf_counter()
     results = []
     for spec in specs:
-        result = trial.simulate(spec, spec.timestep, client=client, watch=timer)
-        if result.status == "invalid":  # as run_trials does
-            result = trial.simulate(spec, 0.5 * spec.timestep, client=client, watch=timer)
-        results.append(result)
-    return {"results": results, "wall": time.perf_counter() - start, "rows": timer.rows}
+        timers = []  # one an attempt: only the attempt that counts adds its rows
+
+        def attempt(timestep, spec=spec, timers=timers):
+            timers.append(PhaseTimer())
+            return trial.simulate(spec, timestep, client=client, watch=timers[-1])
+
+        results.append(with_half_step_retry(attempt, spec.timestep))  # as run_trials does
+        for name, spans in timers[-1].rows.items():
+            rows[name] += spans
+    return {"results": results, "wall": time.perf_counter() - start, "rows": rows}
 
 
 def format_measurement(task, design, m: dict) -> str:

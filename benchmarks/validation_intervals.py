@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from _repository import task_file
 
@@ -26,8 +25,6 @@ from gripopt.evaluation.parallel import Executor
 from gripopt.search.run import stored_evaluation, validation_seed
 from gripopt.search.store import Store
 from gripopt.task import load_task
-
-ROOT = Path(__file__).resolve().parents[1]
 
 N_WORKERS = 2
 

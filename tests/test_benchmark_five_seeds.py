@@ -73,7 +73,8 @@ def test_a_race_setting_is_applied_and_a_bad_one_refused(monkeypatch):
     script.set_race_setting("N_LOCAL=8", parser)
     script.set_race_setting("SHRINK=1.41", parser)
     assert race.N_LOCAL == 8 and isinstance(race.N_LOCAL, int) and race.SHRINK == 1.41
-    for bad in ("BUDGET=3", "N_LOCAL=eight", "N_LOCAL="):
+    assert set(script.RACE_RANGES) == set(script.RACE_SETTINGS)
+    for bad in ("BUDGET=3", "N_LOCAL=eight", "N_LOCAL=", "N_LOCAL=12", "SHRINK=0.5"):
         with pytest.raises(SystemExit):
             script.set_race_setting(bad, parser)
     assert race.N_LOCAL == 8

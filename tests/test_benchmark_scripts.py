@@ -49,6 +49,19 @@ def test_every_cited_script_exists_and_every_script_is_run_by_a_test():
     assert {p.suffix for p in (ROOT / "docs").iterdir() if p.is_file()} <= {".md", ".png"}
 
 
+SCRIPTS = sorted(p.stem for p in (ROOT / "benchmarks").glob("*.py") if not p.stem.startswith("_"))
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_every_script_has_a_command_line_that_answers_help(name, monkeypatch, capsys):
+    # the commands the docs cite: a broken parser or import would end here
+    script = load_benchmark(name, monkeypatch)
+    with pytest.raises(SystemExit) as exit_info:
+        script.main(["--help"])
+    assert exit_info.value.code == 0
+    assert "usage:" in capsys.readouterr().out
+
+
 @pytest.fixture(scope="module")
 def magnet_specs():
     """The magnet's trial specs at its start design (the paper's cutout)."""

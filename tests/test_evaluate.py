@@ -99,6 +99,10 @@ def test_scoring_simulated_trials_is_what_evaluate_gives(magnet_evaluator):
     assert scored_here.document() == evaluated.document()
     dropped = [(_result("failure"), 0.0) if i else pair for i, pair in enumerate(scored)]
     assert magnet_evaluator.score(design, dropped).indices["S"] == 0.0 < scored_here.indices["S"]
+    # robustness trials only where the evaluator has a robustness set (R would go missing)
+    assert magnet_evaluator.robustness_trials is None
+    with pytest.raises(ValueError, match="robustness_scored"):
+        magnet_evaluator.score(design, scored, robustness_scored=scored)
 
 
 def test_v_cutout_aligns_better_than_flat_fingers(magnet_evaluator):

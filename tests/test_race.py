@@ -100,9 +100,9 @@ def test_the_budget_is_kept_and_every_step_is_on_the_record():
 
 
 def test_designs_outside_the_feasible_set_cost_none_of_the_budget():
-    # x < 0.4 is infeasible (never simulated, f = 0, as stage 1 or an unbuildable finger
-    # would make it): those designs cost nothing, so the same budget buys more simulated
-    # designs, and what is simulated still keeps to the budget.
+    # x < 0.4 is infeasible, 40 % of the box (never simulated, f = 0, as stage 1 or an
+    # unbuildable finger would make it): those designs cost nothing, so the same budget
+    # buys more simulated designs, and what is simulated still keeps to the budget.
     def fenced(design):
         return peak(design) if design["x"] >= 0.4 else 0.0
 
@@ -124,7 +124,7 @@ def test_designs_outside_the_feasible_set_cost_none_of_the_budget():
     assert fenced(free.best.values) >= 0.8 - 0.02
 
 
-def test_refinement_ends_when_a_round_simulates_nothing():
+def test_refinement_ends_when_rounds_simulate_nothing():
     # Only the start is feasible: every refinement round around it is free, and without
     # an end the rounds would go on for ever.
     def only_start(design):
@@ -138,7 +138,9 @@ def test_refinement_ends_when_a_round_simulates_nothing():
                               levels=LEVELS, trial_cost=cost, budget=1200, seed=1,
                               simulated=simulated)
     assert result.best.values == {"x": 0.0, "y": 0.5}
-    assert {step.round for step in result.race} == {"screen", "refine 1"}
+    assert {step.round for step in result.race} == {
+        "screen", *(f"refine {r + 1}" for r in range(race.MAX_EMPTY_ROUNDS))}
+    assert result.stop_reason == "no_feasible_refinement"
 
 
 def test_the_search_replays_bit_for_bit():

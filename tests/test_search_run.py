@@ -14,7 +14,12 @@ from gripopt.evaluation.parallel import Executor
 from gripopt.jobs.optimize import optimize
 from gripopt.report import search_plots
 from gripopt.search import race
-from gripopt.search.run import StoredEvaluations, fidelity_levels, search_budget
+from gripopt.search.run import (
+    StoredEvaluations,
+    fidelity_levels,
+    infeasible_document,
+    search_budget,
+)
 from gripopt.search.store import Store
 from gripopt.task import load_task
 
@@ -89,6 +94,14 @@ def test_a_design_that_cannot_be_built_is_on_the_record_as_not_simulated(tmp_pat
         assert f_unbuildable == 0 and not stored.simulated(evaluator, unbuildable)
         assert f_start > 0 and stored.simulated(evaluator, {})
         assert evaluator.n_trials_simulated == evaluator.trial_count(1)  # the start's only
+        # A design whose trial crashed the simulator scores 0 too, but its trials ran (and
+        # a crash may not recur): it costs the budget what a simulation does.
+        crashed = {"d": 6e-3}
+        design = task.design.with_values(crashed)
+        store.put_evaluation(evaluator.key(design), infeasible_document(
+            design, "a trial crashed the simulator (a test)", crashed=True), [])
+        assert stored.evaluate(evaluator, [crashed])[0][0] == 0
+        assert stored.simulated(evaluator, crashed)
 
 
 def test_a_higher_step_reuses_the_trials_a_lower_one_ran_bit_for_bit():
@@ -231,8 +244,9 @@ def test_the_leader_is_reported_with_its_interval_and_the_budget(tmp_path):
 
 def test_the_planned_count_reads_the_budget_in_trials_of_every_variant():
     # The trapezoid: 4 shapes (the nominal part and 3 variants) x (16 + 1) trials = 68 a
-    # design, and a budget of 544: the screen of 8 designs fills it before a round fits.
-    # (A budget read per variant, 544 / 17, would plan 30.)
+    # design, and a budget of 544: planned before the run knows which designs are
+    # infeasible, the screen of 8 designs costs all of it. (A budget read per variant,
+    # 544 / 17, would plan 30; the run itself records 12, docs/sms.md.)
     from gripopt.search.run import planned_evaluations
 
     task = load_task(ROOT / "tasks" / "trapezoid_eol.yaml")

@@ -709,12 +709,18 @@ class Evaluator:
         scored : list of (TrialResult, float)
             The design's trials on :attr:`trials`, as :meth:`simulate` returns them.
         robustness_scored : list of (TrialResult, float) or None
-            Its trials on the robustness set, when the evaluator has one (R).
+            Its trials on the robustness set: required when the evaluator has one (R),
+            or R would be missing from f.
 
         Returns
         -------
         Evaluation
         """
+        if (self.robustness_trials is None) != (robustness_scored is None):
+            raise ValueError(
+                "The 'robustness_scored' parameter of Evaluator.score must be given exactly "
+                "when the evaluator has a robustness set (R weighted or with_robustness). "
+                f"Got {'none' if robustness_scored is None else 'trials'} instead.")
         trials = self.trials
         results = [result for result, _ in scored]
         epsilons = [epsilon for _, epsilon in scored]

@@ -52,7 +52,8 @@ def warn(message: str) -> None:
 
 
 class ProgressCounter:
-    """``update(n)`` adds n steps and reports ``progress(what, done, total)``."""
+    """``update(n)`` adds n steps and reports ``progress(what, done, total)``; a total
+    that was an estimate grows with the steps done beyond it."""
 
     def __init__(self, progress: Progress | None, what: str, total: int):
         self.progress, self.what, self.total, self.done = progress, what, int(total), 0
@@ -61,6 +62,7 @@ class ProgressCounter:
 
     def update(self, n: int = 1) -> None:
         self.done += n
+        self.total = max(self.total, self.done)
         if self.progress is not None:
             self.progress(self.what, self.done, self.total)
 

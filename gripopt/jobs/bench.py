@@ -64,7 +64,7 @@ __all__ = [
     "measurement_rows",
     "pass_flags",
     "run_bench",
-    "slice_designs",
+    "first_slice_designs",
     "stage_one_specs",
 ]
 
@@ -566,7 +566,7 @@ def _stage_overhead(ctx: _Context) -> dict:
     next to free, which would flatter the evaluator.
     """
     task = ctx.task
-    designs = slice_designs(task)
+    designs = first_slice_designs(task)
     with Executor(n_jobs=1) as executor:
         # Warm-up: the first pybullet server and the first evaluation pay one-off imports.
         Evaluator(task, executor, n_trials=1).evaluate(task.design)
@@ -609,7 +609,7 @@ def _overhead_of(ctx: _Context, executor: Executor, design) -> dict:
 def _stage_throughput(ctx: _Context) -> dict:
     """Trials/s of one coordinate-search slice evaluated at once, 1 and 2 workers."""
     task = ctx.task
-    designs = slice_designs(task)
+    designs = first_slice_designs(task)
     section: dict[str, Any] = {
         "n_designs": len(designs),
         "varied": task.free[0].name if task.free else None,
@@ -913,7 +913,7 @@ def _stage_engines(ctx: _Context) -> dict:
     repeats: the magnet's slice middle and the trapezoid's SMS fingers."""
     from gripopt.evaluation.fingers import FingerBuilder
 
-    magnet = slice_designs(ctx.task)
+    magnet = first_slice_designs(ctx.task)
     scenes = {"magnet": Evaluator(ctx.task, Executor(n_jobs=1), n_trials=ctx.n_trials)
               .specs(magnet[len(magnet) // 2])}
     trapezoid = load_task(_REPOSITORY / SMS_TASK, list(ctx.part_shaped_overrides))
@@ -1247,7 +1247,7 @@ def bench(
     return BenchResult(figures, tuple(result.write(json_path)))
 
 
-def slice_designs(task: Task) -> list:
+def first_slice_designs(task: Task) -> list:
     """One slice of the coordinate search: the first free variable over its grid."""
     if not task.free:
         return [task.design]

@@ -636,6 +636,11 @@ class RunResult(JobResult, RunSummary):
                 "stopped early: the start and every design of the first batch (slice, "
                 "simplex, population or screen) scored f = 0"
             )
+        if self.stop_reason == "no_feasible_refinement":
+            lines.append(
+                "the refinement stopped with budget left: its last rounds around the best "
+                "design found nothing feasible to simulate"
+            )
         lines += [f"why f = 0: {reason}" for reason in self.zero_reasons]
         lines += list(self.printability)
         lines.append(f"results: {self.run_dir}/report.html")

@@ -16,7 +16,9 @@ coordinate misses a diagonal ridge; a search that takes the highest f ranks nois
    both ran (the bootstrap's error of the difference), lies wholly below 0.
 3. **Refine.** Rounds of the same race in a box around the best design on the whole
    set, half as wide each round, while the budget lasts: a Sobol set of 16 designs in
-   the box (the last round as many as fit, down to 4), raced up to the whole set.
+   the box (the last round as many as fit, down to 4), raced up to the whole set. A
+   design outside the feasible set costs nothing, so rounds that simulate nothing end
+   the refinement after ``MAX_EMPTY_ROUNDS`` in a row.
    Only designs that reach the whole set can be chosen, and every step is a batch of
    designs that runs in parallel (a simplex method asks for one design at a time, and
    two workers then idle half the time).
@@ -95,6 +97,11 @@ SHRINK = 2.0
 MIN_PAIRED_TRIALS = 20
 #: Each step keeps at least this many designs (the best-third cut of a small race).
 MIN_KEPT = 2
+#: Consecutive refinement rounds that simulate nothing (every design outside the feasible
+#: set, or already evaluated) that end the refinement although budget is left: each
+#: round's box is smaller and its Sobol set new, so one empty round may be followed by a
+#: feasible one, but rounds that cost nothing would otherwise go on for ever.
+MAX_EMPTY_ROUNDS = 3
 #: Central level of the paired intervals (two-sided).
 LEVEL = 0.95
 #: Sobol stream of the screen, apart from the trial set's streams of the same seed;
@@ -398,8 +405,9 @@ def auto_search(
         ``best`` is the chosen design among the ties (its first point on the whole set);
         ``ties`` lists the tied designs, the highest f first; ``race`` every contender's
         f and intervals per step; ``stop_reason`` "budget" (the refinement rounds used
-        what the budget allows) or "zero_objective" (every screened design scored
-        f = 0).
+        what the budget allows), "no_feasible_refinement" (``MAX_EMPTY_ROUNDS`` rounds in
+        a row simulated nothing, budget left) or "zero_objective" (every screened design
+        scored f = 0).
     """
     function = "auto_search"
     variables = _check_variables(variables, function)
@@ -441,7 +449,8 @@ def auto_search(
 
     # 2. Refinement rounds around the best design on the whole set, while one fits: of
     # N_LOCAL designs, or the largest power of two down to MIN_LOCAL that fits the rest.
-    round_number = 0
+    round_number = empty_rounds = 0
+    stop_reason = "budget"
     while True:
         n_local = N_LOCAL
         while (n_local > MIN_LOCAL
@@ -460,9 +469,9 @@ def auto_search(
         local = _distinct(race.evaluate(as_designs(low + unit * (high - low)), levels[0],
                                         f"{name} {levels[0]} trials"), race)
         _race_round(race, local, levels, name, steps, on_leader)
-        if race.n_trials_used == used_before:
-            # Nothing simulated: the box lies outside the feasible set, or has shrunk to
-            # designs already evaluated. Another round would cost nothing and find nothing.
+        empty_rounds = empty_rounds + 1 if race.n_trials_used == used_before else 0
+        if empty_rounds == MAX_EMPTY_ROUNDS:
+            stop_reason = "no_feasible_refinement"
             break
 
     # 3. Ties with the highest f on the whole set, and the preferred one among them.
@@ -482,7 +491,7 @@ def auto_search(
     if on_leader is not None:
         on_leader(chosen, _interval(race.resampled([chosen], full)[0]), race.n_trials_used)
     return Result(best=chosen, history=tuple(race.history), n_evaluations=race.n_evaluations,
-                  stop_reason="budget", ties=tuple(ties), race=tuple(steps))
+                  stop_reason=stop_reason, ties=tuple(ties), race=tuple(steps))
 
 
 def _race_round(race: _Race, alive: list[Point], levels: Sequence[int], name: str,

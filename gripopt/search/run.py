@@ -90,9 +90,10 @@ def new_run_id(task: Task, settings: dict) -> str:
 
 
 def planned_evaluations(task: Task, method: str, start: Design | None = None) -> int:
-    """The points a run records at most (for the progress bar); for the auto search an
-    estimate, as its paired test, its last, smaller round and the designs outside the
-    feasible set (which cost none of the budget) change the count.
+    """The points a run records (for the progress bar, which grows its total when a run
+    records more): at most, for the coordinate search; for the auto search an estimate,
+    as its paired test, its last, smaller round and the designs outside the feasible set
+    (which cost none of the budget, and so leave room for more) change the count.
 
     ``start`` is the design the search starts from (stage 1's for an SMS family; default
     the task's): the auto search's screen holds the values of each variable's axis that
@@ -104,9 +105,11 @@ def planned_evaluations(task: Task, method: str, start: Design | None = None) ->
     if method == "auto":
         levels = fidelity_levels(task)
         n_shapes = 1 + len(task.variants)  # each runs its reference and the k perturbed
+        # with R weighted, every step also runs the whole robustness set (Evaluator)
+        robustness = n_shapes * (levels[-1] + 1) if task.objective.weights.R > 0 else 0
 
-        def cost(k: int) -> int:  # the evaluator's trial_count, robustness trials aside
-            return n_shapes * (k + 1)
+        def cost(k: int) -> int:  # the evaluator's trial_count at the step of k trials
+            return n_shapes * (k + 1) + robustness
 
         budget = o.budget or DEFAULT_BUDGET_DESIGNS * cost(levels[-1])
         n_axis = sum(  # as the search clamps the start into the bounds
@@ -180,7 +183,7 @@ class StoredEvaluations:
                 # the others' trials ran and are kept, so asking again simulates nothing.
                 for key, (design, reason) in crash.crashes.items():
                     documents[key] = infeasible_document(
-                        design, f"a trial crashed the simulator ({reason})")
+                        design, f"a trial crashed the simulator ({reason})", crashed=True)
                     self.store.put_evaluation(key, documents[key], [])
                     del missing[key]
                 self.n_infeasible += len(crash.crashes)
@@ -197,10 +200,11 @@ class StoredEvaluations:
 
     def simulated(self, evaluator: Evaluator, values: dict[str, float]) -> bool:
         """Whether the design (values by name, SI), already evaluated on ``evaluator``'s
-        trial set, was simulated: False outside the feasible set, for fingers that cannot
-        be built and for a design whose trial crashed the simulator."""
+        trial set, was simulated: False outside the feasible set and for fingers that
+        cannot be built; True for a design whose trial crashed the simulator."""
         document = self.store.get_evaluation(evaluator.key(self.task.design.with_values(values)))
-        return "infeasible" not in document
+        # A crash ran trials (and may not recur), so it costs what a simulation does.
+        return "infeasible" not in document or bool(document.get("crashed"))
 
     def evaluation(self, evaluator: Evaluator, design: Design) -> Evaluation | None:
         """The stored simulated evaluation of ``design`` on ``evaluator``'s trial set,
@@ -622,12 +626,14 @@ def _validation_warnings(task: Task, rows: list[dict]) -> list[str]:
     return warnings
 
 
-def infeasible_document(design: Design, reason: str) -> dict:
-    """The evaluation of a design that is never simulated: outside stage 1's feasible set,
-    or its fingers cannot be built (``reason`` says which)."""
+def infeasible_document(design: Design, reason: str, crashed: bool = False) -> dict:
+    """The evaluation of a design that scores 0 unscored: outside stage 1's feasible set,
+    its fingers cannot be built, or (``crashed``) a trial of it crashed the simulator;
+    ``reason`` says which."""
     return {
         "design": {"family": design.family, **design.values()},
         "infeasible": reason,
+        **({"crashed": True} if crashed else {}),
         "counts": {},
         "fractions": {},
         "n_trials": 0,

@@ -611,7 +611,7 @@ class ProtocolTrial:
         raise NotImplementedError
 
     def _check(self) -> None:
-        """The blow-up checks after a step (raise the engine's exception)."""
+        """The blow-up checks after a step (raise :class:`InvalidSimulation`)."""
         raise NotImplementedError
 
     # -- what a watcher reads (public: the protocol's hooks above stay its own) ----------
