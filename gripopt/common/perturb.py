@@ -137,6 +137,18 @@ def perturbations(
 SEEDLESS_GENERATORS = ("sweep", "factorial")
 
 
+def for_every_variant(per_variant: np.ndarray, n_variants: int) -> dict[str, np.ndarray]:
+    """The layout of every trial set: the same (n, 6) deltas for each variant in turn, the
+    first of each (zero) its reference. Returns ``variants``, ``deltas`` and
+    ``is_reference``, the fields of :class:`TrialSet` it fixes."""
+    n = len(per_variant)
+    return {
+        "variants": np.repeat(np.arange(n_variants), n),
+        "deltas": np.tile(per_variant, (n_variants, 1)),
+        "is_reference": np.tile(np.arange(n) == 0, n_variants),
+    }
+
+
 def trial_set(
     n_variants: int,
     generator: str,
@@ -156,12 +168,8 @@ def trial_set(
     rng = make_rng(np.random.SeedSequence([seed, stream]).generate_state(1)[0])
     scaled_bounds = np.asarray(bounds, float) * scale
     deltas = perturbations(generator, scaled_bounds, distribution, n_samples, rng, sweep_points)
-    per_variant = np.vstack([np.zeros((1, 6)), deltas])
-    n = len(per_variant)
     return TrialSet(
-        variants=np.repeat(np.arange(n_variants), n),
-        deltas=np.tile(per_variant, (n_variants, 1)),
-        is_reference=np.tile(np.arange(n) == 0, n_variants),
+        **for_every_variant(np.vstack([np.zeros((1, 6)), deltas]), n_variants),
         bounds=scaled_bounds,
         distribution=distribution,
         generator=generator,

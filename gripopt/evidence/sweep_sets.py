@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gripopt.common.perturb import AXES, TrialSet
+from gripopt.common.perturb import AXES, TrialSet, for_every_variant
 
 #: The cutout paper's median filter windows (§4.2): 1 mm linear, 2° angular; SI.
 PAPER_WINDOWS = {"length": 1e-3, "angle": math.radians(2.0)}
@@ -163,11 +163,8 @@ def sweep_trial_set_from_offsets(
     for row, (axis, value) in enumerate(zip(axis_names, values)):
         if axis:
             per_variant[row, AXES.index(axis)] = value
-    n = len(values)
     return SweepTrialSet(
-        variants=np.repeat(np.arange(n_variants), n),
-        deltas=np.tile(per_variant, (n_variants, 1)),
-        is_reference=np.tile(np.arange(n) == 0, n_variants),
+        **for_every_variant(per_variant, n_variants),
         bounds=bounds,
         distribution="uniform",
         generator="sweep",
