@@ -189,12 +189,15 @@ def test_coordinator_costs_time_the_imports_the_pool_and_the_scoring(monkeypatch
 def test_cruise_jitter_check_skips_a_jittering_cruise_within_the_budget(monkeypatch,
                                                                          trapezoid_task):
     script = load_benchmark("cruise_jitter_check", monkeypatch)
-    specs = script.wide_specs(trapezoid_task)
-    # a trial whose part jitters in the 30 mm fingers, on a 100 mm motion (shorter)
-    spec = dataclasses.replace(specs[1], motion_distance=0.1)
     rule = protocol.jitters_in_place
-    m = script.measure([spec])
-    assert protocol.jitters_in_place is rule  # the protocol's rule is back
+    # The first trial whose part jitters in the 30 mm fingers, on a 100 mm motion
+    # (shorter); which one does is chaos, so the first six are tried in turn.
+    for wide in script.wide_specs(trapezoid_task)[:6]:
+        spec = dataclasses.replace(wide, motion_distance=0.1)
+        m = script.measure([spec])
+        assert protocol.jitters_in_place is rule  # the protocol's rule is back
+        if m["fired"]:
+            break
     (full,), (skipped,) = m["full"], m["skipped"]
     assert m["fired"] >= 1 and skipped.n_steps < full.n_steps
     assert skipped.status == full.status == "held"

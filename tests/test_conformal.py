@@ -537,15 +537,15 @@ def test_fingers_name_their_collision_model(fingers):
         assert pair.collision_model == "exact", name
 
 
-def test_a_body_over_the_piece_budget_is_decomposed_by_coacd_and_says_so(monkeypatch):
+def test_a_body_over_the_piece_budget_cannot_be_built_and_says_why(monkeypatch):
+    from gripopt.geometry.mesh import GeometryError
     from gripopt.part_shaped import insert
 
     monkeypatch.setattr(insert, "MAX_EXACT_PIECES", 1)
-    side = nominal_cut_finger_side(
-        box(), "left", B=B, t=T_DEPTH, thickness=THICKNESS, finger_length=LENGTH,
-        tcp_offset=TCP_OFFSET)
-    assert side.collision_model == "coacd"
-    assert len(side.pieces) >= 1
+    with pytest.raises(GeometryError, match="finger body could not be cut into convex "
+                                            "pieces: the solid needs more than 1"):
+        nominal_cut_finger_side(box(), "left", B=B, t=T_DEPTH, thickness=THICKNESS,
+                                finger_length=LENGTH, tcp_offset=TCP_OFFSET)
 
 
 def test_a_pair_takes_the_fallbacks_of_both_sides():
@@ -561,5 +561,5 @@ def test_a_pair_takes_the_fallbacks_of_both_sides():
                           tcp_offset=TCP_OFFSET).collision_model
 
     assert joined("exact", "exact") == "exact"
-    assert joined("coacd", "exact") == "coacd"
-    assert joined("triangle-sweep", "coacd") == "coacd+triangle-sweep"
+    assert joined("triangle-sweep", "exact") == "triangle-sweep"
+    assert joined("triangle-sweep", "triangle-sweep") == "triangle-sweep"

@@ -151,7 +151,7 @@ def _hulls(pieces) -> list[manifold3d.Manifold]:
 def test_exact_convex_pieces_are_convex_disjoint_and_fill_the_solid():
     solid = _blank_minus_groove()
     pieces = exact_convex_pieces(solid, max_pieces=32)
-    assert pieces is not None and 2 <= len(pieces) <= 32
+    assert 2 <= len(pieces) <= 32
     hulls = _hulls(pieces)
     union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
     # Exact: the union is the solid (nothing added, nothing missing) ...
@@ -175,11 +175,30 @@ def test_exact_convex_pieces_are_the_same_every_time():
         np.testing.assert_array_equal(a, b)
 
 
-def test_exact_convex_pieces_give_up_on_a_finely_curved_dent():
+def test_exact_convex_pieces_of_a_finely_curved_dent_are_the_solid_exactly():
+    """A ball's imprint of 24 × 12 facets in a block (the kind of body that once went to
+    CoACD): one piece per facet or so, their union the solid to 0.001 mm³."""
     blank = manifold3d.Manifold.cube((0.03, 0.03, 0.03)).translate((-0.03, -0.015, -0.015))
-    ball = manifold3d.Manifold.sphere(0.01, 96)
-    assert exact_convex_pieces(blank - ball, max_pieces=32) is None
+    solid = blank - manifold3d.Manifold.sphere(0.01, 24)
+    pieces = exact_convex_pieces(solid, max_pieces=2000)
+    hulls = _hulls(pieces)
+    assert 100 <= len(pieces) <= 400
+    union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
+    assert (union - solid).volume() < 1e-12
+    assert (solid - union).volume() < 1e-12
+    assert sum(h.volume() for h in hulls) == pytest.approx(solid.volume(), rel=1e-9)
 
 
-def test_exact_convex_pieces_give_up_beyond_the_piece_budget():
-    assert exact_convex_pieces(_blank_minus_groove(), max_pieces=1) is None
+def test_exact_convex_pieces_open_a_void_inside_the_solid():
+    """manifold3d gives a void as a part of its own: the pieces leave it empty."""
+    block = manifold3d.Manifold.cube((0.02, 0.02, 0.02), center=True)
+    void = manifold3d.Manifold.cube((0.004, 0.004, 0.004), center=True)
+    solid = block - void
+    hulls = _hulls(exact_convex_pieces(solid, max_pieces=64))
+    assert sum(h.volume() for h in hulls) == pytest.approx(solid.volume(), rel=1e-9)
+    assert all((h ^ void).volume() < 1e-15 for h in hulls)
+
+
+def test_exact_convex_pieces_beyond_the_piece_budget_is_a_geometry_error():
+    with pytest.raises(GeometryError, match="more than 1 convex pieces"):
+        exact_convex_pieces(_blank_minus_groove(), max_pieces=1)

@@ -355,6 +355,48 @@ def test_known_gap_between_finger_link_and_box_stays_that_gap():
         assert min(left) == pytest.approx(gap - 1e-4, abs=1e-6)
 
 
+def _sliced(n: int) -> tuple[np.ndarray, ...]:
+    """The flat finger cut into ``n`` slabs along z: the same solid in n convex pieces."""
+    z = np.linspace(FINGER_BASE, FINGER_TIP, n + 1)
+    return tuple(block(FINGER_BACK, 0.0, z0, z1) for z0, z1 in zip(z[:-1], z[1:]))
+
+
+def test_a_finger_of_more_pieces_than_links_groups_them_into_compound_links():
+    """pybullet keeps 127 links per body: a finger of 150 pieces takes its 62 links,
+    each a compound of consecutive pieces, and keeps every piece and its margin."""
+    gap, n = 0.002, 150
+    with world.connect() as client:
+        world.configure_engine(client, 1e-3, 50)
+        gripper = world.build_gripper(client, _sliced(n), 0.02, 1e-4)
+        left, right = gripper.finger_links
+        assert len(left) == len(right) == world.MAX_FINGER_LINKS
+        assert pybullet.getNumJoints(gripper.body, physicsClientId=client) == \
+            2 + 2 * world.MAX_FINGER_LINKS
+        children = sum(len(pybullet.getCollisionShapeData(gripper.body, link,
+                                                          physicsClientId=client))
+                       for link in left)
+        assert children == n
+        # A 2 cm cube 2 mm in front of the finger's last 30 slabs, up to its tip.
+        pose = world.Pose((-0.02 + gap + 0.01, 0.0, -(FINGER_TIP - 0.01)),  # z_tcp = -z
+                          world.TCP_ORIENTATION)
+        cube = world.build_object(
+            client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6), pose, 1e-4
+        )
+        points = [p for p in world.closest_points(client, gripper.body, cube, 0.0025)
+                  if p.link_a in left]
+        nearest = min(p.distance for p in points)
+        assert nearest == pytest.approx(gap - 1e-4, abs=1e-6)  # the margin, not 1 mm
+        facing = {p.link_a for p in points if p.distance < nearest + 1e-6}
+        assert left[-1] in facing and left[0] not in facing
+
+
+def test_a_finger_in_compound_links_holds_a_box_like_the_one_piece_finger():
+    one = run_trial(box_spec(5.0), "pybullet")
+    many = run_trial(box_spec(5.0, finger_hulls=_sliced(150)), "pybullet")
+    assert one.status == many.status == "held"
+    assert many.finger_opening == pytest.approx(one.finger_opening, abs=2e-4)
+
+
 def test_mujoco_insert_stiffness_is_the_static_stiffness_of_each_contact_point():
     """A compliant insert (solref's direct form) yields: the box is held, and the fingers
     stop short by about F / k per contact point (4 points per face: F / (4k)), deeper the

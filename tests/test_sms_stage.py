@@ -177,36 +177,38 @@ def test_a_concept_that_held_nothing_ranks_last_without_a_warning():
 
 
 def test_designs_simulated_on_a_fallback_collision_model_are_flagged(tmp_path, monkeypatch):
-    """Every evaluation names its collision model; a run whose designs fell back to
-    CoACD's pieces (here: a piece budget of 1, so every body exceeds it) says so in its
-    summary, its report, history.csv and trials.csv."""
+    """Every evaluation names its collision model; a run whose designs fell back to the
+    triangle-by-triangle sweep of the cavity (here forced: every shadow says it was
+    rebuilt) says so in its summary, its report, history.csv and trials.csv."""
     from gripopt.jobs.optimize import optimize
     from gripopt.part_shaped import insert
 
-    monkeypatch.setattr(insert, "MAX_EXACT_PIECES", 1)
+    shadow = insert._shadow
+    monkeypatch.setattr(insert, "_shadow", lambda *args: (shadow(*args)[0], True))
     overrides = [*FAST, "optimizer.method=coordinate", "optimizer.n_points=2",
                  "optimizer.max_passes=1", "sms.grid_points=6", "evaluation.n_trials=2",
                  "uncertainty.bounds.Rz=0 deg", "uncertainty.bounds.Ry=0 deg"]
     run = optimize(TRAPEZOID, out=tmp_path, jobs=1, overrides=overrides)
+    model = "triangle-sweep"
     simulated = [row for row in run.history if row["collision model"]]
-    assert simulated and all(row["collision model"] == "coacd" for row in simulated)
+    assert simulated and all(row["collision model"] == model for row in simulated)
     assert f"{len(simulated)} of {len(simulated)} simulated points ran on a fallback " \
-           "collision model (coacd" in run.summary()
+           f"collision model ({model}" in run.summary()
     with open(run.run_dir / "history.csv", newline="") as file:
-        assert {row["collision model"] for row in csv.DictReader(file)} - {""} == {"coacd"}
+        assert {row["collision model"] for row in csv.DictReader(file)} - {""} == {model}
     with open(run.run_dir / "trials.csv", newline="") as file:
-        assert {row["collision_model"] for row in csv.DictReader(file)} == {"coacd"}
+        assert {row["collision_model"] for row in csv.DictReader(file)} == {model}
     report = (run.run_dir / "report.html").read_text()
-    assert "coacd (the best design&#x27;s: a fallback, CoACD" in report or \
-           "coacd (the best design's: a fallback, CoACD" in report
+    assert f"{model} (the best design&#x27;s: a fallback, a cavity swept" in report or \
+           f"{model} (the best design's: a fallback, a cavity swept" in report
     # gripopt evaluate says it too, and its JSON and trials table carry the name.
     from gripopt.jobs.evaluate import evaluate
 
     result = evaluate(TRAPEZOID, run=run.run_dir, jobs=1, overrides=overrides)
-    assert "note: collision model coacd: the fingers were simulated on CoACD's " \
-           "approximate pieces" in result.summary()
-    assert json.loads(result.json_text())["collision_model"] == "coacd"
-    assert {row["collision_model"] for row in result.tables()["trials"]} == {"coacd"}
+    assert f"note: collision model {model}: the fingers were simulated on a cavity " \
+           "swept prism by prism" in result.summary()
+    assert json.loads(result.json_text())["collision_model"] == model
+    assert {row["collision_model"] for row in result.tables()["trials"]} == {model}
 
 
 def test_a_run_on_exact_pieces_has_no_fallback_note(tmp_path):
@@ -237,9 +239,9 @@ def test_the_bevel_gears_fingers_take_the_triangle_sweep_where_it_was_measured()
 
 
 def abort_when_deep(vertices, faces, max_pieces, threshold):
-    """A stand-in decomposition that dies, as CoACD does on some meshes, on finger bodies
-    deeper than 30 mm along x (the blank's H + t + b), and runs CoACD on the others and
-    on the part and its variants (which are not all at x <= 0)."""
+    """A stand-in decomposition that dies, as CoACD did on some finger bodies, on finger
+    bodies deeper than 30 mm along x (the blank's H + t + b), and runs CoACD on the
+    others and on the part and its variants (which are not all at x <= 0)."""
     import os
 
     import numpy as np
@@ -252,34 +254,24 @@ def abort_when_deep(vertices, faces, max_pieces, threshold):
     return run_coacd(vertices, faces, max_pieces, threshold)
 
 
-def test_a_decomposition_that_aborts_ends_its_design_not_the_run(tmp_path, monkeypatch, capsys):
-    """Every body goes to CoACD (a piece budget of 1), which dies on the deep ones: those
-    designs score 0 with the reason, the others are simulated, the run completes; the
-    same design asked for by gripopt evaluate is an exit 2 with the reason."""
+def test_finger_bodies_never_go_to_coacd(tmp_path, monkeypatch):
+    """The decomposition that dies on finger bodies (as CoACD did on some) is never
+    called for one: every design of the run is simulated on its exact pieces."""
     from gripopt.geometry import part
     from gripopt.jobs.optimize import optimize
-    from gripopt.part_shaped import insert
 
     monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path / "cache"))  # no piece cached before
-    monkeypatch.setattr(insert, "MAX_EXACT_PIECES", 1)
     monkeypatch.setattr(part, "DECOMPOSITION", "tests.test_sms_stage:abort_when_deep")
     overrides = [*FAST, "optimizer.method=coordinate", "optimizer.n_points=2",
                  "optimizer.max_passes=1", "sms.grid_points=6", "evaluation.n_trials=2",
                  "uncertainty.bounds.Rz=0 deg", "uncertainty.bounds.Ry=0 deg"]
     run = optimize(TRAPEZOID, out=tmp_path / "out", jobs=1, overrides=overrides)
     assert run.is_completed
-    aborted = [row for row in run.history if "CoACD aborted" in row["why f = 0"]]
-    simulated = [row for row in run.history if row["collision model"] == "coacd"]
-    assert aborted and simulated
-    # t = 10 mm makes the body 33.6 mm deep, stage 1's t = 6.2 mm 27.9 mm
-    assert all(float(row["t_mm"]) == 10 and float(row["objective"]) == 0 for row in aborted)
-    assert "not simulated" in run.summary()
-    deep = f"B={aborted[0]['B_mm']}mm,t={aborted[0]['t_mm']}mm"
-    code = main(["evaluate", str(TRAPEZOID), "--design", deep, "--jobs", "1",
-                 *[a for o in overrides for a in ("--set", o)]])
-    err = capsys.readouterr().err
-    assert code == 2 and "Traceback" not in err
-    assert "the finger body could not be decomposed into convex pieces: CoACD aborted" in err
+    assert not [row for row in run.history if "aborted" in row["why f = 0"]]
+    simulated = [row for row in run.history if row["collision model"]]
+    # t = 10 mm makes the body 33.6 mm deep: the stand-in would abort on it
+    assert any(float(row["t_mm"]) == 10 for row in simulated)
+    assert {row["collision model"] for row in simulated} == {"exact"}
 
 
 def test_a_part_that_cannot_be_decomposed_is_an_exit_2_naming_its_file(

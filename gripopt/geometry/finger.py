@@ -33,7 +33,6 @@ from gripopt.geometry.mesh import GeometryError, from_manifold, to_manifold
 from gripopt.geometry.repair import check_volume
 
 __all__ = [
-    "COACD_PIECES",
     "EXACT_PIECES",
     "TRIANGLE_SWEEP",
     "FingerGeometry",
@@ -60,11 +59,8 @@ N_SECTION_SAMPLES = 201
 #: How a finger body became the simulator's collision shapes, recorded with every
 #: evaluation (docs/reliability.md): ``exact`` is the one model of parametric fingers and
 #: the intended one of part-shaped fingers (exact convex pieces of a cavity swept patch by
-#: patch); each fallback a part-shaped finger took adds its name.
+#: patch); the fallback a part-shaped finger took adds its name.
 EXACT_PIECES = "exact"
-#: Fallback: the body needed more exact pieces than the budget, so CoACD decomposed it
-#: (approximate pieces, which can stand proud of the nominal surface).
-COACD_PIECES = "coacd"
 #: Fallback: the patch-by-patch sweep of the cavity kept a ceiling, so it was rebuilt as
 #: the union of one prism per triangle.
 TRIANGLE_SWEEP = "triangle-sweep"
@@ -72,15 +68,13 @@ TRIANGLE_SWEEP = "triangle-sweep"
 
 def collision_model_name(fallbacks) -> str:
     """The collision model's name from the fallbacks taken (an iterable of
-    :data:`COACD_PIECES` and :data:`TRIANGLE_SWEEP`): ``exact`` without any, else their
-    names joined by ``+`` in sorted order (``coacd+triangle-sweep``)."""
+    :data:`TRIANGLE_SWEEP`): ``exact`` without any, else their names joined by ``+`` in
+    sorted order."""
     names = sorted(set(fallbacks) - {EXACT_PIECES})
     return "+".join(names) if names else EXACT_PIECES
 
 
 _FALLBACK_SENTENCES = {
-    COACD_PIECES: "CoACD's approximate pieces (the body needed more exact pieces than "
-                  "the budget)",
     TRIANGLE_SWEEP: "a cavity swept prism by prism (the patch-by-patch sweep kept a "
                     "ceiling)",
 }

@@ -141,91 +141,158 @@ def printable_mesh(mesh: trimesh.Trimesh, tolerance: float = 1e-6) -> trimesh.Tr
 
 
 #: A piece counts as convex when its convex hull exceeds it by at most this volume (m³,
-#: 0.01 mm³): manifold3d's booleans leave round-off, not shape, below it.
-CONVEX_VOLUME_TOLERANCE = 1e-11
+#: 0.001 mm³): manifold3d's booleans leave round-off, not shape, below it. Pieces smaller
+#: than this are slivers of round-off a cut left behind and are dropped.
+CONVEX_VOLUME_TOLERANCE = 1e-12
 
-#: A plane cuts a solid when vertices lie farther than this (m) on both of its sides.
+#: A vertex lies off a plane when farther than this (m) from it: an edge is reflex when
+#: the far vertex of one face lies this far outside the other's plane, and a plane cuts
+#: a solid when vertices lie this far on both of its sides.
 _PLANE_TOLERANCE = 1e-9
+
+#: Twice a triangle's area (m²) below which its normal is not trusted (true degeneracy).
+_DEGENERATE_AREA = 1e-18
 
 #: Planes that agree within these (normal components; offset in m) are one plane.
 _PLANE_DECIMALS = (9, 10)
 
 
-def exact_convex_pieces(
-    solid: manifold3d.Manifold, max_pieces: int, max_planes: int = 200
-) -> tuple[np.ndarray, ...] | None:
-    """Convex pieces whose union is exactly ``solid``, or None if it needs too many.
+def exact_convex_pieces(solid: manifold3d.Manifold, max_pieces: int) -> tuple[np.ndarray, ...]:
+    """Convex pieces whose union is exactly ``solid``.
 
-    The solid is cut along the planes of its own faces until every piece is convex: a
-    non-convex polyhedron always has a face whose plane has material on both sides, and
-    cutting along face planes adds no new surface, so the union of the pieces is the
-    solid (docs/decisions.md, "Exact pieces of part-shaped fingers"). Each cut takes the
-    face plane that leaves the two halves least concave (their hulls' excess volume), so
-    a few cuts suffice for the dents and slots of a blank. Deterministic: manifold3d's
-    booleans are, and ties go to the first plane.
+    A binary space partition along the solid's own face planes (docs/decisions.md,
+    "Exact pieces of part-shaped fingers"). A piece is convex when it has no reflex edge
+    (an edge where the material's inner angle exceeds 180°); while a piece has one, it
+    is cut along the plane of a face at a reflex edge. A cut along a face plane adds no
+    surface the solid did not have, so the union of the pieces is the solid, and each
+    cut straightens the reflex edge it starts from, so the partition ends. Which plane:
+    one with no reflex vertex behind it (on the material's side) if there is one, since
+    the half behind it is then convex, a finished piece (of a convex part's imprint,
+    every cut is such a plane: one piece per facet); of those, the one with the most
+    vertices behind it. Otherwise the one that splits the reflex vertices most evenly.
+    Each cut is one manifold3d boolean and each choice a matrix product, so a body of a
+    thousand faces takes well under a second. Deterministic: manifold3d's booleans are,
+    and ties go to the first face.
 
     Parameters
     ----------
     solid : manifold3d.Manifold
         A valid solid, m.
     max_pieces : int
-        More pieces than this: give up (None) and let the caller approximate.
-    max_planes : int
-        More distinct face planes than this (a finely curved surface): give up at once.
+        The most pieces a solid may take: beyond it, a GeometryError says so.
 
     Returns
     -------
-    tuple of (n, 3) float arrays or None
+    tuple of (n, 3) float arrays
         The pieces' vertices, m (each piece is the convex hull of its vertices).
+
+    Raises
+    ------
+    GeometryError
+        The solid needs more than ``max_pieces`` pieces.
     """
     pieces: list[np.ndarray] = []
-    pending = [solid]
+    # A solid fresh from its triangles alone: one that booleans made keeps their
+    # bookkeeping (face ids, runs of original meshes) through every cut, and its cuts
+    # took ~90x as long (measured: 70 s against 0.8 s for a 1,406-face finger body).
+    mesh = solid.to_mesh64()
+    pending = _components(manifold3d.Manifold(manifold3d.Mesh64(
+        vert_properties=np.array(mesh.vert_properties)[:, :3].astype(np.float64),
+        tri_verts=np.array(mesh.tri_verts).astype(np.uint64))))
     while pending:
         piece = pending.pop()
-        if piece.is_empty() or piece.volume() <= CONVEX_VOLUME_TOLERANCE:
-            continue  # a sliver of round-off a cut left behind
+        mesh = piece.to_mesh64()
+        vertices = np.array(mesh.vert_properties[:, :3], dtype=float)
         if piece.hull().volume() - piece.volume() <= CONVEX_VOLUME_TOLERANCE:
-            pieces.append(np.array(piece.to_mesh64().vert_properties[:, :3], dtype=float))
+            pieces.append(vertices)
             continue
         if len(pieces) + len(pending) + 2 > max_pieces:
-            return None
-        halves = _least_concave_cut(piece, max_planes)
-        if halves is None:
-            return None
-        pending.extend(halves)
+            raise GeometryError(f"the solid needs more than {max_pieces} convex pieces")
+        plane = _cut_plane(vertices, np.array(mesh.tri_verts, dtype=np.int64))
+        for half in piece.split_by_plane(*plane):
+            pending.extend(_components(half))
     return tuple(pieces)
 
 
-def _least_concave_cut(
-    solid: manifold3d.Manifold, max_planes: int
-) -> tuple[manifold3d.Manifold, manifold3d.Manifold] | None:
-    mesh = solid.to_mesh64()
-    vertices = np.array(mesh.vert_properties[:, :3], dtype=float)
-    planes = _face_planes(vertices, np.array(mesh.tri_verts, dtype=np.int64))
-    if len(planes) > max_planes:
-        return None
-    best, best_excess = None, np.inf
-    for normal, offset in planes:
-        heights = vertices @ normal - offset
-        if heights.max() <= _PLANE_TOLERANCE or heights.min() >= -_PLANE_TOLERANCE:
-            continue  # a supporting plane: all material on one side
-        halves = solid.split_by_plane(tuple(normal), float(offset))
-        excess = sum(h.hull().volume() - h.volume() for h in halves)
-        if excess < best_excess:
-            best, best_excess = halves, excess
-    return best
+def _components(solid: manifold3d.Manifold) -> list[manifold3d.Manifold]:
+    """The solid's connected parts; the solid whole while it holds a void. manifold3d
+    gives a void as a part of its own (of negative volume, or positive once a cut has
+    left it alone in a half), so the parts' volumes then do not add up to the solid's;
+    the void's faces are reflex, so the cuts open it and the halves come apart later.
+    Parts of round-off size are dropped."""
+    parts = solid.decompose()
+    volumes = [part.volume() for part in parts]
+    if len(parts) > 1 and (min(volumes) < -CONVEX_VOLUME_TOLERANCE
+                           or abs(sum(volumes) - solid.volume()) > CONVEX_VOLUME_TOLERANCE):
+        return [solid]
+    return [part for part, volume in zip(parts, volumes) if volume > CONVEX_VOLUME_TOLERANCE]
 
 
-def _face_planes(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, float]]:
-    """The distinct planes (unit normal, offset) of a mesh's non-degenerate triangles."""
+def _cut_plane(vertices: np.ndarray, faces: np.ndarray) -> tuple[tuple, float]:
+    """The face plane (normal, offset) to cut a non-convex piece along
+    (:func:`exact_convex_pieces`).
+
+    The candidates are the planes of the faces at reflex edges. An edge beside a
+    degenerate triangle (no trustworthy normal) cannot be judged, so a piece whose only
+    reflex edges sit beside one falls back to every face whose plane has material on
+    both sides (a non-convex polyhedron always has one), scored by the vertices that
+    lie outside some face's plane. Where no face plane cuts the piece by more than the
+    tolerance (a piece of round-off size around a degenerate triangle), it is halved
+    across its longest extent: any plane keeps the union exact, and the halves shrink
+    until they are convex or small enough to drop."""
+    normals, offsets, valid = _face_planes(vertices, faces)
+    edges, reflex = _reflex_edges(vertices, faces, normals, offsets, valid)
+    candidates = np.unique(edges[reflex][:, 2:].ravel())  # the faces at reflex edges
+    concave = np.unique(edges[reflex][:, :2].ravel())  # and their vertices
+    if not len(candidates):
+        candidates = np.flatnonzero(valid)
+        outside = vertices @ normals[candidates].T - offsets[candidates] > _PLANE_TOLERANCE
+        concave = np.flatnonzero(outside.any(axis=1))
+    keys = np.column_stack([normals[candidates].round(_PLANE_DECIMALS[0]),
+                            offsets[candidates].round(_PLANE_DECIMALS[1])])
+    _, first = np.unique(keys, axis=0, return_index=True)
+    candidates = candidates[np.sort(first)]
+    heights = vertices @ normals[candidates].T - offsets[candidates]  # (vertex, plane)
+    cuts = (heights > _PLANE_TOLERANCE).any(0) & (heights < -_PLANE_TOLERANCE).any(0)
+    if not cuts.any():
+        low, high = vertices.min(axis=0), vertices.max(axis=0)
+        axis = int(np.argmax(high - low))
+        return tuple(float(i == axis) for i in range(3)), float(0.5 * (low + high)[axis])
+    behind = (heights[concave] < -_PLANE_TOLERANCE).sum(0)
+    ahead = (heights[concave] > _PLANE_TOLERANCE).sum(0)
+    # Smaller is better: a plane that leaves a convex half behind it first, the one with
+    # the most material behind it ahead; then the most even split of the reflex vertices.
+    score = np.where(behind == 0, -len(vertices) - (heights < -_PLANE_TOLERANCE).sum(0),
+                     -np.minimum(behind, ahead))
+    best = candidates[int(np.argmin(np.where(cuts, score, np.iinfo(np.int64).max)))]
+    return tuple(float(c) for c in normals[best]), float(offsets[best])
+
+
+def _face_planes(vertices: np.ndarray, faces: np.ndarray):
+    """Each triangle's outward unit normal and offset, and whether it is trustworthy."""
     triangles = vertices[faces]
     normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
     lengths = np.linalg.norm(normals, axis=1)
-    keep = lengths > 1e-14  # twice the area, m²: slivers have no reliable normal
-    normals = normals[keep] / lengths[keep, None]
-    offsets = np.einsum("ij,ij->i", normals, triangles[keep, 0])
-    keys = np.column_stack(
-        [normals.round(_PLANE_DECIMALS[0]), offsets.round(_PLANE_DECIMALS[1])]
-    )
-    _, first = np.unique(keys, axis=0, return_index=True)
-    return [(normals[i], float(offsets[i])) for i in sorted(first)]
+    valid = lengths > _DEGENERATE_AREA
+    normals[valid] /= lengths[valid, None]
+    return normals, np.einsum("ij,ij->i", normals, triangles[:, 0]), valid
+
+
+def _reflex_edges(vertices, faces, normals, offsets, valid):
+    """The mesh's edges as rows (vertex a, vertex b, face 1, face 2) and which are reflex:
+    the far vertex of one face lies outside the other's plane. manifold3d's meshes are
+    closed 2-manifolds, so every edge has exactly two faces."""
+    n = len(faces)
+    ends = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    far = np.concatenate([faces[:, 2], faces[:, 0], faces[:, 1]])
+    face = np.tile(np.arange(n), 3)
+    ends = np.sort(ends, axis=1)
+    order = np.lexsort((ends[:, 1], ends[:, 0]))
+    ends, far, face = ends[order], far[order], face[order]
+    if not np.array_equal(ends[0::2], ends[1::2]):
+        raise GeometryError("a piece is not a closed 2-manifold: an edge without its twin")
+    f1, f2 = face[0::2], face[1::2]
+    out_1 = np.einsum("ij,ij->i", normals[f1], vertices[far[1::2]]) - offsets[f1]
+    out_2 = np.einsum("ij,ij->i", normals[f2], vertices[far[0::2]]) - offsets[f2]
+    reflex = valid[f1] & valid[f2] & ((out_1 > _PLANE_TOLERANCE) | (out_2 > _PLANE_TOLERANCE))
+    return np.column_stack([ends[0::2], f1, f2]), reflex

@@ -74,14 +74,14 @@ Decisions and approximations (also stated where they act):
   face, which must stay the nominal surface.
 - **Simulated body.** One body per finger: the blank minus the dipped nominal part (base
   ∪ insert with the key clearance closed), cut exactly into convex pieces along its own
-  face planes (`gripopt.geometry.mesh.exact_convex_pieces`, at most
-  :data:`MAX_EXACT_PIECES`); a body that needs more (a finely curved or toothed part)
-  is decomposed with CoACD instead, cached by content hash
-  (`gripopt.geometry.part.convex_pieces`).
+  face planes (`gripopt.geometry.mesh.exact_convex_pieces`), whatever the part: a
+  finely curved or toothed part gives more pieces, never approximate ones. Beyond
+  :data:`MAX_EXACT_PIECES` the design is one that cannot be built (f = 0, with the
+  reason).
 - **Collision model on the record.** Each finger names how its body became collision
   shapes (``collision_model``, `gripopt.geometry.finger.collision_model_name`): ``exact``,
-  or the fallbacks it took, ``coacd`` (the pieces) and ``triangle-sweep`` (the cavity's
-  sweep rebuilt prism by prism). Every evaluation stores the name, so two designs of a run
+  or the fallback it took, ``triangle-sweep`` (the cavity's sweep rebuilt prism by
+  prism). Every evaluation stores the name, so two designs of a run
   simulated on different models can be told apart.
 - **Bending section.** ``section_thickness`` is the rigid base's depth along x at each z,
   the minimum over the width (the recess, cavity and groove of the finger taken as if
@@ -100,7 +100,6 @@ import numpy as np
 import trimesh
 
 from gripopt.geometry.finger import (
-    COACD_PIECES,
     EXACT_PIECES,
     N_SECTION_SAMPLES,
     TRIANGLE_SWEEP,
@@ -116,7 +115,6 @@ from gripopt.geometry.mesh import (
     from_manifold,
     to_manifold,
 )
-from gripopt.geometry.part import DecompositionError, convex_pieces
 from gripopt.geometry.repair import check_volume
 
 __all__ = [
@@ -167,9 +165,10 @@ _KEY_SHRINK = 0.8
 #: in mm so that rounding is 10 pm.
 _MM = 1e3
 
-#: A finger body cut into more exact convex pieces than this is decomposed with CoACD:
-#: every piece is a collision shape the simulator tests each step.
-MAX_EXACT_PIECES = 32
+#: A finger body that needs more exact convex pieces than this cannot be built: the
+#: simulator tests each piece near the part every step (the most found on a part: 346,
+#: a 2,552-face random mesh; docs/sms.md, "Exact pieces").
+MAX_EXACT_PIECES = 2000
 
 
 @dataclass(frozen=True)
@@ -188,8 +187,8 @@ class ConformalFingers:
         Compliant insert of each side, m (``None`` for ``nominal_cut``); its contact face
         is the nominal part's surface, dipped t deep.
     left_pieces, right_pieces : tuple of (n, 3) float arrays, m
-        Convex pieces (vertices) of the simulated body of each finger (base ∪ insert):
-        exact when a few suffice, else CoACD's (cached on disk by content hash).
+        Convex pieces (vertices) of the simulated body of each finger (base ∪ insert),
+        exactly the body.
     volume : float, m^3
         Material volume of one finger, base plus insert, the larger of the two sides.
     face_offset_left, face_offset_right : float, m
@@ -206,8 +205,8 @@ class ConformalFingers:
         Depth along x of the rigid base at ``section_z``, the minimum over the width
         (conservative for the cantilever stress index T, docs/concepts.md).
     collision_model : str
-        How the two bodies became collision pieces: ``exact``, or the fallbacks either
-        side took (``coacd``, ``triangle-sweep``; module docstring).
+        How the two bodies became collision pieces: ``exact``, or the fallback either
+        side took (``triangle-sweep``; module docstring).
     """
 
     left_base: trimesh.Trimesh
@@ -529,30 +528,23 @@ def _nominal_cut_side(nominal, B, t, thickness, z_range, tag) -> FingerSide:
         section = np.full_like(z, thickness)
     else:
         section = _section_thickness(_mesh(recess, f"nominal_cut ({tag}): recess"), thickness, B, z)
-    pieces, model = _body_pieces(base_solid, base)
     return FingerSide(
         base=base,
         insert=None,
-        pieces=pieces,
+        pieces=_body_pieces(base_solid),
         volume=float(base_solid.volume()),
         face_offset=x_face,
         contact_offset=x_face,
         section_thickness=section,
-        collision_model=model,
     )
 
 
-def _body_pieces(solid: manifold3d.Manifold, mesh: trimesh.Trimesh
-                 ) -> tuple[tuple[np.ndarray, ...], str]:
-    """The simulated body's convex pieces: exact when a few suffice, else CoACD's; and
-    which of the two (:data:`EXACT_PIECES` or :data:`COACD_PIECES`)."""
-    exact = exact_convex_pieces(solid, MAX_EXACT_PIECES)
-    if exact is not None:
-        return exact, EXACT_PIECES
+def _body_pieces(solid: manifold3d.Manifold) -> tuple[np.ndarray, ...]:
+    """The simulated body's exact convex pieces (module docstring, "Simulated body")."""
     try:
-        return convex_pieces(mesh.vertices, mesh.faces), COACD_PIECES
-    except DecompositionError as error:  # the design's to score 0, not the run's end
-        raise GeometryError(f"the finger body could not be decomposed into convex pieces: "
+        return exact_convex_pieces(solid, MAX_EXACT_PIECES)
+    except GeometryError as error:  # the design's to score 0, not the run's end
+        raise GeometryError(f"the finger body could not be cut into convex pieces: "
                             f"{error}") from None
 
 
@@ -644,22 +636,21 @@ def _sms_side(
         body_solid = check_manifold_status(
             body_solid - (slot_solid - filled), f"sms ({tag}): body minus slot"
         )
-    body = _mesh(body_solid, f"sms ({tag}): body")
+    _mesh(body_solid, f"sms ({tag}): body")  # a valid solid, or the design's error
     z = np.linspace(z_range[0], z_range[1], N_SECTION_SAMPLES)
     removed_mesh = _mesh(
         check_manifold_status(removed ^ _blank(1.01 * B, T, z_range), f"sms ({tag}): recess"),
         f"sms ({tag}): recess",
     )
-    pieces, model = _body_pieces(body_solid, body)
     return FingerSide(
         base=base,
         insert=insert,
-        pieces=pieces,
+        pieces=_body_pieces(body_solid),
         volume=float(base_solid.volume() + insert_solid.volume()),
         face_offset=x_face,
         contact_offset=x_contact,
         section_thickness=_section_thickness(removed_mesh, T, B, z),
-        collision_model=collision_model_name([model] + [TRIANGLE_SWEEP] * triangle_sweep),
+        collision_model=collision_model_name([TRIANGLE_SWEEP] * triangle_sweep),
     )
 
 

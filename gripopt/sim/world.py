@@ -26,11 +26,17 @@ pybullet cannot build a compound of convex meshes from in-memory vertices
 own link on a fixed joint: it moves rigidly with its finger and costs no degree of
 freedom. Objects made of convex pieces are built the same way. pybullet numbers links
 depth-first whatever the order they are passed in, so they are passed depth-first.
+A body keeps at most :data:`MAX_LINKS` links, so a finger of more pieces than its share
+(:data:`MAX_FINGER_LINKS`; a part-shaped finger of a finely curved part) groups them:
+each link is then a compound of consecutive pieces, read from an OBJ file with one
+object per piece (pybullet makes each object of a mesh file a convex child).
 """
 
 from __future__ import annotations
 
 import operator
+import os
+import tempfile
 import threading
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -60,6 +66,9 @@ GEAR_FORCE = 1.0e5
 MAX_LINKS = 127
 """Links per multibody beyond the base that pybullet keeps (measured: more are dropped
 without a warning, and with them the collision pieces they carry)."""
+
+MAX_FINGER_LINKS = (MAX_LINKS - 2) // 2
+"""Links of one finger: the gripper's :data:`MAX_LINKS` less its two carriages, halved."""
 
 LIFT_JOINT = 0
 MOTION_JOINT = 1
@@ -245,6 +254,38 @@ def _mesh_shape(client: int, vertices: np.ndarray, margin: float) -> int:
     return shape
 
 
+def _compound_shape(client: int, hulls: Sequence[np.ndarray], margin: float,
+                    is_visual: bool, rgba: Sequence[float], scratch: str) -> tuple[int, int]:
+    """A compound collision shape of convex ``hulls`` (each (n, 3) m) with collision
+    margin ``margin``, and its visual shape (-1 unless ``is_visual``).
+
+    Written as an OBJ file with one object per hull, which pybullet reads into one convex
+    child each; the margin reaches the children through a throw-away base body, as in
+    :func:`_mesh_shape` (measured: a 0.5 mm gap to a child reads 0.4 mm at a 0.1 mm
+    margin). pybullet reads the file again when a body using the shape is created, so
+    it stays in the directory ``scratch`` until the caller's bodies exist.
+    """
+    kw = {"physicsClientId": client}
+    lines, offset = [], 1
+    for index, vertices in enumerate(hulls):
+        lines.append(f"o piece{index}")
+        lines.extend(f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in vertices)
+        lines.extend(f"f {a + offset} {b + offset} {c + offset}"
+                     for a, b, c in hull_faces(vertices))
+        offset += len(vertices)
+    path = os.path.join(scratch, f"link{len(os.listdir(scratch))}.obj")
+    with open(path, "w") as file:
+        file.write("\n".join(lines) + "\n")
+    shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=path, **kw)
+    visual = (pybullet.createVisualShape(pybullet.GEOM_MESH, fileName=path,
+                                         rgbaColor=list(rgba), **kw)
+              if is_visual else -1)
+    holder = pybullet.createMultiBody(0.0, shape, **kw)
+    pybullet.changeDynamics(holder, -1, collisionMargin=margin, **kw)
+    pybullet.removeBody(holder, **kw)
+    return shape, visual
+
+
 def _mesh_visual(client: int, vertices: np.ndarray, rgba: Sequence[float]) -> int:
     vertices = np.asarray(vertices, dtype=float)
     return pybullet.createVisualShape(
@@ -299,52 +340,64 @@ def build_gripper(
     flip_z = (0.0, 0.0, 1.0, 0.0)  # 180 deg about z: the right finger faces the left one
 
     def pieces(hulls):
-        shapes = [_mesh_shape(client, h, collision_margin) for h in hulls]
-        visuals = (
-            [_mesh_visual(client, h, (0.2, 0.4, 0.8, 1.0)) for h in hulls]
-            if is_visual
-            else [-1] * len(hulls)
-        )
-        masses = np.maximum(np.array([piece_volume(h) for h in hulls]) * FINGER_DENSITY, 1.0e-4)
+        """Per link of a finger: its collision shape, visual shape and mass."""
+        rgba = (0.2, 0.4, 0.8, 1.0)
+        groups = np.array_split(np.arange(len(hulls)), min(len(hulls), MAX_FINGER_LINKS))
+        shapes, visuals, masses = [], [], []
+        for group in groups:
+            members = [hulls[i] for i in group]
+            if len(members) == 1:
+                shapes.append(_mesh_shape(client, members[0], collision_margin))
+                visuals.append(_mesh_visual(client, members[0], rgba) if is_visual else -1)
+            else:
+                shape, visual = _compound_shape(client, members, collision_margin,
+                                                is_visual, rgba, scratch)
+                shapes.append(shape)
+                visuals.append(visual)
+            masses.append(max(sum(piece_volume(h) for h in members) * FINGER_DENSITY,
+                              1.0e-4))
         return shapes, visuals, masses
 
     # Per link: mass, collision, visual, position, orientation, parent (0 = base), type,
     # axis. pybullet renumbers links depth-first, so they are listed depth-first here:
     # lift, motion, left finger, its extra pieces, right finger, its extra pieces.
-    right_joint = 2 + len(sides[0])
+    right_joint = 2 + min(len(sides[0]), MAX_FINGER_LINKS)
     links = [
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 0, pybullet.JOINT_PRISMATIC, (0, 0, -1)),
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 1, pybullet.JOINT_PRISMATIC, (0, 1, 0)),
     ]
-    for hulls, joint, position, orientation in ((sides[0], 2, (-opening, 0, 0), identity),
-                                                (sides[1], right_joint, (opening, 0, 0), flip_z)):
-        shapes, visuals, masses = pieces(hulls)
-        links.append((masses[0], shapes[0], visuals[0], position, orientation, 2,
-                      pybullet.JOINT_PRISMATIC, (1, 0, 0)))
-        links.extend((masses[i], shapes[i], visuals[i], (0, 0, 0), identity, joint + 1,
-                      pybullet.JOINT_FIXED, (0, 0, 0)) for i in range(1, len(hulls)))
-    n_links = len(links)
-    body = pybullet.createMultiBody(
-        baseMass=0.0,
-        baseCollisionShapeIndex=-1,
-        baseVisualShapeIndex=-1,
-        basePosition=(0.0, 0.0, 0.0),
-        baseOrientation=TCP_ORIENTATION,
-        linkMasses=[float(link[0]) for link in links],
-        linkCollisionShapeIndices=[link[1] for link in links],
-        linkVisualShapeIndices=[link[2] for link in links],
-        linkPositions=[link[3] for link in links],
-        linkOrientations=[link[4] for link in links],
-        linkInertialFramePositions=[(0, 0, 0)] * n_links,
-        linkInertialFrameOrientations=[identity] * n_links,
-        linkParentIndices=[link[5] for link in links],
-        linkJointTypes=[link[6] for link in links],
-        linkJointAxis=[link[7] for link in links],
-        physicsClientId=client,
-    )
+    # Compound links read their OBJ files again when the body is created (_compound_shape).
+    with tempfile.TemporaryDirectory(prefix="gripopt-pieces-") as scratch:
+        for hulls, joint, position, orientation in (
+                (sides[0], 2, (-opening, 0, 0), identity),
+                (sides[1], right_joint, (opening, 0, 0), flip_z)):
+            shapes, visuals, masses = pieces(hulls)
+            links.append((masses[0], shapes[0], visuals[0], position, orientation, 2,
+                          pybullet.JOINT_PRISMATIC, (1, 0, 0)))
+            links.extend((masses[i], shapes[i], visuals[i], (0, 0, 0), identity, joint + 1,
+                          pybullet.JOINT_FIXED, (0, 0, 0)) for i in range(1, len(shapes)))
+        n_links = len(links)
+        body = pybullet.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=-1,
+            baseVisualShapeIndex=-1,
+            basePosition=(0.0, 0.0, 0.0),
+            baseOrientation=TCP_ORIENTATION,
+            linkMasses=[float(link[0]) for link in links],
+            linkCollisionShapeIndices=[link[1] for link in links],
+            linkVisualShapeIndices=[link[2] for link in links],
+            linkPositions=[link[3] for link in links],
+            linkOrientations=[link[4] for link in links],
+            linkInertialFramePositions=[(0, 0, 0)] * n_links,
+            linkInertialFrameOrientations=[identity] * n_links,
+            linkParentIndices=[link[5] for link in links],
+            linkJointTypes=[link[6] for link in links],
+            linkJointAxis=[link[7] for link in links],
+            physicsClientId=client,
+        )
     finger_joints = (2, right_joint)
     left = tuple(range(2, right_joint))
-    right = tuple(range(right_joint, right_joint + len(sides[1])))
+    right = tuple(range(right_joint, n_links))
     for link in range(-1, n_links):
         # No damping anywhere: the drives and contacts alone decide the motion.
         pybullet.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0,
