@@ -202,3 +202,15 @@ def test_exact_convex_pieces_open_a_void_inside_the_solid():
 def test_exact_convex_pieces_beyond_the_piece_budget_is_a_geometry_error():
     with pytest.raises(GeometryError, match="more than 1 convex pieces"):
         exact_convex_pieces(_blank_minus_groove(), max_pieces=1)
+
+
+def test_a_mesh_of_overlapping_shells_becomes_their_union():
+    """Two 10 mm cubes overlapping by half: one solid of 1.5 cm³, not two of 1 cm³."""
+    first = trimesh.creation.box((0.01,) * 3)
+    second = trimesh.creation.box((0.01,) * 3).apply_translation((0.005, 0.0, 0.0))
+    solid = to_manifold(trimesh.util.concatenate([first, second]))
+    assert solid.volume() == pytest.approx(1.5e-6, rel=1e-9)
+    assert len(solid.decompose()) == 1
+    # the blank minus it: its imprint, exactly
+    blank = manifold3d.Manifold.cube((0.04, 0.04, 0.04), center=True)
+    assert (blank - solid).volume() == pytest.approx(64e-6 - 1.5e-6, rel=1e-9)

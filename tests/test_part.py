@@ -46,6 +46,32 @@ def test_mesh_part_is_decomposed_into_pieces_in_its_principal_frame(tmp_path, mo
     assert np.linalg.norm(points.mean(axis=0)) < 0.01
 
 
+def test_a_part_of_convex_shells_is_simulated_on_them_without_coacd(tmp_path, monkeypatch):
+    """A part made of overlapping convex blobs (a collision model of convex pieces, such
+    as pybullet_data's random objects): each shell is a piece, exactly, and CoACD (here a
+    stand-in that would abort) is never called."""
+    monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(part_module, "DECOMPOSITION", "tests.test_part:abort_decomposition")
+    blobs = [trimesh.creation.icosphere(2, 0.01).apply_translation((0.012 * i, 0.0, 0.0))
+             for i in range(3)]
+    blobs.append(trimesh.creation.box((0.02, 0.01, 0.01)))
+    shape = trimesh.util.concatenate(blobs)
+    model = part_model(shape.vertices, shape.faces, 0.05, "none")
+    assert len(model.hulls) == 4
+    volumes = sorted(trimesh.convex.convex_hull(h).volume for h in model.hulls)
+    assert volumes == pytest.approx(sorted(b.volume for b in blobs), rel=1e-9)
+
+
+def test_a_part_with_a_non_convex_shell_goes_to_coacd(tmp_path, monkeypatch):
+    monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path))
+    shape = trimesh.util.concatenate([_l_shape(),
+                                      trimesh.creation.box((0.01,) * 3).apply_translation(
+                                          (0.1, 0.0, 0.0))])
+    model = part_model(shape.vertices, shape.faces, 0.05, "none")
+    assert len(model.hulls) >= 3  # the L in two or more, the box
+    assert list((tmp_path / "coacd").glob("*.npz"))
+
+
 def test_decomposition_is_cached_and_a_corrupt_entry_is_rebuilt(tmp_path, monkeypatch):
     monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path))
     shape = _l_shape()

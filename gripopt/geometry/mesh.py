@@ -57,6 +57,10 @@ def to_manifold(
 ) -> manifold3d.Manifold:
     """Convert a trimesh mesh to a manifold3d solid (double precision).
 
+    A mesh of several shells that overlap (a part exported as a set of convex blobs) is
+    the union of its shells: manifold3d's booleans assume a surface that does not cross
+    itself, and gave pieces standing 0.1 mm proud of such a part's imprint.
+
     Parameters
     ----------
     mesh : trimesh.Trimesh
@@ -80,7 +84,12 @@ def to_manifold(
             tri_verts=np.array(mesh.faces, dtype=np.uint64, order="C"),
         )
     )
-    return check_manifold_status(solid, step)
+    solid = check_manifold_status(solid, step)
+    shells = solid.decompose()
+    if len(shells) > 1 and all(shell.volume() > 0 for shell in shells):
+        solid = check_manifold_status(
+            manifold3d.Manifold.batch_boolean(shells, manifold3d.OpType.Add), step)
+    return solid
 
 
 def from_manifold(solid: manifold3d.Manifold) -> trimesh.Trimesh:

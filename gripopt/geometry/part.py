@@ -1,11 +1,14 @@
-"""The part as the simulator sees it: an exact primitive or CoACD convex pieces.
+"""The part as the simulator sees it: an exact primitive, its own convex shells, or CoACD
+convex pieces.
 
 The simulator's body frame of a part is its centre of mass with the principal axes of
 inertia (pybullet reports a body's pose in that frame). :class:`PartModel` keeps the
 transform from the part's mesh frame (the user's object frame) to that body frame, so
 poses can be given and reported in the user's frame.
 
-Mesh parts are decomposed with CoACD (docs/concepts.md: pybullet's VHACD fills slots and
+A mesh part whose every shell (connected component) is convex, as a collision model
+exported as a set of convex blobs is, is simulated on those shells exactly. Other mesh
+parts are decomposed with CoACD (docs/concepts.md: pybullet's VHACD fills slots and
 cavities). Decompositions are cached on disk by the mesh's content hash in
 ``$GRIPOPT_CACHE`` (default ``~/.cache/gripopt``) as ``coacd/<sha256>.npz``; an entry
 that cannot be read back is rebuilt, never trusted.
@@ -30,9 +33,15 @@ from gripopt.common.errors import GripoptError
 COACD_THRESHOLD = 0.03  # concavity; 0.05 (CoACD's default) merges shallow grooves of small parts
 
 MAX_PART_PIECES = 100
-"""A part decomposed into more pieces is decomposed again with CoACD merging down to this
-many: the simulator carries each piece as a link of one body, and pybullet keeps at most
-127 (measured: the bevel gear's 157 pieces lost 30 of them without a warning)."""
+"""CoACD merges a part's pieces down to this many: the simulator carries each piece as a
+link of one body, and pybullet keeps at most 127 (measured: the bevel gear's 157 pieces
+lost 30 of them without a warning). Asking for it in CoACD's one run gives the pieces an
+unlimited run gives where they are fewer (measured on the trapezoid's variants), and
+saves a second run where they are more."""
+
+#: A shell counts as convex when its convex hull exceeds it by at most this volume, m³
+#: (0.001 mm³, as for a finger body's exact pieces).
+CONVEX_SHELL_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -111,7 +120,7 @@ def part_model(vertices: np.ndarray, faces: np.ndarray, mass: float, primitive: 
     faces : (m, 3) int
     mass : float, kg
     primitive : {"none", "box", "cylinder", "sphere"}
-        "none" decomposes the mesh with CoACD (cached).
+        "none": the mesh's own shells when every one is convex, else CoACD's pieces (cached).
     """
     mesh = trimesh.Trimesh(vertices, faces, process=False)
     if primitive != "none":
@@ -132,8 +141,8 @@ def part_model(vertices: np.ndarray, faces: np.ndarray, mass: float, primitive: 
     mesh_from_body = np.eye(4)
     mesh_from_body[:3, :3] = axes
     mesh_from_body[:3, 3] = density_mesh.center_mass
-    pieces = convex_pieces(vertices, faces)
-    if len(pieces) > MAX_PART_PIECES:
+    pieces = _convex_shells(vertices, faces)
+    if pieces is None or len(pieces) > MAX_PART_PIECES:
         pieces = convex_pieces(vertices, faces, max_pieces=MAX_PART_PIECES)
     body_from_mesh = np.linalg.inv(mesh_from_body)
     hulls = tuple(p @ body_from_mesh[:3, :3].T + body_from_mesh[:3, 3] for p in pieces)
@@ -142,6 +151,19 @@ def part_model(vertices: np.ndarray, faces: np.ndarray, mass: float, primitive: 
     return PartModel(
         "hulls", (), hulls, mass, np.maximum(moments, 1e-12), mesh_from_body, max_radius
     )
+
+
+def _convex_shells(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, ...] | None:
+    """The vertices of each shell of the mesh if every shell is a closed convex solid,
+    else None. Shells may overlap: the union is the part either way."""
+    merged = trimesh.Trimesh(vertices, faces)  # merged vertices: shells by connectivity
+    shells = merged.split(only_watertight=False)
+    for shell in shells:
+        if not shell.is_watertight or shell.volume <= 0:
+            return None
+        if shell.convex_hull.volume - shell.volume > CONVEX_SHELL_TOLERANCE:
+            return None
+    return tuple(np.array(shell.vertices, dtype=float) for shell in shells)
 
 
 def _primitive_inertia(kind: str, dimensions: tuple[float, ...], mass: float) -> np.ndarray:
