@@ -118,3 +118,19 @@ def test_a_decomposition_that_dies_is_an_error_not_the_end(
     # this process lives on and decomposes with CoACD again
     monkeypatch.setattr(part_module, "DECOMPOSITION", "gripopt.geometry.decomposition:run_coacd")
     assert len(convex_pieces(shape.vertices, shape.faces)) >= 2
+
+
+def test_a_part_of_more_convex_shells_than_a_body_holds_goes_to_coacd(monkeypatch):
+    from gripopt.geometry.part import MAX_SHELL_PIECES
+
+    calls = []
+    monkeypatch.setattr(part_module, "convex_pieces",
+                        lambda v, f, max_pieces=-1: calls.append(max_pieces) or (v,))
+    blobs = [trimesh.creation.box((0.001,) * 3).apply_translation((0.002 * i, 0.0, 0.0))
+             for i in range(MAX_SHELL_PIECES + 1)]
+    too_many = trimesh.util.concatenate(blobs)
+    part_model(too_many.vertices, too_many.faces, 0.05, "none")
+    assert calls == [part_module.MAX_PART_PIECES]
+    just_enough = trimesh.util.concatenate(blobs[:-1])
+    part_model(just_enough.vertices, just_enough.faces, 0.05, "none")
+    assert len(calls) == 1  # MAX_SHELL_PIECES shells: simulated as they are

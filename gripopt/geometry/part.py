@@ -43,6 +43,11 @@ saves a second run where they are more."""
 #: (0.001 mm³, as for a finger body's exact pieces).
 CONVEX_SHELL_TOLERANCE = 1e-12
 
+#: The most convex shells a part is simulated on as they are: pybullet's 127 links of a
+#: body beyond its base carry all but the first, and the support hull
+#: (``gripopt.sim.world.build_object``). A part of more goes to CoACD.
+MAX_SHELL_PIECES = 127
+
 
 @dataclass(frozen=True)
 class PrimitiveFit:
@@ -142,7 +147,7 @@ def part_model(vertices: np.ndarray, faces: np.ndarray, mass: float, primitive: 
     mesh_from_body[:3, :3] = axes
     mesh_from_body[:3, 3] = density_mesh.center_mass
     pieces = _convex_shells(vertices, faces)
-    if pieces is None or len(pieces) > MAX_PART_PIECES:
+    if pieces is None or len(pieces) > MAX_SHELL_PIECES:
         pieces = convex_pieces(vertices, faces, max_pieces=MAX_PART_PIECES)
     body_from_mesh = np.linalg.inv(mesh_from_body)
     hulls = tuple(p @ body_from_mesh[:3, :3].T + body_from_mesh[:3, 3] for p in pieces)
