@@ -44,6 +44,11 @@ PART_SHAPED_TASKS = {"trapezoid": "tasks/trapezoid_eol.yaml"}
 SEARCH_GRIDS = {"magnet": ("tasks/magnet.yaml", {"d": (2.5e-3, 5e-3, 2)})}
 
 
+#: A smaller part from elsewhere than the bench's (334 faces in 6 convex shells).
+FOREIGN_PART = "random_urdfs/588"
+FOREIGN_PART_OVERRIDES = ["sms.grid_points=6"]
+
+
 @pytest.fixture(scope="module")
 def bench():
     messages = []
@@ -58,6 +63,8 @@ def bench():
         part_shaped_overrides=PART_SHAPED_OVERRIDES,
         part_shaped_tasks=PART_SHAPED_TASKS,
         search_grids=SEARCH_GRIDS,
+        foreign_part=FOREIGN_PART,
+        foreign_part_overrides=FOREIGN_PART_OVERRIDES,
     )
     return result, messages
 
@@ -111,6 +118,7 @@ def _timings(result):
         yield result["part_shaped_end_to_end"][mode]["optimization_s"]
         yield result["part_shaped_end_to_end"][mode]["baselines_s"]
     yield result["part_shaped_end_to_end"]["full"]["magnet_optimization_s"]
+    yield result["foreign_part"]["first_evaluation_s"]
     yield result["optimization"]["wall_time_s"]
     yield result["optimization"]["run_wall_time_s"]
     yield from result["peak_rss_mb"].values()
@@ -289,3 +297,29 @@ def test_the_search_stage_sets_auto_beside_coordinate_and_the_grid(bench):
     assert row["time_ratio"] == pytest.approx(row["auto_s"] / row["coordinate_s"])
     assert 0 <= row["auto_f"] <= 1 and 0 <= row["grid_best_f"] <= 1
     assert row["auto_trials"] > 0 and row["coordinate_trials"] > 0
+
+
+def test_the_foreign_part_is_evaluated_on_a_cold_cache_of_its_own(bench, monkeypatch):
+    import os
+
+    result, _ = bench
+    section = result["foreign_part"]
+    assert section["part"] == FOREIGN_PART and section["n_trials"] == 2
+    assert section["collision_model"] == "exact"
+    assert result["settings"]["foreign_part_overrides"] == FOREIGN_PART_OVERRIDES
+    assert os.environ.get("GRIPOPT_CACHE") != "" and "gripopt-bench-" not in \
+        os.environ.get("GRIPOPT_CACHE", "")  # the cache setting is back
+
+
+def test_the_foreign_part_task_is_the_object_centred_at_40_mm(tmp_path):
+    import trimesh
+
+    from gripopt.jobs.bench import foreign_part_task
+    from gripopt.task import load_task
+
+    path = foreign_part_task(FOREIGN_PART, tmp_path)
+    mesh = trimesh.load(tmp_path / "part.stl")
+    assert mesh.extents.max() == pytest.approx(40.0, rel=1e-6)
+    np.testing.assert_allclose(mesh.bounds.mean(axis=0), 0.0, atol=1e-6)
+    task = load_task(path)
+    assert task.finger.family == "sms_cutout" and task.evaluation.n_trials == 2

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import trimesh
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor, default_jobs
@@ -82,7 +83,44 @@ TARGETS = {
     "engine_ratio": 0.5,  # MuJoCo's per-trial cost / pybullet's on the magnet scene
     "search_regret": 0.01,  # the dense grid's best f - the auto search's chosen f
     "search_time_ratio": 1.5,  # the auto search's wall time / the coordinate search's
+    "foreign_part_s": 60.0,  # s, the first evaluation of a 2,500-face part, cold cache
 }
+
+#: The part from elsewhere whose first evaluation the bench times: a pybullet_data object
+#: nobody here made (2,552 faces: 123 overlapping convex blobs).
+FOREIGN_PART = "random_urdfs/123"
+
+#: Its task: the part centred, scaled to a 40 mm largest extent and written as an STL in
+#: mm, through ``sms_cutout`` fingers with a planned grasp; 2 perturbed trials.
+FOREIGN_PART_TASK = """\
+name: foreign_part
+object: {mesh: part.stl, units: mm, mass: 60 g, friction: 0.5}
+gripper: {stroke: 60 mm, max_force: 20 N, closing_speed: 50 mm/s, finger_length: 100 mm,
+          finger_thickness: 20 mm, tcp_offset: 75 mm}
+grasp: auto
+uncertainty:
+  generator: sobol
+  distribution: uniform
+  bounds: {y: 1 mm, Rx: 2 deg, Ry: 2 deg, Rz: 2 deg}
+finger:
+  family: sms_cutout
+  B: {min: 10 mm, max: 40 mm}
+  t: {min: 0.5 mm, max: 10 mm}
+  d: {min: 0 mm, max: 4 mm, start: 1 mm}
+  w: {min: 0 mm, max: 4 mm, start: 0 mm}
+  alpha1: {min: 0 deg, max: 180 deg, start: 90 deg}
+  alpha2: {min: 0 deg, max: 180 deg, start: 90 deg}
+  material: {youngs_modulus: 1.7 GPa, stress_limit: 25 MPa}
+sms: {holding_force: 20 N, allowable_pressure: 0.1 MPa, insert_youngs_modulus: 5 MPa,
+      insert_thickness: 4 mm, stiffness_ratio: 2, safety_offset: 2 mm,
+      alignment_tolerance: 2 mm, print_resolution: 0.4 mm, grid_points: 12}
+objective:
+  weights: {S: 0.1, C: 0, A: 1, W: 0.1, R: 0, T: 0.01, V: 0.01, K: 0.1}
+  volume_limit: 200 cm^3
+evaluation: {n_trials: 2, seed: 1, timestep: 1 ms, solver_iterations: 50,
+             lift_distance: 50 mm, motion_distance: 0 mm, hold_time: 0.2 s}
+"""
+
 
 #: The search stage's cutout tasks, each with its dense reference grid: per free variable
 #: (lower, upper, points) in SI units, 4 x 5 x 4 x 4 = 320 designs over the region the
@@ -531,6 +569,15 @@ MEASUREMENTS = (
         1.0,
         2,
     ),
+    Measurement(
+        "foreign_part_first_evaluation",
+        f"first evaluation of {FOREIGN_PART}, cold cache",
+        ("foreign_part", "first_evaluation_s"),
+        "s",
+        1.0,
+        1,
+        "foreign_part_s",
+    ),
 )
 
 
@@ -549,6 +596,8 @@ class _Context:
     part_shaped_overrides: tuple[str, ...] = ()
     part_shaped_tasks: dict[str, str] = field(default_factory=lambda: dict(PART_SHAPED_TASKS))
     search_grids: dict[str, tuple] = field(default_factory=lambda: dict(SEARCH_GRIDS))
+    foreign_part: str = FOREIGN_PART
+    foreign_part_overrides: tuple[str, ...] = ()
     # Per sample, the peak RSS (VmHWM, KiB) of each live worker.
     children_peaks_kib: list[list[int]] = field(default_factory=list)
 
@@ -854,6 +903,46 @@ def _end_to_end(job: Callable, task_path: Path, overrides: Sequence[str]) -> tup
     return time.perf_counter() - start, result
 
 
+def foreign_part_task(name: str, directory: Path) -> Path:
+    """Write ``pybullet_data``'s object ``name`` (e.g. "random_urdfs/123") as ``part.stl``
+    (centred, largest extent 40 mm, in mm) and :data:`FOREIGN_PART_TASK` beside it into
+    ``directory``; return the task's path."""
+    import pybullet_data
+
+    mesh = trimesh.load(Path(pybullet_data.getDataPath()) / name / f"{Path(name).name}.obj",
+                        force="mesh")
+    mesh.apply_translation(-mesh.bounds.mean(axis=0))
+    mesh.apply_scale(40.0 / mesh.extents.max())
+    mesh.export(directory / "part.stl")
+    path = directory / "foreign_part.yaml"
+    path.write_text(FOREIGN_PART_TASK)
+    return path
+
+
+def _stage_foreign_part(ctx: _Context) -> dict:
+    """The first ``gripopt evaluate`` of a part from elsewhere, from loading its task to
+    its indices, on a cold decomposition cache (all cores)."""
+    from gripopt.jobs.evaluate import evaluate
+
+    _shutdown_worker_pool()
+    with tempfile.TemporaryDirectory(prefix="gripopt-bench-") as directory:
+        task_path = foreign_part_task(ctx.foreign_part, Path(directory))
+        cache = os.environ.get("GRIPOPT_CACHE")
+        os.environ["GRIPOPT_CACHE"] = str(Path(directory) / "cache")
+        try:
+            start = time.perf_counter()
+            result = evaluate(task_path, overrides=list(ctx.foreign_part_overrides))
+            seconds = time.perf_counter() - start
+        finally:
+            if cache is None:
+                del os.environ["GRIPOPT_CACHE"]
+            else:
+                os.environ["GRIPOPT_CACHE"] = cache
+    return {"foreign_part": {"part": ctx.foreign_part, "first_evaluation_s": seconds,
+                             "n_trials": result.evaluation.n_trials,
+                             "collision_model": result.evaluation.collision_model}}
+
+
 def _stage_search(ctx: _Context) -> dict:
     """The auto search against the coordinate search (end to end, each into a fresh
     store, cold pools, alternately) and against the best of a dense grid evaluated on
@@ -961,6 +1050,8 @@ STAGES = (
         needs_optimization=True,
     ),
     Stage("engines", "per-trial cost of pybullet and MuJoCo", _stage_engines),
+    Stage("foreign_part", "first evaluation of a part from elsewhere, cold cache",
+          _stage_foreign_part),
     Stage("search", "auto search vs coordinate search and a dense grid", _stage_search,
           needs_optimization=True),
 )
@@ -982,6 +1073,8 @@ def run_bench(
     part_shaped_overrides: Sequence[str] = (),
     part_shaped_tasks: dict[str, str] | None = None,
     search_grids: dict[str, tuple] | None = None,
+    foreign_part: str = FOREIGN_PART,
+    foreign_part_overrides: Sequence[str] = (),
 ) -> dict:
     """Measure the figures of docs/performance.md side by side in one run.
 
@@ -1011,6 +1104,10 @@ def run_bench(
     search_grids : dict or None
         The search stage's tasks and reference grids (:data:`SEARCH_GRIDS`, the
         default); the optimization overrides apply to them too.
+    foreign_part : str
+        The ``pybullet_data`` object whose first evaluation is timed (:data:`FOREIGN_PART`).
+    foreign_part_overrides : sequence of str
+        Overrides for its task (tests shrink it).
 
     Returns
     -------
@@ -1046,6 +1143,8 @@ def run_bench(
             PART_SHAPED_TASKS if part_shaped_tasks is None else part_shaped_tasks
         ),
         search_grids=dict(SEARCH_GRIDS if search_grids is None else search_grids),
+        foreign_part=foreign_part,
+        foreign_part_overrides=tuple(foreign_part_overrides),
     )
     result: dict[str, Any] = {
         "machine": machine(),
@@ -1059,6 +1158,8 @@ def run_bench(
             "part_shaped_overrides": list(part_shaped_overrides),
             "part_shaped_tasks": dict(ctx.part_shaped_tasks),
             "search_tasks": {key: path for key, (path, _) in ctx.search_grids.items()},
+            "foreign_part": foreign_part,
+            "foreign_part_overrides": list(foreign_part_overrides),
         },
         "stages": [],
     }
