@@ -323,3 +323,23 @@ def test_the_foreign_part_task_is_the_object_centred_at_40_mm(tmp_path):
     np.testing.assert_allclose(mesh.bounds.mean(axis=0), 0.0, atol=1e-6)
     task = load_task(path)
     assert task.finger.family == "sms_cutout" and task.evaluation.n_trials == 2
+
+
+def test_only_the_stages_asked_for_run():
+    result = run_bench(MAGNET, n_trials=1, repeats=1, stages=["sms"])
+    assert [stage["name"] for stage in result["stages"]] == ["sms"]
+    assert "sms" in result and "overhead" not in result
+    with pytest.raises(ValueError, match="Got \\['nope'\\]"):
+        run_bench(MAGNET, stages=["nope"])
+
+
+def test_the_stage_option_names_every_stage_and_refuses_others(capsys):
+    from gripopt.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["bench", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert all(stage.name in text for stage in STAGES)
+    assert main(["bench", "--stage", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert "--stage" in err and "foreign_part" in err and "Traceback" not in err

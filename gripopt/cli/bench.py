@@ -17,7 +17,8 @@ def add_bench(subparsers) -> None:
         "evaluator's per-trial cost, trials/s on 1 and 2 workers, the magnet task's "
         "optimization end to end, part-shaped finger trials and the trapezoid's stage 2 "
         "and baselines with and without cruise skipping, and peak memory.",
-        epilog="example: gripopt bench --json bench.json",
+        epilog="examples: gripopt bench --json bench.json; "
+        "gripopt bench --stage foreign_part",
     )
     parser.add_argument(
         "--task",
@@ -36,6 +37,14 @@ def add_bench(subparsers) -> None:
         action="store_true",
         help="skip the end-to-end runs (optimizations, baselines)",
     )
+    parser.add_argument(
+        "--stage",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="run only this stage (repeatable): overhead, throughput, optimization, "
+        "planning, sms, part_shaped, part_shaped_end_to_end, engines, foreign_part, search",
+    )
     parser.add_argument("--json", default=None, help="write the figures as JSON")
     parser.add_argument("--markdown", action="store_true", help="print a markdown table")
     parser.set_defaults(run=run_bench)
@@ -50,6 +59,7 @@ def run_bench(args) -> int:
         part_trials=args.part_trials,
         with_optimization=not args.no_optimization,
         json=args.json,
+        stages=args.stage,
         progress=_stage_lines,
     )
     print(result.summary(markdown=args.markdown))

@@ -1075,6 +1075,7 @@ def run_bench(
     search_grids: dict[str, tuple] | None = None,
     foreign_part: str = FOREIGN_PART,
     foreign_part_overrides: Sequence[str] = (),
+    stages: Sequence[str] | None = None,
 ) -> dict:
     """Measure the figures of docs/performance.md side by side in one run.
 
@@ -1108,6 +1109,8 @@ def run_bench(
         The ``pybullet_data`` object whose first evaluation is timed (:data:`FOREIGN_PART`).
     foreign_part_overrides : sequence of str
         Overrides for its task (tests shrink it).
+    stages : sequence of str or None
+        Run only these stages (names of :data:`STAGES`); None: all of them.
 
     Returns
     -------
@@ -1128,6 +1131,10 @@ def run_bench(
         raise ValueError(
             f"The 'n_part_trials' parameter of run_bench must be ≥ 1. Got {n_part_trials}."
         )
+    unknown = sorted(set(stages or ()) - {stage.name for stage in STAGES})
+    if unknown:
+        raise ValueError(f"The 'stages' parameter of run_bench must name stages of "
+                         f"{[stage.name for stage in STAGES]}. Got {unknown}.")
     path = _resolve_task_path(task_path)
     ctx = _Context(
         task_path=path,
@@ -1160,11 +1167,14 @@ def run_bench(
             "search_tasks": {key: path for key, (path, _) in ctx.search_grids.items()},
             "foreign_part": foreign_part,
             "foreign_part_overrides": list(foreign_part_overrides),
+            "stages": None if stages is None else list(stages),
         },
         "stages": [],
     }
     for stage in STAGES:
         if stage.needs_optimization and not with_optimization:
+            continue
+        if stages is not None and stage.name not in stages:
             continue
         ctx.progress(stage.label)
         start, cpu_start = time.perf_counter(), _cpu_seconds()
@@ -1270,6 +1280,7 @@ def bench(
     part_shaped_overrides: Sequence[str] = (),
     part_shaped_tasks: dict[str, str] | None = None,
     search_grids: dict[str, tuple] | None = None,
+    stages: Sequence[str] | None = None,
     progress: Progress | None = None,
 ) -> BenchResult:
     """Measure the performance figures of docs/performance.md side by side in one run.
@@ -1306,6 +1317,8 @@ def bench(
     search_grids : dict, optional
         The search stage's cutout tasks and their reference grids, default
         :data:`SEARCH_GRIDS` (key -> (task path, {variable: (lower, upper, points)})).
+    stages : sequence of str, optional
+        Run only these stages (``--stage``, names of :data:`STAGES`); default all.
     progress : callable, optional
         ``progress(stage, 0, 1)`` as each stage starts, ``progress(stage, 1, 1)`` as it
         ends (``stage`` its label).
@@ -1322,26 +1335,37 @@ def bench(
     >>> figures = gripopt.bench(trials=20, with_optimization=False, json="bench.json")
     >>> figures.passed
     """
-    from gripopt.task import Evaluation, declared_field, integer, option_value, read_input_text
+    from gripopt.task import (
+        Evaluation,
+        choice,
+        declared_field,
+        integer,
+        option_value,
+        read_input_text,
+    )
 
     option_value("--trials", trials, declared_field(Evaluation, "n_trials"))
+    names = [stage.name for stage in STAGES]
+    for name in stages or ():
+        option_value("--stage", name, choice(names[0], names))
     option_value("--part-trials", part_trials, integer(8, 1))
     json_path = checked_output_file(json, "--json")
     read_input_text(_resolve_task_path(task), "task file")  # a missing task fails now
-    stages = _StageProgress(progress or (lambda what, done, total: None))
+    progress_lines = _StageProgress(progress or (lambda what, done, total: None))
     figures = run_bench(
         task,
         n_trials=trials,
         repeats=repeats,
         with_optimization=with_optimization,
         optimization_overrides=optimization_overrides,
-        progress=stages,
+        progress=progress_lines,
         n_part_trials=part_trials,
         part_shaped_overrides=part_shaped_overrides,
         part_shaped_tasks=part_shaped_tasks,
         search_grids=search_grids,
+        stages=stages,
     )
-    stages.finish()
+    progress_lines.finish()
     result = BenchResult(figures)
     if json_path is None:
         return result
