@@ -425,3 +425,17 @@ def test_validation_intervals_are_the_same_on_the_workers(monkeypatch, tmp_path)
     m = script.measure(task, tmp_path, repeats=1)  # raises if the intervals differ
     assert m["n_intervals"] >= 2 and len(m["times"]) == 1
     assert all(low <= high for low, high in m["intervals"])
+
+
+def test_foreign_parts_run_to_the_end_on_a_cold_cache_of_their_own(monkeypatch):
+    import os
+
+    script = load_benchmark("foreign_parts", monkeypatch)
+    cache = os.environ.get("GRIPOPT_CACHE")
+    tiny = ("evaluation.n_trials=1", "optimizer.method=coordinate", "optimizer.n_points=2",
+            "optimizer.max_passes=1", "sms.grid_points=6")
+    (row,) = script.measure(("random_urdfs/588",), ("sms",), tiny)
+    assert os.environ.get("GRIPOPT_CACHE") == cache  # the user's cache setting is back
+    assert row["completed"] and row["seconds"] > 0 and row["simulated"] >= 1
+    assert set(row["best"]) == {"B", "t"} and 0.0 <= row["f"] <= 1.0
+    assert "random_urdfs/588   sms        completed" in script.format_rows([row])

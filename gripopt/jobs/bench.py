@@ -90,35 +90,32 @@ TARGETS = {
 #: nobody here made (2,552 faces: 123 overlapping convex blobs).
 FOREIGN_PART = "random_urdfs/123"
 
-#: Its task: the part centred, scaled to a 40 mm largest extent and written as an STL in
-#: mm, through ``sms_cutout`` fingers with a planned grasp; 2 perturbed trials.
+#: Its task (a template: ``{family}``, and ``{slot}`` the slot's variables of
+#: ``sms_cutout``): the part centred, scaled to a 40 mm largest extent and written as an
+#: STL in mm, through part-shaped fingers with a planned grasp; 2 perturbed trials.
 FOREIGN_PART_TASK = """\
 name: foreign_part
-object: {mesh: part.stl, units: mm, mass: 60 g, friction: 0.5}
-gripper: {stroke: 60 mm, max_force: 20 N, closing_speed: 50 mm/s, finger_length: 100 mm,
-          finger_thickness: 20 mm, tcp_offset: 75 mm}
+object: {{mesh: part.stl, units: mm, mass: 60 g, friction: 0.5}}
+gripper: {{stroke: 60 mm, max_force: 20 N, closing_speed: 50 mm/s, finger_length: 100 mm,
+          finger_thickness: 20 mm, tcp_offset: 75 mm}}
 grasp: auto
 uncertainty:
   generator: sobol
   distribution: uniform
-  bounds: {y: 1 mm, Rx: 2 deg, Ry: 2 deg, Rz: 2 deg}
+  bounds: {{y: 1 mm, Rx: 2 deg, Ry: 2 deg, Rz: 2 deg}}
 finger:
-  family: sms_cutout
-  B: {min: 10 mm, max: 40 mm}
-  t: {min: 0.5 mm, max: 10 mm}
-  d: {min: 0 mm, max: 4 mm, start: 1 mm}
-  w: {min: 0 mm, max: 4 mm, start: 0 mm}
-  alpha1: {min: 0 deg, max: 180 deg, start: 90 deg}
-  alpha2: {min: 0 deg, max: 180 deg, start: 90 deg}
-  material: {youngs_modulus: 1.7 GPa, stress_limit: 25 MPa}
-sms: {holding_force: 20 N, allowable_pressure: 0.1 MPa, insert_youngs_modulus: 5 MPa,
+  family: {family}
+  B: {{min: 10 mm, max: 40 mm}}
+  t: {{min: 0.5 mm, max: 10 mm}}
+{slot}  material: {{youngs_modulus: 1.7 GPa, stress_limit: 25 MPa}}
+sms: {{holding_force: 20 N, allowable_pressure: 0.1 MPa, insert_youngs_modulus: 5 MPa,
       insert_thickness: 4 mm, stiffness_ratio: 2, safety_offset: 2 mm,
-      alignment_tolerance: 2 mm, print_resolution: 0.4 mm, grid_points: 12}
+      alignment_tolerance: 2 mm, print_resolution: 0.4 mm, grid_points: 12}}
 objective:
-  weights: {S: 0.1, C: 0, A: 1, W: 0.1, R: 0, T: 0.01, V: 0.01, K: 0.1}
+  weights: {{S: 0.1, C: 0, A: 1, W: 0.1, R: 0, T: 0.01, V: 0.01, K: 0.1}}
   volume_limit: 200 cm^3
-evaluation: {n_trials: 2, seed: 1, timestep: 1 ms, solver_iterations: 50,
-             lift_distance: 50 mm, motion_distance: 0 mm, hold_time: 0.2 s}
+evaluation: {{n_trials: 2, seed: 1, timestep: 1 ms, solver_iterations: 50,
+             lift_distance: 50 mm, motion_distance: 0 mm, hold_time: 0.2 s}}
 """
 
 
@@ -903,10 +900,19 @@ def _end_to_end(job: Callable, task_path: Path, overrides: Sequence[str]) -> tup
     return time.perf_counter() - start, result
 
 
-def foreign_part_task(name: str, directory: Path) -> Path:
+#: The slot's variables of ``sms_cutout`` in :data:`FOREIGN_PART_TASK`.
+FOREIGN_PART_SLOT = """\
+  d: {min: 0 mm, max: 4 mm, start: 1 mm}
+  w: {min: 0 mm, max: 4 mm, start: 0 mm}
+  alpha1: {min: 0 deg, max: 180 deg, start: 90 deg}
+  alpha2: {min: 0 deg, max: 180 deg, start: 90 deg}
+"""
+
+
+def foreign_part_task(name: str, directory: Path, family: str = "sms_cutout") -> Path:
     """Write ``pybullet_data``'s object ``name`` (e.g. "random_urdfs/123") as ``part.stl``
-    (centred, largest extent 40 mm, in mm) and :data:`FOREIGN_PART_TASK` beside it into
-    ``directory``; return the task's path."""
+    (centred, largest extent 40 mm, in mm) and :data:`FOREIGN_PART_TASK` for ``family``
+    ("sms" or "sms_cutout") beside it into ``directory``; return the task's path."""
     import pybullet_data
 
     mesh = trimesh.load(Path(pybullet_data.getDataPath()) / name / f"{Path(name).name}.obj",
@@ -914,8 +920,9 @@ def foreign_part_task(name: str, directory: Path) -> Path:
     mesh.apply_translation(-mesh.bounds.mean(axis=0))
     mesh.apply_scale(40.0 / mesh.extents.max())
     mesh.export(directory / "part.stl")
-    path = directory / "foreign_part.yaml"
-    path.write_text(FOREIGN_PART_TASK)
+    path = directory / f"foreign_part_{family}.yaml"
+    slot = FOREIGN_PART_SLOT if family == "sms_cutout" else ""
+    path.write_text(FOREIGN_PART_TASK.format(family=family, slot=slot))
     return path
 
 
