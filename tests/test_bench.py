@@ -299,16 +299,12 @@ def test_the_search_stage_sets_auto_beside_coordinate_and_the_grid(bench):
     assert row["auto_trials"] > 0 and row["coordinate_trials"] > 0
 
 
-def test_the_foreign_part_is_evaluated_on_a_cold_cache_of_its_own(bench, monkeypatch):
-    import os
-
+def test_the_foreign_part_is_evaluated_in_a_process_of_its_own(bench):
     result, _ = bench
     section = result["foreign_part"]
     assert section["part"] == FOREIGN_PART and section["n_trials"] == 2
-    assert section["collision_model"] == "exact"
+    assert section["collision_model"] == "exact" and section["largest_process_mb"] > 0
     assert result["settings"]["foreign_part_overrides"] == FOREIGN_PART_OVERRIDES
-    assert os.environ.get("GRIPOPT_CACHE") != "" and "gripopt-bench-" not in \
-        os.environ.get("GRIPOPT_CACHE", "")  # the cache setting is back
 
 
 def test_the_foreign_part_task_is_the_object_centred_at_40_mm(tmp_path):

@@ -33,6 +33,7 @@ import json as json_module
 import os
 import platform
 import resource
+import subprocess
 import sys
 import tempfile
 import time
@@ -575,6 +576,14 @@ MEASUREMENTS = (
         1,
         "foreign_part_s",
     ),
+    Measurement(
+        "foreign_part_memory",
+        "its largest process (an upper bound)",
+        ("foreign_part", "largest_process_mb"),
+        "MB",
+        1.0,
+        0,
+    ),
 )
 
 
@@ -927,27 +936,31 @@ def foreign_part_task(name: str, directory: Path, family: str = "sms_cutout") ->
 
 
 def _stage_foreign_part(ctx: _Context) -> dict:
-    """The first ``gripopt evaluate`` of a part from elsewhere, from loading its task to
-    its indices, on a cold decomposition cache (all cores)."""
-    from gripopt.jobs.evaluate import evaluate
-
-    _shutdown_worker_pool()
+    """The first ``gripopt evaluate`` of a part from elsewhere as a user runs it: a new
+    process, from its start to its indices, on a cold decomposition cache (all cores).
+    Its own process keeps its memory out of the bench's rows; the largest process
+    reaped so far bounds its peak from above."""
     with tempfile.TemporaryDirectory(prefix="gripopt-bench-") as directory:
         task_path = foreign_part_task(ctx.foreign_part, Path(directory))
-        cache = os.environ.get("GRIPOPT_CACHE")
-        os.environ["GRIPOPT_CACHE"] = str(Path(directory) / "cache")
-        try:
-            start = time.perf_counter()
-            result = evaluate(task_path, overrides=list(ctx.foreign_part_overrides))
-            seconds = time.perf_counter() - start
-        finally:
-            if cache is None:
-                del os.environ["GRIPOPT_CACHE"]
-            else:
-                os.environ["GRIPOPT_CACHE"] = cache
-    return {"foreign_part": {"part": ctx.foreign_part, "first_evaluation_s": seconds,
-                             "n_trials": result.evaluation.n_trials,
-                             "collision_model": result.evaluation.collision_model}}
+        environment = {**os.environ, "GRIPOPT_CACHE": str(Path(directory) / "cache"),
+                       "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        command = [sys.executable, "-c", "import sys; from gripopt.cli import main; "
+                   "sys.exit(main(sys.argv[1:]))", "evaluate", str(task_path),
+                   "--json", str(Path(directory) / "evaluation.json"),
+                   *[a for o in ctx.foreign_part_overrides for a in ("--set", o)]]
+        start = time.perf_counter()
+        child = subprocess.run(command, capture_output=True, text=True, env=environment,
+                               check=False)
+        seconds = time.perf_counter() - start
+        if child.returncode != 0:
+            raise RuntimeError(f"gripopt evaluate of {ctx.foreign_part} failed "
+                               f"({child.returncode}): {child.stderr.strip()[-2000:]}")
+        evaluation = json_module.loads((Path(directory) / "evaluation.json").read_text())
+    return {"foreign_part": {
+        "part": ctx.foreign_part, "first_evaluation_s": seconds,
+        "n_trials": evaluation["n_trials"], "collision_model": evaluation["collision_model"],
+        "largest_process_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / _MB,
+    }}
 
 
 def _stage_search(ctx: _Context) -> dict:
