@@ -59,7 +59,8 @@ def to_manifold(
 
     A mesh of several shells that overlap (a part exported as a set of convex blobs) is
     the union of its shells: manifold3d's booleans assume a surface that does not cross
-    itself, and gave pieces standing 0.1 mm proud of such a part's imprint.
+    itself, and gave finger pieces standing up to 0.18 mm proud of such a part's imprint
+    (pybullet_data's random_urdfs/123, 123 overlapping convex blobs).
 
     Parameters
     ----------
@@ -170,11 +171,14 @@ def exact_convex_pieces(solid: manifold3d.Manifold, max_pieces: int) -> tuple[np
     """Convex pieces whose union is exactly ``solid``.
 
     A binary space partition along the solid's own face planes (docs/decisions.md,
-    "Exact pieces of part-shaped fingers"). A piece is convex when it has no reflex edge
-    (an edge where the material's inner angle exceeds 180°); while a piece has one, it
-    is cut along the plane of a face at a reflex edge. A cut along a face plane adds no
-    surface the solid did not have, so the union of the pieces is the solid, and each
-    cut straightens the reflex edge it starts from, so the partition ends. Which plane:
+    "Exact pieces of part-shaped fingers, whatever the part"). A piece is finished when
+    its convex hull exceeds it by at most :data:`CONVEX_VOLUME_TOLERANCE`; until then it
+    is cut along the plane of a face at a reflex edge (an edge where the material's
+    inner angle exceeds 180°; :func:`_cut_plane` says what it does where there is none
+    to judge). A cut along a face plane adds no surface the solid did not have, so the
+    union of the pieces is the solid, and each cut straightens the reflex edge it starts
+    from, so the partition ends. A void keeps its piece whole until a cut opens it
+    (:func:`_components`). Which plane:
     one with no reflex vertex behind it (on the material's side) if there is one, since
     the half behind it is then convex, a finished piece (of a convex part's imprint,
     every cut is such a plane: one piece per facet); of those, the one with the most

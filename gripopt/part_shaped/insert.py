@@ -166,8 +166,8 @@ _KEY_SHRINK = 0.8
 _MM = 1e3
 
 #: A finger body that needs more exact convex pieces than this cannot be built: the
-#: simulator tests each piece near the part every step (the most found on a part: 346,
-#: a 2,552-face random mesh; docs/sms.md, "Exact pieces").
+#: simulator tests each piece near the part every step (the most measured: 879 a side,
+#: a 2,552-face random mesh; docs/sms.md, "Exact pieces, whatever the part").
 MAX_EXACT_PIECES = 2000
 
 
