@@ -23,7 +23,7 @@ from pathlib import Path
 from gripopt.jobs.bench import foreign_part_task
 from gripopt.jobs.optimize import optimize
 
-PARTS = ("random_urdfs/017", "random_urdfs/123", "random_urdfs/588")
+PARTS = ("random_urdfs/017", "random_urdfs/123", "random_urdfs/588", "objects/mug.obj")
 FAMILIES = ("sms", "sms_cutout")
 #: The first search a user would try: the task of the issue that found the crashes.
 SEARCH = ("evaluation.n_trials=12", "optimizer.method=coordinate", "optimizer.n_points=3",
@@ -83,8 +83,8 @@ def format_rows(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--part", action="append", help=f"a pybullet_data object "
-                        f"(repeatable; default {', '.join(PARTS)})")
+    parser.add_argument("--part", action="append", help=f"a pybullet_data object, its "
+                        f"folder or OBJ file (repeatable; default {', '.join(PARTS)})")
     parser.add_argument("--family", action="append", choices=FAMILIES,
                         help="a finger family (repeatable; default both)")
     args = parser.parse_args(argv)

@@ -259,3 +259,18 @@ def test_the_planned_count_reads_the_budget_in_trials_of_every_variant():
 def test_plan_counts_match_a_budget():
     plan = race.plan_screen((5, 10), lambda k: k + 1, 300)
     assert plan.n_screen == 8 and plan.round_cost == 16 * 6 + 6 * 11
+
+
+def test_the_race_plot_draws_an_interval_that_misses_its_estimate():
+    """A bootstrap interval of f need not hold f (the trapezoid's leader: f 0.382 on
+    [0.382, 0.415] after exact pieces); the plot draws it instead of failing the run."""
+    import numpy as np
+
+    from gripopt.report.search_plots import RaceData, plot_race
+
+    data = RaceData(rounds=("screen", "screen"), n_trials=np.array([8, 16]),
+                    objectives=np.array([0.382, 0.39]), lows=np.array([0.3821, np.nan]),
+                    highs=np.array([0.415, np.nan]), designs=np.array([0, 0]),
+                    outcomes=("kept", "leader"))
+    figure = plot_race(data)
+    assert len(figure.axes) == 1

@@ -919,20 +919,22 @@ FOREIGN_PART_SLOT = """\
 
 
 def foreign_part_task(name: str, directory: Path, family: str = "sms_cutout") -> Path:
-    """Write ``pybullet_data``'s object ``name`` (e.g. "random_urdfs/123") as ``part.stl``
+    """Write ``pybullet_data``'s object ``name`` ("random_urdfs/123", the folder of an
+    object and its OBJ, or an OBJ file such as "objects/mug.obj") as ``part.stl``
     (centred, largest extent 40 mm, in mm) and :data:`FOREIGN_PART_TASK` for ``family``
     ("sms" or "sms_cutout") beside it into ``directory``; return the task's path."""
     import pybullet_data
 
-    mesh = trimesh.load(Path(pybullet_data.getDataPath()) / name / f"{Path(name).name}.obj",
-                        force="mesh")
+    data = Path(pybullet_data.getDataPath())
+    path = data / name if name.endswith(".obj") else data / name / f"{Path(name).name}.obj"
+    mesh = trimesh.load(path, force="mesh")
     mesh.apply_translation(-mesh.bounds.mean(axis=0))
     mesh.apply_scale(40.0 / mesh.extents.max())
     mesh.export(directory / "part.stl")
-    path = directory / f"foreign_part_{family}.yaml"
+    task_path = directory / f"foreign_part_{family}.yaml"
     slot = FOREIGN_PART_SLOT if family == "sms_cutout" else ""
-    path.write_text(FOREIGN_PART_TASK.format(family=family, slot=slot))
-    return path
+    task_path.write_text(FOREIGN_PART_TASK.format(family=family, slot=slot))
+    return task_path
 
 
 def _stage_foreign_part(ctx: _Context) -> dict:

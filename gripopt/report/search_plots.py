@@ -210,9 +210,13 @@ def plot_race(data: RaceData, fig: Figure | None = None) -> Figure:
             ax.plot(x, f, color="0.6", linewidth=0.8)
             for row in rows:
                 dropped = data.outcomes[row].startswith("dropped")
+                # A bootstrap interval of f (a product of indices) need not hold the
+                # estimate itself (measured: the trapezoid's leader at f 0.382, its
+                # interval [0.382, 0.415] from just above it): a bar then starts at f.
+                below = max(0.0, data.objectives[row] - data.lows[row])
+                above = max(0.0, data.highs[row] - data.objectives[row])
                 ax.errorbar([data.n_trials[row]], [data.objectives[row]],
-                            yerr=[[data.objectives[row] - data.lows[row]],
-                                  [data.highs[row] - data.objectives[row]]],
+                            yerr=[[below], [above]],
                             fmt="o", markersize=4, capsize=2,
                             color="tab:red" if dropped else "tab:blue")
         ax.set_xscale("log", base=2)
