@@ -283,5 +283,7 @@ def test_a_part_that_cannot_be_decomposed_is_an_exit_2_naming_its_file(
     code = main(["evaluate", str(TRAPEZOID), "--trials", "1", "--jobs", "1"])
     err = capsys.readouterr().err
     assert code == 2 and "Traceback" not in err
-    assert "trapezoid.stl: the part could not be decomposed into convex pieces: CoACD " \
-           "aborted (its process died of SIGABRT)" in err
+    # The nominal trapezoid is one convex shell, simulated as it is; its first worn
+    # variant is the first mesh that goes to CoACD.
+    assert "trapezoid_broken_corner.stl: the part could not be decomposed into convex " \
+           "pieces: CoACD aborted (its process died of SIGABRT)" in err

@@ -162,7 +162,7 @@ def _convex_shells(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
     """The vertices of each shell of the mesh if every shell is a closed convex solid,
     else None. Shells may overlap: the union is the part either way."""
     merged = trimesh.Trimesh(vertices, faces)  # merged vertices: shells by connectivity
-    shells = merged.split(only_watertight=False)
+    shells = merged.split(only_watertight=False, repair=False, engine="scipy")
     for shell in shells:
         if not shell.is_watertight or shell.volume <= 0:
             return None
