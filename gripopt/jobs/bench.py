@@ -923,9 +923,9 @@ def foreign_part_task(name: str, directory: Path, family: str = "sms_cutout") ->
     object and its OBJ, or an OBJ file such as "objects/mug.obj") as ``part.stl``
     (centred, largest extent 40 mm, in mm) and :data:`FOREIGN_PART_TASK` for ``family``
     ("sms" or "sms_cutout") beside it into ``directory``; return the task's path."""
-    import pybullet_data
+    from gripopt.sim import pybullet_data_path
 
-    data = Path(pybullet_data.getDataPath())
+    data = Path(pybullet_data_path())
     path = data / name if name.endswith(".obj") else data / name / f"{Path(name).name}.obj"
     mesh = trimesh.load(path, force="mesh")
     mesh.apply_translation(-mesh.bounds.mean(axis=0))
