@@ -218,3 +218,36 @@ def test_the_screen_keeps_to_the_budget_without_the_axes_where_they_do_not_fit()
     assert len(screened) == race.MIN_SCREEN  # the Sobol set alone
     used = {tuple(p.values.values()) for p in result.history}
     assert len(used) * cost(N_TRIALS) <= 13 * cost(N_TRIALS)
+
+
+def _tied(index, objective, **indices):
+    from gripopt.search.optimizers import Point
+
+    return Point(index=index, values={"x": float(index)}, objective=objective,
+                 indices=indices, stage="test", n_trials=N_TRIALS)
+
+
+def _by_k_then_v(point):
+    return tuple(float(point.indices.get(k, math.nan)) for k in ("K", "V"))
+
+
+def test_preferences_closer_than_the_tolerance_leave_the_choice_to_f():
+    # V 0.5064 against 0.5057: no saving a user trades f for; the higher f is chosen
+    ties = [_tied(0, 0.7571, V=0.5057), _tied(1, 0.7516, V=0.5064)]
+    assert race._preferred(ties, _by_k_then_v).index == 0
+    # a real saving of material (0.05) is preferred over f within the tie
+    ties = [_tied(0, 0.7571, V=0.50), _tied(1, 0.7516, V=0.55)]
+    assert race._preferred(ties, _by_k_then_v).index == 1
+
+
+def test_each_preference_decides_in_turn_and_a_missing_index_decides_nothing():
+    ties = [_tied(0, 0.40, K=1.0, V=0.80), _tied(1, 0.39, K=0.995, V=0.90),
+            _tied(2, 0.41, K=0.90, V=0.99)]
+    # K: 0 and 1 equal within the tolerance, 2 is less compact; then V decides: 1
+    assert race._preferred(ties, _by_k_then_v).index == 1
+    # no K anywhere (a cutout): V alone decides
+    ties = [_tied(0, 0.40, V=0.80), _tied(1, 0.39, V=0.90)]
+    assert race._preferred(ties, _by_k_then_v).index == 1
+    # a design that lacks an index others have ranks below them on it
+    ties = [_tied(0, 0.45, V=0.80), _tied(1, 0.39, K=0.5, V=0.80)]
+    assert race._preferred(ties, _by_k_then_v).index == 1

@@ -24,8 +24,9 @@ coordinate misses a diagonal ridge; a search that takes the highest f ranks nois
    two workers then idle half the time).
 4. **Ties.** Every design run on the whole set whose paired interval against the
    highest f contains 0 ties with it. The run picks among the ties by the caller's
-   ``preference`` (gripopt: more compact K, then less material V, then lower stress T)
-   and lists them with their intervals.
+   ``preference`` (gripopt: more compact K, then less material V, then lower stress T;
+   values within ``PREFERENCE_TOLERANCE`` are equal, and the highest f decides what
+   the preferences leave) and lists them with their intervals.
 
 The algorithm sees designs only through two callables, so it runs on a synthetic
 objective in the tests as on the simulator in a run:
@@ -102,6 +103,9 @@ MIN_KEPT = 2
 #: round's box is smaller and its Sobol set new, so one empty round may be followed by a
 #: feasible one, but rounds that cost nothing would otherwise go on for ever.
 MAX_EMPTY_ROUNDS = 3
+#: Preference values of tied designs closer than this are equal (the indices are in
+#: [0, 1]): a tie is then decided by the next preference, and finally by the highest f.
+PREFERENCE_TOLERANCE = 0.01
 #: Central level of the paired intervals (two-sided).
 LEVEL = 0.95
 #: Sobol stream of the screen, apart from the trial set's streams of the same seed;
@@ -384,8 +388,9 @@ def auto_search(
     seed : int
         Seeds the Sobol sets of the screen and the refinement rounds.
     preference : callable, optional
-        Orders the tied designs, higher preferred (a tuple of floats; NaN ranks lowest).
-        Without it the highest f is chosen.
+        Orders the tied designs, higher preferred, entry by entry (a tuple of floats;
+        values within ``PREFERENCE_TOLERANCE`` are equal; NaN ranks lowest). What the
+        entries leave equal, and a run without it, the highest f decides.
     simulated : callable, optional
         ``simulated(design, n_trials)``, asked after ``evaluate_at``: False for a design
         that was never simulated (outside the feasible set), which then costs nothing
@@ -485,9 +490,7 @@ def auto_search(
             ties.append(Tie(point.index, point.objective, difference))
     chosen = highest
     if preference is not None:
-        candidates = [race.history[t.index] for t in ties]
-        chosen = max(candidates, key=lambda p: (_orderable(preference(p)), p.objective,
-                                                -p.index))
+        chosen = _preferred([race.history[t.index] for t in ties], preference)
     if on_leader is not None:
         on_leader(chosen, _interval(race.resampled([chosen], full)[0]), race.n_trials_used)
     return Result(best=chosen, history=tuple(race.history), n_evaluations=race.n_evaluations,
@@ -548,6 +551,23 @@ def _axis_designs(variables: Sequence[Variable]) -> list[dict[str, float]]:
     return designs
 
 
-def _orderable(values: tuple) -> tuple:
-    """A preference tuple with NaN (an index a family lacks) below every number."""
-    return tuple(-math.inf if (isinstance(v, float) and math.isnan(v)) else v for v in values)
+def _preferred(candidates: Sequence[Point], preference: Callable[[Point], tuple]) -> Point:
+    """The tie a user prefers: by each entry of ``preference`` in turn, only the candidates
+    within ``PREFERENCE_TOLERANCE`` of the best value stay (a NaN entry, an index the
+    family lacks, decides nothing); among those left the highest f, then the earliest.
+
+    Lexicographic with a tolerance: the magnet's ties differ in V by 0.0007 (of 0.506),
+    no saving of material a user would trade f for, and choosing on it took a tie of
+    f 0.7516 over one of 0.7571 (0.7492 against 0.7706 on a fresh set)."""
+    keys = {p.index: preference(p) for p in candidates}
+    remaining = list(candidates)
+    for position in range(len(keys[remaining[0].index])):
+        values = [keys[p.index][position] for p in remaining]
+        numbers = [v for v in values if not (isinstance(v, float) and math.isnan(v))]
+        if not numbers:
+            continue
+        best = max(numbers)
+        remaining = [p for p, v in zip(remaining, values)
+                     if not (isinstance(v, float) and math.isnan(v))
+                     and v >= best - PREFERENCE_TOLERANCE]
+    return max(remaining, key=lambda p: (p.objective, -p.index))
