@@ -96,8 +96,8 @@ def measure(task: str | Path, methods: Sequence[str] = METHODS, repeats: int = 1
     -------
     dict
         ``runs`` (one per method and round: method, round, seconds, the chosen design
-        and its f, the designs and trials simulated, the tie lines), ``median_s`` per method and, with both methods,
-        ``ratio`` (auto's median over coordinate's).
+        and its f, the designs and trials simulated, the tie lines), ``median_s`` per
+        method and, with both methods, ``ratio`` (auto's median over coordinate's).
     """
     if repeats < 1:
         raise ValueError(f"repeats must be at least 1; got {repeats}")
