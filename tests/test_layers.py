@@ -7,7 +7,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "gripopt"
 
 # Higher layers may import lower ones, never the reverse (docs/decisions.md).
 LAYERS = [
-    {"cli"},
+    {"cli", "__main__"},  # python -m gripopt runs the command line
     {"jobs"},
     {"report", "camera"},
     {"evidence"},
