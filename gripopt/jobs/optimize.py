@@ -40,7 +40,7 @@ from gripopt.jobs._base import (
     warn,
     warn_limits,
 )
-from gripopt.search import optimizers
+from gripopt.search import optimizers, race
 from gripopt.search.run import (
     RunError,
     RunSummary,
@@ -133,7 +133,8 @@ def tie_lines(ties: list[dict], points: list[dict], task: Task) -> list[str]:
         return []
     lines = [f"{len(ties)} designs tie with the highest f on the whole trial set (paired "
              "95 % interval of the difference contains 0); chosen among them: more compact "
-             "(K), then less material (V), then lower stress (T)"]
+             "(K), then less material (V), then lower stress (T), each by more than "
+             f"{race.PREFERENCE_TOLERANCE:g}, then the higher f"]
     for tie in ties:
         design = task.design.with_values(points[tie["index"]]["point"]["values"])
         low, high = tie["difference"]

@@ -559,15 +559,16 @@ def _preferred(candidates: Sequence[Point], preference: Callable[[Point], tuple]
     Lexicographic with a tolerance: the magnet's ties differ in V by 0.0007 (of 0.506),
     no saving of material a user would trade f for, and choosing on it took a tie of
     f 0.7516 over one of 0.7571 (0.7492 against 0.7706 on a fresh set)."""
+    def missing(value) -> bool:
+        return isinstance(value, float) and math.isnan(value)
+
     keys = {p.index: preference(p) for p in candidates}
     remaining = list(candidates)
     for position in range(len(keys[remaining[0].index])):
-        values = [keys[p.index][position] for p in remaining]
-        numbers = [v for v in values if not (isinstance(v, float) and math.isnan(v))]
-        if not numbers:
-            continue
-        best = max(numbers)
-        remaining = [p for p, v in zip(remaining, values)
-                     if not (isinstance(v, float) and math.isnan(v))
-                     and v >= best - PREFERENCE_TOLERANCE]
+        numbers = [keys[p.index][position] for p in remaining
+                   if not missing(keys[p.index][position])]
+        if numbers:
+            best = max(numbers)
+            remaining = [p for p in remaining if not missing(keys[p.index][position])
+                         and keys[p.index][position] >= best - PREFERENCE_TOLERANCE]
     return max(remaining, key=lambda p: (p.objective, -p.index))

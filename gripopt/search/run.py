@@ -242,8 +242,9 @@ def search_budget(task: Task, evaluator: Evaluator) -> int:
 
 def preference(point: optimizers.Point) -> tuple[float, float, float]:
     """How the auto search picks among tied designs: more compact (K), then less
-    material (V), then lower stress (T); an index the family lacks (K of a cutout) is
-    NaN and decides nothing."""
+    material (V), then lower stress (T), each by more than ``race.PREFERENCE_TOLERANCE``
+    (the race's rule); an index the family lacks (K of a cutout) is NaN and decides
+    nothing."""
     return tuple(float(point.indices.get(k, math.nan)) for k in ("K", "V", "T"))
 
 
