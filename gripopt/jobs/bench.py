@@ -946,8 +946,7 @@ def _stage_foreign_part(ctx: _Context) -> dict:
         task_path = foreign_part_task(ctx.foreign_part, Path(directory))
         environment = {**os.environ, "GRIPOPT_CACHE": str(Path(directory) / "cache"),
                        "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
-        command = [sys.executable, "-c", "import sys; from gripopt.cli import main; "
-                   "sys.exit(main(sys.argv[1:]))", "evaluate", str(task_path),
+        command = [sys.executable, "-m", "gripopt", "evaluate", str(task_path),
                    "--json", str(Path(directory) / "evaluation.json"),
                    *[a for o in ctx.foreign_part_overrides for a in ("--set", o)]]
         start = time.perf_counter()
