@@ -1,8 +1,9 @@
 """Run many trials in parallel through joblib: loky locally, Dask on a cluster.
 
 The work items are chunks of trials (tens per task) so that scheduling overhead stays
-small against ~50 ms trials. Results come back in submission order, so the outcome of
-a map never depends on the backend or the number of workers.
+small against the trials (docs/performance.md gives their cost). Results come back in
+submission order, so the outcome of a map never depends on the backend or the number of
+workers.
 
 A worker can die in native code (a physics engine's step, a manifold3d boolean, a
 segfault or an abort that no ``except`` catches). That must end the item, not the run:

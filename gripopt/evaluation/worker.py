@@ -4,9 +4,9 @@ held ones, and bootstrap intervals of f.
 Kept apart from ``evaluator``, which builds the fingers, the part models and the trial
 specs (trimesh, manifold3d): a worker unpickles its task by importing the module the
 function lives in, and this one needs only the simulator and the quality indices. A
-worker then starts in about 0.65 s of imports instead of 0.95–1.15 s, and both workers
-wait for those imports before a run's first trials (docs/performance.md, "A worker's
-imports and the coordinator's scoring").
+worker then starts in two thirds of the evaluator's import time, and both workers wait
+for those imports before a run's first trials (docs/performance.md, "A worker's imports
+and the coordinator's scoring").
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ def simulate_and_score(
 
     ε is computed here, next to the simulation, rather than by the coordinating process:
     its 6-D convex hull is the costliest part of scoring a trial, and serial work after
-    the parallel map caps the speed-up (measured: 1.1 s of 1.3 s of scoring a slice).
+    the parallel map caps the speed-up (docs/performance.md, "Figures behind the code's
+    limits").
     ``max_radius`` (m) divides the torques; ``wrench_torsion`` (m) is the soft-finger
     torsional friction of W, 0 for point contacts. ``engine`` names the physics engine
     ("pybullet" | "mujoco").

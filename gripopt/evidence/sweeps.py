@@ -43,8 +43,8 @@ class SweepOutcome:
     n_simulated: int  # 0 when the store had it
 
 
-#: Most trials a sweep may ask for (all axes and variants): at ~50 ms a trial on one
-#: core, 100 000 trials are about 1.5 hours; a larger sweep is almost always a step typo.
+#: Most trials a sweep may ask for (all axes and variants): hours of work on one core
+#: (docs/performance.md gives a trial's cost); a larger sweep is almost always a step typo.
 MAX_SWEEP_TRIALS = 100_000
 
 

@@ -207,7 +207,8 @@ def exact_convex_pieces(solid: manifold3d.Manifold, max_pieces: int) -> tuple[np
     pieces: list[np.ndarray] = []
     # A solid fresh from its triangles alone: one that booleans made keeps their
     # bookkeeping (face ids, runs of original meshes) through every cut, and its cuts
-    # took ~90x as long (measured: 70 s against 0.8 s for a 1,406-face finger body).
+    # take nearly a hundred times as long (docs/decisions.md, "Exact pieces of
+    # part-shaped fingers").
     mesh = solid.to_mesh64()
     pending = _components(manifold3d.Manifold(manifold3d.Mesh64(
         vert_properties=np.array(mesh.vert_properties)[:, :3].astype(np.float64),

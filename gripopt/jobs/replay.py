@@ -21,7 +21,8 @@ from gripopt.jobs._base import (
 
 __all__ = ["MAX_FRAMES", "ReplayResult", "replay"]
 
-#: Most frames ``replay`` renders (40 is the default; a frame takes about 0.1 s).
+#: Most frames ``replay`` renders (40 is the default; each frame is a render of the scene,
+#: docs/performance.md, "Figures behind the code's limits").
 MAX_FRAMES = 500
 
 
@@ -143,7 +144,7 @@ def replay(
     seed : int, optional
         Seed of the trial set (as for evaluate).
     frames : int
-        Frames to render, 1 … 500 (a frame takes about 0.1 s); fewer come back when the
+        Frames to render, 1 … 500 (each one a render of the scene); fewer come back when the
         trial ends early.
     out : path, optional
         A ``.gif`` file, or a directory for PNG frames; checked before the work.

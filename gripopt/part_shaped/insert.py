@@ -56,8 +56,8 @@ Decisions and approximations (also stated where they act):
   y–z plane (the square's support b·(|ny| + |nz|) ≥ b); between the copies at a sharp
   concave feature it can be less. Axis-aligned offsets, not points on a circle: those
   left needle triangles that manifold3d re-triangulated on re-import (the base moved
-  into the insert by ~0.5 mm³). An exact Minkowski sum (``minkowski_sum``) costs ~10 s
-  for a 5k-triangle part, against ~0.3 s here.
+  into the insert by ~0.5 mm³). An exact Minkowski sum (``minkowski_sum``) costs some
+  30× as much (docs/performance.md, "Figures behind the code's limits").
 - **Form-fit key.** A rectangular key along x on the insert's back (0.4 × the cavity
   footprint's extent in y and z, centred on its centroid, shrunk until the footprint
   holds it) reaching ``key_depth`` below the deepest possible cavity floor (−t − b),

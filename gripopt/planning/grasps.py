@@ -113,7 +113,7 @@ __all__ = [
 
 #: Largest number of grid cells along any axis of a direction pair's bounding box; the
 #: cell size grows to ``size / MAX_CELLS`` beyond it (at most ~64 × 96 candidates per
-#: direction pair, 42 pairs: planning stays ~1 s whatever the part's size).
+#: direction pair, 42 pairs: planning takes no longer for a larger part).
 MAX_CELLS = 64
 
 #: Roll steps about the approach axis: closing directions every 180° / N_ROLLS.

@@ -10,8 +10,8 @@ The protocol itself (phases, ending rules, cruise skipping, classification) is
 hooks.
 
 ``run_trials(specs)`` runs a chunk on the thread's kept server (``world.kept_client``),
-reset and rebuilt per trial: bit-identical to ``run_trial``, without the ~24 ms of opening
-and closing a server per trial or per chunk.
+reset and rebuilt per trial: bit-identical to ``run_trial``, without opening and closing
+a server per trial or per chunk (which costs more than the rebuild).
 
 Friction: pybullet multiplies the coefficients of the two bodies in contact, so the
 object gets 1.0, the fingers ``friction`` and the support ``support_friction``: each
@@ -104,7 +104,7 @@ def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
     Bit-identical to ``[run_trial(s) for s in specs]`` (tested, also after failed and
     invalid trials and after other chunks: ``resetSimulation`` plus a full rebuild leaves
     no state behind, unlike ``restoreState``) and cheaper: opening and closing a server
-    costs ~24 ms, more than a world rebuild, and a worker's server outlives its chunks.
+    costs more than a world rebuild, and a worker's server outlives its chunks.
 
     Parameters
     ----------

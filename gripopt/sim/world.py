@@ -180,8 +180,9 @@ def kept_client() -> int:
     A chunk of trials runs on it (:func:`gripopt.sim.trial.run_trials`): every trial resets
     the world and sets every engine parameter (:func:`configure_engine`), so a trial on a
     kept server is bit-identical to one on a fresh server (tested), and a worker does not
-    pay for a new server per chunk: opening and closing one costs ~24 ms, nearly a magnet
-    trial (``benchmarks/kept_server.py``). One per thread: a server runs one world at a time.
+    pay for a new server per chunk: opening and closing one costs nearly a magnet trial
+    (``benchmarks/kept_server.py``; docs/decisions.md, "Trials"). One per thread:
+    a server runs one world at a time.
 
     Returns
     -------
@@ -554,7 +555,8 @@ def exclude_own_pairs(client: int, body: int, links: Sequence[int], group: int) 
     pybullet already discards them later (no self-collision within a multibody), but
     only after the broadphase has paired every two overlapping pieces and, with
     ``deterministicOverlappingPairs``, sorted those pairs every step: for a part of
-    ~100 pieces that was most of a step (measured on the bevel gear: 4.4 ms of it).
+    ~100 pieces that was most of a step (docs/performance.md, "Figures behind the code's
+    limits").
     With ``collisionFilterMode`` 1 two links pair when either's group is in the other's
     mask, so the group is left out of the mask and in no other body's group.
     """
