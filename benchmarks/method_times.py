@@ -38,6 +38,8 @@ METHODS = ("coordinate", "auto")
 SIMULATED = re.compile(r"(\d+) designs simulated \((\d+) trials\)")
 #: The summary's line of the chosen design: "best: DESIGN  f = 0.1234".
 BEST = re.compile(r"^best: (.*)  f = ([0-9.]+)$", re.MULTILINE)
+#: The header of the auto search's tie lines: "N designs tie with the highest f ...".
+TIES = re.compile(r"(\d+) designs tie with the highest f")
 
 
 def _gripopt(arguments: Sequence[str], environment: dict[str, str]) -> tuple[float, str]:
@@ -59,12 +61,10 @@ def _run_record(printed: str) -> dict:
     simulated, best = SIMULATED.search(printed), BEST.search(printed)
     if simulated is None or best is None:
         raise RuntimeError(f"no run summary in the command's output:\n{printed}")
+    # The tie lines: "N designs tie with the highest f ..." and the N designs' lines after it.
     lines = printed.splitlines()
-    # The tie lines: "N designs tie with the highest f ..." and one line per design after it.
-    first = next((i for i, line in enumerate(lines) if "designs tie with the highest f" in line),
-                 None)
-    ties = [] if first is None else [line for line in lines[first:]
-                                     if line is lines[first] or ": f " in line]
+    header = next((i for i, line in enumerate(lines) if TIES.match(line)), None)
+    ties = [] if header is None else lines[header : header + 1 + int(TIES.match(lines[header])[1])]
     return {"design": best.group(1), "objective": float(best.group(2)),
             "designs_simulated": int(simulated.group(1)),
             "trials_simulated": int(simulated.group(2)), "ties": ties}

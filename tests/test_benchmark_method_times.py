@@ -41,3 +41,21 @@ def test_a_failing_run_raises_with_the_commands_error(monkeypatch, tmp_path):
     script = load_benchmark("method_times", monkeypatch)
     with pytest.raises(RuntimeError, match="exited 2"):
         script.measure(tmp_path / "missing.yaml", repeats=1, cache=tmp_path / "cache")
+
+
+def test_the_tie_lines_are_the_header_and_its_designs(monkeypatch):
+    script = load_benchmark("method_times", monkeypatch)
+    printed = "\n".join([
+        "run X: completed, 12 points, 9 designs simulated (612 trials), 0 taken from the "
+        "store, 3.0 s",
+        "best: B=11.7mm  f = 0.3902",
+        "2 designs tie with the highest f on the whole trial set (paired ...)",
+        "B=14.5mm: f 0.3948, difference [+0.0000, +0.0000]",
+        "B=11.7mm: f 0.3902, difference [-0.0170, +0.0079]",
+        "print: left_base.stl: watertight",
+    ])
+    record = script._run_record(printed)
+    assert record == {"design": "B=11.7mm", "objective": 0.3902, "designs_simulated": 9,
+                      "trials_simulated": 612, "ties": printed.splitlines()[2:5]}
+    with pytest.raises(RuntimeError, match="no run summary"):
+        script._run_record("nothing printed")
