@@ -67,36 +67,49 @@ class Jump:
         self.approaching = False
         client, gripper, spec = attempt.client, attempt.gripper, attempt.spec
         points = world.closest_points(client, gripper.body, attempt.object, 0.1)
-        gap = min((p.distance for p in points if p.link_a in attempt.finger_of_link),
-                  default=0.0)
+        gap = min((p.distance for p in points if p.link_a in attempt.finger_of_link), default=0.0)
         step = spec.closing_speed * attempt.timestep
         jump = max(0, int((gap - GAP) / step)) * step  # whole steps of the free stroke
         for joint in gripper.finger_joints:
             position = world.joint_state(client, gripper.body, joint).position
-            pybullet.resetJointState(gripper.body, joint, position + jump,
-                                     spec.closing_speed, physicsClientId=client)
+            pybullet.resetJointState(
+                gripper.body, joint, position + jump, spec.closing_speed, physicsClientId=client
+            )
 
 
 def run(specs, when: str | None = None) -> list[trial.TrialResult]:
     """The trials of ``specs`` on pybullet: the full close (``when`` None) or the fingers
     jumped ``when`` (one of :data:`WHEN`); one attempt each, on one kept server."""
     client = world.kept_client()
-    return [trial.simulate(spec, spec.timestep, client=client,
-                           watch=None if when is None else Jump(when == "at once"))
-            for spec in specs]
+    return [
+        trial.simulate(
+            spec,
+            spec.timestep,
+            client=client,
+            watch=None if when is None else Jump(when == "at once"),
+        )
+        for spec in specs
+    ]
 
 
 def compare(full, jumped) -> dict:
     """Steps a trial both ways, statuses kept, and how far the final poses moved (mm, deg)."""
-    shifts = [1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3])
-              for a, b in zip(full, jumped)]
-    turns = [math.degrees(rotation_angle_between(a.pose_after_motion, b.pose_after_motion))
-             for a, b in zip(full, jumped)]
-    return {"n_trials": len(full),
-            "steps_full": float(np.mean([r.n_steps for r in full])),
-            "steps_jumped": float(np.mean([r.n_steps for r in jumped])),
-            "same_status": sum(a.status == b.status for a, b in zip(full, jumped)),
-            "shifts_mm": shifts, "turns_deg": turns}
+    shifts = [
+        1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3])
+        for a, b in zip(full, jumped)
+    ]
+    turns = [
+        math.degrees(rotation_angle_between(a.pose_after_motion, b.pose_after_motion))
+        for a, b in zip(full, jumped)
+    ]
+    return {
+        "n_trials": len(full),
+        "steps_full": float(np.mean([r.n_steps for r in full])),
+        "steps_jumped": float(np.mean([r.n_steps for r in jumped])),
+        "same_status": sum(a.status == b.status for a, b in zip(full, jumped)),
+        "shifts_mm": shifts,
+        "turns_deg": turns,
+    }
 
 
 def measure(scenes: dict[str, list]) -> list[dict]:
@@ -120,11 +133,13 @@ def bench_scenes(n_trapezoid: int = N_TRAPEZOID) -> dict[str, list]:
 
 def format_row(row: dict) -> str:
     shifts, turns = row["shifts_mm"], row["turns_deg"]
-    return (f"{row['scene']}, jump {row['when']}: {row['n_trials']} trials, "
-            f"{row['steps_full']:.0f} steps a trial, {row['steps_jumped']:.0f} with the "
-            f"jump; the same status in {row['same_status']}; final pose moved by "
-            f"{np.median(shifts):.4f} mm and {np.median(turns):.4f} deg (median), "
-            f"{max(shifts):.4f} mm and {max(turns):.4f} deg (largest)")
+    return (
+        f"{row['scene']}, jump {row['when']}: {row['n_trials']} trials, "
+        f"{row['steps_full']:.0f} steps a trial, {row['steps_jumped']:.0f} with the "
+        f"jump; the same status in {row['same_status']}; final pose moved by "
+        f"{np.median(shifts):.4f} mm and {np.median(turns):.4f} deg (median), "
+        f"{max(shifts):.4f} mm and {max(turns):.4f} deg (largest)"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

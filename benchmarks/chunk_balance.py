@@ -43,6 +43,7 @@ class ChunkingExecutor(Executor):
 def ways(executor: Executor) -> dict[str, Callable[[int], list[int]]]:
     """The two ways of chunking: equal chunks as large as the first shrinking one (how the
     pool cut them before), and the executor's own shrinking ones."""
+
     def guided(n_items: int) -> list[int]:
         return Executor.chunk_sizes(executor, n_items)
 
@@ -68,8 +69,13 @@ def measure(task_path, repeats: int = 2, n_trials: int | None = None) -> dict:
         jobs = [(design, evaluator.trials) for design in designs]
         n_items = len(designs) * len(evaluator.trials)
         chunking = ways(executor)
-        result = {"variable": bound.name, "n_designs": len(designs), "n_items": n_items,
-                  "chunks": {name: way(n_items) for name, way in chunking.items()}, "maps": []}
+        result = {
+            "variable": bound.name,
+            "n_designs": len(designs),
+            "n_items": n_items,
+            "chunks": {name: way(n_items) for name, way in chunking.items()},
+            "maps": [],
+        }
         for repeat in range(repeats):
             for name, way in chunking.items():
                 executor.way = way
@@ -79,24 +85,37 @@ def measure(task_path, repeats: int = 2, n_trials: int | None = None) -> dict:
                 grouped = fresh.simulate(jobs)
                 wall = time.perf_counter() - start
                 costs = [trial.wall_time for trials in grouped for trial, _ in trials]
-                result["maps"].append({
-                    "repeat": repeat + 1, "way": name, "wall": wall, "costs": costs,
-                    "statuses": [trial.status for trials in grouped for trial, _ in trials],
-                    "replayed": {other: finish_time(costs, w(n_items), N_WORKERS)
-                                 for other, w in chunking.items()}})
+                result["maps"].append(
+                    {
+                        "repeat": repeat + 1,
+                        "way": name,
+                        "wall": wall,
+                        "costs": costs,
+                        "statuses": [trial.status for trials in grouped for trial, _ in trials],
+                        "replayed": {
+                            other: finish_time(costs, w(n_items), N_WORKERS)
+                            for other, w in chunking.items()
+                        },
+                    }
+                )
         executor.way = None
     return result
 
 
 def format_result(result: dict) -> str:
-    lines = [f"{result['n_designs']} designs of the {result['variable']} slice, "
-             f"{result['n_items']} trials; chunks: "
-             + "; ".join(f"{name} {sizes}" for name, sizes in result["chunks"].items())]
+    lines = [
+        f"{result['n_designs']} designs of the {result['variable']} slice, "
+        f"{result['n_items']} trials; chunks: "
+        + "; ".join(f"{name} {sizes}" for name, sizes in result["chunks"].items())
+    ]
     for row in result["maps"]:
-        replayed = ", ".join(f"{other} {seconds:.1f} s"
-                             for other, seconds in row["replayed"].items())
-        lines.append(f"  repeat {row['repeat']}, {row['way']}: {row['wall']:.1f} s; work per "
-                     f"worker {sum(row['costs']) / N_WORKERS:.1f} s; replayed: {replayed}")
+        replayed = ", ".join(
+            f"{other} {seconds:.1f} s" for other, seconds in row["replayed"].items()
+        )
+        lines.append(
+            f"  repeat {row['repeat']}, {row['way']}: {row['wall']:.1f} s; work per "
+            f"worker {sum(row['costs']) / N_WORKERS:.1f} s; replayed: {replayed}"
+        )
     return "\n".join(lines) + "\n"
 
 

@@ -48,8 +48,10 @@ from tests.test_static_hold import (
     spec_for,
 )
 
-GROOVES = (("90 deg groove", "disc-shallow-V", GROOVE_90),
-           ("magnet's V groove", "disc-V", MAGNET_GROOVE))
+GROOVES = (
+    ("90 deg groove", "disc-shallow-V", GROOVE_90),
+    ("magnet's V groove", "disc-V", MAGNET_GROOVE),
+)
 TURNS = (2.5, 5.0)  # deg
 
 
@@ -62,8 +64,9 @@ def hertz_depth() -> float:
     return patch**2 / radius
 
 
-def measure(impratio: float | None = None, grooves=GROOVES, turns=TURNS,
-            engines=ENGINES) -> list[dict]:
+def measure(
+    impratio: float | None = None, grooves=GROOVES, turns=TURNS, engines=ENGINES
+) -> list[dict]:
     """One row per groove, turn placed and engine: the trial's status, the turn after the
     close, its deepest contact and what Coulomb friction keeps at that depth and at the
     Hertz depth (rad, m). ``impratio`` replaces MuJoCo's for these trials only."""
@@ -76,31 +79,46 @@ def measure(impratio: float | None = None, grooves=GROOVES, turns=TURNS,
                 turn = math.radians(degrees)
                 for engine in engines:
                     result = run_trial(spec_for(scene, (0, 0, 0), (degrees, 0, 0)), engine)
-                    rows.append({
-                        "groove": label, "wall_angle": wall_angle, "placed": turn,
-                        "engine": engine, "status": result.status,
-                        "after_close": turn_after_close(result),
-                        "depth": result.max_penetration,
-                        "coulomb": turn_after_sink(turn, result.max_penetration, wall_angle, MU),
-                        "hertz": turn_after_sink(turn, depth, wall_angle, MU)})
+                    rows.append(
+                        {
+                            "groove": label,
+                            "wall_angle": wall_angle,
+                            "placed": turn,
+                            "engine": engine,
+                            "status": result.status,
+                            "after_close": turn_after_close(result),
+                            "depth": result.max_penetration,
+                            "coulomb": turn_after_sink(
+                                turn, result.max_penetration, wall_angle, MU
+                            ),
+                            "hertz": turn_after_sink(turn, depth, wall_angle, MU),
+                        }
+                    )
     return rows
 
 
 def format_table(rows: list[dict], impratio: float) -> str:
-    lines = [f"MuJoCo impratio {impratio:g}; Hertz depth at {GRIP_FORCE:g} N: "
-             f"{hertz_depth() * 1e3:.3f} mm",
-             "| groove | turn placed | engine | turn after the close | deepest contact | "
-             "Coulomb keeps at that depth | at the Hertz depth |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        f"MuJoCo impratio {impratio:g}; Hertz depth at {GRIP_FORCE:g} N: "
+        f"{hertz_depth() * 1e3:.3f} mm",
+        "| groove | turn placed | engine | turn after the close | deepest contact | "
+        "Coulomb keeps at that depth | at the Hertz depth |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for i, row in enumerate(rows):
-        lines.append(f"| {row['groove']} | {math.degrees(row['placed']):g}° | {row['engine']} "
-                     f"({row['status']}) | {math.degrees(row['after_close']):.2f}° | "
-                     f"{row['depth'] * 1e3:.3f} mm | {math.degrees(row['coulomb']):.2f}° | "
-                     f"{math.degrees(row['hertz']):.2f}° |")
+        lines.append(
+            f"| {row['groove']} | {math.degrees(row['placed']):g}° | {row['engine']} "
+            f"({row['status']}) | {math.degrees(row['after_close']):.2f}° | "
+            f"{row['depth'] * 1e3:.3f} mm | {math.degrees(row['coulomb']):.2f}° | "
+            f"{math.degrees(row['hertz']):.2f}° |"
+        )
         if i + 1 == len(rows) or rows[i + 1]["groove"] != row["groove"]:
             limit = math.degrees(rigid_levelling_limit(row["wall_angle"], MU))
-            slide = ("no levelling slide up to 45°" if limit >= 45.0
-                     else f"a levelling slide starts above {limit:.2f}°")
+            slide = (
+                "no levelling slide up to 45°"
+                if limit >= 45.0
+                else f"a levelling slide starts above {limit:.2f}°"
+            )
             lines.append(f"  ({row['groove']}: on rigid walls {slide})")
     return "\n".join(lines) + "\n"
 
@@ -114,9 +132,13 @@ def _setting(text: str) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("impratio", nargs="?", type=_setting, metavar="impratio=VALUE",
-                        help=f"MuJoCo's impratio for these trials (default "
-                             f"{mujoco_trial.IMPRATIO:g})")
+    parser.add_argument(
+        "impratio",
+        nargs="?",
+        type=_setting,
+        metavar="impratio=VALUE",
+        help=f"MuJoCo's impratio for these trials (default {mujoco_trial.IMPRATIO:g})",
+    )
     args = parser.parse_args(argv)
     rows = measure(args.impratio)
     impratio = mujoco_trial.IMPRATIO if args.impratio is None else args.impratio

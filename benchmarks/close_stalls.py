@@ -56,8 +56,10 @@ def concept_specs(task, concepts=CONCEPTS, n_trials: int | None = None) -> dict[
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
         base = evaluator.fingers.stage1_design(task.design) or task.design
-        return {family: evaluator.specs(Design(family, B=base.B, t=base.t))[:n_trials]
-                for family in concepts}
+        return {
+            family: evaluator.specs(Design(family, B=base.B, t=base.t))[:n_trials]
+            for family in concepts
+        }
 
 
 def measure(specs: dict[str, list], engines=ENGINES) -> list[dict]:
@@ -81,20 +83,32 @@ def measure(specs: dict[str, list], engines=ENGINES) -> list[dict]:
                 if ran_out:
                     n_tail = max(1, int(round(TAIL / result.timestep)))
                     tail_speeds.append(float(np.mean(close.speeds[-n_tail:])))
-            rows.append({"engine": engine, "family": family, "limit": limit,
-                         "counts": dict(counts), "durations": durations,
-                         "tail_speeds": tail_speeds})
+            rows.append(
+                {
+                    "engine": engine,
+                    "family": family,
+                    "limit": limit,
+                    "counts": dict(counts),
+                    "durations": durations,
+                    "tail_speeds": tail_speeds,
+                }
+            )
     return rows
 
 
 def format_row(row: dict) -> str:
-    chatter = (f"; the fingers of those that ran to it moved at a median "
-               f"{1e3 * statistics.median(row['tail_speeds']):.1f} mm/s over its last {TAIL} s"
-               if row["tail_speeds"] else "")
-    return (f"{row['engine']} {row['family']}: {row['counts']}; close median "
-            f"{statistics.median(row['durations'] or [float('nan')]):.3f} s (limit "
-            f"{row['limit']:.2f} s)"
-            f"{chatter}")
+    chatter = (
+        f"; the fingers of those that ran to it moved at a median "
+        f"{1e3 * statistics.median(row['tail_speeds']):.1f} mm/s over its last {TAIL} s"
+        if row["tail_speeds"]
+        else ""
+    )
+    return (
+        f"{row['engine']} {row['family']}: {row['counts']}; close median "
+        f"{statistics.median(row['durations'] or [float('nan')]):.3f} s (limit "
+        f"{row['limit']:.2f} s)"
+        f"{chatter}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

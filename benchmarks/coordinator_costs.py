@@ -36,11 +36,24 @@ EVALUATOR_MODULE = "gripopt.evaluation.evaluator"
 def import_seconds(module: str, n: int = 5) -> list[float]:
     """Wall time of ``import module`` in ``n`` fresh interpreters (this one's gripopt: the
     installed one or ``PYTHONPATH``'s, never a ``gripopt/`` in the working directory)."""
-    code = ("import sys, time; t = time.perf_counter(); import " + module
-            + "; sys.stdout.write(repr(time.perf_counter() - t))")
+    code = (
+        "import sys, time; t = time.perf_counter(); import "
+        + module
+        + "; sys.stdout.write(repr(time.perf_counter() - t))"
+    )
     environment = {**os.environ, "PYTHONSAFEPATH": "1"}
-    return [float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                 check=True, env=environment).stdout) for _ in range(n)]
+    return [
+        float(
+            subprocess.run(
+                [sys.executable, "-c", code],
+                capture_output=True,
+                text=True,
+                check=True,
+                env=environment,
+            ).stdout
+        )
+        for _ in range(n)
+    ]
 
 
 def best_of(function, n: int = 10) -> float:
@@ -74,10 +87,11 @@ def scoring_costs(task, n_trials: int | None = None, repeats: int = 10) -> dict:
         evaluator = Evaluator(task, executor, n_trials=n_trials)
         (scored,) = evaluator.simulate([(design, evaluator.trials)])
         results = [result for result, _ in scored]
-        return {"n_trials": len(scored),
-                "score": best_of(lambda: evaluator.score(design, scored), repeats),
-                "records": best_of(lambda: evaluator.records(evaluator.trials, results),
-                                   repeats)}
+        return {
+            "n_trials": len(scored),
+            "score": best_of(lambda: evaluator.score(design, scored), repeats),
+            "records": best_of(lambda: evaluator.records(evaluator.trials, results), repeats),
+        }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -85,17 +99,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.parse_args(argv)
     for module in sorted({WORKER_MODULE, EVALUATOR_MODULE}):
         seconds = import_seconds(module)
-        sys.stdout.write(f"import {module}: median {np.median(seconds):.2f} s, best "
-                         f"{min(seconds):.2f} s"
-                         + ("  (a worker's task)" if module == WORKER_MODULE else "") + "\n")
+        sys.stdout.write(
+            f"import {module}: median {np.median(seconds):.2f} s, best "
+            f"{min(seconds):.2f} s"
+            + ("  (a worker's task)" if module == WORKER_MODULE else "")
+            + "\n"
+        )
     task = load_task(MAGNET)
     first, second = pool_costs(task)
-    sys.stdout.write(f"on a fresh pool of 2 workers: the first evaluation {first:.2f} s, "
-                     f"the second {second:.2f} s\n")
+    sys.stdout.write(
+        f"on a fresh pool of 2 workers: the first evaluation {first:.2f} s, "
+        f"the second {second:.2f} s\n"
+    )
     costs = scoring_costs(task)
-    sys.stdout.write(f"scoring one evaluation ({costs['n_trials']} trials): "
-                     f"{1e3 * costs['score']:.1f} ms, of which its records "
-                     f"{1e3 * costs['records']:.1f} ms\n")
+    sys.stdout.write(
+        f"scoring one evaluation ({costs['n_trials']} trials): "
+        f"{1e3 * costs['score']:.1f} ms, of which its records "
+        f"{1e3 * costs['records']:.1f} ms\n"
+    )
     return 0
 
 

@@ -71,29 +71,42 @@ def measure(specs, angle_full: bool = False) -> dict:
                 start = time.perf_counter()
                 runs[name] = (trial.run_trials(specs), time.perf_counter() - start)
     (full, full_s), (skipped, skipped_s) = runs["without"], runs["with"]
-    return {"full": full, "skipped": skipped, "full_s": full_s, "skipped_s": skipped_s,
-            "fired": fired, "angle_band": band}
+    return {
+        "full": full,
+        "skipped": skipped,
+        "full_s": full_s,
+        "skipped_s": skipped_s,
+        "fired": fired,
+        "angle_band": band,
+    }
 
 
 def format_measurement(m: dict, width: float) -> str:
     full, skipped = m["full"], m["skipped"]
     changed = [(a, b) for a, b in zip(full, skipped) if a.n_steps != b.n_steps]
-    lines = [f"trapezoid, SMS B = {1e3 * width:.1f} mm, jitter band "
-             f"{1e6 * protocol.CRUISE_DRIFT_POSITION:.0f} um and "
-             f"{math.degrees(m['angle_band']):.4f} deg: {len(full)} trials, "
-             f"{np.mean([r.n_steps for r in full]):.0f} steps a trial without the rule, "
-             f"{np.mean([r.n_steps for r in skipped]):.0f} with it ({m['full_s']:.1f} s "
-             f"against {m['skipped_s']:.1f} s); the rule fired {m['fired']} times, in "
-             f"{len(changed)} trials; the same status in "
-             f"{sum(a.status == b.status for a, b in zip(full, skipped))}"]
+    lines = [
+        f"trapezoid, SMS B = {1e3 * width:.1f} mm, jitter band "
+        f"{1e6 * protocol.CRUISE_DRIFT_POSITION:.0f} um and "
+        f"{math.degrees(m['angle_band']):.4f} deg: {len(full)} trials, "
+        f"{np.mean([r.n_steps for r in full]):.0f} steps a trial without the rule, "
+        f"{np.mean([r.n_steps for r in skipped]):.0f} with it ({m['full_s']:.1f} s "
+        f"against {m['skipped_s']:.1f} s); the rule fired {m['fired']} times, in "
+        f"{len(changed)} trials; the same status in "
+        f"{sum(a.status == b.status for a, b in zip(full, skipped))}"
+    ]
     if changed:
-        shifts = [1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3])
-                  for a, b in changed]
-        turns = [math.degrees(rotation_angle_between(a.pose_after_motion, b.pose_after_motion))
-                 for a, b in changed]
-        lines.append(f"  final pose changed by at most {max(shifts):.4f} mm and "
-                     f"{max(turns):.4f} deg (median {np.median(shifts):.4f} mm, "
-                     f"{np.median(turns):.4f} deg)")
+        shifts = [
+            1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3]) for a, b in changed
+        ]
+        turns = [
+            math.degrees(rotation_angle_between(a.pose_after_motion, b.pose_after_motion))
+            for a, b in changed
+        ]
+        lines.append(
+            f"  final pose changed by at most {max(shifts):.4f} mm and "
+            f"{max(turns):.4f} deg (median {np.median(shifts):.4f} mm, "
+            f"{np.median(turns):.4f} deg)"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -117,24 +130,37 @@ def trace(spec) -> tuple[trial.TrialResult, list[list[np.ndarray]]]:
 def format_trace(result, cruises) -> str:
     lines = []
     for k, poses in enumerate(cruises):
-        steps = [(1e6 * math.dist(a[:3], b[:3]), math.degrees(rotation_angle_between(a, b)))
-                 for a, b in zip(poses[:-1], poses[1:])]
-        away = [(1e6 * math.dist(poses[0][:3], p[:3]),
-                 math.degrees(rotation_angle_between(poses[0], p))) for p in poses]
+        steps = [
+            (1e6 * math.dist(a[:3], b[:3]), math.degrees(rotation_angle_between(a, b)))
+            for a, b in zip(poses[:-1], poses[1:])
+        ]
+        away = [
+            (
+                1e6 * math.dist(poses[0][:3], p[:3]),
+                math.degrees(rotation_angle_between(poses[0], p)),
+            )
+            for p in poses
+        ]
         if steps:
             shifts, turns = np.array(steps).T
-            lines.append(f"cruise {k + 1}: {len(poses)} samples; between samples "
-                         f"{shifts.min():.1f}-{shifts.max():.1f} um and {turns.min():.4f}-"
-                         f"{turns.max():.4f} deg; at most {max(a for a, _ in away):.1f} um "
-                         f"and {max(t for _, t in away):.4f} deg from its first sample")
+            lines.append(
+                f"cruise {k + 1}: {len(poses)} samples; between samples "
+                f"{shifts.min():.1f}-{shifts.max():.1f} um and {turns.min():.4f}-"
+                f"{turns.max():.4f} deg; at most {max(a for a, _ in away):.1f} um "
+                f"and {max(t for _, t in away):.4f} deg from its first sample"
+            )
     lines.append(f"{result.status}, {result.n_steps} steps")
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("arguments", nargs="*", metavar="[WIDTH_MM] [angle=full] [trace=N]",
-                        help="the fingers' width in mm (default 30); angle=full; trace=N")
+    parser.add_argument(
+        "arguments",
+        nargs="*",
+        metavar="[WIDTH_MM] [angle=full] [trace=N]",
+        help="the fingers' width in mm (default 30); angle=full; trace=N",
+    )
     args = parser.parse_args(argv)
     width, angle_full, traced = WIDTH, False, None
     for argument in args.arguments:

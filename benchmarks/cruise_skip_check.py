@@ -59,23 +59,41 @@ def measure(specs, engine: str = "pybullet") -> dict:
     start = time.perf_counter()
     skipped = run_trials([replace(s, skip_cruise=True) for s in specs], engine)
     skipped_s = time.perf_counter() - start
-    nudged = run_trials([replace(s, skip_cruise=False,
-                                 object_pose=np.asarray(s.object_pose) + [0, NUDGE, 0, 0, 0, 0, 0])
-                         for s in specs], engine)
-    return {"full": full, "skipped": skipped, "nudged": nudged,
-            "full_s": full_s / len(specs), "skipped_s": skipped_s / len(specs)}
+    nudged = run_trials(
+        [
+            replace(
+                s,
+                skip_cruise=False,
+                object_pose=np.asarray(s.object_pose) + [0, NUDGE, 0, 0, 0, 0, 0],
+            )
+            for s in specs
+        ],
+        engine,
+    )
+    return {
+        "full": full,
+        "skipped": skipped,
+        "nudged": nudged,
+        "full_s": full_s / len(specs),
+        "skipped_s": skipped_s / len(specs),
+    }
 
 
 def format_measurement(m: dict, engine: str, design) -> str:
-    lines = [f"{engine}: {design.family} fingers, B = {design.B * 1e3:.1f} mm, "
-             f"t = {design.t * 1e3:.2f} mm",
-             "status full/skip/nudge  steps full/skip  skip vs full (mm, deg)  nudge vs full"]
+    lines = [
+        f"{engine}: {design.family} fingers, B = {design.B * 1e3:.1f} mm, "
+        f"t = {design.t * 1e3:.2f} mm",
+        "status full/skip/nudge  steps full/skip  skip vs full (mm, deg)  nudge vs full",
+    ]
     for a, b, c in zip(m["full"], m["skipped"], m["nudged"]):
-        lines.append(f"{a.status}/{b.status}/{c.status}  {a.n_steps}/{b.n_steps}"
-                     "  {:.4f} {:.4f}  {:.4f} {:.4f}".format(*difference(a, b),
-                                                             *difference(a, c)))
-    lines.append(f"wall time per trial: full {m['full_s'] * 1e3:.0f} ms, "
-                 f"skipped {m['skipped_s'] * 1e3:.0f} ms")
+        lines.append(
+            f"{a.status}/{b.status}/{c.status}  {a.n_steps}/{b.n_steps}"
+            "  {:.4f} {:.4f}  {:.4f} {:.4f}".format(*difference(a, b), *difference(a, c))
+        )
+    lines.append(
+        f"wall time per trial: full {m['full_s'] * 1e3:.0f} ms, "
+        f"skipped {m['skipped_s'] * 1e3:.0f} ms"
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -84,8 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("family", nargs="?", default="sms", help="sms (default), nominal_cut")
     parser.add_argument("n_trials", nargs="?", type=int, default=20)
     parser.add_argument("engine", nargs="?", default="pybullet", choices=ENGINES)
-    parser.add_argument("--task", type=task_file, default=TASK,
-                        help="the task (default the trapezoid)")
+    parser.add_argument(
+        "--task", type=task_file, default=TASK, help="the task (default the trapezoid)"
+    )
     args = parser.parse_args(argv)
     design, specs = task_specs(args.task, args.family, args.n_trials)
     sys.stdout.write(format_measurement(measure(specs, args.engine), args.engine, design))

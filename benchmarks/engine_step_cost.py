@@ -51,8 +51,14 @@ def trial_costs(specs, repeats: int = REPEATS) -> list[dict]:
                 start = time.perf_counter()
                 results = run_trials(chunk, engine)
                 seconds.append((time.perf_counter() - start) / len(chunk))
-            rows.append({"engine": engine, "skip_cruise": skip, "seconds": min(seconds),
-                         "steps": sum(r.n_steps for r in results) / len(results)})
+            rows.append(
+                {
+                    "engine": engine,
+                    "skip_cruise": skip,
+                    "seconds": min(seconds),
+                    "steps": sum(r.n_steps for r in results) / len(results),
+                }
+            )
     return rows
 
 
@@ -69,12 +75,15 @@ class _StepTimer:
         if self.seconds or attempt.phase != "carry":
             return
         model, data = attempt.model, attempt.data
-        parts = {"mj_step": lambda: mujoco.mj_step(model, data),
-                 "blow-up checks": attempt.check,
-                 "slip check": attempt.has_slipped}
+        parts = {
+            "mj_step": lambda: mujoco.mj_step(model, data),
+            "blow-up checks": attempt.check,
+            "slip check": attempt.has_slipped,
+        }
         for name, call in parts.items():
-            self.seconds[name] = min(timeit.repeat(call, number=self.number,
-                                                   repeat=3)) / self.number
+            self.seconds[name] = (
+                min(timeit.repeat(call, number=self.number, repeat=3)) / self.number
+            )
 
 
 def mujoco_step_costs(spec, number: int = N_CALLS) -> dict[str, float]:
@@ -91,8 +100,10 @@ def main(argv: list[str] | None = None) -> int:
     specs = magnet_specs()
     for row in trial_costs(specs):
         mode = "cruise skipped" if row["skip_cruise"] else "full cruise"
-        sys.stdout.write(f"{row['engine']:8s} {mode:14s} {row['seconds'] * 1e3:6.1f} ms/trial "
-                         f"(best of {REPEATS}), {row['steps']:5.0f} steps/trial\n")
+        sys.stdout.write(
+            f"{row['engine']:8s} {mode:14s} {row['seconds'] * 1e3:6.1f} ms/trial "
+            f"(best of {REPEATS}), {row['steps']:5.0f} steps/trial\n"
+        )
     for name, seconds in mujoco_step_costs(specs[0]).items():
         sys.stdout.write(f"MuJoCo {name:15s} {seconds * 1e6:5.1f} us a step\n")
     return 0

@@ -36,8 +36,10 @@ def _fresh_builder(task) -> FingerBuilder:
 
 def _pieces(builder: FingerBuilder, designs) -> list[bytes]:
     """Every design's simulated pieces, both sides, as bytes."""
-    return [b"".join(piece.tobytes() for piece in (*fingers.left_pieces, *fingers.right_pieces))
-            for fingers in map(builder.geometry, designs)]
+    return [
+        b"".join(piece.tobytes() for piece in (*fingers.left_pieces, *fingers.right_pieces))
+        for fingers in map(builder.geometry, designs)
+    ]
 
 
 def feasible_slice(task, max_designs: int | None = None) -> list:
@@ -76,14 +78,18 @@ def main(argv: list[str] | None = None) -> int:
     arguments = parser.parse_args(argv)
     task = load_task(arguments.task)
     designs = feasible_slice(task)
-    sys.stdout.write(f"{len(designs)} feasible designs of the first slice "
-                     f"({task.free[0].name})\n")
+    sys.stdout.write(f"{len(designs)} feasible designs of the first slice ({task.free[0].name})\n")
     m = measure(task, designs, arguments.repeats)
     for times in m["serial"]:
-        sys.stdout.write("  one after another: " + ", ".join(
-            f"B {d.B * 1e3:.1f} mm {s:.2f} s" for d, s in zip(designs, times)) + "\n")
-    sys.stdout.write(f"one after another {min(map(sum, m['serial'])):.2f} s, on two workers "
-                     f"{min(m['parallel']):.2f} s (best of {arguments.repeats})\n")
+        sys.stdout.write(
+            "  one after another: "
+            + ", ".join(f"B {d.B * 1e3:.1f} mm {s:.2f} s" for d, s in zip(designs, times))
+            + "\n"
+        )
+    sys.stdout.write(
+        f"one after another {min(map(sum, m['serial'])):.2f} s, on two workers "
+        f"{min(m['parallel']):.2f} s (best of {arguments.repeats})\n"
+    )
     return 0
 
 

@@ -58,8 +58,7 @@ def coacd_pieces(body: trimesh.Trimesh) -> tuple[float, int, float]:
     return seconds, len(parts), float(proud)
 
 
-def measure(scenes=SCENES, with_coacd: bool = False, width: float | None = None
-            ) -> list[dict]:
+def measure(scenes=SCENES, with_coacd: bool = False, width: float | None = None) -> list[dict]:
     """Per scene: the fingers' build time (s), their collision model and per side the
     exact pieces (and, ``with_coacd``, CoACD's seconds, pieces and m proud); at stage 1's
     (B*, t*), or at B = ``width`` (m) and t*."""
@@ -75,10 +74,20 @@ def measure(scenes=SCENES, with_coacd: bool = False, width: float | None = None
         sides = {}
         for side in SIDES:
             pieces = getattr(geometry, f"{side}_pieces")
-            sides[side] = {"pieces": pieces,
-                           "coacd": coacd_pieces(body_of(pieces)) if with_coacd else None}
-        rows.append({"scene": name, "seconds": seconds, "sides": sides, "B": B,
-                     "t": selection.t, "collision_model": geometry.collision_model})
+            sides[side] = {
+                "pieces": pieces,
+                "coacd": coacd_pieces(body_of(pieces)) if with_coacd else None,
+            }
+        rows.append(
+            {
+                "scene": name,
+                "seconds": seconds,
+                "sides": sides,
+                "B": B,
+                "t": selection.t,
+                "collision_model": geometry.collision_model,
+            }
+        )
     return rows
 
 
@@ -87,27 +96,42 @@ def format_rows(rows: list[dict]) -> str:
     for row in rows:
         for side, found in row["sides"].items():
             n = len(found["pieces"])
-            line = (f"{row['scene']:24s} {side:5s} {n:4d} exact pieces in "
-                    f"{min(n, MAX_FINGER_LINKS):2d} links")
+            line = (
+                f"{row['scene']:24s} {side:5s} {n:4d} exact pieces in "
+                f"{min(n, MAX_FINGER_LINKS):2d} links"
+            )
             if found["coacd"] is not None:
                 coacd_s, n_coacd, proud = found["coacd"]
-                line += (f" | CoACD {coacd_s:5.1f} s, {n_coacd} pieces, up to "
-                         f"{proud * 1e3:.2f} mm proud")
+                line += (
+                    f" | CoACD {coacd_s:5.1f} s, {n_coacd} pieces, up to {proud * 1e3:.2f} mm proud"
+                )
             lines.append(line)
-        lines.append(f"{row['scene']:24s} B {row['B'] * 1e3:.2f} mm, t {row['t'] * 1e3:.2f} mm: "
-                     f"fingers built in {row['seconds']:.2f} s")
+        lines.append(
+            f"{row['scene']:24s} B {row['B'] * 1e3:.2f} mm, t {row['t'] * 1e3:.2f} mm: "
+            f"fingers built in {row['seconds']:.2f} s"
+        )
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--coacd", action="store_true", help="also time CoACD on each body")
-    parser.add_argument("--task", action="append", default=[], type=Path,
-                        help="also a part-shaped task of your own (repeatable)")
-    parser.add_argument("--bundled", action=argparse.BooleanOptionalAction, default=True,
-                        help="the bundled tasks too (default: yes)")
-    parser.add_argument("--B", type=float, metavar="MM",
-                        help="build at this width (mm) instead of stage 1's B*")
+    parser.add_argument(
+        "--task",
+        action="append",
+        default=[],
+        type=Path,
+        help="also a part-shaped task of your own (repeatable)",
+    )
+    parser.add_argument(
+        "--bundled",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="the bundled tasks too (default: yes)",
+    )
+    parser.add_argument(
+        "--B", type=float, metavar="MM", help="build at this width (mm) instead of stage 1's B*"
+    )
     args = parser.parse_args(argv)
     scenes = (SCENES if args.bundled else []) + [(path.stem, path, []) for path in args.task]
     width = None if args.B is None else args.B * 1e-3

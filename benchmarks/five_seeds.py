@@ -90,9 +90,14 @@ def _verdict(f: float, interval: Sequence[float]) -> str:
     return "inside" if f >= low else "below"
 
 
-def _grid_top(task: Task, executor: Executor, stored: StoredEvaluations,
-              grid: Sequence[dict[str, float]], n_top: int, log: Callable[[str], None]
-              ) -> list[tuple[dict[str, float], float]]:
+def _grid_top(
+    task: Task,
+    executor: Executor,
+    stored: StoredEvaluations,
+    grid: Sequence[dict[str, float]],
+    n_top: int,
+    log: Callable[[str], None],
+) -> list[tuple[dict[str, float], float]]:
     """The ``n_top`` best grid designs on the task's trial set, best first, with f."""
     evaluator = Evaluator(task, executor)
     objectives: list[float] = []
@@ -100,31 +105,43 @@ def _grid_top(task: Task, executor: Executor, stored: StoredEvaluations,
     for first in range(0, len(grid), GRID_CHUNK):
         chunk = list(grid[first : first + GRID_CHUNK])
         objectives.extend(f for f, _ in stored.evaluate(evaluator, chunk))
-        log(f"grid on seed {task.evaluation.seed}: {len(objectives)} of {len(grid)} designs, "
-            f"{time.perf_counter() - start:.0f} s")
+        log(
+            f"grid on seed {task.evaluation.seed}: {len(objectives)} of {len(grid)} designs, "
+            f"{time.perf_counter() - start:.0f} s"
+        )
     # Ties keep the grid's order: a stable sort on f alone.
     order = sorted(range(len(grid)), key=lambda i: -objectives[i])[:n_top]
     return [(dict(grid[i]), objectives[i]) for i in order]
 
 
-def _measure_seed(task_path: Path, overrides: Sequence[str], seed: int, executor: Executor,
-                  store: Store, root: Path, top: Sequence[tuple[dict[str, float], float]],
-                  log: Callable[[str], None]) -> dict:
+def _measure_seed(
+    task_path: Path,
+    overrides: Sequence[str],
+    seed: int,
+    executor: Executor,
+    store: Store,
+    root: Path,
+    top: Sequence[tuple[dict[str, float], float]],
+    log: Callable[[str], None],
+) -> dict:
     task = _seed_task(task_path, overrides, seed)
     evaluator = Evaluator(task, executor)
     start = time.perf_counter()
     summary = run_search(task, evaluator, store, root)
     search_s = time.perf_counter() - start
     if summary.best_point is None or not summary.validation or not summary.validation["designs"]:
-        raise RuntimeError(f"seed {seed}: the search ended {summary.status} without a "
-                           "validated design")
+        raise RuntimeError(
+            f"seed {seed}: the search ended {summary.status} without a validated design"
+        )
     validation = summary.validation
     chosen_row = validation["designs"][0]
     chosen = dict(summary.best_point.values)
     fresh_seed = validation_seed(seed)
     if validation["seed"] != fresh_seed:  # the fresh set below must be the validation's
-        raise RuntimeError(f"seed {seed}: the validation's fresh set has seed "
-                           f"{validation['seed']}, not validation_seed({seed}) = {fresh_seed}")
+        raise RuntimeError(
+            f"seed {seed}: the validation's fresh set has seed "
+            f"{validation['seed']}, not validation_seed({seed}) = {fresh_seed}"
+        )
 
     # Seed S's grid best: the grid seed's top designs ranked again on seed S's search set
     # (for the grid seed itself the store answers without simulating).
@@ -138,8 +155,11 @@ def _measure_seed(task_path: Path, overrides: Sequence[str], seed: int, executor
     [(grid_f_fresh, _)] = stored.evaluate(fresh, [grid_best])
     grid_evaluation = stored.evaluation(fresh, task.design.with_values(grid_best))
     # An unsimulated design (infeasible, unbuildable) has f = 0 on every resample.
-    grid_interval = ((0.0, 0.0) if grid_evaluation is None
-                     else tuple(map(float, fresh.objective_interval(grid_evaluation))))
+    grid_interval = (
+        (0.0, 0.0)
+        if grid_evaluation is None
+        else tuple(map(float, fresh.objective_interval(grid_evaluation)))
+    )
 
     # The check, deliberately outside the store: a second simulation of the chosen design
     # on the fresh set with an evaluator of its own (its own fingers) must reproduce the
@@ -156,15 +176,16 @@ def _measure_seed(task_path: Path, overrides: Sequence[str], seed: int, executor
         "chosen_f_search": summary.best_point.objective,
         "chosen_f_search_interval": chosen_row["f_search_interval"],
         # the search's f of its choice is on the whole search set, as the validation's is
-        "chosen_f_search_matches_validation":
-            summary.best_point.objective == chosen_row["f_search"],
+        "chosen_f_search_matches_validation": summary.best_point.objective
+        == chosen_row["f_search"],
         "chosen_f_fresh": chosen_row["f_fresh"],
         "chosen_f_fresh_interval": chosen_row["f_fresh_interval"],
         "chosen_f_fresh_reevaluated": again.objective,
         "chosen_f_fresh_interval_reevaluated": list(again_interval),
         "reevaluation_matches": again.objective == chosen_row["f_fresh"],
-        "reevaluation_interval_matches": (list(again_interval)
-                                          == list(chosen_row["f_fresh_interval"])),
+        "reevaluation_interval_matches": (
+            list(again_interval) == list(chosen_row["f_fresh_interval"])
+        ),
         "grid_best_values": grid_best,
         "grid_best_rank_on_grid_seed": best + 1,
         "grid_best_f_grid_seed": top[best][1],
@@ -179,9 +200,11 @@ def _measure_seed(task_path: Path, overrides: Sequence[str], seed: int, executor
         "search_s": search_s,
         "validation_warnings": list(validation.get("warnings", ())),
     }
-    log(f"seed {seed}: chosen f {row['chosen_f_fresh']:.4f} on the fresh set, grid best "
+    log(
+        f"seed {seed}: chosen f {row['chosen_f_fresh']:.4f} on the fresh set, grid best "
         f"{grid_f_fresh:.4f} [{grid_interval[0]:.4f}, {grid_interval[1]:.4f}]: {verdict} "
-        f"(search {search_s:.0f} s)")
+        f"(search {search_s:.0f} s)"
+    )
     return row
 
 
@@ -240,18 +263,20 @@ def measure(
     rows = []
     with Executor(n_jobs=n_jobs) as executor, Store(root) as store:
         grid_task = _seed_task(task_path, overrides, grid_seed)
-        top = _grid_top(grid_task, executor, StoredEvaluations(grid_task, store), grid,
-                        n_top, log)
+        top = _grid_top(grid_task, executor, StoredEvaluations(grid_task, store), grid, n_top, log)
         for seed in seeds:
-            rows.append(_measure_seed(task_path, overrides, int(seed), executor, store, root,
-                                      top, log))
+            rows.append(
+                _measure_seed(task_path, overrides, int(seed), executor, store, root, top, log)
+            )
     return rows
 
 
 def _design_text(values: dict[str, float]) -> str:
     """d and w in mm, α1 and α2 in degrees."""
-    return (f"d {values['d'] * 1e3:.2f} mm, w {values['w'] * 1e3:.2f} mm, "
-            f"α1 {math.degrees(values['alpha1']):.1f}°, α2 {math.degrees(values['alpha2']):.1f}°")
+    return (
+        f"d {values['d'] * 1e3:.2f} mm, w {values['w'] * 1e3:.2f} mm, "
+        f"α1 {math.degrees(values['alpha1']):.1f}°, α2 {math.degrees(values['alpha2']):.1f}°"
+    )
 
 
 def markdown_table(rows: Sequence[dict]) -> str:
@@ -277,8 +302,16 @@ def markdown_table(rows: Sequence[dict]) -> str:
 
 
 #: The race's settings a variant may change (gripopt.search.race's module constants).
-RACE_SETTINGS = ("N_LOCAL", "MIN_LOCAL", "LOCAL_WIDTH", "SHRINK", "SCREEN_SHARE", "ETA",
-                 "MIN_KEPT", "MIN_PAIRED_TRIALS")
+RACE_SETTINGS = (
+    "N_LOCAL",
+    "MIN_LOCAL",
+    "LOCAL_WIDTH",
+    "SHRINK",
+    "SCREEN_SHARE",
+    "ETA",
+    "MIN_KEPT",
+    "MIN_PAIRED_TRIALS",
+)
 
 
 def _power_of_two(n: int) -> bool:
@@ -303,8 +336,9 @@ def set_race_setting(setting: str, parser: argparse.ArgumentParser) -> None:
     """Apply ``NAME=VALUE`` to the race for this process (its type kept)."""
     name, _, value = setting.partition("=")
     if name not in RACE_SETTINGS or not value:
-        parser.error(f"--race {setting!r}: expected NAME=VALUE with NAME one of "
-                     f"{', '.join(RACE_SETTINGS)}")
+        parser.error(
+            f"--race {setting!r}: expected NAME=VALUE with NAME one of {', '.join(RACE_SETTINGS)}"
+        )
     kind = type(getattr(race, name))
     try:
         number = kind(value)
@@ -319,16 +353,28 @@ def set_race_setting(setting: str, parser: argparse.ArgumentParser) -> None:
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS))
-    parser.add_argument("--store", help="store directory kept between runs "
-                                        "(default: a temporary one)")
+    parser.add_argument(
+        "--store", help="store directory kept between runs (default: a temporary one)"
+    )
     parser.add_argument("--out", help="write the rows and settings as JSON here")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="FIELD=VALUE", help="task override (repeatable)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="task override (repeatable)",
+    )
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
-    parser.add_argument("--race", dest="race_settings", action="append", default=[],
-                        metavar="NAME=VALUE",
-                        help="a setting of the auto search's race, one of "
-                             f"{', '.join(RACE_SETTINGS)} (repeatable; a variant to compare)")
+    parser.add_argument(
+        "--race",
+        dest="race_settings",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a setting of the auto search's race, one of "
+        f"{', '.join(RACE_SETTINGS)} (repeatable; a variant to compare)",
+    )
     arguments = parser.parse_args(argv)
     for setting in arguments.race_settings:
         set_race_setting(setting, parser)
@@ -339,8 +385,9 @@ def main(argv: Sequence[str] | None = None) -> None:
 
     with tempfile.TemporaryDirectory(prefix="five-seeds-") as scratch:
         store_dir = arguments.store or scratch
-        rows = measure(arguments.seeds, store_dir, arguments.overrides,
-                       n_jobs=arguments.jobs, log=log)
+        rows = measure(
+            arguments.seeds, store_dir, arguments.overrides, n_jobs=arguments.jobs, log=log
+        )
     table = markdown_table(rows)
     sys.stdout.write(table)
     if arguments.out:

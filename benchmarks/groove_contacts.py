@@ -28,9 +28,12 @@ from tests.test_static_hold import CONFIGS, relative_motion, spec_for
 
 CASES = (("disc-shallow-V", "Rx+5deg"), ("disc-flat", "Ry+5deg"))
 #: (label, engine, MuJoCo's stick state on, its no-slip iterations)
-RUNS = (("pybullet", "pybullet", True, 0), ("mujoco", "mujoco", True, 0),
-        ("mujoco without the stick state", "mujoco", False, 0),
-        ("mujoco without the stick state, noslip 10", "mujoco", False, 10))
+RUNS = (
+    ("pybullet", "pybullet", True, 0),
+    ("mujoco", "mujoco", True, 0),
+    ("mujoco without the stick state", "mujoco", False, 0),
+    ("mujoco without the stick state, noslip 10", "mujoco", False, 10),
+)
 
 
 def contact_points(attempt, engine: str) -> dict[str, int]:
@@ -75,8 +78,16 @@ def measure(cases=CASES, runs=RUNS) -> list[dict]:
         for label, engine, stick, noslip in runs:
             result, contacts = run(spec, engine, stick, noslip)
             distance, angle = relative_motion(result)
-            rows.append({"case": f"{scene} {config}", "run": label, "status": result.status,
-                         "turn": angle, "move": distance, "contacts": contacts})
+            rows.append(
+                {
+                    "case": f"{scene} {config}",
+                    "run": label,
+                    "status": result.status,
+                    "turn": angle,
+                    "move": distance,
+                    "contacts": contacts,
+                }
+            )
     return rows
 
 
@@ -84,9 +95,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.parse_args(argv)
     for row in measure():
-        sys.stdout.write(f"{row['case']}, {row['run']}: {row['status']}, turned "
-                         f"{row['turn']:.3f} deg, moved {1e3 * row['move']:.4f} mm; contact "
-                         f"points at the end {row['contacts']}\n")
+        sys.stdout.write(
+            f"{row['case']}, {row['run']}: {row['status']}, turned "
+            f"{row['turn']:.3f} deg, moved {1e3 * row['move']:.4f} mm; contact "
+            f"points at the end {row['contacts']}\n"
+        )
     return 0
 
 

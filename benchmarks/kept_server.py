@@ -38,9 +38,12 @@ def on_fresh_server(specs):
     results = []
     with world.connect() as client:
         for spec in specs:
-            results.append(with_half_step_retry(
-                lambda timestep, spec=spec: trial.simulate(spec, timestep, client=client),
-                spec.timestep))
+            results.append(
+                with_half_step_retry(
+                    lambda timestep, spec=spec: trial.simulate(spec, timestep, client=client),
+                    spec.timestep,
+                )
+            )
     return results
 
 
@@ -105,15 +108,22 @@ def main(argv: list[str] | None = None) -> int:
     arguments = parser.parse_args(argv)
     task = load_task(arguments.task)
     opened, reset = server_costs()
-    sys.stdout.write(f"a server opened and closed: {1e3 * opened:.1f} ms; reset: "
-                     f"{1e3 * reset:.2f} ms (mean of {N_SERVERS})\n")
+    sys.stdout.write(
+        f"a server opened and closed: {1e3 * opened:.1f} ms; reset: "
+        f"{1e3 * reset:.2f} ms (mean of {N_SERVERS})\n"
+    )
     variable, n_designs, specs = slice_specs(task)
     m = measure(specs, arguments.repeats)
-    sys.stdout.write(f"{task.name}: the {variable} slice, {n_designs} designs, {len(specs)} "
-                     f"trials in {m['n_chunks']} chunks on {N_WORKERS} workers\n")
+    sys.stdout.write(
+        f"{task.name}: the {variable} slice, {n_designs} designs, {len(specs)} "
+        f"trials in {m['n_chunks']} chunks on {N_WORKERS} workers\n"
+    )
     for repeat in range(arguments.repeats):
-        sys.stdout.write(f"  repeat {repeat + 1}: " + ", ".join(
-            f"{name} {times[repeat]:.2f} s" for name, times in m["seconds"].items()) + "\n")
+        sys.stdout.write(
+            f"  repeat {repeat + 1}: "
+            + ", ".join(f"{name} {times[repeat]:.2f} s" for name, times in m["seconds"].items())
+            + "\n"
+        )
     return 0
 
 

@@ -46,12 +46,18 @@ def _gripopt(arguments: Sequence[str], environment: dict[str, str]) -> tuple[flo
     """Run ``python -m gripopt ARGUMENTS``; its wall time (s) and what it printed. A
     failure raises with the command's own error text."""
     start = time.perf_counter()
-    completed = subprocess.run([sys.executable, "-m", "gripopt", *arguments], env=environment,
-                               capture_output=True, text=True)
+    completed = subprocess.run(
+        [sys.executable, "-m", "gripopt", *arguments],
+        env=environment,
+        capture_output=True,
+        text=True,
+    )
     seconds = time.perf_counter() - start
     if completed.returncode != 0:
-        raise RuntimeError(f"gripopt {' '.join(arguments)} exited {completed.returncode}:\n"
-                           f"{completed.stderr.strip()}")
+        raise RuntimeError(
+            f"gripopt {' '.join(arguments)} exited {completed.returncode}:\n"
+            f"{completed.stderr.strip()}"
+        )
     return seconds, completed.stdout
 
 
@@ -65,14 +71,24 @@ def _run_record(printed: str) -> dict:
     lines = printed.splitlines()
     header = next((i for i, line in enumerate(lines) if TIES.match(line)), None)
     ties = [] if header is None else lines[header : header + 1 + int(TIES.match(lines[header])[1])]
-    return {"design": best.group(1), "objective": float(best.group(2)),
-            "designs_simulated": int(simulated.group(1)),
-            "trials_simulated": int(simulated.group(2)), "ties": ties}
+    return {
+        "design": best.group(1),
+        "objective": float(best.group(2)),
+        "designs_simulated": int(simulated.group(1)),
+        "trials_simulated": int(simulated.group(2)),
+        "ties": ties,
+    }
 
 
-def measure(task: str | Path, methods: Sequence[str] = METHODS, repeats: int = 1,
-            overrides: Sequence[str] = (), jobs: int | None = None,
-            cache: str | Path | None = None, log=None) -> dict:
+def measure(
+    task: str | Path,
+    methods: Sequence[str] = METHODS,
+    repeats: int = 1,
+    overrides: Sequence[str] = (),
+    jobs: int | None = None,
+    cache: str | Path | None = None,
+    log=None,
+) -> dict:
     """Time ``gripopt optimize task --method M`` for each method, ``repeats`` rounds.
 
     Parameters
@@ -116,17 +132,33 @@ def measure(task: str | Path, methods: Sequence[str] = METHODS, repeats: int = 1
         for round_number in range(1, repeats + 1):
             for method in methods:
                 out = Path(scratch) / f"{method}-{round_number}"
-                seconds, printed = _gripopt(["optimize", str(task), "--method", method,
-                                             "--out", str(out), *common], environment)
-                run = {"method": method, "round": round_number, "seconds": seconds,
-                       **_run_record(printed)}
+                seconds, printed = _gripopt(
+                    ["optimize", str(task), "--method", method, "--out", str(out), *common],
+                    environment,
+                )
+                run = {
+                    "method": method,
+                    "round": round_number,
+                    "seconds": seconds,
+                    **_run_record(printed),
+                }
                 runs.append(run)
-                log(f"{method} round {round_number}: {seconds:.1f} s, f "
-                    f"{run['objective']:.4f}, {run['designs_simulated']} designs")
-    median_s = {method: statistics.median(r["seconds"] for r in runs if r["method"] == method)
-                for method in methods}
-    result = {"task": str(task), "overrides": list(overrides), "repeats": repeats,
-              "warm_up_s": warm, "runs": runs, "median_s": median_s}
+                log(
+                    f"{method} round {round_number}: {seconds:.1f} s, f "
+                    f"{run['objective']:.4f}, {run['designs_simulated']} designs"
+                )
+    median_s = {
+        method: statistics.median(r["seconds"] for r in runs if r["method"] == method)
+        for method in methods
+    }
+    result = {
+        "task": str(task),
+        "overrides": list(overrides),
+        "repeats": repeats,
+        "warm_up_s": warm,
+        "runs": runs,
+        "median_s": median_s,
+    }
     if {"coordinate", "auto"} <= set(methods):
         result["ratio"] = median_s["auto"] / median_s["coordinate"]
     return result
@@ -134,12 +166,16 @@ def measure(task: str | Path, methods: Sequence[str] = METHODS, repeats: int = 1
 
 def markdown(result: dict) -> str:
     """A line per run, the medians and the ratio, then the last auto run's ties."""
-    lines = ["| method | round | wall time | chosen design | f | designs simulated "
-             "| trials simulated |", "|---|---:|---:|---|---:|---:|---:|"]
+    lines = [
+        "| method | round | wall time | chosen design | f | designs simulated | trials simulated |",
+        "|---|---:|---:|---|---:|---:|---:|",
+    ]
     for run in result["runs"]:
-        lines.append(f"| {run['method']} | {run['round']} | {run['seconds']:.1f} s | "
-                     f"{run['design']} | {run['objective']:.4f} | "
-                     f"{run['designs_simulated']} | {run['trials_simulated']} |")
+        lines.append(
+            f"| {run['method']} | {run['round']} | {run['seconds']:.1f} s | "
+            f"{run['design']} | {run['objective']:.4f} | "
+            f"{run['designs_simulated']} | {run['trials_simulated']} |"
+        )
     lines.append("")
     for method, seconds in result["median_s"].items():
         lines.append(f"- median {method}: {seconds:.1f} s")
@@ -153,13 +189,24 @@ def markdown(result: dict) -> str:
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--task", default="tasks/trapezoid_eol_hybrid.yaml",
-                        help="task file (default: %(default)s)")
-    parser.add_argument("--methods", nargs="+", default=list(METHODS),
-                        help="search methods, in each round's order (default: %(default)s)")
+    parser.add_argument(
+        "--task", default="tasks/trapezoid_eol_hybrid.yaml", help="task file (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--methods",
+        nargs="+",
+        default=list(METHODS),
+        help="search methods, in each round's order (default: %(default)s)",
+    )
     parser.add_argument("--repeats", type=int, default=1, help="rounds (default: 1)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="FIELD=VALUE", help="task override of every run (repeatable)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="task override of every run (repeatable)",
+    )
     parser.add_argument("--jobs", type=int, help="worker processes of every run")
     parser.add_argument("--out", help="write the result as JSON here")
     arguments = parser.parse_args(argv)
@@ -171,8 +218,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     def log(line: str) -> None:
         sys.stderr.write(line + "\n")
 
-    result = measure(task_file(arguments.task), arguments.methods, arguments.repeats,
-                     arguments.overrides, arguments.jobs, log=log)
+    result = measure(
+        task_file(arguments.task),
+        arguments.methods,
+        arguments.repeats,
+        arguments.overrides,
+        arguments.jobs,
+        log=log,
+    )
     sys.stdout.write(markdown(result))
     if arguments.out:
         Path(arguments.out).write_text(json.dumps(result, indent=2) + "\n")

@@ -36,17 +36,25 @@ def limits(config: str) -> tuple[float, float]:
     return (0.05e-3, 0.2) if config == "reference" else (0.1e-3, 0.5)
 
 
-def sweep(impratio: float, noslip: int, impedance: tuple[float, float, float],
-          damping_ratio: float = mujoco_trial.RIGID_DAMPING_RATIO,
-          cases=(*CASES, TILTED)) -> dict:
+def sweep(
+    impratio: float,
+    noslip: int,
+    impedance: tuple[float, float, float],
+    damping_ratio: float = mujoco_trial.RIGID_DAMPING_RATIO,
+    cases=(*CASES, TILTED),
+) -> dict:
     """Every case of ``cases`` on MuJoCo with this setting and no stick state: the tilted
     disc's levelled tilt (deg) and deepest contact (m), and the cases outside the limits."""
     failures, tilt, depth = [], 0.0, 0.0
     # The module's settings are read when a trial builds its model: set for these trials.
-    with mock.patch.multiple(mujoco_trial, STICK=False, IMPRATIO=impratio,
-                             NOSLIP_ITERATIONS=noslip,
-                             RIGID_IMPEDANCE=(*impedance, 0.5, 2.0),
-                             RIGID_DAMPING_RATIO=damping_ratio):
+    with mock.patch.multiple(
+        mujoco_trial,
+        STICK=False,
+        IMPRATIO=impratio,
+        NOSLIP_ITERATIONS=noslip,
+        RIGID_IMPEDANCE=(*impedance, 0.5, 2.0),
+        RIGID_DAMPING_RATIO=damping_ratio,
+    ):
         for scene, config in cases:
             result = mujoco_trial.run_trial(spec_for(scene, *CONFIGS[config]))
             distance, angle = relative_motion(result)
@@ -55,18 +63,29 @@ def sweep(impratio: float, noslip: int, impedance: tuple[float, float, float],
             distance_limit, angle_limit = limits(config)
             if result.status != "held" or distance > distance_limit or angle > angle_limit:
                 failures.append((scene, config, result.status, distance, angle))
-    return {"impratio": impratio, "noslip": noslip, "impedance": impedance,
-            "damping_ratio": damping_ratio, "tilt": tilt, "depth": depth,
-            "failures": failures}
+    return {
+        "impratio": impratio,
+        "noslip": noslip,
+        "impedance": impedance,
+        "damping_ratio": damping_ratio,
+        "tilt": tilt,
+        "depth": depth,
+        "failures": failures,
+    }
 
 
 def format_sweep(row: dict) -> str:
-    return (f"impratio {row['impratio']:g}, no-slip {row['noslip']}, solimp {row['impedance']}, "
-            f"damping ratio {row['damping_ratio']:g}: flat-face tilt levelled by "
-            f"{row['tilt']:.2f} deg (deepest finger contact {row['depth'] * 1e3:.2f} mm); "
-            f"{len(row['failures'])} cases outside the limits"
-            + "".join(f"\n    {scene}/{config} {distance * 1e3:.3f} mm {angle:.2f} deg"
-                      for scene, config, _, distance, angle in row["failures"]) + "\n")
+    return (
+        f"impratio {row['impratio']:g}, no-slip {row['noslip']}, solimp {row['impedance']}, "
+        f"damping ratio {row['damping_ratio']:g}: flat-face tilt levelled by "
+        f"{row['tilt']:.2f} deg (deepest finger contact {row['depth'] * 1e3:.2f} mm); "
+        f"{len(row['failures'])} cases outside the limits"
+        + "".join(
+            f"\n    {scene}/{config} {distance * 1e3:.3f} mm {angle:.2f} deg"
+            for scene, config, _, distance, angle in row["failures"]
+        )
+        + "\n"
+    )
 
 
 def setting(text: str) -> tuple:
@@ -75,17 +94,23 @@ def setting(text: str) -> tuple:
         ratio, iterations, d0, d1, width, *damping = text.split(",")
         if len(damping) > 1:
             raise ValueError
-        return (float(ratio), int(iterations), (float(d0), float(d1), float(width)),
-                *map(float, damping))
+        return (
+            float(ratio),
+            int(iterations),
+            (float(d0), float(d1), float(width)),
+            *map(float, damping),
+        )
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"{text!r}: expected IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO]") from None
+            f"{text!r}: expected IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO]"
+        ) from None
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("settings", nargs="+", type=setting,
-                        metavar="IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO]")
+    parser.add_argument(
+        "settings", nargs="+", type=setting, metavar="IMPRATIO,NOSLIP,D0,D1,WIDTH[,DAMPING_RATIO]"
+    )
     args = parser.parse_args(argv)
     for arguments in args.settings:
         sys.stdout.write(format_sweep(sweep(*arguments)))

@@ -54,16 +54,22 @@ from tests.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
 ROOT = Path(__file__).resolve().parents[1]
 
 SETTING = {  # found by the random search (2026-12-21)
-    "d0": 0.943, "d1": 0.9845, "width": 1.12e-3,  # solimp of the pairs
-    "time_constant": 2.86, "damping_ratio": 1.24,  # solref: time constant in steps
+    "d0": 0.943,
+    "d1": 0.9845,
+    "width": 1.12e-3,  # solimp of the pairs
+    "time_constant": 2.86,
+    "damping_ratio": 1.24,  # solref: time constant in steps
     "friction_damping": 1223.0,  # 1/s, solreffriction's direct damping B
     "impratio": 5.0,
 }
 TILTED = ("disc-flat", "Ry+5deg")
 #: The crosschecks: (name, task, designs; None = the concepts alone).
 CROSSCHECKS = (
-    ("magnet", ROOT / "tasks/magnet.yaml",
-     ("d=1mm,w=2.4mm,alpha1=90deg,alpha2=110deg", "d=5mm,w=0mm,alpha1=90deg,alpha2=90deg")),
+    (
+        "magnet",
+        ROOT / "tasks/magnet.yaml",
+        ("d=1mm,w=2.4mm,alpha1=90deg,alpha2=110deg", "d=5mm,w=0mm,alpha1=90deg,alpha2=90deg"),
+    ),
     ("trapezoid", ROOT / "tasks/trapezoid_eol.yaml", None),
 )
 
@@ -95,7 +101,9 @@ class PairedModel:
             f'solref="{s["time_constant"] * timestep!r} {s["damping_ratio"]!r}" '
             f'solimp="{s["d0"]!r} {s["d1"]!r} {s["width"]!r} 0.5 2" '
             f'solreffriction="0 {-s["friction_damping"]!r}"/>'
-            for f in fingers for o in parts)
+            for f in fingers
+            for o in parts
+        )
         self.rewritten += 1
         return xml.replace("<equality>", f"<contact>{pairs}</contact>\n  <equality>")
 
@@ -106,8 +114,9 @@ def probed(setting: dict | None, stick: bool = True):
     The engine reads these when a trial builds its model; they come back on exit."""
     if setting is None:
         return mock.patch.object(mujoco_trial, "STICK", stick)
-    return mock.patch.multiple(mujoco_trial, STICK=False, IMPRATIO=setting["impratio"],
-                               model_xml=PairedModel(setting))
+    return mock.patch.multiple(
+        mujoco_trial, STICK=False, IMPRATIO=setting["impratio"], model_xml=PairedModel(setting)
+    )
 
 
 def static_hold(cases=(*CASES, TILTED)) -> dict:
@@ -124,23 +133,33 @@ def static_hold(cases=(*CASES, TILTED)) -> dict:
             failures.append(f"{scene}/{config}")
         if scene.startswith("disc") and config in ("Ry+5deg", "Rx+5deg"):
             reference = run_trial(spec, "pybullet").pose_after_close
-            tilted.append({
-                "case": f"{scene}/{config}",
-                "placed": Rotation.from_quat(spec.object_pose[3:]).magnitude(),
-                "closed": Rotation.from_quat(result.pose_after_close[3:]).magnitude(),
-                "pybullet_closed": Rotation.from_quat(reference[3:]).magnitude(),
-                "turn": angle, "move": distance, "depth": result.max_penetration})
+            tilted.append(
+                {
+                    "case": f"{scene}/{config}",
+                    "placed": Rotation.from_quat(spec.object_pose[3:]).magnitude(),
+                    "closed": Rotation.from_quat(result.pose_after_close[3:]).magnitude(),
+                    "pybullet_closed": Rotation.from_quat(reference[3:]).magnitude(),
+                    "turn": angle,
+                    "move": distance,
+                    "depth": result.max_penetration,
+                }
+            )
     return {"n_cases": len(cases), "failures": failures, "tilted": tilted}
 
 
 def format_static_hold(m: dict) -> str:
-    lines = [f"  {t['case']}: {np.degrees(t['placed']):.2f} deg placed, "
-             f"{np.degrees(t['closed']):.2f} deg after the close (pybullet "
-             f"{np.degrees(t['pybullet_closed']):.2f} deg), turned {t['turn']:.2f} deg and "
-             f"moved {t['move'] * 1e3:.3f} mm during lift and hold; deepest finger contact "
-             f"{t['depth'] * 1e3:.2f} mm" for t in m["tilted"]]
-    lines.append(f"{m['n_cases']} static-hold cases, {len(m['failures'])} outside the limits"
-                 + "".join(f"\n    {failure}" for failure in m["failures"]))
+    lines = [
+        f"  {t['case']}: {np.degrees(t['placed']):.2f} deg placed, "
+        f"{np.degrees(t['closed']):.2f} deg after the close (pybullet "
+        f"{np.degrees(t['pybullet_closed']):.2f} deg), turned {t['turn']:.2f} deg and "
+        f"moved {t['move'] * 1e3:.3f} mm during lift and hold; deepest finger contact "
+        f"{t['depth'] * 1e3:.2f} mm"
+        for t in m["tilted"]
+    ]
+    lines.append(
+        f"{m['n_cases']} static-hold cases, {len(m['failures'])} outside the limits"
+        + "".join(f"\n    {failure}" for failure in m["failures"])
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -162,44 +181,57 @@ def format_crosscheck(name: str, figures: dict) -> str:
     lines = [f"{name}: agreement {figures['total_agreement']:.3f} over {n} trials"]
     for row in figures["designs"]:
         p, r = row["position_difference_m"], row["rotation_difference_rad"]
-        design = " ".join(f"{k} {v:.4g}" if isinstance(v, float) else str(v)
-                          for k, v in row["design"].items())
-        lines.append(f"  {design}: agreement {row['agreement']:.3f}, final position difference "
-                     f"{p['median'] * 1e3:.3f} / {p['p95'] * 1e3:.3f} mm, rotation "
-                     f"{np.degrees(r['median']):.2f} / {np.degrees(r['p95']):.2f} deg "
-                     "(median / p95)")
+        design = " ".join(
+            f"{k} {v:.4g}" if isinstance(v, float) else str(v) for k, v in row["design"].items()
+        )
+        lines.append(
+            f"  {design}: agreement {row['agreement']:.3f}, final position difference "
+            f"{p['median'] * 1e3:.3f} / {p['p95'] * 1e3:.3f} mm, rotation "
+            f"{np.degrees(r['median']):.2f} / {np.degrees(r['p95']):.2f} deg "
+            "(median / p95)"
+        )
     return "\n".join(lines) + "\n"
 
 
 def _factor(text: str) -> tuple[str, float]:
     name, _, factor = text.partition("=")
     if name not in SETTING or not factor:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=FACTOR, NAME one of "
-                                         f"{', '.join(SETTING)}")
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected NAME=FACTOR, NAME one of {', '.join(SETTING)}"
+        )
     return name, float(factor)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("factors", nargs="*", type=_factor, metavar="NAME=FACTOR",
-                        help="scale one of the setting's numbers")
-    parser.add_argument("--crosscheck", action="store_true",
-                        help="also the crosschecks of docs/crosscheck.md")
+    parser.add_argument(
+        "factors",
+        nargs="*",
+        type=_factor,
+        metavar="NAME=FACTOR",
+        help="scale one of the setting's numbers",
+    )
+    parser.add_argument(
+        "--crosscheck", action="store_true", help="also the crosschecks of docs/crosscheck.md"
+    )
     parser.add_argument("--current", action="store_true", help="the engine's own setting")
-    parser.add_argument("--no-stick", action="store_true",
-                        help="with --current: without the stick state")
+    parser.add_argument(
+        "--no-stick", action="store_true", help="with --current: without the stick state"
+    )
     args = parser.parse_args(argv)
     setting = dict(SETTING)
     for name, factor in args.factors:
         setting[name] *= factor
     if args.current:
         context = probed(None, stick=not args.no_stick)
-        sys.stdout.write("setting: the engine's own"
-                         + (", without the stick state" if args.no_stick else "") + "\n")
+        sys.stdout.write(
+            "setting: the engine's own"
+            + (", without the stick state" if args.no_stick else "")
+            + "\n"
+        )
     else:
         context = probed(setting)
-        sys.stdout.write("setting: " + ", ".join(f"{k} {v:g}" for k, v in setting.items())
-                         + "\n")
+        sys.stdout.write("setting: " + ", ".join(f"{k} {v:g}" for k, v in setting.items()) + "\n")
     with context:
         sys.stdout.write(format_static_hold(static_hold()))
         if args.crosscheck:

@@ -71,15 +71,28 @@ def task_document(mesh: Path, units: str, mass: str, stroke_mm: float) -> dict:
     return {
         "name": mesh.stem,
         "object": {"mesh": str(mesh), "units": units, "mass": mass, "friction": 0.5},
-        "gripper": {"stroke": f"{stroke_mm:g} mm", "max_force": "20 N",
-                    "closing_speed": "50 mm/s", "finger_length": "100 mm",
-                    "finger_thickness": "20 mm", "tcp_offset": "75 mm"},
+        "gripper": {
+            "stroke": f"{stroke_mm:g} mm",
+            "max_force": "20 N",
+            "closing_speed": "50 mm/s",
+            "finger_length": "100 mm",
+            "finger_thickness": "20 mm",
+            "tcp_offset": "75 mm",
+        },
         "grasp": "auto",
-        "uncertainty": {"generator": "sobol", "distribution": "uniform",
-                        "bounds": {"x": "1 mm", "y": "1 mm", "Rz": "2 deg"}},
+        "uncertainty": {
+            "generator": "sobol",
+            "distribution": "uniform",
+            "bounds": {"x": "1 mm", "y": "1 mm", "Rz": "2 deg"},
+        },
         "finger": {"family": "flat", "B": "20 mm"},
-        "evaluation": {"n_trials": 1, "seed": 1, "lift_distance": "50 mm",
-                       "motion_distance": "0 mm", "hold_time": "0.2 s"},
+        "evaluation": {
+            "n_trials": 1,
+            "seed": 1,
+            "lift_distance": "50 mm",
+            "motion_distance": "0 mm",
+            "hold_time": "0.2 s",
+        },
     }
 
 
@@ -112,8 +125,9 @@ def measure_part(name: str, directory: Path, executor: Executor, top_k: int = TO
         task = load_task(path)
         (result,) = Evaluator(task, executor, n_trials=1).reference_results(task.design)
         statuses.append(result.status)
-    first_failing = next((rank for rank, status in enumerate(statuses, start=1)
-                          if status != "held"), None)
+    first_failing = next(
+        (rank for rank, status in enumerate(statuses, start=1) if status != "held"), None
+    )
     return {
         "part": name,
         "faces": len(planning_task.part.faces),
@@ -128,13 +142,19 @@ def measure_part(name: str, directory: Path, executor: Executor, top_k: int = TO
     }
 
 
-def measure(names: Sequence[str] = tuple(PARTS), top_k: int = TOP_K, n_jobs: int = 1,
-            log: Callable[[str], None] | None = None) -> list[dict]:
+def measure(
+    names: Sequence[str] = tuple(PARTS),
+    top_k: int = TOP_K,
+    n_jobs: int = 1,
+    log: Callable[[str], None] | None = None,
+) -> list[dict]:
     """One row per part (:func:`measure_part`)."""
     log = log or (lambda line: None)
     rows = []
-    with tempfile.TemporaryDirectory(prefix="planned-grasps-") as scratch, \
-            Executor(n_jobs=n_jobs) as executor:
+    with (
+        tempfile.TemporaryDirectory(prefix="planned-grasps-") as scratch,
+        Executor(n_jobs=n_jobs) as executor,
+    ):
         for name in names:
             rows.append(measure_part(name, Path(scratch), executor, top_k))
             log(f"{name}: {rows[-1]['statuses']}")
@@ -149,13 +169,17 @@ def markdown_table(rows: Sequence[dict]) -> str:
     ]
     for row in rows:
         failing = row["first_failing_rank"]
-        first = (f"rank {failing} ({row['statuses'][failing - 1]})" if failing
-                 else f"none of {row['planned']}")
+        first = (
+            f"rank {failing} ({row['statuses'][failing - 1]})"
+            if failing
+            else f"none of {row['planned']}"
+        )
         margin = row["top_margin_deg"]
         lines.append(
             f"| {row['part']} | {row['faces']} | {row['stroke_mm']} | {row['planned']} | "
             f"{row['outside_cone']} | {'held' if row['top_held'] else 'not held'} | "
-            f"{'' if margin is None else f'{margin:.1f}°'} | {first} |")
+            f"{'' if margin is None else f'{margin:.1f}°'} | {first} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -164,8 +188,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--parts", nargs="+", default=list(PARTS), choices=list(PARTS))
     parser.add_argument("--top", type=int, default=TOP_K, help="grasps simulated per part")
     arguments = parser.parse_args(argv)
-    rows = measure(arguments.parts, arguments.top,
-                   log=lambda line: sys.stderr.write(line + "\n"))
+    rows = measure(arguments.parts, arguments.top, log=lambda line: sys.stderr.write(line + "\n"))
     sys.stdout.write(markdown_table(rows))
 
 

@@ -43,8 +43,12 @@ ROOT = Path(__file__).resolve().parents[1]
 MAGNET = ROOT / "tasks" / "magnet.yaml"
 TRAPEZOID = ROOT / "tasks" / "trapezoid_eol.yaml"
 #: The committed reference optimum of the magnet (results/reference/magnet, best.yaml).
-MAGNET_OPTIMUM = {"d": 5.43588e-3, "w": 0.99944e-3, "alpha1": math.radians(75.8),
-                  "alpha2": math.radians(54.8)}
+MAGNET_OPTIMUM = {
+    "d": 5.43588e-3,
+    "w": 0.99944e-3,
+    "alpha1": math.radians(75.8),
+    "alpha2": math.radians(54.8),
+}
 #: Perturbed trials per scene, at least (the issue's 200).
 N_TRIALS = 200
 N_RESAMPLES = 1000
@@ -60,31 +64,41 @@ def scenes(n_trials: int) -> list[tuple[str, Path, list[str], Callable]]:
     """(name, task file, overrides, designs of the task) per scene group."""
     magnet = [f"evaluation.n_trials={n_trials}"]
     per_variant = math.ceil(n_trials / 4)  # the trapezoid's four variants
-    trapezoid = ["uncertainty.generator=sobol", "uncertainty.distribution=uniform",
-                 f"evaluation.n_trials={per_variant}"]
+    trapezoid = [
+        "uncertainty.generator=sobol",
+        "uncertainty.distribution=uniform",
+        f"evaluation.n_trials={per_variant}",
+    ]
 
     def magnet_designs(task, evaluator):
-        return {"flat start": task.design,
-                "paper's cutout": Design("cutout", B=task.design.B, **PAPER_CUTOUT),
-                "reference optimum": task.design.with_values(MAGNET_OPTIMUM)}
+        return {
+            "flat start": task.design,
+            "paper's cutout": Design("cutout", B=task.design.B, **PAPER_CUTOUT),
+            "reference optimum": task.design.with_values(MAGNET_OPTIMUM),
+        }
 
     def trapezoid_designs(task, evaluator):
         return baseline_designs(task, evaluator)
 
-    return [("magnet", MAGNET, magnet, magnet_designs),
-            ("trapezoid", TRAPEZOID, trapezoid, trapezoid_designs)]
+    return [
+        ("magnet", MAGNET, magnet, magnet_designs),
+        ("trapezoid", TRAPEZOID, trapezoid, trapezoid_designs),
+    ]
 
 
 def _rotation_medians(evaluation, picks: np.ndarray) -> np.ndarray:
     """Median rotation error after the motion (rad) over the held trials of each resample
     (rows of trial positions among the perturbed trials); NaN where none is held."""
     perturbed = [r for r in evaluation.records if not r.is_reference]
-    errors = np.array([r.rotation_error_motion if r.status in quality.HELD_STATUSES
-                       else np.nan for r in perturbed])
+    errors = np.array(
+        [
+            r.rotation_error_motion if r.status in quality.HELD_STATUSES else np.nan
+            for r in perturbed
+        ]
+    )
     chosen = errors[picks]
     with np.errstate(all="ignore"):
-        return np.array([np.nanmedian(row) if np.isfinite(row).any() else np.nan
-                         for row in chosen])
+        return np.array([np.nanmedian(row) if np.isfinite(row).any() else np.nan for row in chosen])
 
 
 def _alignments(inputs, picks: np.ndarray) -> np.ndarray:
@@ -92,18 +106,23 @@ def _alignments(inputs, picks: np.ndarray) -> np.ndarray:
     return np.array([alignment_of(inputs, row) for row in picks])
 
 
-def _paired(today: np.ndarray, changed: np.ndarray, observed: float, negligible: float
-            ) -> dict:
+def _paired(today: np.ndarray, changed: np.ndarray, observed: float, negligible: float) -> dict:
     """The paired bootstrap interval of changed − today; they agree when it contains 0
     (no difference the trials can see) or lies within ±``negligible`` (a difference the
     trials see but too small to matter)."""
     differences = changed - today
     differences = differences[np.isfinite(differences)]
     tail = 50.0 * (1.0 - LEVEL)
-    low, high = (np.percentile(differences, [tail, 100.0 - tail]) if len(differences)
-                 else (math.nan, math.nan))
-    return {"difference": observed, "interval": (float(low), float(high)),
-            "agree": bool(low <= 0.0 <= high or -negligible <= low <= high <= negligible)}
+    low, high = (
+        np.percentile(differences, [tail, 100.0 - tail])
+        if len(differences)
+        else (math.nan, math.nan)
+    )
+    return {
+        "difference": observed,
+        "interval": (float(low), float(high)),
+        "agree": bool(low <= 0.0 <= high or -negligible <= low <= high <= negligible),
+    }
 
 
 def compare(today, changed, evaluator_today, evaluator_changed, seed: int) -> dict:
@@ -114,38 +133,65 @@ def compare(today, changed, evaluator_today, evaluator_changed, seed: int) -> di
         counts = [today.counts.get(status, 0), changed.counts.get(status, 0)]
         intervals = [quality.wilson_interval(c, n) for c in counts]
         fractions = [c / n for c in counts]
-        agree = (intervals[0][0] <= fractions[1] <= intervals[0][1]
-                 and intervals[1][0] <= fractions[0] <= intervals[1][1])
+        agree = (
+            intervals[0][0] <= fractions[1] <= intervals[0][1]
+            and intervals[1][0] <= fractions[0] <= intervals[1][1]
+        )
         outcomes[status] = {"fractions": fractions, "intervals": intervals, "agree": agree}
-    inputs = [evaluator_today.bootstrap_inputs(today),
-              evaluator_changed.bootstrap_inputs(changed)]
+    inputs = [evaluator_today.bootstrap_inputs(today), evaluator_changed.bootstrap_inputs(changed)]
     # f: the evaluator's own resamples, the same for both (they share the trial set)
-    f = _paired(bootstrap_objectives(inputs[0], N_RESAMPLES),
-                bootstrap_objectives(inputs[1], N_RESAMPLES),
-                changed.objective - today.objective, NEGLIGIBLE["f"])
+    f = _paired(
+        bootstrap_objectives(inputs[0], N_RESAMPLES),
+        bootstrap_objectives(inputs[1], N_RESAMPLES),
+        changed.objective - today.objective,
+        NEGLIGIBLE["f"],
+    )
     rng = np.random.default_rng(seed)
     by_variant = [np.flatnonzero(inputs[0].variants == v) for v in range(inputs[0].n_parts)]
-    picks = np.array([np.concatenate([rng.choice(g, len(g)) for g in by_variant if len(g)])
-                      for _ in range(N_RESAMPLES)])
+    picks = np.array(
+        [
+            np.concatenate([rng.choice(g, len(g)) for g in by_variant if len(g)])
+            for _ in range(N_RESAMPLES)
+        ]
+    )
     everything = np.arange(len(inputs[0].variants))[None]
-    alignment = _paired(_alignments(inputs[0], picks), _alignments(inputs[1], picks),
-                        float(_alignments(inputs[1], everything)[0]
-                              - _alignments(inputs[0], everything)[0]), NEGLIGIBLE["A"])
+    alignment = _paired(
+        _alignments(inputs[0], picks),
+        _alignments(inputs[1], picks),
+        float(_alignments(inputs[1], everything)[0] - _alignments(inputs[0], everything)[0]),
+        NEGLIGIBLE["A"],
+    )
     medians = [_rotation_medians(e, picks) for e in (today, changed)]
-    rotation = _paired(np.degrees(medians[0]), np.degrees(medians[1]),
-                       float(np.degrees(_rotation_medians(changed, everything)[0]
-                                        - _rotation_medians(today, everything)[0])),
-                       NEGLIGIBLE["rotation_error_deg"])
-    return {"n_trials": n, "outcomes": outcomes, "f": f, "A": alignment,
-            "rotation_error_deg": rotation,
-            "f_today": today.objective, "f_changed": changed.objective,
-            "trial_ms_today": 1e3 * float(np.mean([r.wall_time for r in today.records])),
-            "trial_ms_changed": 1e3 * float(np.mean([r.wall_time for r in changed.records]))}
+    rotation = _paired(
+        np.degrees(medians[0]),
+        np.degrees(medians[1]),
+        float(
+            np.degrees(
+                _rotation_medians(changed, everything)[0] - _rotation_medians(today, everything)[0]
+            )
+        ),
+        NEGLIGIBLE["rotation_error_deg"],
+    )
+    return {
+        "n_trials": n,
+        "outcomes": outcomes,
+        "f": f,
+        "A": alignment,
+        "rotation_error_deg": rotation,
+        "f_today": today.objective,
+        "f_changed": changed.objective,
+        "trial_ms_today": 1e3 * float(np.mean([r.wall_time for r in today.records])),
+        "trial_ms_changed": 1e3 * float(np.mean([r.wall_time for r in changed.records])),
+    }
 
 
-def measure(change: Sequence[str], n_trials: int = N_TRIALS, n_jobs: int = 2,
-            groups: Sequence[str] = ("magnet", "trapezoid"),
-            log: Callable[[str], None] | None = None) -> list[dict]:
+def measure(
+    change: Sequence[str],
+    n_trials: int = N_TRIALS,
+    n_jobs: int = 2,
+    groups: Sequence[str] = ("magnet", "trapezoid"),
+    log: Callable[[str], None] | None = None,
+) -> list[dict]:
     """One row per scene: today's protocol against the one with ``change`` (task field
     overrides) on the same trials."""
     log = log or (lambda line: None)
@@ -162,8 +208,10 @@ def measure(change: Sequence[str], n_trials: int = N_TRIALS, n_jobs: int = 2,
             start = time.perf_counter()
             before = evaluator.evaluate_many(list(designs.values()))
             after = changed.evaluate_many(list(designs.values()))
-            log(f"{group}: {len(designs)} designs on both protocols, "
-                f"{time.perf_counter() - start:.0f} s")
+            log(
+                f"{group}: {len(designs)} designs on both protocols, "
+                f"{time.perf_counter() - start:.0f} s"
+            )
             for seed, (name, today, other) in enumerate(zip(designs, before, after)):
                 row = compare(today, other, evaluator, changed, seed)
                 rows.append({"scene": f"{group}: {name}", **row})
@@ -173,17 +221,20 @@ def measure(change: Sequence[str], n_trials: int = N_TRIALS, n_jobs: int = 2,
 def _interval(entry: dict, scale: float = 1.0, digits: int = 4) -> str:
     low, high = (v * scale for v in entry["interval"])
     mark = "" if entry["agree"] else " **differs**"
-    return (f"{entry['difference'] * scale:+.{digits}f} "
-            f"[{low:+.{digits}f}, {high:+.{digits}f}]{mark}")
+    return (
+        f"{entry['difference'] * scale:+.{digits}f} [{low:+.{digits}f}, {high:+.{digits}f}]{mark}"
+    )
 
 
 def markdown_tables(rows: Sequence[dict], change: Sequence[str]) -> str:
     """The outcomes table and the paired-differences table."""
     what = ", ".join(change)
-    lines = [f"Outcome fractions, today's protocol → with {what} (Wilson 95 % intervals):",
-             "",
-             "| scene | trials | " + " | ".join(STATUSES) + " |",
-             "|---|---:|" + "---|" * len(STATUSES)]
+    lines = [
+        f"Outcome fractions, today's protocol → with {what} (Wilson 95 % intervals):",
+        "",
+        "| scene | trials | " + " | ".join(STATUSES) + " |",
+        "|---|---:|" + "---|" * len(STATUSES),
+    ]
     for row in rows:
         cells = []
         for status in STATUSES:
@@ -195,34 +246,56 @@ def markdown_tables(rows: Sequence[dict], change: Sequence[str]) -> str:
             mark = "" if entry["agree"] else " **differs**"
             cells.append(f"{a:.2f} [{la:.2f}, {ha:.2f}] → {b:.2f} [{lb:.2f}, {hb:.2f}]{mark}")
         lines.append(f"| {row['scene']} | {row['n_trials']} | " + " | ".join(cells) + " |")
-    lines += ["", f"Paired differences, with {what} − today's (95 % bootstrap intervals "
-                  f"over the same resamples of the trials):", "",
-              "| scene | f today | Δf | ΔA | Δ median rotation error after motion (°) "
-              "| wall time per trial, today → changed |",
-              "|---|---:|---|---|---|---|"]
+    lines += [
+        "",
+        f"Paired differences, with {what} − today's (95 % bootstrap intervals "
+        f"over the same resamples of the trials):",
+        "",
+        "| scene | f today | Δf | ΔA | Δ median rotation error after motion (°) "
+        "| wall time per trial, today → changed |",
+        "|---|---:|---|---|---|---|",
+    ]
     for row in rows:
         lines.append(
             f"| {row['scene']} | {row['f_today']:.3f} | {_interval(row['f'])} | "
             f"{_interval(row['A'])} | {_interval(row['rotation_error_deg'], digits=3)} | "
-            f"{row['trial_ms_today']:.0f} → {row['trial_ms_changed']:.0f} ms |")
-    agree = sum(all(e["agree"] for e in row["outcomes"].values()) and row["f"]["agree"]
-                and row["A"]["agree"] and row["rotation_error_deg"]["agree"] for row in rows)
+            f"{row['trial_ms_today']:.0f} → {row['trial_ms_changed']:.0f} ms |"
+        )
+    agree = sum(
+        all(e["agree"] for e in row["outcomes"].values())
+        and row["f"]["agree"]
+        and row["A"]["agree"]
+        and row["rotation_error_deg"]["agree"]
+        for row in rows
+    )
     lines += ["", f"{agree} of {len(rows)} scenes agree on every measure."]
     return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--change", action="append", required=True, metavar="FIELD=VALUE",
-                        help="the protocol change, a task field override (repeatable)")
-    parser.add_argument("--trials", type=int, default=N_TRIALS,
-                        help="perturbed trials per scene, at least")
+    parser.add_argument(
+        "--change",
+        action="append",
+        required=True,
+        metavar="FIELD=VALUE",
+        help="the protocol change, a task field override (repeatable)",
+    )
+    parser.add_argument(
+        "--trials", type=int, default=N_TRIALS, help="perturbed trials per scene, at least"
+    )
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--scenes", nargs="+", default=["magnet", "trapezoid"],
-                        choices=["magnet", "trapezoid"])
+    parser.add_argument(
+        "--scenes", nargs="+", default=["magnet", "trapezoid"], choices=["magnet", "trapezoid"]
+    )
     arguments = parser.parse_args(argv)
-    rows = measure(arguments.change, arguments.trials, arguments.jobs, arguments.scenes,
-                   log=lambda line: sys.stderr.write(line + "\n"))
+    rows = measure(
+        arguments.change,
+        arguments.trials,
+        arguments.jobs,
+        arguments.scenes,
+        log=lambda line: sys.stderr.write(line + "\n"),
+    )
     sys.stdout.write(markdown_tables(rows, arguments.change))
 
 

@@ -33,8 +33,9 @@ DESIGNS = {
 ROWS = ("flat", "paper", "deepV")  # the order the table lists them in
 
 
-def measure(task_path=MAGNET, seeds=SEEDS, designs=DESIGNS, n_trials: int | None = None,
-            jobs: int = 2) -> list[dict]:
+def measure(
+    task_path=MAGNET, seeds=SEEDS, designs=DESIGNS, n_trials: int | None = None, jobs: int = 2
+) -> list[dict]:
     """One row per seed and design: f, the indices, successes and perturbed trials."""
     task = load_task(task_path)
     builder = FingerBuilder.of(task)
@@ -44,10 +45,16 @@ def measure(task_path=MAGNET, seeds=SEEDS, designs=DESIGNS, n_trials: int | None
             evaluator = Evaluator(task, executor, n_trials=n_trials, seed=seed, fingers=builder)
             for name in [n for n in ROWS if n in designs] + [n for n in designs if n not in ROWS]:
                 evaluation = evaluator.evaluate(parse_design_values(designs[name], task))
-                rows.append({"seed": seed, "design": name, "f": evaluation.objective,
-                             "indices": dict(evaluation.indices),
-                             "success": evaluation.counts["success"],
-                             "n_trials": evaluation.n_trials})
+                rows.append(
+                    {
+                        "seed": seed,
+                        "design": name,
+                        "f": evaluation.objective,
+                        "indices": dict(evaluation.indices),
+                        "success": evaluation.counts["success"],
+                        "n_trials": evaluation.n_trials,
+                    }
+                )
     return rows
 
 
@@ -60,21 +67,27 @@ def totals(rows: list[dict], order=tuple(DESIGNS)) -> dict:
         f.setdefault(row["design"], {})[row["seed"]] = row["f"]
     seeds = sorted(f[order[0]])
     pairs = list(zip(order, order[1:]))
-    return {"holds": all(f[a][s] > f[b][s] for s in seeds for a, b in pairs),
-            "gap": min(f[a][s] - f[b][s] for s in seeds for a, b in pairs),
-            "spread": max(max(v.values()) - min(v.values()) for v in f.values())}
+    return {
+        "holds": all(f[a][s] > f[b][s] for s in seeds for a, b in pairs),
+        "gap": min(f[a][s] - f[b][s] for s in seeds for a, b in pairs),
+        "spread": max(max(v.values()) - min(v.values()) for v in f.values()),
+    }
 
 
 def format_rows(rows: list[dict], order=tuple(DESIGNS)) -> str:
     lines = []
     for row in rows:
         i = row["indices"]
-        lines.append(f"seed {row['seed']}  {row['design']:<6} f={row['f']:.3f}  S={i['S']:.3f} "
-                     f"A={i['A']:.3f} W={i['W']:.3f}  "
-                     f"success={row['success']}/{row['n_trials']}")
+        lines.append(
+            f"seed {row['seed']}  {row['design']:<6} f={row['f']:.3f}  S={i['S']:.3f} "
+            f"A={i['A']:.3f} W={i['W']:.3f}  "
+            f"success={row['success']}/{row['n_trials']}"
+        )
     t = totals(rows, order)
-    lines.append(f"ranking {' > '.join(order)} on every seed: {t['holds']}; smallest gap in f "
-                 f"{t['gap']:.3f}; largest seed-to-seed spread of one design {t['spread']:.3f}")
+    lines.append(
+        f"ranking {' > '.join(order)} on every seed: {t['holds']}; smallest gap in f "
+        f"{t['gap']:.3f}; largest seed-to-seed spread of one design {t['spread']:.3f}"
+    )
     return "\n".join(lines) + "\n"
 
 

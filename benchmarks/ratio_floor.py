@@ -64,8 +64,9 @@ def measure(scenes: dict[str, list], repeats: int = 3) -> dict[str, list[tuple]]
                 results = trial.run_trials(specs)
                 wall = time.perf_counter() - start
                 n = len(specs)
-                rows[name].append((wall / n, sum(physics) / n,
-                                   float(np.mean([r.n_steps for r in results]))))
+                rows[name].append(
+                    (wall / n, sum(physics) / n, float(np.mean([r.n_steps for r in results])))
+                )
     return rows
 
 
@@ -73,16 +74,22 @@ def format_rows(rows: dict[str, list[tuple]], sizes: dict[str, int]) -> str:
     lines = []
     best = {name: min(runs) for name, runs in rows.items()}  # the fastest pass
     for name, (wall, stepping, steps) in best.items():
-        lines.append(f"{name}: {sizes[name]} trials, {1e3 * wall:.1f} ms a trial "
-                     f"({steps:.0f} steps), stepSimulation {1e3 * stepping:.1f} ms "
-                     f"({100 * stepping / wall:.0f} %, {1e6 * stepping / steps:.0f} us a step), "
-                     f"the rest {1e3 * (wall - stepping):.1f} ms")
+        lines.append(
+            f"{name}: {sizes[name]} trials, {1e3 * wall:.1f} ms a trial "
+            f"({steps:.0f} steps), stepSimulation {1e3 * stepping:.1f} ms "
+            f"({100 * stepping / wall:.0f} %, {1e6 * stepping / steps:.0f} us a step), "
+            f"the rest {1e3 * (wall - stepping):.1f} ms"
+        )
     ratios, floors = ratios_of(rows)
-    lines.append(f"trapezoid/magnet per trial: {np.median(ratios):.2f}x (repeats "
-                 + ", ".join(f"{r:.2f}x" for r in ratios) + ")")
-    lines.append("the trapezoid's stepSimulation alone / the magnet's whole trial: "
-                 f"{np.median(floors):.2f}x (repeats " + ", ".join(f"{r:.2f}x" for r in floors)
-                 + ")")
+    lines.append(
+        f"trapezoid/magnet per trial: {np.median(ratios):.2f}x (repeats "
+        + ", ".join(f"{r:.2f}x" for r in ratios)
+        + ")"
+    )
+    lines.append(
+        "the trapezoid's stepSimulation alone / the magnet's whole trial: "
+        f"{np.median(floors):.2f}x (repeats " + ", ".join(f"{r:.2f}x" for r in floors) + ")"
+    )
     return "\n".join(lines) + "\n"
 
 

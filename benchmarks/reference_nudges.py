@@ -40,14 +40,18 @@ def reference(root: Path = REPOSITORY / "results" / "reference" / "magnet"):
     (run_dir,) = root.iterdir()
     text = (run_dir / "best.yaml").read_text()
     finger = yaml.safe_load(text)["finger"]
-    values = {name: to_si(value, DESIGN_VARIABLES[name].dimension)
-              for name, value in finger.items() if name != "family"}
+    values = {
+        name: to_si(value, DESIGN_VARIABLES[name].dimension)
+        for name, value in finger.items()
+        if name != "family"
+    }
     f = float(re.search(r"^# objective f = ([0-9.]+)$", text, re.M).group(1))
     return run_dir, finger["family"], values, f
 
 
-def measure(values: dict[str, float], task_path: Path = MAGNET, n_jobs: int = 2
-            ) -> tuple[float, list[dict]]:
+def measure(
+    values: dict[str, float], task_path: Path = MAGNET, n_jobs: int = 2
+) -> tuple[float, list[dict]]:
     """f of the design ``values`` (SI) on the task's trial set, and one row per nudge:
     its axis, signed size and the move of f."""
     task = load_task(task_path)
@@ -63,8 +67,13 @@ def measure(values: dict[str, float], task_path: Path = MAGNET, n_jobs: int = 2
                 deltas[perturbed, axis] += sign * size
                 nudged = copy.copy(evaluator)
                 nudged.trials = dataclasses.replace(evaluator.trials, deltas=deltas)
-                rows.append({"axis": AXES[axis], "nudge": sign * size,
-                             "shift": nudged.evaluate(design).objective - f})
+                rows.append(
+                    {
+                        "axis": AXES[axis],
+                        "nudge": sign * size,
+                        "shift": nudged.evaluate(design).objective - f,
+                    }
+                )
     return f, rows
 
 
@@ -77,11 +86,14 @@ def main(argv: list[str] | None = None) -> int:
     lines = [f"reference {run_dir.name}: f {f:.4f} on its trial set"]
     for row in rows:
         unit = "µm" if row["axis"] in AXES[:3] else "µrad"  # both 1e-6 of m or rad
-        lines.append(f"  nudge {row['axis']:>2} {row['nudge'] * 1e6:+.1f} {unit}: "
-                     f"f moves {row['shift']:+.4f}")
+        lines.append(
+            f"  nudge {row['axis']:>2} {row['nudge'] * 1e6:+.1f} {unit}: "
+            f"f moves {row['shift']:+.4f}"
+        )
     shifts = [abs(row["shift"]) for row in rows]
-    lines.append(f"largest move of f: {max(shifts):.4f} (smallest {min(shifts):.4f}) over "
-                 f"{len(rows)} nudges")
+    lines.append(
+        f"largest move of f: {max(shifts):.4f} (smallest {min(shifts):.4f}) over {len(rows)} nudges"
+    )
     sys.stdout.write("\n".join(lines) + "\n")
     return 0
 

@@ -111,8 +111,9 @@ class Ledger:
         Trials the method may use.
     """
 
-    def __init__(self, task: Task, evaluator: Evaluator, stored: StoredEvaluations,
-                 budget: int) -> None:
+    def __init__(
+        self, task: Task, evaluator: Evaluator, stored: StoredEvaluations, budget: int
+    ) -> None:
         self.task, self.stored, self.budget = task, stored, budget
         self.levels = fidelity_levels(task)
         self.full = self.levels[-1]
@@ -126,8 +127,13 @@ class Ledger:
     def key(self, values: dict[str, float], n_trials: int) -> str:
         return self.fidelities[n_trials].key(self.task.design.with_values(values))
 
-    def note(self, values: dict[str, float], n_trials: int | None, objective: float,
-             key: str | None = None) -> None:
+    def note(
+        self,
+        values: dict[str, float],
+        n_trials: int | None,
+        objective: float,
+        key: str | None = None,
+    ) -> None:
         """Charge a design evaluated at ``n_trials`` (None: the whole set) unless charged
         before, and keep the highest f on the whole set. No budget check: the auto search
         keeps its own."""
@@ -140,8 +146,13 @@ class Ledger:
         if n_trials == self.full and (self.best_f is None or objective > self.best_f):
             self.best_f, self.best_values = float(objective), dict(values)
 
-    def evaluate(self, batch: Sequence[dict[str, float]], n_trials: int | None = None, *,
-                 allow_partial: bool = False) -> list[float]:
+    def evaluate(
+        self,
+        batch: Sequence[dict[str, float]],
+        n_trials: int | None = None,
+        *,
+        allow_partial: bool = False,
+    ) -> list[float]:
         """f of each design of ``batch`` at ``n_trials`` (None: the whole set), one batch
         through the store.
 
@@ -169,8 +180,10 @@ class Ledger:
 
     def from_unit(self, x: Sequence[float]) -> dict[str, float]:
         """A design (SI) from a point of the unit box, clipped into it."""
-        return {b.name: b.lower + float(np.clip(u, 0.0, 1.0)) * (b.upper - b.lower)
-                for b, u in zip(self.task.free, x)}
+        return {
+            b.name: b.lower + float(np.clip(u, 0.0, 1.0)) * (b.upper - b.lower)
+            for b, u in zip(self.task.free, x)
+        }
 
 
 @dataclass
@@ -211,8 +224,9 @@ def _auto(c: Context) -> dict:
         events.append(time.perf_counter())
 
     start = time.perf_counter()
-    summary = run_search(c.task, c.evaluator, c.store, c.root, method="auto",
-                         on_point=on_point, on_leader=on_leader)
+    summary = run_search(
+        c.task, c.evaluator, c.store, c.root, method="auto", on_point=on_point, on_leader=on_leader
+    )
     end = time.perf_counter()
     # The search ends with its last point or leader (the ties'); validate_top_designs,
     # which run_search runs next, is timed apart.
@@ -257,9 +271,11 @@ def _optuna_cmaes(c: Context) -> dict:
 def _optuna_tpe_halving(c: Context) -> dict:
     levels = c.ledger.levels
     pruner = optuna.pruners.SuccessiveHalvingPruner(
-        min_resource=levels[0], reduction_factor=HALVING_REDUCTION, min_early_stopping_rate=0)
-    study = optuna.create_study(direction="maximize", pruner=pruner,
-                                sampler=optuna.samplers.TPESampler(seed=c.seed))
+        min_resource=levels[0], reduction_factor=HALVING_REDUCTION, min_early_stopping_rate=0
+    )
+    study = optuna.create_study(
+        direction="maximize", pruner=pruner, sampler=optuna.samplers.TPESampler(seed=c.seed)
+    )
     distributions = c.distributions()
     for _ in range(c.max_asks):
         trial = study.ask(distributions)
@@ -279,27 +295,36 @@ def _optuna_tpe_halving(c: Context) -> dict:
     else:
         return {"stop_reason": "asks"}
     states = [t.state for t in study.trials]
-    return {"stop_reason": "budget", "optuna_trials": len(states) - 1,
-            "optuna_pruned": states.count(TrialState.PRUNED),
-            "optuna_complete": states.count(TrialState.COMPLETE)}
+    return {
+        "stop_reason": "budget",
+        "optuna_trials": len(states) - 1,
+        "optuna_pruned": states.count(TrialState.PRUNED),
+        "optuna_complete": states.count(TrialState.COMPLETE),
+    }
 
 
 def _cmaes(c: Context) -> dict:
     n = len(c.task.free)
-    optimizer = CMA(mean=np.full(n, CMA_MEAN), sigma=CMA_SIGMA,
-                    bounds=np.tile([0.0, 1.0], (n, 1)), seed=c.seed,
-                    population_size=CMA_POPULATION)
+    optimizer = CMA(
+        mean=np.full(n, CMA_MEAN),
+        sigma=CMA_SIGMA,
+        bounds=np.tile([0.0, 1.0], (n, 1)),
+        seed=c.seed,
+        population_size=CMA_POPULATION,
+    )
     for generation in range(c.max_asks // CMA_POPULATION):
         xs = [optimizer.ask() for _ in range(optimizer.population_size)]
         try:
             # a generation is one batch: both workers busy; the last may fit only in part
-            objectives = c.ledger.evaluate([c.ledger.from_unit(x) for x in xs],
-                                           allow_partial=True)
+            objectives = c.ledger.evaluate([c.ledger.from_unit(x) for x in xs], allow_partial=True)
         except BudgetExhausted:
             return {"stop_reason": "budget", "generations": generation}
         if len(objectives) < len(xs):
-            return {"stop_reason": "budget", "generations": generation + 1,
-                    "last_generation_evaluated": len(objectives)}
+            return {
+                "stop_reason": "budget",
+                "generations": generation + 1,
+                "last_generation_evaluated": len(objectives),
+            }
         optimizer.tell([(x, -f) for x, f in zip(xs, objectives)])  # CMA minimizes
         if optimizer.should_stop():
             return {"stop_reason": "converged", "generations": generation + 1}
@@ -309,8 +334,9 @@ def _cmaes(c: Context) -> dict:
 def _nevergrad(c: Context) -> dict:
     parametrization = ng.p.Array(shape=(len(c.task.free),), lower=0.0, upper=1.0)
     parametrization.random_state = np.random.RandomState(c.seed)
-    optimizer = ng.optimizers.NGOpt(parametrization=parametrization, budget=c.budget_designs,
-                                    num_workers=1)
+    optimizer = ng.optimizers.NGOpt(
+        parametrization=parametrization, budget=c.budget_designs, num_workers=1
+    )
     figures = {"stop_reason": "asks", "ngopt_chose": optimizer.optim.name}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -325,7 +351,8 @@ def _nevergrad(c: Context) -> dict:
     # A local method that has converged before the budget is spent hands out random points
     # (nevergrad says so with a warning): worth knowing when reading its row.
     figures["random_points_after_convergence"] = sum(
-        type(w.message).__name__ == "FinishedUnderlyingOptimizerWarning" for w in caught)
+        type(w.message).__name__ == "FinishedUnderlyingOptimizerWarning" for w in caught
+    )
     for w in caught:
         if type(w.message).__name__ != "FinishedUnderlyingOptimizerWarning":
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
@@ -342,20 +369,27 @@ METHOD_FUNCTIONS: dict[str, Method] = {
 }
 
 LIBRARIES = {
-    "auto": "gripopt", "optuna-tpe": "optuna", "optuna-cmaes": "optuna",
-    "optuna-tpe-halving": "optuna", "cmaes": "cmaes", "nevergrad-ngopt": "nevergrad",
+    "auto": "gripopt",
+    "optuna-tpe": "optuna",
+    "optuna-cmaes": "optuna",
+    "optuna-tpe-halving": "optuna",
+    "cmaes": "cmaes",
+    "nevergrad-ngopt": "nevergrad",
 }
 
 
 def _warm_up(task: Task, executor: Executor) -> None:
     """Start the workers and their simulators once, so that no method's time holds it:
     the start design on the fewest trials, in a throwaway store."""
-    with tempfile.TemporaryDirectory(prefix="search-methods-warm-up-") as scratch, \
-            Store(Path(scratch)) as store:
+    with (
+        tempfile.TemporaryDirectory(prefix="search-methods-warm-up-") as scratch,
+        Store(Path(scratch)) as store,
+    ):
         evaluator = Evaluator(task, executor)
         values = {b.name: getattr(task.design, b.name) for b in task.free}
         StoredEvaluations(task, store).evaluate(
-            evaluator.first_trials(fidelity_levels(task)[0]), [values])
+            evaluator.first_trials(fidelity_levels(task)[0]), [values]
+        )
 
 
 def measure(
@@ -417,8 +451,11 @@ def measure(
         for name in methods:
             with ExitStack() as stack:
                 if store is None:
-                    root = Path(stack.enter_context(
-                        tempfile.TemporaryDirectory(prefix=f"search-methods-{name}-")))
+                    root = Path(
+                        stack.enter_context(
+                            tempfile.TemporaryDirectory(prefix=f"search-methods-{name}-")
+                        )
+                    )
                 else:
                     root = Path(store)
                 method_store = stack.enter_context(Store(root))
@@ -426,8 +463,7 @@ def measure(
                 evaluator = Evaluator(task, executor)
                 stored = StoredEvaluations(task, method_store)
                 ledger = Ledger(task, evaluator, stored, budget)
-                context = Context(task, evaluator, method_store, root, ledger, seed,
-                                  budget_designs)
+                context = Context(task, evaluator, method_store, root, ledger, seed, budget_designs)
                 start = time.perf_counter()
                 figures = METHOD_FUNCTIONS[name](context)
                 wall = time.perf_counter() - start
@@ -448,8 +484,10 @@ def measure(
             }
             rows.append(row)
             if log is not None:
-                log(f"{name}: f {_format_f(row['highest_f'])}, {row['trials_used']} of "
-                    f"{budget} trials, {row['wall_time_s']:.1f} s ({row['stop_reason']})")
+                log(
+                    f"{name}: f {_format_f(row['highest_f'])}, {row['trials_used']} of "
+                    f"{budget} trials, {row['wall_time_s']:.1f} s ({row['stop_reason']})"
+                )
     return rows
 
 
@@ -468,28 +506,47 @@ def markdown_table(rows: Sequence[dict]) -> str:
     for row in rows:
         full = list(row["designs_at"].values())[-1]
         over = " (over the budget)" if row["over_budget"] else ""
-        lines.append(f"| {row['method']} | {_format_f(row['highest_f'])} | "
-                     f"{row['trials_used']} / {row['budget_trials']}{over} | "
-                     f"{row['wall_time_s']:.1f} | {full} |")
+        lines.append(
+            f"| {row['method']} | {_format_f(row['highest_f'])} | "
+            f"{row['trials_used']} / {row['budget_trials']}{over} | "
+            f"{row['wall_time_s']:.1f} | {full} |"
+        )
     return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default=str(DEFAULT_TASK), help="task file (the magnet)")
-    parser.add_argument("--budget-designs", type=int, default=DEFAULT_BUDGET_DESIGNS,
-                        help="budget in designs' worth of the whole trial set")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="FIELD=VALUE", help="task override (repeatable)")
-    parser.add_argument("--store", help="share this store directory (default: a fresh "
-                                        "temporary store per method)")
+    parser.add_argument(
+        "--budget-designs",
+        type=int,
+        default=DEFAULT_BUDGET_DESIGNS,
+        help="budget in designs' worth of the whole trial set",
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="task override (repeatable)",
+    )
+    parser.add_argument(
+        "--store", help="share this store directory (default: a fresh temporary store per method)"
+    )
     parser.add_argument("--out", help="write the rows and settings as JSON here")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     arguments = parser.parse_args(argv)
-    rows = measure(arguments.task, arguments.budget_designs, arguments.overrides,
-                   store=arguments.store, n_jobs=arguments.jobs, methods=arguments.methods,
-                   log=lambda line: sys.stderr.write(line + "\n"))
+    rows = measure(
+        arguments.task,
+        arguments.budget_designs,
+        arguments.overrides,
+        store=arguments.store,
+        n_jobs=arguments.jobs,
+        methods=arguments.methods,
+        log=lambda line: sys.stderr.write(line + "\n"),
+    )
     table = markdown_table(rows)
     sys.stdout.write(table)
     if arguments.out:

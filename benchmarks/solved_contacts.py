@@ -38,8 +38,9 @@ SCENES = {
     "magnet, start design": lambda: magnet_specs({}),
     "magnet, 5 mm groove": lambda: magnet_specs({"d": 0.005}),
     "trapezoid, stage 1 SMS": lambda: stage_one_specs(TRAPEZOID, ALL),
-    "trapezoid, stage 1 nominal_cut":
-        lambda: stage_one_specs(TRAPEZOID, ALL, ["finger.family=nominal_cut"]),
+    "trapezoid, stage 1 nominal_cut": lambda: stage_one_specs(
+        TRAPEZOID, ALL, ["finger.family=nominal_cut"]
+    ),
     "bevel gear, stage 1 SMS": lambda: stage_one_specs(ROOT / GEAR_TASK, 8),
 }
 
@@ -53,9 +54,16 @@ def magnet_specs(values: dict):
 
 
 def _fields(result: trial.TrialResult) -> tuple:
-    return (result.status, result.n_steps, result.pose_after_close.tobytes(),
-            result.pose_after_motion.tobytes(), result.contact_points.tobytes(),
-            result.contact_forces.tobytes(), result.max_penetration, result.finger_opening)
+    return (
+        result.status,
+        result.n_steps,
+        result.pose_after_close.tobytes(),
+        result.pose_after_motion.tobytes(),
+        result.contact_points.tobytes(),
+        result.contact_forces.tobytes(),
+        result.max_penetration,
+        result.finger_opening,
+    )
 
 
 def measure(specs) -> dict:
@@ -76,8 +84,9 @@ def measure(specs) -> dict:
         every_point = speed == EVERY_POINT_SPEED
         # read when a trial sets its solved contact distance: this way's trials only
         with mock.patch.object(trial, "SOLVED_APPROACH_SPEED", speed):
-            runs[every_point] = [_fields(trial.simulate(s, s.timestep, on_step=watch))
-                                 for s in specs]
+            runs[every_point] = [
+                _fields(trial.simulate(s, s.timestep, on_step=watch)) for s in specs
+            ]
             start = time.perf_counter()  # timed again without the watch
             trial.run_trials(specs)
             seconds[every_point] = (time.perf_counter() - start) / len(specs)
@@ -93,11 +102,13 @@ def measure(specs) -> dict:
 
 
 def format_measurement(name: str, m: dict) -> str:
-    return (f"{name}: {m['n_trials']} trials, {m['same']} the same bit for bit; "
-            f"{100 * m['left_out']:.0f} % of the points left out; farthest apart with a "
-            f"force {1e3 * m['farthest_active']:.3f} mm; {1e3 * m['seconds']:.0f} ms per "
-            f"trial against {1e3 * m['seconds_every_point']:.0f} ms with every point "
-            f"solved\n")
+    return (
+        f"{name}: {m['n_trials']} trials, {m['same']} the same bit for bit; "
+        f"{100 * m['left_out']:.0f} % of the points left out; farthest apart with a "
+        f"force {1e3 * m['farthest_active']:.3f} mm; {1e3 * m['seconds']:.0f} ms per "
+        f"trial against {1e3 * m['seconds_every_point']:.0f} ms with every point "
+        f"solved\n"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

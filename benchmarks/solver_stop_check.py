@@ -47,28 +47,38 @@ def measure(specs, thresholds) -> list[dict]:
     for threshold in thresholds:
         full, full_time = run(specs, 0.0)
         early, early_time = run(specs, threshold)
-        rows.append({
-            "threshold": threshold, "n_trials": len(specs),
-            "seconds": early_time, "seconds_full": full_time,
-            "steps": float(np.mean([r.n_steps for r in early])),
-            "steps_full": float(np.mean([r.n_steps for r in full])),
-            "same_status": sum(a.status == b.status for a, b in zip(full, early)),
-            "shifts_mm": [1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3])
-                          for a, b in zip(full, early)],
-            "turns_deg": [math.degrees(rotation_angle_between(a.pose_after_motion,
-                                                              b.pose_after_motion))
-                          for a, b in zip(full, early)]})
+        rows.append(
+            {
+                "threshold": threshold,
+                "n_trials": len(specs),
+                "seconds": early_time,
+                "seconds_full": full_time,
+                "steps": float(np.mean([r.n_steps for r in early])),
+                "steps_full": float(np.mean([r.n_steps for r in full])),
+                "same_status": sum(a.status == b.status for a, b in zip(full, early)),
+                "shifts_mm": [
+                    1e3 * math.dist(a.pose_after_motion[:3], b.pose_after_motion[:3])
+                    for a, b in zip(full, early)
+                ],
+                "turns_deg": [
+                    math.degrees(rotation_angle_between(a.pose_after_motion, b.pose_after_motion))
+                    for a, b in zip(full, early)
+                ],
+            }
+        )
     return rows
 
 
 def format_row(row: dict) -> str:
     shifts, turns = row["shifts_mm"], row["turns_deg"]
-    return (f"threshold {row['threshold']:g}: {row['n_trials']} trials, "
-            f"{1e3 * row['seconds']:.0f} ms a trial against {1e3 * row['seconds_full']:.0f} ms; "
-            f"{row['steps']:.0f} steps against {row['steps_full']:.0f}; the same status in "
-            f"{row['same_status']}; final pose moved by {np.median(shifts):.4f} mm and "
-            f"{np.median(turns):.4f} deg (median), {max(shifts):.4f} mm and {max(turns):.4f} "
-            "deg (largest)")
+    return (
+        f"threshold {row['threshold']:g}: {row['n_trials']} trials, "
+        f"{1e3 * row['seconds']:.0f} ms a trial against {1e3 * row['seconds_full']:.0f} ms; "
+        f"{row['steps']:.0f} steps against {row['steps_full']:.0f}; the same status in "
+        f"{row['same_status']}; final pose moved by {np.median(shifts):.4f} mm and "
+        f"{np.median(turns):.4f} deg (median), {max(shifts):.4f} mm and {max(turns):.4f} "
+        "deg (largest)"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

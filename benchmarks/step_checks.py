@@ -36,17 +36,24 @@ def _microseconds(function, n_calls: int) -> float:
 def _reads(c: int, part: int, gripper: int) -> dict:
     """Each per-step read, with keyword arguments and with positional ones."""
     return {
-        "part pose": (lambda: pybullet.getBasePositionAndOrientation(part, physicsClientId=c),
-                      lambda: pybullet.getBasePositionAndOrientation(part, c)),
-        "part velocity": (lambda: pybullet.getBaseVelocity(part, physicsClientId=c),
-                          lambda: pybullet.getBaseVelocity(part, c)),
-        "contact points": (lambda: pybullet.getContactPoints(bodyA=part, bodyB=gripper,
-                                                             physicsClientId=c),
-                           lambda: pybullet.getContactPoints(part, gripper, -2, -2, c)),
-        "TCP pose": (lambda: pybullet.getLinkState(gripper, world.TCP_LINK,
-                                                   computeForwardKinematics=1,
-                                                   physicsClientId=c),
-                     lambda: pybullet.getLinkState(gripper, world.TCP_LINK, 0, 1, c)),
+        "part pose": (
+            lambda: pybullet.getBasePositionAndOrientation(part, physicsClientId=c),
+            lambda: pybullet.getBasePositionAndOrientation(part, c),
+        ),
+        "part velocity": (
+            lambda: pybullet.getBaseVelocity(part, physicsClientId=c),
+            lambda: pybullet.getBaseVelocity(part, c),
+        ),
+        "contact points": (
+            lambda: pybullet.getContactPoints(bodyA=part, bodyB=gripper, physicsClientId=c),
+            lambda: pybullet.getContactPoints(part, gripper, -2, -2, c),
+        ),
+        "TCP pose": (
+            lambda: pybullet.getLinkState(
+                gripper, world.TCP_LINK, computeForwardKinematics=1, physicsClientId=c
+            ),
+            lambda: pybullet.getLinkState(gripper, world.TCP_LINK, 0, 1, c),
+        ),
     }
 
 
@@ -60,9 +67,10 @@ def measure(spec, n_calls: int = N_CALLS) -> dict:
             return
         c, part, gripper = attempt.client, attempt.object, attempt.gripper.body
         timed["contact_points"] = len(pybullet.getContactPoints(part, gripper, -2, -2, c))
-        timed["reads"] = {name: (_microseconds(keyword, n_calls),
-                                 _microseconds(positional, n_calls))
-                          for name, (keyword, positional) in _reads(c, part, gripper).items()}
+        timed["reads"] = {
+            name: (_microseconds(keyword, n_calls), _microseconds(positional, n_calls))
+            for name, (keyword, positional) in _reads(c, part, gripper).items()
+        }
         timed["checks"] = _microseconds(attempt.check, n_calls)
         timed["slip_check"] = _microseconds(attempt.has_slipped, n_calls)
 
@@ -79,12 +87,17 @@ def slice_middle_spec():
 
 
 def format_measurement(m: dict) -> str:
-    lines = [f"{m['status']}, {m['n_steps']} steps, {m['contact_points']} contact points at "
-             "the end; microseconds a call, keyword / positional arguments:"]
-    lines += [f"  {name}: {keyword:.2f} / {positional:.2f}"
-              for name, (keyword, positional) in m["reads"].items()]
-    lines.append(f"  the checks after a step: {m['checks']:.2f}; "
-                 f"the slip check: {m['slip_check']:.2f}")
+    lines = [
+        f"{m['status']}, {m['n_steps']} steps, {m['contact_points']} contact points at "
+        "the end; microseconds a call, keyword / positional arguments:"
+    ]
+    lines += [
+        f"  {name}: {keyword:.2f} / {positional:.2f}"
+        for name, (keyword, positional) in m["reads"].items()
+    ]
+    lines.append(
+        f"  the checks after a step: {m['checks']:.2f}; the slip check: {m['slip_check']:.2f}"
+    )
     return "\n".join(lines) + "\n"
 
 

@@ -82,21 +82,29 @@ def measure(settings: dict, cases=(*CASES, TILTED), box_factor: float = 1.03) ->
             counts += trial_counts
         force = box_factor * slip_force(box_spec(1.0))
         box, box_counts = run(box_spec(force))
-    return {"worst": worst, "tilt": tilt, "counts": counts, "box": box, "box_factor": box_factor,
-            "box_counts": box_counts,
-            "slide": box.pose_after_motion[2] - box.pose_after_close[2],
-            "closed_form": friction_slip(box_spec(1.0), force)}
+    return {
+        "worst": worst,
+        "tilt": tilt,
+        "counts": counts,
+        "box": box,
+        "box_factor": box_factor,
+        "box_counts": box_counts,
+        "slide": box.pose_after_motion[2] - box.pose_after_close[2],
+        "closed_form": friction_slip(box_spec(1.0), force),
+    }
 
 
 def format_measurement(label: str, m: dict) -> str:
     worst, counts, box_counts = m["worst"], m["counts"], m["box_counts"]
-    return (f"{label}: static hold worst {worst[0] * 1e3:.4f} mm / {worst[1]:.3f} deg, "
-            f"flat-face tilt levelled {m['tilt']:.3f} deg; a finger off a stuck part in "
-            f"{counts[3]} of {counts[2]} steps; box at {m['box_factor']:g}x: "
-            f"{m['box'].status}, slides "
-            f"{m['slide'] * 1e3:.2f} mm (closed form {m['closed_form'] * 1e3:.2f} mm), a "
-            f"finger off it in {box_counts[1]} of the {box_counts[0]} steps after it was "
-            f"gripped ({box_counts[3]} of {box_counts[2]} while stuck)\n")
+    return (
+        f"{label}: static hold worst {worst[0] * 1e3:.4f} mm / {worst[1]:.3f} deg, "
+        f"flat-face tilt levelled {m['tilt']:.3f} deg; a finger off a stuck part in "
+        f"{counts[3]} of {counts[2]} steps; box at {m['box_factor']:g}x: "
+        f"{m['box'].status}, slides "
+        f"{m['slide'] * 1e3:.2f} mm (closed form {m['closed_form'] * 1e3:.2f} mm), a "
+        f"finger off it in {box_counts[1]} of the {box_counts[0]} steps after it was "
+        f"gripped ({box_counts[3]} of {box_counts[2]} while stuck)\n"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -83,16 +83,20 @@ def measure(specs) -> dict:
 
 def format_measurement(task, design, m: dict) -> str:
     results = m["results"]
-    lines = [f"{task.name}, {design.family} {design.describe()}: {len(results)} trials, "
-             f"{1e3 * m['wall'] / len(results):.0f} ms per trial, "
-             f"{np.mean([r.sim_time for r in results]):.3f} s simulated on average"]
+    lines = [
+        f"{task.name}, {design.family} {design.describe()}: {len(results)} trials, "
+        f"{1e3 * m['wall'] / len(results):.0f} ms per trial, "
+        f"{np.mean([r.sim_time for r in results]):.3f} s simulated on average"
+    ]
     for phase, rows in m["rows"].items():
         if not rows:
             continue
         steps, seconds = np.array(rows, dtype=float).T
-        lines.append(f"  {phase}: {steps.mean():.0f} steps, "
-                     f"{1e3 * seconds.sum() / max(steps.sum(), 1):.3f} ms per step, "
-                     f"{1e3 * seconds.mean():.0f} ms per trial")
+        lines.append(
+            f"  {phase}: {steps.mean():.0f} steps, "
+            f"{1e3 * seconds.sum() / max(steps.sum(), 1):.3f} ms per step, "
+            f"{1e3 * seconds.mean():.0f} ms per trial"
+        )
     lines.append(f"  outcomes: {dict(collections.Counter(r.status for r in results))}")
     return "\n".join(lines) + "\n"
 

@@ -41,14 +41,25 @@ def measure(task, store_path=None, repeats: int = 3) -> dict:
         evaluator = Evaluator(task, executor)
         evaluators = [evaluator]
         if validation["fresh"]:
-            evaluators.append(Evaluator(task, executor, n_trials=evaluator.n_samples,
-                                        seed=validation_seed(evaluator.seed),
-                                        fingers=evaluator.fingers))
-        pairs = [(e, stored_evaluation(store, e, task.design.with_values(row["values"])))
-                 for e in evaluators for row in validation["designs"]]
+            evaluators.append(
+                Evaluator(
+                    task,
+                    executor,
+                    n_trials=evaluator.n_samples,
+                    seed=validation_seed(evaluator.seed),
+                    fingers=evaluator.fingers,
+                )
+            )
+        pairs = [
+            (e, stored_evaluation(store, e, task.design.with_values(row["values"])))
+            for e in evaluators
+            for row in validation["designs"]
+        ]
         if any(evaluation is None for _, evaluation in pairs):
-            raise SystemExit(f"run {runs[-1]['run_id']}: a validated design is not in the "
-                             "store under this code's keys (a run of other code?)")
+            raise SystemExit(
+                f"run {runs[-1]['run_id']}: a validated design is not in the "
+                "store under this code's keys (a run of other code?)"
+            )
         executor.map(list, [0, 1])  # start the workers before timing
         times = []
         for _ in range(repeats):
@@ -57,13 +68,18 @@ def measure(task, store_path=None, repeats: int = 3) -> dict:
             one_by_one = time.perf_counter() - start
             start = time.perf_counter()
             on_workers = objective_intervals(
-                executor, [e.bootstrap_inputs(evaluation) for e, evaluation in pairs])
+                executor, [e.bootstrap_inputs(evaluation) for e, evaluation in pairs]
+            )
             at_once = time.perf_counter() - start
             if on_workers != here:
                 raise RuntimeError("the workers' intervals differ")
             times.append((one_by_one, at_once))
-    return {"run_id": runs[-1]["run_id"], "n_intervals": len(pairs), "intervals": here,
-            "times": times}
+    return {
+        "run_id": runs[-1]["run_id"],
+        "n_intervals": len(pairs),
+        "intervals": here,
+        "times": times,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,8 +91,10 @@ def main(argv: list[str] | None = None) -> int:
     m = measure(load_task(arguments.task), arguments.store, arguments.repeats)
     sys.stdout.write(f"run {m['run_id']}: {m['n_intervals']} intervals\n")
     for repeat, (one_by_one, at_once) in enumerate(m["times"], 1):
-        sys.stdout.write(f"  repeat {repeat}: one after another {one_by_one:.2f} s, "
-                         f"on two workers {at_once:.2f} s; the same intervals\n")
+        sys.stdout.write(
+            f"  repeat {repeat}: one after another {one_by_one:.2f} s, "
+            f"on two workers {at_once:.2f} s; the same intervals\n"
+        )
     return 0
 
 

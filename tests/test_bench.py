@@ -25,8 +25,12 @@ from .conftest import MAGNET
 
 N_TRIALS = 4
 REPEATS = 2
-OVERRIDES = ["evaluation.n_trials=2", "optimizer.method=coordinate", "optimizer.n_points=2",
-             "optimizer.max_passes=1"]
+OVERRIDES = [
+    "evaluation.n_trials=2",
+    "optimizer.method=coordinate",
+    "optimizer.n_points=2",
+    "optimizer.max_passes=1",
+]
 # The trapezoid shrunk to one variant, two trials per design and a 20 mm motion; the
 # bevel gear (minutes of CoACD on a cold cache) is left out of the timed scenes.
 PART_SHAPED_OVERRIDES = [
@@ -159,7 +163,8 @@ def test_engine_costs_are_measured_on_the_same_specs(bench):
             assert len(section[engine]["repeats"]) == REPEATS
             assert section[engine]["seconds_per_trial"] == min(section[engine]["repeats"])
         assert section["ratio"] == pytest.approx(
-            section["mujoco"]["seconds_per_trial"] / section["pybullet"]["seconds_per_trial"])
+            section["mujoco"]["seconds_per_trial"] / section["pybullet"]["seconds_per_trial"]
+        )
     assert result["engines"]["magnet"]["n_trials"] == N_TRIALS + 1  # and the reference
     assert result["engines"]["trapezoid"]["n_trials"] == N_TRIALS // 2
 
@@ -218,8 +223,11 @@ def test_pass_flags_cover_the_measured_targets(bench):
 
 def test_tables_show_every_measurement(bench):
     result, _ = bench
-    measured = [m.name for m in MEASUREMENTS  # the gear and the pin are not run here
-                if not m.name.startswith(("gear_", "search_pin_"))]
+    measured = [
+        m.name
+        for m in MEASUREMENTS  # the gear and the pin are not run here
+        if not m.name.startswith(("gear_", "search_pin_"))
+    ]
     assert [row["name"] for row in result["measurements"]] == measured
     table, markdown = format_table(result), format_markdown(result)
     for row in result["measurements"]:
@@ -275,8 +283,12 @@ def test_a_workers_peak_memory_is_its_own_not_its_parents():
 
     from gripopt.jobs import bench
 
-    child = subprocess.Popen([sys.executable, "-c", "print('up', flush=True); input()"],
-                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    child = subprocess.Popen(
+        [sys.executable, "-c", "print('up', flush=True); input()"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert child.stdout.readline().strip() == "up"  # the interpreter runs: exec is done
         peaks = bench._live_children_peaks_kib()

@@ -16,9 +16,18 @@ GRID = [
     {"d": 7.5e-3, "w": 1.25e-3, "alpha1": math.radians(90), "alpha2": math.radians(60)},
 ]
 FIELDS = (
-    "seed", "fresh_seed", "chosen_values", "chosen_f_search", "chosen_f_fresh",
-    "chosen_f_fresh_reevaluated", "reevaluation_matches", "grid_best_values",
-    "grid_best_f_search", "grid_best_f_fresh", "grid_best_f_fresh_interval", "verdict",
+    "seed",
+    "fresh_seed",
+    "chosen_values",
+    "chosen_f_search",
+    "chosen_f_fresh",
+    "chosen_f_fresh_reevaluated",
+    "reevaluation_matches",
+    "grid_best_values",
+    "grid_best_f_search",
+    "grid_best_f_fresh",
+    "grid_best_f_fresh_interval",
+    "verdict",
     "passes",
 )
 
@@ -36,8 +45,7 @@ def test_a_row_per_seed_with_the_chosen_and_the_grid_best(tmp_path, monkeypatch)
         assert all(field in row for field in FIELDS), set(FIELDS) - set(row)
         assert row["grid_best_values"] in GRID
         assert set(row["chosen_values"]) == {"d", "w", "alpha1", "alpha2"}
-        for key in ("chosen_f_search", "chosen_f_fresh", "grid_best_f_search",
-                    "grid_best_f_fresh"):
+        for key in ("chosen_f_search", "chosen_f_fresh", "grid_best_f_search", "grid_best_f_fresh"):
             assert 0.0 <= row[key] <= 1.0, (key, row[key])
         low, high = row["grid_best_f_fresh_interval"]
         assert low <= high

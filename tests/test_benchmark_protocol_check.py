@@ -3,22 +3,22 @@
 from tests.conftest import load_benchmark
 
 
-def test_a_change_that_changes_nothing_agrees_and_one_that_breaks_the_grasp_differs(
-        monkeypatch):
+def test_a_change_that_changes_nothing_agrees_and_one_that_breaks_the_grasp_differs(monkeypatch):
     script = load_benchmark("protocol_check", monkeypatch)
     # today's own setting as the "change": the same trials, the same numbers
-    same = script.measure(["evaluation.skip_cruise=true"], n_trials=6, n_jobs=1,
-                          groups=["magnet"])
+    same = script.measure(["evaluation.skip_cruise=true"], n_trials=6, n_jobs=1, groups=["magnet"])
     assert [row["scene"] for row in same] == [
-        "magnet: flat start", "magnet: paper's cutout", "magnet: reference optimum"]
+        "magnet: flat start",
+        "magnet: paper's cutout",
+        "magnet: reference optimum",
+    ]
     for row in same:
         assert row["n_trials"] == 6 and row["f_today"] == row["f_changed"]
         assert row["f"]["interval"] == (0.0, 0.0) and row["f"]["agree"]
         assert all(entry["agree"] for entry in row["outcomes"].values())
     # a grip too weak to lift the 4 g magnet by friction: the flat finger and the paper's
     # cutout drop it, far outside the noise (the optimum's slot still carries it)
-    weak = script.measure(["gripper.max_force=0.01 N"], n_trials=6, n_jobs=1,
-                          groups=["magnet"])
+    weak = script.measure(["gripper.max_force=0.01 N"], n_trials=6, n_jobs=1, groups=["magnet"])
     for row in weak[:2]:
         assert row["outcomes"]["success"]["fractions"][1] == 0.0
         assert not row["outcomes"]["success"]["agree"] and not row["f"]["agree"]

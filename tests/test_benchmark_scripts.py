@@ -36,9 +36,16 @@ TILTED = ("disc-flat", "Ry+5deg")
 def test_every_cited_script_exists_and_every_script_is_run_by_a_test():
     """The docs cite benchmarks/ scripts as the commands behind their figures: each one
     cited exists, each one there is loaded by a test, and docs/ keeps prose and figures."""
-    texts = [p.read_text() for p in (*ROOT.glob("docs/*.md"), ROOT / "README.md",
-                                     *ROOT.glob("notebooks/*"), *ROOT.rglob("gripopt/**/*.py"))
-             if p.is_file()]
+    texts = [
+        p.read_text()
+        for p in (
+            *ROOT.glob("docs/*.md"),
+            ROOT / "README.md",
+            *ROOT.glob("notebooks/*"),
+            *ROOT.rglob("gripopt/**/*.py"),
+        )
+        if p.is_file()
+    ]
     cited = {name for text in texts for name in re.findall(r"benchmarks/(\w+)\.py", text)}
     # (a name with a leading underscore is the scripts' shared module, no measurement)
     scripts = {p.stem for p in (ROOT / "benchmarks").glob("*.py") if not p.stem.startswith("_")}
@@ -87,22 +94,26 @@ def test_stage_one_specs_spread_over_the_trial_set_at_stage_ones_design(trapezoi
     picked = stage_one_specs(TRAPEZOID, 3, NOMINAL_ONLY)
     assert len(every) == 17  # 16 factorial poses and the reference
     assert [p.object_pose.tobytes() for p in picked] == [
-        every[i].object_pose.tobytes() for i in (0, 8, 16)]
+        every[i].object_pose.tobytes() for i in (0, 8, 16)
+    ]
     # the fingers are stage 1's (B*, t*): another design's would be other pieces
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(trapezoid_task, executor)
         selection = evaluator.fingers.stage.selection
-        (spec,) = evaluator.specs(trapezoid_task.design.with_values(
-            {"B": selection.B, "t": selection.t}))[:1]
+        (spec,) = evaluator.specs(
+            trapezoid_task.design.with_values({"B": selection.B, "t": selection.t})
+        )[:1]
     assert all(np.array_equal(a, b) for a, b in zip(spec.finger_hulls, picked[0].finger_hulls))
 
 
-def test_approach_skip_jumps_the_fingers_and_saves_steps(monkeypatch, magnet_specs,
-                                                          trapezoid_specs):
+def test_approach_skip_jumps_the_fingers_and_saves_steps(
+    monkeypatch, magnet_specs, trapezoid_specs
+):
     script = load_benchmark("approach_skip_check", monkeypatch)
     rows = script.measure({"magnet": magnet_specs[:2], "trapezoid": trapezoid_specs[:1]})
     assert [(r["scene"], r["when"]) for r in rows] == [
-        (scene, when) for scene in ("magnet", "trapezoid") for when in script.WHEN]
+        (scene, when) for scene in ("magnet", "trapezoid") for when in script.WHEN
+    ]
     by = {(r["scene"], r["when"]): r for r in rows}
     for scene in ("magnet", "trapezoid"):
         at_once = by[(scene, "at once")]
@@ -139,8 +150,7 @@ def test_close_check_keeps_what_coulomb_friction_keeps_and_impratio_one_does_not
     groove = script.GROOVES[:1]  # the 90 deg groove, the disc turned 5 deg
     impratio = mujoco_trial.IMPRATIO
     rows = script.measure(grooves=groove, turns=(5.0,))
-    assert [(r["engine"], r["status"]) for r in rows] == [("pybullet", "held"),
-                                                          ("mujoco", "held")]
+    assert [(r["engine"], r["status"]) for r in rows] == [("pybullet", "held"), ("mujoco", "held")]
     for row in rows:
         assert row["coulomb"] <= row["after_close"] <= row["placed"] + math.radians(0.1)
         assert row["coulomb"] < row["hertz"] <= row["placed"]  # a real finger sinks less
@@ -155,8 +165,7 @@ def test_close_stalls_times_each_close_on_both_engines(monkeypatch):
     script = load_benchmark("close_stalls", monkeypatch)
     specs = script.concept_specs(load_task(MAGNET), ("flat",), 3)
     rows = script.measure(specs)
-    assert [(r["engine"], r["family"]) for r in rows] == [("pybullet", "flat"),
-                                                          ("mujoco", "flat")]
+    assert [(r["engine"], r["family"]) for r in rows] == [("pybullet", "flat"), ("mujoco", "flat")]
     for row in rows:
         assert row["counts"] == {("held", "stalled"): 3}
         # flat fingers close on the disc and stall there, well before the time limit
@@ -186,8 +195,9 @@ def test_coordinator_costs_time_the_imports_the_pool_and_the_scoring(monkeypatch
     assert 0.0 < costs["records"] < costs["score"]  # the records are part of the scoring
 
 
-def test_cruise_jitter_check_skips_a_jittering_cruise_within_the_budget(monkeypatch,
-                                                                         trapezoid_task):
+def test_cruise_jitter_check_skips_a_jittering_cruise_within_the_budget(
+    monkeypatch, trapezoid_task
+):
     script = load_benchmark("cruise_jitter_check", monkeypatch)
     rule = protocol.jitters_in_place
     # The first trial whose part jitters in the 30 mm fingers, on a 100 mm motion
@@ -228,7 +238,8 @@ def test_engine_step_cost_times_trials_and_a_mujoco_step(monkeypatch):
     specs = script.magnet_specs(2)
     rows = script.trial_costs(specs, repeats=1)
     assert [(r["engine"], r["skip_cruise"]) for r in rows] == [
-        (engine, skip) for engine in ("pybullet", "mujoco") for skip in (True, False)]
+        (engine, skip) for engine in ("pybullet", "mujoco") for skip in (True, False)
+    ]
     for skipping, full in zip(rows[::2], rows[1::2]):
         assert 0 < skipping["steps"] < full["steps"] and skipping["seconds"] > 0
     costs = script.mujoco_step_costs(specs[0], number=50)
@@ -310,8 +321,9 @@ def test_mujoco_pair_probe_rewrites_the_models_of_its_trials_and_crosschecks(mon
         paired = mujoco_trial.model_xml
         held = script.static_hold(cases=(TILTED,))
         after_hold = paired.rewritten
-        (name, figures), = script.crosschecks(
-            [("magnet", MAGNET, ("d=5mm,w=0mm,alpha1=90deg,alpha2=90deg",))], n_trials=1)
+        ((name, figures),) = script.crosschecks(
+            [("magnet", MAGNET, ("d=5mm,w=0mm,alpha1=90deg,alpha2=90deg",))], n_trials=1
+        )
     assert mujoco_trial.model_xml is engine_model and mujoco_trial.STICK is stick
     assert held["failures"] == [] and len(held["tilted"]) == 1
     assert after_hold >= 1
@@ -327,16 +339,20 @@ def test_ranking_ranks_the_v_groove_above_flat_fingers_on_every_seed(monkeypatch
     designs = {name: script.DESIGNS[name] for name in ("deepV", "flat")}
     rows = script.measure(seeds=(1, 2), designs=designs, n_trials=2, jobs=1)
     assert [(r["seed"], r["design"]) for r in rows] == [
-        (1, "flat"), (1, "deepV"), (2, "flat"), (2, "deepV")]
+        (1, "flat"),
+        (1, "deepV"),
+        (2, "flat"),
+        (2, "deepV"),
+    ]
     assert all(r["n_trials"] == 2 and 0.0 <= r["f"] <= 1.0 for r in rows)
     totals = script.totals(rows, ("deepV", "flat"))
     assert totals["holds"] and totals["gap"] > 0.0 and totals["spread"] >= 0.0
-    assert "ranking deepV > flat on every seed: True" in script.format_rows(rows,
-                                                                           ("deepV", "flat"))
+    assert "ranking deepV > flat on every seed: True" in script.format_rows(rows, ("deepV", "flat"))
 
 
-def test_ratio_floor_splits_each_trial_into_physics_and_the_rest(monkeypatch, magnet_specs,
-                                                                  trapezoid_specs):
+def test_ratio_floor_splits_each_trial_into_physics_and_the_rest(
+    monkeypatch, magnet_specs, trapezoid_specs
+):
     script = load_benchmark("ratio_floor", monkeypatch)
     step = world.step
     scenes = {"magnet": magnet_specs[:2], "trapezoid": trapezoid_specs[:1]}
@@ -420,8 +436,12 @@ def test_validation_intervals_are_the_same_on_the_workers(monkeypatch, tmp_path)
     from gripopt.search.store import Store
 
     script = load_benchmark("validation_intervals", monkeypatch)
-    overrides = ["evaluation.n_trials=2", "optimizer.method=coordinate",
-                 "optimizer.n_points=2", "optimizer.max_passes=1"]
+    overrides = [
+        "evaluation.n_trials=2",
+        "optimizer.method=coordinate",
+        "optimizer.n_points=2",
+        "optimizer.max_passes=1",
+    ]
     task = load_task(MAGNET, overrides)
     with Store(tmp_path) as store, Executor(n_jobs=1) as executor:
         assert run_search(task, Evaluator(task, executor), store, tmp_path).status == "completed"
@@ -435,8 +455,13 @@ def test_foreign_parts_run_to_the_end_on_a_cold_cache_of_their_own(monkeypatch):
 
     script = load_benchmark("foreign_parts", monkeypatch)
     cache = os.environ.get("GRIPOPT_CACHE")
-    tiny = ("evaluation.n_trials=1", "optimizer.method=coordinate", "optimizer.n_points=2",
-            "optimizer.max_passes=1", "sms.grid_points=6")
+    tiny = (
+        "evaluation.n_trials=1",
+        "optimizer.method=coordinate",
+        "optimizer.n_points=2",
+        "optimizer.max_passes=1",
+        "sms.grid_points=6",
+    )
     (row,) = script.measure(("random_urdfs/588",), ("sms",), tiny)
     assert os.environ.get("GRIPOPT_CACHE") == cache  # the user's cache setting is back
     assert row["completed"] and row["seconds"] > 0 and row["simulated"] >= 1

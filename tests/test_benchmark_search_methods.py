@@ -1,6 +1,5 @@
 """benchmarks/search_methods.py runs every method within one small trial budget."""
 
-
 from tests.conftest import MAGNET, load_benchmark
 
 #: The auto search's global screen always runs, and it has at least 8 designs: on a
@@ -15,8 +14,9 @@ def _load_script(monkeypatch):
 def test_every_method_stays_within_the_budget(tmp_path, monkeypatch):
     script = _load_script(monkeypatch)
     # One worker in this process: for 6-trial batches a pool costs more than it saves.
-    rows = script.measure(MAGNET, BUDGET_DESIGNS, ["evaluation.n_trials=5"],
-                          store=tmp_path / "store", n_jobs=1)
+    rows = script.measure(
+        MAGNET, BUDGET_DESIGNS, ["evaluation.n_trials=5"], store=tmp_path / "store", n_jobs=1
+    )
     assert [row["method"] for row in rows] == list(script.METHODS)
     budget = rows[0]["budget_trials"]
     assert budget == BUDGET_DESIGNS * 6  # 5 perturbed trials and the reference

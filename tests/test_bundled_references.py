@@ -22,9 +22,11 @@ def test_the_reference_trials_are_held_by_the_start_design_and_every_baseline(pa
         evaluator = Evaluator(task, executor, n_trials=1)
         start = evaluator.fingers.stage1_design(task.design) or task.design
         designs = {"start": start, **baseline_designs(task, evaluator)}
-        outcomes = {(concept, variant): result.status
-                    for concept, design in designs.items()
-                    for variant, result in enumerate(evaluator.reference_results(design))}
+        outcomes = {
+            (concept, variant): result.status
+            for concept, design in designs.items()
+            for variant, result in enumerate(evaluator.reference_results(design))
+        }
     assert len(outcomes) == len(designs) * len(evaluator.parts)
     assert all(status == "held" for status in outcomes.values()), outcomes
 
@@ -42,8 +44,13 @@ def test_the_planners_top_grasp_of_every_bundled_part_is_held(path):
         assert not grasps and grasps.n_outside_cone > 0
         return
     fragment = grasps[0].to_fragment()
-    planned = load_task(path, [f"grasp.position=[{', '.join(fragment['position'])}]",
-                               f"grasp.rotation=[{', '.join(fragment['rotation'])}]"])
+    planned = load_task(
+        path,
+        [
+            f"grasp.position=[{', '.join(fragment['position'])}]",
+            f"grasp.rotation=[{', '.join(fragment['rotation'])}]",
+        ],
+    )
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(planned, executor, n_trials=1)
         start = evaluator.fingers.stage1_design(planned.design) or planned.design

@@ -551,11 +551,17 @@ def _comments(text: str) -> list[str]:
 
 def _numbers_close(new, old) -> bool:
     if isinstance(old, dict):
-        return isinstance(new, dict) and new.keys() == old.keys() and all(
-            _numbers_close(new[key], old[key]) for key in old)
+        return (
+            isinstance(new, dict)
+            and new.keys() == old.keys()
+            and all(_numbers_close(new[key], old[key]) for key in old)
+        )
     if isinstance(old, list):
-        return isinstance(new, list) and len(new) == len(old) and all(
-            _numbers_close(a, b) for a, b in zip(new, old))
+        return (
+            isinstance(new, list)
+            and len(new) == len(old)
+            and all(_numbers_close(a, b) for a, b in zip(new, old))
+        )
     if isinstance(old, float) and not isinstance(new, bool):
         return isinstance(new, (int, float)) and new == pytest.approx(old, rel=1e-12, abs=0)
     return new == old

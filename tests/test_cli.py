@@ -167,8 +167,9 @@ def test_stls_are_written_in_the_unit_slicers_read(tmp_path, units, per_metre):
     args = ["export", str(MAGNET), "--out", str(out), "--design", "d=1mm,w=2.4mm"]
     assert main(args + ["--units", units]) == 0
     mesh = trimesh.load(out / "left.stl")
-    np.testing.assert_allclose(sorted(mesh.extents), sorted(np.array([0.02, 0.025, 0.1])
-                                                             * per_metre), rtol=1e-6)  # float32
+    np.testing.assert_allclose(
+        sorted(mesh.extents), sorted(np.array([0.02, 0.025, 0.1]) * per_metre), rtol=1e-6
+    )  # float32
     urdf = (out / "gripper.urdf").read_text()
     scale = f"{1 / per_metre:.9g}"
     assert f'scale="{scale} {scale} {scale}"' in urdf
@@ -185,12 +186,17 @@ def test_stls_are_written_in_the_unit_slicers_read(tmp_path, units, per_metre):
 def test_progress_without_a_terminal_is_one_line_per_slice(tmp_path, capsys):
     """stderr is no terminal under pytest: instead of a silent bar, one line per slice
     (evaluations done, trials, best f, elapsed time, time left)."""
-    sets = ["evaluation.n_trials=2", "optimizer.method=coordinate", "optimizer.n_points=2",
-            "optimizer.max_passes=1"]
+    sets = [
+        "evaluation.n_trials=2",
+        "optimizer.method=coordinate",
+        "optimizer.n_points=2",
+        "optimizer.max_passes=1",
+    ]
     args = ["optimize", str(MAGNET), "--out", str(tmp_path), "--jobs", "1"]
     assert main(args + [a for o in sets for a in ("--set", o)]) == 0
-    lines = [line for line in capsys.readouterr().err.splitlines()
-             if line.startswith("evaluations: ")]
+    lines = [
+        line for line in capsys.readouterr().err.splitlines() if line.startswith("evaluations: ")
+    ]
     # the start, then one slice of each of d, w, alpha1, alpha2 (B is fixed)
     assert len(lines) == 5
     assert lines[0].startswith("evaluations: 1/9 after coordinate start, 3 trials, best f ")
@@ -230,13 +236,19 @@ def test_the_best_f_in_progress_is_that_of_the_most_trials_seen(capsys):
     display = _SearchProgress()
     display.is_terminal = False
     display("evaluations", 0, 3)
-    for stage, f, n_trials in (("screen 5 trials", 0.79, 5), ("race 10 trials", 0.70, 10),
-                               ("race 40 trials", 0.60, None)):
+    for stage, f, n_trials in (
+        ("screen 5 trials", 0.79, 5),
+        ("race 10 trials", 0.70, 10),
+        ("race 40 trials", 0.60, None),
+    ):
         display.point(SimpleNamespace(stage=stage, objective=f, n_trials=n_trials), 0)
     display.finish()
     lines = capsys.readouterr().err.splitlines()
     assert [line.split("best f ")[1].split(",")[0] for line in lines] == [
-        "0.790 on 5 trials", "0.700 on 10 trials", "0.600"]
+        "0.790 on 5 trials",
+        "0.700 on 10 trials",
+        "0.600",
+    ]
 
 
 def test_a_long_batch_without_a_terminal_says_its_trials_every_10_s(monkeypatch, capsys):
@@ -254,4 +266,6 @@ def test_a_long_batch_without_a_terminal_says_its_trials_every_10_s(monkeypatch,
         now[0] = float(second)
         display.trials(4)
     assert capsys.readouterr().err.splitlines() == [
-        "trials: 40 simulated, 10 s", "trials: 80 simulated, 20 s"]
+        "trials: 40 simulated, 10 s",
+        "trials: 80 simulated, 20 s",
+    ]

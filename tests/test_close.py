@@ -50,16 +50,16 @@ MAGNET_GROOVE = math.radians(22.5)  # and its magnet groove
 CLOSING = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])  # the left and the right finger
 
 
-def rim_contacts(turn: float, wall_angle: float, radius: float = RADIUS,
-                 thickness: float = THICKNESS):
+def rim_contacts(
+    turn: float, wall_angle: float, radius: float = RADIUS, thickness: float = THICKNESS
+):
     """Points (relative to the disc's centre, m), unit normals into the disc and fingers
     (0 left, 1 right) of the four rim-wall contacts, upper wall first on each finger."""
     axis = np.array([0.0, -math.sin(turn), math.cos(turn)])
     points, normals, fingers = [], [], []
     for finger, push in ((0, 1.0), (1, -1.0)):
         for side in (1.0, -1.0):  # the upper wall pushes the rim down, the lower up
-            normal = np.array([push * math.sin(wall_angle), 0.0,
-                               -side * math.cos(wall_angle)])
+            normal = np.array([push * math.sin(wall_angle), 0.0, -side * math.cos(wall_angle)])
             points.append(_support_point(-normal, axis, radius, thickness))
             normals.append(normal)
             fingers.append(finger)
@@ -69,20 +69,24 @@ def rim_contacts(turn: float, wall_angle: float, radius: float = RADIUS,
 def _support_point(direction, axis, radius, thickness):
     """The point of a disc farthest along ``direction``: on its rim edge."""
     radial = direction - (direction @ axis) * axis
-    return (radius * radial / np.linalg.norm(radial)
-            + 0.5 * thickness * math.copysign(1.0, direction @ axis) * axis)
+    return (
+        radius * radial / np.linalg.norm(radial)
+        + 0.5 * thickness * math.copysign(1.0, direction @ axis) * axis
+    )
 
 
 def holds_turn(turn: float, wall_angle: float, mu: float, torsional_friction: float) -> bool:
     """Whether contact forces within friction hold the turned disc still, the fingers
     pressing with their grip force (no load: gravity is off during the close)."""
     points, normals, fingers = rim_contacts(turn, wall_angle)
-    return can_hold(points, normals, fingers, CLOSING, mu, torsional_friction,
-                    2.0 * GRIP_FORCE, np.zeros(6))
+    return can_hold(
+        points, normals, fingers, CLOSING, mu, torsional_friction, 2.0 * GRIP_FORCE, np.zeros(6)
+    )
 
 
-def levelling_couple(turn: float, wall_angle: float, mu: float, levelling_rate: float,
-                     sink_rate: float) -> float:
+def levelling_couple(
+    turn: float, wall_angle: float, mu: float, levelling_rate: float, sink_rate: float
+) -> float:
     """The couple (N m per newton of normal force) levelling the disc while it levels at
     ``levelling_rate`` (rad/s) and the walls sink into the rim at ``sink_rate`` (m/s),
     each contact's friction opposing its slip; positive: the slide goes on.
@@ -106,12 +110,15 @@ def levelling_couple(turn: float, wall_angle: float, mu: float, levelling_rate: 
 def rigid_levelling_limit(wall_angle: float, mu: float) -> float:
     """rad, the turn above which a levelling slide is consistent with rigid contacts
     (``math.pi / 4`` when it is not up to 45 deg)."""
+
     def slides(turn):
         return levelling_couple(turn, wall_angle, mu, 1.0, 0.0) > 0.0
+
     if not slides(math.pi / 4):
         return math.pi / 4
-    return brentq(lambda turn: levelling_couple(turn, wall_angle, mu, 1.0, 0.0),
-                  1e-6, math.pi / 4, xtol=1e-12)
+    return brentq(
+        lambda turn: levelling_couple(turn, wall_angle, mu, 1.0, 0.0), 1e-6, math.pi / 4, xtol=1e-12
+    )
 
 
 def levelling_per_sink(turn: float, wall_angle: float, mu: float) -> float:
@@ -124,12 +131,12 @@ def levelling_per_sink(turn: float, wall_angle: float, mu: float) -> float:
     rate = 1.0
     while levelling_couple(turn, wall_angle, mu, rate, 1.0) > 0.0:
         rate *= 2.0
-    return brentq(lambda w: levelling_couple(turn, wall_angle, mu, w, 1.0), 0.0, rate,
-                  xtol=1e-12)
+    return brentq(lambda w: levelling_couple(turn, wall_angle, mu, w, 1.0), 0.0, rate, xtol=1e-12)
 
 
-def turn_after_sink(turn: float, sink: float, wall_angle: float, mu: float,
-                    n_points: int = 200) -> float:
+def turn_after_sink(
+    turn: float, sink: float, wall_angle: float, mu: float, n_points: int = 200
+) -> float:
     """rad, the turn Coulomb friction keeps while the walls sink ``sink`` (m) into the
     rim, starting from ``turn`` (> 0); a turn above the rigid levelling limit first
     slides down to it.
@@ -146,8 +153,9 @@ def turn_after_sink(turn: float, sink: float, wall_angle: float, mu: float,
     turns = np.linspace(turn, turn / n_points, n_points)
     rates = np.array([levelling_per_sink(t, wall_angle, mu) for t in turns])
     inverse = 1.0 / rates
-    needed = np.concatenate([[0.0], np.cumsum(0.5 * (inverse[1:] + inverse[:-1])
-                                               * -np.diff(turns))])
+    needed = np.concatenate(
+        [[0.0], np.cumsum(0.5 * (inverse[1:] + inverse[:-1]) * -np.diff(turns))]
+    )
     if sink >= needed[-1]:
         return float(turns[-1])
     return float(np.interp(sink, needed, turns))
@@ -193,8 +201,9 @@ def _small_angle_levelling(turn, wall_angle, mu, rate, sink):
 def test_the_levelling_couple_matches_its_small_angle_form(wall_angle, rate, sink):
     turn = math.radians(0.5)
     exact = levelling_couple(turn, wall_angle, MU, rate, sink)
-    assert exact == pytest.approx(_small_angle_levelling(turn, wall_angle, MU, rate, sink),
-                                  rel=0.02, abs=1e-7)
+    assert exact == pytest.approx(
+        _small_angle_levelling(turn, wall_angle, MU, rate, sink), rel=0.02, abs=1e-7
+    )
 
 
 def test_a_90_degree_groove_keeps_a_turn_on_rigid_walls():
@@ -214,8 +223,9 @@ def test_the_magnets_groove_keeps_only_a_small_turn_on_rigid_walls():
     past about 2.9 deg. The small-angle form puts the slide's onset at the same turn."""
     torsion = spec_for("disc-V", (0, 0, 0), (0, 0, 0)).spinning_friction
     limit = rigid_levelling_limit(MAGNET_GROOVE, MU)
-    small_angle = brentq(lambda t: _small_angle_levelling(t, MAGNET_GROOVE, MU, 1.0, 0.0),
-                         1e-4, 0.2)
+    small_angle = brentq(
+        lambda t: _small_angle_levelling(t, MAGNET_GROOVE, MU, 1.0, 0.0), 1e-4, 0.2
+    )
     assert limit == pytest.approx(small_angle, rel=0.05)
     assert math.radians(2.0) < limit < math.radians(3.0)
     assert holds_turn(0.99 * limit, MAGNET_GROOVE, MU, torsion)
@@ -235,7 +245,8 @@ def test_sinking_walls_level_the_disc_at_a_rate_friction_sets():
     kept = turn_after_sink(math.radians(5.0), 0.1e-3, GROOVE_90, MU)
     assert math.radians(3.9) < kept < math.radians(5.0)
     assert turn_after_sink(math.radians(5.0), 0.0, GROOVE_90, MU) == pytest.approx(
-        math.radians(5.0))
+        math.radians(5.0)
+    )
     # Walls that face the part within the friction angle (gamma >= atan(1 / mu), 63.4
     # deg): friction holds the slide down a sinking wall, and no sink levels the disc.
     facing = math.radians(70.0)

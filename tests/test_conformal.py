@@ -322,8 +322,15 @@ def test_parameters_out_of_range_are_rejected():
             key_depth=H,
         )
     with pytest.raises(ValueError, match="'side' parameter of nominal_cut_fingers must be"):
-        nominal_cut_finger_side(part, "middle", B=B, t=T_DEPTH, thickness=THICKNESS,
-                                finger_length=LENGTH, tcp_offset=TCP_OFFSET)
+        nominal_cut_finger_side(
+            part,
+            "middle",
+            B=B,
+            t=T_DEPTH,
+            thickness=THICKNESS,
+            finger_length=LENGTH,
+            tcp_offset=TCP_OFFSET,
+        )
     far = part.copy()
     far.apply_translation([0.0, 0.0, 0.1])  # beyond the fingertips
     with pytest.raises(ValueError, match="does not reach into the finger's footprint"):
@@ -342,19 +349,31 @@ def slotted(coacd_cache):
     """(part, plain sms fingers, sms fingers with the slot, with a d = 0 slot)."""
     part = trapezoid()
     envelope = envelope_of(part)
-    arguments = dict(B=B, t=T_DEPTH, b=B_INSERT, H=H, finger_length=LENGTH,
-                     tcp_offset=TCP_OFFSET, print_resolution=RESOLUTION,
-                     key_depth=KEY_DEPTH, key_clearance=KEY_CLEARANCE)
-    return (part, sms_fingers(part, envelope, **arguments),
-            sms_fingers(part, envelope, slot=SLOT, **arguments),
-            sms_fingers(part, envelope, slot=(0.0, *SLOT[1:]), **arguments))
+    arguments = dict(
+        B=B,
+        t=T_DEPTH,
+        b=B_INSERT,
+        H=H,
+        finger_length=LENGTH,
+        tcp_offset=TCP_OFFSET,
+        print_resolution=RESOLUTION,
+        key_depth=KEY_DEPTH,
+        key_clearance=KEY_CLEARANCE,
+    )
+    return (
+        part,
+        sms_fingers(part, envelope, **arguments),
+        sms_fingers(part, envelope, slot=SLOT, **arguments),
+        sms_fingers(part, envelope, slot=(0.0, *SLOT[1:]), **arguments),
+    )
 
 
 def test_a_slot_of_depth_0_is_the_sms_finger_exactly(slotted):
     _, plain, _, flat_slot = slotted
     for name in ("left_base", "right_base", "left_insert", "right_insert"):
-        np.testing.assert_array_equal(getattr(flat_slot, name).vertices,
-                                      getattr(plain, name).vertices)
+        np.testing.assert_array_equal(
+            getattr(flat_slot, name).vertices, getattr(plain, name).vertices
+        )
     assert flat_slot.volume == plain.volume
     for a, b in zip(flat_slot.left_pieces, plain.left_pieces, strict=True):
         np.testing.assert_array_equal(a, b)
@@ -376,8 +395,9 @@ def test_the_slot_is_cut_from_the_base_face_around_the_cavity(slotted, side):
     # the sliver filter drops), as a slot across the whole width.
     low, high = np.array(removed.bounding_box()).reshape(2, 3)
     assert low[0] >= -(T_DEPTH + B_INSERT) - 1e-9 and high[0] <= 1e-9
-    deeper = removed ^ manifold3d.Manifold.cube((1.0, 1.0, 1.0)).translate((-1.0 - SLOT[0], -0.5,
-                                                                              -0.5))
+    deeper = removed ^ manifold3d.Manifold.cube((1.0, 1.0, 1.0)).translate(
+        (-1.0 - SLOT[0], -0.5, -0.5)
+    )
     assert deeper.volume() < 0.5 * removed.volume()
     assert high[1] - low[1] == pytest.approx(B, abs=1e-9)
     # The cavity with its slot still leaves along the opening direction.
@@ -394,8 +414,10 @@ def _trapezoid_designs():
     from gripopt.task import load_task
 
     task = load_task(Path(__file__).parents[1] / "tasks" / "trapezoid_eol.yaml")
-    designs = [task.design.with_values({"B": B_mm * MM, "t": t_mm * MM})
-               for B_mm, t_mm in ((12.727272727272727, 8.272727272727272), (25.0, 5.25))]
+    designs = [
+        task.design.with_values({"B": B_mm * MM, "t": t_mm * MM})
+        for B_mm, t_mm in ((12.727272727272727, 8.272727272727272), (25.0, 5.25))
+    ]
     return task, designs
 
 
@@ -422,7 +444,10 @@ def test_fingers_built_on_the_workers_are_those_built_here():
         assert np.array_equal(a.section_thickness, b.section_thickness)
         assert not b.section_thickness.flags.writeable
         assert (a.volume, a.face_offset_left, a.contact_offset_right) == (
-            b.volume, b.face_offset_left, b.contact_offset_right)
+            b.volume,
+            b.face_offset_left,
+            b.contact_offset_right,
+        )
 
 
 class _SerialExecutor:
@@ -456,7 +481,8 @@ def test_a_design_that_cannot_be_built_on_a_worker_keeps_its_reason(monkeypatch)
     assert designs[0] in builder._geometries and designs[1] not in builder._geometries
     assert builder.build_problem(designs[0]) is None
     assert builder.build_problem(designs[1]) == (
-        "its fingers could not be built: sms (left): blank minus cavity gave no valid solid")
+        "its fingers could not be built: sms (left): blank minus cavity gave no valid solid"
+    )
     with pytest.raises(GeometryError, match="blank minus cavity"):
         builder.geometry(designs[1])
 
@@ -470,9 +496,11 @@ def _c_shape() -> manifold3d.Manifold:
     from its +z side, 8 mm deep: the slot's ceiling faces -x above the box's own floor,
     so the lower surface overlaps itself in projection."""
     block = manifold3d.Manifold.cube((10 * MM, 8 * MM, 12 * MM)).translate(
-        (-10 * MM, -4 * MM, -6 * MM))
+        (-10 * MM, -4 * MM, -6 * MM)
+    )
     slot = manifold3d.Manifold.cube((4 * MM, 10 * MM, 9 * MM)).translate(
-        (-7 * MM, -5 * MM, -2 * MM))
+        (-7 * MM, -5 * MM, -2 * MM)
+    )
     return block - slot
 
 
@@ -486,8 +514,7 @@ def test_prisms_sweep_each_triangle_exactly_to_the_top_plane():
         # A prism under a plane triangle: its projected area times its mean height.
         (y0, z0), (y1, z1), (y2, z2) = triangle[:, 1:]
         area = 0.5 * abs((y1 - y0) * (z2 - z0) - (y2 - y0) * (z1 - z0))
-        assert prism.volume() == pytest.approx(area * np.mean(x_top - triangle[:, 0]),
-                                               rel=1e-9)
+        assert prism.volume() == pytest.approx(area * np.mean(x_top - triangle[:, 0]), rel=1e-9)
 
 
 def test_a_region_with_an_overhang_is_swept_triangle_by_triangle():
@@ -542,23 +569,40 @@ def test_a_body_over_the_piece_budget_cannot_be_built_and_says_why(monkeypatch):
     from gripopt.part_shaped import insert
 
     monkeypatch.setattr(insert, "MAX_EXACT_PIECES", 1)
-    with pytest.raises(GeometryError, match="finger body could not be cut into convex "
-                                            "pieces: the solid needs more than 1"):
-        nominal_cut_finger_side(box(), "left", B=B, t=T_DEPTH, thickness=THICKNESS,
-                                finger_length=LENGTH, tcp_offset=TCP_OFFSET)
+    with pytest.raises(
+        GeometryError,
+        match="finger body could not be cut into convex pieces: the solid needs more than 1",
+    ):
+        nominal_cut_finger_side(
+            box(),
+            "left",
+            B=B,
+            t=T_DEPTH,
+            thickness=THICKNESS,
+            finger_length=LENGTH,
+            tcp_offset=TCP_OFFSET,
+        )
 
 
 def test_a_pair_takes_the_fallbacks_of_both_sides():
     from gripopt.part_shaped.insert import FingerSide, join_sides
 
     def side(model):
-        return FingerSide(base=None, insert=None, pieces=(), volume=1.0, face_offset=0.0,
-                          contact_offset=0.0, section_thickness=np.ones(201),
-                          collision_model=model)
+        return FingerSide(
+            base=None,
+            insert=None,
+            pieces=(),
+            volume=1.0,
+            face_offset=0.0,
+            contact_offset=0.0,
+            section_thickness=np.ones(201),
+            collision_model=model,
+        )
 
     def joined(left, right):
-        return join_sides(side(left), side(right), finger_length=LENGTH,
-                          tcp_offset=TCP_OFFSET).collision_model
+        return join_sides(
+            side(left), side(right), finger_length=LENGTH, tcp_offset=TCP_OFFSET
+        ).collision_model
 
     assert joined("exact", "exact") == "exact"
     assert joined("triangle-sweep", "exact") == "triangle-sweep"

@@ -65,8 +65,7 @@ def test_a_stated_patch_radius_wins_over_the_estimate():
 
 def test_the_magnet_task_gets_the_hertz_patch_of_its_disc():
     task = load_task(MAGNET)
-    part = part_model(task.part.vertices, task.part.faces, task.object.mass,
-                      task.object.primitive)
+    part = part_model(task.part.vertices, task.part.faces, task.object.mass, task.object.primitive)
     contact = task_contact_model(task, part, task.part.vertices)
     # 10 N on the Ø15 mm disc's rim (cylinder radius 7.5 mm), PA12 fingers, rigid-ish part.
     assert contact.patch_radius == pytest.approx(0.30384e-3, rel=1e-3)

@@ -19,10 +19,12 @@ GROOVE = "d=7.5mm,w=0mm,alpha1=45deg,alpha2=45deg"
 
 
 def test_confusion_matrix_counts_outcome_pairs():
-    matrix = confusion_matrix(["success", "success", "failure"], ["success", "misaligned",
-                                                                    "failure"])
-    success, misaligned, failure = (TRIAL_STATUSES.index(s)
-                                    for s in ("success", "misaligned", "failure"))
+    matrix = confusion_matrix(
+        ["success", "success", "failure"], ["success", "misaligned", "failure"]
+    )
+    success, misaligned, failure = (
+        TRIAL_STATUSES.index(s) for s in ("success", "misaligned", "failure")
+    )
     assert matrix[success, success] == 1
     assert matrix[success, misaligned] == 1
     assert matrix[failure, failure] == 1
@@ -36,8 +38,9 @@ def mujoco_evaluations():
     evaluations = []
     for n_jobs in (1, 2):
         with Executor(n_jobs=n_jobs) as executor:
-            evaluations.append(Evaluator(task, executor, n_trials=4, engine="mujoco")
-                               .evaluate(task.design))
+            evaluations.append(
+                Evaluator(task, executor, n_trials=4, engine="mujoco").evaluate(task.design)
+            )
     return evaluations
 
 
@@ -50,8 +53,7 @@ def test_mujoco_evaluation_is_identical_on_one_and_two_workers(mujoco_evaluation
 
 def test_an_engine_compared_with_itself_agrees_perfectly(mujoco_evaluations):
     evaluation = mujoco_evaluations[0]
-    result = compare_evaluations(evaluation.design,
-                                 {"pybullet": evaluation, "mujoco": evaluation})
+    result = compare_evaluations(evaluation.design, {"pybullet": evaluation, "mujoco": evaluation})
     assert result.agreement == 1.0
     assert result.held_agreement == 1.0
     assert result.kappa == 1.0
@@ -64,16 +66,32 @@ def test_the_engine_is_part_of_the_evaluation_key(mujoco_evaluations):
     with Executor(n_jobs=1) as executor:
         pybullet = Evaluator(task, executor, n_trials=4)
     assert pybullet.key(task.design) != mujoco_evaluations[0].key
-    assert "mujoco" in json.dumps(Evaluator(task, executor, n_trials=4,
-                                            engine="mujoco").physics)
+    assert "mujoco" in json.dumps(Evaluator(task, executor, n_trials=4, engine="mujoco").physics)
 
 
 def test_crosscheck_writes_the_report_and_every_figure(tmp_path, capsys):
     out = tmp_path / "cc"
     figures = tmp_path / "cc.json"
-    code = main(["crosscheck", str(MAGNET), "--design", GROOVE, "--trials", "2",
-                 "--slice", "d", "--set", "optimizer.n_points=2", "--jobs", "1",
-                 "--out", str(out), "--json", str(figures)])
+    code = main(
+        [
+            "crosscheck",
+            str(MAGNET),
+            "--design",
+            GROOVE,
+            "--trials",
+            "2",
+            "--slice",
+            "d",
+            "--set",
+            "optimizer.n_points=2",
+            "--jobs",
+            "1",
+            "--out",
+            str(out),
+            "--json",
+            str(figures),
+        ]
+    )
     assert code == 0
     report = (out / "report.html").read_text()
     assert report.count("data:image/png") == 2
@@ -93,8 +111,9 @@ def test_crosscheck_writes_the_report_and_every_figure(tmp_path, capsys):
 
 
 def test_crosscheck_rejects_a_slice_of_no_free_variable(tmp_path, capsys):
-    code = main(["crosscheck", str(MAGNET), "--trials", "1", "--slice", "B",
-                 "--out", str(tmp_path / "cc")])
+    code = main(
+        ["crosscheck", str(MAGNET), "--trials", "1", "--slice", "B", "--out", str(tmp_path / "cc")]
+    )
     assert code == 2
     assert "not a free design variable" in capsys.readouterr().err
 
@@ -105,8 +124,23 @@ TRAPEZOID = MAGNET.parent / "trapezoid_eol.yaml"
 
 def test_crosscheck_of_several_tasks_totals_all_their_trials(tmp_path, capsys):
     out, figures = tmp_path / "cc", tmp_path / "cc.json"
-    code = main(["crosscheck", str(MAGNET), str(PIN), "--design", GROOVE, "--trials", "2",
-                 "--jobs", "1", "--out", str(out), "--json", str(figures)])
+    code = main(
+        [
+            "crosscheck",
+            str(MAGNET),
+            str(PIN),
+            "--design",
+            GROOVE,
+            "--trials",
+            "2",
+            "--jobs",
+            "1",
+            "--out",
+            str(out),
+            "--json",
+            str(figures),
+        ]
+    )
     assert code == 0
     printed = capsys.readouterr().out
     document = json.loads(figures.read_text())
@@ -121,19 +155,43 @@ def test_crosscheck_of_several_tasks_totals_all_their_trials(tmp_path, capsys):
     assert trials == 2 * 2  # 2 perturbed trials of each task (references not compared)
     assert (document["n_agreeing"], document["n_trials"]) == (agreeing, trials)
     assert document["total_agreement"] == pytest.approx(agreeing / trials)
-    assert (f"all tasks ({trials} trials): agreement {agreeing / trials:.3f} "
-            f"({agreeing} of {trials}: magnet ") in printed
+    assert (
+        f"all tasks ({trials} trials): agreement {agreeing / trials:.3f} "
+        f"({agreeing} of {trials}: magnet "
+    ) in printed
 
 
 def test_a_design_that_fits_none_of_the_tasks_is_an_error(tmp_path, capsys):
-    code = main(["crosscheck", str(MAGNET), str(PIN), "--design", "B=12mm,t=5mm",
-                 "--trials", "1", "--out", str(tmp_path / "cc")])
+    code = main(
+        [
+            "crosscheck",
+            str(MAGNET),
+            str(PIN),
+            "--design",
+            "B=12mm,t=5mm",
+            "--trials",
+            "1",
+            "--out",
+            str(tmp_path / "cc"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "Traceback" not in err
     assert "fits none of the tasks" in err and "magnet:" in err and "pin:" in err
 
 
 def test_a_slice_takes_one_task(tmp_path, capsys):
-    code = main(["crosscheck", str(MAGNET), str(PIN), "--slice", "d", "--trials", "1",
-                 "--out", str(tmp_path / "cc")])
+    code = main(
+        [
+            "crosscheck",
+            str(MAGNET),
+            str(PIN),
+            "--slice",
+            "d",
+            "--trials",
+            "1",
+            "--out",
+            str(tmp_path / "cc"),
+        ]
+    )
     assert code == 2 and "--slice takes one task" in capsys.readouterr().err

@@ -21,8 +21,13 @@ HYBRID = TASKS / "trapezoid_eol_hybrid.yaml"
 TRAPEZOID = TASKS / "trapezoid_eol.yaml"
 # No motion sequence, two perturbed axes (2^2 = 4 factorial poses per variant), a
 # coarse stage-1 grid: the physics of the bundled task at a fraction of its cost.
-FAST = ["evaluation.motion_distance=0 mm", "evaluation.hold_time=0.05 s",
-        "sms.grid_points=6", "uncertainty.bounds.Rz=0 deg", "uncertainty.bounds.Ry=0 deg"]
+FAST = [
+    "evaluation.motion_distance=0 mm",
+    "evaluation.hold_time=0.05 s",
+    "sms.grid_points=6",
+    "uncertainty.bounds.Rz=0 deg",
+    "uncertainty.bounds.Ry=0 deg",
+]
 
 
 @pytest.fixture(scope="module")
@@ -81,9 +86,14 @@ def test_a_search_at_d_0_simulates_the_slotless_finger_once(tmp_path):
         MAGNET,
         out=tmp_path,
         jobs=1,
-        overrides=["finger.d=0 mm", "evaluation.n_trials=2", "optimizer.method=coordinate",
-                   "optimizer.n_points=3",
-                   "optimizer.max_passes=1", "finger.B=25 mm"],
+        overrides=[
+            "finger.d=0 mm",
+            "evaluation.n_trials=2",
+            "optimizer.method=coordinate",
+            "optimizer.n_points=3",
+            "optimizer.max_passes=1",
+            "finger.B=25 mm",
+        ],
     )
     assert run.n_points == 1 + 3 * 3
     # The 6 new points of the slices are that finger again: taken from the store.
@@ -137,8 +147,7 @@ def test_sms_cutout_frees_all_six_variables_in_the_declared_order():
 def test_a_six_variable_optimization_runs_end_to_end_and_repeats_bit_for_bit(tmp_path, capsys):
     # The nominal part alone: the six slices and the repeat are what is tested here; the
     # variants' physics is tested with the other part-shaped tests.
-    overrides = [*FAST, "optimizer.method=coordinate", "optimizer.n_points=2",
-                 "object.variants=[]"]
+    overrides = [*FAST, "optimizer.method=coordinate", "optimizer.n_points=2", "object.variants=[]"]
     sets = [a for o in overrides for a in ("--set", o)]
     for out in ("first", "second"):
         assert main(["optimize", str(HYBRID), "--out", str(tmp_path / out), *sets]) == 0

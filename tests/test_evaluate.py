@@ -119,18 +119,25 @@ def test_soft_finger_w_scores_the_magnets_rim_grasp(magnet_evaluator):
     0.0120 in the reference trial), whose only
     torque about that axis comes from the contact points' 0.5 mm spread along the rim."""
     flat = magnet_evaluator.task.design.with_values(dict(d=0.0, w=0.0))
-    (result, epsilon), = magnet_evaluator.simulate([(flat, magnet_evaluator.trials)])[0][:1]
+    ((result, epsilon),) = magnet_evaluator.simulate([(flat, magnet_evaluator.trials)])[0][:1]
     assert result.status == "held"
     assert epsilon > 0
     # The trial is simulated with the contact model's torsional friction ...
     spec = magnet_evaluator.specs(flat)[0]
     assert spec.spinning_friction == magnet_evaluator.contact.torsional_friction > 0
     # ... and the same patch scores it; point contacts see no force closure.
-    assert epsilon == pytest.approx(quality.ferrari_canny_epsilon(
-        result.contact_points, result.contact_normals, spec.friction,
-        magnet_evaluator.max_radius, torsional_friction=spec.spinning_friction))
-    point = quality.ferrari_canny_epsilon(result.contact_points, result.contact_normals,
-                                          spec.friction, magnet_evaluator.max_radius)
+    assert epsilon == pytest.approx(
+        quality.ferrari_canny_epsilon(
+            result.contact_points,
+            result.contact_normals,
+            spec.friction,
+            magnet_evaluator.max_radius,
+            torsional_friction=spec.spinning_friction,
+        )
+    )
+    point = quality.ferrari_canny_epsilon(
+        result.contact_points, result.contact_normals, spec.friction, magnet_evaluator.max_radius
+    )
     assert epsilon > point > 0
     assert magnet_evaluator.evaluate(flat).indices["W"] > 0
 

@@ -15,8 +15,12 @@ D, W = 0.004, 0.002
 @pytest.fixture(scope="module")
 def section():
     finger = cutout_finger(D, W, math.radians(90), math.radians(60))
-    return finger_section_data({"finger": finger.left}, ("d=4mm", "w=2mm"),
-                               slot_of({"d": D, "w": W}, "cutout", 0.0), "cutout")
+    return finger_section_data(
+        {"finger": finger.left},
+        ("d=4mm", "w=2mm"),
+        slot_of({"d": D, "w": W}, "cutout", 0.0),
+        "cutout",
+    )
 
 
 def test_the_section_is_the_fingers_outline_at_mid_width(section):

@@ -37,10 +37,12 @@ def test_a_change_to_a_simulator_source_file_changes_the_evaluation_key(tmp_path
         before = Evaluator(task, executor).key(task.design)
         copy = _copy_of_the_package(tmp_path)
         (copy / "sim" / "world.py").write_text(
-            (copy / "sim" / "world.py").read_text() + "\n# a physics fix\n")
+            (copy / "sim" / "world.py").read_text() + "\n# a physics fix\n"
+        )
         monkeypatch.setattr(fingerprint, "PACKAGE", copy)
-        monkeypatch.setattr(fingerprint.code_fingerprint, "__defaults__",
-                            (copy, fingerprint.FINGERPRINTED))
+        monkeypatch.setattr(
+            fingerprint.code_fingerprint, "__defaults__", (copy, fingerprint.FINGERPRINTED)
+        )
         fingerprint.current_code_fingerprint.cache_clear()
         try:
             after = Evaluator(task, executor).key(task.design)
@@ -54,10 +56,20 @@ def test_runs_made_by_other_code_are_marked():
     older = {"settings": {"code": "0" * 64}}
     assert is_current_code(current) and not is_current_code(older)
     assert not is_current_code({"settings": {}})  # from before fingerprints were recorded
-    rows = [{"run_id": f"r{i}", "task": "magnet", "date": "2026-12-24T00:00:00",
-             "method": "auto", "status": "completed", "best_objective": 0.5,
-             "n_points": 3, "run_dir": f"/runs/r{i}", **run}
-            for i, run in enumerate((current, older))]
+    rows = [
+        {
+            "run_id": f"r{i}",
+            "task": "magnet",
+            "date": "2026-12-24T00:00:00",
+            "method": "auto",
+            "status": "completed",
+            "best_objective": 0.5,
+            "n_points": 3,
+            "run_dir": f"/runs/r{i}",
+            **run,
+        }
+        for i, run in enumerate((current, older))
+    ]
     listed = RunsResult(store=MAGNET, runs=tuple(rows))
     first, second = listed.summary().splitlines()[1:3]
     assert not first.endswith("*") and second.endswith(" *")

@@ -71,8 +71,16 @@ def test_optimize_with_grasp_auto_runs_end_to_end(mug_task, tmp_path, capsys):
 
 def test_grasp_auto_warns_when_the_reference_grasp_is_not_held(mug_task, capsys):
     # 10 mN cannot hold a 300 g mug: said before any trial set is simulated.
-    args = ["evaluate", str(mug_task), "--trials", "1", "--jobs", "1",
-            "--set", "gripper.max_force=0.01 N"]
+    args = [
+        "evaluate",
+        str(mug_task),
+        "--trials",
+        "1",
+        "--jobs",
+        "1",
+        "--set",
+        "gripper.max_force=0.01 N",
+    ]
     assert main(args) == 0
     err = capsys.readouterr().err
     assert "warning: the planned grasp's reference trial (variant 0) ends 'failure'" in err
@@ -127,8 +135,9 @@ def test_the_planned_grasps_check_and_the_job_share_one_finger_builder(monkeypat
     task = load_task(ROOT / "tasks" / "trapezoid_eol.yaml", ["evaluation.n_trials=1"])
     stages = []
     original = FingerBuilder._sms_stage
-    monkeypatch.setattr(FingerBuilder, "_sms_stage",
-                        lambda self: stages.append(self) or original(self))
+    monkeypatch.setattr(
+        FingerBuilder, "_sms_stage", lambda self: stages.append(self) or original(self)
+    )
     warn_if_reference_not_held(task)
     builder = FingerBuilder.of(task)
     start = builder.stage1_design(task.design)

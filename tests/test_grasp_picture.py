@@ -45,8 +45,9 @@ def cylinder_along_y(radius: float, sections: int = 32) -> trimesh.Trimesh:
 
 @pytest.fixture(scope="module")
 def boxes():
-    return grasp_picture_data(box_finger(), box_finger(), box_part(), holes=(HOLE,),
-                              title="two boxes")
+    return grasp_picture_data(
+        box_finger(), box_finger(), box_part(), holes=(HOLE,), title="two boxes"
+    )
 
 
 # --- seating ----------------------------------------------------------------------------
@@ -105,13 +106,15 @@ def test_the_x_rays_agree_with_trimeshs_ray_caster():
     origins = np.column_stack([np.full(400, -20 * MM), rng.uniform(-9 * MM, 9 * MM, (400, 2))])
     direction = np.array([1.0, 0.0, 0.0])
     locations, index_ray, _ = trimesh.ray.ray_triangle.RayMeshIntersector(
-        sphere).intersects_location(origins, np.tile(direction, (400, 1)))
+        sphere
+    ).intersects_location(origins, np.tile(direction, (400, 1)))
     expected = np.min(locations[:, 0] - origins[index_ray, 0])
     assert _closest_hit(sphere, origins, direction) == pytest.approx(expected, abs=1e-12)
     # the same from the other side, and a miss
     origins[:, 0] = 20 * MM
     locations, index_ray, _ = trimesh.ray.ray_triangle.RayMeshIntersector(
-        sphere).intersects_location(origins, np.tile(-direction, (400, 1)))
+        sphere
+    ).intersects_location(origins, np.tile(-direction, (400, 1)))
     expected = np.min(origins[index_ray, 0] - locations[:, 0])
     assert _closest_hit(sphere, origins, -direction) == pytest.approx(expected, abs=1e-12)
     assert _closest_hit(sphere, origins + (0, 30 * MM, 0), -direction) is None
@@ -122,7 +125,8 @@ def test_surface_distances_are_exact_within_the_reach():
     points = np.random.default_rng(1).uniform(-12 * MM, 12 * MM, (300, 3))
     # brute force: every point against every triangle
     pairs = trimesh.triangles.closest_point(
-        np.tile(sphere.triangles, (len(points), 1, 1)), np.repeat(points, len(sphere.faces), 0))
+        np.tile(sphere.triangles, (len(points), 1, 1)), np.repeat(points, len(sphere.faces), 0)
+    )
     brute = np.linalg.norm(pairs - np.repeat(points, len(sphere.faces), 0), axis=1)
     brute = brute.reshape(len(points), -1).min(axis=1)
     reach = 2 * MM
@@ -139,14 +143,17 @@ def test_surface_distances_are_exact_within_the_reach():
 def test_contact_faces_are_the_inner_faces_against_the_part(boxes):
     distance = boxes.contact_distance
     assert distance == pytest.approx(0.2 * MM)  # 2 % of 10 mm is under the 0.2 mm floor
-    for mesh, contact, inward in ((boxes.left, boxes.contact_left, 1.0),
-                                  (boxes.right, boxes.contact_right, -1.0)):
+    for mesh, contact, inward in (
+        (boxes.left, boxes.contact_left, 1.0),
+        (boxes.right, boxes.contact_right, -1.0),
+    ):
         assert contact.shape == (len(mesh.faces),) and contact.dtype == bool
         assert contact.sum() > 50  # the coarse box face was refined where the part sits
         # every contact face is on the inner face, whose normal points at the part
         normals = mesh.face_normals[contact]
-        np.testing.assert_allclose(normals, np.broadcast_to((inward, 0, 0), normals.shape),
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            normals, np.broadcast_to((inward, 0, 0), normals.shape), atol=1e-9
+        )
         centres = mesh.triangles_center
         assert np.all(np.abs(centres[contact, 1:]) <= 5 * MM + distance + 1e-9)
         # and every inner-face face well inside the part's footprint is in contact
@@ -160,8 +167,7 @@ def test_contact_faces_are_the_inner_faces_against_the_part(boxes):
 
 
 def test_a_coarse_finger_left_as_given_has_no_centroid_near_the_part():
-    data = grasp_picture_data(box_finger(), box_finger(), box_part(),
-                              contact_resolution=math.inf)
+    data = grasp_picture_data(box_finger(), box_finger(), box_part(), contact_resolution=math.inf)
     assert len(data.left.faces) == 12  # two triangles a side, centroids far from the part
     assert not data.contact_left.any()
 
@@ -173,8 +179,9 @@ def test_given_offsets_and_contact_distance_are_used():
     assert near.offsets == offsets
     assert near.left.bounds[1, 0] == pytest.approx(-5.5 * MM)
     assert not near.contact_left.any() and near.contact_right.any()
-    wide = grasp_picture_data(box_finger(), box_finger(), box_part(), offsets=offsets,
-                              contact_distance=0.6 * MM)
+    wide = grasp_picture_data(
+        box_finger(), box_finger(), box_part(), offsets=offsets, contact_distance=0.6 * MM
+    )
     centres = wide.left.triangles_center[wide.contact_left]
     assert len(centres) > 50
     np.testing.assert_allclose(centres[:, 0], -5.5 * MM, atol=1e-12)
@@ -224,8 +231,9 @@ def test_the_picture_has_two_labelled_views(boxes):
     for ax in figure.axes:
         # equal scale: the box's sides are in proportion to the axis ranges
         spans = np.array([np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim()), np.ptp(ax.get_zlim())])
-        np.testing.assert_allclose(ax.get_box_aspect() / spans,
-                                   ax.get_box_aspect()[0] / spans[0], rtol=1e-9)
+        np.testing.assert_allclose(
+            ax.get_box_aspect() / spans, ax.get_box_aspect()[0] / spans[0], rtol=1e-9
+        )
     assert oblique.get_zlim()[0] < -75 and oblique.get_zlim()[1] > 25  # mm: whole fingers
     # along x: the part's neighbourhood, 3 × its 10 mm across (+ 3 % pad), cut to the finger
     assert along_x.get_zlim() == pytest.approx((-15.9, 15.9))
@@ -238,13 +246,18 @@ def test_the_picture_has_two_labelled_views(boxes):
 
 def test_every_label_has_its_glyphs_in_the_default_font(boxes):
     from matplotlib import font_manager, ft2font
+
     font = ft2font.FT2Font(font_manager.findfont("DejaVu Sans"))
     figure = plot_grasp_picture(boxes)
-    texts = _texts(figure) + [ax.get_title() for ax in figure.axes] + [
-        axis.get_label_text() for ax in figure.axes for axis in (ax.xaxis, ax.yaxis, ax.zaxis)]
+    texts = (
+        _texts(figure)
+        + [ax.get_title() for ax in figure.axes]
+        + [axis.get_label_text() for ax in figure.axes for axis in (ax.xaxis, ax.yaxis, ax.zaxis)]
+    )
     assert "Ø" in "".join(texts) and "y, across (mm)" in texts
-    missing = {c for text in texts for c in text
-               if not c.isspace() and font.get_char_index(ord(c)) == 0}
+    missing = {
+        c for text in texts for c in text if not c.isspace() and font.get_char_index(ord(c)) == 0
+    }
     assert not missing
 
 
@@ -257,7 +270,8 @@ def test_the_contact_faces_are_drawn_in_the_contact_colour(boxes):
     contact = CONTACT_COLOUR
     ratio = contact[1] / contact[0]
     orange = (colours[:, 0] > colours[:, 2] + 0.2) & np.isclose(
-        colours[:, 1] / colours[:, 0], ratio, atol=0.02)
+        colours[:, 1] / colours[:, 0], ratio, atol=0.02
+    )
     assert orange.sum() >= boxes.contact_left.sum() // 2
 
 
@@ -266,8 +280,9 @@ def slot_finger() -> trimesh.Trimesh:
     y), its upper wall leaning more: a Ø15 × 3 mm disc (axis z) seats on that wall only."""
     x, z = np.array([1.0, 1.0, -5.4, -5.4]) * MM, np.array([4.0, -5.0, -1.0, 0.3]) * MM
     section = np.column_stack([x, np.zeros(4), z])
-    slot = trimesh.convex.convex_hull(np.vstack([section + (0, 20 * MM, 0),
-                                                 section - (0, 20 * MM, 0)]))
+    slot = trimesh.convex.convex_hull(
+        np.vstack([section + (0, 20 * MM, 0), section - (0, 20 * MM, 0)])
+    )
     return trimesh.boolean.difference([box_finger(), slot], engine="manifold")
 
 
@@ -280,13 +295,18 @@ def slotted():
 def _orange(colours):
     """Which RGBA rows are shades of CONTACT_COLOUR: its hue, and light (not a brown)."""
     ratio = CONTACT_COLOUR[1] / CONTACT_COLOUR[0]
-    return (np.isclose(colours[:, 1] / colours[:, 0], ratio, atol=0.02)
-            & (colours[:, 0] > 0.7) & (colours[:, 2] < colours[:, 0] - 0.5))
+    return (
+        np.isclose(colours[:, 1] / colours[:, 0], ratio, atol=0.02)
+        & (colours[:, 0] > 0.7)
+        & (colours[:, 2] < colours[:, 0] - 0.5)
+    )
 
 
 def test_the_contact_on_a_slot_wall_is_drawn_on_top_and_orange(slotted):
-    for mesh, contact in ((slotted.left, slotted.contact_left),
-                          (slotted.right, slotted.contact_right)):
+    for mesh, contact in (
+        (slotted.left, slotted.contact_left),
+        (slotted.right, slotted.contact_right),
+    ):
         assert contact.sum() > 20
         # on the upper wall, facing down (and out of the slot)
         assert np.all(mesh.face_normals[contact, 2] < -0.3)

@@ -34,16 +34,22 @@ def _untimed(text: str) -> str:
 def _without_wall_times(document):
     """A JSON document with every wall time (and the cost ratio built of them) removed."""
     if isinstance(document, dict):
-        return {k: _without_wall_times(v) for k, v in document.items()
-                if not k.startswith(("wall_time", "cost_ratio", "stage_time"))}
+        return {
+            k: _without_wall_times(v)
+            for k, v in document.items()
+            if not k.startswith(("wall_time", "cost_ratio", "stage_time"))
+        }
     if isinstance(document, list):
         return [_without_wall_times(v) for v in document]
     return document
 
 
 def _files(directory: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(directory)): p.read_bytes()
-            for p in sorted(directory.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(directory)): p.read_bytes()
+        for p in sorted(directory.rglob("*"))
+        if p.is_file()
+    }
 
 
 # -- evaluate ------------------------------------------------------------------------------
@@ -51,18 +57,40 @@ def _files(directory: Path) -> dict[str, bytes]:
 
 def test_evaluate_job_gives_the_commands_numbers_files_and_text(tmp_path, capsys):
     cli_json, cli_csv = tmp_path / "cli.json", tmp_path / "cli.csv"
-    assert main(["evaluate", str(MAGNET), "--trials", "2", "--jobs", "1",
-                 "--json", str(cli_json), "--trials-csv", str(cli_csv)]) == 0
+    assert (
+        main(
+            [
+                "evaluate",
+                str(MAGNET),
+                "--trials",
+                "2",
+                "--jobs",
+                "1",
+                "--json",
+                str(cli_json),
+                "--trials-csv",
+                str(cli_csv),
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
 
     calls = []
     job_json, job_csv = tmp_path / "job.json", tmp_path / "job.csv"
-    result = evaluate(MAGNET, trials=2, jobs=1, json=job_json, trials_csv=job_csv,
-                      progress=lambda *step: calls.append(step))
+    result = evaluate(
+        MAGNET,
+        trials=2,
+        jobs=1,
+        json=job_json,
+        trials_csv=job_csv,
+        progress=lambda *step: calls.append(step),
+    )
     assert isinstance(result, EvaluationResult)
     assert result.files == (job_json, job_csv)
     assert _without_wall_times(json.loads(job_json.read_text())) == _without_wall_times(
-        json.loads(cli_json.read_text()))
+        json.loads(cli_json.read_text())
+    )
     assert job_csv.read_bytes() == cli_csv.read_bytes()  # no wall time in it
     assert _untimed(result.summary()) == _untimed(printed.rstrip("\n"))
     assert repr(result) == result.summary()
@@ -88,18 +116,23 @@ def test_evaluate_job_gives_the_commands_numbers_files_and_text(tmp_path, capsys
 def test_evaluate_tells_each_part_variant_apart():
     # A task with worn variants: held count, A and the rotation errors of each variant,
     # the figures `baselines` gives per concept; and the finger volume.
-    result = evaluate(TRAPEZOID, trials=1, jobs=1,
-                      overrides=[*SMALL_SMS, "evaluation.motion_distance=0 mm"])
+    result = evaluate(
+        TRAPEZOID, trials=1, jobs=1, overrides=[*SMALL_SMS, "evaluation.motion_distance=0 mm"]
+    )
     lines = result.summary().splitlines()
-    start = lines.index("per variant: held, A, rotation error after closure -> after motion "
-                        "(median over held trials)")
+    start = lines.index(
+        "per variant: held, A, rotation error after closure -> after motion "
+        "(median over held trials)"
+    )
     names = ["nominal", "trapezoid_broken_corner", "trapezoid_buildup", "trapezoid_bent_flank"]
-    assert [line.split()[0] for line in lines[start + 1:]] == names
-    held = [int(line.split()[1].split("/")[0]) for line in lines[start + 1:]]
+    assert [line.split()[0] for line in lines[start + 1 :]] == names
+    held = [int(line.split()[1].split("/")[0]) for line in lines[start + 1 :]]
     counts = result.evaluation.counts
     assert sum(held) == counts["success"] + counts["misaligned"]
-    assert all(re.search(r"A \d\.\d{3}  (\d+\.\d\d deg -> \d+\.\d\d deg|—)$", line)
-               for line in lines[start + 1:])
+    assert all(
+        re.search(r"A \d\.\d{3}  (\d+\.\d\d deg -> \d+\.\d\d deg|—)$", line)
+        for line in lines[start + 1 :]
+    )
     assert re.search(r"^finger volume: \d+(\.\d+)? cm\^3 each$", result.summary(), re.M)
     # Without variants there is no such table.
     assert "per variant" not in evaluate(MAGNET, trials=1, jobs=1).summary()
@@ -154,22 +187,45 @@ def test_sms_job_writes_the_commands_files_and_text(tmp_path, capsys):
     result = sms(TRAPEZOID, out=job_out, overrides=SMALL_SMS)
     assert isinstance(result, SMSResult)
     cli_files, job_files = _files(cli_out), _files(job_out)
-    assert set(cli_files) == set(job_files) == {
-        "left_base.stl", "right_base.stl", "left_insert.stl", "right_insert.stl",
-        "print_sheet.yaml", "gripper.urdf", "selection.json", "plots/feasibility.png",
-        "plots/envelope.png"}
+    assert (
+        set(cli_files)
+        == set(job_files)
+        == {
+            "left_base.stl",
+            "right_base.stl",
+            "left_insert.stl",
+            "right_insert.stl",
+            "print_sheet.yaml",
+            "gripper.urdf",
+            "selection.json",
+            "plots/feasibility.png",
+            "plots/envelope.png",
+        }
+    )
     for name in cli_files:
         if name == "selection.json":
             assert _without_wall_times(json.loads(job_files[name])) == _without_wall_times(
-                json.loads(cli_files[name]))
+                json.loads(cli_files[name])
+            )
         else:
             assert job_files[name] == cli_files[name], name
-    assert [str(p) for p in result.files] == [str(job_out / n) for n in (
-        "left_base.stl", "right_base.stl", "left_insert.stl", "right_insert.stl",
-        "print_sheet.yaml", "gripper.urdf", "selection.json", "plots/feasibility.png",
-        "plots/envelope.png")]
+    assert [str(p) for p in result.files] == [
+        str(job_out / n)
+        for n in (
+            "left_base.stl",
+            "right_base.stl",
+            "left_insert.stl",
+            "right_insert.stl",
+            "print_sheet.yaml",
+            "gripper.urdf",
+            "selection.json",
+            "plots/feasibility.png",
+            "plots/envelope.png",
+        )
+    ]
     assert _untimed(result.summary().replace(str(job_out), str(cli_out))) == _untimed(
-        printed.rstrip("\n"))
+        printed.rstrip("\n")
+    )
     assert result.A >= result.Amin > 0 and result.B > 0 and result.t > 0
     selection = json.loads(job_files["selection.json"])["selected"]
     assert (result.B, result.t, result.H) == (selection["B"], selection["t"], selection["H"])
@@ -191,26 +247,54 @@ def test_sms_job_needs_the_sms_family():
 
 
 def test_crosscheck_job_writes_the_commands_report_and_figures(tmp_path, capsys):
-    flags = ["--design", GROOVE, "--trials", "1", "--slice", "d", "--set",
-             "optimizer.n_points=2", "--jobs", "1"]
+    flags = [
+        "--design",
+        GROOVE,
+        "--trials",
+        "1",
+        "--slice",
+        "d",
+        "--set",
+        "optimizer.n_points=2",
+        "--jobs",
+        "1",
+    ]
     cli_out, cli_json = tmp_path / "cli", tmp_path / "cli.json"
-    assert main(["crosscheck", str(MAGNET), *flags, "--out", str(cli_out),
-                 "--json", str(cli_json)]) == 0
+    assert (
+        main(["crosscheck", str(MAGNET), *flags, "--out", str(cli_out), "--json", str(cli_json)])
+        == 0
+    )
     printed = capsys.readouterr().out
 
     job_out, job_json = tmp_path / "job", tmp_path / "job.json"
-    result = crosscheck(str(MAGNET), [GROOVE], trials=1, slice="d", jobs=1,
-                        overrides=["optimizer.n_points=2"], out=job_out, json=job_json)
+    result = crosscheck(
+        str(MAGNET),
+        [GROOVE],
+        trials=1,
+        slice="d",
+        jobs=1,
+        overrides=["optimizer.n_points=2"],
+        out=job_out,
+        json=job_json,
+    )
     assert isinstance(result, CrosscheckResult)
     assert _without_wall_times(json.loads(job_json.read_text())) == _without_wall_times(
-        json.loads(cli_json.read_text()))
+        json.loads(cli_json.read_text())
+    )
     assert _untimed(result.summary()) == _untimed(printed.rstrip("\n"))
     assert f"--design {GROOVE}" in result.command and "--slice d" in result.command
-    assert [p.name for p in result.files] == ["crosscheck_0.png", "crosscheck_1.png",
-                                              "report.html", "job.json"]
+    assert [p.name for p in result.files] == [
+        "crosscheck_0.png",
+        "crosscheck_1.png",
+        "report.html",
+        "job.json",
+    ]
     cli_files, job_files = _files(cli_out), _files(job_out)
-    assert set(cli_files) == set(job_files) == {
-        "report.html", "plots/crosscheck_0.png", "plots/crosscheck_1.png"}
+    assert (
+        set(cli_files)
+        == set(job_files)
+        == {"report.html", "plots/crosscheck_0.png", "plots/crosscheck_1.png"}
+    )
     assert job_files["plots/crosscheck_0.png"] == cli_files["plots/crosscheck_0.png"]
     assert job_files["plots/crosscheck_1.png"] == cli_files["plots/crosscheck_1.png"]
 
@@ -229,8 +313,7 @@ def test_crosscheck_job_writes_the_commands_report_and_figures(tmp_path, capsys)
     assert [r["d"] for r in tables["slice"]] == list(result.slice.values)
 
 
-def test_evaluating_a_design_whose_fingers_cannot_be_built_is_a_clear_error(
-        monkeypatch, capsys):
+def test_evaluating_a_design_whose_fingers_cannot_be_built_is_a_clear_error(monkeypatch, capsys):
     from gripopt.cli import main
     from gripopt.evaluation.fingers import FingerBuilder
     from gripopt.geometry.mesh import GeometryError

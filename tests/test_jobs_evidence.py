@@ -253,7 +253,10 @@ def test_baselines_of_a_task_without_a_feasible_stage_1_leave_k_undefined(tmp_pa
     scored without K instead of failing after the flat and cutout trials."""
     result = baselines(MAGNET, overrides=["evaluation.n_trials=2"], store=tmp_path, jobs=1)
     assert [row["concept"] for row in result.tables()["baselines"]] == [
-        "flat", "cutout", "nominal_cut"]
+        "flat",
+        "cutout",
+        "nominal_cut",
+    ]
 
 
 def test_a_store_given_as_a_new_database_file_is_made_as_that_file(tmp_path, capsys):

@@ -25,7 +25,11 @@ def test_export_job_writes_the_cli_files_byte_for_byte(tmp_path, capsys):
     result = gripopt.export(MAGNET, design="d=1mm", out=tmp_path / "job")
     assert _files(tmp_path / "job") == _files(tmp_path / "cli")
     assert [p.name for p in result.files] == [
-        "left.stl", "right.stl", "print_sheet.yaml", "gripper.urdf"]
+        "left.stl",
+        "right.stl",
+        "print_sheet.yaml",
+        "gripper.urdf",
+    ]
     assert result.summary().replace(str(tmp_path / "job"), "") == printed.strip().replace(
         str(tmp_path / "cli"), ""
     )
@@ -39,7 +43,11 @@ def test_export_without_out_writes_nothing_until_write(tmp_path):
     assert result.files == () and result.design.d == pytest.approx(2e-3)
     paths = result.write(tmp_path / "later")
     assert sorted(p.name for p in paths) == [
-        "gripper.urdf", "left.stl", "print_sheet.yaml", "right.stl"]
+        "gripper.urdf",
+        "left.stl",
+        "print_sheet.yaml",
+        "right.stl",
+    ]
     metres = result.write(tmp_path / "mm", units="mm")
     assert metres[0].read_bytes() != paths[0].read_bytes()  # mm STLs, not the metre ones
 
@@ -74,15 +82,33 @@ def test_notes_go_to_the_gripopt_logger_and_no_job_prints(tmp_path, capsys, capl
 def test_help_of_optimize_shows_the_arguments_with_units_and_an_example():
     text = subprocess.run(
         [sys.executable, "-c", "import gripopt; help(gripopt.optimize)"],
-        capture_output=True, text=True, check=True, cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=ROOT,
     ).stdout
     assert "optimize(task, *, method:" in text and "out : path, optional" in text
-    assert "units : {\"mm\", \"m\"}" in text and "Examples" in text and ">>> " in text
+    assert 'units : {"mm", "m"}' in text and "Examples" in text and ">>> " in text
 
 
-JOBS = ["optimize", "evaluate", "export", "replay", "sms", "baselines", "sweep", "compare",
-        "crosscheck", "crosscheck_tasks", "plan", "calibrate", "measure", "runs",
-        "rebuild_report", "bench"]
+JOBS = [
+    "optimize",
+    "evaluate",
+    "export",
+    "replay",
+    "sms",
+    "baselines",
+    "sweep",
+    "compare",
+    "crosscheck",
+    "crosscheck_tasks",
+    "plan",
+    "calibrate",
+    "measure",
+    "runs",
+    "rebuild_report",
+    "bench",
+]
 
 
 @pytest.mark.parametrize("name", JOBS)

@@ -51,8 +51,11 @@ def _sets(overrides):
 
 
 def _files(directory: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(directory)): p.read_bytes()
-            for p in sorted(directory.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(directory)): p.read_bytes()
+        for p in sorted(directory.rglob("*"))
+        if p.is_file()
+    }
 
 
 def _run_dir(root: Path) -> Path:
@@ -71,12 +74,14 @@ def both(tmp_path_factory):
     out_cli, out_job = base / "cli", base / "job"
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        code = main(["optimize", str(MAGNET), "--out", str(out_cli), "--jobs", "1",
-                     *_sets(TINY)])
+        code = main(["optimize", str(MAGNET), "--out", str(out_cli), "--jobs", "1", *_sets(TINY)])
     assert code == 0, stderr.getvalue()
     calls, points = [], []
     result = optimize(
-        MAGNET, out=out_job, jobs=1, overrides=TINY,
+        MAGNET,
+        out=out_job,
+        jobs=1,
+        overrides=TINY,
         progress=lambda what, done, total: calls.append((what, done, total)),
         on_point=lambda point, n_trials: points.append((point, n_trials)),
     )
@@ -252,8 +257,9 @@ def test_the_resume_command_of_an_interrupted_run_repeats_its_settings(both, tmp
         if point.index == 1:
             raise KeyboardInterrupt
 
-    interrupted = optimize(MAGNET, method="coordinate", overrides=TINY, out=tmp_path, jobs=1,
-                           on_point=stop_after_two)
+    interrupted = optimize(
+        MAGNET, method="coordinate", overrides=TINY, out=tmp_path, jobs=1, on_point=stop_after_two
+    )
     argv = shlex.split(interrupted.resume_command)
     assert argv[:4] == ["gripopt", "optimize", str(MAGNET), "--resume"]
     assert argv.count("--set") == len(TINY) and "--method" in argv
@@ -262,7 +268,8 @@ def test_the_resume_command_of_an_interrupted_run_repeats_its_settings(both, tmp
 
 
 def test_a_design_whose_fingers_cannot_be_built_scores_0_and_the_search_goes_on(
-        tmp_path, monkeypatch):
+    tmp_path, monkeypatch
+):
     """A geometry step that gives no valid solid for one design (a manifold3d boolean gone
     wrong) ends that design, not the run: f = 0, not simulated, the reason in the history."""
     from gripopt.evaluation.fingers import FingerBuilder

@@ -113,9 +113,7 @@ def test_plan_without_a_feasible_grasp_says_what_it_tried(monkeypatch, capsys):
     from gripopt.planning import grasps as planning
 
     def none_feasible(mesh, **kwargs):
-        return planning.GraspList(
-            [], planning_time=0.1, step=1e-3, n_candidates=120, n_feasible=0
-        )
+        return planning.GraspList([], planning_time=0.1, step=1e-3, n_candidates=120, n_feasible=0)
 
     monkeypatch.setattr(planning, "plan_grasps", none_feasible)
     assert main(["plan", str(MAGNET_STL), "--units", "mm"]) == 2
@@ -180,9 +178,11 @@ def test_calibrate_gives_the_cli_camera_file_and_text(bundled, views, tmp_path, 
 
 def _same_rows(a, b) -> bool:
     """Rows equal, NaN equal to NaN."""
+
     def same(x, y):
-        return (isinstance(x, float) and isinstance(y, float) and math.isnan(x)
-                and math.isnan(y)) or x == y
+        return (
+            isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y)
+        ) or x == y
 
     return len(a) == len(b) and all(
         r.keys() == q.keys() and all(same(r[k], q[k]) for k in r) for r, q in zip(a, b)
@@ -190,8 +190,17 @@ def _same_rows(a, b) -> bool:
 
 
 def _measure_argv(camera, trials, out):
-    return ["measure", "--camera", str(camera), "--marker", "10mm", "--trials", str(trials),
-            "--out", str(out)]
+    return [
+        "measure",
+        "--camera",
+        str(camera),
+        "--marker",
+        "10mm",
+        "--trials",
+        str(trials),
+        "--out",
+        str(out),
+    ]
 
 
 def test_measure_gives_the_cli_csv_and_text(bundled, views, tmp_path, capsys):
@@ -245,14 +254,21 @@ def test_an_undetermined_trial_is_named_by_the_job_and_the_cli(bundled, views, t
 def _figures(kwargs) -> dict:
     """A benchmark result as run_bench makes it, from fixed numbers (no timing)."""
     figures = {
-        "machine": {"cpu_count": 2, "date": "2024-01-01T00:00:00+00:00", "platform": "test",
-                    "python": "3", "pybullet": "3", "numpy": "2", "load_average_start": [1.0]},
+        "machine": {
+            "cpu_count": 2,
+            "date": "2024-01-01T00:00:00+00:00",
+            "platform": "test",
+            "python": "3",
+            "pybullet": "3",
+            "numpy": "2",
+            "load_average_start": [1.0],
+        },
         "settings": {"task": str(kwargs["task"]), "n_trials": kwargs["n_trials"]},
-        "stages": [{"name": s.name, "label": s.label, "seconds": 1.0, "process_cpu_s": 0.5}
-                   for s in STAGES],
+        "stages": [
+            {"name": s.name, "label": s.label, "seconds": 1.0, "process_cpu_s": 0.5} for s in STAGES
+        ],
         "overhead": {"start": {"ratio": 1.1}, "slice_middle": {"ratio": 1.3}},
-        "throughput": {"1": {"trials_per_s": 10.0}, "2": {"trials_per_s": 19.0},
-                       "speedup": 1.9},
+        "throughput": {"1": {"trials_per_s": 10.0}, "2": {"trials_per_s": 19.0}, "speedup": 1.9},
         "targets": dict(bench_module.TARGETS),
     }
     figures["measurements"] = bench_module.measurement_rows(figures)
@@ -280,15 +296,31 @@ def fake_run_bench(monkeypatch):
 @pytest.mark.parametrize("markdown", [False, True])
 def test_bench_prints_and_writes_what_the_job_gives(fake_run_bench, markdown, tmp_path, capsys):
     cli_json = tmp_path / "cli.json"
-    argv = ["bench", "--task", str(MAGNET), "--trials", "3", "--part-trials", "2",
-            "--no-optimization", "--json", str(cli_json)]
+    argv = [
+        "bench",
+        "--task",
+        str(MAGNET),
+        "--trials",
+        "3",
+        "--part-trials",
+        "2",
+        "--no-optimization",
+        "--json",
+        str(cli_json),
+    ]
     assert main(argv + (["--markdown"] if markdown else [])) == 0
     captured = capsys.readouterr()
 
     seen = []
     job_json = tmp_path / "job.json"
-    result = bench(str(MAGNET), trials=3, part_trials=2, with_optimization=False, json=job_json,
-                   progress=lambda *args: seen.append(args))
+    result = bench(
+        str(MAGNET),
+        trials=3,
+        part_trials=2,
+        with_optimization=False,
+        json=job_json,
+        progress=lambda *args: seen.append(args),
+    )
     assert fake_run_bench[0] == fake_run_bench[1]  # the same arguments from both
     assert fake_run_bench[1]["n_trials"] == 3 and fake_run_bench[1]["n_part_trials"] == 2
     assert fake_run_bench[1]["with_optimization"] is False
@@ -301,8 +333,7 @@ def test_bench_prints_and_writes_what_the_job_gives(fake_run_bench, markdown, tm
     labels = [s.label for s in STAGES] + ["peak memory"]
     assert captured.err == "".join(f"… {label}\n" for label in labels)
     assert seen == [(label, done, 1) for label in labels for done in (0, 1)]
-    assert result.all_pass is False and result.passed == {"overhead_ratio": False,
-                                                          "speedup": True}
+    assert result.all_pass is False and result.passed == {"overhead_ratio": False, "speedup": True}
     assert result.tables()["measurements"] == result.measurements
     assert [row["name"] for row in result.tables()["stages"]] == [s.name for s in STAGES]
     again = tmp_path / "again.json"
@@ -334,8 +365,21 @@ def test_bench_job_measures_for_real(monkeypatch, tmp_path, capsys):
     assert names[:3] == ["bare_start", "evaluator_start", "overhead_start"]
     assert "rss_total" in names
     assert json.loads((tmp_path / "a.json").read_text()) == result.figures
-    assert main(["bench", "--task", str(MAGNET), "--trials", "2", "--no-optimization",
-                 "--json", str(tmp_path / "b.json")]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "--task",
+                str(MAGNET),
+                "--trials",
+                "2",
+                "--no-optimization",
+                "--json",
+                str(tmp_path / "b.json"),
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     figures = json.loads((tmp_path / "b.json").read_text())
     assert [row["name"] for row in figures["measurements"]] == names

@@ -131,18 +131,28 @@ def test_the_leaf_exceptions_are_leaves():
         assert module in _imports(PACKAGE.joinpath(*importer.split(".")).with_suffix(".py"))
 
 
-def test_ruff_is_clean():
+def _ruff(*arguments: str):
     import subprocess
     import sys
 
     root = PACKAGE.parent
-    result = subprocess.run(
-        [sys.executable, "-m", "ruff", "check", "--quiet", str(root)],
+    return subprocess.run(
+        [sys.executable, "-m", "ruff", *arguments, "--quiet", str(root)],
         capture_output=True,
         text=True,
         cwd=root,
         check=False,
     )
+
+
+def test_ruff_is_clean():
+    result = _ruff("check")
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_ruff_format_leaves_every_file_as_it_is():
+    # One layout for every file: the formatter's, checked like the lint rules.
+    result = _ruff("format", "--check")
     assert result.returncode == 0, result.stdout + result.stderr
 
 

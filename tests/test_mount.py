@@ -45,8 +45,9 @@ def _hole_loops(mesh: trimesh.Trimesh, x: float) -> list[tuple[np.ndarray, float
     ends = np.round(segments.reshape(-1, 3)[:, 1:], 9)
     points, index = np.unique(ends, axis=0, return_inverse=True)
     pairs = index.reshape(-1, 2)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
-                       shape=(len(points), len(points)))
+    graph = coo_matrix(
+        (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(points), len(points))
+    )
     _, labels = connected_components(graph, directed=False)
     loops = []
     for label in np.unique(labels):
@@ -83,19 +84,28 @@ def test_a_mount_follows_set_and_merges_into_a_preset(tmp_path):
     assert mount.axis == "z" and mount.holes[0].depth == pytest.approx(0.012)
 
 
-@pytest.mark.parametrize("override, message", [
-    ("gripper.mount=generic_m6", "did you mean 'generic_m5'?"),
-    ("gripper.mount.holes=[{at: [0, 0.01], diamter: 5 mm}]", "did you mean 'diameter'?"),
-    ("gripper.mount.axis=y", "gripper.mount.axis must be one of 'x', 'z'"),
-    ("gripper.mount={axis: z, holes: [{at: [0, 0], diameter: 4 mm}]}", "needs its depth"),
-    ("gripper.mount.holes=[{at: [0, 0.01], diameter: 5 mm, depth: 5 mm, "
-     "counterbore: {diameter: 9 mm, depth: 2 mm}}]", "this hole is blind"),
-    ("gripper.mount.holes=[{at: [0, 0.01], diameter: 5 mm, "
-     "counterbore: {diameter: 4 mm, depth: 2 mm}}]", "must be larger than the hole's"),
-    ("gripper.mount.holes=[{at: [0 mm], diameter: 5 mm}]", "must be a list of 2 length"),
-    ("gripper.mount.holes=3", "must be a list of mappings (at, diameter, depth, counterbore)"),
-    ("gripper.min_wall=0 mm", "gripper.min_wall must be in the range (0 mm"),
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("gripper.mount=generic_m6", "did you mean 'generic_m5'?"),
+        ("gripper.mount.holes=[{at: [0, 0.01], diamter: 5 mm}]", "did you mean 'diameter'?"),
+        ("gripper.mount.axis=y", "gripper.mount.axis must be one of 'x', 'z'"),
+        ("gripper.mount={axis: z, holes: [{at: [0, 0], diameter: 4 mm}]}", "needs its depth"),
+        (
+            "gripper.mount.holes=[{at: [0, 0.01], diameter: 5 mm, depth: 5 mm, "
+            "counterbore: {diameter: 9 mm, depth: 2 mm}}]",
+            "this hole is blind",
+        ),
+        (
+            "gripper.mount.holes=[{at: [0, 0.01], diameter: 5 mm, "
+            "counterbore: {diameter: 4 mm, depth: 2 mm}}]",
+            "must be larger than the hole's",
+        ),
+        ("gripper.mount.holes=[{at: [0 mm], diameter: 5 mm}]", "must be a list of 2 length"),
+        ("gripper.mount.holes=3", "must be a list of mappings (at, diameter, depth, counterbore)"),
+        ("gripper.min_wall=0 mm", "gripper.min_wall must be in the range (0 mm"),
+    ],
+)
 def test_a_bad_mount_is_a_clear_error(override, message):
     with pytest.raises(TaskError, match="magnet.yaml") as error:
         load_task(MAGNET, [override])
@@ -126,8 +136,9 @@ def test_the_holes_are_where_the_mount_says_on_the_written_stl(tmp_path):
     loops = _hole_loops(right, 12.0)
     np.testing.assert_allclose([c for c, _ in loops], [(0.0, -65.0), (0.0, -50.0)], atol=1e-6)
     # the volume removed is that of the holes (prisms of 64-gons), exactly
-    unmounted = gripopt.export(MAGNET, design="d=5mm,w=1mm",
-                               overrides=[NO_MOUNT]).geometry.volume * 1e9
+    unmounted = (
+        gripopt.export(MAGNET, design="d=5mm,w=1mm", overrides=[NO_MOUNT]).geometry.volume * 1e9
+    )
     area = lambda r: 0.5 * 64 * r**2 * math.sin(2 * math.pi / 64)  # noqa: E731
     holes = 2 * (area(2.75) * (20.0 - 5.5) + area(4.75) * 5.5)
     assert unmounted - left.volume == pytest.approx(holes, rel=1e-6)  # float32 STL
@@ -143,8 +154,10 @@ def test_a_slot_that_reaches_a_hole_is_infeasible_and_says_why(tmp_path, capsys)
     builder = FingerBuilder(task)
     reaching = gripopt.task.parse_design_values(SLOT_TO_THE_BASE, task)
     problem = builder.build_problem(reaching)
-    assert problem.startswith("the mount does not fit: the finger's cutout or cavity breaks "
-                              "into hole 1 (Ø5.5 mm at y 0 mm, z -65 mm)")
+    assert problem.startswith(
+        "the mount does not fit: the finger's cutout or cavity breaks "
+        "into hole 1 (Ø5.5 mm at y 0 mm, z -65 mm)"
+    )
     assert builder.build_problem(gripopt.task.parse_design_values("d=6mm", task)) is None
     # in a search: f = 0, unsimulated, the reason in history.csv (auto search, 2 trials)
     from gripopt.search.run import StoredEvaluations
@@ -158,8 +171,10 @@ def test_a_slot_that_reaches_a_hole_is_infeasible_and_says_why(tmp_path, capsys)
     assert f == 0.0 and stored.n_infeasible == 1 and stored.n_simulated == 0
     assert "breaks into hole 1" in document["infeasible"]
     # the task's own design: exit 2 with the reason
-    assert main(["evaluate", str(MAGNET), "--set", M5, "--design", SLOT_TO_THE_BASE,
-                 "--trials", "1"]) == 2
+    assert (
+        main(["evaluate", str(MAGNET), "--set", M5, "--design", SLOT_TO_THE_BASE, "--trials", "1"])
+        == 2
+    )
     assert "breaks into hole 1" in capsys.readouterr().err
 
 
@@ -167,13 +182,23 @@ def test_min_wall_around_a_hole_and_in_a_thin_design(tmp_path):
     # B = 12 mm: the Ø9.5 mm counterbores leave 1.25 mm to the sides, under 1.5 mm
     task = load_task(MAGNET, [M5, "finger.B=12 mm"])
     problem = FingerBuilder(task).build_problem(task.design)
-    assert "leaves 1.25 mm of wall to the finger's y = -6 mm face, less than min_wall (1.5 mm)" \
+    assert (
+        "leaves 1.25 mm of wall to the finger's y = -6 mm face, less than min_wall (1.5 mm)"
         in problem
-    assert FingerBuilder(load_task(MAGNET, [M5, "finger.B=12.6 mm"])).build_problem(
-        task.design.with_values({"B": 0.0126})) is None
+    )
+    assert (
+        FingerBuilder(load_task(MAGNET, [M5, "finger.B=12.6 mm"])).build_problem(
+            task.design.with_values({"B": 0.0126})
+        )
+        is None
+    )
     # a known thin design: a finger 11 mm thick with a 10 mm slot keeps a 1 mm wall
-    result = gripopt.export(MAGNET, design="d=10mm,w=4mm,alpha1=60deg,alpha2=60deg",
-                            out=tmp_path, overrides=["gripper.finger_thickness=11 mm"])
+    result = gripopt.export(
+        MAGNET,
+        design="d=10mm,w=4mm,alpha1=60deg,alpha2=60deg",
+        out=tmp_path,
+        overrides=["gripper.finger_thickness=11 mm"],
+    )
     warnings = [line for line in result.printability if line.startswith("warning:")]
     assert any("thinnest wall 1.00 mm, below the 1.5 mm minimum" in line for line in warnings)
     sheet = yaml.safe_load((tmp_path / "print_sheet.yaml").read_text())
@@ -185,17 +210,19 @@ def test_the_geometry_checks_each_rule():
     through = Hole("hole 1", "x", (0.0, -0.065), 0.005)
     assert mount_problems(body, [through], 1.5e-3, (-0.01, 0.01)) == []
     # in the part's contact range: it would change a contact surface
-    [problem] = mount_problems(body, [Hole("hole 1", "x", (0.0, 0.0), 0.005)], 1.5e-3,
-                               (-0.01, 0.01))
+    [problem] = mount_problems(
+        body, [Hole("hole 1", "x", (0.0, 0.0), 0.005)], 1.5e-3, (-0.01, 0.01)
+    )
     assert "opens on the inner face where the part can touch it" in problem
     # blind from the outer face: it never reaches the inner face
     blind = Hole("hole 1", "x", (0.0, 0.0), 0.005, depth=0.01)
     assert mount_problems(body, [blind], 1.5e-3, (-0.01, 0.01)) == []
-    assert "leaves less than min_wall" in mount_problems(
-        body, [dataclasses.replace(blind, depth=0.019)], 1.5e-3)[0]
+    assert (
+        "leaves less than min_wall"
+        in mount_problems(body, [dataclasses.replace(blind, depth=0.019)], 1.5e-3)[0]
+    )
     # two holes too close
-    [problem] = mount_problems(body, [through, Hole("hole 2", "x", (0.0, -0.059), 0.005)],
-                               1.5e-3)
+    [problem] = mount_problems(body, [through, Hole("hole 2", "x", (0.0, -0.059), 0.005)], 1.5e-3)
     assert "leave 1 mm of wall between them" in problem
     # along z, into the base end: a blind hole of the asked depth
     into_base = Hole("hole 1", "z", (-0.01, 0.0), 0.004, depth=0.012)
@@ -258,16 +285,20 @@ def test_the_contact_range_holds_the_part_in_every_trial(rotation):
     trial set and of the robustness set, as the simulator places them (grasp @ delta)."""
     from gripopt.common.poses import matrix_from_delta, matrix_from_xyz_angles
 
-    task = load_task(MAGNET, [f"grasp.rotation={rotation}", "uncertainty.bounds.z=3 mm",
-                              "uncertainty.bounds.Ry=20 deg"])
+    task = load_task(
+        MAGNET,
+        [f"grasp.rotation={rotation}", "uncertainty.bounds.z=3 mm", "uncertainty.bounds.Ry=20 deg"],
+    )
     low, high = FingerBuilder.of(task).contact_z_range
     grasp = matrix_from_xyz_angles(task.grasp.position, task.grasp.rotation)
     vertices = np.c_[task.part.vertices, np.ones(len(task.part.vertices))]
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor, with_robustness=True)
-    zs = [(vertices @ (grasp @ matrix_from_delta(delta)).T)[:, 2]
-          for trials in (evaluator.trials, evaluator.robustness_trials)
-          for delta in trials.deltas]
+    zs = [
+        (vertices @ (grasp @ matrix_from_delta(delta)).T)[:, 2]
+        for trials in (evaluator.trials, evaluator.robustness_trials)
+        for delta in trials.deltas
+    ]
     assert low <= min(z.min() for z in zs) and max(z.max() for z in zs) <= high
     # and it is not far wider than they are (the bound is tight to a few mm)
     assert high - max(z.max() for z in zs) < 0.01

@@ -124,8 +124,12 @@ def test_every_search_stops_on_a_flat_zero_objective():
     simplex = nelder_mead(square((0.9, 0.1)), Evaluator(plateau), max_evaluations=30)
     assert simplex.stop_reason == "zero_objective"
     assert len(simplex.history) == 3
-    flat = differential_evolution(square((0.9, 0.1)), Evaluator(lambda design: 0.0),
-                                  rng=np.random.default_rng(0), max_generations=5)
+    flat = differential_evolution(
+        square((0.9, 0.1)),
+        Evaluator(lambda design: 0.0),
+        rng=np.random.default_rng(0),
+        max_generations=5,
+    )
     assert flat.stop_reason == "zero_objective"
     assert len(flat.history) == 10  # the initial population of 5 x 2 variables
     # One positive design anywhere in the first slice keeps the search going.

@@ -52,8 +52,10 @@ def test_a_part_of_convex_shells_is_simulated_on_them_without_coacd(tmp_path, mo
     stand-in that would abort) is never called."""
     monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path))
     monkeypatch.setattr(part_module, "DECOMPOSITION", "tests.test_part:abort_decomposition")
-    blobs = [trimesh.creation.icosphere(2, 0.01).apply_translation((0.012 * i, 0.0, 0.0))
-             for i in range(3)]
+    blobs = [
+        trimesh.creation.icosphere(2, 0.01).apply_translation((0.012 * i, 0.0, 0.0))
+        for i in range(3)
+    ]
     blobs.append(trimesh.creation.box((0.02, 0.01, 0.01)))
     shape = trimesh.util.concatenate(blobs)
     model = part_model(shape.vertices, shape.faces, 0.05, "none")
@@ -64,9 +66,9 @@ def test_a_part_of_convex_shells_is_simulated_on_them_without_coacd(tmp_path, mo
 
 def test_a_part_with_a_non_convex_shell_goes_to_coacd(tmp_path, monkeypatch):
     monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path))
-    shape = trimesh.util.concatenate([_l_shape(),
-                                      trimesh.creation.box((0.01,) * 3).apply_translation(
-                                          (0.1, 0.0, 0.0))])
+    shape = trimesh.util.concatenate(
+        [_l_shape(), trimesh.creation.box((0.01,) * 3).apply_translation((0.1, 0.0, 0.0))]
+    )
     model = part_model(shape.vertices, shape.faces, 0.05, "none")
     assert len(model.hulls) >= 3  # the L in two or more, the box
     assert list((tmp_path / "coacd").glob("*.npz"))
@@ -100,12 +102,14 @@ def fail_decomposition(vertices, faces, max_pieces, threshold):
     raise RuntimeError("no pieces for this mesh")
 
 
-@pytest.mark.parametrize("stand_in, how", [
-    ("abort_decomposition", "CoACD aborted (its process died of SIGABRT) on a mesh of"),
-    ("fail_decomposition", "CoACD failed (exit code 1): RuntimeError: no pieces for this mesh"),
-])
-def test_a_decomposition_that_dies_is_an_error_not_the_end(
-        tmp_path, monkeypatch, stand_in, how):
+@pytest.mark.parametrize(
+    "stand_in, how",
+    [
+        ("abort_decomposition", "CoACD aborted (its process died of SIGABRT) on a mesh of"),
+        ("fail_decomposition", "CoACD failed (exit code 1): RuntimeError: no pieces for this mesh"),
+    ],
+)
+def test_a_decomposition_that_dies_is_an_error_not_the_end(tmp_path, monkeypatch, stand_in, how):
     from gripopt.geometry.part import DecompositionError
 
     monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path))
@@ -124,10 +128,13 @@ def test_a_part_of_more_convex_shells_than_a_body_holds_goes_to_coacd(monkeypatc
     from gripopt.geometry.part import MAX_SHELL_PIECES
 
     calls = []
-    monkeypatch.setattr(part_module, "convex_pieces",
-                        lambda v, f, max_pieces=-1: calls.append(max_pieces) or (v,))
-    blobs = [trimesh.creation.box((0.001,) * 3).apply_translation((0.002 * i, 0.0, 0.0))
-             for i in range(MAX_SHELL_PIECES + 1)]
+    monkeypatch.setattr(
+        part_module, "convex_pieces", lambda v, f, max_pieces=-1: calls.append(max_pieces) or (v,)
+    )
+    blobs = [
+        trimesh.creation.box((0.001,) * 3).apply_translation((0.002 * i, 0.0, 0.0))
+        for i in range(MAX_SHELL_PIECES + 1)
+    ]
     too_many = trimesh.util.concatenate(blobs)
     part_model(too_many.vertices, too_many.faces, 0.05, "none")
     assert calls == [part_module.MAX_PART_PIECES]

@@ -118,6 +118,7 @@ def test_fragment_has_units():
 
 def _pybullet_parts():
     import pybullet_data  # ships with pybullet, a core dependency: never skipped
+
     root = Path(pybullet_data.getDataPath())
     return sorted([*root.glob("objects/*.urdf"), *root.glob("lego/*.urdf")])
 
@@ -159,6 +160,7 @@ def test_an_open_mesh_is_repaired(tmp_path):
 def test_an_open_real_mesh_is_repaired():
     """pybullet's mug.obj (the visual mesh) has 24 open edges."""
     import pybullet_data  # ships with pybullet, a core dependency: never skipped
+
     mesh = load_part(Path(pybullet_data.getDataPath()) / "objects" / "mug.obj")
     assert mesh.is_volume
 
@@ -168,6 +170,7 @@ def test_an_unrepairable_mesh_is_rejected_with_the_reason():
     by more than two faces and a hollow underside: neither capped nor replaced by its
     hull (3.7 times its volume)."""
     import pybullet_data  # ships with pybullet, a core dependency: never skipped
+
     path = Path(pybullet_data.getDataPath()) / "lego" / "lego.obj"
     with pytest.raises(ValueError, match=r"lego\.obj' is not a closed solid.*more than two"):
         load_part(path, scale=0.1)
@@ -219,10 +222,17 @@ def diamond_prism(flank_deg: float = 35.0):
     ends (along y) are parallel faces."""
     height = 0.005
     half_top = 0.02 - height * math.tan(math.radians(flank_deg))
-    section = [(-0.02, 0.0), (-half_top, -height), (half_top, -height), (0.02, 0.0),
-               (half_top, height), (-half_top, height)]
+    section = [
+        (-0.02, 0.0),
+        (-half_top, -height),
+        (half_top, -height),
+        (0.02, 0.0),
+        (half_top, height),
+        (-half_top, height),
+    ]
     return trimesh.convex.convex_hull(
-        np.array([(x, y, z) for x, z in section for y in (-0.015, 0.015)]))
+        np.array([(x, y, z) for x, z in section for y in (-0.015, 0.015)])
+    )
 
 
 def across_the_flanks(grasp) -> bool:
@@ -236,17 +246,14 @@ def test_a_grasp_outside_the_friction_cone_ranks_below_one_inside_it():
     (26.6°) it is squeezed out: rejected and counted, and every grasp returned closes
     inside both cones."""
     mesh = diamond_prism(35.0)
-    grippy = plan_grasps(mesh, stroke=0.05, **FINGER, top_k=300, friction=1.0,
-                         rng=make_rng(0))
+    grippy = plan_grasps(mesh, stroke=0.05, **FINGER, top_k=300, friction=1.0, rng=make_rng(0))
     flanks = [g for g in grippy if across_the_flanks(g)]
     assert flanks and not across_the_flanks(grippy[0])
     assert grippy.index(flanks[0]) > 10
     assert all(35.0 - 2.0 <= a <= 35.0 + 3.0 for a in np.degrees(flanks[0].cone_angles))
-    assert flanks[0].friction_margin == pytest.approx(
-        math.atan(1.0) - flanks[0].cone_angles.max())
+    assert flanks[0].friction_margin == pytest.approx(math.atan(1.0) - flanks[0].cone_angles.max())
 
-    slippery = plan_grasps(mesh, stroke=0.05, **FINGER, top_k=300, friction=0.5,
-                           rng=make_rng(0))
+    slippery = plan_grasps(mesh, stroke=0.05, **FINGER, top_k=300, friction=0.5, rng=make_rng(0))
     assert slippery and not any(across_the_flanks(g) for g in slippery)
     assert slippery.n_outside_cone > grippy.n_outside_cone
     assert all(g.friction_margin > 0 for g in slippery)
@@ -259,8 +266,9 @@ def test_cone_and_wedge_angles_of_known_faces():
     tilt = math.radians(30.2)  # the bevel gear's flanks
     left = np.array([[-math.cos(tilt), 0.0, math.sin(tilt)]])
     right = np.array([[math.cos(tilt), 0.0, math.sin(tilt)]])
-    assert np.degrees(cone_angles(np.array([1.0, 0.0, 0.0]), left, right)) == \
-        pytest.approx(np.array([[30.2, 30.2]]))
+    assert np.degrees(cone_angles(np.array([1.0, 0.0, 0.0]), left, right)) == pytest.approx(
+        np.array([[30.2, 30.2]])
+    )
     assert np.degrees(wedge_angle(left, right)) == pytest.approx([60.4])
     assert np.degrees(wedge_angle(left, -left)) == pytest.approx([0.0], abs=1e-6)
 

@@ -56,9 +56,8 @@ def drilled() -> trimesh.Trimesh:
     """A 40 × 30 × 30 mm block with a 10 mm hole through it along y."""
     body = block((-0.020, -0.015, -0.015), (0.020, 0.015, 0.015))
     # manifold3d's cylinder runs along z; -90° about x turns it onto +y.
-    hole = (
-        manifold3d.Manifold.cylinder(0.040, 0.005, circular_segments=32, center=True)
-        .rotate((-90.0, 0.0, 0.0))
+    hole = manifold3d.Manifold.cylinder(0.040, 0.005, circular_segments=32, center=True).rotate(
+        (-90.0, 0.0, 0.0)
     )
     return from_manifold(body - hole)
 

@@ -336,12 +336,14 @@ def test_soft_finger_adds_two_torsion_wrenches_per_contact():
     soft = contact_wrenches(points, normals, 0.5, 0.02, torsional_friction=1e-4)
     assert soft.shape == (len(point_model) + 2 * len(points), 6)
     np.testing.assert_array_equal(soft[: len(point_model)], point_model)
-    torsions = soft[len(point_model):]
+    torsions = soft[len(point_model) :]
     # Unit normal force; the extra moment about the normal is ±γ / r.
     np.testing.assert_allclose(torsions[:, :3], np.vstack([normals, normals]))
     extra = torsions[:, 3:] - np.vstack([np.cross(points, normals)] * 2) / 0.02
-    np.testing.assert_allclose(np.einsum("ij,ij->i", extra, np.vstack([normals] * 2)),
-                               np.r_[[1e-4 / 0.02] * 8, [-1e-4 / 0.02] * 8])
+    np.testing.assert_allclose(
+        np.einsum("ij,ij->i", extra, np.vstack([normals] * 2)),
+        np.r_[[1e-4 / 0.02] * 8, [-1e-4 / 0.02] * 8],
+    )
     with pytest.raises(ValueError, match="torsional_friction"):
         ferrari_canny_epsilon(points, normals, 0.5, 0.02, torsional_friction=-1.0)
 

@@ -44,8 +44,7 @@ class Synthetic:
         return out
 
     def resample_at(self, designs, n_trials):
-        picks = np.random.default_rng([7, n_trials]).integers(0, n_trials,
-                                                              (N_RESAMPLES, n_trials))
+        picks = np.random.default_rng([7, n_trials]).integers(0, n_trials, (N_RESAMPLES, n_trials))
         return [self.trials(design)[:n_trials][picks].mean(axis=1) for design in designs]
 
 
@@ -67,9 +66,16 @@ def cost(n_trials):
 
 
 def run(objective, budget=1200, seed=1, preference=None):
-    return race.auto_search(VARIABLES, objective.evaluate_at, objective.resample_at,
-                            levels=LEVELS, trial_cost=cost, budget=budget, seed=seed,
-                            preference=preference)
+    return race.auto_search(
+        VARIABLES,
+        objective.evaluate_at,
+        objective.resample_at,
+        levels=LEVELS,
+        trial_cost=cost,
+        budget=budget,
+        seed=seed,
+        preference=preference,
+    )
 
 
 def test_the_true_best_wins_at_the_stated_rate():
@@ -87,8 +93,10 @@ def test_the_true_best_wins_at_the_stated_rate():
 def test_the_budget_is_kept_and_every_step_is_on_the_record():
     objective = Synthetic(peak, sigma=0.03, noise_seed=3)
     result = run(objective, budget=1200)
-    used = sum(cost(p.n_trials) for p in {(p.n_trials, tuple(p.values.values())): p
-                                          for p in result.history}.values())
+    used = sum(
+        cost(p.n_trials)
+        for p in {(p.n_trials, tuple(p.values.values())): p for p in result.history}.values()
+    )
     assert used <= 1200
     assert {p.n_trials for p in result.history} == set(LEVELS)
     assert result.best.n_trials == N_TRIALS
@@ -110,14 +118,24 @@ def test_designs_outside_the_feasible_set_cost_none_of_the_budget():
         return design["x"] >= 0.4
 
     def costly(result):
-        return {(p.n_trials, tuple(p.values.values())): p for p in result.history
-                if simulated(p.values, p.n_trials)}.values()
+        return {
+            (p.n_trials, tuple(p.values.values())): p
+            for p in result.history
+            if simulated(p.values, p.n_trials)
+        }.values()
 
     counted = run(Synthetic(fenced, sigma=0.03, noise_seed=3), budget=1200, seed=3)
     objective = Synthetic(fenced, sigma=0.03, noise_seed=3)
-    free = race.auto_search(VARIABLES, objective.evaluate_at, objective.resample_at,
-                            levels=LEVELS, trial_cost=cost, budget=1200, seed=3,
-                            simulated=simulated)
+    free = race.auto_search(
+        VARIABLES,
+        objective.evaluate_at,
+        objective.resample_at,
+        levels=LEVELS,
+        trial_cost=cost,
+        budget=1200,
+        seed=3,
+        simulated=simulated,
+    )
     assert sum(not simulated(p.values, p.n_trials) for p in free.history) >= 5
     assert sum(cost(p.n_trials) for p in costly(free)) <= 1200
     assert len(costly(free)) > len(costly(counted))
@@ -134,12 +152,21 @@ def test_refinement_ends_when_rounds_simulate_nothing():
         return only_start(design) > 0
 
     objective = Synthetic(only_start, sigma=0.01, noise_seed=1)
-    result = race.auto_search(VARIABLES, objective.evaluate_at, objective.resample_at,
-                              levels=LEVELS, trial_cost=cost, budget=1200, seed=1,
-                              simulated=simulated)
+    result = race.auto_search(
+        VARIABLES,
+        objective.evaluate_at,
+        objective.resample_at,
+        levels=LEVELS,
+        trial_cost=cost,
+        budget=1200,
+        seed=1,
+        simulated=simulated,
+    )
     assert result.best.values == {"x": 0.0, "y": 0.5}
     assert {step.round for step in result.race} == {
-        "screen", *(f"refine {r + 1}" for r in range(race.MAX_EMPTY_ROUNDS))}
+        "screen",
+        *(f"refine {r + 1}" for r in range(race.MAX_EMPTY_ROUNDS)),
+    }
     assert result.stop_reason == "no_feasible_refinement"
 
 
@@ -186,8 +213,15 @@ def test_a_flat_landscape_stops_after_the_screen():
 
 def test_one_level_screens_on_the_whole_set():
     objective = Synthetic(peak, sigma=0.03, noise_seed=1)
-    result = race.auto_search(VARIABLES, objective.evaluate_at, objective.resample_at,
-                              levels=(N_TRIALS,), trial_cost=cost, budget=1200, seed=1)
+    result = race.auto_search(
+        VARIABLES,
+        objective.evaluate_at,
+        objective.resample_at,
+        levels=(N_TRIALS,),
+        trial_cost=cost,
+        budget=1200,
+        seed=1,
+    )
     assert {p.n_trials for p in result.history} == {N_TRIALS}
 
 
@@ -204,16 +238,29 @@ def test_the_screen_is_sized_by_the_budget():
 def test_bad_levels_are_refused(levels):
     objective = Synthetic(peak, sigma=0.03, noise_seed=1)
     with pytest.raises(ValueError, match="levels"):
-        race.auto_search(VARIABLES, objective.evaluate_at, objective.resample_at,
-                         levels=levels, trial_cost=cost, budget=100, seed=1)
+        race.auto_search(
+            VARIABLES,
+            objective.evaluate_at,
+            objective.resample_at,
+            levels=levels,
+            trial_cost=cost,
+            budget=100,
+            seed=1,
+        )
 
 
 def test_the_screen_keeps_to_the_budget_without_the_axes_where_they_do_not_fit():
     variables = [Variable(name, 0.0, 1.0, 0.5) for name in ("x", "y", "a", "b", "c", "e")]
     objective = Synthetic(lambda d: 0.5 + 0.1 * d["a"], sigma=0.01, noise_seed=1)  # 12 axes
-    result = race.auto_search(variables, objective.evaluate_at, objective.resample_at,
-                              levels=(N_TRIALS,), trial_cost=cost, budget=13 * cost(N_TRIALS),
-                              seed=1)
+    result = race.auto_search(
+        variables,
+        objective.evaluate_at,
+        objective.resample_at,
+        levels=(N_TRIALS,),
+        trial_cost=cost,
+        budget=13 * cost(N_TRIALS),
+        seed=1,
+    )
     screened = [p for p in result.history if p.stage.startswith("screen")]
     assert len(screened) == race.MIN_SCREEN  # the Sobol set alone
     used = {tuple(p.values.values()) for p in result.history}
@@ -223,8 +270,14 @@ def test_the_screen_keeps_to_the_budget_without_the_axes_where_they_do_not_fit()
 def _tied(index, objective, **indices):
     from gripopt.search.optimizers import Point
 
-    return Point(index=index, values={"x": float(index)}, objective=objective,
-                 indices=indices, stage="test", n_trials=N_TRIALS)
+    return Point(
+        index=index,
+        values={"x": float(index)},
+        objective=objective,
+        indices=indices,
+        stage="test",
+        n_trials=N_TRIALS,
+    )
 
 
 def _by_k_then_v(point):
@@ -241,8 +294,11 @@ def test_preferences_closer_than_the_tolerance_leave_the_choice_to_f():
 
 
 def test_each_preference_decides_in_turn_and_a_missing_index_decides_nothing():
-    ties = [_tied(0, 0.40, K=1.0, V=0.80), _tied(1, 0.39, K=0.995, V=0.90),
-            _tied(2, 0.41, K=0.90, V=0.99)]
+    ties = [
+        _tied(0, 0.40, K=1.0, V=0.80),
+        _tied(1, 0.39, K=0.995, V=0.90),
+        _tied(2, 0.41, K=0.90, V=0.99),
+    ]
     # K: 0 and 1 equal within the tolerance, 2 is less compact; then V decides: 1
     assert race._preferred(ties, _by_k_then_v).index == 1
     # no K anywhere (a cutout): V alone decides

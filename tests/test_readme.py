@@ -24,20 +24,25 @@ PLACEHOLDERS = {
 def _readme_commands() -> list[str]:
     text = (ROOT / "README.md").read_text()
     commands = re.findall(r"`(gripopt [^`]*)`", text)
-    commands += [line.split("&& ", 1)[1] for line in text.splitlines()
-                 if "&& gripopt " in line]
+    commands += [line.split("&& ", 1)[1] for line in text.splitlines() if "&& gripopt " in line]
     return sorted({c.replace("\\|", "|") for c in commands})
 
 
 def _help_examples() -> list[str]:
     parser = build_parser()
     epilogs = [parser.epilog] + [
-        sub.epilog for action in parser._subparsers._group_actions
+        sub.epilog
+        for action in parser._subparsers._group_actions
         for sub in action.choices.values()
     ]
-    return sorted({line.strip().removeprefix("example: ").strip()
-                   for epilog in epilogs for line in (epilog or "").splitlines()
-                   if "gripopt " in line and not line.strip().startswith("run ")})
+    return sorted(
+        {
+            line.strip().removeprefix("example: ").strip()
+            for epilog in epilogs
+            for line in (epilog or "").splitlines()
+            if "gripopt " in line and not line.strip().startswith("run ")
+        }
+    )
 
 
 def _words(command: str) -> list[str]:
@@ -61,14 +66,17 @@ def test_every_documented_command_parses_and_names_files_that_exist(command):
 SMALL = ["--set", "evaluation.n_trials=1"]
 
 
-@pytest.mark.parametrize("command", [
-    "gripopt sweep tasks/magnet.yaml --axes x,z,Rx,Ry --range z=3mm,Rx=10deg "
-    "--step 1.5mm,5deg --out sweep/",
-    "gripopt export TASK --out DIR",
-    "gripopt evaluate TASK --design d=1mm,w=2.4mm,alpha1=90deg,alpha2=110deg",
-    "gripopt plan PART_OR_TASK",
-    "gripopt compare TASK --real trials.csv --out DIR",
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        "gripopt sweep tasks/magnet.yaml --axes x,z,Rx,Ry --range z=3mm,Rx=10deg "
+        "--step 1.5mm,5deg --out sweep/",
+        "gripopt export TASK --out DIR",
+        "gripopt evaluate TASK --design d=1mm,w=2.4mm,alpha1=90deg,alpha2=110deg",
+        "gripopt plan PART_OR_TASK",
+        "gripopt compare TASK --real trials.csv --out DIR",
+    ],
+)
 def test_the_documented_commands_run_on_the_bundled_example(command, tmp_path, monkeypatch):
     """Run as written (outputs in a temporary directory, one trial per offset)."""
     monkeypatch.chdir(ROOT)
@@ -80,8 +88,16 @@ def test_the_documented_commands_run_on_the_bundled_example(command, tmp_path, m
 
 def test_sweep_without_axes_sweeps_the_tasks_uncertain_axes(tmp_path, capsys):
     out = tmp_path / "sweep"
-    args = ["sweep", str(ROOT / "tasks" / "magnet.yaml"), "--out", str(out), "--store",
-            str(tmp_path), "--step", "1mm,5deg"]
+    args = [
+        "sweep",
+        str(ROOT / "tasks" / "magnet.yaml"),
+        "--out",
+        str(out),
+        "--store",
+        str(tmp_path),
+        "--step",
+        "1mm,5deg",
+    ]
     assert main(args) == 0
     header = (out / "sweep.csv").read_text().splitlines()[1:]
     axes = {line.split(",")[0] for line in header}

@@ -39,13 +39,16 @@ def test_the_bundled_magnet_optimization_remakes_its_reference(tmp_path, script)
     for name, value in values.items():
         assert found[name] == pytest.approx(value, rel=1e-12, abs=1e-15), (
             f"{name}: the run chose {found[name]!r}, the reference ({run_dir.name}) "
-            f"{value!r}: re-make results/reference if the change is meant")
+            f"{value!r}: re-make results/reference if the change is meant"
+        )
     assert run.f == pytest.approx(f, abs=F_TOLERANCE)
     fresh = run.validation["designs"][0]["f_fresh"]
     assert fresh == pytest.approx(f, abs=F_TOLERANCE)
 
 
-def test_a_nudge_of_every_trial_moves_the_references_f_inside_the_tolerance(script, ):
+def test_a_nudge_of_every_trial_moves_the_references_f_inside_the_tolerance(
+    script,
+):
     _, _, values, f = script.reference()
     f_here, rows = script.measure(values)
     assert f_here == pytest.approx(f, abs=5e-5)  # the reference's f, to its 4 digits

@@ -19,8 +19,12 @@ from gripopt.task import load_task
 
 from .conftest import MAGNET
 
-SMALL = ["evaluation.n_trials=3", "optimizer.method=coordinate", "optimizer.n_points=3",
-         "optimizer.max_passes=1"]
+SMALL = [
+    "evaluation.n_trials=3",
+    "optimizer.method=coordinate",
+    "optimizer.n_points=3",
+    "optimizer.max_passes=1",
+]
 RUN_FILES = (
     "task.resolved.yaml",
     "best.yaml",

@@ -38,8 +38,14 @@ AUTO = [
 ]
 #: The files whose bytes do not depend on the run id, the time or the directory.
 DETERMINISTIC = (
-    "task.resolved.yaml", "best.yaml", "fingers/left.stl", "fingers/right.stl",
-    "history.csv", "trials.csv", "plots/slices.png", "plots/design_space.png",
+    "task.resolved.yaml",
+    "best.yaml",
+    "fingers/left.stl",
+    "fingers/right.stl",
+    "history.csv",
+    "trials.csv",
+    "plots/slices.png",
+    "plots/design_space.png",
     "plots/race.png",
 )
 
@@ -85,8 +91,12 @@ def test_a_design_that_cannot_be_built_is_on_the_record_as_not_simulated(tmp_pat
     # It then costs none of the auto search's budget (tests/test_race.py).
     task = load_task(MAGNET, ["evaluation.n_trials=5"])
     # its cutout breaks into a mount hole (a design of the magnet's reference run)
-    unbuildable = {"d": 3.82e-3, "w": 8.79e-3, "alpha1": math.radians(171.6),
-                   "alpha2": math.radians(105.7)}
+    unbuildable = {
+        "d": 3.82e-3,
+        "w": 8.79e-3,
+        "alpha1": math.radians(171.6),
+        "alpha2": math.radians(105.7),
+    }
     with Executor(n_jobs=1) as executor, Store(tmp_path) as store:
         evaluator = Evaluator(task, executor)
         stored = StoredEvaluations(task, store)
@@ -98,8 +108,11 @@ def test_a_design_that_cannot_be_built_is_on_the_record_as_not_simulated(tmp_pat
         # a crash may not recur): it costs the budget what a simulation does.
         crashed = {"d": 6e-3}
         design = task.design.with_values(crashed)
-        store.put_evaluation(evaluator.key(design), infeasible_document(
-            design, "a trial crashed the simulator (a test)", crashed=True), [])
+        store.put_evaluation(
+            evaluator.key(design),
+            infeasible_document(design, "a trial crashed the simulator (a test)", crashed=True),
+            [],
+        )
         assert stored.evaluate(evaluator, [crashed])[0][0] == 0
         assert stored.simulated(evaluator, crashed)
 
@@ -142,10 +155,16 @@ def test_every_step_is_in_the_store_and_the_budget_is_kept(first):
     # The budget holds the search; the slices through the chosen design come after it.
     # (a design never simulated, outside the feasible set, costs nothing)
     with Store(root) as store:
-        simulated = {entry["key"] for entry in store.run_points(result.run_id)
-                     if "infeasible" not in store.get_evaluation(entry["key"])}
-    searched = [entry["point"] for entry in run_points
-                if entry["key"] in simulated and not entry["point"]["stage"].startswith("slice ")]
+        simulated = {
+            entry["key"]
+            for entry in store.run_points(result.run_id)
+            if "infeasible" not in store.get_evaluation(entry["key"])
+        }
+    searched = [
+        entry["point"]
+        for entry in run_points
+        if entry["key"] in simulated and not entry["point"]["stage"].startswith("slice ")
+    ]
     used = {(p["n_trials"], tuple(p["values"].values())) for p in searched}
     assert sum(k + 1 for k, _ in used) <= 300
     sliced = [p for p in points if p["stage"].startswith("slice ")]
@@ -161,7 +180,8 @@ def test_every_step_is_in_the_store_and_the_budget_is_kept(first):
     assert best["index"] in [t["index"] for t in best["ties"]]
     # the validation starts with the chosen design
     assert best["validation"]["designs"][0]["values"] == pytest.approx(
-        {**load_task(MAGNET, AUTO).design.values(), **best["values"]})
+        {**load_task(MAGNET, AUTO).design.values(), **best["values"]}
+    )
     rounds = {step["round"] for step in best["race"]}
     assert {"screen", "refine 1"} <= rounds
     assert all(r == "screen" or r.startswith("refine ") for r in rounds)
@@ -185,16 +205,25 @@ def test_the_figures_data_come_from_the_history(first):
         run_points = store.run_points(result.run_id)
         points = [entry["point"] for entry in run_points]
     task = load_task(MAGNET, AUTO)
-    variables = [{"name": b.name, "lower": b.lower, "upper": b.upper,
-                  "dimension": "length" if b.name == "d" else "angle"} for b in task.free]
+    variables = [
+        {
+            "name": b.name,
+            "lower": b.lower,
+            "upper": b.upper,
+            "dimension": "length" if b.name == "d" else "angle",
+        }
+        for b in task.free
+    ]
     ties = [t["index"] for t in run["best"]["ties"]]
     space = search_plots.design_space_data(points, variables, run["best"]["values"], ties)
     n_designs = len({tuple(p["values"].values()) for p in points})
     assert len(space.values) == n_designs == len(space.objectives)
-    assert space.is_whole_set.sum() == len({tuple(p["values"].values()) for p in points
-                                            if p["n_trials"] == 10})
-    assert space.chosen == pytest.approx([run["best"]["values"]["d"] * 1e3,
-                                          np.degrees(run["best"]["values"]["alpha1"])])
+    assert space.is_whole_set.sum() == len(
+        {tuple(p["values"].values()) for p in points if p["n_trials"] == 10}
+    )
+    assert space.chosen == pytest.approx(
+        [run["best"]["values"]["d"] * 1e3, np.degrees(run["best"]["values"]["alpha1"])]
+    )
     assert len(space.ties) == len(ties)
     racing = search_plots.race_data(run["best"]["race"], points)
     compared = [s for s in run["best"]["race"] if s["interval"] is not None]
@@ -223,8 +252,7 @@ def test_a_run_killed_in_the_race_resumes_to_the_same_files(first, tmp_path):
         if point.stage.startswith("refine 1"):
             raise KeyboardInterrupt
 
-    interrupted = optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO,
-                           on_point=stop_in_the_race)
+    interrupted = optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO, on_point=stop_in_the_race)
     assert interrupted.status == "interrupted"
     resumed = optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO, resume=True)
     assert resumed.run_id == interrupted.run_id and resumed.is_completed
@@ -233,9 +261,15 @@ def test_a_run_killed_in_the_race_resumes_to_the_same_files(first, tmp_path):
 
 def test_the_leader_is_reported_with_its_interval_and_the_budget(tmp_path):
     seen = []
-    optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO,
-             on_leader=lambda point, interval, used, budget: seen.append(
-                 (point.n_trials, interval, used, budget)))
+    optimize(
+        MAGNET,
+        out=tmp_path,
+        jobs=1,
+        overrides=AUTO,
+        on_leader=lambda point, interval, used, budget: seen.append(
+            (point.n_trials, interval, used, budget)
+        ),
+    )
     assert seen and all(budget == 300 and used <= 300 for _, _, used, budget in seen)
     assert all(low <= high for _, (low, high), _, _ in seen)
     assert [used for _, _, used, _ in seen] == sorted(used for _, _, used, _ in seen)
@@ -268,9 +302,14 @@ def test_the_race_plot_draws_an_interval_that_misses_its_estimate():
 
     from gripopt.report.search_plots import RaceData, plot_race
 
-    data = RaceData(rounds=("screen", "screen"), n_trials=np.array([8, 16]),
-                    objectives=np.array([0.382, 0.39]), lows=np.array([0.3821, np.nan]),
-                    highs=np.array([0.415, np.nan]), designs=np.array([0, 0]),
-                    outcomes=("kept", "leader"))
+    data = RaceData(
+        rounds=("screen", "screen"),
+        n_trials=np.array([8, 16]),
+        objectives=np.array([0.382, 0.39]),
+        lows=np.array([0.3821, np.nan]),
+        highs=np.array([0.415, np.nan]),
+        designs=np.array([0, 0]),
+        outcomes=("kept", "leader"),
+    )
     figure = plot_race(data)
     assert len(figure.axes) == 1

@@ -151,8 +151,12 @@ def slip_force(spec: TrialSpec) -> float:
     """N, the grip force at which the box slides exactly the drop distance during the
     carry (closed form of the lift ramp, :func:`gripopt.sim.protocol.friction_slip`)."""
     sticking = spec.object_mass * G / (2 * spec.friction)  # below it, it slides forever
-    return brentq(lambda force: friction_slip(spec, force) - spec.drop_distance,
-                  sticking * (1 + 1e-9), 10 * sticking, xtol=1e-9)
+    return brentq(
+        lambda force: friction_slip(spec, force) - spec.drop_distance,
+        sticking * (1 + 1e-9),
+        10 * sticking,
+        xtol=1e-9,
+    )
 
 
 def test_closed_form_slip_force_lies_between_the_static_limits():
@@ -242,10 +246,12 @@ def test_fingers_closing_on_nothing_stop_at_the_end_stop(engine):
     """The end stop (inner faces at x = 0) is rigid: at 10 N the faces stop on it, not past
     it (MuJoCo's default soft joint limit let them overshoot 3.2 mm here, and 1.1 mm on
     the magnet's 10 mm groove, where they gripped a disc that the groove should cage)."""
-    result = run_trial_on(engine, box_spec(10.0, object_pose=np.array(
-        [0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 1.0])))  # the box 10 cm beside the fingers
+    result = run_trial_on(
+        engine, box_spec(10.0, object_pose=np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 1.0]))
+    )  # the box 10 cm beside the fingers
     assert result.status == "failure"  # nothing held
     assert abs(result.finger_opening) <= 5e-5
+
 
 def test_touching_fingers_are_not_interference(engine):
     result = run_trial_on(engine, box_spec(1.5 * FRICTION_LIMIT, opening=0.01))
@@ -370,20 +376,26 @@ def test_a_finger_of_more_pieces_than_links_groups_them_into_compound_links():
         gripper = world.build_gripper(client, _sliced(n), 0.02, 1e-4)
         left, right = gripper.finger_links
         assert len(left) == len(right) == world.MAX_FINGER_LINKS
-        assert pybullet.getNumJoints(gripper.body, physicsClientId=client) == \
-            2 + 2 * world.MAX_FINGER_LINKS
-        children = sum(len(pybullet.getCollisionShapeData(gripper.body, link,
-                                                          physicsClientId=client))
-                       for link in left)
+        assert (
+            pybullet.getNumJoints(gripper.body, physicsClientId=client)
+            == 2 + 2 * world.MAX_FINGER_LINKS
+        )
+        children = sum(
+            len(pybullet.getCollisionShapeData(gripper.body, link, physicsClientId=client))
+            for link in left
+        )
         assert children == n
         # A 2 cm cube 2 mm in front of the finger's last 30 slabs, up to its tip.
-        pose = world.Pose((-0.02 + gap + 0.01, 0.0, -(FINGER_TIP - 0.01)),  # z_tcp = -z
-                          world.TCP_ORIENTATION)
+        pose = world.Pose(
+            (-0.02 + gap + 0.01, 0.0, -(FINGER_TIP - 0.01)),  # z_tcp = -z
+            world.TCP_ORIENTATION,
+        )
         cube = world.build_object(
             client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6), pose, 1e-4
         )
-        points = [p for p in world.closest_points(client, gripper.body, cube, 0.0025)
-                  if p.link_a in left]
+        points = [
+            p for p in world.closest_points(client, gripper.body, cube, 0.0025) if p.link_a in left
+        ]
         nearest = min(p.distance for p in points)
         assert nearest == pytest.approx(gap - 1e-4, abs=1e-6)  # the margin, not 1 mm
         facing = {p.link_a for p in points if p.distance < nearest + 1e-6}
@@ -404,8 +416,7 @@ def test_mujoco_insert_stiffness_is_the_static_stiffness_of_each_contact_point()
     force = 5.0
     depth = {}
     for stiffness in (2e4, 1e5):
-        result = run_trial(box_spec(force, insert_stiffness=stiffness, hold_time=0.1),
-                           "mujoco")
+        result = run_trial(box_spec(force, insert_stiffness=stiffness, hold_time=0.1), "mujoco")
         assert result.status == "held"
         depth[stiffness] = 0.01 - result.finger_opening
         assert force / (8 * stiffness) < depth[stiffness] < force / stiffness
@@ -424,9 +435,11 @@ def test_known_gap_stays_that_gap_in_mujoco():
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     left = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "left_0")
-    cube = next(g for g in range(model.ngeom)
-                if model.geom_bodyid[g] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY,
-                                                             "object"))
+    cube = next(
+        g
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] == mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    )
     distance = mujoco.mj_geomDistance(model, data, left, cube, 0.01, np.zeros(6))
     assert distance == pytest.approx(gap, abs=1e-6)
 

@@ -102,8 +102,9 @@ SCENES = {
 }
 
 
-@pytest.fixture(scope="module", params=[(scene, engine) for engine in ENGINES
-                                        for scene in SCENES], ids="-".join)
+@pytest.fixture(
+    scope="module", params=[(scene, engine) for engine in ENGINES for scene in SCENES], ids="-".join
+)
 def both_ways(request):
     scene, engine = request.param
     specs, variants = SCENES[scene]()
@@ -185,8 +186,9 @@ def test_the_motion_cruise_is_cut_short(both_ways):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("both_ways", [("trapezoid_sms_wide", "pybullet")], indirect=True,
-                         ids="-".join)
+@pytest.mark.parametrize(
+    "both_ways", [("trapezoid_sms_wide", "pybullet")], indirect=True, ids="-".join
+)
 def test_parts_jittering_in_place_have_their_cruises_skipped(both_ways):
     """In the 30 mm fingers parts jitter in place through pybullet's cruises: the jitter
     rule must be what cuts them there (the tests above hold it to the tolerance)."""
@@ -230,8 +232,10 @@ def test_settling_needs_three_poses_and_a_drift_within_budget():
 def _cycling(offsets_um, n_samples):
     """Poses every REST_TIME whose x repeats ``offsets_um`` (um) cyclically."""
     pose = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    return [pose + np.r_[offsets_um[i % len(offsets_um)] * 1e-6, 0, 0, 0, 0, 0, 0]
-            for i in range(n_samples)]
+    return [
+        pose + np.r_[offsets_um[i % len(offsets_um)] * 1e-6, 0, 0, 0, 0, 0, 0]
+        for i in range(n_samples)
+    ]
 
 
 def test_a_part_in_a_steady_cycle_is_settled_over_its_cycle_only():
@@ -266,8 +270,17 @@ def _jittering(shift_um, turn_deg, drift_um_per_sample=0.0, n_samples=JITTER_SAM
     for i in range(n_samples):
         jitter = JITTER[i % len(JITTER)]
         half = 0.5 * math.radians(jitter * turn_deg)
-        poses.append(np.r_[jitter * shift_um * 1e-6, i * drift_um_per_sample * 1e-6, 0.0,
-                           0.0, 0.0, math.sin(half), math.cos(half)])
+        poses.append(
+            np.r_[
+                jitter * shift_um * 1e-6,
+                i * drift_um_per_sample * 1e-6,
+                0.0,
+                0.0,
+                0.0,
+                math.sin(half),
+                math.cos(half),
+            ]
+        )
     return poses
 
 

@@ -30,8 +30,9 @@ EVERY_POINT_SPEED = 1.0e21  # m/s: every manifold point within 1e18 m is solved
 
 
 def _trapezoid_specs(overrides: list[str]):
-    task = load_task(TASKS / "trapezoid_eol.yaml",
-                     ["evaluation.motion_distance=100 mm", *overrides])
+    task = load_task(
+        TASKS / "trapezoid_eol.yaml", ["evaluation.motion_distance=100 mm", *overrides]
+    )
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
         selection = evaluator.fingers.stage.selection
@@ -47,10 +48,17 @@ SCENES = {
 
 
 def _fields(result: trial.TrialResult) -> tuple:
-    return (result.status, result.n_steps, result.pose_after_close.tobytes(),
-            result.pose_after_motion.tobytes(), result.contact_points.tobytes(),
-            result.contact_normals.tobytes(), result.contact_forces.tobytes(),
-            result.max_penetration, result.finger_opening)
+    return (
+        result.status,
+        result.n_steps,
+        result.pose_after_close.tobytes(),
+        result.pose_after_motion.tobytes(),
+        result.contact_points.tobytes(),
+        result.contact_normals.tobytes(),
+        result.contact_forces.tobytes(),
+        result.max_penetration,
+        result.finger_opening,
+    )
 
 
 @pytest.mark.parametrize("scene", sorted(SCENES))

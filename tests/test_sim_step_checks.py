@@ -27,8 +27,9 @@ def _plain_step(client: int) -> None:
 
 def _plain_check(self) -> None:
     client = self.client
-    position, orientation = pybullet.getBasePositionAndOrientation(self.object,
-                                                                   physicsClientId=client)
+    position, orientation = pybullet.getBasePositionAndOrientation(
+        self.object, physicsClientId=client
+    )
     self.object_pose = world.Pose(position, orientation)
     linear, angular = pybullet.getBaseVelocity(self.object, physicsClientId=client)
     values = (*position, *orientation, *linear, *angular)
@@ -43,8 +44,9 @@ def _plain_check(self) -> None:
 
 
 def _plain_tcp(self) -> world.Pose:
-    state = pybullet.getLinkState(self.gripper.body, world.TCP_LINK,
-                                  computeForwardKinematics=1, physicsClientId=self.client)
+    state = pybullet.getLinkState(
+        self.gripper.body, world.TCP_LINK, computeForwardKinematics=1, physicsClientId=self.client
+    )
     return world.Pose(state[4], state[5])
 
 
@@ -55,16 +57,25 @@ def _plain_relative(frame: world.Pose, pose: world.Pose) -> world.Pose:
 
 def _plain_is_at_rest(self) -> bool:
     linear, angular = pybullet.getBaseVelocity(self.object, physicsClientId=self.client)
-    state = pybullet.getLinkState(self.gripper.body, world.TCP_LINK, computeLinkVelocity=1,
-                                  computeForwardKinematics=1, physicsClientId=self.client)
-    return bool(np.linalg.norm(np.array(linear) - np.array(state[6])) < trial.REST_SPEED
-                and np.linalg.norm(np.array(angular) - np.array(state[7]))
-                < trial.REST_ANGULAR_SPEED)
+    state = pybullet.getLinkState(
+        self.gripper.body,
+        world.TCP_LINK,
+        computeLinkVelocity=1,
+        computeForwardKinematics=1,
+        physicsClientId=self.client,
+    )
+    return bool(
+        np.linalg.norm(np.array(linear) - np.array(state[6])) < trial.REST_SPEED
+        and np.linalg.norm(np.array(angular) - np.array(state[7])) < trial.REST_ANGULAR_SPEED
+    )
 
 
 def test_fast_step_readings_give_the_same_trials(monkeypatch):
-    specs = [box_spec(10.0, lift_distance=0.05), box_spec(0.5 * FRICTION_LIMIT),
-             *_trapezoid_specs([])[:3]]
+    specs = [
+        box_spec(10.0, lift_distance=0.05),
+        box_spec(0.5 * FRICTION_LIMIT),
+        *_trapezoid_specs([])[:3],
+    ]
     fast = [_fields(trial.simulate(spec, spec.timestep)) for spec in specs]
     monkeypatch.setattr(world, "step", _plain_step)
     monkeypatch.setattr(world, "relative", _plain_relative)

@@ -33,9 +33,11 @@ class Recorder:
             self.phases.append((attempt.phase, attempt.n_steps))
             if attempt.phase == "end":
                 attempt.check()  # a held part has not left the physical: no exception
-                self.at_end = {"pose": attempt.object_in_tcp(),
-                               "fingers": attempt.touched_fingers(),
-                               "slipped": attempt.has_slipped()}
+                self.at_end = {
+                    "pose": attempt.object_in_tcp(),
+                    "fingers": attempt.touched_fingers(),
+                    "slipped": attempt.has_slipped(),
+                }
             return
         self.steps.append(attempt.n_steps)
         if attempt.phase == "close":

@@ -185,28 +185,41 @@ def test_designs_simulated_on_a_fallback_collision_model_are_flagged(tmp_path, m
 
     shadow = insert._shadow
     monkeypatch.setattr(insert, "_shadow", lambda *args: (shadow(*args)[0], True))
-    overrides = [*FAST, "optimizer.method=coordinate", "optimizer.n_points=2",
-                 "optimizer.max_passes=1", "sms.grid_points=6", "evaluation.n_trials=2",
-                 "uncertainty.bounds.Rz=0 deg", "uncertainty.bounds.Ry=0 deg"]
+    overrides = [
+        *FAST,
+        "optimizer.method=coordinate",
+        "optimizer.n_points=2",
+        "optimizer.max_passes=1",
+        "sms.grid_points=6",
+        "evaluation.n_trials=2",
+        "uncertainty.bounds.Rz=0 deg",
+        "uncertainty.bounds.Ry=0 deg",
+    ]
     run = optimize(TRAPEZOID, out=tmp_path, jobs=1, overrides=overrides)
     model = "triangle-sweep"
     simulated = [row for row in run.history if row["collision model"]]
     assert simulated and all(row["collision model"] == model for row in simulated)
-    assert f"{len(simulated)} of {len(simulated)} simulated points ran on a fallback " \
-           f"collision model ({model}" in run.summary()
+    assert (
+        f"{len(simulated)} of {len(simulated)} simulated points ran on a fallback "
+        f"collision model ({model}" in run.summary()
+    )
     with open(run.run_dir / "history.csv", newline="") as file:
         assert {row["collision model"] for row in csv.DictReader(file)} - {""} == {model}
     with open(run.run_dir / "trials.csv", newline="") as file:
         assert {row["collision_model"] for row in csv.DictReader(file)} == {model}
     report = (run.run_dir / "report.html").read_text()
-    assert f"{model} (the best design&#x27;s: a fallback, a cavity swept" in report or \
-           f"{model} (the best design's: a fallback, a cavity swept" in report
+    assert (
+        f"{model} (the best design&#x27;s: a fallback, a cavity swept" in report
+        or f"{model} (the best design's: a fallback, a cavity swept" in report
+    )
     # gripopt evaluate says it too, and its JSON and trials table carry the name.
     from gripopt.jobs.evaluate import evaluate
 
     result = evaluate(TRAPEZOID, run=run.run_dir, jobs=1, overrides=overrides)
-    assert f"note: collision model {model}: the fingers were simulated on a cavity " \
-           "swept prism by prism" in result.summary()
+    assert (
+        f"note: collision model {model}: the fingers were simulated on a cavity "
+        "swept prism by prism" in result.summary()
+    )
     assert json.loads(result.json_text())["collision_model"] == model
     assert {row["collision_model"] for row in result.tables()["trials"]} == {model}
 
@@ -218,8 +231,9 @@ def test_a_run_on_exact_pieces_has_no_fallback_note(tmp_path):
     assert fallback_lines(rows) == []
     rows.append({"collision model": "coacd+triangle-sweep"})
     (line,) = fallback_lines(rows)
-    assert line.startswith("note: 1 of 3 simulated points ran on a fallback collision model "
-                           "(coacd+triangle-sweep 1;")
+    assert line.startswith(
+        "note: 1 of 3 simulated points ran on a fallback collision model (coacd+triangle-sweep 1;"
+    )
 
 
 def test_the_bevel_gears_fingers_take_the_triangle_sweep_where_it_was_measured():
@@ -262,9 +276,16 @@ def test_finger_bodies_never_go_to_coacd(tmp_path, monkeypatch):
 
     monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path / "cache"))  # no piece cached before
     monkeypatch.setattr(part, "DECOMPOSITION", "tests.test_sms_stage:abort_when_deep")
-    overrides = [*FAST, "optimizer.method=coordinate", "optimizer.n_points=2",
-                 "optimizer.max_passes=1", "sms.grid_points=6", "evaluation.n_trials=2",
-                 "uncertainty.bounds.Rz=0 deg", "uncertainty.bounds.Ry=0 deg"]
+    overrides = [
+        *FAST,
+        "optimizer.method=coordinate",
+        "optimizer.n_points=2",
+        "optimizer.max_passes=1",
+        "sms.grid_points=6",
+        "evaluation.n_trials=2",
+        "uncertainty.bounds.Rz=0 deg",
+        "uncertainty.bounds.Ry=0 deg",
+    ]
     run = optimize(TRAPEZOID, out=tmp_path / "out", jobs=1, overrides=overrides)
     assert run.is_completed
     assert not [row for row in run.history if "aborted" in row["why f = 0"]]
@@ -275,7 +296,8 @@ def test_finger_bodies_never_go_to_coacd(tmp_path, monkeypatch):
 
 
 def test_a_part_that_cannot_be_decomposed_is_an_exit_2_naming_its_file(
-        tmp_path, monkeypatch, capsys):
+    tmp_path, monkeypatch, capsys
+):
     from gripopt.geometry import part
 
     monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path / "cache"))
@@ -285,5 +307,7 @@ def test_a_part_that_cannot_be_decomposed_is_an_exit_2_naming_its_file(
     assert code == 2 and "Traceback" not in err
     # The nominal trapezoid is one convex shell, simulated as it is; its first worn
     # variant is the first mesh that goes to CoACD.
-    assert "trapezoid_broken_corner.stl: the part could not be decomposed into convex " \
-           "pieces: CoACD aborted (its process died of SIGABRT)" in err
+    assert (
+        "trapezoid_broken_corner.stl: the part could not be decomposed into convex "
+        "pieces: CoACD aborted (its process died of SIGABRT)" in err
+    )

@@ -28,9 +28,15 @@ def load(force=(0.0, 0.0, 0.0), torque=(0.0, 0.0, 0.0)) -> np.ndarray:
     return np.array([*force, *torque], dtype=float)
 
 
-@pytest.mark.parametrize(("direction", "factor", "held"), [
-    ((0, 0, 1), 0.99, True), ((0, 0, 1), 1.01, False),
-    ((0, 1, 1), 0.99, True), ((0, 1, 1), 1.01, False)])
+@pytest.mark.parametrize(
+    ("direction", "factor", "held"),
+    [
+        ((0, 0, 1), 0.99, True),
+        ((0, 0, 1), 1.01, False),
+        ((0, 1, 1), 0.99, True),
+        ((0, 1, 1), 1.01, False),
+    ],
+)
 def test_a_box_between_flat_faces_is_held_up_to_mu_times_the_squeeze(direction, factor, held):
     """Any force along the faces up to mu (N_left + N_right): exact along the first edge
     of each cone, which follows the load."""
@@ -48,8 +54,9 @@ def test_a_tilted_disc_is_held_while_its_couple_is_below_the_friction_couple(off
     c = offset * MU * r
     points = np.array([(-r, 0.0, c), (r, 0.0, -c)])
     normals = np.array([(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0)])
-    held_now = can_hold(points, normals, np.array([0, 1]), CLOSING, MU, 0.0, SQUEEZE,
-                        load((0.0, 0.0, 1e-6)))
+    held_now = can_hold(
+        points, normals, np.array([0, 1]), CLOSING, MU, 0.0, SQUEEZE, load((0.0, 0.0, 1e-6))
+    )
     assert held_now is held
 
 
@@ -60,8 +67,19 @@ def test_a_pinched_sphere_resists_a_spin_with_its_torsional_friction(factor, hel
     points = np.array([(-0.008, 0.0, 0.0), (0.008, 0.0, 0.0)])
     normals = np.array([(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0)])
     spin = factor * torsional * SQUEEZE  # each contact presses SQUEEZE / 2
-    assert can_hold(points, normals, np.array([0, 1]), CLOSING, MU, torsional, SQUEEZE,
-                    load(torque=(spin, 0.0, 0.0))) is held
+    assert (
+        can_hold(
+            points,
+            normals,
+            np.array([0, 1]),
+            CLOSING,
+            MU,
+            torsional,
+            SQUEEZE,
+            load(torque=(spin, 0.0, 0.0)),
+        )
+        is held
+    )
 
 
 def test_a_wedge_steeper_than_friction_is_squeezed_out_unless_the_end_stop_takes_the_grip():
@@ -69,12 +87,10 @@ def test_a_wedge_steeper_than_friction_is_squeezed_out_unless_the_end_stop_takes
     fingers press; at the end stop the fingers may press less (here not at all)."""
     theta = np.radians(35.0)  # tan 35° = 0.70 > 0.5
     points = np.array([(-0.01, 0.0, 0.0), (0.01, 0.0, 0.0)])
-    normals = np.array([(np.cos(theta), 0.0, np.sin(theta)),
-                        (-np.cos(theta), 0.0, np.sin(theta))])
+    normals = np.array([(np.cos(theta), 0.0, np.sin(theta)), (-np.cos(theta), 0.0, np.sin(theta))])
     fingers = np.array([0, 1])
     assert not can_hold(points, normals, fingers, CLOSING, MU, 0.0, SQUEEZE, load())
-    assert can_hold(points, normals, fingers, CLOSING, MU, 0.0, SQUEEZE, load(),
-                    at_end_stop=True)
+    assert can_hold(points, normals, fingers, CLOSING, MU, 0.0, SQUEEZE, load(), at_end_stop=True)
     gentle = np.radians(20.0)  # tan 20° = 0.36 < 0.5: friction holds the wedge
     normals[:, 0] *= np.cos(gentle) / np.cos(theta)
     normals[:, 2] = np.sin(gentle)
@@ -87,10 +103,8 @@ def test_no_contact_presses_harder_than_the_whole_grip(factor, held):
     model could press them together without bound and hold any load by their friction;
     each contact is capped at the whole grip force instead. The faces alone hold
     mu·SQUEEZE along y; no more than 4·mu·SQUEEZE can be held by the four contacts."""
-    points = np.array([(-0.01, 0.0, 0.0), (0.01, 0.0, 0.0),
-                       (0.0, 0.0, 0.01), (0.0, 0.0, -0.01)])
-    normals = np.array([(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0),
-                        (0.0, 0.0, -1.0), (0.0, 0.0, 1.0)])
+    points = np.array([(-0.01, 0.0, 0.0), (0.01, 0.0, 0.0), (0.0, 0.0, 0.01), (0.0, 0.0, -0.01)])
+    normals = np.array([(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 0.0, 1.0)])
     fingers = np.array([0, 1, 0, 1])
     wrench = load((0.0, factor * MU * SQUEEZE, 0.0))
     assert can_hold(points, normals, fingers, CLOSING, MU, 0.0, SQUEEZE, wrench) is held

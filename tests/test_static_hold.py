@@ -39,8 +39,11 @@ PART_MODULUS, PART_POISSON = 200e9, 0.3
 def disc():
     """The magnet: a 15 x 3 mm disc of 4 g, axis along z_TCP (grasped at its rim)."""
     r, h, m = 0.0075, 0.003, 0.004
-    return Shape("cylinder", (r, h)), m, np.array([m * (3 * r * r + h * h) / 12] * 2
-                                                  + [m * r * r / 2])
+    return (
+        Shape("cylinder", (r, h)),
+        m,
+        np.array([m * (3 * r * r + h * h) / 12] * 2 + [m * r * r / 2]),
+    )
 
 
 def cube():
@@ -51,8 +54,11 @@ def cube():
 def side_cylinder():
     """Ø12 x 30 mm, 20 g, axis across the fingers (y_TCP): grasped on its side."""
     r, length, m = 0.006, 0.03, 0.02
-    return Shape("cylinder", (r, length)), m, np.array(
-        [m * (3 * r * r + length**2) / 12] * 2 + [m * r * r / 2])
+    return (
+        Shape("cylinder", (r, length)),
+        m,
+        np.array([m * (3 * r * r + length**2) / 12] * 2 + [m * r * r / 2]),
+    )
 
 
 def ball():
@@ -88,14 +94,25 @@ NO_COUPLE = {
     "Rx+5deg": ((0, 0, 0), (5, 0, 0)),
 }
 
+
 def spec_for(scene: str, position, rotation_deg, force: float = GRIP_FORCE) -> TrialSpec:
     fingers, make_part, base = SCENES[scene]
     shape, mass, inertia = make_part()
-    extents = {"box": shape.dimensions, "cylinder": (2 * shape.dimensions[0],) * 2,
-               "sphere": (2 * shape.dimensions[0],) * 3}[shape.kind]
-    contact = contact_model(MU, force, None, curvature_radius(shape.kind, shape.dimensions,
-                                                              extents),
-                            FINGER_MODULUS, FINGER_POISSON, PART_MODULUS, PART_POISSON)
+    extents = {
+        "box": shape.dimensions,
+        "cylinder": (2 * shape.dimensions[0],) * 2,
+        "sphere": (2 * shape.dimensions[0],) * 3,
+    }[shape.kind]
+    contact = contact_model(
+        MU,
+        force,
+        None,
+        curvature_radius(shape.kind, shape.dimensions, extents),
+        FINGER_MODULUS,
+        FINGER_POISSON,
+        PART_MODULUS,
+        PART_POISSON,
+    )
     orientation = (Rotation.from_euler("xyz", rotation_deg, degrees=True) * base).as_quat()
     return TrialSpec(
         finger_hulls=fingers,
@@ -149,8 +166,9 @@ def test_the_groove_tilt_of_the_hold_cases_is_held_by_friction():
     assert NO_COUPLE["Rx+5deg"][1][0] < math.degrees(groove_holding_tilt(MU, radius, thickness))
 
 
-@pytest.mark.parametrize(("engine", "scene", "config"), ENGINE_CASES,
-                         ids=[f"{e}-{s}-{c}" for e, s, c in ENGINE_CASES])
+@pytest.mark.parametrize(
+    ("engine", "scene", "config"), ENGINE_CASES, ids=[f"{e}-{s}-{c}" for e, s, c in ENGINE_CASES]
+)
 def test_a_clamped_part_does_not_move_relative_to_the_fingers(engine, scene, config):
     result = run_trial(spec_for(scene, *NO_COUPLE[config]), engine)
     assert result.status == "held"
@@ -192,8 +210,12 @@ def test_without_torsional_friction_the_pinched_disc_spins():
 
 # Tilts that leave a levelling couple at edge contacts (friction may hold it): the part
 # must never turn away from the finger faces.
-LEVELLING = [("disc-flat", (0, 5, 0)), ("cube-flat", (0, 5, 0)), ("cube-flat", (0, 0, 5)),
-             ("disc-V", (5, 0, 0))]
+LEVELLING = [
+    ("disc-flat", (0, 5, 0)),
+    ("cube-flat", (0, 5, 0)),
+    ("cube-flat", (0, 0, 5)),
+    ("disc-V", (5, 0, 0)),
+]
 
 
 @pytest.mark.parametrize("engine", ["pybullet", "mujoco"])
@@ -224,10 +246,10 @@ def spin_of_clamped_sphere(torque: float, spinning_friction: float) -> float:
     shape, mass, inertia = ball()
     with world.connect() as client:
         world.configure_engine(client, 1e-3, 50)
-        pose = world.compose(world.Pose((0, 0, 0), world.TCP_ORIENTATION),
-                             world.Pose((0, 0, 0), (0, 0, 0, 1)))
-        part = world.build_object(client, "sphere", shape.dimensions, (), mass, inertia,
-                                  pose, 1e-4)
+        pose = world.compose(
+            world.Pose((0, 0, 0), world.TCP_ORIENTATION), world.Pose((0, 0, 0), (0, 0, 0, 1))
+        )
+        part = world.build_object(client, "sphere", shape.dimensions, (), mass, inertia, pose, 1e-4)
         gripper = world.build_gripper(client, FLAT, 0.012, 1e-4)
         links = [*gripper.finger_links[0], *gripper.finger_links[1]]
         world.set_friction(client, gripper.body, links, MU)
@@ -237,12 +259,14 @@ def spin_of_clamped_sphere(torque: float, spinning_friction: float) -> float:
             world.step(client)
         start = world.base_pose(client, part).orientation
         for _ in range(200):
-            pybullet.applyExternalTorque(part, -1, (torque, 0, 0), pybullet.WORLD_FRAME,
-                                         physicsClientId=client)
+            pybullet.applyExternalTorque(
+                part, -1, (torque, 0, 0), pybullet.WORLD_FRAME, physicsClientId=client
+            )
             world.step(client)
         end = world.base_pose(client, part).orientation
-    return float(np.degrees((Rotation.from_quat(end) * Rotation.from_quat(start).inv())
-                            .magnitude()))
+    return float(
+        np.degrees((Rotation.from_quat(end) * Rotation.from_quat(start).inv()).magnitude())
+    )
 
 
 def test_pybullet_limits_the_spin_torque_to_the_contact_models():

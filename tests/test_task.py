@@ -181,32 +181,45 @@ def test_an_open_mesh_is_repaired_with_a_note(capsys, tmp_path, magnet_document,
     assert mesh.is_volume and mesh.volume == pytest.approx(1e-6, rel=1e-9)
     [note] = task.notes
     assert note.startswith("object.mesh: mesh ")
-    assert "open.stl' was not a closed volume (mesh is not watertight); repaired: 1 hole " \
-           "filled (4 open edges); volume 1 cm³ (before the repair: 1 cm³, +0.0 %)" in note
+    assert (
+        "open.stl' was not a closed volume (mesh is not watertight); repaired: 1 hole "
+        "filled (4 open edges); volume 1 cm³ (before the repair: 1 cm³, +0.0 %)" in note
+    )
     code, err = _run_export(capsys, tmp_path, path)
     assert code == 0 and note in err
 
 
-def test_a_mesh_no_repair_closes_says_how_to_fix_it(capsys, tmp_path, magnet_document,
-                                                     write_task):
+def test_a_mesh_no_repair_closes_says_how_to_fix_it(capsys, tmp_path, magnet_document, write_task):
     # an L of two boxes, one side of it gone and a face of the rest flipped: the holes
     # close, the winding stays inconsistent, and the hull is 1.5 times the volume
-    shape = trimesh.util.concatenate([
-        trimesh.creation.box((30, 10, 10), trimesh.transformations.translation_matrix((0, 0, 0))),
-        trimesh.creation.box((10, 10, 20), trimesh.transformations.translation_matrix((10, 0, 15))),
-    ])
+    shape = trimesh.util.concatenate(
+        [
+            trimesh.creation.box(
+                (30, 10, 10), trimesh.transformations.translation_matrix((0, 0, 0))
+            ),
+            trimesh.creation.box(
+                (10, 10, 20), trimesh.transformations.translation_matrix((10, 0, 15))
+            ),
+        ]
+    )
     faces = shape.faces[2:].copy()
     faces[5] = faces[5, ::-1]
     trimesh.Trimesh(shape.vertices, faces).export(tmp_path / "meshes" / "broken.stl")
     magnet_document["object"]["mesh"] = "meshes/broken.stl"
     magnet_document["object"]["primitive"] = "none"
     code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
-    _assert_clear_error(code, err, "object.mesh", "broken.stl", "could not be repaired",
-                        "export it as a watertight solid", "close its holes")
+    _assert_clear_error(
+        code,
+        err,
+        "object.mesh",
+        "broken.stl",
+        "could not be repaired",
+        "export it as a watertight solid",
+        "close its holes",
+    )
 
 
-def test_the_open_mug_of_pybullet_data_is_repaired(capsys, tmp_path, magnet_document,
-                                                   write_task):
+def test_the_open_mug_of_pybullet_data_is_repaired(capsys, tmp_path, magnet_document, write_task):
     """pybullet's mug.obj, centred, 40 mm across and written as an STL in mm, as a user
     would bring it: open (24 edges), it loads with a note of the repair."""
     import pybullet_data  # ships with pybullet, a core dependency: never skipped
@@ -227,8 +240,13 @@ def test_the_open_mug_of_pybullet_data_is_repaired(capsys, tmp_path, magnet_docu
 def test_mesh_in_the_wrong_units(capsys, tmp_path, magnet_document, write_task):
     magnet_document["object"]["units"] = "m"  # the file is in mm: 15 m across
     code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
-    _assert_clear_error(code, err, "object.mesh", "outside 1 mm – 1 m",
-                        "is the file in mm but declared (or taken by default) as m?")
+    _assert_clear_error(
+        code,
+        err,
+        "object.mesh",
+        "outside 1 mm – 1 m",
+        "is the file in mm but declared (or taken by default) as m?",
+    )
 
 
 def test_mesh_too_small_suggests_metres(capsys, tmp_path, magnet_document, write_task):
@@ -236,8 +254,9 @@ def test_mesh_too_small_suggests_metres(capsys, tmp_path, magnet_document, write
     magnet_document["object"]["mesh"] = "meshes/cube_m.stl"
     magnet_document["object"]["primitive"] = "box"
     code, err = _run_export(capsys, tmp_path, write_task(magnet_document))
-    _assert_clear_error(code, err, "object.mesh", "is the file in m but declared as mm?",
-                        "(object.units: m)")
+    _assert_clear_error(
+        code, err, "object.mesh", "is the file in m but declared as mm?", "(object.units: m)"
+    )
 
 
 def test_negative_weight(capsys, tmp_path, magnet_document, write_task):
@@ -318,8 +337,11 @@ def test_console_script_reports_without_traceback(tmp_path):
 
 def test_a_cutout_off_the_finger_is_a_task_error_naming_the_finger_ends():
     """The finger spans z from -tcp_offset (base) to finger_length - tcp_offset (tip)."""
-    with pytest.raises(TaskError, match=r"finger.cut_position \(30 mm\) must lie on the finger, "
-                                        r"between -75 mm .* and 25 mm"):
+    with pytest.raises(
+        TaskError,
+        match=r"finger.cut_position \(30 mm\) must lie on the finger, "
+        r"between -75 mm .* and 25 mm",
+    ):
         load_task(MAGNET, ["finger.cut_position=30 mm"])
     assert load_task(MAGNET, ["finger.cut_position=25 mm"]).finger.cut_position == 0.025
 

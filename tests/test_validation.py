@@ -14,10 +14,16 @@ from .conftest import MAGNET
 
 # d alone free and capped at 2.5 mm (deeper is better on the magnet: the best design sits
 # on that bound), 4 trials per variant, a 3-point slice.
-SMALL = ["evaluation.n_trials=4", "optimizer.method=coordinate", "optimizer.n_points=3",
-         "optimizer.max_passes=1",
-         "finger.d={min: 0 mm, max: 2.5 mm}", "finger.w=0 mm", "finger.alpha1=90 deg",
-         "finger.alpha2=90 deg"]
+SMALL = [
+    "evaluation.n_trials=4",
+    "optimizer.method=coordinate",
+    "optimizer.n_points=3",
+    "optimizer.max_passes=1",
+    "finger.d={min: 0 mm, max: 2.5 mm}",
+    "finger.w=0 mm",
+    "finger.alpha1=90 deg",
+    "finger.alpha2=90 deg",
+]
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +54,8 @@ def test_the_top_designs_carry_both_figures_with_intervals(run):
     rows = record["best"]["validation"]["designs"]
     assert 1 <= len(rows) <= N_VALIDATED
     assert rows[0]["values"] == pytest.approx(
-        {**load_task(MAGNET, SMALL).design.values(), **record["best"]["values"]})
+        {**load_task(MAGNET, SMALL).design.values(), **record["best"]["values"]}
+    )
     objectives = [row["f_search"] for row in rows]
     assert objectives == sorted(objectives, reverse=True)
     for row in rows:
@@ -85,23 +92,35 @@ def test_design_best_and_run_take_the_last_runs_best(run, tmp_path, capsys):
     out, record = run
     sets = [a for o in [*SMALL, f"output={out}"] for a in ("--set", o)]
     capsys.readouterr()
-    assert main(["export", str(MAGNET), "--design", "best", "--out", str(tmp_path / "a"),
-                 *sets]) == 0
+    assert (
+        main(["export", str(MAGNET), "--design", "best", "--out", str(tmp_path / "a"), *sets]) == 0
+    )
     first = capsys.readouterr().out.splitlines()[0]
     assert first.startswith("design: d=2.5mm") and record["run_dir"] in first
-    assert main(["export", str(MAGNET), "--run", record["run_dir"], "--out",
-                 str(tmp_path / "b"), *sets]) == 0
+    assert (
+        main(
+            ["export", str(MAGNET), "--run", record["run_dir"], "--out", str(tmp_path / "b"), *sets]
+        )
+        == 0
+    )
     assert capsys.readouterr().out.splitlines()[0].startswith("design: d=2.5mm")
-    assert ((tmp_path / "a" / "left.stl").read_bytes()
-            == (tmp_path / "b" / "left.stl").read_bytes())
+    assert (tmp_path / "a" / "left.stl").read_bytes() == (tmp_path / "b" / "left.stl").read_bytes()
     # Without --design the task's own design is used, and the run is pointed out.
     assert main(["export", str(MAGNET), "--out", str(tmp_path / "c"), *sets]) == 0
     assert capsys.readouterr().out.startswith("note: a finished run of this task exists")
 
 
 def test_design_best_without_a_finished_run_is_a_clear_error(tmp_path, capsys):
-    args = ["export", str(MAGNET), "--design", "best", "--out", str(tmp_path / "x"),
-            "--set", f"output={tmp_path}"]
+    args = [
+        "export",
+        str(MAGNET),
+        "--design",
+        "best",
+        "--out",
+        str(tmp_path / "x"),
+        "--set",
+        f"output={tmp_path}",
+    ]
     assert main(args) == 2
     assert "no finished run of task 'magnet'" in capsys.readouterr().err
 
@@ -120,8 +139,9 @@ def test_a_damaged_store_only_matters_when_its_run_is_asked_for(tmp_path, capsys
     (tmp_path / "gripopt.sqlite").write_bytes(b"not a database" * 100)
     sets = ["--set", f"output={tmp_path}"]
     assert main(["export", str(MAGNET), "--out", str(tmp_path / "a"), *sets]) == 0
-    assert main(["export", str(MAGNET), "--design", "best", "--out", str(tmp_path / "b"),
-                 *sets]) == 2
+    assert (
+        main(["export", str(MAGNET), "--design", "best", "--out", str(tmp_path / "b"), *sets]) == 2
+    )
     assert "gripopt.sqlite" in capsys.readouterr().err
 
 
@@ -130,8 +150,9 @@ def test_a_factorial_set_is_validated_on_the_search_set_only_and_says_so(tmp_pat
     the validation does not claim one (nor advise more evaluation.n_trials)."""
     from gripopt.jobs.optimize import optimize
 
-    result = optimize(MAGNET, overrides=[*SMALL, "uncertainty.generator=factorial"],
-                      out=tmp_path, jobs=1)
+    result = optimize(
+        MAGNET, overrides=[*SMALL, "uncertainty.generator=factorial"], out=tmp_path, jobs=1
+    )
     validation = result.validation
     assert validation["fresh"] is False and validation["seed"] is None
     assert validation["generator"] == "factorial"
@@ -143,8 +164,10 @@ def test_a_factorial_set_is_validated_on_the_search_set_only_and_says_so(tmp_pat
             low, high = row[f"{name}_interval"]
             assert 0.0 <= low <= row[name] <= high <= 1.0, name
     best_yaml = (result.run_dir / "best.yaml").read_text()
-    assert ("# validated on the search set only: the factorial trial set is the same for "
-            "every seed, so no fresh set can be drawn") in best_yaml
+    assert (
+        "# validated on the search set only: the factorial trial set is the same for "
+        "every seed, so no fresh set can be drawn"
+    ) in best_yaml
     assert "fresh set (seed" not in best_yaml
     table = result.tables()["validation"]
     assert table[0]["f_search"] == rows[0]["f_search"] and table[0]["f_fresh"] is None
@@ -154,11 +177,15 @@ def test_overlapping_top_designs_on_a_seedless_set_are_told_how_to_separate_them
     from gripopt.search.run import _validation_warnings
 
     task = load_task(MAGNET, [*SMALL, "uncertainty.generator=factorial"])
-    rows = [{"values": {"d": 1e-3}, "f_search_interval": [0.50, 0.60], "f_fresh_interval": None},
-            {"values": {"d": 2e-3}, "f_search_interval": [0.55, 0.65], "f_fresh_interval": None}]
+    rows = [
+        {"values": {"d": 1e-3}, "f_search_interval": [0.50, 0.60], "f_fresh_interval": None},
+        {"values": {"d": 2e-3}, "f_search_interval": [0.55, 0.65], "f_fresh_interval": None},
+    ]
     (warning,) = _validation_warnings(task, rows)
-    assert warning.startswith("the top designs are not distinguishable on the factorial "
-                              "trial set, which no other seed changes (f [0.500, 0.600]")
+    assert warning.startswith(
+        "the top designs are not distinguishable on the factorial "
+        "trial set, which no other seed changes (f [0.500, 0.600]"
+    )
     assert "uncertainty.generator: sobol" in warning
     rows[1]["f_search_interval"] = [0.61, 0.70]  # apart: nothing to say
     assert _validation_warnings(task, rows) == []
@@ -168,9 +195,7 @@ def test_intervals_computed_on_the_workers_are_those_computed_here():
     task = load_task(MAGNET, SMALL)
     with Executor(n_jobs=2) as executor:
         evaluator = Evaluator(task, executor)
-        evaluations = evaluator.evaluate_many(
-            [task.design, task.design.with_values({"d": 2.5e-3})]
-        )
+        evaluations = evaluator.evaluate_many([task.design, task.design.with_values({"d": 2.5e-3})])
         here = [evaluator.objective_interval(evaluation) for evaluation in evaluations]
         inputs = [evaluator.bootstrap_inputs(evaluation) for evaluation in evaluations]
         assert objective_intervals(executor, inputs) == here
@@ -178,8 +203,7 @@ def test_intervals_computed_on_the_workers_are_those_computed_here():
 
 
 @pytest.mark.parametrize("weight_of_c, n_resampled", [(0, 0), (0.1, 500)])
-def test_the_bootstrap_resamples_only_the_indices_f_weighs(weight_of_c, n_resampled,
-                                                           monkeypatch):
+def test_the_bootstrap_resamples_only_the_indices_f_weighs(weight_of_c, n_resampled, monkeypatch):
     # f reads only the indices of weight > 0: C (a kd-tree merge per resample) is left
     # out of the magnet's resamples, where its weight is 0.
     from gripopt.evaluation import quality
@@ -187,8 +211,9 @@ def test_the_bootstrap_resamples_only_the_indices_f_weighs(weight_of_c, n_resamp
     task = load_task(MAGNET, [*SMALL, f"objective.weights.C={weight_of_c}"])
     calls = []
     coverage_index = quality.coverage_index
-    monkeypatch.setattr(quality, "coverage_index",
-                        lambda *args: calls.append(1) or coverage_index(*args))
+    monkeypatch.setattr(
+        quality, "coverage_index", lambda *args: calls.append(1) or coverage_index(*args)
+    )
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
         evaluation = evaluator.evaluate(task.design.with_values({"d": 2.5e-3}))

@@ -15,8 +15,14 @@ from gripopt.task import load_task
 from .conftest import MAGNET
 
 #: Imported by the coordinator only: the finger and part geometry, trial sets, figures.
-COORDINATOR_ONLY = ("gripopt.evaluation.evaluator", "gripopt.evaluation.fingers", "trimesh",
-                    "manifold3d", "scipy.stats", "matplotlib")
+COORDINATOR_ONLY = (
+    "gripopt.evaluation.evaluator",
+    "gripopt.evaluation.fingers",
+    "trimesh",
+    "manifold3d",
+    "scipy.stats",
+    "matplotlib",
+)
 
 
 class _Capture:
@@ -43,11 +49,19 @@ def _tasks() -> list:
         with contextlib.suppress(KeyError):  # the capture runs nothing: no result to return
             evaluator.simulate([(task.design, evaluator.trials)])
     inputs = worker.BootstrapInputs(
-        objective=0.5, seed=1, variants=np.zeros(3, int), n_parts=1,
-        approach=np.zeros((3, 6)), statuses=("success", "success", "failure"),
-        is_held=np.array([True, True, False]), final_poses=np.zeros((3, 7)),
-        epsilons=(0.1, 0.2, 0.0), fixed={"T": 1.0}, weights={"S": 1.0, "W": 1.0},
-        coverage_radii=(1e-3, 0.01), axes_perturbed=np.zeros(6, bool),
+        objective=0.5,
+        seed=1,
+        variants=np.zeros(3, int),
+        n_parts=1,
+        approach=np.zeros((3, 6)),
+        statuses=("success", "success", "failure"),
+        is_held=np.array([True, True, False]),
+        final_poses=np.zeros((3, 7)),
+        epsilons=(0.1, 0.2, 0.0),
+        fixed={"T": 1.0},
+        weights={"S": 1.0, "W": 1.0},
+        coverage_radii=(1e-3, 0.01),
+        axes_perturbed=np.zeros(6, bool),
         expected_sigma=np.ones(6),
     )
     objective_intervals(capture, [inputs], n_resamples=20)
@@ -74,6 +88,7 @@ def test_a_worker_runs_its_tasks_without_importing_what_only_the_coordinator_use
         "assert result.status == 'held' and low <= high, (result.status, low, high)\n"
         f"print(sorted(set({COORDINATOR_ONLY!r}) & set(sys.modules)))\n"
     )
-    result = subprocess.run([sys.executable, "-c", code], input=payload,
-                            capture_output=True, check=True)
+    result = subprocess.run(
+        [sys.executable, "-c", code], input=payload, capture_output=True, check=True
+    )
     assert result.stdout.decode().strip() == "[]", result.stdout + result.stderr

@@ -35,12 +35,10 @@ def abort_on_cutouts(specs, *args, **kwargs):
 
 
 @pytest.mark.parametrize("n_jobs, isolate", [(2, False), (1, True)])
-def test_an_item_that_kills_its_worker_gets_a_death_and_the_others_their_results(
-        n_jobs, isolate):
+def test_an_item_that_kills_its_worker_gets_a_death_and_the_others_their_results(n_jobs, isolate):
     with Executor(n_jobs=n_jobs, isolate=isolate) as executor:
         results = executor.map(abort_on_three, list(range(8)), survive=True)
-        assert [r for i, r in enumerate(results) if i != 3] == [
-            10 * i for i in range(8) if i != 3]
+        assert [r for i, r in enumerate(results) if i != 3] == [10 * i for i in range(8) if i != 3]
         assert isinstance(results[3], WorkerDeath) and "SIGABRT" in results[3].reason
         with pytest.raises(WorkerDiedError, match="worker process died"):
             executor.map(abort_on_three, list(range(8)))
@@ -76,8 +74,12 @@ def test_a_search_scores_a_crashed_design_0_and_goes_on(tmp_path, monkeypatch, c
     from gripopt.jobs.optimize import optimize
 
     monkeypatch.setattr(evaluator_module, "simulate_and_score", abort_on_cutouts)
-    overrides = ["optimizer.method=coordinate", "optimizer.n_points=2",
-                 "optimizer.max_passes=1", "evaluation.n_trials=2"]
+    overrides = [
+        "optimizer.method=coordinate",
+        "optimizer.n_points=2",
+        "optimizer.max_passes=1",
+        "evaluation.n_trials=2",
+    ]
     run = optimize(MAGNET, out=tmp_path / "out", jobs=2, overrides=overrides)
     assert run.is_completed
     crashed = [row for row in run.history if "crashed the simulator" in row["why f = 0"]]
@@ -89,8 +91,7 @@ def test_a_search_scores_a_crashed_design_0_and_goes_on(tmp_path, monkeypatch, c
 
 def test_evaluate_of_a_design_that_crashes_exits_2_with_the_reason(monkeypatch, capsys):
     monkeypatch.setattr(evaluator_module, "simulate_and_score", abort_on_cutouts)
-    code = main(["evaluate", str(MAGNET), "--trials", "1", "--jobs", "1",
-                 "--set", "finger.d=5 mm"])
+    code = main(["evaluate", str(MAGNET), "--trials", "1", "--jobs", "1", "--set", "finger.d=5 mm"])
     err = capsys.readouterr().err
     assert code == 2 and "Traceback" not in err
     assert "a trial crashed the simulator (its worker process died: SIGABRT(-6))" in err
@@ -109,4 +110,5 @@ def test_a_finger_build_that_kills_its_worker_is_that_designs_build_problem(monk
         assert executor.map(abort_on_three, [1]) == [10]
     assert builder.build_problem(task.design) == (
         "its fingers could not be built: the geometry kernel crashed: its worker process "
-        "died: SIGABRT(-6)")
+        "died: SIGABRT(-6)"
+    )

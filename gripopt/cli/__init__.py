@@ -131,4 +131,3 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
         print(f"gripopt {args.command}: error: {error}", file=sys.stderr)
         return EXIT_USAGE
-

@@ -54,7 +54,9 @@ def add_parallel_arguments(parser: argparse.ArgumentParser) -> None:
 
 def add_units_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--units", choices=("mm", "m"), default="mm",
+        "--units",
+        choices=("mm", "m"),
+        default="mm",
         help="unit of the finger STLs (default mm, what slicers read; the URDF stays in SI)",
     )
 
@@ -67,7 +69,10 @@ def add_design_argument(parser: argparse.ArgumentParser) -> None:
         "the latest finished run of this task in the store",
     )
     parser.add_argument(
-        "--run", dest="from_run", default=None, metavar="RUN_DIR",
+        "--run",
+        dest="from_run",
+        default=None,
+        metavar="RUN_DIR",
         help="use the best design of this run directory (its best.yaml)",
     )
 

@@ -17,8 +17,7 @@ def add_bench(subparsers) -> None:
         "evaluator's per-trial cost, trials/s on 1 and 2 workers, the magnet task's "
         "optimization end to end, part-shaped finger trials and the trapezoid's stage 2 "
         "and baselines with and without cruise skipping, and peak memory.",
-        epilog="examples:\n  gripopt bench --json bench.json\n"
-        "  gripopt bench --stage foreign_part",
+        epilog="examples:\n  gripopt bench --json bench.json\n  gripopt bench --stage foreign_part",
     )
     parser.add_argument(
         "--task",

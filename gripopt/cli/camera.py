@@ -19,8 +19,7 @@ def add_calibrate(subparsers) -> None:
         "calibrate the camera (OpenCV) "
         "and write the camera file that 'gripopt measure' reads. Photographs without the "
         "board are left out and named; at least 5 views are needed.",
-        epilog="example: gripopt calibrate calib/*.jpg --board 9x6 --square 25mm "
-        "--out camera.yaml",
+        epilog="example: gripopt calibrate calib/*.jpg --board 9x6 --square 25mm --out camera.yaml",
     )
     parser.add_argument("images", nargs="+", help="photographs of the chessboard")
     parser.add_argument(

@@ -31,12 +31,18 @@ def add_crosscheck(subparsers) -> None:
         help="design values, e.g. d=1mm,w=2.4mm, or a best.yaml (repeatable; default: "
         "the task's design)",
     )
-    parser.add_argument("--concepts", action="store_true",
-                        help="also the finger concepts of 'gripopt baselines' (flat, cutout, "
-                        "nominal cut, SMS)")
+    parser.add_argument(
+        "--concepts",
+        action="store_true",
+        help="also the finger concepts of 'gripopt baselines' (flat, cutout, nominal cut, SMS)",
+    )
     parser.add_argument("--trials", type=int, default=None, help="perturbed trials per variant")
-    parser.add_argument("--slice", default=None, metavar="VAR",
-                        help="also compare f along the slice of this design variable")
+    parser.add_argument(
+        "--slice",
+        default=None,
+        metavar="VAR",
+        help="also compare f along the slice of this design variable",
+    )
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--json", default=None, help="write every figure as JSON")
     add_parallel_arguments(parser)
@@ -47,9 +53,16 @@ def run_crosscheck(args) -> int:
     from gripopt.jobs._base import JobError
     from gripopt.jobs.crosscheck import crosscheck, crosscheck_tasks
 
-    common = dict(concepts=args.concepts, trials=args.trials, out=args.out, json=args.json,
-                  overrides=args.overrides, jobs=args.jobs, backend=args.backend,
-                  scheduler=args.scheduler)
+    common = dict(
+        concepts=args.concepts,
+        trials=args.trials,
+        out=args.out,
+        json=args.json,
+        overrides=args.overrides,
+        jobs=args.jobs,
+        backend=args.backend,
+        scheduler=args.scheduler,
+    )
     if len(args.task) == 1:
         result = crosscheck(args.task[0], args.design, slice=args.slice, **common)
     elif args.slice is not None:

@@ -16,11 +16,11 @@ def add_export(subparsers) -> None:
         "export",
         help="write the task's finger STLs, their print sheet and a gripper URDF",
         description="Write left.stl, right.stl (with the task's gripper.mount cut into "
-                    "them), print_sheet.yaml (printability of each STL) and gripper.urdf "
-                    "for the task's current design.",
+        "them), print_sheet.yaml (printability of each STL) and gripper.urdf "
+        "for the task's current design.",
         epilog="examples:\n  gripopt export tasks/magnet.yaml --out fingers/\n"
-               "  gripopt export tasks/magnet.yaml --out fingers/ "
-               "--set gripper.mount=generic_m4",
+        "  gripopt export tasks/magnet.yaml --out fingers/ "
+        "--set gripper.mount=generic_m4",
     )
     add_task_arguments(parser)
     parser.add_argument("--out", required=True, help="output directory")

@@ -35,7 +35,8 @@ def add_optimize(subparsers) -> None:
     add_engine_argument(parser)
     parser.add_argument("--out", default=None, help="output root (default: the task's output)")
     parser.add_argument(
-        "--method", default=None,
+        "--method",
+        default=None,
         help="auto (the default: screen, race, refine, ties) | coordinate | nelder-mead | "
         "differential-evolution",
     )
@@ -116,8 +117,9 @@ class _SearchProgress:
             if self.is_terminal:
                 from tqdm import tqdm
 
-                self.bar = tqdm(total=total, desc="evaluations", unit="design",
-                                file=sys.stderr, leave=False)
+                self.bar = tqdm(
+                    total=total, desc="evaluations", unit="design", file=sys.stderr, leave=False
+                )
             else:
                 self.bar = ProgressLines(total, "evaluations")
         if self.is_terminal:
@@ -144,8 +146,10 @@ class _SearchProgress:
     def leader(self, point, interval, trials_used: int, budget: int) -> None:
         """The auto search's leader after a step of the race, and the budget used."""
         low, high = interval
-        text = (f"leader f {point.objective:.3f} [{low:.3f}, {high:.3f}] on "
-                f"{point.n_trials} trials, {trials_used}/{budget} trials of the budget")
+        text = (
+            f"leader f {point.objective:.3f} [{low:.3f}, {high:.3f}] on "
+            f"{point.n_trials} trials, {trials_used}/{budget} trials of the budget"
+        )
         if self.is_terminal:
             if self.bar is not None:
                 self.bar.set_postfix_str(text)
@@ -161,13 +165,18 @@ class _SearchProgress:
         if self.is_terminal or now - self.last_line < self.TRIAL_LINE_INTERVAL:
             return
         self.last_line = now
-        print(f"trials: {self.simulated} simulated, {now - self.start:.0f} s", file=sys.stderr,
-              flush=True)
+        print(
+            f"trials: {self.simulated} simulated, {now - self.start:.0f} s",
+            file=sys.stderr,
+            flush=True,
+        )
 
     def _stage_line(self) -> None:
         self.last_line = time.perf_counter()
-        self.bar.line(f" after {self.stage}, {self.n_trials} trials, best f "
-                      f"{self._best_text()}", at=self.stage_end)
+        self.bar.line(
+            f" after {self.stage}, {self.n_trials} trials, best f {self._best_text()}",
+            at=self.stage_end,
+        )
 
     def finish(self) -> None:
         """The last stage's line, once the run is done."""

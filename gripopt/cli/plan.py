@@ -30,7 +30,9 @@ def add_plan(subparsers) -> None:
         help="override a task field (task files only)",
     )
     parser.add_argument(
-        "--units", choices=("mm", "m"), default=None,
+        "--units",
+        choices=("mm", "m"),
+        default=None,
         help="units of a mesh file (default m: STL carries no unit; most CAD exports are mm)",
     )
     parser.add_argument("--scale", type=float, default=None, help="factor from file units to m")

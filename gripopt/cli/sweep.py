@@ -28,7 +28,8 @@ def add_sweep(subparsers) -> None:
     add_task_arguments(parser)
     add_engine_argument(parser)
     parser.add_argument(
-        "--axes", default=None,
+        "--axes",
+        default=None,
         help="axes to sweep, e.g. y,z,Rx (default: the axes the task's uncertainty perturbs)",
     )
     parser.add_argument(

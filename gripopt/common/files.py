@@ -115,8 +115,9 @@ def input_file_problem(path: Path, max_bytes: int | None = None) -> str | None:
     return None
 
 
-def read_text_file(path: str | os.PathLike, what: str = "file",
-                   max_bytes: int = MAX_INPUT_BYTES) -> str:
+def read_text_file(
+    path: str | os.PathLike, what: str = "file", max_bytes: int = MAX_INPUT_BYTES
+) -> str:
     """The UTF-8 text of an input file, checked before and while it is read.
 
     The file must be a regular file (a FIFO or a device is refused without opening it, so

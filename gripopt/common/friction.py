@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def friction_cone_edges(normals: np.ndarray, mu: float, n_edges: int = 8,
-                        first_tangents: np.ndarray | None = None) -> np.ndarray:
+def friction_cone_edges(
+    normals: np.ndarray, mu: float, n_edges: int = 8, first_tangents: np.ndarray | None = None
+) -> np.ndarray:
     """Edges of the linearised Coulomb friction cones, with unit normal component.
 
     Parameters
@@ -103,6 +104,7 @@ def contact_wrenches(
     unit_normals = unit_normals / np.linalg.norm(unit_normals, axis=1, keepdims=True)
     moments = np.cross(points, unit_normals) / max_radius
     torsion = torsional_friction / max_radius * unit_normals
-    spins = [np.concatenate([unit_normals, moments + sign * torsion], axis=1)
-             for sign in (1.0, -1.0)]
+    spins = [
+        np.concatenate([unit_normals, moments + sign * torsion], axis=1) for sign in (1.0, -1.0)
+    ]
     return np.concatenate([wrenches, *spins])

@@ -53,8 +53,12 @@ class TrialSet:
     def subset(self, mask: np.ndarray) -> TrialSet:
         """The trials where ``mask`` (n,) bool is true, in order (same generator)."""
         mask = np.asarray(mask, dtype=bool)
-        return dataclasses.replace(self, variants=self.variants[mask],
-                                   deltas=self.deltas[mask], is_reference=self.is_reference[mask])
+        return dataclasses.replace(
+            self,
+            variants=self.variants[mask],
+            deltas=self.deltas[mask],
+            is_reference=self.is_reference[mask],
+        )
 
     def digest(self) -> str:
         """Content hash of the trial set (part of every evaluation's key)."""

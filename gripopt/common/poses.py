@@ -53,6 +53,7 @@ def rotation_angles_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 # One pose at a time: the same arithmetic as the batches above, row for row (scipy's
 # rotations treat one as a batch of one), so a batch and a loop agree bit for bit.
 
+
 def vector_from_matrix(matrix: np.ndarray) -> np.ndarray:
     """(7,) ``[x y z qx qy qz qw]`` from a (4, 4) pose."""
     return vectors_from_matrices(np.asarray(matrix, float)[None])[0]

@@ -31,8 +31,9 @@ def _say(message: str) -> None:
 
 
 @contextlib.contextmanager
-def long_step(what: str, first: float = FIRST_NOTICE, repeat: float = REPEAT_NOTICE
-              ) -> Iterator[None]:
+def long_step(
+    what: str, first: float = FIRST_NOTICE, repeat: float = REPEAT_NOTICE
+) -> Iterator[None]:
     """Run the body as the step ``what`` ("decomposing the part 'gear.stl' (2,552 faces)").
 
     Parameters

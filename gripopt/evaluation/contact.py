@@ -43,15 +43,18 @@ class ContactModel:
     is_estimated: bool
 
 
-def effective_modulus(youngs_modulus_a: float, poisson_ratio_a: float,
-                      youngs_modulus_b: float, poisson_ratio_b: float) -> float:
+def effective_modulus(
+    youngs_modulus_a: float, poisson_ratio_a: float, youngs_modulus_b: float, poisson_ratio_b: float
+) -> float:
     """Hertz's contact modulus E* (Pa): 1/E* = (1 − ν_a²)/E_a + (1 − ν_b²)/E_b.
 
     An infinite Young's modulus stands for a rigid body.
     """
-    compliance = sum((1.0 - nu**2) / e for e, nu in ((youngs_modulus_a, poisson_ratio_a),
-                                                      (youngs_modulus_b, poisson_ratio_b))
-                     if math.isfinite(e))
+    compliance = sum(
+        (1.0 - nu**2) / e
+        for e, nu in ((youngs_modulus_a, poisson_ratio_a), (youngs_modulus_b, poisson_ratio_b))
+        if math.isfinite(e)
+    )
     if compliance <= 0:
         raise ValueError("at least one of the two bodies must have a finite Young's modulus")
     return 1.0 / compliance
@@ -139,10 +142,13 @@ def contact_model(
     if stated_patch_radius is not None:
         radius, is_estimated = stated_patch_radius, False
     else:
-        modulus = effective_modulus(finger_modulus, finger_poisson_ratio, part_modulus,
-                                    part_poisson_ratio)
+        modulus = effective_modulus(
+            finger_modulus, finger_poisson_ratio, part_modulus, part_poisson_ratio
+        )
         radius = hertz_patch_radius(grip_force, part_curvature_radius, modulus)
         is_estimated = True
-    return ContactModel(patch_radius=radius,
-                        torsional_friction=torsional_friction(friction, radius),
-                        is_estimated=is_estimated)
+    return ContactModel(
+        patch_radius=radius,
+        torsional_friction=torsional_friction(friction, radius),
+        is_estimated=is_estimated,
+    )

@@ -139,8 +139,10 @@ class SimulationCrashError(GripoptError, RuntimeError):
 
     def __init__(self, crashes: dict[str, tuple[Design, str]]):
         self.crashes = dict(crashes)
-        lines = [f"{design.describe()}: a trial crashed the simulator ({reason})"
-                 for design, reason in self.crashes.values()]
+        lines = [
+            f"{design.describe()}: a trial crashed the simulator ({reason})"
+            for design, reason in self.crashes.values()
+        ]
         super().__init__("; ".join(lines))
 
 
@@ -216,15 +218,16 @@ class Evaluation:
 def _part_model_of(mesh, task: Task) -> PartModel:
     """The simulated model of one of the task's part meshes; a decomposition that dies
     names the mesh's file."""
-    what = (f"the part {mesh.path.name!r} ({len(mesh.faces):,} faces): convex pieces for "
-            "the simulator")
+    what = (
+        f"the part {mesh.path.name!r} ({len(mesh.faces):,} faces): convex pieces for the simulator"
+    )
     try:
         with long_step(what):
-            return part_model(mesh.vertices, mesh.faces, task.object.mass,
-                              task.object.primitive)
+            return part_model(mesh.vertices, mesh.faces, task.object.mass, task.object.primitive)
     except DecompositionError as error:
-        raise DecompositionError(f"{mesh.path}: the part could not be decomposed into "
-                                 f"convex pieces: {error}") from None
+        raise DecompositionError(
+            f"{mesh.path}: the part could not be decomposed into convex pieces: {error}"
+        ) from None
 
 
 def task_contact_model(task: Task, part: PartModel, vertices: np.ndarray) -> ContactModel:
@@ -329,8 +332,10 @@ class Evaluator:
         robustness set are shared (the counter of trials simulated is not).
         """
         if not 1 <= n_trials <= self.n_samples:
-            raise ValueError(f"The 'n_trials' parameter of first_trials must be an int in "
-                             f"the range [1, {self.n_samples}]. Got {n_trials!r} instead.")
+            raise ValueError(
+                f"The 'n_trials' parameter of first_trials must be an int in "
+                f"the range [1, {self.n_samples}]. Got {n_trials!r} instead."
+            )
         if n_trials == self.n_samples:
             return self
         per_variant = len(self.trials) // len(self.parts)
@@ -354,9 +359,13 @@ class Evaluator:
         design), merged within the task's radii."""
         e = self.task.evaluation
         return quality.count_distinct_poses(
-            np.array([_pose6_from_delta(d) for d, is_reference in
-                      zip(self.trials.deltas, self.trials.is_reference) if not is_reference]
-                     ).reshape(-1, 6),
+            np.array(
+                [
+                    _pose6_from_delta(d)
+                    for d, is_reference in zip(self.trials.deltas, self.trials.is_reference)
+                    if not is_reference
+                ]
+            ).reshape(-1, 6),
             e.coverage_position_radius,
             e.coverage_angle_radius,
         )
@@ -454,8 +463,11 @@ class Evaluator:
         if self.fingers.holes:
             # The mount changes no trial, but it decides which designs are feasible: a
             # design stored as infeasible for one mount must not be served for another.
-            document["mount"] = [repr(self.fingers.holes), self.task.gripper.min_wall,
-                                 self.fingers.contact_z_range]
+            document["mount"] = [
+                repr(self.fingers.holes),
+                self.task.gripper.min_wall,
+                self.fingers.contact_z_range,
+            ]
         text = json.dumps(document, sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -559,9 +571,13 @@ class Evaluator:
         trials, and a trial's result depends on its spec alone.
         """
         spec_lists = [self.specs(design, trials) for design, trials in jobs]
-        key_lists = [[(finger, int(variant), delta.tobytes())
-                      for variant, delta in zip(trials.variants, trials.deltas)]
-                     for finger, trials in ((self._design_identity(d), t) for d, t in jobs)]
+        key_lists = [
+            [
+                (finger, int(variant), delta.tobytes())
+                for variant, delta in zip(trials.variants, trials.deltas)
+            ]
+            for finger, trials in ((self._design_identity(d), t) for d, t in jobs)
+        ]
         missing: dict[tuple, TrialSpec] = {}
         for specs, keys in zip(spec_lists, key_lists):
             for spec, key in zip(specs, keys):
@@ -720,7 +736,8 @@ class Evaluator:
             raise ValueError(
                 "The 'robustness_scored' parameter of Evaluator.score must be given exactly "
                 "when the evaluator has a robustness set (R weighted or with_robustness). "
-                f"Got {'none' if robustness_scored is None else 'trials'} instead.")
+                f"Got {'none' if robustness_scored is None else 'trials'} instead."
+            )
         trials = self.trials
         results = [result for result, _ in scored]
         epsilons = [epsilon for _, epsilon in scored]
@@ -779,16 +796,21 @@ class Evaluator:
         # K exists for part-shaped fingers only: a flat or cutout baseline of an SMS task
         # (gripopt baselines) is scored on the other weighted indices.
         weighted = {
-            k: v for k, v in indices.items()
+            k: v
+            for k, v in indices.items()
             if self.weights[k] > 0 and not (k == "K" and math.isnan(v))
         }
         objective = quality.objective(weighted, {k: self.weights[k] for k in weighted})
         counts = {s: statuses.count(s) for s in STATUSES}
         n_valid = max(1, len(statuses) - counts["invalid"])
-        zero_reasons = quality.zero_index_reasons(indices, self.weights, {
-            "outcomes": ", ".join(f"{n} {status}" for status, n in counts.items() if n),
-            **self._limit_quantities(sigma_max, geometry.volume),
-        })
+        zero_reasons = quality.zero_index_reasons(
+            indices,
+            self.weights,
+            {
+                "outcomes": ", ".join(f"{n} {status}" for status, n in counts.items() if n),
+                **self._limit_quantities(sigma_max, geometry.volume),
+            },
+        )
         return Evaluation(
             design=design,
             indices=indices,
@@ -943,7 +965,9 @@ class Evaluator:
 
 
 def objective_intervals(
-    executor: Executor, inputs: Sequence[BootstrapInputs], n_resamples: int = 500,
+    executor: Executor,
+    inputs: Sequence[BootstrapInputs],
+    n_resamples: int = 500,
     level: float = 0.95,
 ) -> list[tuple[float, float]]:
     """:meth:`Evaluator.objective_interval` of several evaluations, one per worker task:
@@ -991,17 +1015,22 @@ def trial_rows(trials: Sequence[dict], collision_model: str) -> list[dict]:
     """One row per trial, keyed by :data:`TRIALS_CSV_COLUMNS`, from
     :meth:`TrialRecord.as_dict` dicts; ``collision_model`` is the evaluation's."""
     return [
-        dict(zip(TRIALS_CSV_COLUMNS, (
-            t["index"],
-            t["variant"],
-            int(t["is_reference"]),
-            t["status"],
-            *(t["delta"][axis] for axis in AXES),
-            t["rotation_error_close"],
-            t["rotation_error_motion"],
-            t["max_penetration"],
-            collision_model,
-        )))
+        dict(
+            zip(
+                TRIALS_CSV_COLUMNS,
+                (
+                    t["index"],
+                    t["variant"],
+                    int(t["is_reference"]),
+                    t["status"],
+                    *(t["delta"][axis] for axis in AXES),
+                    t["rotation_error_close"],
+                    t["rotation_error_motion"],
+                    t["max_penetration"],
+                    collision_model,
+                ),
+            )
+        )
         for t in trials
     ]
 

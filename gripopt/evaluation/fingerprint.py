@@ -23,8 +23,7 @@ FINGERPRINTED = ("common", "evaluation", "geometry", "part_shaped", "sim")
 PACKAGE = Path(__file__).resolve().parents[1]
 
 
-def code_fingerprint(package: Path = PACKAGE, subpackages: tuple[str, ...] = FINGERPRINTED
-                     ) -> str:
+def code_fingerprint(package: Path = PACKAGE, subpackages: tuple[str, ...] = FINGERPRINTED) -> str:
     """SHA-256 of every ``*.py`` file of ``subpackages`` under ``package``: their paths
     (relative, sorted) and their bytes."""
     digest = hashlib.sha256()

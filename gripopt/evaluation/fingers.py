@@ -100,8 +100,17 @@ def mount_holes(gripper: Gripper) -> tuple[Hole, ...]:
     for kind, label in ((mount.holes, "hole"), (mount.pins, "pin")):
         for i, hole in enumerate(kind, start=1):
             a, b = hole.at
-            holes.append(Hole(f"{label} {i}", mount.axis, (a, b + z_shift), hole.diameter,
-                              hole.depth, hole.counterbore.diameter, hole.counterbore.depth))
+            holes.append(
+                Hole(
+                    f"{label} {i}",
+                    mount.axis,
+                    (a, b + z_shift),
+                    hole.diameter,
+                    hole.depth,
+                    hole.counterbore.diameter,
+                    hole.counterbore.depth,
+                )
+            )
     return tuple(holes)
 
 
@@ -286,22 +295,34 @@ class FingerBuilder:
         """
         missing = []
         for design in map(canonical_design, designs):
-            if (design.family not in ("flat", "cutout") and design not in missing
-                    and design not in self._geometries and design not in self._failures):
+            if (
+                design.family not in ("flat", "cutout")
+                and design not in missing
+                and design not in self._geometries
+                and design not in self._failures
+            ):
                 missing.append(design)
         if not missing or executor.n_jobs == 1:
             return  # geometry() builds them here on first use
         recipes = [self._recipe(design) for design in missing]
-        with long_step(f"building the fingers of {len(missing)} design"
-                       f"{'s' * (len(missing) > 1)} on {executor.n_jobs} workers"):
+        with long_step(
+            f"building the fingers of {len(missing)} design"
+            f"{'s' * (len(missing) > 1)} on {executor.n_jobs} workers"
+        ):
             # survive: a side whose boolean crashes its worker is that design's failure
-            built = iter(executor.map(_build_sides,
-                                      [side for sides, _ in recipes for side in sides],
-                                      survive=True))
+            built = iter(
+                executor.map(
+                    _build_sides, [side for sides, _ in recipes for side in sides], survive=True
+                )
+            )
         for design, (sides, join) in zip(missing, recipes):
             results = [next(built) for _ in sides]
-            results = [f"the geometry kernel crashed: {result.reason}"
-                       if isinstance(result, WorkerDeath) else result for result in results]
+            results = [
+                f"the geometry kernel crashed: {result.reason}"
+                if isinstance(result, WorkerDeath)
+                else result
+                for result in results
+            ]
             problems = [result for result in results if isinstance(result, str)]
             if problems:
                 self._failures[design] = problems[0]
@@ -403,8 +424,10 @@ class FingerBuilder:
         warnings = []
         for name, value in (("B", selection.B), ("t", selection.t)):
             low, high = bounds[name]
-            for bound, side, change in ((low, "lower", "lower finger.{0}'s min"),
-                                        (high, "upper", "raise finger.{0}'s max")):
+            for bound, side, change in (
+                (low, "lower", "lower finger.{0}'s min"),
+                (high, "upper", "raise finger.{0}'s max"),
+            ):
                 if math.isclose(value, bound, rel_tol=1e-9, abs_tol=1e-12):
                     warnings.append(
                         f"stage 1's {name}* = {format_si(value, 'length')} sits on the {side} "
@@ -455,11 +478,15 @@ class FingerBuilder:
         mount): the first problem :func:`~gripopt.geometry.mount.mount_problems` finds."""
         if not self.holes:
             return None
-        bodies = [geometry.left] if isinstance(geometry, FingerGeometry) else [
-            geometry.left_base, geometry.right_base]
+        bodies = (
+            [geometry.left]
+            if isinstance(geometry, FingerGeometry)
+            else [geometry.left_base, geometry.right_base]
+        )
         for body in bodies:
-            problems = mount_problems(body, self.holes, self.task.gripper.min_wall,
-                                      self.contact_z_range)
+            problems = mount_problems(
+                body, self.holes, self.task.gripper.min_wall, self.contact_z_range
+            )
             if problems:
                 more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
                 return f"the mount does not fit: {problems[0]}{more}"
@@ -587,9 +614,14 @@ class WrittenFingers:
     def lines(self, min_wall: float) -> tuple[str, ...]:
         """For a summary: one line per STL, then a ``warning:`` line per printability
         problem, naming its file."""
-        return (*(f"print: {check.summary(name)}" for name, check in self.checks.items()),
-                *(f"warning: {name}: {problem}" for name, check in self.checks.items()
-                  for problem in check.problems(min_wall)))
+        return (
+            *(f"print: {check.summary(name)}" for name, check in self.checks.items()),
+            *(
+                f"warning: {name}: {problem}"
+                for name, check in self.checks.items()
+                for problem in check.problems(min_wall)
+            ),
+        )
 
 
 def print_sheet_lines(directory, min_wall: float) -> tuple[str, ...]:
@@ -607,9 +639,16 @@ def print_sheet_lines(directory, min_wall: float) -> tuple[str, ...]:
         return ()
     files = yaml.safe_load(path.read_text(encoding="utf-8"))["files"]
     names = [field.name for field in dataclasses.fields(PrintCheck)]
-    checks = {name: PrintCheck(**{key: tuple(value) if isinstance(value, list) else value
-                                  for key, value in entry.items() if key in names})
-              for name, entry in files.items()}
+    checks = {
+        name: PrintCheck(
+            **{
+                key: tuple(value) if isinstance(value, list) else value
+                for key, value in entry.items()
+                if key in names
+            }
+        )
+        for name, entry in files.items()
+    }
     return WrittenFingers((), checks).lines(min_wall)
 
 
@@ -656,8 +695,10 @@ def write_fingers(
         "units": "SI (m, m^2, m^3, kg); orientation: the finger-frame face that lies on the bed",
         "material_density": task.finger.material.density,
         "min_wall": gripper.min_wall,
-        "files": {name: {**check.as_dict(), "problems": check.problems(gripper.min_wall)}
-                  for name, check in checks.items()},
+        "files": {
+            name: {**check.as_dict(), "problems": check.problems(gripper.min_wall)}
+            for name, check in checks.items()
+        },
     }
     write_text_atomic(directory / PRINT_SHEET, to_yaml(sheet))
     left, right = list(meshes)[:2]

@@ -212,8 +212,11 @@ class Executor:
         return sizes
 
     def imap(
-        self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any],
-        *, survive: bool = False,
+        self,
+        chunk_function: Callable[[list[Any]], list[Any]],
+        items: Sequence[Any],
+        *,
+        survive: bool = False,
     ) -> Iterator[list[Any]]:
         """Apply ``chunk_function`` to chunks of the items; yield each chunk's results in order.
 
@@ -240,8 +243,9 @@ class Executor:
         while chunks:
             finished = 0
             try:
-                for result in self._pool()(joblib.delayed(chunk_function)(chunk)
-                                           for chunk in chunks):
+                for result in self._pool()(
+                    joblib.delayed(chunk_function)(chunk) for chunk in chunks
+                ):
                     yield result
                     finished += 1
                 return
@@ -249,7 +253,7 @@ class Executor:
                 # Every unfinished chunk died with the pool, the killer among them: the
                 # first runs item by item alone (a death now is its own), the rest again.
                 self._restart()
-                first, chunks = chunks[finished], chunks[finished + 1:]
+                first, chunks = chunks[finished], chunks[finished + 1 :]
                 yield [self._alone(chunk_function, item, survive, deaths) for item in first]
 
     def _alone(self, chunk_function, item, survive: bool, deaths) -> Any:
@@ -275,12 +279,18 @@ class Executor:
             self._config = None
 
     def map(
-        self, chunk_function: Callable[[list[Any]], list[Any]], items: Sequence[Any],
-        *, survive: bool = False,
+        self,
+        chunk_function: Callable[[list[Any]], list[Any]],
+        items: Sequence[Any],
+        *,
+        survive: bool = False,
     ) -> list[Any]:
         """Like :meth:`imap`, all results as one list."""
-        return [result for chunk in self.imap(chunk_function, items, survive=survive)
-                for result in chunk]
+        return [
+            result
+            for chunk in self.imap(chunk_function, items, survive=survive)
+            for result in chunk
+        ]
 
     def _pool(self) -> joblib.Parallel:
         if self._parallel is None:

@@ -766,8 +766,7 @@ ZERO_REASONS: dict[str, str] = {
     "(or fewer than two were held); a slot or cutout that guides the part raises it",
     "W": "no held trial's contacts are in force closure (ε = 0 for every one); more "
     "contacts (a slot) or objective.wrench_model: soft_finger raise it",
-    "R": "no trial of the robustness set (perturbation × uncertainty.robustness_scale) "
-    "was held",
+    "R": "no trial of the robustness set (perturbation × uncertainty.robustness_scale) was held",
     "T": "bending stress {stress} ≥ finger.material.stress_limit {stress_limit}; thicken "
     "the fingers (gripper.finger_thickness), shorten them or lower gripper.max_force",
     "V": "finger volume {volume} (both fingers) ≥ objective.volume_limit {volume_limit}; "

@@ -21,7 +21,9 @@ from gripopt.sim import TrialResult, TrialSpec, run_trials
 
 
 def simulate_and_score(
-    specs: list[TrialSpec], max_radius: float, wrench_torsion: float = 0.0,
+    specs: list[TrialSpec],
+    max_radius: float,
+    wrench_torsion: float = 0.0,
     engine: str = "pybullet",
 ) -> list[tuple[TrialResult, float]]:
     """Run a chunk of trials and the Ferrari–Canny ε of each held one (a worker's task).
@@ -112,15 +114,17 @@ def bootstrap_objectives(b: BootstrapInputs, n_resamples: int) -> np.ndarray:
     # holds: the others are not resampled, C above all (a kd-tree merge per resample).
     objectives = np.empty(n_resamples)
     for r in range(n_resamples):
-        picked = np.concatenate([rng.choice(group, len(group)) for group in by_variant
-                                 if len(group)])
+        picked = np.concatenate(
+            [rng.choice(group, len(group)) for group in by_variant if len(group)]
+        )
         held = picked[b.is_held[picked]]
         indices = {}  # in the order S, C, A, W, then the fixed ones: f's sum runs in it
         if "S" in b.weights:
             indices["S"] = quality.success_index([b.statuses[i] for i in picked]).S
         if "C" in b.weights:
-            indices["C"] = quality.coverage_index(b.approach[picked], is_success[picked],
-                                                  position_radius, angle_radius)
+            indices["C"] = quality.coverage_index(
+                b.approach[picked], is_success[picked], position_radius, angle_radius
+            )
         if "A" in b.weights:
             indices["A"] = alignment_of(b, picked)
         if "W" in b.weights:
@@ -135,11 +139,16 @@ def alignment_of(b: BootstrapInputs, picked: np.ndarray) -> float:
     """A of the trials at positions ``picked`` of ``b`` (a resample, or every trial): the
     mean over the variants of each one's held trials' alignment."""
     held = picked[b.is_held[picked]]
-    return float(np.mean([
-        poses_alignment(b.final_poses[held[b.variants[held] == v]], b.axes_perturbed,
-                        b.expected_sigma)
-        for v in range(b.n_parts)
-    ]))
+    return float(
+        np.mean(
+            [
+                poses_alignment(
+                    b.final_poses[held[b.variants[held] == v]], b.axes_perturbed, b.expected_sigma
+                )
+                for v in range(b.n_parts)
+            ]
+        )
+    )
 
 
 def poses_alignment(

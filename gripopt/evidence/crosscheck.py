@@ -82,16 +82,23 @@ class DesignCrosscheck:
                 "statuses": list(TRIAL_STATUSES),
                 "rows_pybullet_columns_mujoco": self.confusion.tolist(),
             },
-            "position_difference_m": {"median": self.position_difference[0],
-                                      "p95": self.position_difference[1]},
-            "rotation_difference_rad": {"median": self.rotation_difference[0],
-                                        "p95": self.rotation_difference[1]},
-            "rotation_error_difference_rad": {"median": self.rotation_error_difference[0],
-                                              "p95": self.rotation_error_difference[1]},
+            "position_difference_m": {
+                "median": self.position_difference[0],
+                "p95": self.position_difference[1],
+            },
+            "rotation_difference_rad": {
+                "median": self.rotation_difference[0],
+                "p95": self.rotation_difference[1],
+            },
+            "rotation_error_difference_rad": {
+                "median": self.rotation_error_difference[0],
+                "p95": self.rotation_error_difference[1],
+            },
             "engines": {
                 engine: {
-                    "indices": {k: (None if math.isnan(v) else v)
-                                for k, v in evaluation.indices.items()},
+                    "indices": {
+                        k: (None if math.isnan(v) else v) for k, v in evaluation.indices.items()
+                    },
                     "objective": evaluation.objective,
                     "counts": evaluation.counts,
                     "key": evaluation.key,
@@ -231,16 +238,20 @@ def compare_evaluations(design: Design, evaluations: dict[str, Evaluation]) -> D
         design=design,
         confusion=matrix,
         agreement=float(np.trace(matrix) / max(1, matrix.sum())),
-        held_agreement=float(np.mean([(x in held) == (y in held)
-                                      for x, y in zip(labels_a, labels_b)]))
-        if labels_a else math.nan,
+        held_agreement=float(
+            np.mean([(x in held) == (y in held) for x, y in zip(labels_a, labels_b)])
+        )
+        if labels_a
+        else math.nan,
         kappa=float(cohens_kappa(labels_a, labels_b, TRIAL_STATUSES)),
         position_difference=_median_p95(positions),
         rotation_difference=_median_p95(rotations),
         rotation_error_difference=_median_p95(errors),
         evaluations=dict(evaluations),
-        wall_time={engine: float(sum(r.wall_time for r in evaluations[engine].records))
-                   for engine in ENGINE_PAIR},
+        wall_time={
+            engine: float(sum(r.wall_time for r in evaluations[engine].records))
+            for engine in ENGINE_PAIR
+        },
     )
 
 
@@ -250,8 +261,9 @@ def slice_designs(task: Task, design: Design, variable: str) -> tuple[np.ndarray
     bounds = {bound.name: bound for bound in task.free}
     if variable not in bounds:
         free = ", ".join(bounds) or "none"
-        raise ValueError(f"--slice {variable!r}: not a free design variable of the task "
-                         f"(free: {free})")
+        raise ValueError(
+            f"--slice {variable!r}: not a free design variable of the task (free: {free})"
+        )
     bound = bounds[variable]
     values = np.linspace(bound.lower, bound.upper, task.optimizer.n_points)
     return values, [dataclasses.replace(design, **{variable: float(v)}) for v in values]
@@ -290,8 +302,10 @@ def crosscheck(
     -------
     Crosscheck
     """
-    evaluators = {engine: Evaluator(task, executor, n_trials=n_trials, engine=engine)
-                  for engine in ENGINE_PAIR}
+    evaluators = {
+        engine: Evaluator(task, executor, n_trials=n_trials, engine=engine)
+        for engine in ENGINE_PAIR
+    }
     if with_concepts:
         concepts = baseline_designs(task, evaluators[ENGINE_PAIR[0]]).values()
         designs = [*designs, *(c for c in concepts if c not in designs)]
@@ -301,8 +315,9 @@ def crosscheck(
     if slice_variable is not None:
         slice_values, slice_list = slice_designs(task, designs[0], slice_variable)
     every = [*designs, *slice_list]
-    evaluated = {engine: evaluator.evaluate_many(every, progress)
-                 for engine, evaluator in evaluators.items()}
+    evaluated = {
+        engine: evaluator.evaluate_many(every, progress) for engine, evaluator in evaluators.items()
+    }
     results = tuple(
         compare_evaluations(design, {engine: evaluated[engine][i] for engine in ENGINE_PAIR})
         for i, design in enumerate(designs)
@@ -310,8 +325,10 @@ def crosscheck(
     slice_result = None
     if slice_variable is not None:
         start = len(designs)
-        objective = {engine: np.array([e.objective for e in evaluated[engine][start:]])
-                     for engine in ENGINE_PAIR}
+        objective = {
+            engine: np.array([e.objective for e in evaluated[engine][start:]])
+            for engine in ENGINE_PAIR
+        }
         a, b = (objective[engine] for engine in ENGINE_PAIR)
         rho = math.nan
         if np.ptp(a) > 0 and np.ptp(b) > 0:
@@ -321,8 +338,11 @@ def crosscheck(
             values=np.asarray(slice_values),
             objective=objective,
             spearman=rho,
-            best={engine: float(slice_values[int(np.argmax(objective[engine]))])
-                  for engine in ENGINE_PAIR},
+            best={
+                engine: float(slice_values[int(np.argmax(objective[engine]))])
+                for engine in ENGINE_PAIR
+            },
         )
-    return Crosscheck(designs=results, slice=slice_result,
-                      n_trials=evaluators[ENGINE_PAIR[0]].n_samples)
+    return Crosscheck(
+        designs=results, slice=slice_result, n_trials=evaluators[ENGINE_PAIR[0]].n_samples
+    )

@@ -29,8 +29,6 @@ OUTCOME_OF_STATUS = {
 }
 
 
-
-
 class SweepTable(NamedTuple):
     """Outcome fractions per (axis, offset): the numbers of the paper's Fig. 6.
 

@@ -40,8 +40,6 @@ _ANGLE_COLUMNS = ("rotation_error_close", "rotation_error_motion")
 _HEADER_UNIT = re.compile(r"^\s*([^\[\]]*?)\s*(?:\[\s*([^\[\]]*?)\s*\])?\s*$")
 
 
-
-
 class RealTrialsError(GripoptError, ValueError):
     """A real trials CSV could not be read; ``problems`` lists every bad row found."""
 

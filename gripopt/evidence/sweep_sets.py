@@ -25,7 +25,6 @@ PAPER_WINDOWS = {"length": 1e-3, "angle": math.radians(2.0)}
 OFFSET_RESOLUTION = 1e-9
 
 
-
 def axis_dimension(axis: str) -> str:
     """``"length"`` for x, y, z and ``"angle"`` for Rx, Ry, Rz."""
     if axis not in AXES:

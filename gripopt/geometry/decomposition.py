@@ -20,8 +20,9 @@ import sys
 import numpy as np
 
 
-def run_coacd(vertices: np.ndarray, faces: np.ndarray, max_pieces: int, threshold: float
-              ) -> list[np.ndarray]:
+def run_coacd(
+    vertices: np.ndarray, faces: np.ndarray, max_pieces: int, threshold: float
+) -> list[np.ndarray]:
     """CoACD's convex pieces (vertices) of a mesh; ``max_pieces`` -1: no limit."""
     import coacd
 
@@ -40,8 +41,9 @@ def main(argv: list[str]) -> int:
     module, _, name = function.partition(":")
     decompose = getattr(importlib.import_module(module), name)
     with np.load(source) as data:
-        pieces = decompose(data["vertices"], data["faces"], int(data["max_pieces"]),
-                           float(data["threshold"]))
+        pieces = decompose(
+            data["vertices"], data["faces"], int(data["max_pieces"]), float(data["threshold"])
+        )
     np.savez(target, count=len(pieces), **{f"piece{i}": p for i, p in enumerate(pieces)})
     return 0
 

@@ -75,16 +75,16 @@ def collision_model_name(fallbacks) -> str:
 
 
 _FALLBACK_SENTENCES = {
-    TRIANGLE_SWEEP: "a cavity swept prism by prism (the patch-by-patch sweep kept a "
-                    "ceiling)",
+    TRIANGLE_SWEEP: "a cavity swept prism by prism (the patch-by-patch sweep kept a ceiling)",
 }
 
 
 def fallback_description(model: str) -> str | None:
     """What a fallback collision model means, as a clause; None for :data:`EXACT_PIECES`
     (or a name that holds no fallback, such as that of a result stored before names)."""
-    clauses = [_FALLBACK_SENTENCES[name] for name in model.split("+")
-               if name in _FALLBACK_SENTENCES]
+    clauses = [
+        _FALLBACK_SENTENCES[name] for name in model.split("+") if name in _FALLBACK_SENTENCES
+    ]
     return " and ".join(clauses) or None
 
 

@@ -89,7 +89,8 @@ def to_manifold(
     shells = solid.decompose()
     if len(shells) > 1 and all(shell.volume() > 0 for shell in shells):
         solid = check_manifold_status(
-            manifold3d.Manifold.batch_boolean(shells, manifold3d.OpType.Add), step)
+            manifold3d.Manifold.batch_boolean(shells, manifold3d.OpType.Add), step
+        )
     return solid
 
 
@@ -210,9 +211,14 @@ def exact_convex_pieces(solid: manifold3d.Manifold, max_pieces: int) -> tuple[np
     # take nearly a hundred times as long (docs/decisions.md, "Exact pieces of
     # part-shaped fingers").
     mesh = solid.to_mesh64()
-    pending = _components(manifold3d.Manifold(manifold3d.Mesh64(
-        vert_properties=np.array(mesh.vert_properties)[:, :3].astype(np.float64),
-        tri_verts=np.array(mesh.tri_verts).astype(np.uint64))))
+    pending = _components(
+        manifold3d.Manifold(
+            manifold3d.Mesh64(
+                vert_properties=np.array(mesh.vert_properties)[:, :3].astype(np.float64),
+                tri_verts=np.array(mesh.tri_verts).astype(np.uint64),
+            )
+        )
+    )
     while pending:
         piece = pending.pop()
         mesh = piece.to_mesh64()
@@ -236,8 +242,10 @@ def _components(solid: manifold3d.Manifold) -> list[manifold3d.Manifold]:
     Parts of round-off size are dropped."""
     parts = solid.decompose()
     volumes = [part.volume() for part in parts]
-    if len(parts) > 1 and (min(volumes) < -CONVEX_VOLUME_TOLERANCE
-                           or abs(sum(volumes) - solid.volume()) > CONVEX_VOLUME_TOLERANCE):
+    if len(parts) > 1 and (
+        min(volumes) < -CONVEX_VOLUME_TOLERANCE
+        or abs(sum(volumes) - solid.volume()) > CONVEX_VOLUME_TOLERANCE
+    ):
         return [solid]
     return [part for part, volume in zip(parts, volumes) if volume > CONVEX_VOLUME_TOLERANCE]
 
@@ -262,8 +270,12 @@ def _cut_plane(vertices: np.ndarray, faces: np.ndarray) -> tuple[tuple, float]:
         candidates = np.flatnonzero(valid)
         outside = vertices @ normals[candidates].T - offsets[candidates] > _PLANE_TOLERANCE
         concave = np.flatnonzero(outside.any(axis=1))
-    keys = np.column_stack([normals[candidates].round(_PLANE_DECIMALS[0]),
-                            offsets[candidates].round(_PLANE_DECIMALS[1])])
+    keys = np.column_stack(
+        [
+            normals[candidates].round(_PLANE_DECIMALS[0]),
+            offsets[candidates].round(_PLANE_DECIMALS[1]),
+        ]
+    )
     _, first = np.unique(keys, axis=0, return_index=True)
     candidates = candidates[np.sort(first)]
     heights = vertices @ normals[candidates].T - offsets[candidates]  # (vertex, plane)
@@ -276,8 +288,11 @@ def _cut_plane(vertices: np.ndarray, faces: np.ndarray) -> tuple[tuple, float]:
     ahead = (heights[concave] > _PLANE_TOLERANCE).sum(0)
     # Smaller is better: a plane that leaves a convex half behind it first, the one with
     # the most material behind it ahead; then the most even split of the reflex vertices.
-    score = np.where(behind == 0, -len(vertices) - (heights < -_PLANE_TOLERANCE).sum(0),
-                     -np.minimum(behind, ahead))
+    score = np.where(
+        behind == 0,
+        -len(vertices) - (heights < -_PLANE_TOLERANCE).sum(0),
+        -np.minimum(behind, ahead),
+    )
     best = candidates[int(np.argmin(np.where(cuts, score, np.iinfo(np.int64).max)))]
     return tuple(float(c) for c in normals[best]), float(offsets[best])
 

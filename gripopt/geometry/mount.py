@@ -78,8 +78,7 @@ class Hole:
         end = high if self.depth is None else low + self.depth
         segments = [(0.5 * self.diameter, low, end)]
         if self.counterbore_diameter > 0:
-            segments.append((0.5 * self.counterbore_diameter, high - self.counterbore_depth,
-                             high))
+            segments.append((0.5 * self.counterbore_diameter, high - self.counterbore_depth, high))
         return segments
 
     def centre(self, bounds: np.ndarray) -> np.ndarray:
@@ -107,8 +106,9 @@ class Hole:
         return float(bounds[0][index]), float(bounds[1][index])
 
 
-def _cylinder(hole: Hole, radius: float, start: float, end: float,
-              circumscribed: bool = False) -> manifold3d.Manifold:
+def _cylinder(
+    hole: Hole, radius: float, start: float, end: float, circumscribed: bool = False
+) -> manifold3d.Manifold:
     """A polygonal cylinder on the hole's axis from ``start`` to ``end`` (axis coordinate)."""
     if circumscribed:
         radius /= math.cos(math.pi / N_SEGMENTS)
@@ -192,7 +192,7 @@ def mount_problems(
     for hole in holes:
         problems += _wall_problems(hole, bounds, min_wall)
     for i, first in enumerate(holes):
-        for second in holes[i + 1:]:
+        for second in holes[i + 1 :]:
             if first.axis != second.axis:
                 continue
             gap = math.dist(first.at, second.at) - first.outer_radius - second.outer_radius

@@ -240,25 +240,38 @@ def convex_pieces(
     return pieces
 
 
-def _decompose_in_child(vertices: np.ndarray, faces: np.ndarray, max_pieces: int
-                        ) -> tuple[np.ndarray, ...]:
+def _decompose_in_child(
+    vertices: np.ndarray, faces: np.ndarray, max_pieces: int
+) -> tuple[np.ndarray, ...]:
     """:data:`DECOMPOSITION` of the mesh in a child Python process, through files."""
     with tempfile.TemporaryDirectory(prefix="gripopt-coacd-") as scratch:
         source, target = Path(scratch) / "mesh.npz", Path(scratch) / "pieces.npz"
-        np.savez(source, vertices=np.asarray(vertices, np.float64),
-                 faces=np.asarray(faces, np.int64), max_pieces=max_pieces,
-                 threshold=COACD_THRESHOLD)
+        np.savez(
+            source,
+            vertices=np.asarray(vertices, np.float64),
+            faces=np.asarray(faces, np.int64),
+            max_pieces=max_pieces,
+            threshold=COACD_THRESHOLD,
+        )
         # The child imports what this process can (the same sys.path).
         environment = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
         child = subprocess.run(
-            [sys.executable, "-m", "gripopt.geometry.decomposition", DECOMPOSITION,
-             str(source), str(target)],
-            capture_output=True, text=True, env=environment, check=False,
+            [
+                sys.executable,
+                "-m",
+                "gripopt.geometry.decomposition",
+                DECOMPOSITION,
+                str(source),
+                str(target),
+            ],
+            capture_output=True,
+            text=True,
+            env=environment,
+            check=False,
         )
         pieces = _read_pieces(target) if child.returncode == 0 else None
     if pieces is None:
-        raise DecompositionError(f"CoACD {_how_it_ended(child)} on a mesh of {len(faces)} "
-                                 "faces")
+        raise DecompositionError(f"CoACD {_how_it_ended(child)} on a mesh of {len(faces)} faces")
     return pieces
 
 

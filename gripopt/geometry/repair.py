@@ -85,10 +85,15 @@ class Repair(NamedTuple):
             return ""
         after = float(self.mesh.volume)
         # round first, then add 0.0: a round-off change shows as +0.0 %, not -0.0 %
-        change = f", {round(100 * (after / self.volume_before - 1), 1) + 0.0:+.1f} %" \
-            if self.volume_before > 0 else ""
-        return (f"{'; '.join(self.steps)}; volume {after * 1e6:.4g} cm³ (before the repair: "
-                f"{self.volume_before * 1e6:.4g} cm³{change})")
+        change = (
+            f", {round(100 * (after / self.volume_before - 1), 1) + 0.0:+.1f} %"
+            if self.volume_before > 0
+            else ""
+        )
+        return (
+            f"{'; '.join(self.steps)}; volume {after * 1e6:.4g} cm³ (before the repair: "
+            f"{self.volume_before * 1e6:.4g} cm³{change})"
+        )
 
 
 def _fill_holes(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, int, int]:
@@ -177,8 +182,9 @@ def repair_solid(mesh: trimesh.Trimesh, source: str) -> Repair:
     centre = mesh.vertices[np.unique(boundary)].mean(axis=0) if len(boundary) else 0.0
     corners = mesh.vertices[mesh.faces] - centre
     # the divergence-theorem sum itself: trimesh's volume of an open mesh is another figure
-    volume_before = float(np.einsum("ij,ij->", corners[:, 0],
-                                    np.cross(corners[:, 1], corners[:, 2]))) / 6.0
+    volume_before = (
+        float(np.einsum("ij,ij->", corners[:, 0], np.cross(corners[:, 1], corners[:, 2]))) / 6.0
+    )
     problems = check_volume(mesh)
     if problems and not mesh.is_watertight:
         mesh, n_loops, n_edges = _fill_holes(mesh)

@@ -180,9 +180,7 @@ def gripper_urdf(
         + f"    <visual>{palm_origin}{palm_box}</visual>\n"
         f"    <collision>{palm_origin}{palm_box}</collision>\n"
         "  </link>\n"
-        + _mesh_link(
-            "left_finger", left_stl_name, finger_mass, com_left, inertia_left, mesh_scale
-        )
+        + _mesh_link("left_finger", left_stl_name, finger_mass, com_left, inertia_left, mesh_scale)
         + _mesh_link(
             "right_finger", right_stl_name, finger_mass, com_right, inertia_right, mesh_scale
         )

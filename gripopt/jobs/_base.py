@@ -171,20 +171,23 @@ def resolve_design(task, design=None, run=None, fingers=None):
                 f"{task.name!r}; run gripopt optimize first, or give --run RUN_DIR"
             )
         chosen = task.design.with_values(found["best"]["values"])
-        note(f"design: {chosen.describe()}, the best of the latest finished run "
-             f"{found['run_dir']}")
+        note(f"design: {chosen.describe()}, the best of the latest finished run {found['run_dir']}")
         return chosen
     if design:
         return parse_design_values(str(design), task)
     latest = latest_finished_run(task, is_required=False)
     if latest is not None:
-        note(f"note: a finished run of this task exists ({latest['run_dir']}); "
-             "--design best uses its best design, this command the task's own")
+        note(
+            f"note: a finished run of this task exists ({latest['run_dir']}); "
+            "--design best uses its best design, this command the task's own"
+        )
     start = fingers.stage1_design(task.design) if fingers is not None else None
     if start is None:
         return task.design
-    note(f"design: stage 1's most compact feasible {start.describe()} (the start of an "
-         "SMS task; --design to choose another)")
+    note(
+        f"design: stage 1's most compact feasible {start.describe()} (the start of an "
+        "SMS task; --design to choose another)"
+    )
     for warning in fingers.stage1_bound_warnings():
         warn(warning)
     return start
@@ -202,8 +205,13 @@ def latest_finished_run(task, is_required: bool = True):
         return None
     try:
         with Store(task.output) as store:
-            finished = [r for r in store.runs() if r["task"] == task.name
-                        and r["status"] == "completed" and (r.get("best") or {}).get("values")]
+            finished = [
+                r
+                for r in store.runs()
+                if r["task"] == task.name
+                and r["status"] == "completed"
+                and (r.get("best") or {}).get("values")
+            ]
     except StoreError:
         if is_required:
             raise

@@ -249,6 +249,12 @@ def baselines(
     with kept_in_store(opened.path):
         files = result.write(out)
     return BaselinesResult(
-        task, designs, tuple(rows), names, len(evaluator.trials), opened.path, task_path,
+        task,
+        designs,
+        tuple(rows),
+        names,
+        len(evaluator.trials),
+        opened.path,
+        task_path,
         tuple(files),
     )

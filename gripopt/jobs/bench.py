@@ -124,12 +124,24 @@ evaluation: {{n_trials: 2, seed: 1, timestep: 1 ms, solver_iterations: 50,
 #: (lower, upper, points) in SI units, 4 x 5 x 4 x 4 = 320 designs over the region the
 #: good designs of the magnet lie in (the full box's edges score 0: caging, no slot).
 SEARCH_GRIDS = {
-    "magnet": ("tasks/magnet.yaml", {"d": (2.5e-3, 10e-3, 4), "w": (0.0, 5e-3, 5),
-                                     "alpha1": (np.radians(30), np.radians(120), 4),
-                                     "alpha2": (np.radians(30), np.radians(120), 4)}),
-    "pin": ("tasks/pin.yaml", {"d": (2.5e-3, 10e-3, 4), "w": (0.0, 5e-3, 5),
-                               "alpha1": (np.radians(30), np.radians(120), 4),
-                               "alpha2": (np.radians(30), np.radians(120), 4)}),
+    "magnet": (
+        "tasks/magnet.yaml",
+        {
+            "d": (2.5e-3, 10e-3, 4),
+            "w": (0.0, 5e-3, 5),
+            "alpha1": (np.radians(30), np.radians(120), 4),
+            "alpha2": (np.radians(30), np.radians(120), 4),
+        },
+    ),
+    "pin": (
+        "tasks/pin.yaml",
+        {
+            "d": (2.5e-3, 10e-3, 4),
+            "w": (0.0, 5e-3, 5),
+            "alpha1": (np.radians(30), np.radians(120), 4),
+            "alpha2": (np.radians(30), np.radians(120), 4),
+        },
+    ),
 }
 
 #: Most trials per repeat of the trapezoid scene in the engine stage (its trials carry the
@@ -526,21 +538,64 @@ MEASUREMENTS = (
         row
         for key in SEARCH_GRIDS
         for row in (
-            Measurement(f"search_{key}_auto", f"{key}: auto search end to end",
-                        ("search", key, "auto_s"), "s", 1.0, 1),
-            Measurement(f"search_{key}_coordinate", f"{key}: coordinate search end to end",
-                        ("search", key, "coordinate_s"), "s", 1.0, 1),
-            Measurement(f"search_{key}_ratio", f"{key}: auto / coordinate wall time",
-                        ("search", key, "time_ratio"), "×", 1.0, 2, "search_time_ratio"),
-            Measurement(f"search_{key}_grid", f"{key}: best f of the 320-design grid",
-                        ("search", key, "grid_best_f"), "", 1.0, 4),
-            Measurement(f"search_{key}_grid_above_coordinate",
-                        f"{key}: grid designs above the coordinate search's f",
-                        ("search", key, "grid_better_than_coordinate"), "", 1.0, 0),
-            Measurement(f"search_{key}_chosen", f"{key}: auto search's chosen f",
-                        ("search", key, "auto_f"), "", 1.0, 4),
-            Measurement(f"search_{key}_regret", f"{key}: regret (grid best - chosen)",
-                        ("search", key, "regret"), "", 1.0, 4, "search_regret"),
+            Measurement(
+                f"search_{key}_auto",
+                f"{key}: auto search end to end",
+                ("search", key, "auto_s"),
+                "s",
+                1.0,
+                1,
+            ),
+            Measurement(
+                f"search_{key}_coordinate",
+                f"{key}: coordinate search end to end",
+                ("search", key, "coordinate_s"),
+                "s",
+                1.0,
+                1,
+            ),
+            Measurement(
+                f"search_{key}_ratio",
+                f"{key}: auto / coordinate wall time",
+                ("search", key, "time_ratio"),
+                "×",
+                1.0,
+                2,
+                "search_time_ratio",
+            ),
+            Measurement(
+                f"search_{key}_grid",
+                f"{key}: best f of the 320-design grid",
+                ("search", key, "grid_best_f"),
+                "",
+                1.0,
+                4,
+            ),
+            Measurement(
+                f"search_{key}_grid_above_coordinate",
+                f"{key}: grid designs above the coordinate search's f",
+                ("search", key, "grid_better_than_coordinate"),
+                "",
+                1.0,
+                0,
+            ),
+            Measurement(
+                f"search_{key}_chosen",
+                f"{key}: auto search's chosen f",
+                ("search", key, "auto_f"),
+                "",
+                1.0,
+                4,
+            ),
+            Measurement(
+                f"search_{key}_regret",
+                f"{key}: regret (grid best - chosen)",
+                ("search", key, "regret"),
+                "",
+                1.0,
+                4,
+                "search_regret",
+            ),
         )
     ),
     Measurement(
@@ -798,8 +853,7 @@ def _stage_sms(ctx: _Context) -> dict:
 RATIO_SCENES = ("magnet", "trapezoid")
 
 
-def stage_one_specs(task_path: str | Path, n_trials: int, overrides: Sequence[str] = ()
-                    ) -> list:
+def stage_one_specs(task_path: str | Path, n_trials: int, overrides: Sequence[str] = ()) -> list:
     """Trial specs of stage 1's SMS design (B*, t*) of a task: ``n_trials`` spread evenly
     over its trial set (every variant), as the part-shaped stage times them.
 
@@ -944,24 +998,41 @@ def _stage_foreign_part(ctx: _Context) -> dict:
     reaped so far bounds its peak from above."""
     with tempfile.TemporaryDirectory(prefix="gripopt-bench-") as directory:
         task_path = foreign_part_task(ctx.foreign_part, Path(directory))
-        environment = {**os.environ, "GRIPOPT_CACHE": str(Path(directory) / "cache"),
-                       "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
-        command = [sys.executable, "-m", "gripopt", "evaluate", str(task_path),
-                   "--json", str(Path(directory) / "evaluation.json"),
-                   *[a for o in ctx.foreign_part_overrides for a in ("--set", o)]]
+        environment = {
+            **os.environ,
+            "GRIPOPT_CACHE": str(Path(directory) / "cache"),
+            "PYTHONPATH": os.pathsep.join(p for p in sys.path if p),
+        }
+        command = [
+            sys.executable,
+            "-m",
+            "gripopt",
+            "evaluate",
+            str(task_path),
+            "--json",
+            str(Path(directory) / "evaluation.json"),
+            *[a for o in ctx.foreign_part_overrides for a in ("--set", o)],
+        ]
         start = time.perf_counter()
-        child = subprocess.run(command, capture_output=True, text=True, env=environment,
-                               check=False)
+        child = subprocess.run(
+            command, capture_output=True, text=True, env=environment, check=False
+        )
         seconds = time.perf_counter() - start
         if child.returncode != 0:
-            raise RuntimeError(f"gripopt evaluate of {ctx.foreign_part} failed "
-                               f"({child.returncode}): {child.stderr.strip()[-2000:]}")
+            raise RuntimeError(
+                f"gripopt evaluate of {ctx.foreign_part} failed "
+                f"({child.returncode}): {child.stderr.strip()[-2000:]}"
+            )
         evaluation = json_module.loads((Path(directory) / "evaluation.json").read_text())
-    return {"foreign_part": {
-        "part": ctx.foreign_part, "first_evaluation_s": seconds,
-        "n_trials": evaluation["n_trials"], "collision_model": evaluation["collision_model"],
-        "largest_process_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / _MB,
-    }}
+    return {
+        "foreign_part": {
+            "part": ctx.foreign_part,
+            "first_evaluation_s": seconds,
+            "n_trials": evaluation["n_trials"],
+            "collision_model": evaluation["collision_model"],
+            "largest_process_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / _MB,
+        }
+    }
 
 
 def _stage_search(ctx: _Context) -> dict:
@@ -981,8 +1052,9 @@ def _stage_search(ctx: _Context) -> dict:
         overrides = list(ctx.optimization_overrides)
         row = {}
         for method in ("coordinate", "auto"):
-            seconds, summary = _end_to_end(run_optimization, path,
-                                           [*overrides, f"optimizer.method={method}"])
+            seconds, summary = _end_to_end(
+                run_optimization, path, [*overrides, f"optimizer.method={method}"]
+            )
             row[f"{method}_s"] = seconds
             row[f"{method}_f"] = summary.best_point.objective
             row[f"{method}_values"] = dict(summary.best_point.values)
@@ -998,14 +1070,18 @@ def _stage_search(ctx: _Context) -> dict:
             scored = StoredEvaluations(task, store).evaluate(evaluator, designs)
         objectives = [f for f, _ in scored]
         best = int(np.argmax(objectives))
-        row.update({
-            "grid_designs": len(designs),
-            "grid_best_f": objectives[best],
-            "grid_best_values": designs[best],
-            "grid_better_than_coordinate": int(sum(f > row["coordinate_f"] for f in objectives)),
-            "regret": objectives[best] - row["auto_f"],
-            "time_ratio": row["auto_s"] / row["coordinate_s"],
-        })
+        row.update(
+            {
+                "grid_designs": len(designs),
+                "grid_best_f": objectives[best],
+                "grid_best_values": designs[best],
+                "grid_better_than_coordinate": int(
+                    sum(f > row["coordinate_f"] for f in objectives)
+                ),
+                "regret": objectives[best] - row["auto_f"],
+                "time_ratio": row["auto_s"] / row["coordinate_s"],
+            }
+        )
         section[key] = row
     return {"search": section}
 
@@ -1024,13 +1100,17 @@ def _stage_engines(ctx: _Context) -> dict:
     from gripopt.evaluation.fingers import FingerBuilder
 
     magnet = first_slice_designs(ctx.task)
-    scenes = {"magnet": Evaluator(ctx.task, Executor(n_jobs=1), n_trials=ctx.n_trials)
-              .specs(magnet[len(magnet) // 2])}
+    scenes = {
+        "magnet": Evaluator(ctx.task, Executor(n_jobs=1), n_trials=ctx.n_trials).specs(
+            magnet[len(magnet) // 2]
+        )
+    }
     trapezoid = load_task(_REPOSITORY / SMS_TASK, list(ctx.part_shaped_overrides))
     selection = FingerBuilder(trapezoid).stage.selection
     design = trapezoid.design.with_values({"B": selection.B, "t": selection.t})
     scenes["trapezoid"] = Evaluator(trapezoid, Executor(n_jobs=1)).specs(design)[
-        : max(1, min(ENGINE_TRAPEZOID_TRIALS, ctx.n_trials // 2))]
+        : max(1, min(ENGINE_TRAPEZOID_TRIALS, ctx.n_trials // 2))
+    ]
     section = {}
     for scene, specs in scenes.items():
         times: dict[str, list[float]] = {"pybullet": [], "mujoco": []}
@@ -1039,8 +1119,10 @@ def _stage_engines(ctx: _Context) -> dict:
                 times[engine].append(_seconds(run_trials, specs, engine) / len(specs))
         best = {engine: min(values) for engine, values in times.items()}
         section[scene] = {
-            **{engine: {"seconds_per_trial": best[engine], "repeats": times[engine]}
-               for engine in times},
+            **{
+                engine: {"seconds_per_trial": best[engine], "repeats": times[engine]}
+                for engine in times
+            },
             "n_trials": len(specs),
             "ratio": best["mujoco"] / best["pybullet"],
         }
@@ -1071,10 +1153,15 @@ STAGES = (
         needs_optimization=True,
     ),
     Stage("engines", "per-trial cost of pybullet and MuJoCo", _stage_engines),
-    Stage("foreign_part", "first evaluation of a part from elsewhere, cold cache",
-          _stage_foreign_part),
-    Stage("search", "auto search vs coordinate search and a dense grid", _stage_search,
-          needs_optimization=True),
+    Stage(
+        "foreign_part", "first evaluation of a part from elsewhere, cold cache", _stage_foreign_part
+    ),
+    Stage(
+        "search",
+        "auto search vs coordinate search and a dense grid",
+        _stage_search,
+        needs_optimization=True,
+    ),
 )
 
 
@@ -1154,8 +1241,10 @@ def run_bench(
         )
     unknown = sorted(set(stages or ()) - {stage.name for stage in STAGES})
     if unknown:
-        raise ValueError(f"The 'stages' parameter of run_bench must name stages of "
-                         f"{[stage.name for stage in STAGES]}. Got {unknown}.")
+        raise ValueError(
+            f"The 'stages' parameter of run_bench must name stages of "
+            f"{[stage.name for stage in STAGES]}. Got {unknown}."
+        )
     path = _resolve_task_path(task_path)
     ctx = _Context(
         task_path=path,
@@ -1433,8 +1522,7 @@ def peak_rss_mb(children_peaks_kib: Sequence[Sequence[int]] = ()) -> dict:
     """
     _shutdown_worker_pool()
     process = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / _MB
-    largest_child = max((max(sample, default=0) for sample in children_peaks_kib),
-                        default=0) / _MB
+    largest_child = max((max(sample, default=0) for sample in children_peaks_kib), default=0) / _MB
     workers = max((sum(sample) for sample in children_peaks_kib), default=0) / _MB
     if workers == 0.0:
         largest_child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / _MB
@@ -1607,8 +1695,7 @@ def _live_children_peaks_kib() -> list[int]:
             status = Path(f"/proc/{pid}/status").read_text()
         except OSError:  # exited meanwhile
             continue
-        peaks += [int(line.split()[1]) for line in status.splitlines()
-                  if line.startswith("VmHWM:")]
+        peaks += [int(line.split()[1]) for line in status.splitlines() if line.startswith("VmHWM:")]
     return peaks
 
 

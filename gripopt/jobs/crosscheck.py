@@ -70,14 +70,21 @@ class CrosscheckResult(JobResult):
         rows = []
         for item in self.designs:
             a, b = (item.evaluations[engine] for engine in ENGINE_PAIR)
-            rows.append([f"{item.design.family} {item.design.describe()}",
-                         int(item.confusion.sum()), f"{item.agreement:.3f}",
-                         f"{item.kappa:.3f}", f"{item.held_agreement:.3f}",
-                         f"{item.position_difference[0] * 1e3:.3f} / "
-                         f"{item.position_difference[1] * 1e3:.3f}",
-                         f"{math.degrees(item.rotation_difference[0]):.2f} / "
-                         f"{math.degrees(item.rotation_difference[1]):.2f}",
-                         f"{a.objective:.3f}", f"{b.objective:.3f}"])
+            rows.append(
+                [
+                    f"{item.design.family} {item.design.describe()}",
+                    int(item.confusion.sum()),
+                    f"{item.agreement:.3f}",
+                    f"{item.kappa:.3f}",
+                    f"{item.held_agreement:.3f}",
+                    f"{item.position_difference[0] * 1e3:.3f} / "
+                    f"{item.position_difference[1] * 1e3:.3f}",
+                    f"{math.degrees(item.rotation_difference[0]):.2f} / "
+                    f"{math.degrees(item.rotation_difference[1]):.2f}",
+                    f"{a.objective:.3f}",
+                    f"{b.objective:.3f}",
+                ]
+            )
         return rows
 
     def _slice_display(self):
@@ -104,23 +111,27 @@ class CrosscheckResult(JobResult):
                 f"{item.position_difference[0] * 1e3:.3f} mm, p95 "
                 f"{item.position_difference[1] * 1e3:.3f} mm; rotation median "
                 f"{math.degrees(item.rotation_difference[0]):.2f} deg, p95 "
-                f"{math.degrees(item.rotation_difference[1]):.2f} deg")
+                f"{math.degrees(item.rotation_difference[1]):.2f} deg"
+            )
             lines.append("  index    pybullet   mujoco")
             for key in (*a.indices, "f"):
                 va = a.objective if key == "f" else a.indices[key]
                 vb = b.objective if key == "f" else b.indices[key]
                 lines.append(f"  {key:6s} {va:9.3f} {vb:9.3f}")
         result = self.crosscheck
-        lines.append(f"all designs: agreement {result.total_agreement:.3f}, held-or-lost "
-                     f"agreement {result.total_held_agreement:.3f}; MuJoCo's wall time per "
-                     f"trial {result.cost_ratio:.2f}x pybullet's")
+        lines.append(
+            f"all designs: agreement {result.total_agreement:.3f}, held-or-lost "
+            f"agreement {result.total_held_agreement:.3f}; MuJoCo's wall time per "
+            f"trial {result.cost_ratio:.2f}x pybullet's"
+        )
         if self.slice is not None:
             s = self.slice
             unit, factor, rho = self._slice_display()
-            lines.append(f"slice {s.variable}: Spearman {rho}; best "
-                         + ", ".join(f"{e} {v / factor:g} {unit}" for e, v in s.best.items())
-                         + (" (same grid point)" if s.same_choice
-                            else " (different grid points)"))
+            lines.append(
+                f"slice {s.variable}: Spearman {rho}; best "
+                + ", ".join(f"{e} {v / factor:g} {unit}" for e, v in s.best.items())
+                + (" (same grid point)" if s.same_choice else " (different grid points)")
+            )
         return "\n".join(lines)
 
     def tables(self) -> dict[str, list[dict]]:
@@ -128,23 +139,30 @@ class CrosscheckResult(JobResult):
 
         designs = []
         for item in self.designs:
-            row = {"design": f"{item.design.family} {item.design.describe()}",
-                   "trials": int(item.confusion.sum()), "agreement": item.agreement,
-                   "kappa": item.kappa, "held_agreement": item.held_agreement,
-                   "position_difference_median_m": item.position_difference[0],
-                   "position_difference_p95_m": item.position_difference[1],
-                   "rotation_difference_median_rad": item.rotation_difference[0],
-                   "rotation_difference_p95_rad": item.rotation_difference[1]}
+            row = {
+                "design": f"{item.design.family} {item.design.describe()}",
+                "trials": int(item.confusion.sum()),
+                "agreement": item.agreement,
+                "kappa": item.kappa,
+                "held_agreement": item.held_agreement,
+                "position_difference_median_m": item.position_difference[0],
+                "position_difference_p95_m": item.position_difference[1],
+                "rotation_difference_median_rad": item.rotation_difference[0],
+                "rotation_difference_p95_rad": item.rotation_difference[1],
+            }
             for engine in ENGINE_PAIR:
                 row[f"f_{engine}"] = item.evaluations[engine].objective
             designs.append(row)
         tables = {"designs": designs}
         if self.slice is not None:
             s = self.slice
-            tables["slice"] = [{s.variable: float(v),
-                                **{engine: float(s.objective[engine][i])
-                                   for engine in ENGINE_PAIR}}
-                               for i, v in enumerate(s.values)]
+            tables["slice"] = [
+                {
+                    s.variable: float(v),
+                    **{engine: float(s.objective[engine][i]) for engine in ENGINE_PAIR},
+                }
+                for i, v in enumerate(s.values)
+            ]
         return tables
 
     def report(self) -> tuple[list[tuple[str, bytes]], dict]:
@@ -155,25 +173,60 @@ class CrosscheckResult(JobResult):
         from gripopt.report import crosscheck_plots, plots
 
         result, task = self.crosscheck, self.task
-        titles = [f"{d.design.describe()}\nagree {d.agreement:.2f}, kappa {d.kappa:.2f}"
-                  for d in result.designs]
-        images = [("Outcomes: pybullet (rows) against MuJoCo (columns)", plots.figure_png_bytes(
-            crosscheck_plots.plot_confusion([d.confusion for d in result.designs], titles,
-                                            TRIAL_STATUSES)))]
-        tables = [("Per design", ["design", "trials", "agreement", "kappa",
-                                  "held-or-lost agreement", "pose diff median / p95 (mm)",
-                                  "rotation diff median / p95 (deg)", "f pybullet",
-                                  "f mujoco"], self._rows())]
+        titles = [
+            f"{d.design.describe()}\nagree {d.agreement:.2f}, kappa {d.kappa:.2f}"
+            for d in result.designs
+        ]
+        images = [
+            (
+                "Outcomes: pybullet (rows) against MuJoCo (columns)",
+                plots.figure_png_bytes(
+                    crosscheck_plots.plot_confusion(
+                        [d.confusion for d in result.designs], titles, TRIAL_STATUSES
+                    )
+                ),
+            )
+        ]
+        tables = [
+            (
+                "Per design",
+                [
+                    "design",
+                    "trials",
+                    "agreement",
+                    "kappa",
+                    "held-or-lost agreement",
+                    "pose diff median / p95 (mm)",
+                    "rotation diff median / p95 (deg)",
+                    "f pybullet",
+                    "f mujoco",
+                ],
+                self._rows(),
+            )
+        ]
         if result.slice is not None:
             s = result.slice
             unit, factor, rho = self._slice_display()
-            images.append((f"Objective along the {s.variable} slice (Spearman {rho})",
-                           plots.figure_png_bytes(crosscheck_plots.plot_slice(
-                               s.values, s.objective, s.variable, unit, 1 / factor))))
-            tables.append((f"Slice of {s.variable}", [f"{s.variable} ({unit})", *ENGINE_PAIR],
-                           [[f"{v / factor:g}",
-                             *(f"{s.objective[e][i]:.3f}" for e in ENGINE_PAIR)]
-                            for i, v in enumerate(s.values)]))
+            images.append(
+                (
+                    f"Objective along the {s.variable} slice (Spearman {rho})",
+                    plots.figure_png_bytes(
+                        crosscheck_plots.plot_slice(
+                            s.values, s.objective, s.variable, unit, 1 / factor
+                        )
+                    ),
+                )
+            )
+            tables.append(
+                (
+                    f"Slice of {s.variable}",
+                    [f"{s.variable} ({unit})", *ENGINE_PAIR],
+                    [
+                        [f"{v / factor:g}", *(f"{s.objective[e][i]:.3f}" for e in ENGINE_PAIR)]
+                        for i, v in enumerate(s.values)
+                    ],
+                )
+            )
         document = {
             "title": f"gripopt — {task.name}: pybullet beside MuJoCo",
             "summary": [
@@ -274,8 +327,17 @@ def crosscheck(
     if out is not None:
         check_writable(Path(out))
     with make_executor(jobs, backend, scheduler) as executor:
-        result = _crosscheck_task(task, resolved, _designs_given(designs), concepts, trials,
-                                  slice, overrides, out, executor)
+        result = _crosscheck_task(
+            task,
+            resolved,
+            _designs_given(designs),
+            concepts,
+            trials,
+            slice,
+            overrides,
+            out,
+            executor,
+        )
     return _with_files(result, out, json)
 
 
@@ -308,24 +370,34 @@ def _designs_given(designs) -> list:
     return list(designs)
 
 
-def _crosscheck_task(source, task, given, concepts, trials, slice_variable, overrides, out,
-                     executor) -> CrosscheckResult:
+def _crosscheck_task(
+    source, task, given, concepts, trials, slice_variable, overrides, out, executor
+) -> CrosscheckResult:
     """One task's crosscheck on ``executor`` (``source`` as given, ``task`` resolved)."""
     from gripopt.evidence.crosscheck import crosscheck as crosscheck_engines
     from gripopt.task import Design, parse_design_values
 
     texts = [_design_text(d) for d in given]
-    chosen = [d if isinstance(d, Design) else parse_design_values(text, task)
-              for d, text in zip(given, texts)]
+    chosen = [
+        d if isinstance(d, Design) else parse_design_values(text, task)
+        for d, text in zip(given, texts)
+    ]
     if not chosen and not concepts:
         chosen = [task.design]
     try:
-        numbers = crosscheck_engines(task, chosen, executor, n_trials=trials,
-                                     slice_variable=slice_variable, with_concepts=concepts)
+        numbers = crosscheck_engines(
+            task,
+            chosen,
+            executor,
+            n_trials=trials,
+            slice_variable=slice_variable,
+            with_concepts=concepts,
+        )
     except ValueError as error:
         raise JobError(str(error)) from None
-    command = _command([_source_path(source, task)], overrides, texts, concepts, trials,
-                       slice_variable, out)
+    command = _command(
+        [_source_path(source, task)], overrides, texts, concepts, trials, slice_variable, out
+    )
     return CrosscheckResult(task, numbers, command)
 
 
@@ -386,12 +458,17 @@ class CrosscheckTotal(JobResult):
         from gripopt.evidence.crosscheck import agreement_of
 
         held = round(self.total_held_agreement * self.n_trials)
-        parts = ", ".join(f"{r.task.name} {same} of {n}" for r in self.results
-                          for same, n in [agreement_of(r.designs)])
-        return (f"all tasks ({self.n_trials} trials): agreement {self.total_agreement:.3f} "
-                f"({self.n_agreeing} of {self.n_trials}: {parts}), held-or-lost agreement "
-                f"{self.total_held_agreement:.3f} ({held} of {self.n_trials}); MuJoCo's wall "
-                f"time per trial {self.cost_ratio:.2f}x pybullet's")
+        parts = ", ".join(
+            f"{r.task.name} {same} of {n}"
+            for r in self.results
+            for same, n in [agreement_of(r.designs)]
+        )
+        return (
+            f"all tasks ({self.n_trials} trials): agreement {self.total_agreement:.3f} "
+            f"({self.n_agreeing} of {self.n_trials}: {parts}), held-or-lost agreement "
+            f"{self.total_held_agreement:.3f} ({held} of {self.n_trials}); MuJoCo's wall "
+            f"time per trial {self.cost_ratio:.2f}x pybullet's"
+        )
 
     def summary(self) -> str:
         blocks = [f"task: {r.task.name} ({r.task.source})\n{r.summary()}" for r in self.results]
@@ -404,15 +481,26 @@ class CrosscheckTotal(JobResult):
 
         designs, tasks = [], []
         for result in self.results:
-            designs += [{"task": result.task.name, **row}
-                        for row in result.tables()["designs"]]
+            designs += [{"task": result.task.name, **row} for row in result.tables()["designs"]]
             same, n = agreement_of(result.designs)
-            tasks.append({"task": result.task.name, "trials": n, "agreeing": same,
-                          "agreement": same / max(1, n),
-                          "held_agreement": held_agreement_of(result.designs)})
-        tasks.append({"task": "all", "trials": self.n_trials, "agreeing": self.n_agreeing,
-                      "agreement": self.total_agreement,
-                      "held_agreement": self.total_held_agreement})
+            tasks.append(
+                {
+                    "task": result.task.name,
+                    "trials": n,
+                    "agreeing": same,
+                    "agreement": same / max(1, n),
+                    "held_agreement": held_agreement_of(result.designs),
+                }
+            )
+        tasks.append(
+            {
+                "task": "all",
+                "trials": self.n_trials,
+                "agreeing": self.n_agreeing,
+                "agreement": self.total_agreement,
+                "held_agreement": self.total_held_agreement,
+            }
+        )
         return {"designs": designs, "tasks": tasks}
 
     def document(self) -> dict:
@@ -484,8 +572,10 @@ def crosscheck_tasks(
     resolved = [resolve_task(task, overrides) for task in tasks]
     names = [task.name for task in resolved]
     if len(set(names)) != len(names):
-        raise JobError(f"crosscheck: the tasks must have different names (their reports go "
-                       f"to OUT/<name>/); got {', '.join(names)}")
+        raise JobError(
+            f"crosscheck: the tasks must have different names (their reports go "
+            f"to OUT/<name>/); got {', '.join(names)}"
+        )
     if trials is not None and trials < 1:
         raise JobError(f"--trials must be at least 1; got {trials}")
     given = _designs_given(designs)
@@ -497,24 +587,43 @@ def crosscheck_tasks(
                 if not isinstance(design, Design):
                     parse_design_values(_design_text(design), task)
                 elif design.family != task.design.family:
-                    raise TaskError(f"a {design.family} design is not of the task's "
-                                    f"{task.design.family} family")
+                    raise TaskError(
+                        f"a {design.family} design is not of the task's {task.design.family} family"
+                    )
             except TaskError as error:
                 errors.append(f"{task.name}: {error}")
                 continue
             chosen.append(design)
         if len(errors) == len(resolved):
-            raise JobError(f"--design {_design_text(design)!r} fits none of the tasks: "
-                           + "; ".join(errors))
+            raise JobError(
+                f"--design {_design_text(design)!r} fits none of the tasks: " + "; ".join(errors)
+            )
     if out is not None:
         check_writable(Path(out))
     with make_executor(jobs, backend, scheduler) as executor:
         results = tuple(
-            _crosscheck_task(source, task, chosen, concepts, trials, None, overrides,
-                             None if out is None else Path(out) / task.name, executor)
-            for source, task, chosen in zip(tasks, resolved, per_task))
-    command = _command([_source_path(s, t) for s, t in zip(tasks, resolved)], overrides,
-                       [_design_text(d) for d in given], concepts, trials, None, out)
+            _crosscheck_task(
+                source,
+                task,
+                chosen,
+                concepts,
+                trials,
+                None,
+                overrides,
+                None if out is None else Path(out) / task.name,
+                executor,
+            )
+            for source, task, chosen in zip(tasks, resolved, per_task)
+        )
+    command = _command(
+        [_source_path(s, t) for s, t in zip(tasks, resolved)],
+        overrides,
+        [_design_text(d) for d in given],
+        concepts,
+        trials,
+        None,
+        out,
+    )
     return _with_files(CrosscheckTotal(results, command), out, json)
 
 

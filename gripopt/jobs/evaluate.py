@@ -41,8 +41,10 @@ def index_table(evaluation, weights: dict[str, float]) -> str:
         lines.append(f"{key} {label:<13} {shown}  {weights[key]:6.3g}  {text}")
     lines.append(f"objective f      {evaluation.objective:6.3f}")
     fractions = evaluation.fractions
-    lines.append(f"S counts every held grasp: success {fractions['success']:.3f} + "
-                 f"misaligned {fractions['misaligned']:.3f}")
+    lines.append(
+        f"S counts every held grasp: success {fractions['success']:.3f} + "
+        f"misaligned {fractions['misaligned']:.3f}"
+    )
     return "\n".join(lines)
 
 
@@ -82,8 +84,9 @@ class EvaluationResult(JobResult):
         """The table of ``--trials-csv``: one row per trial, SI units in the header."""
         from gripopt.evaluation.evaluator import trials_csv
 
-        return trials_csv([r.as_dict() for r in self.evaluation.records],
-                          self.evaluation.collision_model)
+        return trials_csv(
+            [r.as_dict() for r in self.evaluation.records], self.evaluation.collision_model
+        )
 
     def write_json(self, path) -> Path:
         """Write the evaluation as JSON to ``path`` (``--json``); when the write fails the
@@ -101,8 +104,7 @@ class EvaluationResult(JobResult):
     def write(self, out) -> list[Path]:
         """Write ``evaluation.json`` and ``trials.csv`` into the directory ``out``."""
         out = check_writable(Path(out))
-        return [self.write_json(out / "evaluation.json"),
-                self.write_trials_csv(out / "trials.csv")]
+        return [self.write_json(out / "evaluation.json"), self.write_trials_csv(out / "trials.csv")]
 
     def summary(self) -> str:
         evaluation, design = self.evaluation, self.design
@@ -126,23 +128,31 @@ class EvaluationResult(JobResult):
         fallback = fallback_description(self.evaluation.collision_model)
         if fallback is None:
             return []
-        return [f"note: collision model {self.evaluation.collision_model}: the fingers "
-                f"were simulated on {fallback}, not on their exact pieces"]
+        return [
+            f"note: collision model {self.evaluation.collision_model}: the fingers "
+            f"were simulated on {fallback}, not on their exact pieces"
+        ]
 
     def _variant_lines(self) -> list[str]:
         if not self.variant_rows:
             return []
         width = max(len(name) for name in self.variant_names)
-        lines = ["per variant: held, A, rotation error after closure -> after motion "
-                 "(median over held trials)"]
+        lines = [
+            "per variant: held, A, rotation error after closure -> after motion "
+            "(median over held trials)"
+        ]
         for row in self.variant_rows:
             held = round(row.S * row.n_trials)
             errors = "—"
             if math.isfinite(row.rotation_close[1]):
-                errors = (f"{math.degrees(row.rotation_close[1]):.2f} deg -> "
-                          f"{math.degrees(row.rotation_motion[1]):.2f} deg")
-            lines.append(f"  {self.variant_names[row.variant]:<{width}}  "
-                         f"{held}/{row.n_trials}  A {row.A:.3f}  {errors}")
+                errors = (
+                    f"{math.degrees(row.rotation_close[1]):.2f} deg -> "
+                    f"{math.degrees(row.rotation_motion[1]):.2f} deg"
+                )
+            lines.append(
+                f"  {self.variant_names[row.variant]:<{width}}  "
+                f"{held}/{row.n_trials}  A {row.A:.3f}  {errors}"
+            )
         return lines
 
     def tables(self) -> dict[str, list[dict]]:
@@ -153,16 +163,19 @@ class EvaluationResult(JobResult):
         indices = []
         for key, label in INDEX_LABELS.items():
             interval = self.evaluation.intervals.get(key)
-            indices.append({
-                "index": key,
-                "label": label,
-                "value": self.evaluation.indices[key],
-                "weight": weights[key],
-                "low": interval[0] if interval else None,
-                "high": interval[1] if interval else None,
-            })
-        trials = trial_rows([r.as_dict() for r in self.evaluation.records],
-                            self.evaluation.collision_model)
+            indices.append(
+                {
+                    "index": key,
+                    "label": label,
+                    "value": self.evaluation.indices[key],
+                    "weight": weights[key],
+                    "low": interval[0] if interval else None,
+                    "high": interval[1] if interval else None,
+                }
+            )
+        trials = trial_rows(
+            [r.as_dict() for r in self.evaluation.records], self.evaluation.collision_model
+        )
         return {"indices": indices, "trials": trials}
 
 
@@ -260,10 +273,13 @@ def evaluate(
     wall = time.perf_counter() - start
     variants = {}
     if task.variants:
-        variants = dict(variant_rows=tuple(baseline_rows("design", evaluation, evaluator)),
-                        variant_names=variant_names(task))
-    result = EvaluationResult(task, evaluation, wall, len(evaluator.parts),
-                              evaluator.coverage_note(), **variants)
+        variants = dict(
+            variant_rows=tuple(baseline_rows("design", evaluation, evaluator)),
+            variant_names=variant_names(task),
+        )
+    result = EvaluationResult(
+        task, evaluation, wall, len(evaluator.parts), evaluator.coverage_note(), **variants
+    )
     files = []
     if json_path:
         files.append(result.write_json(json_path))

@@ -43,8 +43,9 @@ class ExportResult(JobResult):
 
         out = check_writable(Path(out))
         try:
-            return write_fingers(self.geometry, self.design, self.task, out,
-                                 units=units or self.units)
+            return write_fingers(
+                self.geometry, self.design, self.task, out, units=units or self.units
+            )
         except OSError as error:
             raise JobError(f"cannot write the fingers to {out} ({error.strerror})") from None
 
@@ -110,5 +111,7 @@ def export(
         return result
     written = result._write(out, units)
     return dataclasses.replace(
-        result, files=tuple(Path(out) / name for name in written.names),
-        printability=written.lines(task.gripper.min_wall))
+        result,
+        files=tuple(Path(out) / name for name in written.names),
+        printability=written.lines(task.gripper.min_wall),
+    )

@@ -77,13 +77,23 @@ def run_optimization(
     """The search of the task's design space (:func:`gripopt.search.run.run_search`,
     whose parameters these are), then the run directory's files, rebuilt from the store
     (finger STLs in ``units``: "mm", what slicers read, or "m")."""
-    summary = run_search(task, evaluator, store, root, method=method, resume=resume,
-                         on_point=on_point, on_trials=on_trials, on_leader=on_leader)
+    summary = run_search(
+        task,
+        evaluator,
+        store,
+        root,
+        method=method,
+        resume=resume,
+        on_point=on_point,
+        on_trials=on_trials,
+        on_leader=on_leader,
+    )
     if summary.status != "completed":
         return summary
     try:
-        files = write_outputs(store, summary.run_id, task, evaluator,
-                              wall_time=summary.wall_time, units=units)
+        files = write_outputs(
+            store, summary.run_id, task, evaluator, wall_time=summary.wall_time, units=units
+        )
     except OSError as error:
         run_dir = summary.run_dir
         rebuild = (
@@ -131,20 +141,24 @@ def tie_lines(ties: list[dict], points: list[dict], task: Task) -> list[str]:
     separate from the highest f, with f and the interval of its difference."""
     if len(ties) < 2:
         return []
-    lines = [f"{len(ties)} designs tie with the highest f on the whole trial set (paired "
-             "95 % interval of the difference contains 0); chosen among them: more compact "
-             "(K), then less material (V), then lower stress (T), each by more than "
-             f"{race.PREFERENCE_TOLERANCE:g}, then the higher f"]
+    lines = [
+        f"{len(ties)} designs tie with the highest f on the whole trial set (paired "
+        "95 % interval of the difference contains 0); chosen among them: more compact "
+        "(K), then less material (V), then lower stress (T), each by more than "
+        f"{race.PREFERENCE_TOLERANCE:g}, then the higher f"
+    ]
     for tie in ties:
         design = task.design.with_values(points[tie["index"]]["point"]["values"])
         low, high = tie["difference"]
-        lines.append(f"{design.describe()}: f {tie['objective']:.4f}, difference "
-                     f"[{low:+.4f}, {high:+.4f}]")
+        lines.append(
+            f"{design.describe()}: f {tie['objective']:.4f}, difference [{low:+.4f}, {high:+.4f}]"
+        )
     return lines
 
 
-def best_fragment(design: Design, document: dict, validation: dict | None = None,
-                  ties: Sequence[str] = ()) -> str:
+def best_fragment(
+    design: Design, document: dict, validation: dict | None = None, ties: Sequence[str] = ()
+) -> str:
     """``best.yaml``: a task-file fragment (``finger:``) that ``evaluate --design`` accepts,
     with the search's and the validation's figures as comments. The values read back
     bit for bit: the physics is sensitive to 0.1 µm, and a rounded design would not
@@ -189,7 +203,9 @@ def validation_lines(validation: dict | None) -> list[str]:
 
 
 def history_rows(
-    points: list[dict], variables: list[str], zero_reasons: dict[str, list[str]],
+    points: list[dict],
+    variables: list[str],
+    zero_reasons: dict[str, list[str]],
     collision_models: dict[str, str],
 ) -> list[dict]:
     """One row per point; ``zero_reasons`` maps an evaluation key to why its f = 0,
@@ -209,8 +225,9 @@ def history_rows(
     return rows
 
 
-def run_history(store: Store, run_id: str, task: Task, points: list[dict] | None = None
-                ) -> list[dict]:
+def run_history(
+    store: Store, run_id: str, task: Task, points: list[dict] | None = None
+) -> list[dict]:
     """The rows of a run's ``history.csv``: one per point, with why f = 0 where it is and
     the collision model each design was simulated on."""
     points = store.run_points(run_id) if points is None else points
@@ -233,8 +250,9 @@ def collision_model_of(document: dict) -> str:
 def fallback_lines(rows: list[dict]) -> list[str]:
     """A note on the points of a run's history simulated on a fallback collision model
     (none when every design ran on exact pieces)."""
-    models = Counter(row["collision model"] for row in rows
-                     if fallback_description(row["collision model"]))
+    models = Counter(
+        row["collision model"] for row in rows if fallback_description(row["collision model"])
+    )
     if not models:
         return []
     n_simulated = sum(1 for row in rows if row["collision model"])
@@ -276,8 +294,10 @@ def write_outputs(
     best_record = run.get("best") or {}
     validation = best_record.get("validation")
     ties = best_record.get("ties") or []
-    write_text_atomic(run_dir / "best.yaml", best_fragment(
-        design, document, validation, tie_lines(ties, points, task)))
+    write_text_atomic(
+        run_dir / "best.yaml",
+        best_fragment(design, document, validation, tie_lines(ties, points, task)),
+    )
     geometry = evaluator.geometry(design)
     fingers = write_fingers(geometry, design, task, run_dir / "fingers", run_dir, units=units)
     written = [run_dir / RESOLVED_TASK, run_dir / "best.yaml"]
@@ -303,8 +323,11 @@ def write_outputs(
                 f"A* = {sel.A * 1e6:.1f} mm² ≥ Amin {sel.Amin * 1e6:.1f} mm², "
                 f"H = {sel.H * 1e3:.2f} mm",
             ),
-            ("stage 2", f"{run['method']} search of the design variables by the simulated "
-                        "objective, from (B*, t*)"),
+            (
+                "stage 2",
+                f"{run['method']} search of the design variables by the simulated "
+                "objective, from (B*, t*)",
+            ),
         ]
     rows = run_history(store, run_id, task, points)
     write_text_atomic(run_dir / "history.csv", _csv(rows))
@@ -322,12 +345,15 @@ def write_outputs(
     weights = task.objective.weights.as_dict()
     # The auto search's slices through its chosen design (on a fidelity step), else every
     # point on the whole set (a coordinate search's slices among them).
-    auto_slices = [e["point"] for e in points
-                   if e["point"].get("slice_variable") and e["point"].get("n_trials")]
-    whole_set = [e["point"] for e in points
-                 if e["point"].get("n_trials") in (None, evaluator.n_samples)]
-    slices = plots.slices_data(auto_slices or whole_set, variables, weights,
-                               best_point["values"])
+    auto_slices = [
+        e["point"]
+        for e in points
+        if e["point"].get("slice_variable") and e["point"].get("n_trials")
+    ]
+    whole_set = [
+        e["point"] for e in points if e["point"].get("n_trials") in (None, evaluator.n_samples)
+    ]
+    slices = plots.slices_data(auto_slices or whole_set, variables, weights, best_point["values"])
     slices_png = plots.figure_png_bytes(plots.plot_slices(slices))
     history_png = plots.figure_png_bytes(
         plots.plot_history(plots.history_data([e["point"] for e in points])).figure
@@ -339,22 +365,32 @@ def write_outputs(
     if race:
         from gripopt.report import search_plots
 
-        space = search_plots.design_space_data([e["point"] for e in points], variables,
-                                               best_point["values"], [t["index"] for t in ties])
+        space = search_plots.design_space_data(
+            [e["point"] for e in points],
+            variables,
+            best_point["values"],
+            [t["index"] for t in ties],
+        )
         space_png = plots.figure_png_bytes(search_plots.plot_design_space(space))
-        race_png = plots.figure_png_bytes(search_plots.plot_race(
-            search_plots.race_data(race, [e["point"] for e in points])))
+        race_png = plots.figure_png_bytes(
+            search_plots.plot_race(search_plots.race_data(race, [e["point"] for e in points]))
+        )
         write_bytes_atomic(run_dir / "plots" / "design_space.png", space_png)
         write_bytes_atomic(run_dir / "plots" / "race.png", race_png)
         written += [run_dir / "plots" / "design_space.png", run_dir / "plots" / "race.png"]
         search_images = [
-            ("Every evaluated design, coloured by f (large dots: on the whole trial set); "
-             "the ties ringed, the chosen design starred", space_png),
-            ("The race: each contender's f with its 95 % interval at each fidelity step "
-             "(red: dropped as worse than the leader)", race_png),
+            (
+                "Every evaluated design, coloured by f (large dots: on the whole trial set); "
+                "the ties ringed, the chosen design starred",
+                space_png,
+            ),
+            (
+                "The race: each contender's f with its 95 % interval at each fidelity step "
+                "(red: dropped as worse than the leader)",
+                race_png,
+            ),
         ]
-    grasp_png, finger_png = _best_design_pictures(task, evaluator, design, geometry,
-                                                  fingers.meshes)
+    grasp_png, finger_png = _best_design_pictures(task, evaluator, design, geometry, fingers.meshes)
     write_bytes_atomic(run_dir / "plots" / "grasp.png", grasp_png)
     write_bytes_atomic(run_dir / "plots" / "finger.png", finger_png)
 
@@ -378,8 +414,11 @@ def write_outputs(
                 + ", ".join(format_si(v, "length") for v in task.grasp.position)
                 + "; rotation "
                 + ", ".join(format_si(v, "angle") for v in task.grasp.rotation)
-                + (" (planned: grasp: auto)" if "planning_seed" in (task.raw.get("grasp") or {})
-                   else ""),
+                + (
+                    " (planned: grasp: auto)"
+                    if "planning_seed" in (task.raw.get("grasp") or {})
+                    else ""
+                ),
             ),
             ("finger family", design.family),
             ("method", run["method"]),
@@ -400,8 +439,13 @@ def write_outputs(
         + [("warning", text) for text in evaluator.fingers.stage1_bound_warnings()]
         + [("why f = 0", text) for text in document.get("zero_reasons", ())]
         + (
-            [("stopped early", "every design of the first batch (slice, simplex, "
-              "population or screen) scored f = 0")]
+            [
+                (
+                    "stopped early",
+                    "every design of the first batch (slice, simplex, "
+                    "population or screen) scored f = 0",
+                )
+            ]
             if best_record.get("stop_reason") == "zero_objective"
             else []
         )
@@ -413,11 +457,16 @@ def write_outputs(
         ],
         "indices": _index_rows(document, weights),
         "images": [
-            ("The best fingers with the part seated at its grasp pose: the contact region "
-             "in orange, the mount's holes and the main dimensions labelled; right, the left "
-             "finger's inner face seen along the closing axis", grasp_png),
-            ("The best finger, cut through its middle (y = 0), its design variables "
-             "labelled", finger_png),
+            (
+                "The best fingers with the part seated at its grasp pose: the contact region "
+                "in orange, the mount's holes and the main dimensions labelled; right, the left "
+                "finger's inner face seen along the closing axis",
+                grasp_png,
+            ),
+            (
+                "The best finger, cut through its middle (y = 0), its design variables labelled",
+                finger_png,
+            ),
         ]
         + stage_images
         + [
@@ -432,8 +481,10 @@ def write_outputs(
                 (f"fingers/{name}", f"printable finger part, STL in {STL_UNIT_NAMES[units]}")
                 for name in fingers.checks
             ),
-            (f"fingers/{PRINT_SHEET}", "how to print each part: orientation, overhangs, "
-                                       "thinnest wall, volume and mass"),
+            (
+                f"fingers/{PRINT_SHEET}",
+                "how to print each part: orientation, overhangs, thinnest wall, volume and mass",
+            ),
             ("", f"finger volume {format_si(geometry.volume, 'volume')} each"),
             ("gripper.urdf", "two-finger gripper with these fingers (SI, meshes scaled)"),
             ("best.yaml", "the best design as a task-file fragment"),
@@ -444,20 +495,26 @@ def write_outputs(
     }
     html.write_report(report, run_dir / "report.html")
     written += [run_dir / name for name in ("history.csv", "trials.csv")]
-    written += [run_dir / "plots" / name
-                for name in ("slices.png", "history.png", "grasp.png", "finger.png")]
+    written += [
+        run_dir / "plots" / name
+        for name in ("slices.png", "history.png", "grasp.png", "finger.png")
+    ]
     return [*written, run_dir / "report.html"]
 
 
 def _slices_caption(race: list, auto_slices: list[dict]) -> str:
     """The report's caption of ``plots/slices.png``: which slices it draws."""
     if auto_slices:
-        return (f"Slices of the design space through the chosen design, on the first "
-                f"{auto_slices[0]['n_trials']} trials of the set (cutout paper, Fig. 4)")
+        return (
+            f"Slices of the design space through the chosen design, on the first "
+            f"{auto_slices[0]['n_trials']} trials of the set (cutout paper, Fig. 4)"
+        )
     if race:
-        return ("f of every design on the whole trial set against each variable, the "
-                "chosen design marked (a sweep or factorial set has no cheaper step to "
-                "slice on)")
+        return (
+            "f of every design on the whole trial set against each variable, the "
+            "chosen design marked (a sweep or factorial set has no cheaper step to "
+            "slice on)"
+        )
     return "Slices of the design space (cutout paper, Fig. 4)"
 
 
@@ -469,8 +526,9 @@ def _collision_model_text(model: str) -> str:
     return f"{model} (the best design's: a fallback, {fallback})"
 
 
-def _best_design_pictures(task: Task, evaluator: Evaluator, design: Design, geometry,
-                          printed: dict):
+def _best_design_pictures(
+    task: Task, evaluator: Evaluator, design: Design, geometry, printed: dict
+):
     """PNGs of the best fingers with the part seated between them (a shaded view and
     one along the closing axis, the mount's holes, the contact region and the main
     dimensions labelled) and of the finger's section with its design variables;
@@ -496,14 +554,22 @@ def _best_design_pictures(task: Task, evaluator: Evaluator, design: Design, geom
     elif "left.stl" in printed:  # nominal_cut: rigid fingers, no insert
         sides = [printed["left.stl"], printed["right.stl"]]
     else:
-        sides = [trimesh.util.concatenate([printed[f"{side}_base.stl"],
-                                           printed[f"{side}_insert.stl"]])
-                 for side in ("left", "right")]
+        sides = [
+            trimesh.util.concatenate([printed[f"{side}_base.stl"], printed[f"{side}_insert.stl"]])
+            for side in ("left", "right")
+        ]
     bounds = np.asarray(sides[0].bounds)
-    marks = [grasp_picture.HoleMark(_hole_label(hole), tuple(hole.centre(bounds)),
-                                    tuple(hole.direction()), hole.diameter) for hole in holes]
+    marks = [
+        grasp_picture.HoleMark(
+            _hole_label(hole), tuple(hole.centre(bounds)), tuple(hole.direction()), hole.diameter
+        )
+        for hole in holes
+    ]
     picture = grasp_picture.grasp_picture_data(
-        sides[0], sides[1], evaluator.fingers.nominal, holes=marks,
+        sides[0],
+        sides[1],
+        evaluator.fingers.nominal,
+        holes=marks,
         title=f"{design.family} fingers with the part at its grasp pose",
     )
     grasp_png = plots.figure_png_bytes(grasp_picture.plot_grasp_picture(picture))
@@ -523,12 +589,20 @@ def _index_rows(document: dict, weights: dict[str, float]) -> list[tuple[str, st
     misaligned, and f."""
     rows = []
     for k, v in _ordered(document["indices"]):
-        rows.append((f"{k} {INDEX_LABELS[k]}", "n/a" if v is None else f"{v:.3f}",
-                     f"{weights[k]:g}", _interval_text(document["intervals"].get(k))))
+        rows.append(
+            (
+                f"{k} {INDEX_LABELS[k]}",
+                "n/a" if v is None else f"{v:.3f}",
+                f"{weights[k]:g}",
+                _interval_text(document["intervals"].get(k)),
+            )
+        )
         if k == "S":
-            rows += [(f"  of which {status}", f"{document['fractions'][status]:.3f}", "", "")
-                     for status in ("success", "misaligned")
-                     if status in document.get("fractions", {})]
+            rows += [
+                (f"  of which {status}", f"{document['fractions'][status]:.3f}", "", "")
+                for status in ("success", "misaligned")
+                if status in document.get("fractions", {})
+            ]
     return rows + [("objective f", f"{document['objective']:.4f}", "", "")]
 
 
@@ -565,8 +639,15 @@ def rebuild_outputs(
     from gripopt.evaluation.parallel import Executor
 
     with Store(store_path) as store, Executor(n_jobs=1) as executor:
-        return write_outputs(store, run_id, task, Evaluator(task, executor),
-                             wall_time=wall_time, units=units, run_dir=run_dir)
+        return write_outputs(
+            store,
+            run_id,
+            task,
+            Evaluator(task, executor),
+            wall_time=wall_time,
+            units=units,
+            run_dir=run_dir,
+        )
 
 
 @dataclass(frozen=True, repr=False, kw_only=True)
@@ -674,8 +755,9 @@ class RunResult(JobResult, RunSummary):
                 f"{self.resume_command}"
             )
         out = check_writable(Path(out))
-        return rebuild_outputs(self.store, self.run_id, self.task, out, units=self.units,
-                               wall_time=self.wall_time)
+        return rebuild_outputs(
+            self.store, self.run_id, self.task, out, units=self.units, wall_time=self.wall_time
+        )
 
 
 def optimize(
@@ -768,13 +850,18 @@ def optimize(
     check_output_root(root)
     # The same settings, or the resumed run would not be this one (it resumes by them).
     source = given.source if isinstance(given, Task) else given
-    resume_command = shlex.join([
-        "gripopt", "optimize", str(source), "--resume",
-        *(["--out", str(out)] if out else []),
-        *(["--method", method] if method else []),
-        *(["--engine", engine] if engine else []),
-        *(argument for override in overrides for argument in ("--set", override)),
-    ])
+    resume_command = shlex.join(
+        [
+            "gripopt",
+            "optimize",
+            str(source),
+            "--resume",
+            *(["--out", str(out)] if out else []),
+            *(["--method", method] if method else []),
+            *(["--engine", engine] if engine else []),
+            *(argument for override in overrides for argument in ("--set", override)),
+        ]
+    )
     with make_executor(jobs, backend, scheduler) as executor, Store(root) as store:
         evaluator = Evaluator(task, executor)
         total = 0
@@ -792,12 +879,23 @@ def optimize(
             counter.update()
 
         summary = run_optimization(
-            task, evaluator, store, root, method=method, resume=resume, units=units,
-            on_point=point_seen, on_leader=on_leader, on_trials=on_trials,
+            task,
+            evaluator,
+            store,
+            root,
+            method=method,
+            resume=resume,
+            units=units,
+            on_point=point_seen,
+            on_leader=on_leader,
+            on_trials=on_trials,
         )
         history = tuple(run_history(store, summary.run_id, task))
-        ties = tie_lines((store.get_run(summary.run_id).get("best") or {}).get("ties") or [],
-                         store.run_points(summary.run_id), task)
+        ties = tie_lines(
+            (store.get_run(summary.run_id).get("best") or {}).get("ties") or [],
+            store.run_points(summary.run_id),
+            task,
+        )
     return RunResult(
         **{field.name: getattr(summary, field.name) for field in dataclasses.fields(summary)},
         task=task,
@@ -808,5 +906,6 @@ def optimize(
         ties=tuple(ties),
         fallbacks=tuple(fallback_lines(list(history))),
         printability=print_sheet_lines(summary.run_dir / "fingers", task.gripper.min_wall)
-        if summary.status == "completed" else (),
+        if summary.status == "completed"
+        else (),
     )

@@ -109,8 +109,12 @@ class ReplayResult(JobResult):
         return "\n".join(lines)
 
     def tables(self) -> dict[str, list[dict]]:
-        return {"frames": [{"frame": i, "time_s": t, "phase": phase}
-                           for i, (t, phase) in enumerate(zip(self.times, self.phases))]}
+        return {
+            "frames": [
+                {"frame": i, "time_s": t, "phase": phase}
+                for i, (t, phase) in enumerate(zip(self.times, self.phases))
+            ]
+        }
 
 
 def replay(
@@ -188,8 +192,9 @@ def replay(
         status = _scored_status(evaluator, chosen, trial)
         size = max(part.max_radius for part in evaluator.parts)
         moments = []
-        rendered = render_trial(spec, n_frames=frames, camera_distance=max(0.06, 12 * size),
-                                moments=moments)
+        rendered = render_trial(
+            spec, n_frames=frames, camera_distance=max(0.06, 12 * size), moments=moments
+        )
     moments = moments or [(0.0, (0, 0, 0))]
     phases = [_phase(position, spec) for _, position in moments]
     captioned_frames = tuple(

@@ -10,8 +10,17 @@ from gripopt.jobs._base import JobError, JobResult, check_writable
 
 #: The columns of ``RunsResult.tables()["runs"]`` (the store's run rows, without the
 #: settings and the best-design document).
-RUN_COLUMNS = ("run_id", "task", "date", "method", "status", "best_objective", "n_points",
-               "run_dir", "is_current_code")
+RUN_COLUMNS = (
+    "run_id",
+    "task",
+    "date",
+    "method",
+    "status",
+    "best_objective",
+    "n_points",
+    "run_dir",
+    "is_current_code",
+)
 
 
 def is_current_code(run: dict) -> bool:
@@ -55,8 +64,15 @@ class RunsResult(JobResult):
     def tables(self) -> dict[str, list[dict]]:
         """``runs``: run_id, task, date (UTC ISO), method, status, best_objective (f, None
         until finished), n_points, run_dir, is_current_code (made by this code)."""
-        return {"runs": [{**{name: run.get(name) for name in RUN_COLUMNS[:-1]},
-                          "is_current_code": is_current_code(run)} for run in self.runs]}
+        return {
+            "runs": [
+                {
+                    **{name: run.get(name) for name in RUN_COLUMNS[:-1]},
+                    "is_current_code": is_current_code(run),
+                }
+                for run in self.runs
+            ]
+        }
 
 
 def runs(out="results") -> RunsResult:

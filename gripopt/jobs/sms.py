@@ -94,8 +94,9 @@ class SMSResult(JobResult):
     def _write(self, out, units: str | None):
         """:meth:`write`'s paths, and the fingers' printability lines."""
         out = check_writable(Path(out))
-        written = write_fingers(self.geometry, self.design, self.task, out,
-                                units=units or self.units)
+        written = write_fingers(
+            self.geometry, self.design, self.task, out, units=units or self.units
+        )
         write_stage1(self.stage, out)
         paths = [out / name for name in (*written.names, *STAGE1_FILES)]
         return paths, written.lines(self.task.gripper.min_wall)
@@ -115,9 +116,14 @@ class SMSResult(JobResult):
     def tables(self) -> dict[str, list[dict]]:
         grid = self.selection.grid
         cells = [
-            {"B_m": float(grid.B[i]), "t_m": float(grid.t[i]), "A_m2": float(grid.A[i]),
-             "area_left_m2": float(grid.area_left[i]),
-             "area_right_m2": float(grid.area_right[i]), "reason": str(grid.reasons[i])}
+            {
+                "B_m": float(grid.B[i]),
+                "t_m": float(grid.t[i]),
+                "A_m2": float(grid.A[i]),
+                "area_left_m2": float(grid.area_left[i]),
+                "area_right_m2": float(grid.area_right[i]),
+                "reason": str(grid.reasons[i]),
+            }
             for i in range(len(grid.B))
         ]
         return {"cells": cells}
@@ -162,15 +168,16 @@ def _stage1(task: Task, builder: FingerBuilder | None, units: str) -> SMSResult:
     geometry_time = time.perf_counter() - start
     problem = builder.mount_problem(geometry)
     if problem is not None:
-        raise SMSError(f"{task.source}: the fingers at stage 1's (B*, t*) = "
-                       f"({design.B * 1e3:.2f} mm, {design.t * 1e3:.2f} mm): {problem}")
-    return SMSResult(task, stage, design, geometry, units, geometry_time,
-                     tuple(builder.stage1_bound_warnings()))
+        raise SMSError(
+            f"{task.source}: the fingers at stage 1's (B*, t*) = "
+            f"({design.B * 1e3:.2f} mm, {design.t * 1e3:.2f} mm): {problem}"
+        )
+    return SMSResult(
+        task, stage, design, geometry, units, geometry_time, tuple(builder.stage1_bound_warnings())
+    )
 
 
-
-def sms(task, *, out=None, units: str = "mm", engine: str | None = None,
-        overrides=()) -> SMSResult:
+def sms(task, *, out=None, units: str = "mm", engine: str | None = None, overrides=()) -> SMSResult:
     """Stage 1 of part-shaped (SMS) fingers: the envelope of the part and its worn
     variants over the pose bounds, the most compact feasible (B, t), the finger sized by
     stiffness, and with ``out`` the printable base and insert STLs.

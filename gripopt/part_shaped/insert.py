@@ -372,8 +372,9 @@ def _check_undercut_free(solid: manifold3d.Manifold, x_top: float, step: str):
     return solid
 
 
-def _shadow(region: manifold3d.Manifold, x_top: float, step: str
-            ) -> tuple[manifold3d.Manifold, bool]:
+def _shadow(
+    region: manifold3d.Manifold, x_top: float, step: str
+) -> tuple[manifold3d.Manifold, bool]:
     """Everything from ``region``'s lowest x up to ``x_top``, column by column (exact).
 
     The union of the sweeps up to the plane x = x_top of the region's lower surface:
@@ -544,8 +545,9 @@ def _body_pieces(solid: manifold3d.Manifold) -> tuple[np.ndarray, ...]:
     try:
         return exact_convex_pieces(solid, MAX_EXACT_PIECES)
     except GeometryError as error:  # the design's to score 0, not the run's end
-        raise GeometryError(f"the finger body could not be cut into convex pieces: "
-                            f"{error}") from None
+        raise GeometryError(
+            f"the finger body could not be cut into convex pieces: {error}"
+        ) from None
 
 
 def _slot(slot, cavity, blank, B, z_range, x_top, tag) -> manifold3d.Manifold | None:
@@ -572,7 +574,17 @@ def _slot(slot, cavity, blank, B, z_range, x_top, tag) -> manifold3d.Manifold | 
 
 
 def _sms_side(
-    nominal, envelope, B, t, b, H, z_range, print_resolution, key_depth, key_clearance, tag,
+    nominal,
+    envelope,
+    B,
+    t,
+    b,
+    H,
+    z_range,
+    print_resolution,
+    key_depth,
+    key_clearance,
+    tag,
     slot=None,
 ) -> FingerSide:
     T = H + t + b
@@ -745,9 +757,18 @@ def nominal_cut_fingers(
     GeometryError
         If a manifold3d step fails (the message names the step).
     """
-    sides = [nominal_cut_finger_side(nominal, side, B=B, t=t, thickness=thickness,
-                                     finger_length=finger_length, tcp_offset=tcp_offset)
-             for side in SIDES]
+    sides = [
+        nominal_cut_finger_side(
+            nominal,
+            side,
+            B=B,
+            t=t,
+            thickness=thickness,
+            finger_length=finger_length,
+            tcp_offset=tcp_offset,
+        )
+        for side in SIDES
+    ]
     return join_sides(*sides, finger_length=finger_length, tcp_offset=tcp_offset)
 
 
@@ -782,8 +803,9 @@ def _side_frame(mesh: trimesh.Trimesh, side: str, what: str) -> manifold3d.Manif
 
 def _check_side(function: str, side: str) -> str:
     if side not in SIDES:
-        raise ValueError(f"The 'side' parameter of {function} must be 'left' or 'right'. "
-                         f"Got {side!r}.")
+        raise ValueError(
+            f"The 'side' parameter of {function} must be 'left' or 'right'. Got {side!r}."
+        )
     return side
 
 
@@ -856,9 +878,18 @@ def sms_fingers(
     GeometryError
         If a manifold3d step fails or gives an invalid solid (the message names it).
     """
-    parameters = dict(B=B, t=t, b=b, H=H, finger_length=finger_length, tcp_offset=tcp_offset,
-                      print_resolution=print_resolution, key_depth=key_depth,
-                      key_clearance=key_clearance, slot=slot)
+    parameters = dict(
+        B=B,
+        t=t,
+        b=b,
+        H=H,
+        finger_length=finger_length,
+        tcp_offset=tcp_offset,
+        print_resolution=print_resolution,
+        key_depth=key_depth,
+        key_clearance=key_clearance,
+        slot=slot,
+    )
     sides = [sms_finger_side(nominal, envelope, side, **parameters) for side in SIDES]
     return join_sides(*sides, finger_length=finger_length, tcp_offset=tcp_offset)
 
@@ -895,8 +926,9 @@ def sms_finger_side(
     hull = _side_frame(envelope, side, "SMS envelope")
     if slot is not None and slot[0] <= 0:
         slot = None
-    return _sms_side(part, hull, B, t, b, H, z_range, print_resolution, key_depth,
-                     key_clearance, side, slot)
+    return _sms_side(
+        part, hull, B, t, b, H, z_range, print_resolution, key_depth, key_clearance, side, slot
+    )
 
 
 def undercut_free(

@@ -251,8 +251,17 @@ class GraspList(list):
         outside a friction cone (the faces would squeeze the part out).
     """
 
-    def __init__(self, grasps, *, planning_time, step, n_candidates, n_feasible,
-                 friction=DEFAULT_FRICTION, n_outside_cone=0):
+    def __init__(
+        self,
+        grasps,
+        *,
+        planning_time,
+        step,
+        n_candidates,
+        n_feasible,
+        friction=DEFAULT_FRICTION,
+        n_outside_cone=0,
+    ):
         super().__init__(grasps)
         self.planning_time = float(planning_time)
         self.step = float(step)
@@ -541,8 +550,9 @@ def _nominal_quality(
     return quality, cone_angles(closing, normals_left, normals_right)
 
 
-def cone_angles(closing: np.ndarray, normals_left: np.ndarray, normals_right: np.ndarray
-                ) -> np.ndarray:
+def cone_angles(
+    closing: np.ndarray, normals_left: np.ndarray, normals_right: np.ndarray
+) -> np.ndarray:
     """(k, 2) angles, rad, between the closing direction ((3,) or (k, 3), unit) and the
     face normal at the left and right contact (each (k, 3), unit, either orientation).
 
@@ -571,8 +581,9 @@ def wedge_angle(normals_left: np.ndarray, normals_right: np.ndarray) -> np.ndarr
 # Exact kinematic close (nominal and perturbed poses of the shortlisted candidates)
 
 
-def _close(surface: _Surface, tcp_from_parts: np.ndarray, gripper: _Gripper, support: bool,
-           friction: float):
+def _close(
+    surface: _Surface, tcp_from_parts: np.ndarray, gripper: _Gripper, support: bool, friction: float
+):
     """Close the fingers at given part poses on the points themselves.
 
     Parameters
@@ -857,8 +868,9 @@ def plan_grasps(
                 else np.zeros((0, 4, 4)),
             ]
         )
-        quality, contacts, width, angles, wedges = _close(surface, poses, gripper, support,
-                                                          friction)
+        quality, contacts, width, angles, wedges = _close(
+            surface, poses, gripper, support, friction
+        )
         if quality[0] <= 0:
             n_outside_cone += bool(angles[0].max() > cone)  # the exact close's own test
             continue
@@ -1044,6 +1056,9 @@ def with_planned_grasp(task: Task) -> tuple[Task, Grasp | None]:
         rotation=tuple(float(v) for v in best.rotation),
     )
     raw = copy.deepcopy(task.raw)
-    raw["grasp"] = {**best.to_fragment(), "support": task.grasp.support,
-                    "planning_seed": task.grasp.planning_seed}
+    raw["grasp"] = {
+        **best.to_fragment(),
+        "support": task.grasp.support,
+        "planning_seed": task.grasp.planning_seed,
+    }
     return dataclasses.replace(task, grasp=grasp, raw=raw), best

@@ -11,8 +11,12 @@ from matplotlib.figure import Figure
 ENGINE_STYLES = {"pybullet": ("tab:blue", "o-"), "mujoco": ("tab:orange", "s--")}
 
 
-def plot_confusion(matrices: Sequence[np.ndarray], titles: Sequence[str],
-                   statuses: Sequence[str], fig: Figure | None = None) -> Figure:
+def plot_confusion(
+    matrices: Sequence[np.ndarray],
+    titles: Sequence[str],
+    statuses: Sequence[str],
+    fig: Figure | None = None,
+) -> Figure:
     """One confusion matrix per design: trials by outcome, pybullet rows, MuJoCo columns."""
     n = max(1, len(matrices))
     fig = fig or Figure(figsize=(3.2 * n + 0.5, 3.6), layout="constrained")
@@ -22,8 +26,15 @@ def plot_confusion(matrices: Sequence[np.ndarray], titles: Sequence[str],
         ax.imshow(matrix, cmap="Blues")
         for (i, j), count in np.ndenumerate(matrix):
             if count:
-                ax.text(j, i, str(count), ha="center", va="center", fontsize=8,
-                        color="white" if count > matrix.max() / 2 else "black")
+                ax.text(
+                    j,
+                    i,
+                    str(count),
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="white" if count > matrix.max() / 2 else "black",
+                )
         ax.set_xticks(range(len(statuses)), short, fontsize=7)
         ax.set_yticks(range(len(statuses)), short, fontsize=7)
         ax.set_xlabel("MuJoCo")
@@ -32,8 +43,14 @@ def plot_confusion(matrices: Sequence[np.ndarray], titles: Sequence[str],
     return fig
 
 
-def plot_slice(values: np.ndarray, objective: dict[str, np.ndarray], variable: str,
-               unit: str, scale: float, fig: Figure | None = None) -> Figure:
+def plot_slice(
+    values: np.ndarray,
+    objective: dict[str, np.ndarray],
+    variable: str,
+    unit: str,
+    scale: float,
+    fig: Figure | None = None,
+) -> Figure:
     """The objective f along the slice of ``variable`` on each engine (values × scale in
     ``unit``)."""
     fig = fig or Figure(figsize=(5.5, 3.6), layout="constrained")

@@ -77,21 +77,30 @@ def plot_finger_section(data: FingerSection, ax: Axes | None = None) -> Axes:
     for name, segments in data.segments.items():
         colour = PART_COLOURS.get(name, "tab:gray")
         for i, segment in enumerate(segments):
-            ax.plot(segment[:, 0], segment[:, 1], color=colour, lw=1.2,
-                    label=name if i == 0 else None)
+            ax.plot(
+                segment[:, 0], segment[:, 1], color=colour, lw=1.2, label=name if i == 0 else None
+            )
     if data.slot is not None and data.slot[0] > 0:
         d, w, centre = data.slot
         arrow = dict(arrowstyle="<->", lw=0.8)
-        ax.annotate("", (-d, centre + w / 2 + 1.0), (0.0, centre + w / 2 + 1.0),
-                    arrowprops=arrow)
+        ax.annotate("", (-d, centre + w / 2 + 1.0), (0.0, centre + w / 2 + 1.0), arrowprops=arrow)
         ax.text(-d / 2, centre + w / 2 + 1.5, "d", ha="center", fontsize=9)
         if w > 0:
-            ax.annotate("", (-d - 0.6, centre - w / 2), (-d - 0.6, centre + w / 2),
-                        arrowprops=arrow)
+            ax.annotate(
+                "", (-d - 0.6, centre - w / 2), (-d - 0.6, centre + w / 2), arrowprops=arrow
+            )
             ax.text(-d - 1.0, centre, "w", ha="right", va="center", fontsize=9)
-    ax.text(1.04, 0.5, "\n".join(data.labels), transform=ax.transAxes, ha="left",
-            va="center", fontsize=9, family="monospace",
-            bbox=dict(boxstyle="round", facecolor="white", alpha=0.9))
+    ax.text(
+        1.04,
+        0.5,
+        "\n".join(data.labels),
+        transform=ax.transAxes,
+        ha="left",
+        va="center",
+        fontsize=9,
+        family="monospace",
+        bbox=dict(boxstyle="round", facecolor="white", alpha=0.9),
+    )
     points = np.concatenate([s.reshape(-1, 2) for s in data.segments.values() if len(s)])
     low, high = points[:, 1].min(), points[:, 1].max()
     centre = data.slot[2] if data.slot is not None else 0.0
@@ -110,4 +119,3 @@ def slot_of(design_values: Mapping[str, float], family: str, cut_position: float
     if family != "cutout" or design_values.get("d", 0.0) <= 0:
         return None
     return (design_values["d"], design_values["w"], cut_position)
-

@@ -31,8 +31,16 @@ from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d import proj3d
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-__all__ = ["CONTACT_COLOUR", "FINGER_COLOUR", "PART_COLOUR", "GraspPicture", "HoleMark",
-           "grasp_picture_data", "plot_grasp_picture", "seat_offsets"]
+__all__ = [
+    "CONTACT_COLOUR",
+    "FINGER_COLOUR",
+    "PART_COLOUR",
+    "GraspPicture",
+    "HoleMark",
+    "grasp_picture_data",
+    "plot_grasp_picture",
+    "seat_offsets",
+]
 
 #: Face colours (RGB, 0–1) before shading: light, so that shading has room to darken.
 FINGER_COLOUR = (0.45, 0.65, 0.95)
@@ -189,14 +197,20 @@ def _closest_hit(target: trimesh.Trimesh, origins: np.ndarray, direction: np.nda
         points = origins[np.repeat(chunk, counts.astype(np.intp))]
         corners = triangles[:, :, 1:] - points[:, None, 1:]  # y–z, relative to the ray
         # twice the signed areas opposite each corner; their sum is the triangle's
-        weights = np.stack([_cross_2d(corners[:, 1], corners[:, 2]),
-                            _cross_2d(corners[:, 2], corners[:, 0]),
-                            _cross_2d(corners[:, 0], corners[:, 1])], axis=1)
+        weights = np.stack(
+            [
+                _cross_2d(corners[:, 1], corners[:, 2]),
+                _cross_2d(corners[:, 2], corners[:, 0]),
+                _cross_2d(corners[:, 0], corners[:, 1]),
+            ],
+            axis=1,
+        )
         area = weights.sum(axis=1)
         # a face edge-on to the ray is skipped: its neighbours are hit at the same place
         flat = np.abs(area) <= 1e-12 * np.abs(weights).sum(axis=1) + 1e-300
-        inside = ~flat & np.all(weights * np.sign(area)[:, None]
-                                >= -1e-9 * np.abs(area)[:, None], axis=1)
+        inside = ~flat & np.all(
+            weights * np.sign(area)[:, None] >= -1e-9 * np.abs(area)[:, None], axis=1
+        )
         if not inside.any():
             continue
         x = np.einsum("ij,ij->i", weights[inside], triangles[inside, :, 0]) / area[inside]
@@ -275,8 +289,9 @@ def _surface_distances(part: trimesh.Trimesh, points: np.ndarray, reach) -> np.n
     half = np.minimum(reach, nearest_vertex)
     tree, triangles = part.triangles_tree, part.triangles
     for chunk in np.array_split(np.arange(len(points)), -(-len(points) // POINTS_PER_QUERY)):
-        ids, counts = tree.intersection_v(points[chunk] - half[chunk, None],
-                                          points[chunk] + half[chunk, None])
+        ids, counts = tree.intersection_v(
+            points[chunk] - half[chunk, None], points[chunk] + half[chunk, None]
+        )
         ids, owners = ids.astype(np.intp), np.repeat(chunk, counts.astype(np.intp))
         # bounded memory however many candidates a point has
         for start in range(0, len(ids), PAIRS_PER_BATCH):
@@ -288,8 +303,9 @@ def _surface_distances(part: trimesh.Trimesh, points: np.ndarray, reach) -> np.n
             lengths = np.linalg.norm(closest - points[owner], axis=1)
             # owners come sorted: reduce each point's run (ufunc.at is far slower)
             starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
-            found[owner[starts]] = np.minimum(found[owner[starts]],
-                                              np.minimum.reduceat(lengths, starts))
+            found[owner[starts]] = np.minimum(
+                found[owner[starts]], np.minimum.reduceat(lengths, starts)
+            )
     found = np.minimum(found, nearest_vertex)  # a vertex is a surface point too
     found[found > reach] = np.inf
     return found
@@ -335,15 +351,13 @@ def _refined_near(
         # subdivide puts the 4 children of each split face last; only they can newly
         # straddle, the rest kept their size and their distance
         check = np.zeros(len(faces), dtype=bool)
-        check[len(faces) - 4 * len(index):] = True
+        check[len(faces) - 4 * len(index) :] = True
     if len(faces) == len(mesh.faces):
         return mesh
     return trimesh.Trimesh(vertices, faces, process=False)
 
 
-def _contact_faces(
-    finger: trimesh.Trimesh, part: trimesh.Trimesh, distance: float
-) -> np.ndarray:
+def _contact_faces(finger: trimesh.Trimesh, part: trimesh.Trimesh, distance: float) -> np.ndarray:
     """(n_faces,) bool: the face centroid is within ``distance`` of the part's surface
     (unsigned: a face deeper than that inside the part is not marked)."""
     centroids = finger.triangles_center
@@ -417,18 +431,27 @@ def grasp_picture_data(
 
     seated = []
     for mesh, matrix in ((left, _left_matrix(s_left)), (right, _right_matrix(s_right))):
-        moved = _refined_near(_moved(mesh, matrix), part, contact_distance,
-                              contact_resolution)
+        moved = _refined_near(_moved(mesh, matrix), part, contact_distance, contact_resolution)
         seated.append((moved, _contact_faces(moved, part, contact_distance)))
     (left_tcp, contact_left), (right_tcp, contact_right) = seated
 
     extents = left.bounds[1] - left.bounds[0]
     dimensions = {"L": float(extents[2]), "B": float(extents[1]), "H": float(extents[0])}
-    placed = (_holes_in_tcp(holes, _left_matrix(s_left))
-              + _holes_in_tcp(holes, _right_matrix(s_right)))
-    return GraspPicture(left_tcp, right_tcp, part, contact_left, contact_right,
-                        tuple(placed), dimensions, (s_left, s_right), title,
-                        float(contact_distance))
+    placed = _holes_in_tcp(holes, _left_matrix(s_left)) + _holes_in_tcp(
+        holes, _right_matrix(s_right)
+    )
+    return GraspPicture(
+        left_tcp,
+        right_tcp,
+        part,
+        contact_left,
+        contact_right,
+        tuple(placed),
+        dimensions,
+        (s_left, s_right),
+        title,
+        float(contact_distance),
+    )
 
 
 # --- drawing ----------------------------------------------------------------------------
@@ -453,8 +476,10 @@ def _polygons(piece, view):
 
 
 def _finger_pieces(mesh, contact):
-    return [(mesh, ~contact, FINGER_COLOUR, 1.0, AMBIENT),
-            (mesh, contact, CONTACT_COLOUR, 1.0, CONTACT_AMBIENT)]
+    return [
+        (mesh, ~contact, FINGER_COLOUR, 1.0, AMBIENT),
+        (mesh, contact, CONTACT_COLOUR, 1.0, CONTACT_AMBIENT),
+    ]
 
 
 def _draw_pieces(ax, pieces, view, zorder=1, linewidth=0.7):
@@ -466,9 +491,13 @@ def _draw_pieces(ax, pieces, view, zorder=1, linewidth=0.7):
     # thin contact band); a translucent face gets none, they would show its triangulation
     edgecolours = facecolours.copy()
     edgecolours[facecolours[:, 3] < 1.0, 3] = 0.0
-    collection = Poly3DCollection(np.concatenate([triangles for triangles, _ in drawn]),
-                                  facecolors=facecolours, edgecolors=edgecolours,
-                                  linewidths=linewidth, zorder=zorder)
+    collection = Poly3DCollection(
+        np.concatenate([triangles for triangles, _ in drawn]),
+        facecolors=facecolours,
+        edgecolors=edgecolours,
+        linewidths=linewidth,
+        zorder=zorder,
+    )
     ax.add_collection3d(collection)
     return collection
 
@@ -479,7 +508,8 @@ def _cut(mesh, faces, low, high):
     for normal, origin in zip(np.vstack([np.eye(3)[1:], -np.eye(3)[1:]]), (low, low, high, high)):
         if len(faces):
             vertices, faces = trimesh.intersections.slice_faces_plane(
-                vertices, faces, normal, origin)[:2]
+                vertices, faces, normal, origin
+            )[:2]
     return trimesh.Trimesh(vertices, faces, process=False)
 
 
@@ -490,10 +520,13 @@ def _oblique_view(data: GraspPicture) -> _View:
     below = _View(-OBLIQUE_VIEW.elev, OBLIQUE_VIEW.azim, (x, y, -z))
 
     def seen(view):
-        return sum(float(np.clip(mesh.face_normals[contact] @ _eye(view), 0.0, None)
-                         @ mesh.area_faces[contact])
-                   for mesh, contact in ((data.left, data.contact_left),
-                                         (data.right, data.contact_right)))
+        return sum(
+            float(
+                np.clip(mesh.face_normals[contact] @ _eye(view), 0.0, None)
+                @ mesh.area_faces[contact]
+            )
+            for mesh, contact in ((data.left, data.contact_left), (data.right, data.contact_right))
+        )
 
     return below if seen(below) > 1.5 * seen(OBLIQUE_VIEW) else OBLIQUE_VIEW
 
@@ -519,8 +552,10 @@ def _frame_axes(ax, low, high, view):
     ax.set_proj_type("ortho")
     # the marks go over the meshes: a hidden hole's ring should still show
     ax.computed_zorder = False
-    for axis, label in zip((ax.xaxis, ax.yaxis, ax.zaxis),
-                           ("x, closing (mm)", "y, across (mm)", "z, along finger (mm)")):
+    for axis, label in zip(
+        (ax.xaxis, ax.yaxis, ax.zaxis),
+        ("x, closing (mm)", "y, across (mm)", "z, along finger (mm)"),
+    ):
         axis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 5, 10]))
         axis.set_label_text(label, fontsize=8)
         axis.set_pane_color((0.96, 0.96, 0.96, 1.0))
@@ -543,15 +578,23 @@ def _mark_holes(ax, holes, view, low, high):
     for label, centre, axis, diameter in holes:
         ring = _ring(centre, axis, diameter)
         seen = float(axis @ eye) < 0.0  # drilled against the view: its mouth faces us
-        ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], color=HOLE_COLOUR, lw=1.3,
-                ls="-" if seen else HIDDEN, zorder=10)
+        ax.plot(
+            ring[:, 0],
+            ring[:, 1],
+            ring[:, 2],
+            color=HOLE_COLOUR,
+            lw=1.3,
+            ls="-" if seen else HIDDEN,
+            zorder=10,
+        )
         # point at a hole whose mouth is seen, if any has that label
         if label not in labelled or (seen and not labelled[label][1]):
             labelled[label] = (centre * _M_TO_MM, seen)
     if not labelled:
         return
-    corners = np.array([[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1])
-                        for z in (low[2], high[2])])
+    corners = np.array(
+        [[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1]) for z in (low[2], high[2])]
+    )
     column = float(_axes_fraction(ax, corners)[:, 0].max()) + 0.04
     names = list(labelled)
     points = _axes_fraction(ax, np.array([labelled[name][0] for name in names]))
@@ -563,11 +606,17 @@ def _mark_holes(ax, holes, view, low, high):
         heights.append((index, height))
     for index, height in heights:
         ax.annotate(
-            names[index], xy=points[index], xycoords="axes fraction",
-            xytext=(column, height), textcoords="axes fraction", ha="left", va="center",
-            fontsize=8, color=HOLE_COLOUR, zorder=11,
-            arrowprops=dict(arrowstyle="-", color=HOLE_COLOUR, lw=0.7, shrinkA=1,
-                            shrinkB=4),
+            names[index],
+            xy=points[index],
+            xycoords="axes fraction",
+            xytext=(column, height),
+            textcoords="axes fraction",
+            ha="left",
+            va="center",
+            fontsize=8,
+            color=HOLE_COLOUR,
+            zorder=11,
+            arrowprops=dict(arrowstyle="-", color=HOLE_COLOUR, lw=0.7, shrinkA=1, shrinkB=4),
         )
 
 
@@ -580,13 +629,17 @@ def _dimension(ax, start, end, offset, text, **text_style):
     ax.plot(*np.column_stack([a, b]), **style)
     for base, tip in ((start, a), (end, b)):
         ax.plot(*np.column_stack([base + 0.2 * offset, tip + 0.3 * offset]), **style)
-    ax.plot(*np.column_stack([a, b]), ls="none", marker="o", ms=2.0, color="0.15",
-            zorder=10)
+    ax.plot(*np.column_stack([a, b]), ls="none", marker="o", ms=2.0, color="0.15", zorder=10)
     middle = 0.5 * (a + b) + 0.45 * offset
     text_style = {"ha": "center", "va": "center", **text_style}
-    ax.text(*middle, text, fontsize=8, zorder=11, **text_style,
-            bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="0.7",
-                      lw=0.5, alpha=0.9))
+    ax.text(
+        *middle,
+        text,
+        fontsize=8,
+        zorder=11,
+        **text_style,
+        bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="0.7", lw=0.5, alpha=0.9),
+    )
 
 
 def _bounds_mm(meshes) -> tuple[np.ndarray, np.ndarray]:
@@ -606,12 +659,11 @@ def _dimension_finger(ax, data: GraspPicture):
     (x0, y0, z0), (x1, y1, z1) = data.left.bounds * _M_TO_MM
     gap = _dimension_gap(data)
     dims = {key: value * _M_TO_MM for key, value in data.dimensions.items()}
-    _dimension(ax, (x0, y0, z0), (x0, y0, z1), (-gap, 0.0, 0.0), f"L {dims['L']:.4g} mm",
-               zdir="z")
-    _dimension(ax, (x0, y0, z0), (x0, y1, z0), (0.0, 0.0, -gap), f"B {dims['B']:.4g} mm",
-               va="top")
-    _dimension(ax, (x0, y0, z1), (x1, y0, z1), (0.0, 0.0, gap), f"H {dims['H']:.4g} mm",
-               va="bottom")
+    _dimension(ax, (x0, y0, z0), (x0, y0, z1), (-gap, 0.0, 0.0), f"L {dims['L']:.4g} mm", zdir="z")
+    _dimension(ax, (x0, y0, z0), (x0, y1, z0), (0.0, 0.0, -gap), f"B {dims['B']:.4g} mm", va="top")
+    _dimension(
+        ax, (x0, y0, z1), (x1, y0, z1), (0.0, 0.0, gap), f"H {dims['H']:.4g} mm", va="bottom"
+    )
 
 
 def _draw_along_x(ax, data: GraspPicture) -> list[str]:
@@ -622,25 +674,45 @@ def _draw_along_x(ax, data: GraspPicture) -> list[str]:
     low[1:] = np.maximum(low[1:], (centre[1:] - half) * _M_TO_MM)
     high[1:] = np.minimum(high[1:], (centre[1:] + half) * _M_TO_MM)
     window, every = (low / _M_TO_MM, high / _M_TO_MM), slice(None)
-    _draw_pieces(ax, [(_cut(data.left, ~data.contact_left, *window), every, FINGER_COLOUR,
-                       1.0, AMBIENT), (_cut(data.part, every, *window), every,
-                                       PART_COLOUR, ALONG_X_PART_ALPHA, AMBIENT)],
-                 ALONG_X_VIEW)
+    _draw_pieces(
+        ax,
+        [
+            (_cut(data.left, ~data.contact_left, *window), every, FINGER_COLOUR, 1.0, AMBIENT),
+            (_cut(data.part, every, *window), every, PART_COLOUR, ALONG_X_PART_ALPHA, AMBIENT),
+        ],
+        ALONG_X_VIEW,
+    )
     # drawn last (computed_zorder is off): neither the see-through part nor a misordered
     # finger face covers the contact faces, and their edges widen a band seen edge-on
-    _draw_pieces(ax, [(_cut(data.left, data.contact_left, *window), every, CONTACT_COLOUR,
-                       1.0, CONTACT_AMBIENT)], ALONG_X_VIEW, zorder=2, linewidth=1.2)
-    _frame_axes(ax, low - 0.03 * np.max(high - low), high + 0.03 * np.max(high - low),
-                ALONG_X_VIEW)
+    _draw_pieces(
+        ax,
+        [
+            (
+                _cut(data.left, data.contact_left, *window),
+                every,
+                CONTACT_COLOUR,
+                1.0,
+                CONTACT_AMBIENT,
+            )
+        ],
+        ALONG_X_VIEW,
+        zorder=2,
+        linewidth=1.2,
+    )
+    _frame_axes(ax, low - 0.03 * np.max(high - low), high + 0.03 * np.max(high - low), ALONG_X_VIEW)
     holes = data.holes[: len(data.holes) // 2]
-    inside = [bool(np.all((c[1:] >= window[0][1:]) & (c[1:] <= window[1][1:])))
-              for _, c, _, _ in holes]
+    inside = [
+        bool(np.all((c[1:] >= window[0][1:]) & (c[1:] <= window[1][1:]))) for _, c, _, _ in holes
+    ]
     _mark_holes(ax, [hole for hole, i in zip(holes, inside) if i], ALONG_X_VIEW, low, high)
     ax.set_xticks([])  # seen end-on, x has no extent to tick
     ax.set_xlabel("")
     ax.set_title("around the part: the left finger's inner face, seen along x", fontsize=9)
-    return [f"{label} (y {c[1] * _M_TO_MM + 0.0:.3g}, z {c[2] * _M_TO_MM + 0.0:.3g} mm)"
-            for (label, c, _, _), i in zip(holes, inside) if not i]  # + 0.0: no "-0"
+    return [
+        f"{label} (y {c[1] * _M_TO_MM + 0.0:.3g}, z {c[2] * _M_TO_MM + 0.0:.3g} mm)"
+        for (label, c, _, _), i in zip(holes, inside)
+        if not i
+    ]  # + 0.0: no "-0"
 
 
 def plot_grasp_picture(data: GraspPicture, figure: Figure | None = None) -> Figure:
@@ -661,38 +733,61 @@ def plot_grasp_picture(data: GraspPicture, figure: Figure | None = None) -> Figu
     along_x = figure.add_subplot(1, 2, 2, projection="3d")
 
     view = _oblique_view(data)
-    _draw_pieces(oblique, _finger_pieces(data.left, data.contact_left)
-                 + _finger_pieces(data.right, data.contact_right)
-                 + [(data.part, slice(None), PART_COLOUR, OBLIQUE_PART_ALPHA, AMBIENT)], view)
+    _draw_pieces(
+        oblique,
+        _finger_pieces(data.left, data.contact_left)
+        + _finger_pieces(data.right, data.contact_right)
+        + [(data.part, slice(None), PART_COLOUR, OBLIQUE_PART_ALPHA, AMBIENT)],
+        view,
+    )
     low, high = _bounds_mm([data.left, data.right, data.part])
     pad, reach = 0.03 * float(np.max(high - low)), 1.9 * _dimension_gap(data)
     # room for the dimension lines and their text outside the fingers
-    _frame_axes(oblique, np.minimum(low - pad, low - (reach, 0.0, reach)),
-                np.maximum(high + pad, high + (0.0, 0.0, reach)), view)
+    _frame_axes(
+        oblique,
+        np.minimum(low - pad, low - (reach, 0.0, reach)),
+        np.maximum(high + pad, high + (0.0, 0.0, reach)),
+        view,
+    )
     _mark_holes(oblique, data.holes, view, low, high)
     # the z axis on the left, leaving the right of the drawing to the hole labels
     for axis in (oblique.zaxis,) + ((oblique.xaxis, oblique.yaxis) if view.elev < 0 else ()):
         axis.set_ticks_position("lower")  # from below: x and y at the bottom too
         axis.set_label_position("lower")
     _dimension_finger(oblique, data)
-    oblique.set_title("seated on the part" + (", from below" if view.elev < 0 else ""),
-                      fontsize=9)
+    oblique.set_title("seated on the part" + (", from below" if view.elev < 0 else ""), fontsize=9)
     outside = _draw_along_x(along_x, data)
     if outside:
         box = along_x.get_position()
-        figure.text(0.5 * (box.x0 + box.x1), 0.15, "outside this view: " + "; ".join(outside),
-                    ha="center", va="top", fontsize=7, color=HOLE_COLOUR, wrap=True)
+        figure.text(
+            0.5 * (box.x0 + box.x1),
+            0.15,
+            "outside this view: " + "; ".join(outside),
+            ha="center",
+            va="top",
+            fontsize=7,
+            color=HOLE_COLOUR,
+            wrap=True,
+        )
 
-    handles = [Patch(facecolor=FINGER_COLOUR, label="finger"),
-               Patch(facecolor=CONTACT_COLOUR, label=f"contact (within "
-                     f"{data.contact_distance * _M_TO_MM:.2g} mm of the part)"),
-               Patch(facecolor=PART_COLOUR, label="part")]
+    handles = [
+        Patch(facecolor=FINGER_COLOUR, label="finger"),
+        Patch(
+            facecolor=CONTACT_COLOUR,
+            label=f"contact (within {data.contact_distance * _M_TO_MM:.2g} mm of the part)",
+        ),
+        Patch(facecolor=PART_COLOUR, label="part"),
+    ]
     if data.holes:
-        handles += [Line2D([], [], color=HOLE_COLOUR, lw=1.3, label="hole"),
-                    Line2D([], [], color=HOLE_COLOUR, lw=1.3, ls=HIDDEN,
-                           label="hole entered from the far side")]
-    figure.legend(handles=handles, loc="lower center", ncols=len(handles), fontsize=8,
-                  frameon=False)
+        handles += [
+            Line2D([], [], color=HOLE_COLOUR, lw=1.3, label="hole"),
+            Line2D(
+                [], [], color=HOLE_COLOUR, lw=1.3, ls=HIDDEN, label="hole entered from the far side"
+            ),
+        ]
+    figure.legend(
+        handles=handles, loc="lower center", ncols=len(handles), fontsize=8, frameon=False
+    )
     if data.title:
         figure.suptitle(data.title, fontsize=11)
     return figure

@@ -129,8 +129,10 @@ def grasps_data(
         labels=tuple(str(k + 1) for k in range(len(grasps))),
         triangles=np.stack(triangles),
         shades=np.stack(shades),
-        legend=tuple(f"{k + 1}: score {g.score:.2f}, width {g.width / MM:.1f} mm"
-                     for k, g in enumerate(grasps)),
+        legend=tuple(
+            f"{k + 1}: score {g.score:.2f}, width {g.width / MM:.1f} mm"
+            for k, g in enumerate(grasps)
+        ),
     )
 
 
@@ -162,16 +164,30 @@ def plot_grasps(data: GraspsData, fig: Figure | None = None) -> Figure:
     for view, ax in enumerate(fig.subplots(1, len(data.views))):
         horizontal, vertical = data.axes[view]
         grey = 0.45 + 0.45 * data.shades[view]  # lit faces light, edge-on faces dark
-        ax.add_collection(PolyCollection(data.triangles[view], facecolors=np.repeat(
-            grey[:, None], 3, axis=1), edgecolors="none", zorder=1))
+        ax.add_collection(
+            PolyCollection(
+                data.triangles[view],
+                facecolors=np.repeat(grey[:, None], 3, axis=1),
+                edgecolors="none",
+                zorder=1,
+            )
+        )
         ax.autoscale_view()
         for k, label in enumerate(data.labels):
             for finger in data.fingers[k, view]:
                 ax.plot(*finger.T, color=colours[k], linewidth=1.4, zorder=2)
             ax.plot(*data.contacts[k, view].T, "o--", color=colours[k], markersize=4, zorder=3)
-            ax.annotate(label, data.contacts[k, view][1], xytext=(6, 4),
-                        textcoords="offset points", color=colours[k], fontweight="bold",
-                        fontsize=11, path_effects=outline, zorder=4)
+            ax.annotate(
+                label,
+                data.contacts[k, view][1],
+                xytext=(6, 4),
+                textcoords="offset points",
+                color=colours[k],
+                fontweight="bold",
+                fontsize=11,
+                path_effects=outline,
+                zorder=4,
+            )
         ax.set_aspect("equal")
         ax.set_title(data.views[view])
         ax.set_xlabel(f"{names[horizontal]} (mm)")
@@ -180,6 +196,11 @@ def plot_grasps(data: GraspsData, fig: Figure | None = None) -> Figure:
         Line2D([], [], color=colours[k], marker="o", label=text)
         for k, text in enumerate(data.legend)
     ]
-    fig.legend(handles=handles, loc="outside lower center", ncols=min(3, len(handles)),
-               fontsize=8, title="grasps, best first: finger faces and contact points")
+    fig.legend(
+        handles=handles,
+        loc="outside lower center",
+        ncols=min(3, len(handles)),
+        fontsize=8,
+        title="grasps, best first: finger faces and contact points",
+    )
     return fig

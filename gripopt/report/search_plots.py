@@ -93,15 +93,16 @@ def design_space_data(
     return DesignSpaceData(
         names=names,
         units=tuple(unit for unit, _ in factors),
-        bounds=np.array([[v["lower"] / size, v["upper"] / size]
-                         for v, (_, size) in zip(variables, factors)], float),
+        bounds=np.array(
+            [[v["lower"] / size, v["upper"] / size] for v, (_, size) in zip(variables, factors)],
+            float,
+        ),
         values=values,
         objectives=np.array([p["objective"] for p in rows], float),
         n_trials=n_trials,
         is_whole_set=n_trials == full,
         chosen=None if chosen_values is None else display(chosen_values),
-        ties=np.array([display(points[i]["values"]) for i in tie_indices]
-                      ).reshape(-1, len(names)),
+        ties=np.array([display(points[i]["values"]) for i in tie_indices]).reshape(-1, len(names)),
     )
 
 
@@ -120,16 +121,36 @@ def plot_design_space(data: DesignSpaceData, fig: Figure | None = None) -> Figur
         ax = fig.add_subplot(n_rows, n_columns, position + 1)
         y = data.values[:, j] if n > 1 else data.objectives
         sizes = np.where(data.is_whole_set, 36.0, 10.0)
-        scatter = ax.scatter(data.values[:, i], y, c=data.objectives, s=sizes,
-                             cmap="viridis", vmin=0.0, vmax=max(1e-9, data.objectives.max(
-                                 initial=0.0)), edgecolors="none")
+        scatter = ax.scatter(
+            data.values[:, i],
+            y,
+            c=data.objectives,
+            s=sizes,
+            cmap="viridis",
+            vmin=0.0,
+            vmax=max(1e-9, data.objectives.max(initial=0.0)),
+            edgecolors="none",
+        )
         if len(data.ties):
-            ax.scatter(data.ties[:, i], data.ties[:, j] if n > 1 else np.zeros(len(data.ties)),
-                       s=110, facecolors="none", edgecolors="tab:red", linewidths=1.2,
-                       label="tied with the highest f")
+            ax.scatter(
+                data.ties[:, i],
+                data.ties[:, j] if n > 1 else np.zeros(len(data.ties)),
+                s=110,
+                facecolors="none",
+                edgecolors="tab:red",
+                linewidths=1.2,
+                label="tied with the highest f",
+            )
         if data.chosen is not None:
-            ax.scatter([data.chosen[i]], [data.chosen[j] if n > 1 else 0.0], marker="*",
-                       s=240, color="tab:red", edgecolors="black", label="chosen")
+            ax.scatter(
+                [data.chosen[i]],
+                [data.chosen[j] if n > 1 else 0.0],
+                marker="*",
+                s=240,
+                color="tab:red",
+                edgecolors="black",
+                label="chosen",
+            )
         ax.set_xlim(*data.bounds[i])
         ax.set_xlabel(f"{_symbol(data.names[i])} ({data.units[i]})")
         if n > 1:
@@ -172,8 +193,7 @@ class RaceData(NamedTuple):
     outcomes: tuple[str, ...]
 
 
-def race_data(steps: Sequence[Mapping[str, Any]], points: Sequence[Mapping[str, Any]]
-              ) -> RaceData:
+def race_data(steps: Sequence[Mapping[str, Any]], points: Sequence[Mapping[str, Any]]) -> RaceData:
     """The race figure's numbers from the stored race steps (``RaceStep.to_dict``) of the
     contenders that were compared (those dropped without a comparison are left out)."""
     points = [_as_dict(point) for point in points]
@@ -215,10 +235,15 @@ def plot_race(data: RaceData, fig: Figure | None = None) -> Figure:
                 # interval [0.382, 0.415] from just above it): a bar then starts at f.
                 below = max(0.0, data.objectives[row] - data.lows[row])
                 above = max(0.0, data.highs[row] - data.objectives[row])
-                ax.errorbar([data.n_trials[row]], [data.objectives[row]],
-                            yerr=[[below], [above]],
-                            fmt="o", markersize=4, capsize=2,
-                            color="tab:red" if dropped else "tab:blue")
+                ax.errorbar(
+                    [data.n_trials[row]],
+                    [data.objectives[row]],
+                    yerr=[[below], [above]],
+                    fmt="o",
+                    markersize=4,
+                    capsize=2,
+                    color="tab:red" if dropped else "tab:blue",
+                )
         ax.set_xscale("log", base=2)
         steps = np.unique(data.n_trials[mask])
         ax.set_xticks(steps, [str(k) for k in steps])

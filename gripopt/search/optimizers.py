@@ -515,10 +515,17 @@ def nelder_mead(
     n_variables = len(variables)
     max_evaluations = _check_int(max_evaluations, "max_evaluations", function, n_variables + 1)
     if not 0.0 < step < 1.0:
-        raise ValueError(f"The 'step' parameter of {function} must be a float in the range "
-                         f"(0, 1). Got {step!r} instead.")
-    run = _Run(variables, evaluate_batch, on_point, max_evaluations=max_evaluations,
-               zero_stop_after=n_variables + 1)
+        raise ValueError(
+            f"The 'step' parameter of {function} must be a float in the range "
+            f"(0, 1). Got {step!r} instead."
+        )
+    run = _Run(
+        variables,
+        evaluate_batch,
+        on_point,
+        max_evaluations=max_evaluations,
+        zero_stop_after=n_variables + 1,
+    )
     lowers = np.array([variable.lower for variable in variables])
     spans = np.array([variable.upper - variable.lower for variable in variables])
 

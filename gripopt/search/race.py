@@ -188,8 +188,11 @@ class Tie:
     difference: tuple[float, float]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"index": self.index, "objective": self.objective,
-                "difference": list(self.difference)}
+        return {
+            "index": self.index,
+            "objective": self.objective,
+            "difference": list(self.difference),
+        }
 
 
 @dataclass(frozen=True)
@@ -218,8 +221,9 @@ def _race_cost(n_designs: int, levels: Sequence[int], trial_cost: Callable[[int]
     return sum(n * trial_cost(k) for n, k in zip(_race_counts(n_designs, len(levels)), levels))
 
 
-def plan_screen(levels: Sequence[int], trial_cost: Callable[[int], int], budget: int,
-                n_axis: int = 0) -> ScreenPlan:
+def plan_screen(
+    levels: Sequence[int], trial_cost: Callable[[int], int], budget: int, n_axis: int = 0
+) -> ScreenPlan:
     """The largest global screen — a Sobol set of 2^m designs (at least ``MIN_SCREEN``)
     beside ``n_axis`` designs on the start's axes — whose race takes at most
     ``SCREEN_SHARE`` of ``budget`` (trials). The axes are left out
@@ -229,18 +233,28 @@ def plan_screen(levels: Sequence[int], trial_cost: Callable[[int], int], budget:
     n_screen = MIN_SCREEN
     while _race_cost(2 * n_screen + n_axis, levels, trial_cost) <= SCREEN_SHARE * budget:
         n_screen *= 2
-    return ScreenPlan(n_screen, _race_counts(n_screen + n_axis, len(levels)),
-                      _race_cost(n_screen + n_axis, levels, trial_cost),
-                      _race_cost(N_LOCAL, levels, trial_cost),
-                      sum(_race_counts(N_LOCAL, len(levels))), with_axes)
+    return ScreenPlan(
+        n_screen,
+        _race_counts(n_screen + n_axis, len(levels)),
+        _race_cost(n_screen + n_axis, levels, trial_cost),
+        _race_cost(N_LOCAL, levels, trial_cost),
+        sum(_race_counts(N_LOCAL, len(levels))),
+        with_axes,
+    )
 
 
 class _Race:
     """The history of an auto run: points at every fidelity, one cache per fidelity."""
 
-    def __init__(self, variables: tuple[Variable, ...], evaluate_at: EvaluateAt,
-                 resample_at: ResampleAt, trial_cost: Callable[[int], int],
-                 simulated: Simulated | None, on_point: OnPoint | None):
+    def __init__(
+        self,
+        variables: tuple[Variable, ...],
+        evaluate_at: EvaluateAt,
+        resample_at: ResampleAt,
+        trial_cost: Callable[[int], int],
+        simulated: Simulated | None,
+        on_point: OnPoint | None,
+    ):
         self.variables = variables
         self.names = tuple(v.name for v in variables)
         self.evaluate_at, self.resample_at = evaluate_at, resample_at
@@ -257,8 +271,9 @@ class _Race:
         # + 0.0 folds -0.0 into 0.0 so the two zeros are one design
         return tuple(round(float(values[name]), CACHE_DECIMALS) + 0.0 for name in self.names)
 
-    def evaluate(self, designs: Sequence[dict[str, float]], n_trials: int, stage: str
-                 ) -> list[Point]:
+    def evaluate(
+        self, designs: Sequence[dict[str, float]], n_trials: int, stage: str
+    ) -> list[Point]:
         """Evaluate designs at ``n_trials`` (new ones in one batch) and record points."""
         keys = [self.key(d) for d in designs]
         missing: dict[tuple[float, ...], dict[str, float]] = {}
@@ -271,23 +286,35 @@ class _Race:
             if len(returned) != len(requested):
                 raise ValueError(
                     f"evaluate_at must return one (objective, indices) per design. Got "
-                    f"{len(returned)} results for {len(requested)} designs instead.")
+                    f"{len(returned)} results for {len(requested)} designs instead."
+                )
             for key, values, (objective, indices) in zip(missing, requested, returned):
                 objective = float(objective)
                 if not math.isfinite(objective):
-                    raise ValueError(f"evaluate_at must return a finite objective. Got "
-                                     f"{objective!r} for the design {values} instead.")
+                    raise ValueError(
+                        f"evaluate_at must return a finite objective. Got "
+                        f"{objective!r} for the design {values} instead."
+                    )
                 self.cache[(n_trials, key)] = (values, objective, dict(indices or {}))
             self.n_evaluations += len(requested)
             # A design never simulated (outside the feasible set) costs nothing.
-            n_costly = sum(1 for values in requested
-                           if self.simulated is None or self.simulated(dict(values), n_trials))
+            n_costly = sum(
+                1
+                for values in requested
+                if self.simulated is None or self.simulated(dict(values), n_trials)
+            )
             self.n_trials_used += n_costly * self.trial_cost(n_trials)
         points = []
         for key in keys:
             values, objective, indices = self.cache[(n_trials, key)]
-            point = Point(index=len(self.history), values=values, objective=objective,
-                          indices=indices, stage=stage, n_trials=n_trials)
+            point = Point(
+                index=len(self.history),
+                values=values,
+                objective=objective,
+                indices=indices,
+                stage=stage,
+                n_trials=n_trials,
+            )
             self.history.append(point)
             points.append(point)
             if self.on_point is not None:
@@ -319,8 +346,9 @@ def _interval(samples: np.ndarray) -> tuple[float, float]:
     return float(low), float(high)
 
 
-def _paired(point: Point, samples: np.ndarray, leader: Point, leader_samples: np.ndarray
-            ) -> tuple[float, float]:
+def _paired(
+    point: Point, samples: np.ndarray, leader: Point, leader_samples: np.ndarray
+) -> tuple[float, float]:
     """Interval of f(point) - f(leader): the observed difference ± z times the standard
     error of the paired bootstrap differences.
 
@@ -419,8 +447,10 @@ def auto_search(
     budget = _check_int(budget, "budget", function, 1)
     levels = tuple(_check_int(k, "levels", function, 1) for k in levels)
     if not levels or list(levels) != sorted(set(levels)):
-        raise ValueError(f"The 'levels' parameter of {function} must be a non-empty, strictly "
-                         f"increasing sequence of int. Got {levels!r} instead.")
+        raise ValueError(
+            f"The 'levels' parameter of {function} must be a non-empty, strictly "
+            f"increasing sequence of int. Got {levels!r} instead."
+        )
     full = levels[-1]
     race = _Race(variables, evaluate_at, resample_at, trial_cost, simulated, on_point)
     lowers = np.array([v.lower for v in variables])
@@ -430,8 +460,11 @@ def auto_search(
     def sobol(n_designs: int, stream: int) -> np.ndarray:
         from scipy.stats import qmc
 
-        sampler = qmc.Sobol(d=len(variables), scramble=True,
-                            rng=np.random.default_rng(np.random.SeedSequence([seed, stream])))
+        sampler = qmc.Sobol(
+            d=len(variables),
+            scramble=True,
+            rng=np.random.default_rng(np.random.SeedSequence([seed, stream])),
+        )
         return sampler.random_base2(int(math.log2(n_designs)))
 
     def as_designs(rows: np.ndarray) -> list[dict[str, float]]:
@@ -448,8 +481,12 @@ def auto_search(
     designs = [start, *axes, *as_designs(lowers + unit * (uppers - lowers))]
     screened = _distinct(race.evaluate(designs, levels[0], f"screen {levels[0]} trials"), race)
     if all(p.objective == 0 for p in screened):
-        return Result(best=screened[0], history=tuple(race.history),
-                      n_evaluations=race.n_evaluations, stop_reason="zero_objective")
+        return Result(
+            best=screened[0],
+            history=tuple(race.history),
+            n_evaluations=race.n_evaluations,
+            stop_reason="zero_objective",
+        )
     _race_round(race, screened, levels, "screen", steps, on_leader)
 
     # 2. Refinement rounds around the best design on the whole set, while one fits: of
@@ -458,8 +495,10 @@ def auto_search(
     stop_reason = "budget"
     while True:
         n_local = N_LOCAL
-        while (n_local > MIN_LOCAL
-               and race.n_trials_used + _race_cost(n_local, levels, trial_cost) > budget):
+        while (
+            n_local > MIN_LOCAL
+            and race.n_trials_used + _race_cost(n_local, levels, trial_cost) > budget
+        ):
             n_local //= 2
         if race.n_trials_used + _race_cost(n_local, levels, trial_cost) > budget:
             break
@@ -471,8 +510,12 @@ def auto_search(
         unit = sobol(n_local, SCREEN_STREAM + round_number)
         name = f"refine {round_number}"
         used_before = race.n_trials_used
-        local = _distinct(race.evaluate(as_designs(low + unit * (high - low)), levels[0],
-                                        f"{name} {levels[0]} trials"), race)
+        local = _distinct(
+            race.evaluate(
+                as_designs(low + unit * (high - low)), levels[0], f"{name} {levels[0]} trials"
+            ),
+            race,
+        )
         _race_round(race, local, levels, name, steps, on_leader)
         empty_rounds = empty_rounds + 1 if race.n_trials_used == used_before else 0
         if empty_rounds == MAX_EMPTY_ROUNDS:
@@ -493,19 +536,30 @@ def auto_search(
         chosen = _preferred([race.history[t.index] for t in ties], preference)
     if on_leader is not None:
         on_leader(chosen, _interval(race.resampled([chosen], full)[0]), race.n_trials_used)
-    return Result(best=chosen, history=tuple(race.history), n_evaluations=race.n_evaluations,
-                  stop_reason=stop_reason, ties=tuple(ties), race=tuple(steps))
+    return Result(
+        best=chosen,
+        history=tuple(race.history),
+        n_evaluations=race.n_evaluations,
+        stop_reason=stop_reason,
+        ties=tuple(ties),
+        race=tuple(steps),
+    )
 
 
-def _race_round(race: _Race, alive: list[Point], levels: Sequence[int], name: str,
-                steps: list[RaceStep], on_leader) -> None:
+def _race_round(
+    race: _Race,
+    alive: list[Point],
+    levels: Sequence[int],
+    name: str,
+    steps: list[RaceStep],
+    on_leader,
+) -> None:
     """Race designs already evaluated at ``levels[0]`` up to the whole set: at each step
     the best third (f > 0) goes on, minus those the paired test puts below the leader;
     every design's fate is appended to ``steps``."""
     for position, n_trials in enumerate(levels):
         if position > 0:
-            alive = race.evaluate([p.values for p in alive], n_trials,
-                                  f"{name} {n_trials} trials")
+            alive = race.evaluate([p.values for p in alive], n_trials, f"{name} {n_trials} trials")
         is_last = position == len(levels) - 1
         ranked = [p for p in _ranked(alive) if p.objective > 0] or _ranked(alive)[:1]
         n_keep = len(ranked) if is_last else max(MIN_KEPT, math.ceil(len(alive) / ETA))
@@ -513,8 +567,17 @@ def _race_round(race: _Race, alive: list[Point], levels: Sequence[int], name: st
         arrays = race.resampled(contenders, n_trials)
         leader = contenders[0]
         kept = [leader]
-        steps.append(RaceStep(name, n_trials, leader.index, leader.objective,
-                              _interval(arrays[0]), None, "finalist" if is_last else "leader"))
+        steps.append(
+            RaceStep(
+                name,
+                n_trials,
+                leader.index,
+                leader.objective,
+                _interval(arrays[0]),
+                None,
+                "finalist" if is_last else "leader",
+            )
+        )
         for point, array in zip(contenders[1:], arrays[1:]):
             difference = _paired(point, array, leader, arrays[0])
             if n_trials >= MIN_PAIRED_TRIALS and difference[1] < 0:
@@ -522,15 +585,34 @@ def _race_round(race: _Race, alive: list[Point], levels: Sequence[int], name: st
             else:
                 outcome = "finalist" if is_last else "advanced"
                 kept.append(point)
-            steps.append(RaceStep(name, n_trials, point.index, point.objective,
-                                  _interval(array), difference, outcome))
+            steps.append(
+                RaceStep(
+                    name,
+                    n_trials,
+                    point.index,
+                    point.objective,
+                    _interval(array),
+                    difference,
+                    outcome,
+                )
+            )
         for point in ranked[n_keep:]:
-            steps.append(RaceStep(name, n_trials, point.index, point.objective, None, None,
-                                  "dropped: not in the best third"))
+            steps.append(
+                RaceStep(
+                    name,
+                    n_trials,
+                    point.index,
+                    point.objective,
+                    None,
+                    None,
+                    "dropped: not in the best third",
+                )
+            )
         for point in alive:
             if point.objective == 0 and point is not leader:
-                steps.append(RaceStep(name, n_trials, point.index, 0.0, None, None,
-                                      "dropped: f = 0"))
+                steps.append(
+                    RaceStep(name, n_trials, point.index, 0.0, None, None, "dropped: f = 0")
+                )
         if on_leader is not None:
             on_leader(leader, _interval(arrays[0]), race.n_trials_used)
         alive = kept
@@ -559,16 +641,22 @@ def _preferred(candidates: Sequence[Point], preference: Callable[[Point], tuple]
     Lexicographic with a tolerance: the magnet's ties differ in V by 0.0007 (of 0.506),
     no saving of material a user would trade f for, and choosing on it took a tie of
     f 0.7516 over one of 0.7571 (0.7492 against 0.7706 on a fresh set)."""
+
     def missing(value) -> bool:
         return isinstance(value, float) and math.isnan(value)
 
     keys = {p.index: preference(p) for p in candidates}
     remaining = list(candidates)
     for position in range(len(keys[remaining[0].index])):
-        numbers = [keys[p.index][position] for p in remaining
-                   if not missing(keys[p.index][position])]
+        numbers = [
+            keys[p.index][position] for p in remaining if not missing(keys[p.index][position])
+        ]
         if numbers:
             best = max(numbers)
-            remaining = [p for p in remaining if not missing(keys[p.index][position])
-                         and keys[p.index][position] >= best - PREFERENCE_TOLERANCE]
+            remaining = [
+                p
+                for p in remaining
+                if not missing(keys[p.index][position])
+                and keys[p.index][position] >= best - PREFERENCE_TOLERANCE
+            ]
     return max(remaining, key=lambda p: (p.objective, -p.index))

@@ -79,8 +79,11 @@ class RunSummary:
 def settings_of(task: Task, method: str) -> dict:
     """What identifies a run: the task document (after overrides), the method and the
     code that computes the numbers (a run resumes only under the code it began with)."""
-    return {"task": json.loads(json.dumps(task.raw, default=str)), "method": method,
-            "code": current_code_fingerprint()}
+    return {
+        "task": json.loads(json.dumps(task.raw, default=str)),
+        "method": method,
+        "code": current_code_fingerprint(),
+    }
 
 
 def new_run_id(task: Task, settings: dict) -> str:
@@ -114,7 +117,9 @@ def planned_evaluations(task: Task, method: str, start: Design | None = None) ->
         budget = o.budget or DEFAULT_BUDGET_DESIGNS * cost(levels[-1])
         n_axis = sum(  # as the search clamps the start into the bounds
             float(value) != min(max(getattr(start, b.name), b.lower), b.upper)
-            for b in task.free for value in np.linspace(b.lower, b.upper, race.AXIS_POINTS))
+            for b in task.free
+            for value in np.linspace(b.lower, b.upper, race.AXIS_POINTS)
+        )
         plan = race.plan_screen(levels, cost, budget, n_axis)
         n_rounds = max(0, budget - plan.screen_cost) // plan.round_cost
         n_slices = n_free * (o.n_points + 1) if len(levels) > 1 else 0
@@ -141,23 +146,34 @@ class StoredEvaluations:
     built) gets f = 0 with the reason, unsimulated; the rest are simulated in one batch
     and stored with their trials. Counts what it did."""
 
-    def __init__(self, task: Task, store: Store,
-                 on_trials: Callable[[int], None] | None = None) -> None:
+    def __init__(
+        self, task: Task, store: Store, on_trials: Callable[[int], None] | None = None
+    ) -> None:
         self.task, self.store, self.on_trials = task, store, on_trials
         self.n_simulated = self.n_reused = self.n_infeasible = self.n_trials_simulated = 0
 
-    def evaluate(self, evaluator: Evaluator, batch: list[dict[str, float]]
-                 ) -> list[tuple[float, dict]]:
+    def evaluate(
+        self, evaluator: Evaluator, batch: list[dict[str, float]]
+    ) -> list[tuple[float, dict]]:
         """``(objective, indices)`` of each design (values by name, SI) on ``evaluator``'s
         trial set."""
         designs = [self.task.design.with_values(values) for values in batch]
         keys = [evaluator.key(design) for design in designs]
         documents = {key: self.store.get_evaluation(key) for key in keys}
         fingers = evaluator.fingers
-        reasons = {key: fingers.infeasibility(design)
-                   for design, key in zip(designs, keys) if not documents[key]}
-        fingers.build_all([design for design, key in zip(designs, keys)
-                           if key in reasons and reasons[key] is None], evaluator.executor)
+        reasons = {
+            key: fingers.infeasibility(design)
+            for design, key in zip(designs, keys)
+            if not documents[key]
+        }
+        fingers.build_all(
+            [
+                design
+                for design, key in zip(designs, keys)
+                if key in reasons and reasons[key] is None
+            ],
+            evaluator.executor,
+        )
         n_infeasible = 0
         for design, key in zip(designs, keys):
             reason = None
@@ -176,14 +192,16 @@ class StoredEvaluations:
         if missing:
             simulated_before = evaluator.n_trials_simulated
             try:
-                evaluations = evaluator.evaluate_many(list(missing.values()),
-                                                      progress=self.on_trials)
+                evaluations = evaluator.evaluate_many(
+                    list(missing.values()), progress=self.on_trials
+                )
             except SimulationCrashError as crash:
                 # A crashed design scores 0 with the reason, as an unbuildable one does;
                 # the others' trials ran and are kept, so asking again simulates nothing.
                 for key, (design, reason) in crash.crashes.items():
                     documents[key] = infeasible_document(
-                        design, f"a trial crashed the simulator ({reason})", crashed=True)
+                        design, f"a trial crashed the simulator ({reason})", crashed=True
+                    )
                     self.store.put_evaluation(key, documents[key], [])
                     del missing[key]
                 self.n_infeasible += len(crash.crashes)
@@ -248,9 +266,14 @@ def preference(point: optimizers.Point) -> tuple[float, float, float]:
     return tuple(float(point.indices.get(k, math.nan)) for k in ("K", "V", "T"))
 
 
-def _auto_search(task: Task, stored: StoredEvaluations, evaluators: dict[int, Evaluator],
-                 variables: list[optimizers.Variable], on_point, on_leader
-                 ) -> optimizers.Result:
+def _auto_search(
+    task: Task,
+    stored: StoredEvaluations,
+    evaluators: dict[int, Evaluator],
+    variables: list[optimizers.Variable],
+    on_point,
+    on_leader,
+) -> optimizers.Result:
     """The auto search through the store; ``evaluators`` holds one evaluator per
     fidelity step (``Evaluator.first_trials``), the whole set's among them."""
     levels = fidelity_levels(task)
@@ -265,17 +288,26 @@ def _auto_search(task: Task, stored: StoredEvaluations, evaluators: dict[int, Ev
             evaluation = stored.evaluation(fidelity, task.design.with_values(values))
             # never simulated (infeasible, unbuildable): f = 0 on every resample
             inputs.append(None if evaluation is None else fidelity.bootstrap_inputs(evaluation))
-        arrays = iter(fidelity.executor.map(
-            partial(bootstrap_samples, n_resamples=N_RESAMPLES),
-            [b for b in inputs if b is not None]))
+        arrays = iter(
+            fidelity.executor.map(
+                partial(bootstrap_samples, n_resamples=N_RESAMPLES),
+                [b for b in inputs if b is not None],
+            )
+        )
         return [np.zeros(N_RESAMPLES) if b is None else next(arrays) for b in inputs]
 
     budget = search_budget(task, evaluators[levels[-1]])
     return race.auto_search(
-        variables, evaluate_at, resample_at, levels=levels,
-        trial_cost=lambda k: evaluators[k].trial_count(1), budget=budget,
-        seed=task.evaluation.seed, preference=preference,
-        simulated=lambda values, k: stored.simulated(evaluators[k], values), on_point=on_point,
+        variables,
+        evaluate_at,
+        resample_at,
+        levels=levels,
+        trial_cost=lambda k: evaluators[k].trial_count(1),
+        budget=budget,
+        seed=task.evaluation.seed,
+        preference=preference,
+        simulated=lambda values, k: stored.simulated(evaluators[k], values),
+        on_point=on_point,
         on_leader=None if on_leader is None else partial(on_leader, budget=budget),
     )
 
@@ -319,9 +351,7 @@ def run_search(
     """
     method = method or task.optimizer.method
     if method not in METHOD_NAMES:
-        raise RunError(
-            f"unknown optimizer method {method!r}; accepted: {', '.join(METHOD_NAMES)}"
-        )
+        raise RunError(f"unknown optimizer method {method!r}; accepted: {', '.join(METHOD_NAMES)}")
     if not task.free:
         raise RunError(
             f"{task.source}: the {task.design.family!r} finger has no free design variable; "
@@ -354,8 +384,9 @@ def run_search(
 
     def record(point: optimizers.Point) -> None:
         design = task.design.with_values(point.values)
-        store.add_run_point(run_id, point.index, fidelity_of[point.n_trials].key(design),
-                            point.to_dict())
+        store.add_run_point(
+            run_id, point.index, fidelity_of[point.n_trials].key(design), point.to_dict()
+        )
         if on_point is not None:
             on_point(point)
 
@@ -373,16 +404,25 @@ def run_search(
         return stored.evaluate(evaluator, batch)
 
     def summary(status: str, best=None, result=None, validation=None) -> RunSummary:
-        best_document = {} if best is None else store.get_evaluation(
-            evaluator.key(task.design.with_values(best.values)))
+        best_document = (
+            {}
+            if best is None
+            else store.get_evaluation(evaluator.key(task.design.with_values(best.values)))
+        )
         return RunSummary(
-            run_id=run_id, run_dir=run_dir, status=status, best_point=best,
+            run_id=run_id,
+            run_dir=run_dir,
+            status=status,
+            best_point=best,
             n_points=len(store.run_points(run_id)) if result is None else len(result.history),
-            n_designs_simulated=stored.n_simulated, n_designs_reused=stored.n_reused,
+            n_designs_simulated=stored.n_simulated,
+            n_designs_reused=stored.n_reused,
             n_trials_simulated=stored.n_trials_simulated,
-            wall_time=time.perf_counter() - start, n_designs_infeasible=stored.n_infeasible,
+            wall_time=time.perf_counter() - start,
+            n_designs_infeasible=stored.n_infeasible,
             stop_reason="" if result is None else result.stop_reason,
-            zero_reasons=tuple(best_document.get("zero_reasons", ())), validation=validation,
+            zero_reasons=tuple(best_document.get("zero_reasons", ())),
+            validation=validation,
         )
 
     try:
@@ -390,20 +430,23 @@ def run_search(
             evaluators = {k: e for k, e in fidelity_of.items() if k is not None}
             result = _auto_search(task, stored, evaluators, variables, record, on_leader)
             if len(evaluators) > 1 and result.stop_reason != "zero_objective":
-                result = dataclasses.replace(result, history=result.history + tuple(
-                    _slices_through(task, stored, evaluators, result, record)))
+                result = dataclasses.replace(
+                    result,
+                    history=result.history
+                    + tuple(_slices_through(task, stored, evaluators, result, record)),
+                )
         else:
             options = {
-                "coordinate": dict(n_points=o.n_points, max_passes=o.max_passes,
-                                   refine=o.refine),
+                "coordinate": dict(n_points=o.n_points, max_passes=o.max_passes, refine=o.refine),
                 "nelder-mead": dict(max_evaluations=o.max_evaluations),
                 "differential-evolution": dict(
                     rng=make_rng(task.evaluation.seed),
-                    max_generations=max(1, o.max_evaluations // 10)
+                    max_generations=max(1, o.max_evaluations // 10),
                 ),
             }[method]
-            result = optimizers.METHODS[method](variables, evaluate_batch, on_point=record,
-                                                **options)
+            result = optimizers.METHODS[method](
+                variables, evaluate_batch, on_point=record, **options
+            )
     except KeyboardInterrupt:
         store.finish_run(run_id, {}, "interrupted")
         return summary("interrupted")
@@ -430,9 +473,13 @@ def slice_trials(task: Task) -> int:
     return fidelity_levels(task)[0]
 
 
-def _slices_through(task: Task, stored: StoredEvaluations, evaluators: dict[int, Evaluator],
-                    result: optimizers.Result, record: Callable[[optimizers.Point], None]
-                    ) -> list[optimizers.Point]:
+def _slices_through(
+    task: Task,
+    stored: StoredEvaluations,
+    evaluators: dict[int, Evaluator],
+    result: optimizers.Result,
+    record: Callable[[optimizers.Point], None],
+) -> list[optimizers.Point]:
     """Slices through the auto search's chosen design: ``optimizer.n_points`` values of
     each free variable over its bounds (and the chosen value), the others at the chosen
     design, on :func:`slice_trials` trials, all in one batch. Recorded as history points
@@ -443,19 +490,28 @@ def _slices_through(task: Task, stored: StoredEvaluations, evaluators: dict[int,
     chosen = result.best.values
     slices = []
     for bound in task.free:
-        values = sorted({*np.linspace(bound.lower, bound.upper, task.optimizer.n_points),
-                         chosen[bound.name]})
+        values = sorted(
+            {*np.linspace(bound.lower, bound.upper, task.optimizer.n_points), chosen[bound.name]}
+        )
         slices.append((bound.name, [{**chosen, bound.name: float(v)} for v in values]))
-    scored = iter(stored.evaluate(evaluators[n_trials],
-                                  [design for _, designs in slices for design in designs]))
+    scored = iter(
+        stored.evaluate(
+            evaluators[n_trials], [design for _, designs in slices for design in designs]
+        )
+    )
     points = []
     for name, designs in slices:
         for values in designs:
             objective, indices = next(scored)
             point = optimizers.Point(
-                index=len(result.history) + len(points), values=values, objective=objective,
-                indices=indices, stage=f"slice {name} {n_trials} trials", slice_variable=name,
-                n_trials=n_trials)
+                index=len(result.history) + len(points),
+                values=values,
+                objective=objective,
+                indices=indices,
+                stage=f"slice {name} {n_trials} trials",
+                slice_variable=name,
+                n_trials=n_trials,
+            )
             record(point)
             points.append(point)
     return points
@@ -486,7 +542,10 @@ def stored_evaluation(store: Store, evaluator: Evaluator, design: Design) -> Eva
 
 
 def validate_top_designs(
-    task: Task, evaluator: Evaluator, store: Store, history: Sequence[optimizers.Point],
+    task: Task,
+    evaluator: Evaluator,
+    store: Store,
+    history: Sequence[optimizers.Point],
     best: optimizers.Point | None = None,
 ) -> dict:
     """Re-evaluate the best design and the next ones on a fresh trial set.
@@ -532,15 +591,28 @@ def validate_top_designs(
         # A factorial or sweep set is the same for every seed: a "fresh" set would be the
         # search set again, so the search's figures are all there is, and they say so.
         intervals = objective_intervals(
-            evaluator.executor, [evaluator.bootstrap_inputs(searched[d]) for d in ranked])
-        rows = [_validation_row(design, searched[design], interval, None, None)
-                for design, interval in zip(ranked, intervals)]
-        return {"seed": None, "n_trials_total": len(evaluator.trials), "fresh": False,
-                "generator": task.uncertainty.generator, "designs": rows,
-                "warnings": _validation_warnings(task, rows)}
-    fresh = Evaluator(task, evaluator.executor, n_trials=evaluator.n_samples,
-                      seed=validation_seed(evaluator.seed), fingers=evaluator.fingers,
-                      engine=evaluator.engine)
+            evaluator.executor, [evaluator.bootstrap_inputs(searched[d]) for d in ranked]
+        )
+        rows = [
+            _validation_row(design, searched[design], interval, None, None)
+            for design, interval in zip(ranked, intervals)
+        ]
+        return {
+            "seed": None,
+            "n_trials_total": len(evaluator.trials),
+            "fresh": False,
+            "generator": task.uncertainty.generator,
+            "designs": rows,
+            "warnings": _validation_warnings(task, rows),
+        }
+    fresh = Evaluator(
+        task,
+        evaluator.executor,
+        n_trials=evaluator.n_samples,
+        seed=validation_seed(evaluator.seed),
+        fingers=evaluator.fingers,
+        engine=evaluator.engine,
+    )
     evaluations = {}
     missing = []
     for design in ranked:
@@ -550,27 +622,43 @@ def validate_top_designs(
         else:
             evaluations[design] = stored
     for design, evaluation in zip(missing, fresh.evaluate_many(missing)):
-        store.put_evaluation(evaluation.key, evaluation.document(with_trials=False),
-                             [r.as_dict() for r in evaluation.records])
+        store.put_evaluation(
+            evaluation.key,
+            evaluation.document(with_trials=False),
+            [r.as_dict() for r in evaluation.records],
+        )
         evaluations[design] = evaluation
     # Every interval at once, on the workers (idle by now): two per design.
-    intervals = objective_intervals(evaluator.executor, [
-        *(evaluator.bootstrap_inputs(searched[design]) for design in ranked),
-        *(fresh.bootstrap_inputs(evaluations[design]) for design in ranked),
-    ])
+    intervals = objective_intervals(
+        evaluator.executor,
+        [
+            *(evaluator.bootstrap_inputs(searched[design]) for design in ranked),
+            *(fresh.bootstrap_inputs(evaluations[design]) for design in ranked),
+        ],
+    )
     rows = [
-        _validation_row(design, searched[design], search_interval, evaluations[design],
-                        fresh_interval)
+        _validation_row(
+            design, searched[design], search_interval, evaluations[design], fresh_interval
+        )
         for design, search_interval, fresh_interval in zip(
-            ranked, intervals[: len(ranked)], intervals[len(ranked) :])
+            ranked, intervals[: len(ranked)], intervals[len(ranked) :]
+        )
     ]
-    return {"seed": fresh.seed, "n_trials": fresh.n_samples, "fresh": True, "designs": rows,
-            "warnings": _validation_warnings(task, rows)}
+    return {
+        "seed": fresh.seed,
+        "n_trials": fresh.n_samples,
+        "fresh": True,
+        "designs": rows,
+        "warnings": _validation_warnings(task, rows),
+    }
 
 
 def _validation_row(
-    design: Design, searched: Evaluation, search_interval: tuple[float, float],
-    validated: Evaluation | None, fresh_interval: tuple[float, float] | None,
+    design: Design,
+    searched: Evaluation,
+    search_interval: tuple[float, float],
+    validated: Evaluation | None,
+    fresh_interval: tuple[float, float] | None,
 ) -> dict:
     """One design's figures on the search set and, when one was drawn, on the fresh set
     (None without one), with the bootstrap intervals of f on each."""
@@ -580,15 +668,20 @@ def _validation_row(
         "f_search_interval": list(search_interval),
         "S_search": searched.indices["S"],
         "S_search_interval": list(searched.intervals["S"]),
-        "f_fresh": None, "f_fresh_interval": None, "S_fresh": None, "S_fresh_interval": None,
+        "f_fresh": None,
+        "f_fresh_interval": None,
+        "S_fresh": None,
+        "S_fresh_interval": None,
     }
     if validated is not None:
-        row.update({
-            "f_fresh": validated.objective,
-            "f_fresh_interval": list(fresh_interval),
-            "S_fresh": validated.indices["S"],
-            "S_fresh_interval": list(validated.intervals["S"]),
-        })
+        row.update(
+            {
+                "f_fresh": validated.objective,
+                "f_fresh_interval": list(fresh_interval),
+                "S_fresh": validated.indices["S"],
+                "S_fresh_interval": list(validated.intervals["S"]),
+            }
+        )
     return row
 
 
@@ -598,11 +691,12 @@ def _validation_warnings(task: Task, rows: list[dict]) -> list[str]:
         for bound in task.free:
             value = rows[0]["values"][bound.name]
             variable = DESIGN_VARIABLES[bound.name]
-            for limit, side, absolute in ((bound.lower, "lower", variable.lower),
-                                          (bound.upper, "upper", variable.upper)):
+            for limit, side, absolute in (
+                (bound.lower, "lower", variable.lower),
+                (bound.upper, "upper", variable.upper),
+            ):
                 # A bound the task chose, not the variable's own limit (w >= 0, α <= 180°).
-                if limit != absolute and math.isclose(value, limit, rel_tol=1e-9,
-                                                      abs_tol=1e-12):
+                if limit != absolute and math.isclose(value, limit, rel_tol=1e-9, abs_tol=1e-12):
                     warnings.append(
                         f"the best design sits on the {side} bound of {bound.name} "
                         f"({format_si(limit, variable.dimension)}): the optimum may lie "
@@ -617,8 +711,10 @@ def _validation_warnings(task: Task, rows: list[dict]) -> list[str]:
             if not fresh:
                 generator = task.uncertainty.generator
                 where = f"the {generator} trial set, which no other seed changes"
-                remedy = ("a sobol trial set (uncertainty.generator: sobol) with more trials "
-                          "(evaluation.n_trials)")
+                remedy = (
+                    "a sobol trial set (uncertainty.generator: sobol) with more trials "
+                    "(evaluation.n_trials)"
+                )
             warnings.append(
                 f"the top designs are not distinguishable on {where} (f "
                 f"[{best[0]:.3f}, {best[1]:.3f}] against [{second[0]:.3f}, {second[1]:.3f}]); "
@@ -662,5 +758,3 @@ def _resumable_run(store: Store, task: Task, settings: dict) -> str | None:
         if run["task"] == task.name and run["settings"] == settings and run["status"] != "completed"
     ]
     return candidates[-1]["run_id"] if candidates else None
-
-

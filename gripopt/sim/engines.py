@@ -21,8 +21,9 @@ def _check(engine: str) -> None:
         raise ValueError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
 
 
-def run_trial(spec: TrialSpec, engine: str = DEFAULT_ENGINE,
-              watch: Watch | None = None) -> TrialResult:
+def run_trial(
+    spec: TrialSpec, engine: str = DEFAULT_ENGINE, watch: Watch | None = None
+) -> TrialResult:
     """Simulate one grasp trial on ``engine`` ("pybullet" | "mujoco"); ``watch(attempt)``
     sees each attempt's phases and steps (:data:`gripopt.sim.protocol.Watch`)."""
     _check(engine)

@@ -203,8 +203,7 @@ def run_trial(spec: TrialSpec, watch: Watch | None = None) -> TrialResult:
         ``"invalid"`` (never an exception) when the simulation blew up at the spec's
         timestep and again at half of it.
     """
-    return with_half_step_retry(lambda timestep: simulate(spec, timestep, watch),
-                                spec.timestep)
+    return with_half_step_retry(lambda timestep: simulate(spec, timestep, watch), spec.timestep)
 
 
 def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
@@ -266,10 +265,11 @@ def _contact_parameters(spec: TrialSpec, timestep: float, object_mass: float) ->
             "solimp": _numbers((d, d, 1.0e-3, 0.5, 2.0)),
         }
     joint = {**rigid, "solimp": _numbers(JOINT_IMPEDANCE)}
-    stick = {"solref": _numbers((RIGID_TIME_CONSTANT_STEPS * timestep, STICK_DAMPING_RATIO)),
-             "solimp": _numbers(STICK_IMPEDANCE)}
-    return {"finger": finger, "support": rigid, "end_stop": joint, "gear": joint,
-            "stick": stick}
+    stick = {
+        "solref": _numbers((RIGID_TIME_CONSTANT_STEPS * timestep, STICK_DAMPING_RATIO)),
+        "solimp": _numbers(STICK_IMPEDANCE),
+    }
+    return {"finger": finger, "support": rigid, "end_stop": joint, "gear": joint, "stick": stick}
 
 
 def model_xml(spec: TrialSpec, timestep: float) -> str:
@@ -291,11 +291,14 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
         f'friction="{_numbers((spec.friction, spec.spinning_friction, 0.0))}" '
         f'solref="{params["finger"]["solref"]}" solimp="{params["finger"]["solimp"]}"'
     )
-    sides = [spec.finger_hulls,
-             spec.finger_hulls if spec.right_finger_hulls is None else spec.right_finger_hulls]
+    sides = [
+        spec.finger_hulls,
+        spec.finger_hulls if spec.right_finger_hulls is None else spec.right_finger_hulls,
+    ]
     finger_bodies = []
     for side, (name, position, quaternion) in enumerate(
-            (("left", -spec.opening, "1 0 0 0"), ("right", spec.opening, "0 0 0 1"))):
+        (("left", -spec.opening, "1 0 0 0"), ("right", spec.opening, "0 0 0 1"))
+    ):
         hulls = [np.asarray(h, dtype=float) for h in sides[side]]
         if not hulls:
             raise ValueError("each finger must have at least one convex piece")
@@ -314,28 +317,33 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
     shape = spec.object_shape
     object_attributes = 'contype="1" conaffinity="0" priority="0" condim="3" friction="1 0 0"'
     if shape.kind == "box":
-        object_geoms = [f'<geom type="box" size="{_numbers(0.5 * np.asarray(shape.dimensions))}" '
-                        f'{object_attributes}/>']
+        object_geoms = [
+            f'<geom type="box" size="{_numbers(0.5 * np.asarray(shape.dimensions))}" '
+            f"{object_attributes}/>"
+        ]
     elif shape.kind == "cylinder":
         radius, height = (float(d) for d in shape.dimensions)
-        object_geoms = [f'<geom type="cylinder" size="{_numbers((radius, 0.5 * height))}" '
-                        f'{object_attributes}/>']
+        object_geoms = [
+            f'<geom type="cylinder" size="{_numbers((radius, 0.5 * height))}" {object_attributes}/>'
+        ]
     elif shape.kind == "sphere":
-        object_geoms = [f'<geom type="sphere" size="{_numbers(shape.dimensions[:1])}" '
-                        f'{object_attributes}/>']
+        object_geoms = [
+            f'<geom type="sphere" size="{_numbers(shape.dimensions[:1])}" {object_attributes}/>'
+        ]
     elif shape.kind == "hulls":
         if not shape.hulls:
             raise ValueError("an object of kind 'hulls' needs at least one convex piece")
         object_geoms = mesh_geoms("object_", shape.hulls, object_attributes)
     else:
-        raise ValueError(f"unknown object shape kind {shape.kind!r}; "
-                         "expected 'box', 'cylinder', 'sphere' or 'hulls'")
+        raise ValueError(
+            f"unknown object shape kind {shape.kind!r}; "
+            "expected 'box', 'cylinder', 'sphere' or 'hulls'"
+        )
     # The object's world pose: the TCP frame is the world rotated 180 deg about x.
     pose = np.asarray(spec.object_pose, dtype=float)
     position = pose[:3] * (1.0, -1.0, -1.0)
     quaternion = np.empty(4)
-    mujoco.mju_mulQuat(quaternion, np.array([0.0, 1.0, 0.0, 0.0]),
-                       pose[3:][list(_WXYZ_FROM_XYZW)])
+    mujoco.mju_mulQuat(quaternion, np.array([0.0, 1.0, 0.0, 0.0]), pose[3:][list(_WXYZ_FROM_XYZW)])
     support = ""
     if spec.support_z is not None:
         support = (
@@ -344,8 +352,10 @@ def model_xml(spec: TrialSpec, timestep: float) -> str:
             f'friction="{_numbers((spec.support_friction, 0.0, 0.0))}" '
             f'solref="{params["support"]["solref"]}" solimp="{params["support"]["solimp"]}"/>'
         )
-    carriage = (f'kv="{CARRIAGE_GAIN!r}" forcelimited="true" '
-                f'forcerange="{-CARRIAGE_FORCE!r} {CARRIAGE_FORCE!r}"')
+    carriage = (
+        f'kv="{CARRIAGE_GAIN!r}" forcelimited="true" '
+        f'forcerange="{-CARRIAGE_FORCE!r} {CARRIAGE_FORCE!r}"'
+    )
     small = _numbers([1e-4] * 3)
     return f"""<mujoco model="grasp_trial">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
@@ -408,27 +418,37 @@ class _Trial(ProtocolTrial):
         self.max_penetration = 0.0
         self.pose_after_close = np.full(7, np.nan)
         self.pose_after_motion = np.full(7, np.nan)
-        body = {name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
-                for name in ("object", "tcp", "left", "right")}
+        body = {
+            name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+            for name in ("object", "tcp", "left", "right")
+        }
         self.object_body, self.tcp_body = body["object"], body["tcp"]
-        joint = {name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
-                 for name in ("lift", "motion", "left", "right", "object")}
+        joint = {
+            name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+            for name in ("lift", "motion", "left", "right", "object")
+        }
         self.lift_dof = int(m.jnt_dofadr[joint["lift"]])
         self.motion_dof = int(m.jnt_dofadr[joint["motion"]])
         self.finger_dof = int(m.jnt_dofadr[joint["left"]])
         self.finger_qpos = int(m.jnt_qposadr[joint["left"]])
         self.object_qpos = int(m.jnt_qposadr[joint["object"]])
         self.object_dof = int(m.jnt_dofadr[joint["object"]])
-        self.finger_of_geom = {g: (0 if m.geom_bodyid[g] == body["left"] else 1)
-                               for g in range(m.ngeom)
-                               if m.geom_bodyid[g] in (body["left"], body["right"])}
+        self.finger_of_geom = {
+            g: (0 if m.geom_bodyid[g] == body["left"] else 1)
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] in (body["left"], body["right"])
+        }
         self.object_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == body["object"]}
         self._finger_geoms = np.array(sorted(self.finger_of_geom), dtype=int)
-        self._object_radius = max(float(np.linalg.norm(m.geom_pos[g])) + float(m.geom_rbound[g])
-                                  for g in self.object_geoms)
+        self._object_radius = max(
+            float(np.linalg.norm(m.geom_pos[g])) + float(m.geom_rbound[g])
+            for g in self.object_geoms
+        )
         self.support_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "support")
-        self.actuator = {name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-                         for name in ("lift", "motion", "left", "right")}
+        self.actuator = {
+            name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+            for name in ("lift", "motion", "left", "right")
+        }
         # The stick state (docs/decisions.md): a weld of the part to the TCP frame,
         # switched on while the part rests in a grasp its contacts can hold by friction.
         self._stick = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "stick")
@@ -458,8 +478,8 @@ class _Trial(ProtocolTrial):
         # costs ~0.3 us, and a step of these small scenes only ~15 us.
         data = self.data
         self._bad_qacc = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
-        self._object_q = data.qpos[self.object_qpos:self.object_qpos + 7]
-        self._object_v = data.qvel[self.object_dof:self.object_dof + 6]
+        self._object_q = data.qpos[self.object_qpos : self.object_qpos + 7]
+        self._object_v = data.qvel[self.object_dof : self.object_dof + 6]
         self._object_x = data.xpos[self.object_body]
         self._tcp_x = data.xpos[self.tcp_body]
         # The carriages slide and never turn the TCP frame: its rotation is constant.
@@ -472,8 +492,11 @@ class _Trial(ProtocolTrial):
         self._update_load()
 
     def _update_load(self) -> None:
-        self._load = (self._acceleration["lift"], self._acceleration["motion"],
-                      float(self.model.opt.gravity[2]))
+        self._load = (
+            self._acceleration["lift"],
+            self._acceleration["motion"],
+            float(self.model.opt.gravity[2]),
+        )
 
     def _interferes(self) -> bool:
         data = self.data
@@ -483,8 +506,9 @@ class _Trial(ProtocolTrial):
             if not pair & set(self.finger_of_geom):
                 continue
             others = pair - set(self.finger_of_geom)
-            if (others & self.object_geoms or self.support_geom in others) \
-                    and contact.dist < -INTERFERENCE_TOLERANCE:
+            if (
+                others & self.object_geoms or self.support_geom in others
+            ) and contact.dist < -INTERFERENCE_TOLERANCE:
                 return True
         return False
 
@@ -542,17 +566,20 @@ class _Trial(ProtocolTrial):
         if self._stuck:
             held = self._stuck_holds.get(load)
             if held is None:
-                held = self._stuck_holds[load] = (self._between_held_loads(load)
-                                                  or self._can_hold(self._stuck_contacts, load))
+                held = self._stuck_holds[load] = self._between_held_loads(load) or self._can_hold(
+                    self._stuck_contacts, load
+                )
             if not held:
                 self._set_stuck(False)
                 self._refuse(load)
             return
-        if not self.data.ncon or (self.n_steps < self._next_attempt
-                                  and load == self._refused_load):
+        if not self.data.ncon or (self.n_steps < self._next_attempt and load == self._refused_load):
             return
-        if (abs(self._finger_speed()) >= REST_SPEED or not self._contacts_rest()
-                or not self._rests_in_both_fingers()):
+        if (
+            abs(self._finger_speed()) >= REST_SPEED
+            or not self._contacts_rest()
+            or not self._rests_in_both_fingers()
+        ):
             return
         contacts = self._contact_geometry()
         if self._can_hold(contacts, load):
@@ -569,11 +596,12 @@ class _Trial(ProtocolTrial):
     def _between_held_loads(self, load: tuple[float, float, float]) -> bool:
         """``load`` lies between two loads this stick holds, so it holds it too: the loads
         a set of contacts can hold are convex (the lift's all lie on one line)."""
-        held = [_acceleration_demand(other)
-                for other, is_held in self._stuck_holds.items() if is_held]
+        held = [
+            _acceleration_demand(other) for other, is_held in self._stuck_holds.items() if is_held
+        ]
         x = _acceleration_demand(load)
         for i, a in enumerate(held):
-            for b in held[i + 1:]:
+            for b in held[i + 1 :]:
                 d = [bj - aj for aj, bj in zip(a, b)]
                 offset = [xj - aj for aj, xj in zip(a, x)]
                 t = sum(o * dj for o, dj in zip(offset, d)) / sum(dj * dj for dj in d)
@@ -623,15 +651,19 @@ class _Trial(ProtocolTrial):
         data = self.data
         n = data.ncon
         near = np.asarray(data.contact.dist[:n]) <= CONTACT_DISTANCE
-        pair = (self._geom_role[data.contact.geom1[:n]]
-                + self._geom_role[data.contact.geom2[:n]])[near]
+        pair = (self._geom_role[data.contact.geom1[:n]] + self._geom_role[data.contact.geom2[:n]])[
+            near
+        ]
         if np.any(pair == _OBJECT_OTHER):
             return False
         touching = pair == _FINGER_OBJECT
-        geoms = np.concatenate([data.contact.geom1[:n][near][touching],
-                                data.contact.geom2[:n][near][touching]])
-        return {self.finger_of_geom[g] for g in geoms.tolist() if g in self.finger_of_geom} \
-            == {0, 1}
+        geoms = np.concatenate(
+            [data.contact.geom1[:n][near][touching], data.contact.geom2[:n][near][touching]]
+        )
+        return {self.finger_of_geom[g] for g in geoms.tolist() if g in self.finger_of_geom} == {
+            0,
+            1,
+        }
 
     def _contact_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World points (relative to the part's centre), normals into the part and fingers
@@ -640,12 +672,15 @@ class _Trial(ProtocolTrial):
         contacts = list(self._finger_object_contacts())
         positions = self.data.contact.pos
         points = [positions[i] - self._object_x for i, _, _ in contacts]
-        return (np.array(points).reshape(-1, 3),
-                np.array([normal for *_, normal in contacts]).reshape(-1, 3),
-                np.array([self.finger_of_geom[g] for _, g, _ in contacts], dtype=int))
+        return (
+            np.array(points).reshape(-1, 3),
+            np.array([normal for *_, normal in contacts]).reshape(-1, 3),
+            np.array([self.finger_of_geom[g] for _, g, _ in contacts], dtype=int),
+        )
 
-    def _can_hold(self, contacts: tuple[np.ndarray, np.ndarray, np.ndarray],
-                  load: tuple[float, float, float]) -> bool:
+    def _can_hold(
+        self, contacts: tuple[np.ndarray, np.ndarray, np.ndarray], load: tuple[float, float, float]
+    ) -> bool:
         """Whether friction at ``contacts`` can give the part the load of moving with the
         TCP frame (the carriages' accelerations and gravity, see _update_stick)."""
         spec = self.spec
@@ -653,11 +688,20 @@ class _Trial(ProtocolTrial):
         direction = 1.0 if spec.closing_speed >= 0 else -1.0
         closing_axis = direction * self._tcp_matrix[:, 0]
         stroke = float(self.data.qpos[self.finger_qpos])
-        at_end_stop = stroke >= spec.opening - END_STOP_TOLERANCE if direction > 0 \
+        at_end_stop = (
+            stroke >= spec.opening - END_STOP_TOLERANCE
+            if direction > 0
             else stroke <= END_STOP_TOLERANCE
-        return can_hold(*contacts, np.array([closing_axis, -closing_axis]), spec.friction,
-                        spec.spinning_friction, 2.0 * spec.grip_force,
-                        np.concatenate([force, np.zeros(3)]), at_end_stop=at_end_stop)
+        )
+        return can_hold(
+            *contacts,
+            np.array([closing_axis, -closing_axis]),
+            spec.friction,
+            spec.spinning_friction,
+            2.0 * spec.grip_force,
+            np.concatenate([force, np.zeros(3)]),
+            at_end_stop=at_end_stop,
+        )
 
     def _check(self) -> None:
         """Raise :class:`InvalidSimulation` when the simulation has left the physical."""
@@ -736,8 +780,7 @@ class _Trial(ProtocolTrial):
         for i, finger, normal in self._finger_object_contacts():
             mujoco.mj_contactForce(self.model, self.data, i, wrench)
             if wrench[0] > 0:
-                found.append((finger, np.array(self.data.contact.pos[i]), normal,
-                              float(wrench[0])))
+                found.append((finger, np.array(self.data.contact.pos[i]), normal, float(wrench[0])))
         return found
 
     # -- result ------------------------------------------------------------------------
@@ -749,10 +792,12 @@ class _Trial(ProtocolTrial):
         data = self.data
         rotation = data.xmat[self.object_body].reshape(3, 3)
         centre = data.xpos[self.object_body]
-        return ((np.array([c[1] for c in contacts]) - centre) @ rotation,
-                np.array([c[2] for c in contacts]) @ rotation,
-                np.array([c[3] for c in contacts]),
-                np.array([self.finger_of_geom[c[0]] for c in contacts]))
+        return (
+            (np.array([c[1] for c in contacts]) - centre) @ rotation,
+            np.array([c[2] for c in contacts]) @ rotation,
+            np.array([c[3] for c in contacts]),
+            np.array([self.finger_of_geom[c[0]] for c in contacts]),
+        )
 
     def _finger_opening(self) -> float:
         return self.spec.opening - float(self.data.qpos[self.finger_qpos])

@@ -335,14 +335,17 @@ def _cached_piece_volume(data: bytes, shape: tuple[int, ...]) -> float:
 
 def trial_duration(spec: TrialSpec) -> float:
     """Upper bound (s) of the simulated time of a trial: every phase at full length."""
-    lift = profile_time(spec.lift_distance, spec.lift_speed, spec.acceleration,
-                         spec.acceleration)
+    lift = profile_time(spec.lift_distance, spec.lift_speed, spec.acceleration, spec.acceleration)
     motion = 0.0
     if spec.motion_distance > 0:
-        motion = profile_time(spec.motion_distance, spec.motion_speed, spec.acceleration,
-                               spec.motion_acceleration) + profile_time(
-            spec.motion_distance, spec.motion_speed, spec.motion_acceleration,
-            spec.motion_acceleration)
+        motion = profile_time(
+            spec.motion_distance, spec.motion_speed, spec.acceleration, spec.motion_acceleration
+        ) + profile_time(
+            spec.motion_distance,
+            spec.motion_speed,
+            spec.motion_acceleration,
+            spec.motion_acceleration,
+        )
     return close_time(spec) + spec.settle_time + lift + motion + spec.hold_time
 
 
@@ -352,19 +355,20 @@ def close_time(spec: TrialSpec) -> float:
     return CLOSE_TIME_FACTOR * spec.opening / speed + 0.1
 
 
-def profile_time(distance: float, speed: float, accel_start: float,
-                  accel_stop: float) -> float:
+def profile_time(distance: float, speed: float, accel_start: float, accel_stop: float) -> float:
     """s, duration of a trapezoidal (or triangular) speed profile over ``distance`` m."""
     if distance <= 0 or speed <= 0:
         return 0.0
-    peak = min(speed, math.sqrt(2.0 * distance * accel_start * accel_stop
-                                / (accel_start + accel_stop)))
+    peak = min(
+        speed, math.sqrt(2.0 * distance * accel_start * accel_stop / (accel_start + accel_stop))
+    )
     ramps = peak / accel_start + peak / accel_stop
     return ramps + (distance - 0.5 * peak * ramps) / peak
 
 
-def speed_profile(distance: float, speed: float, accel_start: float, accel_stop: float,
-                   dt: float) -> np.ndarray:
+def speed_profile(
+    distance: float, speed: float, accel_start: float, accel_stop: float, dt: float
+) -> np.ndarray:
     """Target speed (m/s) per step of a move over ``distance`` (m).
 
     Trapezoidal: speed ramps up at ``accel_start`` and down at ``accel_stop`` (m/s^2),
@@ -375,8 +379,9 @@ def speed_profile(distance: float, speed: float, accel_start: float, accel_stop:
     duration = profile_time(distance, speed, accel_start, accel_stop)
     if duration <= 0:
         return np.zeros(0)
-    peak = min(speed, math.sqrt(2.0 * distance * accel_start * accel_stop
-                                / (accel_start + accel_stop)))
+    peak = min(
+        speed, math.sqrt(2.0 * distance * accel_start * accel_stop / (accel_start + accel_stop))
+    )
     t = (np.arange(int(math.ceil(duration / dt))) + 0.5) * dt
     return np.clip(np.minimum(accel_start * t, accel_stop * (duration - t)), 0.0, peak)
 
@@ -409,9 +414,13 @@ def friction_slip(spec: TrialSpec, grip_force: float, gravity: float = 9.81) -> 
     peak = min(spec.lift_speed, math.sqrt(spec.lift_distance * spec.acceleration))
     ramp = peak / spec.acceleration if peak > 0 else 0.0
     cruise = (spec.lift_distance - peak * ramp) / peak if peak > 0 else 0.0
-    phases = [(spec.settle_time, 0.0, False), (ramp, spec.acceleration, True),
-              (cruise, 0.0, True), (ramp, -spec.acceleration, True),
-              (spec.hold_time, 0.0, True)]
+    phases = [
+        (spec.settle_time, 0.0, False),
+        (ramp, spec.acceleration, True),
+        (cruise, 0.0, True),
+        (ramp, -spec.acceleration, True),
+        (spec.hold_time, 0.0, True),
+    ]
     speed, slide = 0.0, 0.0  # downwards, relative to the fingers
     for duration, lift_acceleration, counts in phases:
         drive = gravity + lift_acceleration  # what friction must carry, m/s^2
@@ -452,7 +461,7 @@ def is_settled(poses: Sequence[np.ndarray], skipped_time: float, cycle: int = 1)
     """
     if len(poses) < 2 * cycle + 1:
         return False
-    compared = poses[-(2 * cycle + 1)::cycle]
+    compared = poses[-(2 * cycle + 1) :: cycle]
     spans = list(zip(compared[:-1], compared[1:]))
     scale = skipped_time / (cycle * REST_TIME)
     shift_limit = CYCLE_POSITION if cycle > 1 else math.inf  # a cycle must close on itself
@@ -523,8 +532,7 @@ class InvalidSimulation(Exception):
     turns it into an ``"invalid"`` result (it never leaves the engines)."""
 
 
-def with_half_step_retry(attempt: Callable[[float], TrialResult], timestep: float
-                         ) -> TrialResult:
+def with_half_step_retry(attempt: Callable[[float], TrialResult], timestep: float) -> TrialResult:
     """``attempt(timestep)``, and where that blew up ``attempt(timestep / 2)``: a trial's
     result (``"invalid"`` only when both did), with the wall time of both attempts."""
     start = time.perf_counter()
@@ -712,14 +720,25 @@ class ProtocolTrial:
         """Lift, motion sequence, hold; "failure" if the part slipped out on the way."""
         spec = self.spec
         dt = self.timestep
-        lift = speed_profile(spec.lift_distance, spec.lift_speed, spec.acceleration,
-                             spec.acceleration, dt)
+        lift = speed_profile(
+            spec.lift_distance, spec.lift_speed, spec.acceleration, spec.acceleration, dt
+        )
         profiles = [("lift", lift)]
         if spec.motion_distance > 0:
-            out = speed_profile(spec.motion_distance, spec.motion_speed, spec.acceleration,
-                                spec.motion_acceleration, dt)
-            back = speed_profile(spec.motion_distance, spec.motion_speed,
-                                 spec.motion_acceleration, spec.motion_acceleration, dt)
+            out = speed_profile(
+                spec.motion_distance,
+                spec.motion_speed,
+                spec.acceleration,
+                spec.motion_acceleration,
+                dt,
+            )
+            back = speed_profile(
+                spec.motion_distance,
+                spec.motion_speed,
+                spec.motion_acceleration,
+                spec.motion_acceleration,
+                dt,
+            )
             profiles += [("motion", out), ("motion", -back)]
         n_rest = max(1, self._n_steps(REST_TIME))
         watch = self.watch
@@ -735,8 +754,11 @@ class ProtocolTrial:
                     watch(self)
                 if self._has_slipped():
                     return "failure"
-                is_sample = (spec.skip_cruise and cruise_start <= step < cruise_end
-                             and (step - cruise_start) % n_rest == 0)
+                is_sample = (
+                    spec.skip_cruise
+                    and cruise_start <= step < cruise_end
+                    and (step - cruise_start) % n_rest == 0
+                )
                 step += 1
                 if is_sample:
                     # The gripper frame is inertial during the cruise: once the part rests
@@ -747,8 +769,7 @@ class ProtocolTrial:
                     window_poses.append(self._object_in_tcp())
                     skipped_time = (cruise_end - step) * dt
                     cycle = settled_cycle(window_poses, skipped_time)
-                    if cycle == 1 or (not cycle
-                                      and jitters_in_place(window_poses, skipped_time)):
+                    if cycle == 1 or (not cycle and jitters_in_place(window_poses, skipped_time)):
                         step = cruise_end
                     elif cycle:
                         cycle_steps = cycle * n_rest

@@ -34,10 +34,19 @@ FIT_TOLERANCE = 1.0e-9
 """Residual, in units of the grip force, below which the contact forces fit the load."""
 
 
-def can_hold(points: np.ndarray, normals: np.ndarray, fingers: np.ndarray,
-             closing: np.ndarray, friction: float, torsional_friction: float,
-             squeeze: float, wrench: np.ndarray, *, at_end_stop: bool = False,
-             n_edges: int = N_EDGES) -> bool:
+def can_hold(
+    points: np.ndarray,
+    normals: np.ndarray,
+    fingers: np.ndarray,
+    closing: np.ndarray,
+    friction: float,
+    torsional_friction: float,
+    squeeze: float,
+    wrench: np.ndarray,
+    *,
+    at_end_stop: bool = False,
+    n_edges: int = N_EDGES,
+) -> bool:
     """Whether contact forces within friction exist that apply ``wrench`` to the part.
 
     Parameters
@@ -75,8 +84,15 @@ def can_hold(points: np.ndarray, normals: np.ndarray, fingers: np.ndarray,
     n_contacts = len(points)
     # Generators (columns): each cone's edges, the first along the load's tangential part,
     # contact by contact, then (soft fingers) each contact's two torsions.
-    generators = contact_wrenches(points, normals, friction, length, n_edges,
-                                  torsional_friction, _tangents(normals, force_demand))
+    generators = contact_wrenches(
+        points,
+        normals,
+        friction,
+        length,
+        n_edges,
+        torsional_friction,
+        _tangents(normals, force_demand),
+    )
     n_columns = len(generators)
     per_cone = 1 if friction == 0 else n_edges
     contact_of = np.repeat(np.arange(n_contacts), per_cone)

@@ -93,8 +93,9 @@ def run_trial(spec: TrialSpec, watch: Watch | None = None) -> TrialResult:
         An ``"invalid"`` result (never an exception) when the simulation blew up at the
         spec's timestep and again at half of it.
     """
-    return with_half_step_retry(lambda timestep: simulate(spec, timestep, watch=watch),
-                                spec.timestep)
+    return with_half_step_retry(
+        lambda timestep: simulate(spec, timestep, watch=watch), spec.timestep
+    )
 
 
 def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
@@ -118,14 +119,22 @@ def run_trials(specs: Sequence[TrialSpec]) -> list[TrialResult]:
     results = []
     client = world.kept_client()
     for spec in specs:
-        results.append(with_half_step_retry(
-            lambda timestep, spec=spec: simulate(spec, timestep, client=client), spec.timestep))
+        results.append(
+            with_half_step_retry(
+                lambda timestep, spec=spec: simulate(spec, timestep, client=client), spec.timestep
+            )
+        )
     return results
 
 
-def simulate(spec: TrialSpec, timestep: float, on_step: OnStep | None = None,
-             is_visual: bool = False, client: int | None = None,
-             watch: Watch | None = None) -> TrialResult:
+def simulate(
+    spec: TrialSpec,
+    timestep: float,
+    on_step: OnStep | None = None,
+    is_visual: bool = False,
+    client: int | None = None,
+    watch: Watch | None = None,
+) -> TrialResult:
     """Run the trial protocol once at ``timestep`` (s), without the invalid-retry.
 
     Parameters
@@ -166,8 +175,9 @@ def simulate(spec: TrialSpec, timestep: float, on_step: OnStep | None = None,
 class _Trial(ProtocolTrial):
     """The state of one attempt: bodies, clock, measurements."""
 
-    def __init__(self, client: int, spec: TrialSpec, timestep: float,
-                 on_step: OnStep | None, is_visual: bool) -> None:
+    def __init__(
+        self, client: int, spec: TrialSpec, timestep: float, on_step: OnStep | None, is_visual: bool
+    ) -> None:
         self.client = client
         self.spec = spec
         self.timestep = timestep
@@ -202,40 +212,58 @@ class _Trial(ProtocolTrial):
         has_support_hull = support_hull is not None
         self.support_hull_link = len(pieces) - 1 if has_support_hull else None
         self.object = world.build_object(
-            client, shape.kind, shape.dimensions, pieces, spec.object_mass,
-            np.asarray(spec.object_inertia, dtype=float), pose, spec.collision_margin,
-            is_visual, support_hull=support_hull,
+            client,
+            shape.kind,
+            shape.dimensions,
+            pieces,
+            spec.object_mass,
+            np.asarray(spec.object_inertia, dtype=float),
+            pose,
+            spec.collision_margin,
+            is_visual,
+            support_hull=support_hull,
         )
-        self.gripper = world.build_gripper(client, spec.finger_hulls, spec.opening,
-                                           spec.collision_margin, is_visual,
-                                           spec.right_finger_hulls)
+        self.gripper = world.build_gripper(
+            client,
+            spec.finger_hulls,
+            spec.opening,
+            spec.collision_margin,
+            is_visual,
+            spec.right_finger_hulls,
+        )
         finger_links = [*self.gripper.finger_links[0], *self.gripper.finger_links[1]]
         n_object_links = len(pieces) - 1 + int(has_support_hull)
         if n_object_links > 0:
-            world.exclude_own_pairs(client, self.object, range(-1, n_object_links),
-                                    world.OBJECT_GROUP)
+            world.exclude_own_pairs(
+                client, self.object, range(-1, n_object_links), world.OBJECT_GROUP
+            )
         if len(finger_links) > 2:
-            world.exclude_own_pairs(client, self.gripper.body, finger_links,
-                                    world.GRIPPER_GROUP)
+            world.exclude_own_pairs(client, self.gripper.body, finger_links, world.GRIPPER_GROUP)
         if has_support_hull:
-            world.route_support_contacts(client, self.object, self.support_hull_link,
-                                         self.support, self.gripper.body, finger_links)
+            world.route_support_contacts(
+                client,
+                self.object,
+                self.support_hull_link,
+                self.support,
+                self.gripper.body,
+                finger_links,
+            )
         world.set_friction(client, self.gripper.body, finger_links, spec.friction)
         solved_distance = solved_contact_distance(spec, timestep)
-        world.set_solved_contact_distance(client, self.gripper.body, finger_links,
-                                          solved_distance)
+        world.set_solved_contact_distance(client, self.gripper.body, finger_links, solved_distance)
         if self.support is not None:
             world.set_solved_contact_distance(client, self.support, [-1], solved_distance)
-        world.set_spinning_friction(client, self.gripper.body, finger_links,
-                                    spec.spinning_friction)
+        world.set_spinning_friction(client, self.gripper.body, finger_links, spec.spinning_friction)
         if spec.insert_stiffness is not None:
             damping = spec.insert_damping
             if damping is None:
                 damping = 2.0 * math.sqrt(spec.insert_stiffness * spec.object_mass)
-            world.set_contact_stiffness(client, self.gripper.body, finger_links,
-                                        spec.insert_stiffness, damping)
-        self.finger_of_link = {link: finger for finger, links in
-                               enumerate(self.gripper.finger_links) for link in links}
+            world.set_contact_stiffness(
+                client, self.gripper.body, finger_links, spec.insert_stiffness, damping
+            )
+        self.finger_of_link = {
+            link: finger for finger, links in enumerate(self.gripper.finger_links) for link in links
+        }
         self.object_margin = spec.collision_margin if shape.kind == "hulls" else 0.0
 
     # -- engine hooks of the protocol (gripopt.sim.protocol.ProtocolTrial) -------------
@@ -249,23 +277,33 @@ class _Trial(ProtocolTrial):
             # Reported distances are between margin-inflated shapes; compare true geometry.
             limit = -(INTERFERENCE_TOLERANCE + finger_margin + margin)
             points = world.closest_points(self.client, self.gripper.body, body, 0.0)
-            if any(p.distance < limit for p in points if p.link_a in self.finger_of_link
-                   and p.link_b != self.support_hull_link):
+            if any(
+                p.distance < limit
+                for p in points
+                if p.link_a in self.finger_of_link and p.link_b != self.support_hull_link
+            ):
                 return True
         return False
 
     def _start_closing(self) -> None:
         self._notify()  # the renderer's first frame: the open fingers
         body = self.gripper.body
-        world.drive(self.client, body, self.gripper.finger_joints, self.spec.closing_speed,
-                    self.spec.grip_force)
-        world.drive(self.client, body, (world.LIFT_JOINT, world.MOTION_JOINT), 0.0,
-                    world.CARRIAGE_FORCE)
+        world.drive(
+            self.client,
+            body,
+            self.gripper.finger_joints,
+            self.spec.closing_speed,
+            self.spec.grip_force,
+        )
+        world.drive(
+            self.client, body, (world.LIFT_JOINT, world.MOTION_JOINT), 0.0, world.CARRIAGE_FORCE
+        )
         self.carriage_speeds = {"lift": 0.0, "motion": 0.0}
 
     def _finger_speed(self) -> float:
-        return world.joint_state(self.client, self.gripper.body,
-                                 self.gripper.finger_joints[0]).velocity
+        return world.joint_state(
+            self.client, self.gripper.body, self.gripper.finger_joints[0]
+        ).velocity
 
     def _set_gravity(self, is_on: bool) -> None:
         world.set_gravity(self.client, is_on)
@@ -321,16 +359,23 @@ class _Trial(ProtocolTrial):
 
     def _is_at_rest(self) -> bool:
         linear, angular = world.base_velocity(self.client, self.object)
-        tcp_linear, tcp_angular = world.link_velocity(self.client, self.gripper.body,
-                                                      world.TCP_LINK)
-        return (math.dist(linear, tcp_linear) < REST_SPEED
-                and math.dist(angular, tcp_angular) < REST_ANGULAR_SPEED)
+        tcp_linear, tcp_angular = world.link_velocity(
+            self.client, self.gripper.body, world.TCP_LINK
+        )
+        return (
+            math.dist(linear, tcp_linear) < REST_SPEED
+            and math.dist(angular, tcp_angular) < REST_ANGULAR_SPEED
+        )
 
     def _finger_contacts(self) -> list[world.Contact]:
         points = world.contacts(self.client, self.object, self.gripper.body)
-        return [p for p in points
-                if p.link_b in self.finger_of_link and p.distance <= CONTACT_DISTANCE
-                and p.normal_force > 0]
+        return [
+            p
+            for p in points
+            if p.link_b in self.finger_of_link
+            and p.distance <= CONTACT_DISTANCE
+            and p.normal_force > 0
+        ]
 
     # -- result ------------------------------------------------------------------------
 
@@ -342,10 +387,12 @@ class _Trial(ProtocolTrial):
         rotation = world.rotation_matrix(pose.orientation)
         world_points = np.array([c.position_on_a for c in contacts])
         # normal_on_b points from the finger (B) towards the object (A): into it.
-        return ((world_points - np.array(pose.position)) @ rotation,
-                np.array([c.normal_on_b for c in contacts]) @ rotation,
-                np.array([c.normal_force for c in contacts]),
-                np.array([self.finger_of_link[c.link_b] for c in contacts]))
+        return (
+            (world_points - np.array(pose.position)) @ rotation,
+            np.array([c.normal_on_b for c in contacts]) @ rotation,
+            np.array([c.normal_force for c in contacts]),
+            np.array([self.finger_of_link[c.link_b] for c in contacts]),
+        )
 
     def _finger_opening(self) -> float:
         q = world.joint_state(self.client, self.gripper.body, self.gripper.finger_joints[0])
@@ -372,8 +419,10 @@ def _reachable_pieces(spec: TrialSpec, object_pose: np.ndarray) -> tuple[np.ndar
     """
     rotation = world.rotation_matrix(tuple(object_pose[3:]))
     fingers = [np.asarray(h, dtype=float) for h in spec.finger_hulls]
-    fingers += [np.asarray(h, dtype=float) * (-1.0, -1.0, 1.0)  # right finger: 180 deg about z
-                for h in (spec.right_finger_hulls or spec.finger_hulls)]
+    fingers += [
+        np.asarray(h, dtype=float) * (-1.0, -1.0, 1.0)  # right finger: 180 deg about z
+        for h in (spec.right_finger_hulls or spec.finger_hulls)
+    ]
     points = np.concatenate(fingers)
     low = points.min(axis=0)[1:] - PIECE_MARGIN
     high = points.max(axis=0)[1:] + PIECE_MARGIN

@@ -248,15 +248,22 @@ def _mesh_shape(client: int, vertices: np.ndarray, margin: float) -> int:
     """
     kw = {"physicsClientId": client}
     shape = pybullet.createCollisionShape(
-        pybullet.GEOM_MESH, vertices=np.asarray(vertices, dtype=float).tolist(), **kw)
+        pybullet.GEOM_MESH, vertices=np.asarray(vertices, dtype=float).tolist(), **kw
+    )
     holder = pybullet.createMultiBody(0.0, shape, **kw)
     pybullet.changeDynamics(holder, -1, collisionMargin=margin, **kw)
     pybullet.removeBody(holder, **kw)
     return shape
 
 
-def _compound_shape(client: int, hulls: Sequence[np.ndarray], margin: float,
-                    is_visual: bool, rgba: Sequence[float], scratch: str) -> tuple[int, int]:
+def _compound_shape(
+    client: int,
+    hulls: Sequence[np.ndarray],
+    margin: float,
+    is_visual: bool,
+    rgba: Sequence[float],
+    scratch: str,
+) -> tuple[int, int]:
     """A compound collision shape of convex ``hulls`` (each (n, 3) m) with collision
     margin ``margin``, and its visual shape (-1 unless ``is_visual``).
 
@@ -271,16 +278,19 @@ def _compound_shape(client: int, hulls: Sequence[np.ndarray], margin: float,
     for index, vertices in enumerate(hulls):
         lines.append(f"o piece{index}")
         lines.extend(f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in vertices)
-        lines.extend(f"f {a + offset} {b + offset} {c + offset}"
-                     for a, b, c in hull_faces(vertices))
+        lines.extend(
+            f"f {a + offset} {b + offset} {c + offset}" for a, b, c in hull_faces(vertices)
+        )
         offset += len(vertices)
     path = os.path.join(scratch, f"link{len(os.listdir(scratch))}.obj")
     with open(path, "w") as file:
         file.write("\n".join(lines) + "\n")
     shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=path, **kw)
-    visual = (pybullet.createVisualShape(pybullet.GEOM_MESH, fileName=path,
-                                         rgbaColor=list(rgba), **kw)
-              if is_visual else -1)
+    visual = (
+        pybullet.createVisualShape(pybullet.GEOM_MESH, fileName=path, rgbaColor=list(rgba), **kw)
+        if is_visual
+        else -1
+    )
     holder = pybullet.createMultiBody(0.0, shape, **kw)
     pybullet.changeDynamics(holder, -1, collisionMargin=margin, **kw)
     pybullet.removeBody(holder, **kw)
@@ -333,8 +343,11 @@ def build_gripper(
     Gripper
     """
     sides = [[np.asarray(h, dtype=float) for h in finger_hulls]]
-    sides.append(sides[0] if right_finger_hulls is None
-                 else [np.asarray(h, dtype=float) for h in right_finger_hulls])
+    sides.append(
+        sides[0]
+        if right_finger_hulls is None
+        else [np.asarray(h, dtype=float) for h in right_finger_hulls]
+    )
     if not sides[0] or not sides[1]:
         raise ValueError("each finger must have at least one convex piece")
     identity = (0.0, 0.0, 0.0, 1.0)
@@ -351,12 +364,12 @@ def build_gripper(
                 shapes.append(_mesh_shape(client, members[0], collision_margin))
                 visuals.append(_mesh_visual(client, members[0], rgba) if is_visual else -1)
             else:
-                shape, visual = _compound_shape(client, members, collision_margin,
-                                                is_visual, rgba, scratch)
+                shape, visual = _compound_shape(
+                    client, members, collision_margin, is_visual, rgba, scratch
+                )
                 shapes.append(shape)
                 visuals.append(visual)
-            masses.append(max(sum(piece_volume(h) for h in members) * FINGER_DENSITY,
-                              1.0e-4))
+            masses.append(max(sum(piece_volume(h) for h in members) * FINGER_DENSITY, 1.0e-4))
         return shapes, visuals, masses
 
     # Per link: mass, collision, visual, position, orientation, parent (0 = base), type,
@@ -370,13 +383,35 @@ def build_gripper(
     # Compound links read their OBJ files again when the body is created (_compound_shape).
     with tempfile.TemporaryDirectory(prefix="gripopt-pieces-") as scratch:
         for hulls, joint, position, orientation in (
-                (sides[0], 2, (-opening, 0, 0), identity),
-                (sides[1], right_joint, (opening, 0, 0), flip_z)):
+            (sides[0], 2, (-opening, 0, 0), identity),
+            (sides[1], right_joint, (opening, 0, 0), flip_z),
+        ):
             shapes, visuals, masses = pieces(hulls)
-            links.append((masses[0], shapes[0], visuals[0], position, orientation, 2,
-                          pybullet.JOINT_PRISMATIC, (1, 0, 0)))
-            links.extend((masses[i], shapes[i], visuals[i], (0, 0, 0), identity, joint + 1,
-                          pybullet.JOINT_FIXED, (0, 0, 0)) for i in range(1, len(shapes)))
+            links.append(
+                (
+                    masses[0],
+                    shapes[0],
+                    visuals[0],
+                    position,
+                    orientation,
+                    2,
+                    pybullet.JOINT_PRISMATIC,
+                    (1, 0, 0),
+                )
+            )
+            links.extend(
+                (
+                    masses[i],
+                    shapes[i],
+                    visuals[i],
+                    (0, 0, 0),
+                    identity,
+                    joint + 1,
+                    pybullet.JOINT_FIXED,
+                    (0, 0, 0),
+                )
+                for i in range(1, len(shapes))
+            )
         n_links = len(links)
         body = pybullet.createMultiBody(
             baseMass=0.0,
@@ -401,29 +436,54 @@ def build_gripper(
     right = tuple(range(right_joint, n_links))
     for link in range(-1, n_links):
         # No damping anywhere: the drives and contacts alone decide the motion.
-        pybullet.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0,
-                                jointDamping=0.0, physicsClientId=client)
+        pybullet.changeDynamics(
+            body,
+            link,
+            linearDamping=0.0,
+            angularDamping=0.0,
+            jointDamping=0.0,
+            physicsClientId=client,
+        )
     for link in (*left, *right):
-        pybullet.changeDynamics(body, link, lateralFriction=1.0, spinningFriction=0.0,
-                                rollingFriction=0.0, restitution=0.0, physicsClientId=client)
+        pybullet.changeDynamics(
+            body,
+            link,
+            lateralFriction=1.0,
+            spinningFriction=0.0,
+            rollingFriction=0.0,
+            restitution=0.0,
+            physicsClientId=client,
+        )
     for joint in finger_joints:
-        pybullet.changeDynamics(body, joint, jointLowerLimit=0.0, jointUpperLimit=opening,
-                                physicsClientId=client)
+        pybullet.changeDynamics(
+            body, joint, jointLowerLimit=0.0, jointUpperLimit=opening, physicsClientId=client
+        )
     # pybullet gives every new joint a velocity motor; switch them all off explicitly.
     moving = [LIFT_JOINT, MOTION_JOINT, *finger_joints]
     pybullet.setJointMotorControlArray(
-        body, moving, pybullet.VELOCITY_CONTROL,
-        targetVelocities=[0.0] * 4, forces=[0.0] * 4, physicsClientId=client,
+        body,
+        moving,
+        pybullet.VELOCITY_CONTROL,
+        targetVelocities=[0.0] * 4,
+        forces=[0.0] * 4,
+        physicsClientId=client,
     )
     gear = pybullet.createConstraint(
-        body, finger_joints[0], body, finger_joints[1], pybullet.JOINT_GEAR,
-        (1, 0, 0), (0, 0, 0), (0, 0, 0), physicsClientId=client,
+        body,
+        finger_joints[0],
+        body,
+        finger_joints[1],
+        pybullet.JOINT_GEAR,
+        (1, 0, 0),
+        (0, 0, 0),
+        (0, 0, 0),
+        physicsClientId=client,
     )
     # Both finger joints count positive when closing, so the coupling is q_left = q_right.
-    pybullet.changeConstraint(gear, gearRatio=-1.0, maxForce=GEAR_FORCE, erp=0.2,
-                              physicsClientId=client)
-    return Gripper(body=body, finger_joints=finger_joints, finger_links=(left, right),
-                   gear=gear)
+    pybullet.changeConstraint(
+        gear, gearRatio=-1.0, maxForce=GEAR_FORCE, erp=0.2, physicsClientId=client
+    )
+    return Gripper(body=body, finger_joints=finger_joints, finger_links=(left, right), gear=gear)
 
 
 def build_object(
@@ -476,20 +536,31 @@ def build_object(
     if kind == "box":
         half = [0.5 * float(d) for d in dimensions]
         shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half, **kw)
-        visual = (pybullet.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
-                                             rgbaColor=rgba, **kw) if is_visual else -1)
+        visual = (
+            pybullet.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=rgba, **kw)
+            if is_visual
+            else -1
+        )
     elif kind == "cylinder":
         radius, height = (float(d) for d in dimensions)
-        shape = pybullet.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius,
-                                              height=height, **kw)
-        visual = (pybullet.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius,
-                                             length=height, rgbaColor=rgba, **kw)
-                  if is_visual else -1)
+        shape = pybullet.createCollisionShape(
+            pybullet.GEOM_CYLINDER, radius=radius, height=height, **kw
+        )
+        visual = (
+            pybullet.createVisualShape(
+                pybullet.GEOM_CYLINDER, radius=radius, length=height, rgbaColor=rgba, **kw
+            )
+            if is_visual
+            else -1
+        )
     elif kind == "sphere":
         radius = float(dimensions[0])
         shape = pybullet.createCollisionShape(pybullet.GEOM_SPHERE, radius=radius, **kw)
-        visual = (pybullet.createVisualShape(pybullet.GEOM_SPHERE, radius=radius,
-                                             rgbaColor=rgba, **kw) if is_visual else -1)
+        visual = (
+            pybullet.createVisualShape(pybullet.GEOM_SPHERE, radius=radius, rgbaColor=rgba, **kw)
+            if is_visual
+            else -1
+        )
     elif kind == "hulls":
         if not hulls:
             raise ValueError("an object of kind 'hulls' needs at least one convex piece")
@@ -499,17 +570,21 @@ def build_object(
         visual, extra_visuals = visuals[0], visuals[1:]
         if support_hull is not None:
             points = np.asarray(support_hull, dtype=float)
-            extra_shapes.append(_mesh_shape(client, points[ConvexHull(points).vertices],
-                                            collision_margin))
+            extra_shapes.append(
+                _mesh_shape(client, points[ConvexHull(points).vertices], collision_margin)
+            )
             extra_visuals.append(-1)
     else:
-        raise ValueError(f"unknown object shape kind {kind!r}; "
-                         "expected 'box', 'cylinder', 'sphere' or 'hulls'")
+        raise ValueError(
+            f"unknown object shape kind {kind!r}; expected 'box', 'cylinder', 'sphere' or 'hulls'"
+        )
     n_extra = len(extra_shapes)
     if n_extra > MAX_LINKS:
         # pybullet silently drops the links of a multibody beyond its limit.
-        raise ValueError(f"an object of {n_extra + 1} convex pieces exceeds pybullet's "
-                         f"{MAX_LINKS + 1} links per body; use fewer, coarser pieces")
+        raise ValueError(
+            f"an object of {n_extra + 1} convex pieces exceeds pybullet's "
+            f"{MAX_LINKS + 1} links per body; use fewer, coarser pieces"
+        )
     identity = (0.0, 0.0, 0.0, 1.0)
     # Extra pieces carry a negligible mass so that the body's mass and inertia are the
     # spec's (set on the base below) to 1e-6 relative.
@@ -533,11 +608,19 @@ def build_object(
     )
     for link in range(-1, n_extra):
         pybullet.changeDynamics(
-            body, link, lateralFriction=1.0, spinningFriction=0.0, rollingFriction=0.0,
-            restitution=0.0, linearDamping=0.0, angularDamping=0.0, **kw,
+            body,
+            link,
+            lateralFriction=1.0,
+            spinningFriction=0.0,
+            rollingFriction=0.0,
+            restitution=0.0,
+            linearDamping=0.0,
+            angularDamping=0.0,
+            **kw,
         )
-    pybullet.changeDynamics(body, -1, mass=mass,
-                            localInertiaDiagonal=[float(i) for i in inertia], **kw)
+    pybullet.changeDynamics(
+        body, -1, mass=mass, localInertiaDiagonal=[float(i) for i in inertia], **kw
+    )
     for link in range(n_extra):
         pybullet.changeDynamics(body, link, localInertiaDiagonal=[mass * 1.0e-12] * 3, **kw)
     return body
@@ -565,8 +648,9 @@ def exclude_own_pairs(client: int, body: int, links: Sequence[int], group: int) 
         pybullet.setCollisionFilterGroupMask(body, link, group, mask, physicsClientId=client)
 
 
-def route_support_contacts(client: int, body: int, hull_link: int, support: int,
-                           gripper: int, gripper_links: Sequence[int]) -> None:
+def route_support_contacts(
+    client: int, body: int, hull_link: int, support: int, gripper: int, gripper_links: Sequence[int]
+) -> None:
     """Let the support touch only the object's convex hull, the fingers only its pieces.
 
     A plane cannot enter a concavity, so its contact with a union of convex pieces is its
@@ -598,12 +682,17 @@ def build_support(client: int, z_world: float, is_visual: bool = False) -> int:
     """Create a static support plane (table) at world height ``z_world`` (m), normal +z."""
     kw = {"physicsClientId": client}
     shape = pybullet.createCollisionShape(pybullet.GEOM_PLANE, planeNormal=(0, 0, 1), **kw)
-    visual = (pybullet.createVisualShape(pybullet.GEOM_BOX, halfExtents=(0.2, 0.2, 1e-4),
-                                         rgbaColor=(0.7, 0.7, 0.7, 1.0), **kw)
-              if is_visual else -1)
+    visual = (
+        pybullet.createVisualShape(
+            pybullet.GEOM_BOX, halfExtents=(0.2, 0.2, 1e-4), rgbaColor=(0.7, 0.7, 0.7, 1.0), **kw
+        )
+        if is_visual
+        else -1
+    )
     body = pybullet.createMultiBody(0.0, shape, visual, basePosition=(0.0, 0.0, z_world), **kw)
-    pybullet.changeDynamics(body, -1, restitution=0.0, spinningFriction=0.0,
-                            rollingFriction=0.0, **kw)
+    pybullet.changeDynamics(
+        body, -1, restitution=0.0, spinningFriction=0.0, rollingFriction=0.0, **kw
+    )
     return body
 
 
@@ -622,8 +711,9 @@ def set_friction(client: int, body: int, links: Sequence[int], mu: float) -> Non
     contact has it: setting it on the fingers and the support covers every contact.
     """
     for link in links:
-        pybullet.changeDynamics(body, link, lateralFriction=mu, frictionAnchor=1,
-                                physicsClientId=client)
+        pybullet.changeDynamics(
+            body, link, lateralFriction=mu, frictionAnchor=1, physicsClientId=client
+        )
 
 
 def set_spinning_friction(client: int, body: int, links: Sequence[int], torque_arm: float) -> None:
@@ -640,16 +730,19 @@ def set_spinning_friction(client: int, body: int, links: Sequence[int], torque_a
         pybullet.changeDynamics(body, link, spinningFriction=torque_arm, physicsClientId=client)
 
 
-def set_contact_stiffness(client: int, body: int, links: Sequence[int],
-                          stiffness: float, damping: float) -> None:
+def set_contact_stiffness(
+    client: int, body: int, links: Sequence[int], stiffness: float, damping: float
+) -> None:
     """Make the contacts of ``links`` compliant: stiffness N/m, damping N s/m."""
     for link in links:
-        pybullet.changeDynamics(body, link, contactStiffness=stiffness,
-                                contactDamping=damping, physicsClientId=client)
+        pybullet.changeDynamics(
+            body, link, contactStiffness=stiffness, contactDamping=damping, physicsClientId=client
+        )
 
 
-def set_solved_contact_distance(client: int, body: int, links: Sequence[int],
-                                distance: float) -> None:
+def set_solved_contact_distance(
+    client: int, body: int, links: Sequence[int], distance: float
+) -> None:
     """Give the solver only the contact points of ``links`` of ``body`` closer than
     ``distance`` (m, between the margin-inflated shapes).
 
@@ -665,8 +758,9 @@ def set_solved_contact_distance(client: int, body: int, links: Sequence[int],
     normal force of the last step it was solved.
     """
     for link in links:
-        pybullet.changeDynamics(body, link, contactProcessingThreshold=distance,
-                                physicsClientId=client)
+        pybullet.changeDynamics(
+            body, link, contactProcessingThreshold=distance, physicsClientId=client
+        )
 
 
 def collision_margin(client: int, body: int, link: int) -> float:
@@ -676,14 +770,20 @@ def collision_margin(client: int, body: int, link: int) -> float:
 
 def contacts(client: int, body_a: int, body_b: int) -> list[Contact]:
     """Contact points of the last step between two bodies."""
-    return [_contact(c) for c in pybullet.getContactPoints(
-        bodyA=body_a, bodyB=body_b, physicsClientId=client)]
+    return [
+        _contact(c)
+        for c in pybullet.getContactPoints(bodyA=body_a, bodyB=body_b, physicsClientId=client)
+    ]
 
 
 def closest_points(client: int, body_a: int, body_b: int, distance: float) -> list[Contact]:
     """Closest points between two bodies closer than ``distance`` (m), without stepping."""
-    return [_contact(c) for c in pybullet.getClosestPoints(
-        bodyA=body_a, bodyB=body_b, distance=distance, physicsClientId=client)]
+    return [
+        _contact(c)
+        for c in pybullet.getClosestPoints(
+            bodyA=body_a, bodyB=body_b, distance=distance, physicsClientId=client
+        )
+    ]
 
 
 def min_contact_distance(client: int, body_a: int, body_b: int) -> float | None:
@@ -702,9 +802,15 @@ _DISTANCE = operator.itemgetter(8)  # of a raw contact point
 
 def _contact(raw: tuple) -> Contact:
     return Contact(
-        body_a=raw[1], body_b=raw[2], link_a=raw[3], link_b=raw[4],
-        position_on_a=raw[5], position_on_b=raw[6], normal_on_b=raw[7],
-        distance=raw[8], normal_force=raw[9],
+        body_a=raw[1],
+        body_b=raw[2],
+        link_a=raw[3],
+        link_b=raw[4],
+        position_on_a=raw[5],
+        position_on_b=raw[6],
+        normal_on_b=raw[7],
+        distance=raw[8],
+        normal_force=raw[9],
     )
 
 
@@ -717,8 +823,11 @@ def joint_state(client: int, body: int, joint: int) -> JointState:
 def drive(client: int, body: int, joints: Sequence[int], velocity: float, force: float) -> None:
     """Velocity-control ``joints`` to ``velocity`` (m/s) with force limit ``force`` (N)."""
     pybullet.setJointMotorControlArray(
-        body, list(joints), pybullet.VELOCITY_CONTROL,
-        targetVelocities=[velocity] * len(joints), forces=[force] * len(joints),
+        body,
+        list(joints),
+        pybullet.VELOCITY_CONTROL,
+        targetVelocities=[velocity] * len(joints),
+        forces=[force] * len(joints),
         physicsClientId=client,
     )
 
@@ -749,16 +858,18 @@ def link_velocity(client: int, body: int, link: int) -> tuple[tuple[float, ...],
 
 def compose(a: Pose, b: Pose) -> Pose:
     """The transform ``a * b`` (b expressed in a's frame, result in a's parent frame)."""
-    position, orientation = pybullet.multiplyTransforms(a.position, a.orientation,
-                                                        b.position, b.orientation)
+    position, orientation = pybullet.multiplyTransforms(
+        a.position, a.orientation, b.position, b.orientation
+    )
     return Pose(position, orientation)
 
 
 def relative(frame: Pose, pose: Pose) -> Pose:
     """``pose`` (world) expressed in ``frame`` (world): ``frame^-1 * pose``."""
     position, orientation = pybullet.invertTransform(frame.position, frame.orientation)
-    return Pose(*pybullet.multiplyTransforms(position, orientation, pose.position,
-                                             pose.orientation))
+    return Pose(
+        *pybullet.multiplyTransforms(position, orientation, pose.position, pose.orientation)
+    )
 
 
 def rotation_matrix(orientation: Sequence[float]) -> np.ndarray:
@@ -771,8 +882,15 @@ def pose_array(pose: Pose) -> np.ndarray:
     return np.array([*pose.position, *pose.orientation], dtype=float)
 
 
-def camera_image(client: int, width: int, height: int, eye: Sequence[float],
-                 target: Sequence[float], up: Sequence[float], fov: float) -> np.ndarray:
+def camera_image(
+    client: int,
+    width: int,
+    height: int,
+    eye: Sequence[float],
+    target: Sequence[float],
+    up: Sequence[float],
+    fov: float,
+) -> np.ndarray:
     """(height, width, 3) uint8 RGB image from the headless TinyRenderer.
 
     Parameters
@@ -783,10 +901,15 @@ def camera_image(client: int, width: int, height: int, eye: Sequence[float],
         Vertical field of view.
     """
     view = pybullet.computeViewMatrix(eye, target, up, physicsClientId=client)
-    projection = pybullet.computeProjectionMatrixFOV(fov, width / height, 0.01, 2.0,
-                                                     physicsClientId=client)
+    projection = pybullet.computeProjectionMatrixFOV(
+        fov, width / height, 0.01, 2.0, physicsClientId=client
+    )
     _, _, rgba, _, _ = pybullet.getCameraImage(
-        width, height, view, projection, renderer=pybullet.ER_TINY_RENDERER,
+        width,
+        height,
+        view,
+        projection,
+        renderer=pybullet.ER_TINY_RENDERER,
         physicsClientId=client,
     )
     return np.reshape(np.asarray(rgba, dtype=np.uint8), (height, width, 4))[:, :, :3].copy()

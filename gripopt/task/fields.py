@@ -28,8 +28,9 @@ REQUIRED = object()  # sentinel default: the field must be given
 # Field declarations
 
 
-def quantity(dimension, default, lower=None, upper=None, help="", lower_open=False,
-             allows_auto=False):
+def quantity(
+    dimension, default, lower=None, upper=None, help="", lower_open=False, allows_auto=False
+):
     """A physical quantity: a number (SI) or a string with a unit.
 
     ``allows_auto``: the value may also be ``auto`` (stored as None: gripopt estimates it).
@@ -94,9 +95,7 @@ def check_keys(raw: dict, allowed: list[str], prefix: str, path: Path) -> None:
     for key in raw:
         if key not in allowed:
             where = f"{prefix}{key}"
-            raise TaskError(
-                f"{path}: unknown key {quoted(where)}{did_you_mean(str(key), allowed)}"
-            )
+            raise TaskError(f"{path}: unknown key {quoted(where)}{did_you_mean(str(key), allowed)}")
 
 
 def parse_section(cls, raw, prefix: str, path: Path, extra_keys=()):

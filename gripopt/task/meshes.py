@@ -71,8 +71,10 @@ def load_part_mesh(mesh_path: Path, units: str, where: str, path: Path) -> MeshD
         except ValueError as error:
             raise TaskError(f"{path}: {where}: {error}") from None
         mesh = repaired.mesh
-        repair = (f"{where}: mesh {str(mesh_path)!r} was not a closed volume ("
-                  f"{'; '.join(problems)}); repaired: {repaired.describe()}")
+        repair = (
+            f"{where}: mesh {str(mesh_path)!r} was not a closed volume ("
+            f"{'; '.join(problems)}); repaired: {repaired.describe()}"
+        )
     extent = float(np.max(mesh.extents))
     if not 1e-3 <= extent <= 1.0:
         from gripopt.geometry.exchange import unit_mixup_hint
@@ -83,7 +85,9 @@ def load_part_mesh(mesh_path: Path, units: str, where: str, path: Path) -> MeshD
             + unit_mixup_hint(extent, scale).replace("(units:", "(object.units:")
         )
     return MeshData(
-        path=mesh_path, vertices=np.asarray(mesh.vertices, float), faces=np.asarray(mesh.faces),
+        path=mesh_path,
+        vertices=np.asarray(mesh.vertices, float),
+        faces=np.asarray(mesh.faces),
         repair=repair,
     )
 

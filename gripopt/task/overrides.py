@@ -60,8 +60,11 @@ def apply_override(document: dict, override: str, path: Path) -> None:
         if not isinstance(child, dict):
             raise TaskError(f"{label}: {'.'.join(parts[: depth + 1])} is not a section in {path}")
         node = child
-    if parts == ["gripper", "mount"] and isinstance(value, dict) \
-            and isinstance(node.get("mount"), str):
+    if (
+        parts == ["gripper", "mount"]
+        and isinstance(value, dict)
+        and isinstance(node.get("mount"), str)
+    ):
         node["mount"] = read_mount(node["mount"], path)  # a mapping merges into its fields
     _merge(node, parts, value)
 

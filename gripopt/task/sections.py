@@ -55,7 +55,10 @@ class Material:
         "dimensionless", 0.4, 0.0, 0.5, "finger material Poisson's ratio (contact patch)"
     )
     density: float = quantity(
-        "density", 1010.0, 0.0, 25000.0,
+        "density",
+        1010.0,
+        0.0,
+        25000.0,
         "finger material density, for the printed fingers' mass (PA12 ≈ 1.01 g/cm^3)",
         lower_open=True,
     )
@@ -76,14 +79,20 @@ class MountHole:
     at: tuple = field(
         default=REQUIRED,
         metadata=dict(
-            kind="vector", dimension="length", n=2,
+            kind="vector",
+            dimension="length",
+            n=2,
             help="position in the plane normal to the axis (axis x: y, z; axis z: x, y)",
         ),
     )
     diameter: float = quantity("length", REQUIRED, 0.0, 0.1, "hole diameter", lower_open=True)
     depth: float | None = quantity(
-        "length", None, 0.0, 1.0,
-        "blind depth from the jaw face (omitted: through the finger)", lower_open=True,
+        "length",
+        None,
+        0.0,
+        1.0,
+        "blind depth from the jaw face (omitted: through the finger)",
+        lower_open=True,
     )
     counterbore: Counterbore = section(Counterbore, "a counterbore at the head end")
 
@@ -93,18 +102,18 @@ class Mount:
     """The jaw interface cut into both fingers (docs/mount.md); no holes: no mount."""
 
     axis: str = choice(
-        "x", ("x", "z"),
+        "x",
+        ("x", "z"),
         "hole axis in the finger frame: x (through the finger, closing direction; the jaw "
         "against its outer face) or z (into its base end, the jaw at the base)",
     )
     origin: str = choice(
-        "tcp", ("tcp", "base"),
+        "tcp",
+        ("tcp", "base"),
         "where the positions are measured from: the TCP (the finger frame) or, along z, "
         "the finger's base end",
     )
-    holes: tuple = field(
-        default=(), metadata=dict(kind="list", cls=MountHole, help="bolt holes")
-    )
+    holes: tuple = field(default=(), metadata=dict(kind="list", cls=MountHole, help="bolt holes"))
     pins: tuple = field(
         default=(), metadata=dict(kind="list", cls=MountHole, help="locating-pin holes")
     )
@@ -132,7 +141,11 @@ class Gripper:
         f"({', '.join(MOUNT_PRESETS)}) or a YAML file",
     )
     min_wall: float = quantity(
-        "length", 1.5e-3, 0.0, 0.05, "thinnest printable wall around holes and cutouts",
+        "length",
+        1.5e-3,
+        0.0,
+        0.05,
+        "thinnest printable wall around holes and cutouts",
         lower_open=True,
     )
 
@@ -166,7 +179,11 @@ class ObjectSpec:
         allows_auto=True,
     )
     youngs_modulus: float = quantity(
-        "pressure", 200e9, 1e6, 1e13, "part material Young's modulus (contact patch)",
+        "pressure",
+        200e9,
+        1e6,
+        1e13,
+        "part material Young's modulus (contact patch)",
         lower_open=True,
     )
     poisson_ratio: float = quantity(
@@ -348,7 +365,8 @@ class Evaluation:
 @dataclass(frozen=True)
 class Optimizer:
     method: str = choice(
-        "auto", ("auto", "coordinate", "nelder-mead", "differential-evolution"),
+        "auto",
+        ("auto", "coordinate", "nelder-mead", "differential-evolution"),
         "search method (auto: screen, race on more trials, refine, call ties)",
     )
     n_points: int = integer(5, 2, 101, "grid points per slice (coordinate search)")
@@ -440,8 +458,10 @@ class Task:
         said so: its resolved document says it too."""
         accepted = declared_field(Evaluation, "engine").metadata["choices"]
         if engine not in accepted:
-            raise TaskError(f"{self.source}: evaluation.engine must be one of "
-                            f"{', '.join(accepted)}; got {engine!r}")
+            raise TaskError(
+                f"{self.source}: evaluation.engine must be one of "
+                f"{', '.join(accepted)}; got {engine!r}"
+            )
         raw = {**self.raw, "evaluation": {**(self.raw.get("evaluation") or {}), "engine": engine}}
         evaluation = dataclasses.replace(self.evaluation, engine=engine)
         return dataclasses.replace(self, evaluation=evaluation, raw=raw)
