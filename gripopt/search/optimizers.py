@@ -261,6 +261,49 @@ def _check_variables(variables: Sequence[Variable], function: str) -> tuple[Vari
     return variables
 
 
+def _checked_results(
+    returned: Sequence[tuple[float, Any]], requested: Sequence[dict[str, float]], name: str
+) -> list[tuple[float, dict]]:
+    """``(objective, indices)`` per requested design as the evaluation callable ``name``
+    returned them, checked: one per design, every objective finite."""
+    returned = list(returned)
+    if len(returned) != len(requested):
+        raise ValueError(
+            f"{name} must return one (objective, indices) per design. Got "
+            f"{len(returned)} results for {len(requested)} designs instead."
+        )
+    checked = []
+    for values, (objective, indices) in zip(requested, returned):
+        objective = float(objective)
+        if not math.isfinite(objective):
+            raise ValueError(
+                f"{name} must return a finite objective. Got {objective!r} for the "
+                f"design {values} instead."
+            )
+        checked.append((objective, dict(indices or {})))
+    return checked
+
+
+def _append_points(
+    history: list[Point],
+    on_point: OnPoint | None,
+    evaluated: Sequence[tuple[dict[str, float], float, dict]],
+    **fields: Any,
+) -> list[Point]:
+    """A point per ``(values, objective, indices)`` appended to ``history`` (numbered in
+    turn, ``fields`` such as its stage on each) and passed to ``on_point``."""
+    points = []
+    for values, objective, indices in evaluated:
+        point = Point(
+            index=len(history), values=values, objective=objective, indices=indices, **fields
+        )
+        history.append(point)
+        points.append(point)
+        if on_point is not None:
+            on_point(point)
+    return points
+
+
 class _Run:
     """The history of one run being built: evaluation, in-run cache, points, budget."""
 
@@ -314,36 +357,18 @@ class _Run:
             ):
                 raise _BudgetExhausted
             requested = list(missing.values())
-            returned = list(self.evaluate_batch([dict(values) for values in requested]))
-            if len(returned) != len(requested):
-                raise ValueError(
-                    f"evaluate_batch must return one (objective, indices) per design. "
-                    f"Got {len(returned)} results for {len(requested)} designs instead."
-                )
-            for key, values, (objective, indices) in zip(missing, requested, returned, strict=True):
-                objective = float(objective)
-                if not math.isfinite(objective):
-                    raise ValueError(
-                        f"evaluate_batch must return a finite objective. Got {objective!r} "
-                        f"for the design {values} instead."
-                    )
-                self.cache[key] = (values, objective, dict(indices or {}))
+            returned = self.evaluate_batch([dict(values) for values in requested])
+            checked = _checked_results(returned, requested, "evaluate_batch")
+            for key, values, (objective, indices) in zip(missing, requested, checked):
+                self.cache[key] = (values, objective, indices)
             self.n_evaluations += len(requested)
-        points = []
-        for key in keys:
-            values, objective, indices = self.cache[key]
-            point = Point(
-                index=len(self.history),
-                values=values,
-                objective=objective,
-                indices=indices,
-                stage=stage,
-                slice_variable=slice_variable,
-            )
-            self.history.append(point)
-            points.append(point)
-            if self.on_point is not None:
-                self.on_point(point)
+        points = _append_points(
+            self.history,
+            self.on_point,
+            [self.cache[key] for key in keys],
+            stage=stage,
+            slice_variable=slice_variable,
+        )
         if (
             self.zero_stop_after is not None
             and len(self.history) >= self.zero_stop_after

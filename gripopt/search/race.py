@@ -58,8 +58,10 @@ from gripopt.search.optimizers import (
     Point,
     Result,
     Variable,
+    _append_points,
     _check_int,
     _check_variables,
+    _checked_results,
 )
 
 __all__ = [
@@ -282,20 +284,10 @@ class _Race:
                 missing[key] = {name: float(design[name]) for name in self.names}
         if missing:
             requested = list(missing.values())
-            returned = list(self.evaluate_at([dict(v) for v in requested], n_trials))
-            if len(returned) != len(requested):
-                raise ValueError(
-                    f"evaluate_at must return one (objective, indices) per design. Got "
-                    f"{len(returned)} results for {len(requested)} designs instead."
-                )
-            for key, values, (objective, indices) in zip(missing, requested, returned):
-                objective = float(objective)
-                if not math.isfinite(objective):
-                    raise ValueError(
-                        f"evaluate_at must return a finite objective. Got "
-                        f"{objective!r} for the design {values} instead."
-                    )
-                self.cache[(n_trials, key)] = (values, objective, dict(indices or {}))
+            returned = self.evaluate_at([dict(v) for v in requested], n_trials)
+            checked = _checked_results(returned, requested, "evaluate_at")
+            for key, values, (objective, indices) in zip(missing, requested, checked):
+                self.cache[(n_trials, key)] = (values, objective, indices)
             self.n_evaluations += len(requested)
             # A design never simulated (outside the feasible set) costs nothing.
             n_costly = sum(
@@ -304,22 +296,13 @@ class _Race:
                 if self.simulated is None or self.simulated(dict(values), n_trials)
             )
             self.n_trials_used += n_costly * self.trial_cost(n_trials)
-        points = []
-        for key in keys:
-            values, objective, indices = self.cache[(n_trials, key)]
-            point = Point(
-                index=len(self.history),
-                values=values,
-                objective=objective,
-                indices=indices,
-                stage=stage,
-                n_trials=n_trials,
-            )
-            self.history.append(point)
-            points.append(point)
-            if self.on_point is not None:
-                self.on_point(point)
-        return points
+        return _append_points(
+            self.history,
+            self.on_point,
+            [self.cache[(n_trials, key)] for key in keys],
+            stage=stage,
+            n_trials=n_trials,
+        )
 
     def on_whole_set(self, full: int) -> list[Point]:
         """The first point of each design evaluated on the whole set."""
@@ -568,14 +551,12 @@ def _race_round(
         leader = contenders[0]
         kept = [leader]
         steps.append(
-            RaceStep(
+            _fate(
                 name,
                 n_trials,
-                leader.index,
-                leader.objective,
+                leader,
                 _interval(arrays[0]),
-                None,
-                "finalist" if is_last else "leader",
+                outcome="finalist" if is_last else "leader",
             )
         )
         for point, array in zip(contenders[1:], arrays[1:]):
@@ -585,29 +566,9 @@ def _race_round(
             else:
                 outcome = "finalist" if is_last else "advanced"
                 kept.append(point)
-            steps.append(
-                RaceStep(
-                    name,
-                    n_trials,
-                    point.index,
-                    point.objective,
-                    _interval(array),
-                    difference,
-                    outcome,
-                )
-            )
+            steps.append(_fate(name, n_trials, point, _interval(array), difference, outcome))
         for point in ranked[n_keep:]:
-            steps.append(
-                RaceStep(
-                    name,
-                    n_trials,
-                    point.index,
-                    point.objective,
-                    None,
-                    None,
-                    "dropped: not in the best third",
-                )
-            )
+            steps.append(_fate(name, n_trials, point, outcome="dropped: not in the best third"))
         for point in alive:
             if point.objective == 0 and point is not leader:
                 steps.append(
@@ -616,6 +577,18 @@ def _race_round(
         if on_leader is not None:
             on_leader(leader, _interval(arrays[0]), race.n_trials_used)
         alive = kept
+
+
+def _fate(
+    name: str,
+    n_trials: int,
+    point: Point,
+    interval: tuple[float, float] | None = None,
+    difference: tuple[float, float] | None = None,
+    outcome: str = "",
+) -> RaceStep:
+    """The race figure's record of ``point`` at a step of round ``name``."""
+    return RaceStep(name, n_trials, point.index, point.objective, interval, difference, outcome)
 
 
 def _axis_designs(variables: Sequence[Variable]) -> list[dict[str, float]]:
