@@ -29,7 +29,7 @@ from gripopt.evaluation.contact import (
     effective_modulus,
     hertz_patch_radius,
 )
-from gripopt.sim import ENGINES, mujoco_trial, run_trial
+from gripopt.sim import ENGINES, mujoco_world, run_trial
 from tests.test_close import (
     GROOVE_90,
     MAGNET_GROOVE,
@@ -72,8 +72,8 @@ def measure(
     Hertz depth (rad, m). ``impratio`` replaces MuJoCo's for these trials only."""
     depth = hertz_depth()
     rows = []
-    impratio = mujoco_trial.IMPRATIO if impratio is None else float(impratio)
-    with mock.patch.object(mujoco_trial, "IMPRATIO", impratio):  # read as a model is built
+    impratio = mujoco_world.IMPRATIO if impratio is None else float(impratio)
+    with mock.patch.object(mujoco_world, "IMPRATIO", impratio):  # read as a model is built
         for label, scene, wall_angle in grooves:
             for degrees in turns:
                 turn = math.radians(degrees)
@@ -137,11 +137,11 @@ def main(argv: list[str] | None = None) -> int:
         nargs="?",
         type=_setting,
         metavar="impratio=VALUE",
-        help=f"MuJoCo's impratio for these trials (default {mujoco_trial.IMPRATIO:g})",
+        help=f"MuJoCo's impratio for these trials (default {mujoco_world.IMPRATIO:g})",
     )
     args = parser.parse_args(argv)
     rows = measure(args.impratio)
-    impratio = mujoco_trial.IMPRATIO if args.impratio is None else args.impratio
+    impratio = mujoco_world.IMPRATIO if args.impratio is None else args.impratio
     sys.stdout.write(format_table(rows, impratio))
     return 0
 

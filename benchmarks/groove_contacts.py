@@ -23,7 +23,7 @@ from unittest import mock
 # The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gripopt.sim import mujoco_trial, run_trial, world
+from gripopt.sim import mujoco_trial, mujoco_world, run_trial, world
 from tests.test_static_hold import CONFIGS, relative_motion, spec_for
 
 CASES = (("disc-shallow-V", "Rx+5deg"), ("disc-flat", "Ry+5deg"))
@@ -64,7 +64,10 @@ def run(spec, engine: str, stick: bool = True, noslip: int = 0) -> tuple:
             at_end.update(contact_points(attempt, engine))
 
     # The engine's settings are read when a trial builds its model: set for this trial.
-    with mock.patch.multiple(mujoco_trial, STICK=stick, NOSLIP_ITERATIONS=noslip):
+    with (
+        mock.patch.object(mujoco_trial, "STICK", stick),
+        mock.patch.object(mujoco_world, "NOSLIP_ITERATIONS", noslip),
+    ):
         result = run_trial(spec, engine, watch=watch)
     return result, at_end
 

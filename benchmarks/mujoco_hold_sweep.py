@@ -25,7 +25,7 @@ from unittest import mock
 # The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gripopt.sim import mujoco_trial
+from gripopt.sim import mujoco_trial, mujoco_world
 from tests.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
 
 TILTED = ("disc-flat", "Ry+5deg")
@@ -40,20 +40,22 @@ def sweep(
     impratio: float,
     noslip: int,
     impedance: tuple[float, float, float],
-    damping_ratio: float = mujoco_trial.RIGID_DAMPING_RATIO,
+    damping_ratio: float = mujoco_world.RIGID_DAMPING_RATIO,
     cases=(*CASES, TILTED),
 ) -> dict:
     """Every case of ``cases`` on MuJoCo with this setting and no stick state: the tilted
     disc's levelled tilt (deg) and deepest contact (m), and the cases outside the limits."""
     failures, tilt, depth = [], 0.0, 0.0
-    # The module's settings are read when a trial builds its model: set for these trials.
-    with mock.patch.multiple(
-        mujoco_trial,
-        STICK=False,
-        IMPRATIO=impratio,
-        NOSLIP_ITERATIONS=noslip,
-        RIGID_IMPEDANCE=(*impedance, 0.5, 2.0),
-        RIGID_DAMPING_RATIO=damping_ratio,
+    # The engine's settings are read when a trial builds its model: set for these trials.
+    with (
+        mock.patch.object(mujoco_trial, "STICK", False),
+        mock.patch.multiple(
+            mujoco_world,
+            IMPRATIO=impratio,
+            NOSLIP_ITERATIONS=noslip,
+            RIGID_IMPEDANCE=(*impedance, 0.5, 2.0),
+            RIGID_DAMPING_RATIO=damping_ratio,
+        ),
     ):
         for scene, config in cases:
             result = mujoco_trial.run_trial(spec_for(scene, *CONFIGS[config]))

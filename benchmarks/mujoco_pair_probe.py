@@ -21,8 +21,9 @@ to pass every static-hold case -- and measures, on MuJoCo only:
   damping_ratio, friction_damping, impratio), to see how wide the band is.
 
 The engine itself is not changed: the probe rewrites the MJCF that
-``gripopt.sim.mujoco_trial.model_xml`` builds, for its own trials only (the engine's
-settings come back when it is done).
+``gripopt.sim.mujoco_world.model_xml`` builds, in place of the ``model_xml`` through
+which ``gripopt.sim.mujoco_trial`` builds a trial's model, for its own trials only (the
+engine's settings come back when it is done).
 
     python benchmarks/mujoco_pair_probe.py
     python benchmarks/mujoco_pair_probe.py width=0.85
@@ -36,6 +37,8 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from unittest import mock
 
@@ -47,7 +50,7 @@ from scipy.spatial.transform import Rotation
 
 from gripopt.evaluation.parallel import Executor
 from gripopt.evidence.crosscheck import crosscheck
-from gripopt.sim import mujoco_trial, run_trial
+from gripopt.sim import mujoco_trial, mujoco_world, run_trial
 from gripopt.task import load_task, parse_design_values
 from tests.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
 
@@ -108,15 +111,20 @@ class PairedModel:
         return xml.replace("<equality>", f"<contact>{pairs}</contact>\n  <equality>")
 
 
-def probed(setting: dict | None, stick: bool = True):
+@contextmanager
+def probed(setting: dict | None, stick: bool = True) -> Iterator[None]:
     """The context of the probe's MuJoCo trials: ``setting``'s pairs and impratio without
     the stick state, or (None) the engine's own setting, with or without the stick state.
     The engine reads these when a trial builds its model; they come back on exit."""
     if setting is None:
-        return mock.patch.object(mujoco_trial, "STICK", stick)
-    return mock.patch.multiple(
-        mujoco_trial, STICK=False, IMPRATIO=setting["impratio"], model_xml=PairedModel(setting)
-    )
+        with mock.patch.object(mujoco_trial, "STICK", stick):
+            yield
+        return
+    with (
+        mock.patch.multiple(mujoco_trial, STICK=False, model_xml=PairedModel(setting)),
+        mock.patch.object(mujoco_world, "IMPRATIO", setting["impratio"]),
+    ):
+        yield
 
 
 def static_hold(cases=(*CASES, TILTED)) -> dict:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from contextlib import nullcontext
+from contextlib import ExitStack
 from pathlib import Path
 from unittest import mock
 
@@ -29,18 +29,19 @@ import numpy as np
 # The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gripopt.sim import mujoco_trial
+from gripopt.sim import mujoco_trial, mujoco_world
 from gripopt.sim.protocol import friction_slip
 from tests.test_sim import box_spec, slip_force
 from tests.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
 
 TILTED = ("disc-flat", "Ry+5deg")
-#: label -> the MuJoCo settings of the variant (read as a trial builds its model)
+#: label -> the MuJoCo settings of the variant, by the module that reads them: the
+#: world's as a trial builds its model, the trial's as it runs
 VARIANTS = {
     "engine": {},
-    "weld damping ratio 3": {"STICK_DAMPING_RATIO": 3.0},
-    "sliding friction on while stuck": {"STUCK_CONDIM": mujoco_trial.FINGER_CONDIM},
-    "no stick state": {"STICK": False},
+    "weld damping ratio 3": {mujoco_world: {"STICK_DAMPING_RATIO": 3.0}},
+    "sliding friction on while stuck": {mujoco_trial: {"STUCK_CONDIM": mujoco_world.FINGER_CONDIM}},
+    "no stick state": {mujoco_trial: {"STICK": False}},
 }
 
 
@@ -70,9 +71,12 @@ def run(spec) -> tuple:
 
 
 def measure(settings: dict, cases=(*CASES, TILTED), box_factor: float = 1.03) -> dict:
-    """Every case and the box at ``box_factor`` x its slip force, with ``settings``."""
+    """Every case and the box at ``box_factor`` x its slip force, with ``settings`` (a
+    variant of :data:`VARIANTS`)."""
     worst, tilt, counts = (0.0, 0.0), 0.0, np.zeros(4, dtype=int)
-    with mock.patch.multiple(mujoco_trial, **settings) if settings else nullcontext():
+    with ExitStack() as patches:
+        for module, names in settings.items():
+            patches.enter_context(mock.patch.multiple(module, **names))
         for scene, config in cases:
             result, trial_counts = run(spec_for(scene, *CONFIGS[config]))
             distance, angle = relative_motion(result)

@@ -23,7 +23,7 @@ import pytest
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.jobs.bench import stage_one_specs
-from gripopt.sim import mujoco_trial, protocol, trial, world
+from gripopt.sim import mujoco_trial, mujoco_world, protocol, trial, world
 from gripopt.task import load_task
 from tests.conftest import MAGNET, ROOT, load_benchmark
 
@@ -148,7 +148,7 @@ def test_chunk_balance_maps_the_same_trials_both_ways(monkeypatch):
 def test_close_check_keeps_what_coulomb_friction_keeps_and_impratio_one_does_not(monkeypatch):
     script = load_benchmark("close_check", monkeypatch)
     groove = script.GROOVES[:1]  # the 90 deg groove, the disc turned 5 deg
-    impratio = mujoco_trial.IMPRATIO
+    impratio = mujoco_world.IMPRATIO
     rows = script.measure(grooves=groove, turns=(5.0,))
     assert [(r["engine"], r["status"]) for r in rows] == [("pybullet", "held"), ("mujoco", "held")]
     for row in rows:
@@ -156,8 +156,8 @@ def test_close_check_keeps_what_coulomb_friction_keeps_and_impratio_one_does_not
         assert row["coulomb"] < row["hertz"] <= row["placed"]  # a real finger sinks less
     (soft,) = script.measure(impratio=1, grooves=groove, turns=(5.0,), engines=("mujoco",))
     assert soft["after_close"] < rows[1]["after_close"] - math.radians(1.0)
-    assert mujoco_trial.IMPRATIO == impratio == 10.0  # the engine's setting is back
-    table = script.format_table(rows, mujoco_trial.IMPRATIO)
+    assert mujoco_world.IMPRATIO == impratio == 10.0  # the engine's setting is back
+    table = script.format_table(rows, mujoco_world.IMPRATIO)
     assert table.count("| 90 deg groove | 5° |") == 2 and "no levelling slide" in table
 
 
@@ -275,7 +275,7 @@ def test_finger_pieces_are_the_body_exactly_and_coacd_runs(monkeypatch):
 
 def test_groove_contacts_counts_points_per_piece_and_restores_the_engine(monkeypatch):
     script = load_benchmark("groove_contacts", monkeypatch)
-    before = (mujoco_trial.STICK, mujoco_trial.NOSLIP_ITERATIONS)
+    before = (mujoco_trial.STICK, mujoco_world.NOSLIP_ITERATIONS)
     rows = script.measure(cases=(TILTED,), runs=script.RUNS[:3])
     assert [r["run"] for r in rows] == [run[0] for run in script.RUNS[:3]]
     for row in rows:
@@ -285,7 +285,7 @@ def test_groove_contacts_counts_points_per_piece_and_restores_the_engine(monkeyp
     assert any(p.startswith("right") for p in mujoco_pieces)
     # the stick state holds the tilted disc; MuJoCo's soft friction alone levels it
     assert rows[1]["turn"] < 0.01 < rows[2]["turn"]
-    assert (mujoco_trial.STICK, mujoco_trial.NOSLIP_ITERATIONS) == before == (True, 0)
+    assert (mujoco_trial.STICK, mujoco_world.NOSLIP_ITERATIONS) == before == (True, 0)
 
 
 def test_kept_server_gives_the_same_trials_as_a_server_per_chunk(monkeypatch):
@@ -303,10 +303,10 @@ def test_kept_server_gives_the_same_trials_as_a_server_per_chunk(monkeypatch):
 
 def test_mujoco_hold_sweep_sets_mujoco_for_its_trials_only(monkeypatch):
     script = load_benchmark("mujoco_hold_sweep", monkeypatch)
-    before = (mujoco_trial.STICK, mujoco_trial.IMPRATIO, mujoco_trial.RIGID_IMPEDANCE)
+    before = (mujoco_trial.STICK, mujoco_world.IMPRATIO, mujoco_world.RIGID_IMPEDANCE)
     engine = script.sweep(10.0, 0, (0.99, 0.999, 1e-3), cases=(TILTED,))
     soft = script.sweep(1.0, 0, (0.99, 0.999, 1e-3), cases=(TILTED,))
-    assert before == (mujoco_trial.STICK, mujoco_trial.IMPRATIO, mujoco_trial.RIGID_IMPEDANCE)
+    assert before == (mujoco_trial.STICK, mujoco_world.IMPRATIO, mujoco_world.RIGID_IMPEDANCE)
     # impratio 1 lets MuJoCo's soft friction level the tilted disc more (docs/crosscheck.md)
     assert 0.0 < engine["tilt"] < soft["tilt"] and engine["depth"] > 0.0
     assert engine["failures"] == []

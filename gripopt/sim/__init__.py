@@ -2,8 +2,8 @@
 (docs/decisions.md). ``run_trial``/``run_trials`` take the engine's name (default pybullet)."""
 
 from gripopt.sim.engines import DEFAULT_ENGINE, ENGINES, engine_version, run_trial, run_trials
-from gripopt.sim.protocol import Shape, TrialResult, TrialSpec
 from gripopt.sim.render import render_trial
+from gripopt.sim.spec import Shape, TrialResult, TrialSpec
 
 __all__ = [
     "DEFAULT_ENGINE",

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from gripopt.sim.protocol import TrialResult, TrialSpec, Watch
+from gripopt.sim.protocol import Watch
+from gripopt.sim.spec import TrialResult, TrialSpec
 
 ENGINES = ("pybullet", "mujoco")
 DEFAULT_ENGINE = "pybullet"

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from gripopt.sim import world
+from gripopt.sim import bodies, world
 from gripopt.sim.trial import TrialSpec, simulate, trial_duration
 
 # Both cameras look at the TCP and follow it through the lift and the motion sequence;
@@ -84,5 +84,5 @@ def render_trial(
         # No step was taken; show the start pose that interferes.
         with world.connect() as client:
             simulate(spec, spec.timestep, is_visual=True, client=client)
-            capture(client, 0.0, world.Pose((0.0, 0.0, 0.0), world.TCP_ORIENTATION))
+            capture(client, 0.0, world.Pose((0.0, 0.0, 0.0), bodies.TCP_ORIENTATION))
     return frames

@@ -26,7 +26,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from gripopt.sim import world
+from gripopt.sim import bodies, world
 from gripopt.sim.protocol import (  # noqa: F401 (re-exported: the trial's public names)
     CLOSE_TIME_FACTOR,
     CONTACT_DISTANCE,
@@ -36,16 +36,13 @@ from gripopt.sim.protocol import (  # noqa: F401 (re-exported: the trial's publi
     REST_TIME,
     STALL_SPEED_FRACTION,
     STALL_TIME,
-    STATUSES,
     InvalidSimulation,
     ProtocolTrial,
-    Shape,
-    TrialResult,
-    TrialSpec,
     Watch,
     trial_duration,
     with_half_step_retry,
 )
+from gripopt.sim.spec import STATUSES, Shape, TrialResult, TrialSpec  # noqa: F401 (re-exported)
 
 MANY_PIECES = 16
 """A part of more convex pieces than this has its contacts pruned (``_reachable_pieces``
@@ -151,7 +148,7 @@ def simulate(
     watch : callable or None
         ``watch(attempt)`` as each phase starts and after every step
         (:data:`gripopt.sim.protocol.Watch`); the attempt's pybullet handles are
-        ``client``, ``object`` (the part's body), ``gripper`` (a :class:`world.Gripper`),
+        ``client``, ``object`` (the part's body), ``gripper`` (a :class:`bodies.Gripper`),
         ``support`` (None without one) and ``finger_of_link`` (gripper link -> finger).
 
     Returns
@@ -163,13 +160,7 @@ def simulate(
         with world.connect() as own_client:
             return simulate(spec, timestep, on_step, is_visual, own_client, watch)
     start = time.perf_counter()
-    trial = _Trial(client, spec, timestep, on_step, is_visual)
-    trial.watch = watch
-    try:
-        status = trial.run()
-    except InvalidSimulation:
-        status = "invalid"
-    return trial.result(status, time.perf_counter() - start)
+    return _Trial(client, spec, timestep, on_step, is_visual).run_attempt(watch, start)
 
 
 class _Trial(ProtocolTrial):
@@ -178,14 +169,9 @@ class _Trial(ProtocolTrial):
     def __init__(
         self, client: int, spec: TrialSpec, timestep: float, on_step: OnStep | None, is_visual: bool
     ) -> None:
+        super().__init__(spec, timestep)
         self.client = client
-        self.spec = spec
-        self.timestep = timestep
         self.on_step = on_step
-        self.n_steps = 0
-        self.max_penetration = 0.0
-        self.pose_after_close = np.full(7, np.nan)
-        self.pose_after_motion = np.full(7, np.nan)
         world.configure_engine(client, timestep, spec.solver_iterations)
         self.object_pose: world.Pose | None = None  # of the last step, set by _check
         # The carriages' last target speeds (m/s), set when the close starts them at 0.
@@ -193,12 +179,12 @@ class _Trial(ProtocolTrial):
         self.support = None
         if spec.support_z is not None:
             # TCP z maps to world -z at the start pose (TCP at the world origin).
-            self.support = world.build_support(client, -float(spec.support_z), is_visual)
+            self.support = bodies.build_support(client, -float(spec.support_z), is_visual)
             world.set_friction(client, self.support, [-1], spec.support_friction)
             world.set_gravity(client, True)
         shape = spec.object_shape
         object_pose = np.asarray(spec.object_pose, dtype=float)
-        tcp = world.Pose((0.0, 0.0, 0.0), world.TCP_ORIENTATION)
+        tcp = world.Pose((0.0, 0.0, 0.0), bodies.TCP_ORIENTATION)
         pose = world.compose(tcp, world.Pose(tuple(object_pose[:3]), tuple(object_pose[3:])))
         # A part of many pieces: the fingers touch only the pieces they can reach, the
         # support only the hull of all of them (exact for a plane: it cannot enter a
@@ -211,7 +197,7 @@ class _Trial(ProtocolTrial):
                 support_hull = np.concatenate([np.asarray(h, dtype=float) for h in shape.hulls])
         has_support_hull = support_hull is not None
         self.support_hull_link = len(pieces) - 1 if has_support_hull else None
-        self.object = world.build_object(
+        self.object = bodies.build_object(
             client,
             shape.kind,
             shape.dimensions,
@@ -223,7 +209,7 @@ class _Trial(ProtocolTrial):
             is_visual,
             support_hull=support_hull,
         )
-        self.gripper = world.build_gripper(
+        self.gripper = bodies.build_gripper(
             client,
             spec.finger_hulls,
             spec.opening,
@@ -234,13 +220,13 @@ class _Trial(ProtocolTrial):
         finger_links = [*self.gripper.finger_links[0], *self.gripper.finger_links[1]]
         n_object_links = len(pieces) - 1 + int(has_support_hull)
         if n_object_links > 0:
-            world.exclude_own_pairs(
-                client, self.object, range(-1, n_object_links), world.OBJECT_GROUP
+            bodies.exclude_own_pairs(
+                client, self.object, range(-1, n_object_links), bodies.OBJECT_GROUP
             )
         if len(finger_links) > 2:
-            world.exclude_own_pairs(client, self.gripper.body, finger_links, world.GRIPPER_GROUP)
+            bodies.exclude_own_pairs(client, self.gripper.body, finger_links, bodies.GRIPPER_GROUP)
         if has_support_hull:
-            world.route_support_contacts(
+            bodies.route_support_contacts(
                 client,
                 self.object,
                 self.support_hull_link,
@@ -270,10 +256,10 @@ class _Trial(ProtocolTrial):
 
     def _interferes(self) -> bool:
         finger_margin = self.spec.collision_margin
-        bodies = [(self.object, self.object_margin)]
+        others = [(self.object, self.object_margin)]  # the bodies a finger may not enter
         if self.support is not None:
-            bodies.append((self.support, 0.0))
-        for body, margin in bodies:
+            others.append((self.support, 0.0))
+        for body, margin in others:
             # Reported distances are between margin-inflated shapes; compare true geometry.
             limit = -(INTERFERENCE_TOLERANCE + finger_margin + margin)
             points = world.closest_points(self.client, self.gripper.body, body, 0.0)
@@ -296,7 +282,7 @@ class _Trial(ProtocolTrial):
             self.spec.grip_force,
         )
         world.drive(
-            self.client, body, (world.LIFT_JOINT, world.MOTION_JOINT), 0.0, world.CARRIAGE_FORCE
+            self.client, body, (bodies.LIFT_JOINT, bodies.MOTION_JOINT), 0.0, world.CARRIAGE_FORCE
         )
         self.carriage_speeds = {"lift": 0.0, "motion": 0.0}
 
@@ -312,7 +298,7 @@ class _Trial(ProtocolTrial):
         if self.carriage_speeds[axis] == speed:
             return  # a motor keeps its target: through a cruise nothing is to be set
         self.carriage_speeds[axis] = speed
-        joint = world.LIFT_JOINT if axis == "lift" else world.MOTION_JOINT
+        joint = bodies.LIFT_JOINT if axis == "lift" else bodies.MOTION_JOINT
         world.drive(self.client, self.gripper.body, (joint,), speed, world.CARRIAGE_FORCE)
 
     def _touched_fingers(self) -> set[int]:
@@ -346,7 +332,7 @@ class _Trial(ProtocolTrial):
                 raise InvalidSimulation
 
     def _tcp(self) -> world.Pose:
-        return world.link_pose(self.client, self.gripper.body, world.TCP_LINK)
+        return world.link_pose(self.client, self.gripper.body, bodies.TCP_LINK)
 
     def _object_in_tcp(self) -> np.ndarray:
         pose = world.relative(self._tcp(), world.base_pose(self.client, self.object))
@@ -360,7 +346,7 @@ class _Trial(ProtocolTrial):
     def _is_at_rest(self) -> bool:
         linear, angular = world.base_velocity(self.client, self.object)
         tcp_linear, tcp_angular = world.link_velocity(
-            self.client, self.gripper.body, world.TCP_LINK
+            self.client, self.gripper.body, bodies.TCP_LINK
         )
         return (
             math.dist(linear, tcp_linear) < REST_SPEED
