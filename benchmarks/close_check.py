@@ -4,7 +4,7 @@ engine's close keeps in a groove, beside what friction keeps for the engine's ow
 For the disc of the static-hold tests turned about the closing axis in the 90 deg groove
 and in the magnet's V groove (walls 22.5 deg off the closing axis), on both engines: the
 turn after the close, the deepest finger contact, and the least turn Coulomb friction
-keeps for a close whose walls sink that deep (tests/test_close.py explains the analysis;
+keeps for a close whose walls sink that deep (tests/sim/test_close.py explains the analysis;
 a kept turn below it means friction weaker than Coulomb's). The last column is what
 friction keeps for the depth of the contact model's Hertz estimate (a sphere of the
 disc's radius on the finger, depth a^2 / R), a real finger's order of magnitude.
@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from unittest import mock
 
-# The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
+# The scenes are the repository's tests' (tests/sim/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gripopt.evaluation.contact import (
@@ -30,7 +30,7 @@ from gripopt.evaluation.contact import (
     hertz_patch_radius,
 )
 from gripopt.sim import ENGINES, mujoco_world, run_trial
-from tests.test_close import (
+from tests.sim.test_close import (
     GROOVE_90,
     MAGNET_GROOVE,
     MU,
@@ -38,7 +38,7 @@ from tests.test_close import (
     turn_after_close,
     turn_after_sink,
 )
-from tests.test_static_hold import (
+from tests.sim.test_static_hold import (
     FINGER_MODULUS,
     FINGER_POISSON,
     GRIP_FORCE,

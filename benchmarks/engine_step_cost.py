@@ -32,7 +32,7 @@ N_CALLS = 2000
 
 
 def magnet_specs(n_trials: int = N_TRIALS) -> list:
-    """The cruise-skip test's magnet scene (tests/test_sim_cruise_skip.py): the paper's
+    """The cruise-skip test's magnet scene (tests/sim/test_cruise_skip.py): the paper's
     slot, its first ``n_trials`` trials."""
     task = load_task(ROOT / "tasks" / "magnet.yaml", ["finger.d=1 mm", "finger.w=2.4 mm"])
     with Executor(n_jobs=1) as executor:

@@ -1,7 +1,7 @@
 """Two static-hold cases where MuJoCo turned a clamped disc that friction holds.
 
 The disc turned 5° about the closing axis in the 3 mm 90° groove, and the disc tilted 5°
-about the width axis between flat faces (`tests/test_static_hold.py`,
+about the width axis between flat faces (`tests/sim/test_static_hold.py`,
 docs/crosscheck.md). For each, on both engines, this prints how far the disc turned
 relative to the fingers and the contact points per finger piece at the end of the
 trial; on MuJoCo with its stick state (static friction, the engine's setting), without it
@@ -20,11 +20,11 @@ import sys
 from pathlib import Path
 from unittest import mock
 
-# The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
+# The scenes are the repository's tests' (tests/sim/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gripopt.sim import mujoco_trial, mujoco_world, run_trial, world
-from tests.test_static_hold import CONFIGS, relative_motion, spec_for
+from tests.sim.test_static_hold import CONFIGS, relative_motion, spec_for
 
 CASES = (("disc-shallow-V", "Rx+5deg"), ("disc-flat", "Ry+5deg"))
 #: (label, engine, MuJoCo's stick state on, its no-slip iterations)

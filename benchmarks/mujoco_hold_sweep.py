@@ -2,7 +2,7 @@
 
 For each setting (impratio, no-slip iterations, the rigid contacts' solimp: d at zero
 penetration, d at the width, the width in m; optionally their solref damping ratio) runs
-every static-hold case of ``tests/test_static_hold.py`` -- the no-couple configurations
+every static-hold case of ``tests/sim/test_static_hold.py`` -- the no-couple configurations
 and the disc tilted 5 deg between flat faces -- on MuJoCo, and prints the flat-face tilt
 the lift levels (with that disc's deepest finger contact) and the cases that leave the
 tests' limits (0.05 mm / 0.2 deg for the reference poses, 0.1 mm / 0.5 deg for the
@@ -22,11 +22,11 @@ import sys
 from pathlib import Path
 from unittest import mock
 
-# The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
+# The scenes are the repository's tests' (tests/sim/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gripopt.sim import mujoco_trial, mujoco_world
-from tests.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
+from tests.sim.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
 
 TILTED = ("disc-flat", "Ry+5deg")
 

@@ -8,7 +8,7 @@ contact pairs with their own solref, solimp and ``solreffriction`` (the friction
 own damping B) and impratio 5 -- the setting a random search over those parameters found
 to pass every static-hold case -- and measures, on MuJoCo only:
 
-- every static-hold case of tests/test_static_hold.py (limits 0.05 mm / 0.2 deg for the
+- every static-hold case of tests/sim/test_static_hold.py (limits 0.05 mm / 0.2 deg for the
   reference poses, 0.1 mm / 0.5 deg otherwise), with the tilted discs' tilt after the
   close (and pybullet's) and their deepest finger contact;
 - with ``--crosscheck``, the crosschecks of docs/crosscheck.md (magnet: the concepts and
@@ -42,7 +42,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from unittest import mock
 
-# The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
+# The scenes are the repository's tests' (tests/sim/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np
@@ -52,7 +52,7 @@ from gripopt.evaluation.parallel import Executor
 from gripopt.evidence.crosscheck import crosscheck
 from gripopt.sim import mujoco_trial, mujoco_world, run_trial
 from gripopt.task import load_task, parse_design_values
-from tests.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
+from tests.sim.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,8 +1,8 @@
 """MuJoCo's stick state against the alternatives it was chosen over (docs/decisions.md).
 
-For each variant this runs every static-hold case of tests/test_static_hold.py (the
+For each variant this runs every static-hold case of tests/sim/test_static_hold.py (the
 no-couple configurations and the disc tilted 5 deg between flat faces) and the friction
-limit's box at 1.03x its closed-form slip force (tests/test_sim.py) on MuJoCo, and
+limit's box at 1.03x its closed-form slip force (tests/sim/test_trial.py) on MuJoCo, and
 prints the largest motion relative to the fingers between the two measurements, the
 flat-face tilt levelled, the steps a stuck part spent with a finger out of contact (the
 fingers bounced off it), and the box's slide against the closed form's with the steps,
@@ -26,13 +26,13 @@ from unittest import mock
 
 import numpy as np
 
-# The scenes are the repository's tests' (tests/test_static_hold.py): import them by name.
+# The scenes are the repository's tests' (tests/sim/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gripopt.sim import mujoco_trial, mujoco_world
 from gripopt.sim.protocol import friction_slip
-from tests.test_sim import box_spec, slip_force
-from tests.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
+from tests.sim.test_static_hold import CASES, CONFIGS, relative_motion, spec_for
+from tests.sim.test_trial import box_spec, slip_force
 
 TILTED = ("disc-flat", "Ry+5deg")
 #: label -> the MuJoCo settings of the variant, by the module that reads them: the

@@ -9,8 +9,7 @@ from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.evidence.baselines import baseline_designs
 from gripopt.task import load_task
-
-from .conftest import ROOT
+from tests.conftest import ROOT
 
 TASKS = sorted((ROOT / "tasks").glob("*.yaml"))
 

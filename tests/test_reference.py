@@ -20,8 +20,7 @@ from __future__ import annotations
 import pytest
 
 import gripopt
-
-from .conftest import MAGNET, load_benchmark
+from tests.conftest import MAGNET, load_benchmark
 
 F_TOLERANCE = 0.02
 

@@ -82,7 +82,7 @@ impedance jumps within the penetration a 100 N grip sets up, and the fingers clo
 the trapezoid fell into a 90 ms in-and-out cycle (every flat-finger close ran to its
 time limit, half the trials were then dropped); over 1 mm 63 of 68 flat-finger closes
 stall. (How much of a turn the close keeps in a groove, at this depth, is checked on its
-own: tests/test_close.py.) A constant 0.99 also stalls, but the close tilts a disc
+own: tests/sim/test_close.py.) A constant 0.99 also stalls, but the close tilts a disc
 between flat faces further; a constant 0.995 chatters again."""
 
 STICK_DAMPING_RATIO = 1.0
@@ -113,7 +113,7 @@ friction rows' regularisation is the normal row's divided by it, so a friction f
 creeps about ten times slower than at 1. The close needs it, where the stick state does
 not act yet: measured with ``python benchmarks/close_check.py``, at 1 the close levelled the disc
 turned 5 deg in a 90 deg groove to 0.49 deg, where Coulomb friction keeps at least
-1.99 deg for MuJoCo's own contact depth (tests/test_close.py); at 10 it keeps 3.13 deg
+1.99 deg for MuJoCo's own contact depth (tests/sim/test_close.py); at 10 it keeps 3.13 deg
 (100 gives 3.17 deg: what is left is the depth). Before the stick state, 10 let the disc
 turned in the magnet's V groove creep 1.6 deg during the hold; the stick state holds it
 now."""

@@ -206,7 +206,7 @@ def set_spinning_friction(client: int, body: int, links: Sequence[int], torque_a
     Bullet combines the two bodies' values as ``s_a * mu_b + s_b * mu_a``
     (``btManifoldResult::calculateCombinedSpinningFriction``) and limits the torque about
     each contact point's normal to that value times the point's normal force (measured in
-    ``tests/test_static_hold.py``). Every body here but the fingers has spinning friction
+    ``tests/sim/test_static_hold.py``). Every body here but the fingers has spinning friction
     0 and the object has lateral friction 1, so a finger-object contact gets exactly
     ``torque_arm`` and the object-support contact none.
     """
