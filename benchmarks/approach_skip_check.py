@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 import pybullet
+from _scenes import SMS_TASK, stage_one_specs
 
 from gripopt.common.poses import rotation_angle_between
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.jobs.bench import SMS_TASK, stage_one_specs
 from gripopt.sim import protocol, trial, world
 from gripopt.task import load_task
 

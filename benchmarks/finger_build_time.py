@@ -18,10 +18,10 @@ import sys
 import time
 
 from _repository import task_file
+from _scenes import first_slice_designs
 
 from gripopt.evaluation.fingers import FingerBuilder
 from gripopt.evaluation.parallel import Executor
-from gripopt.jobs.bench import first_slice_designs
 from gripopt.task import load_task
 
 N_WORKERS = 2

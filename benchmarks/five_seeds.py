@@ -28,7 +28,6 @@ per trial set; a second run with the same ``--store`` simulates only the check.
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import math
 import sys
@@ -38,6 +37,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+from _scenes import SEARCH_GRIDS, grid_designs
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
@@ -67,15 +67,9 @@ def dense_grid() -> list[dict[str, float]]:
     list of dict
         ``{"d", "w", "alpha1", "alpha2"}`` (m, m, rad, rad), d slowest and α2 fastest.
     """
-    # The same axes and order as gripopt.jobs.bench.SEARCH_GRIDS["magnet"]: the region
-    # the good designs of the magnet lie in (the full box's edges score 0).
-    axes = {
-        "d": np.linspace(2.5e-3, 10e-3, 4),
-        "w": np.linspace(0.0, 5e-3, 5),
-        "alpha1": np.linspace(np.radians(30), np.radians(120), 4),
-        "alpha2": np.linspace(np.radians(30), np.radians(120), 4),
-    }
-    return [dict(zip(axes, map(float, values))) for values in itertools.product(*axes.values())]
+    # the region the good designs of the magnet lie in (the full box's edges score 0)
+    _, grid = SEARCH_GRIDS["magnet"]
+    return grid_designs(grid)
 
 
 def _seed_task(task_path: Path, overrides: Sequence[str], seed: int) -> Task:

@@ -1,7 +1,7 @@
 """Parts from elsewhere through the whole job: does the optimization run to its end?
 
 Objects of ``pybullet_data`` that nobody here made, each centred, scaled to a 40 mm
-largest extent and written as an STL in mm (``gripopt.jobs.bench.foreign_part_task``),
+largest extent and written as an STL in mm (``_scenes.foreign_part_task``),
 through ``sms`` and ``sms_cutout`` fingers with a planned grasp, on the search a user
 would try first (12 trials, the coordinate search, 3 points per slice, one pass), each
 end to end into a fresh store and a cold decomposition cache. Prints per part and
@@ -20,7 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from gripopt.jobs.bench import foreign_part_task
+from _scenes import foreign_part_task
+
 from gripopt.jobs.optimize import optimize
 
 PARTS = ("random_urdfs/017", "random_urdfs/123", "random_urdfs/588", "objects/mug.obj")

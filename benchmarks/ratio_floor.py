@@ -22,10 +22,10 @@ from pathlib import Path
 from unittest import mock
 
 import numpy as np
+from _scenes import SMS_TASK, stage_one_specs
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.jobs.bench import SMS_TASK, stage_one_specs
 from gripopt.sim import trial, world
 from gripopt.task import load_task
 

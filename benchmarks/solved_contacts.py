@@ -20,10 +20,10 @@ from pathlib import Path
 from unittest import mock
 
 import pybullet
+from _scenes import GEAR_TASK, stage_one_specs
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.jobs.bench import GEAR_TASK, stage_one_specs
 from gripopt.sim import trial
 from gripopt.task import load_task
 

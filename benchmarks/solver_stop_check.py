@@ -22,9 +22,9 @@ from pathlib import Path
 from unittest import mock
 
 import numpy as np
+from _scenes import SMS_TASK, stage_one_specs
 
 from gripopt.common.poses import rotation_angle_between
-from gripopt.jobs.bench import SMS_TASK, stage_one_specs
 from gripopt.sim import trial, world
 
 ROOT = Path(__file__).resolve().parents[1]

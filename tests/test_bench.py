@@ -1,4 +1,5 @@
-"""The benchmark's structure and bookkeeping on tiny settings.
+"""The benchmark's structure and bookkeeping on tiny settings (``benchmarks/bench.py``,
+which ``gripopt bench`` runs).
 
 Timings are checked for being measured (positive, finite), never against the targets:
 performance is measured by ``gripopt bench``, not by timed tests (docs/performance.md).
@@ -10,18 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from gripopt.jobs.bench import (
-    MEASUREMENTS,
-    STAGES,
-    TARGETS,
-    format_markdown,
-    format_table,
-    measurement_rows,
-    pass_flags,
-    run_bench,
-)
-
-from .conftest import MAGNET
+from .conftest import MAGNET, load_benchmark
 
 N_TRIALS = 4
 REPEATS = 2
@@ -54,9 +44,16 @@ FOREIGN_PART_OVERRIDES = ["sms.grid_points=6"]
 
 
 @pytest.fixture(scope="module")
-def bench():
+def script():
+    """benchmarks/bench.py as a module."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        yield load_benchmark("bench", monkeypatch)
+
+
+@pytest.fixture(scope="module")
+def bench(script):
     messages = []
-    result = run_bench(
+    result = script.run_bench(
         MAGNET,
         n_trials=N_TRIALS,
         repeats=REPEATS,
@@ -78,10 +75,11 @@ def test_result_is_strict_json(bench):
     assert json.loads(json.dumps(result, allow_nan=False)) == result
 
 
-def test_every_stage_runs_and_reports_progress(bench):
+def test_every_stage_runs_and_reports_progress(bench, script):
     result, messages = bench
-    assert [s["name"] for s in result["stages"]] == [s.name for s in STAGES]
-    assert messages[: len(STAGES)] == [s.label for s in STAGES]
+    stages = script.STAGES
+    assert [s["name"] for s in result["stages"]] == [s.name for s in stages]
+    assert messages[: len(stages)] == [s.label for s in stages]
     for key in (
         "machine",
         "settings",
@@ -96,7 +94,7 @@ def test_every_stage_runs_and_reports_progress(bench):
         "all_pass",
     ):
         assert key in result
-    assert result["targets"] == TARGETS
+    assert result["targets"] == script.TARGETS
     assert result["machine"]["cpu_count"] >= 1
     assert result["machine"]["pybullet"] and result["machine"]["numpy"]
 
@@ -214,22 +212,22 @@ def test_part_shaped_trials_are_timed_both_ways_in_one_run(bench):
     assert end_to_end["full"]["magnet_best"] is not None
 
 
-def test_pass_flags_cover_the_measured_targets(bench):
+def test_pass_flags_cover_the_measured_targets(bench, script):
     result, _ = bench
-    assert set(result["pass"]) == set(TARGETS)
+    assert set(result["pass"]) == set(script.TARGETS)
     assert all(isinstance(flag, bool) for flag in result["pass"].values())
     assert result["all_pass"] == all(result["pass"].values())
 
 
-def test_tables_show_every_measurement(bench):
+def test_tables_show_every_measurement(bench, script):
     result, _ = bench
     measured = [
         m.name
-        for m in MEASUREMENTS  # the gear and the pin are not run here
+        for m in script.MEASUREMENTS  # the gear and the pin are not run here
         if not m.name.startswith(("gear_", "search_pin_"))
     ]
     assert [row["name"] for row in result["measurements"]] == measured
-    table, markdown = format_table(result), format_markdown(result)
+    table, markdown = script.format_table(result), script.format_markdown(result)
     for row in result["measurements"]:
         for text in (table, markdown):
             assert row["label"] in text and row["display"] in text
@@ -238,9 +236,9 @@ def test_tables_show_every_measurement(bench):
     assert "pybullet" in table.splitlines()[0]
 
 
-def _synthetic(overhead_ratio, speedup):
+def _synthetic(script, overhead_ratio, speedup):
     return {
-        "targets": TARGETS,
+        "targets": script.TARGETS,
         "overhead": {"start": {"ratio": 1.0}, "slice_middle": {"ratio": overhead_ratio}},
         "throughput": {
             "1": {"trials_per_s": 10.0},
@@ -250,38 +248,39 @@ def _synthetic(overhead_ratio, speedup):
     }
 
 
-def test_upper_and_lower_bound_targets_are_judged_the_right_way():
-    rows = measurement_rows(_synthetic(1.3, 1.9))
+def test_upper_and_lower_bound_targets_are_judged_the_right_way(script):
+    measurement_rows, pass_flags = script.measurement_rows, script.pass_flags
+    rows = measurement_rows(_synthetic(script, 1.3, 1.9))
     by_name = {r["name"]: r for r in rows}
     assert by_name["overhead_start"]["ok"] is True and by_name["overhead_middle"]["ok"] is False
     assert by_name["speedup"]["ok"] is True
     assert pass_flags(rows) == {"overhead_ratio": False, "speedup": True}  # all rows must pass
-    rows = measurement_rows(_synthetic(1.2, 1.7))
+    rows = measurement_rows(_synthetic(script, 1.2, 1.7))
     by_name = {r["name"]: r for r in rows}
     assert by_name["overhead_middle"]["ok"] is True and by_name["speedup"]["ok"] is False
     assert pass_flags(rows) == {"overhead_ratio": True, "speedup": False}
     assert by_name["throughput_1"]["ok"] is None  # no target
 
 
-def test_rows_of_stages_not_run_are_left_out():
-    names = [r["name"] for r in measurement_rows(_synthetic(1.0, 2.0))]
+def test_rows_of_stages_not_run_are_left_out(script):
+    names = [r["name"] for r in script.measurement_rows(_synthetic(script, 1.0, 2.0))]
     assert names == ["overhead_start", "overhead_middle", "throughput_1", "throughput_2", "speedup"]
-    assert "optimization" not in format_table(_synthetic(1.0, 2.0))
+    assert "optimization" not in script.format_table(_synthetic(script, 1.0, 2.0))
 
 
 @pytest.mark.parametrize("keyword, value", [("n_trials", 0), ("repeats", 0), ("n_part_trials", 0)])
-def test_invalid_settings_are_refused(keyword, value):
+def test_invalid_settings_are_refused(script, keyword, value):
     with pytest.raises(ValueError, match=f"'{keyword}' parameter of run_bench"):
-        run_bench(MAGNET, **{keyword: value})
+        script.run_bench(MAGNET, **{keyword: value})
 
 
-def test_a_workers_peak_memory_is_its_own_not_its_parents():
+def test_a_workers_peak_memory_is_its_own_not_its_parents(monkeypatch):
     # ru_maxrss of a reaped child counts the parent's memory the child held between the
     # fork and the exec, so the largest worker is read from each live worker's VmHWM.
     import subprocess
     import sys
 
-    from gripopt.jobs import bench
+    probes = load_benchmark("_bench_probes", monkeypatch)
 
     child = subprocess.Popen(
         [sys.executable, "-c", "print('up', flush=True); input()"],
@@ -291,12 +290,12 @@ def test_a_workers_peak_memory_is_its_own_not_its_parents():
     )
     try:
         assert child.stdout.readline().strip() == "up"  # the interpreter runs: exec is done
-        peaks = bench._live_children_peaks_kib()
+        peaks = probes.live_children_peaks_kib()
     finally:
         child.communicate("")
     assert peaks and 0 < min(peaks) < 100 * 1024  # a bare interpreter: well under 100 MB
     samples = [[100 * 1024, 200 * 1024], [150 * 1024, 120 * 1024]]
-    peak = bench.peak_rss_mb(samples)
+    peak = probes.peak_rss_mb(samples)
     assert (peak["largest_child"], peak["workers"]) == (200.0, 300.0)
     assert peak["total"] == peak["process"] + 300.0
 
@@ -319,13 +318,12 @@ def test_the_foreign_part_is_evaluated_in_a_process_of_its_own(bench):
     assert result["settings"]["foreign_part_overrides"] == FOREIGN_PART_OVERRIDES
 
 
-def test_the_foreign_part_task_is_the_object_centred_at_40_mm(tmp_path):
+def test_the_foreign_part_task_is_the_object_centred_at_40_mm(tmp_path, monkeypatch):
     import trimesh
 
-    from gripopt.jobs.bench import foreign_part_task
     from gripopt.task import load_task
 
-    path = foreign_part_task(FOREIGN_PART, tmp_path)
+    path = load_benchmark("_scenes", monkeypatch).foreign_part_task(FOREIGN_PART, tmp_path)
     mesh = trimesh.load(tmp_path / "part.stl")
     assert mesh.extents.max() == pytest.approx(40.0, rel=1e-6)
     np.testing.assert_allclose(mesh.bounds.mean(axis=0), 0.0, atol=1e-6)
@@ -333,21 +331,34 @@ def test_the_foreign_part_task_is_the_object_centred_at_40_mm(tmp_path):
     assert task.finger.family == "sms_cutout" and task.evaluation.n_trials == 2
 
 
-def test_only_the_stages_asked_for_run():
-    result = run_bench(MAGNET, n_trials=1, repeats=1, stages=["sms"])
+def test_only_the_stages_asked_for_run(script):
+    result = script.run_bench(MAGNET, n_trials=1, repeats=1, stages=["sms"])
     assert [stage["name"] for stage in result["stages"]] == ["sms"]
     assert "sms" in result and "overhead" not in result
     with pytest.raises(ValueError, match="Got \\['nope'\\]"):
-        run_bench(MAGNET, stages=["nope"])
+        script.run_bench(MAGNET, stages=["nope"])
 
 
-def test_the_stage_option_names_every_stage_and_refuses_others(capsys):
+def test_the_stage_option_names_every_stage_and_refuses_others(script, capsys):
     from gripopt.cli import main
 
     with pytest.raises(SystemExit):
         main(["bench", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert all(stage.name in text for stage in STAGES)
+    assert all(stage.name in text for stage in script.STAGES)
     assert main(["bench", "--stage", "nope"]) == 2
     err = capsys.readouterr().err
     assert "--stage" in err and "foreign_part" in err and "Traceback" not in err
+
+
+def test_without_the_source_checkout_the_command_says_what_to_do(monkeypatch, tmp_path, capsys):
+    from gripopt.cli import main
+    from gripopt.jobs import bench as job
+
+    # gripopt installed from a wheel: no benchmarks/ beside the package
+    monkeypatch.setattr(job, "BENCHMARKS", tmp_path / "benchmarks")
+    # the loader itself, not the script it has loaded once for this session
+    monkeypatch.setattr(job, "bench_script", job.bench_script.__wrapped__)
+    assert main(["bench", "--stage", "sms"]) == 2
+    err = capsys.readouterr().err
+    assert "source checkout" in err and "pip install -e ." in err and "Traceback" not in err

@@ -22,7 +22,6 @@ import pytest
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.jobs.bench import stage_one_specs
 from gripopt.sim import mujoco_trial, protocol, trial, world
 from gripopt.task import load_task
 from tests.conftest import MAGNET, ROOT, load_benchmark
@@ -70,6 +69,13 @@ def test_every_script_has_a_command_line_that_answers_help(name, monkeypatch, ca
 
 
 @pytest.fixture(scope="module")
+def scenes():
+    """The scripts' shared scenes (benchmarks/_scenes.py)."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        yield load_benchmark("_scenes", monkeypatch)
+
+
+@pytest.fixture(scope="module")
 def magnet_specs():
     """The magnet's trial specs at its start design (the paper's cutout)."""
     task = load_task(MAGNET)
@@ -84,14 +90,14 @@ def trapezoid_task():
 
 
 @pytest.fixture(scope="module")
-def trapezoid_specs():
+def trapezoid_specs(scenes):
     """Two trials of the trapezoid's stage-1 SMS fingers with the motion sequence."""
-    return stage_one_specs(TRAPEZOID, 2, NOMINAL_ONLY)
+    return scenes.stage_one_specs(TRAPEZOID, 2, NOMINAL_ONLY)
 
 
-def test_stage_one_specs_spread_over_the_trial_set_at_stage_ones_design(trapezoid_task):
-    every = stage_one_specs(TRAPEZOID, 10**6, NOMINAL_ONLY)
-    picked = stage_one_specs(TRAPEZOID, 3, NOMINAL_ONLY)
+def test_stage_one_specs_spread_over_the_trial_set_at_stage_ones_design(scenes, trapezoid_task):
+    every = scenes.stage_one_specs(TRAPEZOID, 10**6, NOMINAL_ONLY)
+    picked = scenes.stage_one_specs(TRAPEZOID, 3, NOMINAL_ONLY)
     assert len(every) == 17  # 16 factorial poses and the reference
     assert [p.object_pose.tobytes() for p in picked] == [
         every[i].object_pose.tobytes() for i in (0, 8, 16)

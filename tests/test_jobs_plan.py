@@ -10,9 +10,8 @@ import pytest
 import yaml
 
 from gripopt.cli import main
-from gripopt.jobs import bench as bench_module
 from gripopt.jobs._base import GripoptWarning, JobError
-from gripopt.jobs.bench import STAGES, BenchResult, bench, format_markdown, format_table
+from gripopt.jobs.bench import BenchResult, bench, bench_script
 from gripopt.jobs.camera import CalibrationResult, MeasurementResult, calibrate, measure
 from gripopt.jobs.plan import PlanResult, plan
 
@@ -253,6 +252,7 @@ def test_an_undetermined_trial_is_named_by_the_job_and_the_cli(bundled, views, t
 
 def _figures(kwargs) -> dict:
     """A benchmark result as run_bench makes it, from fixed numbers (no timing)."""
+    script = bench_script()
     figures = {
         "machine": {
             "cpu_count": 2,
@@ -265,31 +265,34 @@ def _figures(kwargs) -> dict:
         },
         "settings": {"task": str(kwargs["task"]), "n_trials": kwargs["n_trials"]},
         "stages": [
-            {"name": s.name, "label": s.label, "seconds": 1.0, "process_cpu_s": 0.5} for s in STAGES
+            {"name": s.name, "label": s.label, "seconds": 1.0, "process_cpu_s": 0.5}
+            for s in script.STAGES
         ],
         "overhead": {"start": {"ratio": 1.1}, "slice_middle": {"ratio": 1.3}},
         "throughput": {"1": {"trials_per_s": 10.0}, "2": {"trials_per_s": 19.0}, "speedup": 1.9},
-        "targets": dict(bench_module.TARGETS),
+        "targets": dict(script.TARGETS),
     }
-    figures["measurements"] = bench_module.measurement_rows(figures)
-    figures["pass"] = bench_module.pass_flags(figures["measurements"])
+    figures["measurements"] = script.measurement_rows(figures)
+    figures["pass"] = script.pass_flags(figures["measurements"])
     figures["all_pass"] = all(figures["pass"].values())
     return figures
 
 
 @pytest.fixture
 def fake_run_bench(monkeypatch):
-    """run_bench replaced by one that records its arguments and reports its stages."""
+    """The script's run_bench replaced by one that records its arguments and reports its
+    stages."""
     calls = []
+    script = bench_script()
 
     def fake(task_path, *, progress, **kwargs):
         calls.append({"task": task_path, **kwargs})
-        for stage in STAGES:
+        for stage in script.STAGES:
             progress(stage.label)
         progress("peak memory")
         return _figures(calls[-1])
 
-    monkeypatch.setattr(bench_module, "run_bench", fake)
+    monkeypatch.setattr(script, "run_bench", fake)
     return calls
 
 
@@ -328,14 +331,15 @@ def test_bench_prints_and_writes_what_the_job_gives(fake_run_bench, markdown, tm
     assert job_json.read_bytes() == cli_json.read_bytes()
     assert json.loads(job_json.read_text()) == result.figures
     assert captured.out == result.summary(markdown=markdown) + "\n"
-    expected = format_markdown(result.figures) if markdown else format_table(result.figures)
-    assert result.summary(markdown=markdown) == expected
-    labels = [s.label for s in STAGES] + ["peak memory"]
+    script = bench_script()
+    tables = script.format_markdown if markdown else script.format_table
+    assert result.summary(markdown=markdown) == tables(result.figures)
+    labels = [s.label for s in script.STAGES] + ["peak memory"]
     assert captured.err == "".join(f"… {label}\n" for label in labels)
     assert seen == [(label, done, 1) for label in labels for done in (0, 1)]
     assert result.all_pass is False and result.passed == {"overhead_ratio": False, "speedup": True}
     assert result.tables()["measurements"] == result.measurements
-    assert [row["name"] for row in result.tables()["stages"]] == [s.name for s in STAGES]
+    assert [row["name"] for row in result.tables()["stages"]] == [s.name for s in script.STAGES]
     again = tmp_path / "again.json"
     assert result.write(again) == [again] and again.read_bytes() == job_json.read_bytes()
     table = tmp_path / "bench.md"
@@ -357,7 +361,8 @@ def test_bench_refuses_bad_settings_before_measuring(fake_run_bench, tmp_path):
 
 def test_bench_job_measures_for_real(monkeypatch, tmp_path, capsys):
     """One real stage (the evaluator overhead) on a few trials, by the job and the CLI."""
-    monkeypatch.setattr(bench_module, "STAGES", STAGES[:1])
+    script = bench_script()
+    monkeypatch.setattr(script, "STAGES", script.STAGES[:1])
     result = bench(MAGNET, trials=2, repeats=1, with_optimization=False, json=tmp_path / "a.json")
     overhead = result.figures["overhead"]
     assert set(overhead) == {"start", "slice_middle"} and overhead["start"]["n_trials"] == 3
