@@ -153,6 +153,11 @@ def bench(
     BenchResult
         ``figures`` (s, trials/s, MB), ``measurements``, ``all_pass``; ``summary()`` the
         table, ``write(out)`` the JSON.
+
+    Examples
+    --------
+    >>> import gripopt
+    >>> gripopt.bench(trials=20, with_optimization=False, json="bench.json").passed
     """
     option_value("--trials", trials, declared_field(Evaluation, "n_trials"))
     script = bench_script()
