@@ -29,7 +29,8 @@ def bench_script() -> ModuleType:
     """``benchmarks/bench.py`` of the source checkout as a module, loaded once (a
     :class:`JobError` when gripopt is installed without its checkout)."""
     path = BENCHMARKS / "bench.py"
-    if not path.is_file():
+    # a checkout has its pyproject.toml there; site-packages may hold another "benchmarks"
+    if not (path.is_file() and (BENCHMARKS.parent / "pyproject.toml").is_file()):
         raise JobError(
             f"gripopt bench runs the benchmark of gripopt's source checkout, and this "
             f"installation ({Path(__file__).resolve().parents[1]}) has none beside it "
