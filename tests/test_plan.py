@@ -9,7 +9,9 @@ import pytest
 import trimesh
 
 from gripopt.common.perturb import make_rng
-from gripopt.planning.grasps import load_part, plan_grasps, principal_frame
+from gripopt.geometry.part_file import load_part
+from gripopt.planning.grasps import plan_grasps
+from gripopt.planning.surface import principal_frame
 from gripopt.report.grasps import grasps_data, plot_grasps
 
 FINGER = {"finger_width": 0.025, "finger_length": 0.1, "tcp_offset": 0.075}
@@ -207,7 +209,7 @@ def test_grasps_data_draws_the_fingers_at_the_contacts():
 def test_a_part_far_wider_than_the_stroke_is_never_pinched_at_one_point():
     """A 200 mm cube only dips a corner into the fingers' footprint: no grasp may close
     both fingers on one point (width 0)."""
-    from gripopt.planning.grasps import MIN_WIDTH
+    from gripopt.planning.close import MIN_WIDTH
 
     cube = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
     grasps = plan_grasps(cube, stroke=0.05, top_k=20, rng=make_rng(0), **FINGER)
@@ -261,7 +263,7 @@ def test_a_grasp_outside_the_friction_cone_ranks_below_one_inside_it():
 
 
 def test_cone_and_wedge_angles_of_known_faces():
-    from gripopt.planning.grasps import cone_angles, wedge_angle
+    from gripopt.planning.close import cone_angles, wedge_angle
 
     tilt = math.radians(30.2)  # the bevel gear's flanks
     left = np.array([[-math.cos(tilt), 0.0, math.sin(tilt)]])

@@ -794,7 +794,8 @@ def _stage_planning(ctx: _Context) -> dict:
     """Grasp planning time per part: default gripper, its stroke widened to open around
     the part's thinnest side when needed (the mug), 5 grasps kept."""
     from gripopt.common.perturb import make_rng
-    from gripopt.planning.grasps import load_part, plan_grasps
+    from gripopt.geometry.part_file import load_part
+    from gripopt.planning.grasps import plan_grasps
     from gripopt.sim import pybullet_data_path
     from gripopt.task import Gripper
 

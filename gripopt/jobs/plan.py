@@ -289,6 +289,7 @@ def _plan_task(task, top_k: int, overrides) -> PlanResult:
 def _plan_mesh(path: Path, top_k: int, units, scale, support: str) -> PlanResult:
     from gripopt.common.files import MAX_MESH_BYTES, input_file_problem
     from gripopt.common.perturb import make_rng
+    from gripopt.geometry.part_file import load_part
     from gripopt.planning import grasps as planning
     from gripopt.task import Gripper, TaskError
 
@@ -296,7 +297,7 @@ def _plan_mesh(path: Path, top_k: int, units, scale, support: str) -> PlanResult
     if problem:
         raise JobError(f"{path}: part file {problem}")
     try:
-        mesh = planning.load_part(path, units=units, scale=scale)
+        mesh = load_part(path, units=units, scale=scale)
     except ValueError as error:
         raise TaskError(str(error)) from None
     except OSError as error:  # e.g. a mesh named by a URDF, unreadable

@@ -84,60 +84,32 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import os
 import time
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import trimesh
-from numpy.lib.stride_tricks import sliding_window_view
-from scipy import ndimage
-from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from gripopt.common.perturb import make_rng
 from gripopt.common.poses import matrix_from_delta
-from gripopt.geometry.exchange import PLAUSIBLE_EXTENT, load_mesh, urdf_geometry
-from gripopt.geometry.repair import repair_solid
+from gripopt.planning.close import Jaws, close_exactly, nominal_quality, screen_cells
+from gripopt.planning.surface import grasp_directions, part_surface, principal_frame
 from gripopt.task import Task
 
 __all__ = [
     "Grasp",
     "GraspList",
-    "load_part",
+    "plan_for_task",
     "plan_grasps",
-    "principal_frame",
+    "with_planned_grasp",
 ]
 
 #: Largest number of grid cells along any axis of a direction pair's bounding box; the
 #: cell size grows to ``size / MAX_CELLS`` beyond it (at most ~64 × 96 candidates per
 #: direction pair, 42 pairs: planning takes no longer for a larger part).
 MAX_CELLS = 64
-
-#: Roll steps about the approach axis: closing directions every 180° / N_ROLLS.
-N_ROLLS = 6
-
-#: Surface samples per cell area (cell = step × step), and their bounds.
-SAMPLES_PER_CELL = 8
-SAMPLE_BOUNDS = (2_000, 100_000)
-
-#: Points used for the exact (perturbed) closes: a random subset of the surface points.
-MAX_EXACT_POINTS = 30_000
-
-#: m. Points this close to the extreme along x are touched by the flat finger face (the
-#: contact patch): the finger pad's compliance and the print's flatness, roughly.
-CONTACT_TOLERANCE = 2e-4
-
-#: m. Open fingers keep this far from the part on each side, and fingertips this far
-#: from the support plane.
-CLEARANCE = 1e-3
-
-#: m. The narrowest grasp: the two contact patches at least this far apart. Without it a
-#: part far wider than the stroke was "grasped" at width 0 where one corner alone dipped
-#: into the fingers' footprint (the two fingers closing on one point).
-MIN_WIDTH = 1e-3
 
 #: Candidates whose robustness is computed exactly, per grasp kept.
 N_ROBUST_PER_K = 20
@@ -269,386 +241,6 @@ class GraspList(list):
         self.n_feasible = int(n_feasible)
         self.friction = float(friction)
         self.n_outside_cone = int(n_outside_cone)
-
-
-# ---------------------------------------------------------------------------------------
-# Part analysis
-
-
-def principal_frame(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
-    """PCA frame of a part's surface and its bounding box extents in that frame.
-
-    FGAFD paper, §III.A: PCA over the facet centres. The centres are weighted by facet
-    area so that the frame does not depend on how the surface is tessellated.
-
-    Parameters
-    ----------
-    mesh : trimesh.Trimesh
-        Part in metres.
-
-    Returns
-    -------
-    frame : (4, 4) float
-        Pose of the PCA frame in the mesh frame: origin at the area-weighted surface
-        centroid, columns 0–2 the principal axes by decreasing variance, right-handed;
-        each of the first two axes points so that its largest component is positive
-        (a deterministic sign).
-    extents : (3,) float, m
-        Side lengths of the vertices' bounding box along the principal axes.
-    """
-    centres = mesh.triangles_center
-    weights = mesh.area_faces / mesh.area_faces.sum()
-    centroid = weights @ centres
-    offsets = centres - centroid
-    covariance = (offsets * weights[:, None]).T @ offsets
-    _, vectors = np.linalg.eigh(covariance)
-    axes = vectors[:, ::-1].copy()  # eigh sorts ascending; PCA wants the largest first
-    for k in range(2):
-        if axes[np.argmax(np.abs(axes[:, k])), k] < 0:
-            axes[:, k] *= -1
-    axes[:, 2] = np.cross(axes[:, 0], axes[:, 1])
-    frame = np.eye(4)
-    frame[:3, :3] = axes
-    frame[:3, 3] = centroid
-    projected = (mesh.vertices - centroid) @ axes
-    return frame, projected.max(axis=0) - projected.min(axis=0)
-
-
-@dataclass(frozen=True, eq=False)
-class _Surface:
-    """The part as the planner sees it: points, the normal tree, centre and size."""
-
-    points: np.ndarray  # (n, 3) m, vertices and surface samples, mesh frame
-    exact_points: np.ndarray  # (k, 3) m, subset used by the exact closes
-    tree: cKDTree  # over normal_points
-    normals: np.ndarray  # (m, 3) facet normal of each point of the tree
-    centre_of_mass: np.ndarray  # (3,) m
-    size: float  # m, largest side of the PCA bounding box
-    frame: np.ndarray  # (4, 4) PCA frame
-    horizontal_covariance: np.ndarray  # (2, 2) m^2, of the surface projected on z = 0
-
-
-def _surface(mesh: trimesh.Trimesh, cell: float, rng: np.random.Generator) -> _Surface:
-    frame, extents = principal_frame(mesh)
-    n_samples = int(np.clip(SAMPLES_PER_CELL * mesh.area / cell**2, *SAMPLE_BOUNDS))
-    samples, face_index = trimesh.sample.sample_surface(mesh, n_samples, seed=rng)
-    points = np.vstack([mesh.vertices, samples])
-    # The paper's (facet centre, normal) pairs, densified with the samples (module doc).
-    normal_points = np.vstack([mesh.triangles_center, samples])
-    normals = np.vstack([mesh.face_normals, mesh.face_normals[face_index]])
-    if len(points) > MAX_EXACT_POINTS:
-        # Vertices first: they hold the sharp extremes a random subset would miss.
-        keep = np.concatenate(
-            [
-                np.arange(min(len(mesh.vertices), MAX_EXACT_POINTS // 2)),
-                len(mesh.vertices)
-                + rng.choice(
-                    n_samples,
-                    MAX_EXACT_POINTS - min(len(mesh.vertices), MAX_EXACT_POINTS // 2),
-                    replace=False,
-                ),
-            ]
-        )
-        exact_points = points[keep]
-    else:
-        exact_points = points
-    centre = mesh.center_mass if mesh.is_volume else mesh.centroid
-    weights = mesh.area_faces / mesh.area_faces.sum()
-    flat = mesh.triangles_center[:, :2] - weights @ mesh.triangles_center[:, :2]
-    return _Surface(
-        points=points,
-        exact_points=exact_points,
-        tree=cKDTree(normal_points),
-        normals=normals,
-        centre_of_mass=np.asarray(centre, float),
-        size=float(extents.max()),
-        frame=frame,
-        horizontal_covariance=(flat * weights[:, None]).T @ flat,
-    )
-
-
-def _directions(surface: _Surface, support: bool) -> np.ndarray:
-    """(k, 3, 3) rotations whose rows are the TCP axes (closing, width, approach) in the
-    mesh frame — each is the rotation part of ``tcp_from_part``."""
-    axes = surface.frame[:3, :3].T  # rows = principal axes
-    pairs = []
-    if support:
-        down = np.array([0.0, 0.0, -1.0])
-        # Horizontal principal axes: the PCA of the surface projected on the table.
-        _, vectors = np.linalg.eigh(surface.horizontal_covariance)
-        first = np.array([*vectors[:, 1], 0.0])
-        pairs.append((down, first, np.cross(down, first)))
-    else:
-        for k in range(3):
-            for sign in (1.0, -1.0):
-                approach = sign * axes[k]
-                first = axes[(k + 1) % 3]
-                pairs.append((approach, first, np.cross(approach, first)))
-    rotations = []
-    for approach, first, second in pairs:
-        for roll in np.arange(N_ROLLS) * (math.pi / N_ROLLS):
-            closing = math.cos(roll) * first + math.sin(roll) * second
-            width = np.cross(approach, closing)  # x × y = z: right-handed
-            rotations.append(np.stack([closing, width, approach]))
-    return np.array(rotations)
-
-
-# ---------------------------------------------------------------------------------------
-# Kinematic close on cells (screening of the whole grid)
-
-
-@dataclass(frozen=True)
-class _Gripper:
-    stroke: float
-    width: float  # B
-    length: float  # L
-    thickness: float
-    tcp_offset: float
-
-    @property
-    def reach(self) -> float:
-        """m, from the TCP to the fingertip along z."""
-        return self.length - self.tcp_offset
-
-
-def _extreme_per_cell(cells: np.ndarray, values: np.ndarray, n_cells: int, largest: bool):
-    """Index of the point with the smallest (or largest) value in each cell, -1 if empty."""
-    order = np.lexsort((-values if largest else values, cells))
-    first = np.ones(len(order), bool)
-    first[1:] = cells[order[1:]] != cells[order[:-1]]
-    index = np.full(n_cells, -1)
-    index[cells[order[first]]] = order[first]
-    return index
-
-
-def _window_reduce(padded: np.ndarray, window: tuple[int, int], reduce) -> np.ndarray:
-    """Extreme of every ``window`` of a 2-D array (one axis at a time: separable)."""
-    along_y = reduce(sliding_window_view(padded, window[0], axis=0), axis=-1)
-    return reduce(sliding_window_view(along_y, window[1], axis=1), axis=-1)
-
-
-def _screen(
-    points: np.ndarray, rotation: np.ndarray, gripper: _Gripper, support: bool, cell: float
-):
-    """Close the fingers at every grid position of one direction pair (cell resolution).
-
-    Returns
-    -------
-    tcp : (m, 3) float, m
-        TCP positions of the feasible candidates, in the direction pair's axes (the
-        TCP frame's axes with the origin at the part's origin).
-    quality_inputs : tuple
-        (left, right) patch centroids (m, 3) in the same axes, for the nominal quality.
-    n_candidates : int
-    """
-    local = points @ rotation.T  # (u, v, w): along closing, width, approach
-    u, v, w = local.T
-    low = local.min(axis=0)
-    n_v = int(math.floor((v.max() - low[1]) / cell)) + 1
-    n_w = int(math.floor((w.max() - low[2]) / cell)) + 1
-    n_reach = int(math.ceil(gripper.reach / cell))
-    iv = ((v - low[1]) / cell).astype(int)
-    iw = ((w - low[2]) / cell).astype(int)
-    flat = iv * n_w + iw
-    n_cells = n_v * n_w
-    left_index = _extreme_per_cell(flat, u, n_cells, largest=False).reshape(n_v, n_w)
-    right_index = _extreme_per_cell(flat, u, n_cells, largest=True).reshape(n_v, n_w)
-    is_occupied = left_index >= 0
-    u_min = np.where(is_occupied, u[left_index], np.inf)
-    u_max = np.where(is_occupied, u[right_index], -np.inf)
-
-    # Footprints: cells whose centres are within B/2 of the finger centre (y) and between
-    # base and tip (z). The tip of candidate j is at the top of cell j; j runs past the
-    # part by the reach so the TCP itself also visits every cell. In the padded arrays
-    # the window of candidate (i, j) starts at (i, j).
-    k_width = int(math.floor(gripper.width / (2 * cell)))
-    n_tips = n_w + n_reach
-    k_length = max(1, min(int(round(gripper.length / cell)), n_tips))
-    pad = ((k_width, k_width), (k_length - 1, n_reach))
-    window = (2 * k_width + 1, k_length)
-    u_min_padded = np.pad(u_min, pad, constant_values=np.inf)
-    u_max_padded = np.pad(u_max, pad, constant_values=-np.inf)
-    # Separable window extremes over every candidate at once.
-    left = _window_reduce(u_min_padded, window, np.min)
-    right = _window_reduce(u_max_padded, window, np.max)
-    tips = low[2] + (np.arange(n_tips) + 1) * cell
-    bases = tips - gripper.length
-    # Lowest occupied z in each finger's width band: anything below the base is a
-    # collision with the finger's approach path or the gripper body.
-    column_low = np.where(
-        is_occupied.any(axis=1), low[2] + cell * np.argmax(is_occupied, axis=1), np.inf
-    )
-    band_low = ndimage.minimum_filter1d(column_low, 2 * k_width + 1, mode="constant", cval=np.inf)
-    is_feasible = np.isfinite(left) & (right - left <= gripper.stroke - 2 * CLEARANCE)
-    is_feasible &= band_low[:, None] >= bases[None, :] - 1e-12
-    # The grid visits tips inside the volume and TCPs inside it; the rest is dropped.
-    is_tip_inside = tips <= w.max() + cell
-    is_tcp_inside = (tips - gripper.reach >= low[2]) & (tips - gripper.reach <= w.max())
-    is_visited = is_tip_inside | is_tcp_inside
-    is_feasible &= is_visited[None, :]
-    # Tips from which a finger covers the whole part along z all close alike: keep the
-    # one whose TCP is nearest the part's middle (the others only repeat it).
-    is_full = (np.arange(n_tips) >= n_w - 1) & (np.arange(n_tips) - k_length + 1 <= 0)
-    if is_full.any():
-        middle = 0.5 * (low[2] + w.max())
-        best = np.flatnonzero(is_full)[np.argmin(np.abs(tips[is_full] - gripper.reach - middle))]
-        is_full[best] = False
-        is_feasible &= ~is_full[None, :]
-    if support:
-        is_feasible &= (tips <= w.max() - CLEARANCE + 1e-9)[None, :]  # 1e-9: round-off
-    n_candidates = int(n_v * np.count_nonzero(is_visited))
-    iy, jt = np.nonzero(is_feasible)
-    if len(iy) == 0:
-        return np.zeros((0, 3)), (np.zeros((0, 3)), np.zeros((0, 3))), n_candidates
-
-    # Contact patches of the feasible candidates: the cells within the tolerance of the
-    # window's extreme. The contact point is their centroid (x from the cells' extremes,
-    # y and z from the cell centres: within half a cell, and averaged).
-    v_offsets = (np.arange(window[0]) - k_width) * cell
-    w_offsets = (np.arange(window[1]) - (window[1] - 1)) * cell  # up to the tip cell
-    patches = []
-    for padded, extreme, sign in ((u_min_padded, left, 1.0), (u_max_padded, right, -1.0)):
-        views = sliding_window_view(padded, window)
-        centroids = np.empty((len(iy), 3))
-        # Chunks keep the gathered windows to ~10^6 cells.
-        chunk = max(1, 1_000_000 // (window[0] * window[1]))
-        for first in range(0, len(iy), chunk):
-            rows, columns = iy[first : first + chunk], jt[first : first + chunk]
-            values = views[rows, columns]
-            bound = extreme[rows, columns]
-            is_patch = sign * (values - bound[:, None, None]) <= CONTACT_TOLERANCE
-            weights = is_patch / is_patch.sum(axis=(1, 2))[:, None, None]
-            centroids[first : first + chunk] = np.column_stack(
-                [
-                    np.where(is_patch, values, 0.0).reshape(len(rows), -1).sum(axis=1)
-                    / is_patch.sum(axis=(1, 2)),
-                    low[1] + (rows + 0.5) * cell + weights.sum(axis=2) @ v_offsets,
-                    low[2] + (columns + 0.5) * cell + weights.sum(axis=1) @ w_offsets,
-                ]
-            )
-        patches.append(centroids)
-    y_centres = low[1] + (iy + 0.5) * cell
-    tcp = np.column_stack(
-        [0.5 * (left[iy, jt] + right[iy, jt]), y_centres, tips[jt] - gripper.reach]
-    )
-    return tcp, tuple(patches), n_candidates
-
-
-def _nominal_quality(
-    surface: _Surface, rotation: np.ndarray, left: np.ndarray, right: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Quality of grasps given their contact points in direction-pair axes (eq. 1–2),
-    and their (k, 2) cone angles (:func:`cone_angles`)."""
-    closing = rotation[0]
-    normals_left = surface.normals[surface.tree.query(left @ rotation)[1]]
-    normals_right = surface.normals[surface.tree.query(right @ rotation)[1]]
-    line = right - left
-    length = np.linalg.norm(line, axis=1)
-    antipodality = np.abs(line[:, 0]) / np.where(length > 0, length, 1.0)
-    antipodality[length == 0] = 1.0
-    quality = np.abs(normals_left @ closing) * np.abs(normals_right @ closing) * antipodality
-    return quality, cone_angles(closing, normals_left, normals_right)
-
-
-def cone_angles(
-    closing: np.ndarray, normals_left: np.ndarray, normals_right: np.ndarray
-) -> np.ndarray:
-    """(k, 2) angles, rad, between the closing direction ((3,) or (k, 3), unit) and the
-    face normal at the left and right contact (each (k, 3), unit, either orientation).
-
-    The antipodal test of a parallel-jaw grasp: the flat fingers push along the closing
-    direction, so the two pushes share that line, and a face takes a push only within
-    its friction cone, atan μ about its normal. A grasp whose angles both lie within
-    atan μ holds by friction alone; one beyond it at either contact is squeezed out
-    (the wedge of a cone's flanks). (The line between the two patch centroids is no
-    stand-in for it: on parallel faces of unequal extent the centroids sit off the
-    closing axis, and that line would tilt where the pushes do not.)
-    """
-    angles = np.empty(np.shape(normals_left)[:-1] + (2,))
-    for side, normals in enumerate((normals_left, normals_right)):
-        cosine = np.abs(np.einsum("...i,...i->...", closing, normals))
-        angles[..., side] = np.arccos(np.clip(cosine, 0.0, 1.0))
-    return angles
-
-
-def wedge_angle(normals_left: np.ndarray, normals_right: np.ndarray) -> np.ndarray:
-    """Angle, rad, between the two faces under the fingers (0: parallel faces)."""
-    cosine = np.abs(np.einsum("...i,...i->...", normals_left, normals_right))
-    return np.arccos(np.clip(cosine, 0.0, 1.0))
-
-
-# ---------------------------------------------------------------------------------------
-# Exact kinematic close (nominal and perturbed poses of the shortlisted candidates)
-
-
-def _close(
-    surface: _Surface, tcp_from_parts: np.ndarray, gripper: _Gripper, support: bool, friction: float
-):
-    """Close the fingers at given part poses on the points themselves.
-
-    Parameters
-    ----------
-    tcp_from_parts : (k, 4, 4) float
-        Part poses in the TCP frame; the fingers open symmetrically about x = 0.
-    friction : float
-        μ of the friction test.
-
-    Returns
-    -------
-    quality : (k,) float
-        Eq. 2 per pose; 0 where the close fails (no contact, collision, support) or the
-        closing direction leaves a friction cone.
-    contacts : (k, 2, 3) float, m
-        Left and right contact points in the part's mesh frame (NaN where failed).
-    width : (k,) float, m
-    angles : (k, 2) float, rad
-        Cone angles of the contacts (:func:`cone_angles`; NaN where the close failed).
-    wedges : (k,) float, rad
-        :func:`wedge_angle` of the faces (NaN where the close failed).
-    """
-    points = surface.exact_points
-    local = points @ tcp_from_parts[:, :3, :3].transpose(0, 2, 1)
-    local += tcp_from_parts[:, None, :3, 3]
-    x, y, z = local[..., 0], local[..., 1], local[..., 2]
-    tip = gripper.reach
-    base = -gripper.tcp_offset
-    in_band = np.abs(y) <= gripper.width / 2
-    in_footprint = in_band & (z >= base) & (z <= tip)
-    is_ok = in_footprint.any(axis=1)
-    is_ok &= ~(in_band & (z < base)).any(axis=1)
-    if support:
-        is_ok &= z.max(axis=1) - CLEARANCE + 1e-9 >= tip  # 1e-9 m: round-off
-    x_left = np.where(in_footprint, x, np.inf).min(axis=1)
-    x_right = np.where(in_footprint, x, -np.inf).max(axis=1)
-    # Symmetric open fingers: the part must clear both (the perturbation moves it).
-    is_ok &= (x_left >= -gripper.stroke / 2) & (x_right <= gripper.stroke / 2)
-    is_ok &= x_right - x_left >= MIN_WIDTH
-    patch_left = (in_footprint & (x <= x_left[:, None] + CONTACT_TOLERANCE)).astype(float)
-    patch_right = (in_footprint & (x >= x_right[:, None] - CONTACT_TOLERANCE)).astype(float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        # Float matmuls: einsum over a bool operand takes a slow generic path.
-        left = (patch_left[:, None, :] @ local)[:, 0] / patch_left.sum(1)[:, None]
-        right = (patch_right[:, None, :] @ local)[:, 0] / patch_right.sum(1)[:, None]
-    quality = np.zeros(len(tcp_from_parts))
-    contacts = np.full((len(tcp_from_parts), 2, 3), np.nan)
-    angles = np.full((len(tcp_from_parts), 2), np.nan)
-    wedges = np.full(len(tcp_from_parts), np.nan)
-    width = np.where(is_ok, x_right - x_left, np.nan)
-    for k in np.flatnonzero(is_ok):
-        # Back to the part frame for the normal lookup (a few poses: a plain loop).
-        rotation = tcp_from_parts[k, :3, :3]
-        offset = tcp_from_parts[k, :3, 3]
-        in_part = (np.stack([left[k], right[k]]) - offset) @ rotation
-        contacts[k] = in_part
-        normals = surface.normals[surface.tree.query(in_part)[1]] @ rotation.T
-        line = right[k] - left[k]
-        length = np.linalg.norm(line)
-        antipodality = abs(line[0]) / length if length > 0 else 1.0
-        angles[k] = cone_angles(np.array([1.0, 0.0, 0.0]), normals[0], normals[1])
-        wedges[k] = wedge_angle(normals[0], normals[1])
-        inside = angles[k].max() <= math.atan(friction)
-        quality[k] = abs(normals[0, 0]) * abs(normals[1, 0]) * antipodality * inside
-    return quality, contacts, width, angles, wedges
 
 
 # ---------------------------------------------------------------------------------------
@@ -799,22 +391,22 @@ def plan_grasps(
             "The 'top_k' parameter of plan_grasps must be an int >= 1 and 'n_perturbations' "
             f"an int >= 0. Got {top_k!r} and {n_perturbations!r} instead."
         )
-    gripper = _Gripper(stroke, finger_width, finger_length, finger_thickness, tcp_offset)
+    gripper = Jaws(stroke, finger_width, finger_length, finger_thickness, tcp_offset)
     _, extents = principal_frame(mesh)
     cell = max(float(step), float(extents.max()) / MAX_CELLS)
-    surface = _surface(mesh, cell, rng)
+    surface = part_surface(mesh, cell, rng)
 
     # Screen every direction pair on cells.
     rotations, tcps, lefts, rights, qualities, widths = [], [], [], [], [], []
     n_candidates = n_outside_cone = 0
     cone = math.atan(friction)
-    for rotation in _directions(surface, support):
-        tcp, (left, right), n = _screen(surface.points, rotation, gripper, support, cell)
+    for rotation in grasp_directions(surface, support):
+        tcp, (left, right), n = screen_cells(surface.points, rotation, gripper, support, cell)
         n_candidates += n
         if len(tcp) == 0:
             continue
         # A candidate outside a friction cone cannot hold: rejected with the others.
-        quality, angles = _nominal_quality(surface, rotation, left, right)
+        quality, angles = nominal_quality(surface, rotation, left, right)
         inside = angles.max(axis=1, initial=0.0) <= cone
         n_outside_cone += int((~inside).sum())
         if not inside.any():
@@ -868,7 +460,7 @@ def plan_grasps(
                 else np.zeros((0, 4, 4)),
             ]
         )
-        quality, contacts, width, angles, wedges = _close(
+        quality, contacts, width, angles, wedges = close_exactly(
             surface, poses, gripper, support, friction
         )
         if quality[0] <= 0:
@@ -923,71 +515,6 @@ def plan_grasps(
         friction=friction,
         n_outside_cone=n_outside_cone,
     )
-
-
-# ---------------------------------------------------------------------------------------
-# Loading a part
-
-
-def load_part(
-    path: str | os.PathLike, *, units: str | None = None, scale: float | None = None
-) -> trimesh.Trimesh:
-    """Load a part for grasp planning: a mesh file or a URDF, as a solid in metres.
-
-    Parameters
-    ----------
-    path : str or path-like
-        STL, OBJ or PLY file; or a URDF, of which the first ``<collision>`` geometry is
-        used (a mesh — resolved relative to the URDF, ``package://`` stripped, its
-        ``scale`` applied — or a box, cylinder or sphere), with its ``<origin>``, so the
-        part is in the link frame. A link without collision geometry gives its first
-        visual mesh.
-    units : {"mm", "m"} or None
-        Units of a mesh file. Default: metres (``scale`` 1).
-    scale : float or None
-        Explicit factor to metres instead of ``units``; for a URDF, an extra factor.
-
-    Returns
-    -------
-    mesh : trimesh.Trimesh
-        Watertight, consistently wound, positive volume. An open mesh is repaired (holes
-        capped, normals fixed) or, failing that, replaced by its convex hull when the
-        hull's volume is within
-        ``geometry.repair.HULL_TOLERANCE`` of the mesh's.
-
-    Raises
-    ------
-    ValueError
-        Conflicting or unknown units, an implausible size (docs/concepts.md: likely a unit
-        mix-up), or a mesh that cannot be repaired; the message names the file.
-    """
-    path = Path(path)
-    if units is not None and scale is not None:
-        raise ValueError(f"load_part('{path}'): give 'units' or 'scale', not both")
-    if units is not None:
-        factors = {"mm": 1e-3, "m": 1.0}
-        if units not in factors:
-            raise ValueError(
-                f"The 'units' parameter of load_part must be 'mm' or 'm'. Got {units!r} instead."
-            )
-        scale = factors[units]
-    scale = 1.0 if scale is None else float(scale)
-    if path.suffix.lower() == ".urdf":
-        if not path.is_file():
-            raise FileNotFoundError(f"URDF file '{path}' does not exist")
-        mesh, source = urdf_geometry(path)
-        mesh.apply_scale(scale)
-        extent = float(mesh.extents.max())
-        low, high = PLAUSIBLE_EXTENT
-        if not low <= extent <= high:
-            raise ValueError(
-                f"part '{source}' from URDF '{path}' is {extent:.3g} m across, outside "
-                f"[{low:g}, {high:g}] m: check the URDF's mesh scale"
-            )
-    else:
-        mesh = load_mesh(path, scale)
-        source = str(path)
-    return repair_solid(mesh, source).mesh
 
 
 def part_mesh(task: Task) -> trimesh.Trimesh:
