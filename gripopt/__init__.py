@@ -63,7 +63,7 @@ _PUBLIC = {
     "InputFileError": "gripopt.common.files",
     "GeometryError": "gripopt.geometry.mesh",
     "DecompositionError": "gripopt.geometry.part",
-    "SMSError": "gripopt.part_shaped.stage1",
+    "SMSError": "gripopt.part_shaped.sms_error",
     "ParallelError": "gripopt.evaluation.parallel",
     "WorkerDiedError": "gripopt.evaluation.parallel",
     "SimulationCrashError": "gripopt.evaluation.evaluator",
@@ -79,7 +79,7 @@ _PUBLIC = {
     "JobResult": "gripopt.jobs._base",
     # lower-level building blocks for scripts that go beyond the commands
     "Evaluator": "gripopt.evaluation.evaluator",
-    "Evaluation": "gripopt.evaluation.evaluator",
+    "Evaluation": "gripopt.evaluation.records",
     "Executor": "gripopt.evaluation.parallel",
 }
 

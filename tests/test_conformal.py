@@ -12,13 +12,10 @@ import trimesh
 
 from gripopt.geometry.mesh import from_manifold, to_manifold
 from gripopt.geometry.repair import check_volume
-from gripopt.part_shaped.insert import (
-    ConformalFingers,
-    nominal_cut_finger_side,
-    nominal_cut_fingers,
-    sms_fingers,
-    undercut_free,
-)
+from gripopt.part_shaped.cavity import undercut_free
+from gripopt.part_shaped.insert import sms_fingers
+from gripopt.part_shaped.nominal_cut import nominal_cut_finger_side, nominal_cut_fingers
+from gripopt.part_shaped.sides import ConformalFingers
 
 MM = 1e-3
 DEG = math.pi / 180.0
@@ -505,7 +502,7 @@ def _c_shape() -> manifold3d.Manifold:
 
 
 def test_prisms_sweep_each_triangle_exactly_to_the_top_plane():
-    from gripopt.part_shaped.insert import _prisms
+    from gripopt.part_shaped.cavity import _prisms
 
     rng = np.random.default_rng(3)
     triangles = rng.uniform(-5 * MM, 0.0, size=(6, 3, 3))
@@ -521,7 +518,7 @@ def test_a_region_with_an_overhang_is_swept_triangle_by_triangle():
     """The C's lower surface is one patch that overlaps itself in projection, so it is not
     swept as one mesh: its triangles are, and the shadow still spans each column from the
     region's lowest point (the C's floor at x = -10 mm) to the top plane."""
-    from gripopt.part_shaped.insert import _column_solid, _shadow
+    from gripopt.part_shaped.cavity import _column_solid, shadow
 
     region, x_top = _c_shape(), 1 * MM
     mesh = from_manifold(region)
@@ -529,9 +526,9 @@ def test_a_region_with_an_overhang_is_swept_triangle_by_triangle():
     pairs = mesh.face_adjacency[np.all(np.isin(mesh.face_adjacency, lower), axis=1)]
     (patch,) = trimesh.graph.connected_components(pairs, nodes=lower, min_len=1)
     assert _column_solid(mesh, np.asarray(patch), x_top) is None
-    shadow, triangle_sweep = _shadow(region, x_top, "test")
+    swept, triangle_sweep = shadow(region, x_top, "test")
     assert not triangle_sweep  # the patch-by-patch union passed its check
-    assert shadow.volume() == pytest.approx(11 * MM * 8 * MM * 12 * MM, rel=1e-9)
+    assert swept.volume() == pytest.approx(11 * MM * 8 * MM * 12 * MM, rel=1e-9)
 
 
 def test_a_shadow_that_keeps_a_ceiling_is_rebuilt_prism_by_prism(monkeypatch):
@@ -539,12 +536,12 @@ def test_a_shadow_that_keeps_a_ceiling_is_rebuilt_prism_by_prism(monkeypatch):
     sliver of ceiling where two of them meet: measured on the bevel gear's fingers), the
     shadow is rebuilt from one prism per -x-facing triangle, checked again, and says so."""
     from gripopt.geometry.mesh import GeometryError
-    from gripopt.part_shaped import insert
+    from gripopt.part_shaped import cavity
 
     region, x_top = to_manifold(trapezoid()), 20 * MM
-    exact, fell_back = insert._shadow(region, x_top, "test")
+    exact, fell_back = cavity.shadow(region, x_top, "test")
     assert not fell_back
-    check, calls = insert._check_undercut_free, []
+    check, calls = cavity._check_undercut_free, []
 
     def first_check_fails(solid, top, step):
         calls.append(step)
@@ -552,8 +549,8 @@ def test_a_shadow_that_keeps_a_ceiling_is_rebuilt_prism_by_prism(monkeypatch):
             raise GeometryError(f"step '{step}' is not undercut-free: 0.27 mm² (test)")
         return check(solid, top, step)
 
-    monkeypatch.setattr(insert, "_check_undercut_free", first_check_fails)
-    rebuilt, fell_back = insert._shadow(region, x_top, "test")
+    monkeypatch.setattr(cavity, "_check_undercut_free", first_check_fails)
+    rebuilt, fell_back = cavity.shadow(region, x_top, "test")
     assert fell_back and len(calls) == 2
     assert rebuilt.volume() == pytest.approx(exact.volume(), rel=1e-9)
     assert (rebuilt - exact).volume() == pytest.approx(0.0, abs=1e-15)
@@ -566,9 +563,9 @@ def test_fingers_name_their_collision_model(fingers):
 
 def test_a_body_over_the_piece_budget_cannot_be_built_and_says_why(monkeypatch):
     from gripopt.geometry.mesh import GeometryError
-    from gripopt.part_shaped import insert
+    from gripopt.part_shaped import sides
 
-    monkeypatch.setattr(insert, "MAX_EXACT_PIECES", 1)
+    monkeypatch.setattr(sides, "MAX_EXACT_PIECES", 1)
     with pytest.raises(
         GeometryError,
         match="finger body could not be cut into convex pieces: the solid needs more than 1",
@@ -585,7 +582,7 @@ def test_a_body_over_the_piece_budget_cannot_be_built_and_says_why(monkeypatch):
 
 
 def test_a_pair_takes_the_fallbacks_of_both_sides():
-    from gripopt.part_shaped.insert import FingerSide, join_sides
+    from gripopt.part_shaped.sides import FingerSide, join_sides
 
     def side(model):
         return FingerSide(

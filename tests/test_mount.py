@@ -15,7 +15,8 @@ import yaml
 import gripopt
 from gripopt.cli import main
 from gripopt.evaluation.evaluator import Evaluator
-from gripopt.evaluation.fingers import FingerBuilder, finger_meshes
+from gripopt.evaluation.finger_files import finger_meshes
+from gripopt.evaluation.fingers import FingerBuilder
 from gripopt.evaluation.parallel import Executor
 from gripopt.geometry.finger import flat_finger
 from gripopt.geometry.mesh import to_manifold

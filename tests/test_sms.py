@@ -14,19 +14,15 @@ import trimesh
 from gripopt.geometry.exchange import load_mesh
 from gripopt.geometry.mesh import from_manifold, to_manifold
 from gripopt.geometry.repair import check_volume
-from gripopt.part_shaped.stage1 import (
-    CONSTRAINTS,
-    SMSError,
+from gripopt.part_shaped.envelope import (
     check_variants_overlap,
-    contact_patches,
-    feasibility_grid,
-    finger_thickness,
-    minimum_area,
     pose_transforms,
-    select_fingers,
     sms_envelope,
     worst_case_mesh,
 )
+from gripopt.part_shaped.patches import contact_patches
+from gripopt.part_shaped.sizing import finger_thickness, minimum_area
+from gripopt.part_shaped.stage1 import CONSTRAINTS, SMSError, feasibility_grid, select_fingers
 
 MESHES = Path(__file__).parents[1] / "tasks" / "meshes"
 TRAPEZOIDS = ("trapezoid", "trapezoid_broken_corner", "trapezoid_buildup", "trapezoid_bent_flank")

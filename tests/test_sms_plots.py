@@ -12,13 +12,8 @@ from matplotlib.figure import Figure
 
 from gripopt.geometry.exchange import load_mesh
 from gripopt.geometry.mesh import from_manifold
-from gripopt.part_shaped.stage1 import (
-    SMSError,
-    pose_transforms,
-    select_fingers,
-    sms_envelope,
-    worst_case_mesh,
-)
+from gripopt.part_shaped.envelope import pose_transforms, sms_envelope, worst_case_mesh
+from gripopt.part_shaped.stage1 import SMSError, select_fingers
 from gripopt.report.plots import figure_png_bytes
 from gripopt.report.sms_plots import (
     REASONS,

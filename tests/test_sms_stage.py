@@ -181,10 +181,10 @@ def test_designs_simulated_on_a_fallback_collision_model_are_flagged(tmp_path, m
     triangle-by-triangle sweep of the cavity (here forced: every shadow says it was
     rebuilt) says so in its summary, its report, history.csv and trials.csv."""
     from gripopt.jobs.optimize import optimize
-    from gripopt.part_shaped import insert
+    from gripopt.part_shaped import cavity
 
-    shadow = insert._shadow
-    monkeypatch.setattr(insert, "_shadow", lambda *args: (shadow(*args)[0], True))
+    shadow = cavity.shadow
+    monkeypatch.setattr(cavity, "shadow", lambda *args: (shadow(*args)[0], True))
     overrides = [
         *FAST,
         "optimizer.method=coordinate",

@@ -25,17 +25,19 @@ from gripopt.common.units import format_si
 from gripopt.evaluation.parallel import Executor, WorkerDeath
 from gripopt.geometry.finger import TOLERANCE, FingerGeometry, cutout_finger, flat_finger
 from gripopt.geometry.mesh import GeometryError
-from gripopt.geometry.mount import Hole, mount_problems, mounted_mesh
-from gripopt.geometry.urdf import gripper_urdf
+from gripopt.geometry.mount import Hole, mount_problems
 from gripopt.part_shaped import stage1
-from gripopt.part_shaped.insert import (
-    SIDES,
-    ConformalFingers,
-    FingerSide,
-    join_sides,
-    nominal_cut_finger_side,
-    sms_finger_side,
+from gripopt.part_shaped.envelope import (
+    check_variants_overlap,
+    pose_transforms,
+    sms_envelope,
+    worst_case_mesh,
 )
+from gripopt.part_shaped.insert import sms_finger_side
+from gripopt.part_shaped.nominal_cut import nominal_cut_finger_side
+from gripopt.part_shaped.patches import contact_patches
+from gripopt.part_shaped.sides import SIDES, ConformalFingers, FingerSide, join_sides
+from gripopt.part_shaped.sizing import finger_thickness, insert_stiffness
 from gripopt.task import DESIGN_VARIABLES, STAGE1_FAMILIES, Design, Gripper, MeshData, Task
 
 Fingers = FingerGeometry | ConformalFingers
@@ -198,10 +200,10 @@ class FingerBuilder:
         task, s = self.task, self.task.sms
         start = time.perf_counter()
         variants = tuple(mesh_in_grasp_frame(task, m) for m in task.variants)
-        stage1.check_variants_overlap(self.nominal, list(variants))
-        worst = stage1.worst_case_mesh([self.nominal, *variants])
-        transforms = stage1.pose_transforms(task.uncertainty.bounds.as_array(), mode="factorial")
-        envelope = stage1.sms_envelope(worst, transforms)
+        check_variants_overlap(self.nominal, list(variants))
+        worst = worst_case_mesh([self.nominal, *variants])
+        transforms = pose_transforms(task.uncertainty.bounds.as_array(), mode="factorial")
+        envelope = sms_envelope(worst, transforms)
         support_z = float(envelope.bounds[1][2]) if task.grasp.support == "table" else None
         z_range = self.finger_z_range(support_z)
         grid_B, grid_t = self._grid()
@@ -209,14 +211,7 @@ class FingerBuilder:
             envelope,
             grid_B,
             grid_t,
-            F_H=s.holding_force,
-            mu=task.object.friction,
-            p_allow=s.allowable_pressure,
-            stroke=task.gripper.stroke,
-            support_z=support_z,
-            safety_offset=s.safety_offset,
-            finger_z_range=z_range,
-            alignment_tolerance=s.alignment_tolerance,
+            **self._constraints(support_z, z_range),
             E_insert=s.insert_youngs_modulus,
             insert_thickness=s.insert_thickness,
             E_finger=task.finger.material.youngs_modulus,
@@ -386,7 +381,7 @@ class FingerBuilder:
         key = (design.B, design.t)
         if key not in self._areas:
             stage = self.stage
-            area_left, area_right, _, _ = stage1.contact_patches(
+            area_left, area_right, _, _ = contact_patches(
                 stage.envelope, design.B, design.t, stage.finger_z_range
             )
             self._areas[key] = min(area_left, area_right)
@@ -396,7 +391,7 @@ class FingerBuilder:
         """H of eq. 4 for this design's contact area (the stage-1 H at (B*, t*))."""
         s = self.task.sms
         area = max(self.contact_area(design), 1e-9)
-        return stage1.finger_thickness(
+        return finger_thickness(
             s.insert_youngs_modulus,
             area,
             s.insert_thickness,
@@ -527,9 +522,7 @@ class FingerBuilder:
         if design.family not in STAGE1_FAMILIES:
             return None, None
         s = self.task.sms
-        k = stage1.insert_stiffness(
-            s.insert_youngs_modulus, self.contact_area(design), s.insert_thickness
-        )
+        k = insert_stiffness(s.insert_youngs_modulus, self.contact_area(design), s.insert_thickness)
         return k, 2.0 * s.insert_damping_ratio * math.sqrt(k * part_mass)
 
 
@@ -552,164 +545,3 @@ def finger_pieces(
     if isinstance(geometry, ConformalFingers):
         return geometry.left_pieces, geometry.right_pieces
     return geometry.pieces, None
-
-
-def finger_meshes(geometry: Fingers, holes: Sequence[Hole] = ()) -> dict[str, trimesh.Trimesh]:
-    """The printable meshes by file name (``left.stl`` ... or ``left_base.stl`` ...), the
-    mount's ``holes`` cut into the rigid fingers (each in its own left-finger frame)."""
-    if isinstance(geometry, ConformalFingers):
-        bases = [mounted_mesh(base, holes) for base in (geometry.left_base, geometry.right_base)]
-        if geometry.left_insert is None:
-            return {"left.stl": bases[0], "right.stl": bases[1]}
-        return {
-            "left_base.stl": bases[0],
-            "right_base.stl": bases[1],
-            "left_insert.stl": geometry.left_insert,
-            "right_insert.stl": geometry.right_insert,
-        }
-    left = mounted_mesh(geometry.left, holes)
-    # The right finger is the left one turned 180° about z, its mount with it.
-    right = trimesh.Trimesh(left.vertices * [-1.0, -1.0, 1.0], left.faces.copy(), process=False)
-    return {"left.stl": left, "right.stl": right}
-
-
-def gripper_urdf_for(
-    design: Design,
-    gripper: Gripper,
-    geometry: Fingers,
-    left: str,
-    right: str,
-    mesh_scale: float = 1.0,
-) -> str:
-    """URDF of the task's gripper carrying these fingers (STL names relative to it;
-    ``mesh_scale`` metres per STL unit)."""
-    density = 1000.0  # kg/m^3, a printed polymer; only for the viewer's inertials
-    return gripper_urdf(
-        left,
-        right,
-        mesh_scale=mesh_scale,
-        opening=gripper.stroke / 2,
-        finger_mass=density * geometry.volume,
-        finger_size=(gripper.finger_thickness, design.B, gripper.finger_length),
-        tcp_offset=gripper.tcp_offset,
-        max_force=gripper.max_force,
-        max_velocity=gripper.closing_speed,
-    )
-
-
-#: The file beside the finger STLs that says how to print each (``print_sheet.yaml``).
-PRINT_SHEET = "print_sheet.yaml"
-
-
-@dataclass(frozen=True)
-class WrittenFingers:
-    """What :func:`write_fingers` wrote: the file names (meshes, the print sheet, the
-    URDF), each mesh's printability checks and the mounted meshes themselves (m, each
-    finger in its left-finger frame; for the report's pictures), by file name."""
-
-    names: tuple[str, ...]
-    checks: dict  # str -> PrintCheck
-    meshes: dict = dataclasses.field(default_factory=dict)  # str -> trimesh.Trimesh
-
-    def lines(self, min_wall: float) -> tuple[str, ...]:
-        """For a summary: one line per STL, then a ``warning:`` line per printability
-        problem, naming its file."""
-        return (
-            *(f"print: {check.summary(name)}" for name, check in self.checks.items()),
-            *(
-                f"warning: {name}: {problem}"
-                for name, check in self.checks.items()
-                for problem in check.problems(min_wall)
-            ),
-        )
-
-
-def print_sheet_lines(directory, min_wall: float) -> tuple[str, ...]:
-    """The printability lines of the fingers written into ``directory`` (from its
-    :data:`PRINT_SHEET`): one per STL, then a ``warning:`` line per problem; empty when
-    there is no sheet."""
-    from pathlib import Path
-
-    import yaml
-
-    from gripopt.geometry.printability import PrintCheck
-
-    path = Path(directory) / PRINT_SHEET
-    if not path.exists():
-        return ()
-    files = yaml.safe_load(path.read_text(encoding="utf-8"))["files"]
-    names = [field.name for field in dataclasses.fields(PrintCheck)]
-    checks = {
-        name: PrintCheck(
-            **{
-                key: tuple(value) if isinstance(value, list) else value
-                for key, value in entry.items()
-                if key in names
-            }
-        )
-        for name, entry in files.items()
-    }
-    return WrittenFingers((), checks).lines(min_wall)
-
-
-def write_fingers(
-    geometry: Fingers,
-    design: Design,
-    task: Task,
-    directory,
-    urdf_directory=None,
-    units: str = "mm",
-) -> WrittenFingers:
-    """Write the printable finger meshes, their print sheet and ``gripper.urdf``.
-
-    The meshes carry the task's mount (``gripper.mount``). The STLs go into
-    ``directory`` in ``units`` ("mm", what slicers read, or "m"); beside them
-    :data:`PRINT_SHEET` gives, for each, the printability checks
-    (:func:`~gripopt.geometry.printability.check_printability`: watertight, the thinnest
-    wall, the recommended orientation and its overhangs, volume and mass in the finger
-    material). The URDF goes into ``urdf_directory`` (default ``directory``), stays in
-    SI and scales the meshes it names (relative to itself); it carries the rigid parts
-    (an insert is printed separately).
-    """
-    import os
-    from pathlib import Path
-
-    from gripopt.common.files import write_text_atomic
-    from gripopt.geometry.exchange import STL_UNITS, write_stl_atomic
-    from gripopt.geometry.mesh import printable_mesh
-    from gripopt.geometry.printability import check_printability
-    from gripopt.task import to_yaml
-
-    gripper = task.gripper
-    directory = Path(directory)
-    urdf_directory = directory if urdf_directory is None else Path(urdf_directory)
-    meshes = finger_meshes(geometry, mount_holes(gripper))
-    checks = {}
-    for name, mesh in meshes.items():
-        # Parametric fingers are exact and clean; part-shaped ones need the STL clean-up.
-        is_clean = isinstance(geometry, FingerGeometry)
-        written = mesh if is_clean else printable_mesh(mesh)
-        write_stl_atomic(written, directory / name, units)
-        checks[name] = check_printability(written, task.finger.material.density)
-    sheet = {
-        "units": "SI (m, m^2, m^3, kg); orientation: the finger-frame face that lies on the bed",
-        "material_density": task.finger.material.density,
-        "min_wall": gripper.min_wall,
-        "files": {
-            name: {**check.as_dict(), "problems": check.problems(gripper.min_wall)}
-            for name, check in checks.items()
-        },
-    }
-    write_text_atomic(directory / PRINT_SHEET, to_yaml(sheet))
-    left, right = list(meshes)[:2]
-    relative = os.path.relpath(directory, urdf_directory)
-    urdf = gripper_urdf_for(
-        design,
-        gripper,
-        geometry,
-        os.path.join(relative, left),
-        os.path.join(relative, right),
-        mesh_scale=1.0 / STL_UNITS[units],
-    )
-    write_text_atomic(urdf_directory / "gripper.urdf", urdf)
-    return WrittenFingers((*meshes, PRINT_SHEET, "gripper.urdf"), checks, meshes)

@@ -115,7 +115,7 @@ def run_baselines(
 
     Evaluations already in the store are not simulated again.
     """
-    from gripopt.evaluation.evaluator import Evaluation, TrialRecord
+    from gripopt.evaluation.records import Evaluation, TrialRecord
 
     rows = []
     missing = [

@@ -1,5 +1,5 @@
 """Solids as the geometry code builds them: the error of a geometry step, manifold3d
-conversions, a solid made ready for an STL file, and exact convex pieces of a solid.
+conversions and boxes, a solid made ready for an STL file, and exact convex pieces of a solid.
 
 Everything here works in metres. trimesh is the mesh type handed around; manifold3d is
 used for booleans and as the arbiter of "is this an oriented 2-manifold". Mesh files are
@@ -9,6 +9,8 @@ solid in :mod:`gripopt.geometry.repair`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import manifold3d
 import numpy as np
 import trimesh
@@ -17,6 +19,7 @@ from gripopt.common.errors import GripoptError
 
 __all__ = [
     "GeometryError",
+    "box_solid",
     "check_manifold_status",
     "exact_convex_pieces",
     "from_manifold",
@@ -113,6 +116,12 @@ def from_manifold(solid: manifold3d.Manifold) -> trimesh.Trimesh:
     # manifold3d already shares vertices; trimesh's processing would merge them again
     # within its 1e-8 tolerance and could collapse legitimately small features.
     return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+
+
+def box_solid(low: Sequence[float], high: Sequence[float]) -> manifold3d.Manifold:
+    """The axis-aligned box from corner ``low`` to corner ``high`` (m) as a solid."""
+    low, high = np.asarray(low, float), np.asarray(high, float)
+    return manifold3d.Manifold.cube(tuple(high - low)).translate(tuple(low))
 
 
 def printable_mesh(mesh: trimesh.Trimesh, tolerance: float = 1e-6) -> trimesh.Trimesh:

@@ -82,7 +82,7 @@ class EvaluationResult(JobResult):
 
     def trials_csv_text(self) -> str:
         """The table of ``--trials-csv``: one row per trial, SI units in the header."""
-        from gripopt.evaluation.evaluator import trials_csv
+        from gripopt.evaluation.records import trials_csv
 
         return trials_csv(
             [r.as_dict() for r in self.evaluation.records], self.evaluation.collision_model
@@ -156,8 +156,8 @@ class EvaluationResult(JobResult):
         return lines
 
     def tables(self) -> dict[str, list[dict]]:
-        from gripopt.evaluation.evaluator import trial_rows
         from gripopt.evaluation.quality import INDEX_LABELS
+        from gripopt.evaluation.records import trial_rows
 
         weights = self.task.objective.weights.as_dict()
         indices = []

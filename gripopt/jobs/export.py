@@ -39,7 +39,7 @@ class ExportResult(JobResult):
         return [Path(out) / name for name in self._write(out, units).names]
 
     def _write(self, out, units: str | None):
-        from gripopt.evaluation.fingers import write_fingers
+        from gripopt.evaluation.finger_files import write_fingers
 
         out = check_writable(Path(out))
         try:

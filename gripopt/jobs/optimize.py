@@ -23,9 +23,10 @@ from pathlib import Path
 
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
 from gripopt.common.units import display_unit, format_si, format_si_exact
-from gripopt.evaluation.evaluator import NOT_RECORDED, Evaluator, trials_csv
-from gripopt.evaluation.fingers import PRINT_SHEET, print_sheet_lines
+from gripopt.evaluation.evaluator import Evaluator
+from gripopt.evaluation.finger_files import PRINT_SHEET, print_sheet_lines
 from gripopt.evaluation.quality import INDEX_LABELS
+from gripopt.evaluation.records import NOT_RECORDED, trials_csv
 from gripopt.geometry.finger import FingerGeometry, fallback_description
 from gripopt.jobs._base import (
     STL_UNIT_NAMES,
@@ -276,7 +277,7 @@ def write_outputs(
 ) -> list[Path]:
     """(Re)build every file of a run directory from the store (finger STLs in ``units``)
     into the run's directory, or ``run_dir``; returns the paths written."""
-    from gripopt.evaluation.fingers import write_fingers
+    from gripopt.evaluation.finger_files import write_fingers
     from gripopt.report import html, plots
 
     run = store.get_run(run_id)

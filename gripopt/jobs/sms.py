@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gripopt.evaluation.fingers import FingerBuilder, SMSStage, write_fingers
+from gripopt.evaluation.finger_files import write_fingers
+from gripopt.evaluation.fingers import FingerBuilder, SMSStage
 from gripopt.jobs._base import JobResult, check_units, check_writable, resolve_task, warn
 from gripopt.part_shaped.stage1 import SMSError
 from gripopt.task import STAGE1_FAMILIES, Task

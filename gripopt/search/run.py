@@ -30,15 +30,10 @@ import numpy as np
 from gripopt.common.errors import GripoptError
 from gripopt.common.perturb import SEEDLESS_GENERATORS, make_rng
 from gripopt.common.units import format_si
-from gripopt.evaluation.evaluator import (
-    Evaluation,
-    Evaluator,
-    SimulationCrashError,
-    TrialRecord,
-    objective_intervals,
-)
+from gripopt.evaluation.evaluator import Evaluator, SimulationCrashError, objective_intervals
 from gripopt.evaluation.fingerprint import current_code_fingerprint
 from gripopt.evaluation.quality import INDEX_NAMES
+from gripopt.evaluation.records import Evaluation, TrialRecord
 from gripopt.evaluation.worker import bootstrap_samples
 from gripopt.search import optimizers, race
 from gripopt.search.store import Store
