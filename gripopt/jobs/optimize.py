@@ -537,7 +537,7 @@ def _best_design_pictures(
     import numpy as np
     import trimesh
 
-    from gripopt.report import finger_figure, grasp_picture, plots
+    from gripopt.report import finger_figure, grasp_picture, grasp_seating, plots
 
     holes = evaluator.fingers.holes
     parts = {"left.stl": "finger", "left_base.stl": "base", "left_insert.stl": "insert"}
@@ -561,12 +561,12 @@ def _best_design_pictures(
         ]
     bounds = np.asarray(sides[0].bounds)
     marks = [
-        grasp_picture.HoleMark(
+        grasp_seating.HoleMark(
             _hole_label(hole), tuple(hole.centre(bounds)), tuple(hole.direction()), hole.diameter
         )
         for hole in holes
     ]
-    picture = grasp_picture.grasp_picture_data(
+    picture = grasp_seating.grasp_picture_data(
         sides[0],
         sides[1],
         evaluator.fingers.nominal,

@@ -8,13 +8,12 @@ import trimesh
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d import Axes3D
 
-from gripopt.report.grasp_picture import (
-    CONTACT_COLOUR,
+from gripopt.report.grasp_picture import CONTACT_COLOUR, plot_grasp_picture
+from gripopt.report.grasp_seating import (
     HoleMark,
     _closest_hit,
     _surface_distances,
     grasp_picture_data,
-    plot_grasp_picture,
     seat_offsets,
 )
 from gripopt.report.plots import figure_png_bytes
