@@ -42,8 +42,9 @@ import numpy as np
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.search import race
-from gripopt.search.run import StoredEvaluations, run_search, validation_seed
+from gripopt.search.run import StoredEvaluations, run_search
 from gripopt.search.store import Store
+from gripopt.search.validation import validation_seed
 from gripopt.task import Task, load_task
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -22,8 +22,8 @@ from _repository import task_file
 
 from gripopt.evaluation.evaluator import Evaluator, objective_intervals
 from gripopt.evaluation.parallel import Executor
-from gripopt.search.run import stored_evaluation, validation_seed
 from gripopt.search.store import Store
+from gripopt.search.validation import stored_evaluation, validation_seed
 from gripopt.task import load_task
 
 N_WORKERS = 2

@@ -77,6 +77,7 @@ _PUBLIC = {
     "JobError": "gripopt.jobs._base",
     "GripoptWarning": "gripopt.jobs._base",
     "JobResult": "gripopt.jobs._base",
+    "WorkerOptions": "gripopt.jobs._workers",
     # lower-level building blocks for scripts that go beyond the commands
     "Evaluator": "gripopt.evaluation.evaluator",
     "Evaluation": "gripopt.evaluation.evaluator",

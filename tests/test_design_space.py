@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import gripopt
+from gripopt import WorkerOptions
 from gripopt.cli import main
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
@@ -85,7 +86,7 @@ def test_a_search_at_d_0_simulates_the_slotless_finger_once(tmp_path):
     run = gripopt.optimize(
         MAGNET,
         out=tmp_path,
-        jobs=1,
+        workers=WorkerOptions(jobs=1),
         overrides=[
             "finger.d=0 mm",
             "evaluation.n_trials=2",

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from gripopt.cli import main
-from gripopt.jobs.optimize import RESOLVED_TASK
+from gripopt.jobs._run_files import RESOLVED_TASK
 from gripopt.search.store import Store
 
 MUG = os.path.join(pybullet_data.getDataPath(), "objects", "mug.urdf")

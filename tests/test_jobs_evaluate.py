@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from gripopt import WorkerOptions
 from gripopt.cli import main
 from gripopt.jobs._base import JobError
 from gripopt.jobs.crosscheck import CrosscheckResult, crosscheck
@@ -81,7 +82,7 @@ def test_evaluate_job_gives_the_commands_numbers_files_and_text(tmp_path, capsys
     result = evaluate(
         MAGNET,
         trials=2,
-        jobs=1,
+        workers=WorkerOptions(jobs=1),
         json=job_json,
         trials_csv=job_csv,
         progress=lambda *step: calls.append(step),
@@ -117,7 +118,10 @@ def test_evaluate_tells_each_part_variant_apart():
     # A task with worn variants: held count, A and the rotation errors of each variant,
     # the figures `baselines` gives per concept; and the finger volume.
     result = evaluate(
-        TRAPEZOID, trials=1, jobs=1, overrides=[*SMALL_SMS, "evaluation.motion_distance=0 mm"]
+        TRAPEZOID,
+        trials=1,
+        workers=WorkerOptions(jobs=1),
+        overrides=[*SMALL_SMS, "evaluation.motion_distance=0 mm"],
     )
     lines = result.summary().splitlines()
     start = lines.index(
@@ -135,7 +139,7 @@ def test_evaluate_tells_each_part_variant_apart():
     )
     assert re.search(r"^finger volume: \d+(\.\d+)? cm\^3 each$", result.summary(), re.M)
     # Without variants there is no such table.
-    assert "per variant" not in evaluate(MAGNET, trials=1, jobs=1).summary()
+    assert "per variant" not in evaluate(MAGNET, trials=1, workers=WorkerOptions(jobs=1)).summary()
 
 
 def test_evaluate_job_checks_its_outputs_before_simulating(tmp_path):
@@ -272,7 +276,7 @@ def test_crosscheck_job_writes_the_commands_report_and_figures(tmp_path, capsys)
         [GROOVE],
         trials=1,
         slice="d",
-        jobs=1,
+        workers=WorkerOptions(jobs=1),
         overrides=["optimizer.n_points=2"],
         out=job_out,
         json=job_json,

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from gripopt import WorkerOptions
 from gripopt.cli import main
 from gripopt.jobs._base import JobError
 from gripopt.jobs.baselines import BaselinesResult, baselines
@@ -66,7 +67,12 @@ def test_sweep_job_writes_and_prints_what_the_command_does(tmp_path, capsys):
     options = dict(axes="z,Rx", ranges="z=2mm,Rx=6deg", steps="1mm,3deg", store=store)
     calls, progress = _progress()
     first = sweep(
-        MAGNET, out=tmp_path / "job", overrides=HOLD, jobs=1, progress=progress, **options
+        MAGNET,
+        out=tmp_path / "job",
+        overrides=HOLD,
+        workers=WorkerOptions(jobs=1),
+        progress=progress,
+        **options,
     )
     assert isinstance(first, SweepResult)
     n = len(first.trials)
@@ -80,7 +86,9 @@ def test_sweep_job_writes_and_prints_what_the_command_does(tmp_path, capsys):
     _same_files(tmp_path / "job", tmp_path / "cli", ["sweep.csv", "plots/sweep.png"])
 
     # From the store: the command's printed text is the job's summary.
-    again = sweep(MAGNET, out=tmp_path / "job2", overrides=HOLD, jobs=1, **options)
+    again = sweep(
+        MAGNET, out=tmp_path / "job2", overrides=HOLD, workers=WorkerOptions(jobs=1), **options
+    )
     assert again.n_simulated == 0
     assert printed.endswith(_printed_by_job(again, tmp_path / "job2", tmp_path / "cli"))
     assert f"{n} trials (0 simulated, the rest from the store)" in again.summary()
@@ -114,7 +122,7 @@ def test_sweep_job_writes_and_prints_what_the_command_does(tmp_path, capsys):
         steps={"z": "1 mm", "Rx": math.radians(3)},
         store=store,
         overrides=HOLD,
-        jobs=1,
+        workers=WorkerOptions(jobs=1),
     )
     assert mapped.n_simulated == 0 and mapped.files == ()
     assert mapped.tables() == again.tables() and "wrote" not in mapped.summary()
@@ -134,7 +142,14 @@ def test_sweep_job_checks_its_arguments_before_writing(tmp_path):
 
 def test_compare_job_writes_and_prints_what_the_command_does(tmp_path, capsys):
     store = tmp_path / "store"
-    first = compare(MAGNET, EXAMPLE, out=tmp_path / "job", store=store, overrides=HOLD, jobs=1)
+    first = compare(
+        MAGNET,
+        EXAMPLE,
+        out=tmp_path / "job",
+        store=store,
+        overrides=HOLD,
+        workers=WorkerOptions(jobs=1),
+    )
     assert isinstance(first, ComparisonResult)
     assert first.n_simulated == len(first.trials) > 0
     assert [p.relative_to(tmp_path / "job").as_posix() for p in first.files] == [
@@ -149,7 +164,14 @@ def test_compare_job_writes_and_prints_what_the_command_does(tmp_path, capsys):
         tmp_path / "job", tmp_path / "cli", ["plots/raw.png", "plots/filtered.png", "sweep.csv"]
     )
     # From the store, as the command was: the same report and printed text.
-    again = compare(MAGNET, EXAMPLE, out=tmp_path / "job2", store=store, overrides=HOLD, jobs=1)
+    again = compare(
+        MAGNET,
+        EXAMPLE,
+        out=tmp_path / "job2",
+        store=store,
+        overrides=HOLD,
+        workers=WorkerOptions(jobs=1),
+    )
     assert again.n_simulated == 0
     _same_files(
         tmp_path / "job2",
@@ -199,7 +221,7 @@ def test_baselines_job_writes_and_prints_what_the_command_does(tmp_path, capsys)
         out=tmp_path / "job",
         store=store,
         overrides=SMALL_TRAPEZOID,
-        jobs=1,
+        workers=WorkerOptions(jobs=1),
         progress=progress,
     )
     assert isinstance(first, BaselinesResult)
@@ -243,7 +265,7 @@ def test_baselines_job_writes_and_prints_what_the_command_does(tmp_path, capsys)
 
     task = load_task(TRAPEZOID, SMALL_TRAPEZOID)
     cutout = first.designs["cutout"].values()
-    other = baselines(task, cutout=cutout, store=store, jobs=1)
+    other = baselines(task, cutout=cutout, store=store, workers=WorkerOptions(jobs=1))
     assert other.designs["cutout"].describe() == first.designs["cutout"].describe()
     assert other.tables() == first.tables() and other.files == ()
 
@@ -251,7 +273,9 @@ def test_baselines_job_writes_and_prints_what_the_command_does(tmp_path, capsys)
 def test_baselines_of_a_task_without_a_feasible_stage_1_leave_k_undefined(tmp_path):
     """The magnet task's stage 1 has no feasible (B, t): its nominal_cut baseline is
     scored without K instead of failing after the flat and cutout trials."""
-    result = baselines(MAGNET, overrides=["evaluation.n_trials=2"], store=tmp_path, jobs=1)
+    result = baselines(
+        MAGNET, overrides=["evaluation.n_trials=2"], store=tmp_path, workers=WorkerOptions(jobs=1)
+    )
     assert [row["concept"] for row in result.tables()["baselines"]] == [
         "flat",
         "cutout",
@@ -261,7 +285,9 @@ def test_baselines_of_a_task_without_a_feasible_stage_1_leave_k_undefined(tmp_pa
 
 def test_a_store_given_as_a_new_database_file_is_made_as_that_file(tmp_path, capsys):
     store = tmp_path / "new" / "trials.sqlite"
-    options = dict(axes="z", ranges="z=1mm", steps="1mm", overrides=HOLD, jobs=1)
+    options = dict(
+        axes="z", ranges="z=1mm", steps="1mm", overrides=HOLD, workers=WorkerOptions(jobs=1)
+    )
     result = sweep(MAGNET, out=tmp_path / "job", store=store, **options)
     assert result.store == store and store.is_file() and result.n_simulated > 0
     argv = ["sweep", MAGNET, "--axes", "z", "--range", "z=1mm", "--step", "1mm"]

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from gripopt import WorkerOptions
 from gripopt.cli import main
 from gripopt.jobs._base import JobError
 from gripopt.jobs.optimize import RunResult, optimize
@@ -80,7 +81,7 @@ def both(tmp_path_factory):
     result = optimize(
         MAGNET,
         out=out_job,
-        jobs=1,
+        workers=WorkerOptions(jobs=1),
         overrides=TINY,
         progress=lambda what, done, total: calls.append((what, done, total)),
         on_point=lambda point, n_trials: points.append((point, n_trials)),
@@ -201,14 +202,16 @@ def test_an_interrupted_job_resumes_to_the_same_history(both, tmp_path):
         if point.index == 1:
             raise KeyboardInterrupt
 
-    interrupted = optimize(task, out=tmp_path, jobs=1, on_point=stop_after_two)
+    interrupted = optimize(
+        task, out=tmp_path, workers=WorkerOptions(jobs=1), on_point=stop_after_two
+    )
     assert interrupted.status == "interrupted" and interrupted.best is None
     assert interrupted.summary().startswith(f"run {interrupted.run_id}: interrupted, ")
     assert len(interrupted.summary().splitlines()) == 1
     assert interrupted.resume_command == f"gripopt optimize {MAGNET} --resume --out {tmp_path}"
     with pytest.raises(JobError, match="interrupted"):
         interrupted.write(tmp_path / "files")
-    resumed = optimize(task, out=tmp_path, jobs=1, resume=True)
+    resumed = optimize(task, out=tmp_path, workers=WorkerOptions(jobs=1), resume=True)
     assert resumed.run_id == interrupted.run_id and resumed.is_completed
     assert resumed.n_trials_simulated == 0  # everything from the store
     assert resumed.history == finished.history and resumed.f == finished.f
@@ -221,7 +224,7 @@ def test_optimize_job_errors_before_the_work(tmp_path):
         optimize(MAGNET, out=tmp_path, units="inch")
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(ValueError, match="nothing to resume"):
-        optimize(MAGNET, out=tmp_path, resume=True, jobs=1)
+        optimize(MAGNET, out=tmp_path, resume=True, workers=WorkerOptions(jobs=1))
 
 
 def test_report_job_rebuilds_the_files_the_cli_rebuilds(both, capsys):
@@ -258,7 +261,12 @@ def test_the_resume_command_of_an_interrupted_run_repeats_its_settings(both, tmp
             raise KeyboardInterrupt
 
     interrupted = optimize(
-        MAGNET, method="coordinate", overrides=TINY, out=tmp_path, jobs=1, on_point=stop_after_two
+        MAGNET,
+        method="coordinate",
+        overrides=TINY,
+        out=tmp_path,
+        workers=WorkerOptions(jobs=1),
+        on_point=stop_after_two,
     )
     argv = shlex.split(interrupted.resume_command)
     assert argv[:4] == ["gripopt", "optimize", str(MAGNET), "--resume"]
@@ -283,7 +291,7 @@ def test_a_design_whose_fingers_cannot_be_built_scores_0_and_the_search_goes_on(
         return build(self, design)
 
     monkeypatch.setattr(FingerBuilder, "_build", failing_build)
-    result = optimize(MAGNET, overrides=TINY, out=tmp_path, jobs=1)
+    result = optimize(MAGNET, overrides=TINY, out=tmp_path, workers=WorkerOptions(jobs=1))
     assert result.status == "completed"
     unbuilt = [row for row in result.history if float(row["d_mm"]) > 0]
     assert unbuilt and all(float(row["objective"]) == 0 for row in unbuilt)
@@ -302,4 +310,4 @@ def test_a_bug_in_the_finger_builder_is_not_scored_0(tmp_path, monkeypatch):
 
     monkeypatch.setattr(FingerBuilder, "_build", buggy_build)
     with pytest.raises(RuntimeError, match="internal error"):
-        optimize(MAGNET, overrides=TINY, out=tmp_path, jobs=1)
+        optimize(MAGNET, overrides=TINY, out=tmp_path, workers=WorkerOptions(jobs=1))

@@ -20,6 +20,7 @@ from __future__ import annotations
 import pytest
 
 import gripopt
+from gripopt import WorkerOptions
 
 from .conftest import MAGNET, load_benchmark
 
@@ -33,7 +34,7 @@ def script(monkeypatch):
 
 def test_the_bundled_magnet_optimization_remakes_its_reference(tmp_path, script):
     run_dir, family, values, f = script.reference()
-    run = gripopt.optimize(MAGNET, out=tmp_path, jobs=2)
+    run = gripopt.optimize(MAGNET, out=tmp_path, workers=WorkerOptions(jobs=2))
     assert run.is_completed and run.best.family == family
     found = run.best.values()
     for name, value in values.items():

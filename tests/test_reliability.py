@@ -133,11 +133,28 @@ def test_a_command_line_value_out_of_its_range_is_refused(argv, named, tmp_path,
 
 def test_jobs_above_the_maximum_are_capped_and_the_cap_is_said():
     from gripopt.evaluation.parallel import max_jobs
-    from gripopt.jobs._base import GripoptWarning, make_executor
+    from gripopt.jobs._base import GripoptWarning
+    from gripopt.jobs._workers import WorkerOptions
 
     with pytest.warns(GripoptWarning, match=f"using {max_jobs()}"):
-        assert make_executor(10**6).n_jobs == max_jobs()
-    assert make_executor(1).n_jobs == 1
+        assert WorkerOptions(jobs=10**6).executor().n_jobs == max_jobs()
+    assert WorkerOptions(jobs=1).executor().n_jobs == 1
+
+
+@pytest.mark.parametrize(
+    "options, named",
+    [
+        (dict(jobs=0), "--jobs must be in the range [1, inf]; got 0"),
+        (dict(backend="spark"), "unknown backend 'spark'; accepted: loky, dask"),
+    ],
+)
+def test_worker_options_are_checked_when_made(options, named):
+    from gripopt import GripoptError
+    from gripopt.jobs._workers import WorkerOptions
+
+    with pytest.raises(GripoptError) as raised:
+        WorkerOptions(**options)
+    assert named in str(raised.value)
 
 
 SWEEP = ["sweep", MAGNET, "--axes", "y,Rx"]
@@ -342,7 +359,7 @@ def test_a_sweep_whose_files_cannot_be_written_says_the_trials_are_in_the_store(
 def test_an_optimization_whose_files_cannot_be_written_says_how_to_rebuild_them(
     tmp_path, capsys, monkeypatch
 ):
-    from gripopt.jobs import optimize as runs
+    from gripopt.jobs import _run_files as runs
 
     real_write = runs.write_text_atomic
 

@@ -199,7 +199,7 @@ def test_resume_without_an_interrupted_run_is_a_clear_error(tmp_path, capsys):
 def test_resolved_task_keeps_absolute_mesh_paths_absolute(tmp_path):
     import shutil
 
-    from gripopt.jobs.optimize import resolved_task_document
+    from gripopt.jobs._run_files import resolved_task_document
 
     mesh = tmp_path / "parts" / "magnet.stl"
     mesh.parent.mkdir()

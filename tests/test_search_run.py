@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from gripopt import WorkerOptions
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.jobs.optimize import optimize
@@ -58,7 +59,7 @@ def _run_dir(root: Path) -> Path:
 @pytest.fixture(scope="module")
 def first(tmp_path_factory):
     root = tmp_path_factory.mktemp("auto")
-    return root, optimize(MAGNET, out=root, jobs=2, overrides=AUTO)
+    return root, optimize(MAGNET, out=root, workers=WorkerOptions(jobs=2), overrides=AUTO)
 
 
 def test_the_levels_halve_the_trial_set_and_a_sweep_has_one():
@@ -239,7 +240,7 @@ def _files(run_dir: Path) -> dict[str, bytes]:
 
 def test_two_runs_are_byte_identical(first, tmp_path):
     _, result = first
-    again = optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO)
+    again = optimize(MAGNET, out=tmp_path, workers=WorkerOptions(jobs=1), overrides=AUTO)
     assert _files(_run_dir(tmp_path)) == _files(result.run_dir)
     assert again.history == result.history and again.ties == result.ties
 
@@ -252,9 +253,17 @@ def test_a_run_killed_in_the_race_resumes_to_the_same_files(first, tmp_path):
         if point.stage.startswith("refine 1"):
             raise KeyboardInterrupt
 
-    interrupted = optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO, on_point=stop_in_the_race)
+    interrupted = optimize(
+        MAGNET,
+        out=tmp_path,
+        workers=WorkerOptions(jobs=1),
+        overrides=AUTO,
+        on_point=stop_in_the_race,
+    )
     assert interrupted.status == "interrupted"
-    resumed = optimize(MAGNET, out=tmp_path, jobs=1, overrides=AUTO, resume=True)
+    resumed = optimize(
+        MAGNET, out=tmp_path, workers=WorkerOptions(jobs=1), overrides=AUTO, resume=True
+    )
     assert resumed.run_id == interrupted.run_id and resumed.is_completed
     assert _files(resumed.run_dir) == _files(result.run_dir)
 
@@ -264,7 +273,7 @@ def test_the_leader_is_reported_with_its_interval_and_the_budget(tmp_path):
     optimize(
         MAGNET,
         out=tmp_path,
-        jobs=1,
+        workers=WorkerOptions(jobs=1),
         overrides=AUTO,
         on_leader=lambda point, interval, used, budget: seen.append(
             (point.n_trials, interval, used, budget)

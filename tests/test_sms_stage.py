@@ -8,6 +8,7 @@ import pytest
 import trimesh
 import yaml
 
+from gripopt import WorkerOptions
 from gripopt.cli import main
 from gripopt.common.units import to_si
 from gripopt.evaluation.evaluator import Evaluator
@@ -195,7 +196,7 @@ def test_designs_simulated_on_a_fallback_collision_model_are_flagged(tmp_path, m
         "uncertainty.bounds.Rz=0 deg",
         "uncertainty.bounds.Ry=0 deg",
     ]
-    run = optimize(TRAPEZOID, out=tmp_path, jobs=1, overrides=overrides)
+    run = optimize(TRAPEZOID, out=tmp_path, workers=WorkerOptions(jobs=1), overrides=overrides)
     model = "triangle-sweep"
     simulated = [row for row in run.history if row["collision model"]]
     assert simulated and all(row["collision model"] == model for row in simulated)
@@ -215,7 +216,9 @@ def test_designs_simulated_on_a_fallback_collision_model_are_flagged(tmp_path, m
     # gripopt evaluate says it too, and its JSON and trials table carry the name.
     from gripopt.jobs.evaluate import evaluate
 
-    result = evaluate(TRAPEZOID, run=run.run_dir, jobs=1, overrides=overrides)
+    result = evaluate(
+        TRAPEZOID, run=run.run_dir, workers=WorkerOptions(jobs=1), overrides=overrides
+    )
     assert (
         f"note: collision model {model}: the fingers were simulated on a cavity "
         "swept prism by prism" in result.summary()
@@ -225,7 +228,7 @@ def test_designs_simulated_on_a_fallback_collision_model_are_flagged(tmp_path, m
 
 
 def test_a_run_on_exact_pieces_has_no_fallback_note(tmp_path):
-    from gripopt.jobs.optimize import fallback_lines
+    from gripopt.jobs._run_files import fallback_lines
 
     rows = [{"collision model": model} for model in ("exact", "", "exact")]
     assert fallback_lines(rows) == []
@@ -286,7 +289,9 @@ def test_finger_bodies_never_go_to_coacd(tmp_path, monkeypatch):
         "uncertainty.bounds.Rz=0 deg",
         "uncertainty.bounds.Ry=0 deg",
     ]
-    run = optimize(TRAPEZOID, out=tmp_path / "out", jobs=1, overrides=overrides)
+    run = optimize(
+        TRAPEZOID, out=tmp_path / "out", workers=WorkerOptions(jobs=1), overrides=overrides
+    )
     assert run.is_completed
     assert not [row for row in run.history if "aborted" in row["why f = 0"]]
     simulated = [row for row in run.history if row["collision model"]]

@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
+from gripopt import WorkerOptions
 from gripopt.cli import main
 from gripopt.evaluation.evaluator import Evaluator, objective_intervals
 from gripopt.evaluation.parallel import Executor
-from gripopt.search.run import N_VALIDATED, validation_seed
 from gripopt.search.store import Store
+from gripopt.search.validation import N_VALIDATED, validation_seed
 from gripopt.task import load_task
 
 from .conftest import MAGNET
@@ -151,7 +152,10 @@ def test_a_factorial_set_is_validated_on_the_search_set_only_and_says_so(tmp_pat
     from gripopt.jobs.optimize import optimize
 
     result = optimize(
-        MAGNET, overrides=[*SMALL, "uncertainty.generator=factorial"], out=tmp_path, jobs=1
+        MAGNET,
+        overrides=[*SMALL, "uncertainty.generator=factorial"],
+        out=tmp_path,
+        workers=WorkerOptions(jobs=1),
     )
     validation = result.validation
     assert validation["fresh"] is False and validation["seed"] is None
@@ -174,7 +178,7 @@ def test_a_factorial_set_is_validated_on_the_search_set_only_and_says_so(tmp_pat
 
 
 def test_overlapping_top_designs_on_a_seedless_set_are_told_how_to_separate_them():
-    from gripopt.search.run import _validation_warnings
+    from gripopt.search.validation import _validation_warnings
 
     task = load_task(MAGNET, [*SMALL, "uncertainty.generator=factorial"])
     rows = [

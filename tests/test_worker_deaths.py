@@ -8,7 +8,7 @@ import os
 
 import pytest
 
-from gripopt import SimulationCrashError, WorkerDiedError
+from gripopt import SimulationCrashError, WorkerDiedError, WorkerOptions
 from gripopt.cli import main
 from gripopt.evaluation import evaluator as evaluator_module
 from gripopt.evaluation.evaluator import Evaluator
@@ -80,7 +80,7 @@ def test_a_search_scores_a_crashed_design_0_and_goes_on(tmp_path, monkeypatch, c
         "optimizer.max_passes=1",
         "evaluation.n_trials=2",
     ]
-    run = optimize(MAGNET, out=tmp_path / "out", jobs=2, overrides=overrides)
+    run = optimize(MAGNET, out=tmp_path / "out", workers=WorkerOptions(jobs=2), overrides=overrides)
     assert run.is_completed
     crashed = [row for row in run.history if "crashed the simulator" in row["why f = 0"]]
     flat = [row for row in run.history if float(row["d_mm"]) == 0]

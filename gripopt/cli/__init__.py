@@ -124,9 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_USAGE
-    except Exception as error:
-        if not isinstance(error, GripoptError):
-            raise  # a bug, not a user error: the full traceback helps us fix it
+    except GripoptError as error:  # any other exception is a bug: its traceback helps fix it
         if args.debug:
             traceback.print_exc()
         print(f"gripopt {args.command}: error: {error}", file=sys.stderr)

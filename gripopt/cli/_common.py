@@ -1,5 +1,5 @@
-"""What the commands share: the common arguments, the progress display and the user
-error (the job layer's :class:`~gripopt.jobs._base.JobError`)."""
+"""What the commands share: the common arguments (and the job options they make), the
+progress display and the exit code of a user error."""
 
 from __future__ import annotations
 
@@ -22,13 +22,15 @@ def add_task_arguments(parser: argparse.ArgumentParser, several: bool = False) -
         parser.add_argument("task", nargs="+", help="task file(s) (YAML)")
     else:
         parser.add_argument("task", help="task file (YAML)")
+    add_set_argument(
+        parser, "override a task field, e.g. --set gripper.max_force='5 N' (repeatable)"
+    )
+
+
+def add_set_argument(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--set KEY=VALUE`` (repeatable): the task overrides, as ``args.overrides``."""
     parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a task field, e.g. --set gripper.max_force='5 N' (repeatable)",
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=help
     )
 
 
@@ -41,7 +43,8 @@ def add_engine_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def add_parallel_arguments(parser: argparse.ArgumentParser) -> None:
+def add_worker_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--jobs``, ``--backend`` and ``--scheduler``: the job's workers (:func:`worker_options`)."""
     parser.add_argument(
         "--jobs",
         type=int,
@@ -50,6 +53,13 @@ def add_parallel_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--backend", default="loky", help="loky (local, default) or dask")
     parser.add_argument("--scheduler", default=None, help="Dask scheduler, e.g. tcp://HOST:8786")
+
+
+def worker_options(args):
+    """The :class:`~gripopt.jobs._workers.WorkerOptions` of :func:`add_worker_arguments`."""
+    from gripopt.jobs._workers import WorkerOptions
+
+    return WorkerOptions(jobs=args.jobs, backend=args.backend, scheduler=args.scheduler)
 
 
 def add_units_argument(parser: argparse.ArgumentParser) -> None:
@@ -74,17 +84,6 @@ def add_design_argument(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="RUN_DIR",
         help="use the best design of this run directory (its best.yaml)",
-    )
-
-
-def add_output_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--out`` and ``--store`` of the commands that simulate through the store."""
-    parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument(
-        "--store",
-        default=None,
-        help="the result store: a directory (its gripopt.sqlite) or a .sqlite file "
-        "(default: the task's output)",
     )
 
 
@@ -132,10 +131,18 @@ class ProgressLines:
 
 class TerminalProgress:
     """The CLI's ``progress(what, done, total)``: a bar per unit on a terminal, a line
-    every 10 % elsewhere (:func:`progress_bar`)."""
+    every 10 % elsewhere (:func:`progress_bar`); as a context manager, its bars are
+    closed at the end of the block."""
 
     def __init__(self):
         self.bars: dict[str, tuple[object, int]] = {}
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        self.close()
+        return False
 
     def __call__(self, what: str, done: int, total: int) -> None:
         bar, shown = self.bars.get(what) or (progress_bar(total, what), 0)

@@ -4,7 +4,20 @@ from __future__ import annotations
 
 import shlex
 
-from gripopt.cli._common import TerminalProgress
+from gripopt.cli._common import TerminalProgress, add_worker_arguments, worker_options
+
+
+def add_store_backed_arguments(parser) -> None:
+    """What :func:`run_store_backed` reads besides the task's: ``--out``, ``--store`` and
+    the workers."""
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument(
+        "--store",
+        default=None,
+        help="the result store: a directory (its gripopt.sqlite) or a .sqlite file "
+        "(default: the task's output)",
+    )
+    add_worker_arguments(parser)
 
 
 def run_store_backed(args, job, *arguments, **options):
@@ -12,25 +25,21 @@ def run_store_backed(args, job, *arguments, **options):
     files cannot be written after the work, the error says how to re-run it."""
     from gripopt.jobs._store import WorkInStoreError
 
-    progress = TerminalProgress()
     try:
-        return job(
-            *arguments,
-            **options,
-            out=args.out,
-            store=args.store,
-            overrides=args.overrides,
-            engine=args.engine,
-            jobs=args.jobs,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            progress=progress,
-        )
+        with TerminalProgress() as progress:
+            return job(
+                *arguments,
+                **options,
+                out=args.out,
+                store=args.store,
+                overrides=args.overrides,
+                engine=args.engine,
+                workers=worker_options(args),
+                progress=progress,
+            )
     except WorkInStoreError as error:
         args.after_work = store_remedy(args, error.store)
         raise
-    finally:
-        progress.close()
 
 
 def store_remedy(args, store) -> str:

@@ -5,11 +5,9 @@ from __future__ import annotations
 from gripopt.cli._common import (
     add_command,
     add_engine_argument,
-    add_output_arguments,
-    add_parallel_arguments,
     add_task_arguments,
 )
-from gripopt.cli._store import run_store_backed
+from gripopt.cli._store import add_store_backed_arguments, run_store_backed
 
 
 def add_baselines(subparsers) -> None:
@@ -31,8 +29,7 @@ def add_baselines(subparsers) -> None:
         default=None,
         help="the cutout to compare: d=1mm,w=2.4mm,... or a run's best.yaml",
     )
-    add_output_arguments(parser)
-    add_parallel_arguments(parser)
+    add_store_backed_arguments(parser)
     parser.set_defaults(run=run_baselines)
 
 

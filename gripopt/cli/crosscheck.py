@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from gripopt.cli._common import add_command, add_parallel_arguments, add_task_arguments
+from gripopt.cli._common import (
+    add_command,
+    add_task_arguments,
+    add_worker_arguments,
+    worker_options,
+)
 
 
 def add_crosscheck(subparsers) -> None:
@@ -45,7 +50,7 @@ def add_crosscheck(subparsers) -> None:
     )
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--json", default=None, help="write every figure as JSON")
-    add_parallel_arguments(parser)
+    add_worker_arguments(parser)
     parser.set_defaults(run=run_crosscheck)
 
 
@@ -59,9 +64,7 @@ def run_crosscheck(args) -> int:
         out=args.out,
         json=args.json,
         overrides=args.overrides,
-        jobs=args.jobs,
-        backend=args.backend,
-        scheduler=args.scheduler,
+        workers=worker_options(args),
     )
     if len(args.task) == 1:
         result = crosscheck(args.task[0], args.design, slice=args.slice, **common)

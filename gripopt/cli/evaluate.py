@@ -7,8 +7,9 @@ from gripopt.cli._common import (
     add_command,
     add_design_argument,
     add_engine_argument,
-    add_parallel_arguments,
     add_task_arguments,
+    add_worker_arguments,
+    worker_options,
 )
 
 
@@ -28,7 +29,7 @@ def add_evaluate(subparsers) -> None:
     parser.add_argument("--trials", type=int, default=None, help="perturbed trials per variant")
     parser.add_argument("--seed", type=int, default=None, help="seed of the trial set")
     parser.add_argument("--robustness", action="store_true", help="also compute R")
-    add_parallel_arguments(parser)
+    add_worker_arguments(parser)
     parser.add_argument("--json", default=None, help="write the evaluation as JSON")
     parser.add_argument("--trials-csv", default=None, help="write one row per trial")
     parser.set_defaults(run=run_evaluate)
@@ -37,8 +38,7 @@ def add_evaluate(subparsers) -> None:
 def run_evaluate(args) -> int:
     from gripopt.jobs.evaluate import evaluate
 
-    progress = TerminalProgress()
-    try:
+    with TerminalProgress() as progress:
         result = evaluate(
             args.task,
             args.design,
@@ -50,12 +50,8 @@ def run_evaluate(args) -> int:
             overrides=args.overrides,
             json=args.json,
             trials_csv=args.trials_csv,
-            jobs=args.jobs,
-            backend=args.backend,
-            scheduler=args.scheduler,
+            workers=worker_options(args),
             progress=progress,
         )
-    finally:
-        progress.close()
     print(result.summary())
     return 0

@@ -10,9 +10,10 @@ from gripopt.cli._common import (
     ProgressLines,
     add_command,
     add_engine_argument,
-    add_parallel_arguments,
     add_task_arguments,
     add_units_argument,
+    add_worker_arguments,
+    worker_options,
 )
 
 
@@ -43,7 +44,7 @@ def add_optimize(subparsers) -> None:
     parser.add_argument(
         "--resume", action="store_true", help="continue the last interrupted run of this task"
     )
-    add_parallel_arguments(parser)
+    add_worker_arguments(parser)
     add_units_argument(parser)
     parser.set_defaults(run=run_optimize)
 
@@ -61,9 +62,7 @@ def run_optimize(args) -> int:
             units=args.units,
             overrides=args.overrides,
             engine=args.engine,
-            jobs=args.jobs,
-            backend=args.backend,
-            scheduler=args.scheduler,
+            workers=worker_options(args),
             progress=display,
             on_point=display.point,
             on_leader=display.leader,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from gripopt.cli._common import add_command
+from gripopt.cli._common import add_command, add_set_argument
 
 
 def add_plan(subparsers) -> None:
@@ -21,14 +21,7 @@ def add_plan(subparsers) -> None:
         "  gripopt plan duck.urdf --support table",
     )
     parser.add_argument("part", help="task file (.yaml), mesh file or URDF")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a task field (task files only)",
-    )
+    add_set_argument(parser, "override a task field (task files only)")
     parser.add_argument(
         "--units",
         choices=("mm", "m"),

@@ -6,11 +6,9 @@ from gripopt.cli._common import (
     add_command,
     add_design_argument,
     add_engine_argument,
-    add_output_arguments,
-    add_parallel_arguments,
     add_task_arguments,
 )
-from gripopt.cli._store import run_store_backed
+from gripopt.cli._store import add_store_backed_arguments, run_store_backed
 
 
 def add_sweep(subparsers) -> None:
@@ -37,8 +35,7 @@ def add_sweep(subparsers) -> None:
     )
     parser.add_argument("--step", default=None, help="offset step, same syntax as --range")
     add_design_argument(parser)
-    add_output_arguments(parser)
-    add_parallel_arguments(parser)
+    add_store_backed_arguments(parser)
     parser.set_defaults(run=run_sweep)
 
 
@@ -75,8 +72,7 @@ def add_compare(subparsers) -> None:
     add_engine_argument(parser)
     parser.add_argument("--real", required=True, help="CSV file of real trials")
     add_design_argument(parser)
-    add_output_arguments(parser)
-    add_parallel_arguments(parser)
+    add_store_backed_arguments(parser)
     parser.set_defaults(run=run_compare)
 
 

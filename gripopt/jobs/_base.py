@@ -1,5 +1,5 @@
 """What every job shares: the user error, notes and warnings, progress, resolving the task
-and the design, the workers, checked output paths, and the base of the result objects.
+and the design, the trial options, checked output paths, and the base of the result objects.
 
 A job never prints. It says what it does through three channels the caller chooses how
 to show:
@@ -226,23 +226,7 @@ def warn_limits(evaluator, design) -> None:
 
 
 # ---------------------------------------------------------------------------------------
-# Workers and trial options
-
-
-def make_executor(jobs: int | None = None, backend: str = "loky", scheduler: str | None = None):
-    """The workers of a job: ``jobs`` processes (default all cores; above
-    :func:`~gripopt.evaluation.parallel.max_jobs` capped, with a warning) on ``backend``
-    ``"loky"`` (local) or ``"dask"`` (``scheduler`` e.g. ``"tcp://HOST:8786"``)."""
-    from gripopt.evaluation.parallel import Executor, max_jobs
-    from gripopt.task import integer, option_value
-
-    if jobs is not None:
-        jobs = option_value("--jobs", jobs, integer(None, 1))
-        if jobs > max_jobs():
-            warn(f"--jobs {jobs} is more than {max_jobs()} (4 per core); using {max_jobs()}")
-            jobs = max_jobs()
-    # isolate: with --jobs 1 too, a crash in native code ends its item, not the command
-    return Executor(n_jobs=jobs, backend=backend, scheduler=scheduler, isolate=True)
+# Trial options
 
 
 def check_trial_options(trials: int | None, seed: int | None) -> None:

@@ -24,7 +24,7 @@ def store_root(store, task) -> Path:
     """The store's root: ``store`` (a directory or a database file) or the task's output
     directory; the directory of its database file is checked to be writable before the
     work (and made if need be: a database file's name never becomes a directory)."""
-    from gripopt.jobs.optimize import check_output_root
+    from gripopt.search.run import check_output_root
     from gripopt.search.store import database_file
 
     root = Path(store) if store else task.output

@@ -15,10 +15,10 @@ from gripopt.jobs._base import (
     ProgressCounter,
     check_writable,
     csv_text,
-    make_executor,
     resolve_task,
 )
 from gripopt.jobs._store import kept_in_store, store_root
+from gripopt.jobs._workers import WorkerOptions
 
 
 def _cutout_design(task, cutout):
@@ -174,9 +174,7 @@ def baselines(
     store=None,
     overrides=(),
     engine: str | None = None,
-    jobs: int | None = None,
-    backend: str = "loky",
-    scheduler: str | None = None,
+    workers: WorkerOptions | None = None,
     progress=None,
 ) -> BaselinesResult:
     """Evaluate the flat finger, a cutout, the nominal_cut finger and the SMS finger
@@ -202,15 +200,9 @@ def baselines(
         Evaluations already in the store are not simulated again.
     overrides : sequence of str
         Task field overrides, e.g. ``["evaluation.motion_distance=0 mm"]``.
-    engine : {"pybullet", "mujoco"}, optional
-        Physics engine of the trials (default the task's ``evaluation.engine``).
-    jobs : int, optional
-        Worker processes (default all cores).
-    backend : {"loky", "dask"}
-    scheduler : str, optional
-        Dask scheduler address, e.g. ``"tcp://HOST:8786"``.
-    progress : callable, optional
-        ``progress(what, done, total)`` as the trials are simulated.
+    engine, workers, progress
+        As :func:`~gripopt.jobs.sweep.sweep`: the physics engine, the workers and the
+        progress callback of the trials.
 
     Returns
     -------
@@ -234,7 +226,7 @@ def baselines(
     chosen = _cutout_design(task, cutout)
     names = evidence.variant_names(task)
     with (
-        make_executor(jobs, backend, scheduler) as executor,
+        (workers or WorkerOptions()).executor() as executor,
         Store(store_root(store, task)) as opened,
     ):
         evaluator = Evaluator(task, executor)

@@ -10,6 +10,7 @@ from typing import Any
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
 from gripopt.jobs._base import JobResult, check_writable, resolve_design, resolve_task
 from gripopt.jobs._store import kept_in_store
+from gripopt.jobs._workers import WorkerOptions
 from gripopt.jobs.sweep import design_label, simulated_sweep, sweep_rows
 
 
@@ -161,9 +162,7 @@ def compare(
     store=None,
     overrides=(),
     engine: str | None = None,
-    jobs: int | None = None,
-    backend: str = "loky",
-    scheduler: str | None = None,
+    workers: WorkerOptions | None = None,
     progress=None,
 ) -> ComparisonResult:
     """Simulate the offsets of real grasp trials (or take them from the store) and
@@ -192,15 +191,9 @@ def compare(
         ``compare``) is not simulated again.
     overrides : sequence of str
         Task field overrides, e.g. ``["finger.d=5 mm"]``.
-    engine : {"pybullet", "mujoco"}, optional
-        Physics engine of the trials (default the task's ``evaluation.engine``).
-    jobs : int, optional
-        Worker processes (default all cores).
-    backend : {"loky", "dask"}
-    scheduler : str, optional
-        Dask scheduler address, e.g. ``"tcp://HOST:8786"``.
-    progress : callable, optional
-        ``progress(what, done, total)`` as the trials are simulated.
+    engine, workers, progress
+        As :func:`~gripopt.jobs.sweep.sweep`: the physics engine, the workers and the
+        progress callback of the trials.
 
     Returns
     -------
@@ -233,9 +226,7 @@ def compare(
         trials,
         store=store,
         fingers=builder,
-        jobs=jobs,
-        backend=backend,
-        scheduler=scheduler,
+        workers=workers,
         progress=progress,
     )
     agreement = agreement(trials_real, outcome.table)

@@ -18,9 +18,9 @@ from gripopt.jobs._base import (
     JobError,
     JobResult,
     check_writable,
-    make_executor,
     resolve_task,
 )
+from gripopt.jobs._workers import WorkerOptions
 
 __all__ = ["CrosscheckResult", "CrosscheckTotal", "crosscheck", "crosscheck_tasks"]
 
@@ -273,9 +273,7 @@ def crosscheck(
     out=None,
     json=None,
     overrides=(),
-    jobs: int | None = None,
-    backend: str = "loky",
-    scheduler: str | None = None,
+    workers: WorkerOptions | None = None,
 ) -> CrosscheckResult:
     """Evaluate designs on pybullet and on MuJoCo with one trial set and compare the
     verdicts: per design the confusion matrix of the outcomes, agreement and Cohen's κ,
@@ -302,12 +300,8 @@ def crosscheck(
         Also write every figure as JSON (SI: m, rad, s).
     overrides : sequence of str
         Task field overrides, e.g. ``["optimizer.n_points=5"]``.
-    jobs : int, optional
-        Worker processes (default all cores).
-    backend : {"loky", "dask"}
-        Where the workers run.
-    scheduler : str, optional
-        ``"tcp://HOST:8786"`` for the Dask backend.
+    workers : WorkerOptions, optional
+        Where the trials run: worker processes, backend (default one process per core).
 
     Returns
     -------
@@ -326,7 +320,7 @@ def crosscheck(
         raise JobError(f"--trials must be at least 1; got {trials}")
     if out is not None:
         check_writable(Path(out))
-    with make_executor(jobs, backend, scheduler) as executor:
+    with (workers or WorkerOptions()).executor() as executor:
         result = _crosscheck_task(
             task,
             resolved,
@@ -533,9 +527,7 @@ def crosscheck_tasks(
     out=None,
     json=None,
     overrides=(),
-    jobs: int | None = None,
-    backend: str = "loky",
-    scheduler: str | None = None,
+    workers: WorkerOptions | None = None,
 ) -> CrosscheckTotal:
     """:func:`crosscheck` of several tasks, and the agreement over all their trials.
 
@@ -548,7 +540,7 @@ def crosscheck_tasks(
     ----------
     tasks : sequence of Task or path
         Two or more tasks (task names must differ: each report goes to ``out/<name>/``).
-    designs, concepts, trials, overrides, jobs, backend, scheduler
+    designs, concepts, trials, overrides, workers
         As :func:`crosscheck` (no slice: a slice is of one task).
     out : path, optional
         Directory of the reports, one per task in ``out/<task name>/``.
@@ -600,7 +592,7 @@ def crosscheck_tasks(
             )
     if out is not None:
         check_writable(Path(out))
-    with make_executor(jobs, backend, scheduler) as executor:
+    with (workers or WorkerOptions()).executor() as executor:
         results = tuple(
             _crosscheck_task(
                 source,

@@ -18,12 +18,12 @@ from gripopt.jobs._base import (
     check_trial_options,
     check_writable,
     checked_output_file,
-    make_executor,
     resolve_design,
     resolve_task,
     warn_limits,
     write_or_rescue,
 )
+from gripopt.jobs._workers import WorkerOptions
 
 __all__ = ["EvaluationResult", "evaluate", "index_table"]
 
@@ -191,9 +191,7 @@ def evaluate(
     overrides=(),
     json=None,
     trials_csv=None,
-    jobs: int | None = None,
-    backend: str = "loky",
-    scheduler: str | None = None,
+    workers: WorkerOptions | None = None,
     progress=None,
 ) -> EvaluationResult:
     """Simulate the task's trial set for one design and compute its quality indices.
@@ -223,12 +221,8 @@ def evaluate(
         Also write the evaluation (every figure and trial) as JSON; checked before the work.
     trials_csv : path, optional
         Also write one row per trial (SI units: m, rad); checked before the work.
-    jobs : int, optional
-        Worker processes (default all cores).
-    backend : {"loky", "dask"}
-        Where the workers run; ``scheduler`` is the Dask scheduler's address.
-    scheduler : str, optional
-        ``"tcp://HOST:8786"`` for the Dask backend.
+    workers : WorkerOptions, optional
+        Where the trials run: worker processes, backend (default one process per core).
     progress : callable, optional
         ``progress("trials", done, total)`` as trials finish.
 
@@ -258,7 +252,7 @@ def evaluate(
     if problem is not None:
         raise JobError(f"{task.source}: the {chosen.family} design {chosen.describe()}: {problem}")
     start = time.perf_counter()
-    with make_executor(jobs, backend, scheduler) as executor:
+    with (workers or WorkerOptions()).executor() as executor:
         evaluator = Evaluator(
             task,
             executor,

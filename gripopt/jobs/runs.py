@@ -126,7 +126,7 @@ class ReportResult(JobResult):
     def write(self, out) -> list[Path]:
         """Write the run directory's files rebuilt from the store into ``out`` instead;
         returns their paths."""
-        from gripopt.jobs.optimize import rebuild_outputs
+        from gripopt.jobs._run_files import rebuild_outputs
 
         out = check_writable(Path(out))
         return rebuild_outputs(self.store, self.run_id, self.task, out, units=self.units)
@@ -156,7 +156,7 @@ def rebuild_report(run_dir, *, units: str = "mm") -> ReportResult:
     >>> rebuilt.files[-1]  # .../report.html
     """
     from gripopt.jobs._base import check_units
-    from gripopt.jobs.optimize import RESOLVED_TASK, rebuild_outputs
+    from gripopt.jobs._run_files import RESOLVED_TASK, rebuild_outputs
     from gripopt.search.store import FILE_NAME, Store
     from gripopt.task import load_task
 

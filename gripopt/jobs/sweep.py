@@ -14,11 +14,11 @@ from gripopt.jobs._base import (
     JobResult,
     ProgressCounter,
     check_writable,
-    make_executor,
     resolve_design,
     resolve_task,
 )
 from gripopt.jobs._store import kept_in_store, store_root
+from gripopt.jobs._workers import WorkerOptions
 
 
 def simulated_sweep(
@@ -28,9 +28,7 @@ def simulated_sweep(
     *,
     store=None,
     fingers=None,
-    jobs=None,
-    backend: str = "loky",
-    scheduler: str | None = None,
+    workers: WorkerOptions | None = None,
     progress=None,
 ):
     """Simulate a sweep trial set, or take it from the store.
@@ -43,7 +41,7 @@ def simulated_sweep(
     from gripopt.search.store import Store
 
     with (
-        make_executor(jobs, backend, scheduler) as executor,
+        (workers or WorkerOptions()).executor() as executor,
         Store(store_root(store, task)) as opened,
     ):
         evaluator = Evaluator(task, executor, fingers=fingers)
@@ -159,9 +157,7 @@ def sweep(
     store=None,
     overrides=(),
     engine: str | None = None,
-    jobs: int | None = None,
-    backend: str = "loky",
-    scheduler: str | None = None,
+    workers: WorkerOptions | None = None,
     progress=None,
 ) -> SweepResult:
     """Offset the reference grasp along one axis at a time and tabulate the outcome per
@@ -195,11 +191,8 @@ def sweep(
         Task field overrides, e.g. ``["evaluation.hold_time=0.05 s"]``.
     engine : {"pybullet", "mujoco"}, optional
         Physics engine of the trials (default the task's ``evaluation.engine``).
-    jobs : int, optional
-        Worker processes (default all cores).
-    backend : {"loky", "dask"}
-    scheduler : str, optional
-        Dask scheduler address, e.g. ``"tcp://HOST:8786"``.
+    workers : WorkerOptions, optional
+        Where the trials run: worker processes, backend (default one process per core).
     progress : callable, optional
         ``progress(what, done, total)`` as the trials are simulated.
 
@@ -241,9 +234,7 @@ def sweep(
         trials,
         store=store,
         fingers=builder,
-        jobs=jobs,
-        backend=backend,
-        scheduler=scheduler,
+        workers=workers,
         progress=progress,
     )
     result = SweepResult(task, chosen, outcome, database)
