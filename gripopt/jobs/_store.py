@@ -1,9 +1,11 @@
-"""What the store-backed evidence jobs (sweep, compare, baselines) share: the store root
-and the error of files that could not be written after the work."""
+"""What the store-backed evidence jobs (sweep, compare, baselines) share: the store root,
+the writing of a result's files, and the error of files that could not be written after
+the work."""
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from pathlib import Path
 
 from gripopt.common.errors import GripoptError
@@ -30,6 +32,17 @@ def store_root(store, task) -> Path:
     root = Path(store) if store else task.output
     check_output_root(database_file(root).parent)
     return root
+
+
+def with_files_written(result, out):
+    """``result`` (a store-backed job's, its database file as ``result.store``) with the
+    files ``result.write(out)`` wrote; ``result`` itself without ``out``. A failed write
+    raises a :class:`WorkInStoreError`: the work is in the store."""
+    if out is None:
+        return result
+    with kept_in_store(result.store):
+        files = result.write(out)
+    return dataclasses.replace(result, files=tuple(files))
 
 
 @contextlib.contextmanager

@@ -17,7 +17,7 @@ from gripopt.jobs._base import (
     csv_text,
     resolve_task,
 )
-from gripopt.jobs._store import kept_in_store, store_root
+from gripopt.jobs._store import store_root, with_files_written
 from gripopt.jobs._workers import WorkerOptions
 
 
@@ -236,17 +236,4 @@ def baselines(
     result = BaselinesResult(
         task, designs, tuple(rows), names, len(evaluator.trials), opened.path, task_path
     )
-    if out is None:
-        return result
-    with kept_in_store(opened.path):
-        files = result.write(out)
-    return BaselinesResult(
-        task,
-        designs,
-        tuple(rows),
-        names,
-        len(evaluator.trials),
-        opened.path,
-        task_path,
-        tuple(files),
-    )
+    return with_files_written(result, out)

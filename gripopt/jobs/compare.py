@@ -9,7 +9,7 @@ from typing import Any
 
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
 from gripopt.jobs._base import JobResult, check_writable, resolve_design, resolve_task
-from gripopt.jobs._store import kept_in_store
+from gripopt.jobs._store import with_files_written
 from gripopt.jobs._workers import WorkerOptions
 from gripopt.jobs.sweep import design_label, simulated_sweep, sweep_rows
 
@@ -231,10 +231,4 @@ def compare(
     )
     agreement = agreement(trials_real, outcome.table)
     result = ComparisonResult(task, chosen, trials_real, outcome, agreement, database, task_path)
-    if out is None:
-        return result
-    with kept_in_store(database):
-        files = result.write(out)
-    return ComparisonResult(
-        task, chosen, trials_real, outcome, agreement, database, task_path, tuple(files)
-    )
+    return with_files_written(result, out)

@@ -17,7 +17,7 @@ from gripopt.jobs._base import (
     resolve_design,
     resolve_task,
 )
-from gripopt.jobs._store import kept_in_store, store_root
+from gripopt.jobs._store import store_root, with_files_written
 from gripopt.jobs._workers import WorkerOptions
 
 
@@ -237,9 +237,4 @@ def sweep(
         workers=workers,
         progress=progress,
     )
-    result = SweepResult(task, chosen, outcome, database)
-    if out is None:
-        return result
-    with kept_in_store(database):
-        files = result.write(out)
-    return SweepResult(task, chosen, outcome, database, tuple(files))
+    return with_files_written(SweepResult(task, chosen, outcome, database), out)
