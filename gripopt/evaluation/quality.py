@@ -461,20 +461,11 @@ def ferrari_canny_epsilon(
 
     Parameters
     ----------
-    points : (k, 3) float, m
-        Contact points in the object frame, origin at its centre of mass.
-    normals : (k, 3) float
-        Contact normals pointing into the object.
-    mu : float
-        Coulomb friction coefficient, ≥ 0.
-    max_radius : float, m
-        Largest distance of the object's surface from its centre of mass; torques are
-        divided by it.
-    n_edges : int
-        Edges per linearised friction cone (8).
-    torsional_friction : float, m
-        Soft-finger contacts (the default model of W): torque about the normal resisted
-        per newton of normal force; 0 = point contacts.
+    points, normals, mu, max_radius, n_edges, torsional_friction
+        The contacts and their friction models, as
+        :func:`gripopt.common.friction.contact_wrenches` takes them (torques are divided
+        by ``max_radius``; ``torsional_friction`` > 0 makes them soft-finger contacts, the
+        default model of W).
 
     Returns
     -------

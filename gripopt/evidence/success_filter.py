@@ -13,6 +13,18 @@ from gripopt.evidence.outcomes import SweepTable, offset_keys, outcome_fractions
 from gripopt.evidence.sweep_sets import OFFSET_RESOLUTION, paper_window
 
 
+def _along_offsets(offsets, values, name: str, function: str) -> tuple[np.ndarray, np.ndarray]:
+    """``offsets`` and the ``values`` given at them as flat float arrays of one length."""
+    offsets = np.asarray(offsets, float).ravel()
+    values = np.asarray(values, float).ravel()
+    if len(offsets) != len(values):
+        raise ValueError(
+            f"The 'offsets' and '{name}' of {function} must have the same length. "
+            f"Got {len(offsets)} and {len(values)}."
+        )
+    return offsets, values
+
+
 def median_filter(
     offsets: Sequence[float], values: Sequence[float], window: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -39,13 +51,7 @@ def median_filter(
         The distinct offsets, ascending.
     filtered : (m,) float
     """
-    offsets = np.asarray(offsets, float).ravel()
-    values = np.asarray(values, float).ravel()
-    if len(offsets) != len(values):
-        raise ValueError(
-            "The 'offsets' and 'values' of median_filter must have the same length. "
-            f"Got {len(offsets)} and {len(values)}."
-        )
+    offsets, values = _along_offsets(offsets, values, "values", "median_filter")
     if not (math.isfinite(window) and window >= 0):
         raise ValueError(f"The 'window' of median_filter must be a float ≥ 0. Got {window!r}.")
     keys = offset_keys(offsets)
@@ -120,13 +126,7 @@ def crossing_50(offsets: Sequence[float], probability: Sequence[float]) -> tuple
     negative_side, positive_side : float, m or rad
         NaN on a side where the probability never falls below 0.5.
     """
-    offsets = np.asarray(offsets, float).ravel()
-    probability = np.asarray(probability, float).ravel()
-    if len(offsets) != len(probability):
-        raise ValueError(
-            "The 'offsets' and 'probability' of crossing_50 must have the same length. "
-            f"Got {len(offsets)} and {len(probability)}."
-        )
+    offsets, probability = _along_offsets(offsets, probability, "probability", "crossing_50")
     keep = np.isfinite(probability) & np.isfinite(offsets)
     order = np.argsort(offsets[keep], kind="stable")
     offsets, probability = offsets[keep][order], probability[keep][order]

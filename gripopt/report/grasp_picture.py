@@ -6,12 +6,8 @@ the TCP frame and measures the finger; ``plot_grasp_picture`` draws an oblique 3
 of both fingers with the part, and a view along the closing axis onto the left finger's
 inner face around the part.
 
-Frames (docs/concepts.md). The TCP frame has x = the closing direction, z = along the
-fingers (the approach axis), y = across. A finger mesh is given in the *left-finger
-frame*: inner contact face on the plane x = 0, material at x <= 0, width B along y over
-[-B/2, B/2], length L along z from the base z = -tcp_offset to the tip. The left finger
-maps to the TCP frame as p -> p + (s_left, 0, 0), the right finger as
-p -> (s_right - x, -y, z) (a 180° turn about z plus a shift). The part is in the TCP frame.
+The frames are :mod:`gripopt.report.grasp_seating`'s: the TCP frame (x the closing
+direction, z along the fingers), the fingers seated in it.
 
 Shading is Lambertian from a fixed light per view; faces turned away from a view are
 culled (the meshes are closed), so mplot3d's painter's algorithm (mean depth per
@@ -54,7 +50,7 @@ OBLIQUE_PART_ALPHA, ALONG_X_PART_ALPHA = 0.5, 0.3
 #: The view along x spans this many times the part's largest extent (in y and in z).
 ZOOM = 3.0
 
-
+#: Drawn in mm.
 _M_TO_MM = 1e3
 
 
