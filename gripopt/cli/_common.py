@@ -62,6 +62,11 @@ def worker_options(args):
     return WorkerOptions(jobs=args.jobs, backend=args.backend, scheduler=args.scheduler)
 
 
+def add_out_directory_argument(parser: argparse.ArgumentParser) -> None:
+    """``--out DIR`` (required), for the jobs that write a directory of files."""
+    parser.add_argument("--out", required=True, help="output directory")
+
+
 def add_units_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--units",

@@ -1,16 +1,18 @@
-"""What the store-backed commands (sweep, compare, baselines) share."""
+"""What the store-backed commands (sweep, compare, baselines) share: their arguments and
+how their job is called."""
 
 from __future__ import annotations
 
 import shlex
 
-from gripopt.cli._common import TerminalProgress, add_worker_arguments, worker_options
+from gripopt.cli._common import add_out_directory_argument, add_worker_arguments
+from gripopt.cli._job import call_job
 
 
 def add_store_backed_arguments(parser) -> None:
-    """What :func:`run_store_backed` reads besides the task's: ``--out``, ``--store`` and
-    the workers."""
-    parser.add_argument("--out", required=True, help="output directory")
+    """What a store-backed job reads besides the task's: ``--out``, ``--store`` and the
+    workers."""
+    add_out_directory_argument(parser)
     parser.add_argument(
         "--store",
         default=None,
@@ -20,23 +22,14 @@ def add_store_backed_arguments(parser) -> None:
     add_worker_arguments(parser)
 
 
-def run_store_backed(args, job, *arguments, **options):
-    """Run a store-backed job with the options every such command shares; when its
-    files cannot be written after the work, the error says how to re-run it."""
+def call_store_backed(job, args, *positional, **options):
+    """:func:`~._job.call_job` for a store-backed job (the ``call`` of its
+    :class:`~._job.Job`): when its files cannot be written after the work, the error
+    says how to re-run it."""
     from gripopt.jobs._store import WorkInStoreError
 
     try:
-        with TerminalProgress() as progress:
-            return job(
-                *arguments,
-                **options,
-                out=args.out,
-                store=args.store,
-                overrides=args.overrides,
-                engine=args.engine,
-                workers=worker_options(args),
-                progress=progress,
-            )
+        return call_job(job, args, *positional, **options)
     except WorkInStoreError as error:
         args.after_work = store_remedy(args, error.store)
         raise

@@ -7,7 +7,8 @@ from gripopt.cli._common import (
     add_engine_argument,
     add_task_arguments,
 )
-from gripopt.cli._store import add_store_backed_arguments, run_store_backed
+from gripopt.cli._job import Job
+from gripopt.cli._store import add_store_backed_arguments, call_store_backed
 
 
 def add_baselines(subparsers) -> None:
@@ -30,12 +31,4 @@ def add_baselines(subparsers) -> None:
         help="the cutout to compare: d=1mm,w=2.4mm,... or a run's best.yaml",
     )
     add_store_backed_arguments(parser)
-    parser.set_defaults(run=run_baselines)
-
-
-def run_baselines(args) -> int:
-    from gripopt.jobs.baselines import baselines
-
-    result = run_store_backed(args, baselines, args.task, cutout=args.cutout)
-    print(result.summary())
-    return 0
+    parser.set_defaults(run=Job("gripopt.jobs.baselines:baselines", call=call_store_backed))

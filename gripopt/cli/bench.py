@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from gripopt.cli._common import add_command
+from gripopt.cli._job import call_job
 
 
 def add_bench(subparsers) -> None:
@@ -52,12 +53,11 @@ def add_bench(subparsers) -> None:
 def run_bench(args) -> int:
     from gripopt.jobs.bench import bench
 
-    result = bench(
+    result = call_job(
+        bench,
+        args,
         args.task,
-        trials=args.trials,
-        part_trials=args.part_trials,
         with_optimization=not args.no_optimization,
-        json=args.json,
         stages=args.stage,
         progress=_stage_lines,
     )

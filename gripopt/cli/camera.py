@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from gripopt.cli._common import (
-    EXIT_USAGE,
-    add_command,
-)
+from gripopt.cli._common import EXIT_USAGE, add_command
+from gripopt.cli._job import Job
 
 
 def add_calibrate(subparsers) -> None:
@@ -33,22 +31,7 @@ def add_calibrate(subparsers) -> None:
         "--dictionary", default="4x4_50", help="the ChArUco board's ArUco dictionary"
     )
     parser.add_argument("--out", required=True, help="camera file to write (YAML)")
-    parser.set_defaults(run=run_calibrate)
-
-
-def run_calibrate(args) -> int:
-    from gripopt.jobs.camera import calibrate
-
-    result = calibrate(
-        args.images,
-        board=args.board,
-        square=args.square,
-        charuco=args.charuco,
-        dictionary=args.dictionary,
-        out=args.out,
-    )
-    print(result.summary())
-    return 0
+    parser.set_defaults(run=Job("gripopt.jobs.camera:calibrate", ("images",)))
 
 
 def add_measure(subparsers) -> None:
@@ -82,24 +65,13 @@ def add_measure(subparsers) -> None:
     parser.add_argument(
         "--task", default=None, help="task file for the tolerances (default: the trials file's)"
     )
-    parser.set_defaults(run=run_measure)
-
-
-def run_measure(args) -> int:
-    from gripopt.jobs.camera import measure
-
-    result = measure(
-        args.trials,
-        args.camera,
-        marker=args.marker,
-        dictionary=args.dictionary,
-        board=args.board,
-        separation=args.separation,
-        method=args.method,
-        task=args.task,
-        out=args.out,
+    parser.set_defaults(
+        run=Job("gripopt.jobs.camera:measure", ("trials", "camera"), finish=_measure_problems)
     )
-    print(result.summary())
+
+
+def _measure_problems(args, result) -> int:
+    """Each trial without a finding named on stderr; exit 2 when any is undetermined."""
     for problem in result.problems:
         print(f"gripopt measure: {problem}", file=sys.stderr)
     return EXIT_USAGE if result.undetermined else 0

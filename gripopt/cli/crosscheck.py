@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from gripopt.cli._common import (
     add_command,
+    add_out_directory_argument,
     add_task_arguments,
     add_worker_arguments,
-    worker_options,
 )
+from gripopt.cli._job import call_job
 
 
 def add_crosscheck(subparsers) -> None:
@@ -48,7 +49,7 @@ def add_crosscheck(subparsers) -> None:
         metavar="VAR",
         help="also compare f along the slice of this design variable",
     )
-    parser.add_argument("--out", required=True, help="output directory")
+    add_out_directory_argument(parser)
     parser.add_argument("--json", default=None, help="write every figure as JSON")
     add_worker_arguments(parser)
     parser.set_defaults(run=run_crosscheck)
@@ -58,19 +59,11 @@ def run_crosscheck(args) -> int:
     from gripopt.jobs._base import JobError
     from gripopt.jobs.crosscheck import crosscheck, crosscheck_tasks
 
-    common = dict(
-        concepts=args.concepts,
-        trials=args.trials,
-        out=args.out,
-        json=args.json,
-        overrides=args.overrides,
-        workers=worker_options(args),
-    )
     if len(args.task) == 1:
-        result = crosscheck(args.task[0], args.design, slice=args.slice, **common)
+        result = call_job(crosscheck, args, args.task[0], args.design)
     elif args.slice is not None:
         raise JobError("--slice takes one task: a slice is of one task's design variable")
     else:
-        result = crosscheck_tasks(args.task, args.design, **common)
+        result = call_job(crosscheck_tasks, args, args.task, args.design)
     print(result.summary())
     return 0

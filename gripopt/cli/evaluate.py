@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 from gripopt.cli._common import (
-    TerminalProgress,
     add_command,
     add_design_argument,
     add_engine_argument,
     add_task_arguments,
     add_worker_arguments,
-    worker_options,
 )
+from gripopt.cli._job import Job
 
 
 def add_evaluate(subparsers) -> None:
@@ -32,26 +31,4 @@ def add_evaluate(subparsers) -> None:
     add_worker_arguments(parser)
     parser.add_argument("--json", default=None, help="write the evaluation as JSON")
     parser.add_argument("--trials-csv", default=None, help="write one row per trial")
-    parser.set_defaults(run=run_evaluate)
-
-
-def run_evaluate(args) -> int:
-    from gripopt.jobs.evaluate import evaluate
-
-    with TerminalProgress() as progress:
-        result = evaluate(
-            args.task,
-            args.design,
-            run=args.from_run,
-            trials=args.trials,
-            seed=args.seed,
-            robustness=args.robustness,
-            engine=args.engine,
-            overrides=args.overrides,
-            json=args.json,
-            trials_csv=args.trials_csv,
-            workers=worker_options(args),
-            progress=progress,
-        )
-    print(result.summary())
-    return 0
+    parser.set_defaults(run=Job("gripopt.jobs.evaluate:evaluate", ("task", "design")))

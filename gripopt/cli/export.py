@@ -5,9 +5,11 @@ from __future__ import annotations
 from gripopt.cli._common import (
     add_command,
     add_design_argument,
+    add_out_directory_argument,
     add_task_arguments,
     add_units_argument,
 )
+from gripopt.cli._job import Job
 
 
 def add_export(subparsers) -> None:
@@ -23,22 +25,7 @@ def add_export(subparsers) -> None:
         "--set gripper.mount=generic_m4",
     )
     add_task_arguments(parser)
-    parser.add_argument("--out", required=True, help="output directory")
+    add_out_directory_argument(parser)
     add_design_argument(parser)
     add_units_argument(parser)
-    parser.set_defaults(run=run_export)
-
-
-def run_export(args) -> int:
-    from gripopt.jobs.export import export
-
-    result = export(
-        args.task,
-        args.design,
-        run=args.from_run,
-        out=args.out,
-        units=args.units,
-        overrides=args.overrides,
-    )
-    print(result.summary())
-    return 0
+    parser.set_defaults(run=Job("gripopt.jobs.export:export", ("task", "design")))

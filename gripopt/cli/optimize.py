@@ -13,8 +13,8 @@ from gripopt.cli._common import (
     add_task_arguments,
     add_units_argument,
     add_worker_arguments,
-    worker_options,
 )
+from gripopt.cli._job import call_job
 
 
 def add_optimize(subparsers) -> None:
@@ -54,15 +54,10 @@ def run_optimize(args) -> int:
 
     display = _SearchProgress()
     try:
-        result = optimize(
+        result = call_job(
+            optimize,
+            args,
             args.task,
-            method=args.method,
-            out=args.out,
-            resume=args.resume,
-            units=args.units,
-            overrides=args.overrides,
-            engine=args.engine,
-            workers=worker_options(args),
             progress=display,
             on_point=display.point,
             on_leader=display.leader,

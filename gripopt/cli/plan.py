@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from gripopt.cli._common import add_command, add_set_argument
+from gripopt.cli._job import Job
 
 
 def add_plan(subparsers) -> None:
@@ -38,21 +39,4 @@ def add_plan(subparsers) -> None:
     parser.add_argument("--top", type=int, default=5, help="grasps to keep (default 5)")
     parser.add_argument("--out", default=None, help="write the grasps as YAML")
     parser.add_argument("--plot", default=None, help="write a picture of the top grasps (PNG)")
-    parser.set_defaults(run=run_plan)
-
-
-def run_plan(args) -> int:
-    from gripopt.jobs.plan import plan
-
-    result = plan(
-        args.part,
-        top_k=args.top,
-        units=args.units,
-        scale=args.scale,
-        support=args.support,
-        overrides=args.overrides,
-        out=args.out,
-        plot=args.plot,
-    )
-    print(result.summary())
-    return 0
+    parser.set_defaults(run=Job("gripopt.jobs.plan:plan", ("part",), dests={"top_k": "top"}))

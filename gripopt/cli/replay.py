@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from gripopt.cli._common import add_command, add_design_argument, add_task_arguments
+from gripopt.cli._job import Job
 from gripopt.jobs.replay import MAX_FRAMES
 
 
@@ -28,22 +29,4 @@ def add_replay(subparsers) -> None:
         default=40,
         help=f"number of frames (default 40, at most {MAX_FRAMES})",
     )
-    parser.set_defaults(run=run_replay)
-
-
-def run_replay(args) -> int:
-    from gripopt.jobs.replay import replay
-
-    result = replay(
-        args.task,
-        args.trial,
-        args.design,
-        run=args.from_run,
-        trials=args.trials,
-        seed=args.seed,
-        frames=args.frames,
-        out=args.out,
-        overrides=args.overrides,
-    )
-    print(result.summary())
-    return 0
+    parser.set_defaults(run=Job("gripopt.jobs.replay:replay", ("task", "trial", "design")))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from gripopt.cli._common import add_command, add_units_argument
+from gripopt.cli._job import Job
 
 
 def add_runs(subparsers) -> None:
@@ -13,14 +14,7 @@ def add_runs(subparsers) -> None:
         epilog="example: gripopt runs --out results",
     )
     parser.add_argument("--out", default="results", help="output root holding gripopt.sqlite")
-    parser.set_defaults(run=run_runs)
-
-
-def run_runs(args) -> int:
-    from gripopt.jobs.runs import runs
-
-    print(runs(args.out).summary())
-    return 0
+    parser.set_defaults(run=Job("gripopt.jobs.runs:runs", ("out",)))
 
 
 def add_report(subparsers) -> None:
@@ -32,11 +26,4 @@ def add_report(subparsers) -> None:
     )
     parser.add_argument("run_dir", help="the run directory")
     add_units_argument(parser)
-    parser.set_defaults(run=run_report)
-
-
-def run_report(args) -> int:
-    from gripopt.jobs.runs import rebuild_report
-
-    print(rebuild_report(args.run_dir, units=args.units).summary())
-    return 0
+    parser.set_defaults(run=Job("gripopt.jobs.runs:rebuild_report", ("run_dir",)))

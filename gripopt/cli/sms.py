@@ -5,9 +5,11 @@ from __future__ import annotations
 from gripopt.cli._common import (
     add_command,
     add_engine_argument,
+    add_out_directory_argument,
     add_task_arguments,
     add_units_argument,
 )
+from gripopt.cli._job import Job
 
 
 def add_sms(subparsers) -> None:
@@ -25,16 +27,6 @@ def add_sms(subparsers) -> None:
     )
     add_task_arguments(parser)
     add_engine_argument(parser)
-    parser.add_argument("--out", required=True, help="output directory")
+    add_out_directory_argument(parser)
     add_units_argument(parser)
-    parser.set_defaults(run=run_sms)
-
-
-def run_sms(args) -> int:
-    from gripopt.jobs.sms import sms
-
-    result = sms(
-        args.task, out=args.out, units=args.units, engine=args.engine, overrides=args.overrides
-    )
-    print(result.summary())
-    return 0
+    parser.set_defaults(run=Job("gripopt.jobs.sms:sms"))

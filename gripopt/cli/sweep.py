@@ -8,7 +8,8 @@ from gripopt.cli._common import (
     add_engine_argument,
     add_task_arguments,
 )
-from gripopt.cli._store import add_store_backed_arguments, run_store_backed
+from gripopt.cli._job import Job
+from gripopt.cli._store import add_store_backed_arguments, call_store_backed
 
 
 def add_sweep(subparsers) -> None:
@@ -36,24 +37,14 @@ def add_sweep(subparsers) -> None:
     parser.add_argument("--step", default=None, help="offset step, same syntax as --range")
     add_design_argument(parser)
     add_store_backed_arguments(parser)
-    parser.set_defaults(run=run_sweep)
-
-
-def run_sweep(args) -> int:
-    from gripopt.jobs.sweep import sweep
-
-    result = run_store_backed(
-        args,
-        sweep,
-        args.task,
-        args.design,
-        run=args.from_run,
-        axes=args.axes,
-        ranges=args.range,
-        steps=args.step,
+    parser.set_defaults(
+        run=Job(
+            "gripopt.jobs.sweep:sweep",
+            ("task", "design"),
+            dests={"ranges": "range", "steps": "step"},
+            call=call_store_backed,
+        )
     )
-    print(result.summary())
-    return 0
 
 
 def add_compare(subparsers) -> None:
@@ -73,12 +64,6 @@ def add_compare(subparsers) -> None:
     parser.add_argument("--real", required=True, help="CSV file of real trials")
     add_design_argument(parser)
     add_store_backed_arguments(parser)
-    parser.set_defaults(run=run_compare)
-
-
-def run_compare(args) -> int:
-    from gripopt.jobs.compare import compare
-
-    result = run_store_backed(args, compare, args.task, args.real, args.design, run=args.from_run)
-    print(result.summary())
-    return 0
+    parser.set_defaults(
+        run=Job("gripopt.jobs.compare:compare", ("task", "real", "design"), call=call_store_backed)
+    )

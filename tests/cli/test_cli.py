@@ -42,6 +42,28 @@ def test_every_subcommand_help_has_an_example():
         assert "example" in (subparser.epilog or ""), name
 
 
+def test_every_option_of_a_declared_command_reaches_its_job():
+    """A :class:`~gripopt.cli._job.Job` passes its job the options by name: an option
+    without a keyword of that name (a job's keyword renamed) would be dropped unseen."""
+    import inspect
+
+    from gripopt.cli._job import SHARED_DESTS, Job
+
+    subparsers = next(a for a in build_parser()._actions if a.dest == "command")
+    for name, subparser in subparsers.choices.items():
+        job = subparser.get_default("run")
+        if not isinstance(job, Job):
+            continue  # a command of its own (optimize, crosscheck, bench)
+        parameters = set(inspect.signature(job.load()).parameters)
+        dests = {**SHARED_DESTS, **job.dests}
+        assert set(job.dests) <= parameters, name
+        taken = {dests.get(p, p) for p in parameters} | set(job.positional)
+        if "workers" in parameters:
+            taken |= {"jobs", "backend", "scheduler"}
+        options = {a.dest for a in subparser._actions if a.dest != "help"}
+        assert options <= taken, (name, options - taken)
+
+
 def test_export_writes_watertight_fingers_and_a_urdf_pybullet_loads(tmp_path, capsys):
     import pybullet
 
