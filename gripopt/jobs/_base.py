@@ -304,7 +304,70 @@ def csv_text(columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
 
 
 # ---------------------------------------------------------------------------------------
+# The documentation of shared parameters
+
+#: The numpydoc entries of the parameters several jobs take alike: a job's docstring names
+#: one on a line of its own as ``{name}`` and :func:`shared_parameters` writes it there, so
+#: each is written, and corrected, in one place.
+SHARED_PARAMETERS = {
+    "task": """task : Task or path
+    The task, or its YAML file.""",
+    "design": """design : Design, str, mapping or None
+    ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
+    latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
+    an SMS family).""",
+    "out": """out : path, optional
+    Output directory; nothing is written without it.""",
+    "engine": """engine : {"pybullet", "mujoco"}, optional
+    Physics engine of the trials (default the task's ``evaluation.engine``).""",
+    "workers": """workers : WorkerOptions, optional
+    Where the trials run: worker processes, backend (default one process per core).""",
+    "engine, workers, progress": """engine, workers, progress
+    As :func:`~gripopt.jobs.sweep.sweep`: the physics engine, the workers and the
+    progress callback of the trials.""",
+}
+
+
+def shared_parameters(job):
+    """Fill the ``{name}`` lines of ``job``'s docstring with :data:`SHARED_PARAMETERS`,
+    at the line's indentation; returns ``job`` itself (a decorator)."""
+    lines = []
+    for line in job.__doc__.splitlines():
+        name = line.strip()
+        if name.startswith("{") and name.endswith("}"):
+            indent = line[: len(line) - len(line.lstrip())]
+            lines += [indent + text for text in SHARED_PARAMETERS[name[1:-1]].splitlines()]
+        else:
+            lines.append(line)
+    job.__doc__ = "\n".join(lines)
+    return job
+
+
+# ---------------------------------------------------------------------------------------
 # Results
+
+
+def forwarded(path: str, doc: str, convert: Callable[[Any], Any] | None = None) -> property:
+    """A read-only property giving ``self.<path>`` (dotted names), through ``convert``
+    when given (``float`` for a NumPy number): how a result shows the fields of the
+    object it wraps."""
+    names = path.split(".")
+
+    def get(self):
+        value = self
+        for name in names:
+            value = getattr(value, name)
+        return value if convert is None else convert(value)
+
+    return property(get, doc=doc)
+
+
+def wrote_lines(files, name: str | None = None) -> list[str]:
+    """``wrote <path>`` for each of ``files``, or for the one named ``name``
+    (``"report.html"``) when there is one: the last lines of a summary."""
+    if name is not None:
+        files = [path for path in files if Path(path).name == name][:1]
+    return [f"wrote {path}" for path in files]
 
 
 class JobResult:

@@ -16,6 +16,8 @@ from gripopt.jobs._base import (
     check_writable,
     csv_text,
     resolve_task,
+    shared_parameters,
+    wrote_lines,
 )
 from gripopt.jobs._store import store_root, with_files_written
 from gripopt.jobs._workers import WorkerOptions
@@ -160,12 +162,10 @@ class BaselinesResult(JobResult):
             "increase closure -> motion (deg, mean over variants): "
             + ", ".join(f"{n} {v:.2f}" for n, v in self.ranking)
         )
-        report = [path for path in self.files if path.name == "report.html"]
-        if report:
-            lines.append(f"wrote {report[0]}")
-        return "\n".join(lines)
+        return "\n".join([*lines, *wrote_lines(self.files, "report.html")])
 
 
+@shared_parameters
 def baselines(
     task,
     *,
@@ -186,23 +186,19 @@ def baselines(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
+    {task}
     cutout : Design, str or mapping, optional
         The cutout to compare: ``"d=1mm,w=2.4mm,..."`` (lengths in mm or m, angles in
         deg or rad), a run's ``best.yaml``, a mapping of values or a cutout Design.
         Default the task's design when it is a cutout, else the cutout paper's optimum
         (d 1 mm, w 2.4 mm, α 90°/110°).
-    out : path, optional
-        Output directory; nothing is written without it.
+    {out}
     store : path, optional
         Store root (a directory or a database file); default the task's output.
         Evaluations already in the store are not simulated again.
     overrides : sequence of str
         Task field overrides, e.g. ``["evaluation.motion_distance=0 mm"]``.
-    engine, workers, progress
-        As :func:`~gripopt.jobs.sweep.sweep`: the physics engine, the workers and the
-        progress callback of the trials.
+    {engine, workers, progress}
 
     Returns
     -------

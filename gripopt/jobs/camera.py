@@ -12,7 +12,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gripopt.jobs._base import JobResult, checked_output_file, warn
+from gripopt.jobs._base import (
+    JobResult,
+    checked_output_file,
+    forwarded,
+    warn,
+    wrote_lines,
+)
 
 
 def _length(value):
@@ -34,40 +40,21 @@ class CalibrationResult(JobResult):
     camera: Any  # gripopt.camera.calibration.CameraModel
     files: tuple[Path, ...] = ()
 
-    @property
-    def focal_length(self) -> tuple[float, float]:
-        """fx, fy in px."""
-        return self.camera.focal_length
+    focal_length = forwarded("camera.focal_length", "fx, fy in px.")
 
-    @property
-    def camera_matrix(self):
-        """(3, 3) camera matrix, px."""
-        return self.camera.camera_matrix
+    camera_matrix = forwarded("camera.camera_matrix", "(3, 3) camera matrix, px.")
 
-    @property
-    def distortion(self):
-        """(5,) distortion coefficients k1, k2, p1, p2, k3."""
-        return self.camera.distortion
+    distortion = forwarded("camera.distortion", "(5,) distortion coefficients k1, k2, p1, p2, k3.")
 
-    @property
-    def image_size(self) -> tuple[int, int]:
-        """(width, height) of the photographs, px."""
-        return self.camera.image_size
+    image_size = forwarded("camera.image_size", "(width, height) of the photographs, px.")
 
-    @property
-    def reprojection_error(self) -> float:
-        """RMS reprojection error over all corners of all views, px."""
-        return self.camera.reprojection_error
+    reprojection_error = forwarded(
+        "camera.reprojection_error", "RMS reprojection error over all corners of all views, px."
+    )
 
-    @property
-    def views(self) -> tuple[str, ...]:
-        """Photographs the board was found in."""
-        return self.camera.views
+    views = forwarded("camera.views", "Photographs the board was found in.")
 
-    @property
-    def skipped(self) -> tuple[str, ...]:
-        """Photographs the board was not found in (left out)."""
-        return self.camera.skipped
+    skipped = forwarded("camera.skipped", "Photographs the board was not found in (left out).")
 
     def to_yaml(self) -> str:
         """The camera file's text."""
@@ -78,7 +65,7 @@ class CalibrationResult(JobResult):
         return [Path(self.camera.write(out))]
 
     def summary(self) -> str:
-        return "\n".join([self.camera.summary(), *(f"wrote {path}" for path in self.files)])
+        return "\n".join([self.camera.summary(), *wrote_lines(self.files)])
 
     def tables(self) -> dict[str, list[dict]]:
         """``views``: the photographs used, with their RMS reprojection error (px)."""
@@ -172,30 +159,24 @@ class MeasurementResult(JobResult):
     measurement: Any  # gripopt.camera.measure.Measurement
     files: tuple[Path, ...] = ()
 
-    @property
-    def trials(self) -> tuple:
-        """Every trial measured (:class:`~gripopt.camera.measure.MeasuredTrial`)."""
-        return self.measurement.trials
+    trials = forwarded(
+        "measurement.trials",
+        "Every trial measured (:class:`~gripopt.camera.measure.MeasuredTrial`).",
+    )
 
-    @property
-    def undetermined(self) -> tuple:
-        """Trials whose outcome is left for the user (a photograph without the part)."""
-        return self.measurement.undetermined
+    undetermined = forwarded(
+        "measurement.undetermined",
+        "Trials whose outcome is left for the user (a photograph without the part).",
+    )
 
-    @property
-    def method(self) -> str:
-        """``marker`` or ``silhouette``."""
-        return self.measurement.method
+    method = forwarded("measurement.method", "``marker`` or ``silhouette``.")
 
-    @property
-    def target(self) -> str:
-        """What was tracked (the marker, board or silhouette)."""
-        return self.measurement.target
+    target = forwarded("measurement.target", "What was tracked (the marker, board or silhouette).")
 
-    @property
-    def tolerances(self):
-        """The :class:`~gripopt.camera.measure.Tolerances` the outcomes were classified by."""
-        return self.measurement.tolerances
+    tolerances = forwarded(
+        "measurement.tolerances",
+        "The :class:`~gripopt.camera.measure.Tolerances` the outcomes were classified by.",
+    )
 
     @property
     def problems(self) -> list[str]:
@@ -215,7 +196,7 @@ class MeasurementResult(JobResult):
         return [Path(self.measurement.write(out))]
 
     def summary(self) -> str:
-        return "\n".join([self.measurement.summary(), *(f"wrote {path}" for path in self.files)])
+        return "\n".join([self.measurement.summary(), *wrote_lines(self.files)])
 
     def tables(self) -> dict[str, list[dict]]:
         """``trials``: one row per trial; offset in m (x, y, z) or rad (Rx, Ry, Rz),

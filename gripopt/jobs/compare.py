@@ -8,7 +8,15 @@ from pathlib import Path
 from typing import Any
 
 from gripopt.common.files import write_bytes_atomic, write_text_atomic
-from gripopt.jobs._base import JobResult, check_writable, resolve_design, resolve_task
+from gripopt.jobs._base import (
+    JobResult,
+    check_writable,
+    forwarded,
+    resolve_design,
+    resolve_task,
+    shared_parameters,
+    wrote_lines,
+)
 from gripopt.jobs._store import with_files_written
 from gripopt.jobs._workers import WorkerOptions
 from gripopt.jobs.sweep import design_label, simulated_sweep, sweep_rows
@@ -47,25 +55,23 @@ class ComparisonResult(JobResult):
     task_path: str  # the task file as given (the report's re-run line)
     files: tuple[Path, ...] = ()
 
-    @property
-    def trials(self):
-        """The simulated trial set (:class:`~gripopt.evidence.sweep_sets.SweepTrialSet`)."""
-        return self.outcome.trials
+    trials = forwarded(
+        "outcome.trials",
+        "The simulated trial set (:class:`~gripopt.evidence.sweep_sets.SweepTrialSet`).",
+    )
 
-    @property
-    def table(self):
-        """The simulated outcome fractions per axis and offset (m or rad)."""
-        return self.outcome.table
+    table = forwarded(
+        "outcome.table", "The simulated outcome fractions per axis and offset (m or rad)."
+    )
 
     @property
     def real_table(self):
         """The real outcome fractions per axis and offset (m or rad)."""
         return self.real.table()
 
-    @property
-    def n_simulated(self) -> int:
-        """Trials simulated now (0 when the store had them)."""
-        return self.outcome.n_simulated
+    n_simulated = forwarded(
+        "outcome.n_simulated", "Trials simulated now (0 when the store had them)."
+    )
 
     def raw_png(self) -> bytes:
         """``plots/raw.png``: raw outcomes, real above and simulated below (Fig. 6)."""
@@ -146,12 +152,10 @@ class ComparisonResult(JobResult):
         lines = ["axis  majority agreement  kappa"]
         for axis, a in self.agreement.items():
             lines.append(f"{axis:<5} {a.majority_agreement:18.3f}  {a.kappa:.3f}")
-        report = [path for path in self.files if path.name == "report.html"]
-        if report:
-            lines.append(f"wrote {report[0]}")
-        return "\n".join(lines)
+        return "\n".join([*lines, *wrote_lines(self.files, "report.html")])
 
 
+@shared_parameters
 def compare(
     task,
     real,
@@ -171,29 +175,22 @@ def compare(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
+    {task}
     real : path or RealTrials
         The CSV of real trials (``docs/real_trials.md``: one grasp a row, with its axis,
         offset in mm or deg and outcome), or the trials read by
         :func:`~gripopt.evidence.real_trials.read_real_trials`.
-    design : Design, str, mapping or None
-        ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
-        latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
-        an SMS family).
+    {design}
     run : path, optional
         A run directory whose best design to compare.
-    out : path, optional
-        Output directory; nothing is written without it.
+    {out}
     store : path, optional
         Store root (a directory or a database file); default the task's output. A sweep
         at the same offsets already in the store (from ``sweep`` or an earlier
         ``compare``) is not simulated again.
     overrides : sequence of str
         Task field overrides, e.g. ``["finger.d=5 mm"]``.
-    engine, workers, progress
-        As :func:`~gripopt.jobs.sweep.sweep`: the physics engine, the workers and the
-        progress callback of the trials.
+    {engine, workers, progress}
 
     Returns
     -------

@@ -18,7 +18,9 @@ from gripopt.jobs._base import (
     JobError,
     JobResult,
     check_writable,
+    forwarded,
     resolve_task,
+    shared_parameters,
 )
 from gripopt.jobs._workers import WorkerOptions
 
@@ -45,20 +47,18 @@ class CrosscheckResult(JobResult):
     command: str  # the command line that reproduces this crosscheck
     files: tuple[Path, ...] = ()
 
-    @property
-    def designs(self):
-        """Per design a :class:`~gripopt.evidence.crosscheck.DesignCrosscheck`."""
-        return self.crosscheck.designs
+    designs = forwarded(
+        "crosscheck.designs", "Per design a :class:`~gripopt.evidence.crosscheck.DesignCrosscheck`."
+    )
 
-    @property
-    def slice(self):
-        """The :class:`~gripopt.evidence.crosscheck.SliceCrosscheck`, or None."""
-        return self.crosscheck.slice
+    slice = forwarded(
+        "crosscheck.slice", "The :class:`~gripopt.evidence.crosscheck.SliceCrosscheck`, or None."
+    )
 
-    @property
-    def total_agreement(self) -> float:
-        """Fraction of all trials with the same outcome on both engines."""
-        return self.crosscheck.total_agreement
+    total_agreement = forwarded(
+        "crosscheck.total_agreement",
+        "Fraction of all trials with the same outcome on both engines.",
+    )
 
     def document(self) -> dict:
         """Every figure (``--json``)."""
@@ -263,6 +263,7 @@ class CrosscheckResult(JobResult):
         return _write_json(self.document(), path)
 
 
+@shared_parameters
 def crosscheck(
     task,
     designs=None,
@@ -281,8 +282,7 @@ def crosscheck(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
+    {task}
     designs : str, Design, mapping or a sequence of them, optional
         ``"d=7.5mm,w=0mm"`` (any length unit string; angles "deg" or "rad"), a
         ``best.yaml`` path, a :class:`~gripopt.task.Design` or a mapping of SI values
@@ -300,8 +300,7 @@ def crosscheck(
         Also write every figure as JSON (SI: m, rad, s).
     overrides : sequence of str
         Task field overrides, e.g. ``["optimizer.n_points=5"]``.
-    workers : WorkerOptions, optional
-        Where the trials run: worker processes, backend (default one process per core).
+    {workers}
 
     Returns
     -------

@@ -18,8 +18,10 @@ from gripopt.jobs._base import (
     check_trial_options,
     check_writable,
     checked_output_file,
+    forwarded,
     resolve_design,
     resolve_task,
+    shared_parameters,
     warn_limits,
     write_or_rescue,
 )
@@ -61,15 +63,9 @@ class EvaluationResult(JobResult):
     variant_rows: tuple = ()  # BaselineRow per part variant, when the task has variants
     variant_names: tuple[str, ...] = ()
 
-    @property
-    def design(self):
-        """The evaluated :class:`~gripopt.task.Design`."""
-        return self.evaluation.design
+    design = forwarded("evaluation.design", "The evaluated :class:`~gripopt.task.Design`.")
 
-    @property
-    def objective(self) -> float:
-        """The objective f, in [0, 1]."""
-        return float(self.evaluation.objective)
+    objective = forwarded("evaluation.objective", "The objective f, in [0, 1].", float)
 
     @property
     def indices(self) -> dict[str, float]:
@@ -179,6 +175,7 @@ class EvaluationResult(JobResult):
         return {"indices": indices, "trials": trials}
 
 
+@shared_parameters
 def evaluate(
     task,
     design=None,
@@ -198,8 +195,7 @@ def evaluate(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
+    {task}
     design : Design, str, mapping or None
         ``"d=1mm,w=2.4mm"`` (lengths in any unit string, angles in "deg" or "rad"), a
         ``best.yaml`` path, a mapping of values (SI: m, rad), ``"best"`` (the latest
@@ -213,16 +209,14 @@ def evaluate(
         Seed of the trial set (default the task's ``evaluation.seed``).
     robustness : bool
         Also compute R (a second trial set at larger perturbations).
-    engine : {"pybullet", "mujoco"}, optional
-        Physics engine of the trials (default the task's ``evaluation.engine``).
+    {engine}
     overrides : sequence of str
         Task field overrides, e.g. ``["gripper.max_force=5 N"]``.
     json : path, optional
         Also write the evaluation (every figure and trial) as JSON; checked before the work.
     trials_csv : path, optional
         Also write one row per trial (SI units: m, rad); checked before the work.
-    workers : WorkerOptions, optional
-        Where the trials run: worker processes, backend (default one process per core).
+    {workers}
     progress : callable, optional
         ``progress("trials", done, total)`` as trials finish.
 

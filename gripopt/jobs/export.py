@@ -14,6 +14,7 @@ from gripopt.jobs._base import (
     check_writable,
     resolve_design,
     resolve_task,
+    shared_parameters,
 )
 
 
@@ -60,6 +61,7 @@ class ExportResult(JobResult):
         return "\n".join([*lines, *(str(path) for path in self.files)])
 
 
+@shared_parameters
 def export(
     task,
     design=None,
@@ -73,12 +75,8 @@ def export(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
-    design : Design, str, mapping or None
-        ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
-        latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
-        an SMS family).
+    {task}
+    {design}
     run : path, optional
         A run directory whose best design to export.
     out : path, optional

@@ -27,6 +27,7 @@ from gripopt.jobs._base import (
     check_units,
     check_writable,
     resolve_task,
+    shared_parameters,
     warn,
     warn_limits,
 )
@@ -191,6 +192,7 @@ class RunResult(JobResult, RunSummary):
         )
 
 
+@shared_parameters
 def optimize(
     task,
     *,
@@ -232,10 +234,8 @@ def optimize(
         Unit of the finger STLs (mm is what slicers read); the URDF stays in SI.
     overrides : sequence of str
         Task field overrides, e.g. ``["evaluation.n_trials=20", "gripper.max_force=5 N"]``.
-    engine : {"pybullet", "mujoco"}, optional
-        Physics engine of the trials (default the task's ``evaluation.engine``).
-    workers : WorkerOptions, optional
-        Where the trials run: worker processes, backend (default one process per core).
+    {engine}
+    {workers}
     progress : callable, optional
         ``progress("points", done, total)`` after each point of the history; ``total``
         is an upper bound of the points (a search may stop before it).

@@ -7,7 +7,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gripopt.jobs._base import JobError, JobResult, checked_output_file, note, warn
+from gripopt.jobs._base import (
+    JobError,
+    JobResult,
+    checked_output_file,
+    forwarded,
+    note,
+    warn,
+    wrote_lines,
+)
 
 #: Finger width (m) planned with for a mesh or URDF part (gripopt's default gripper).
 DEFAULT_FINGER_WIDTH = 0.025
@@ -40,20 +48,16 @@ class PlanResult(JobResult):
         """The top-ranked :class:`~gripopt.planning.grasps.Grasp` (None without grasps)."""
         return self.grasps[0] if self.grasps else None
 
-    @property
-    def planning_time(self) -> float:
-        """Wall time of the planning, s (the design process time of the grasp stage)."""
-        return self.grasps.planning_time
+    planning_time = forwarded(
+        "grasps.planning_time",
+        "Wall time of the planning, s (the design process time of the grasp stage).",
+    )
 
-    @property
-    def n_candidates(self) -> int:
-        """Candidate grasps closed (grid positions × direction pairs)."""
-        return self.grasps.n_candidates
+    n_candidates = forwarded(
+        "grasps.n_candidates", "Candidate grasps closed (grid positions × direction pairs)."
+    )
 
-    @property
-    def n_feasible(self) -> int:
-        """Candidates that passed every rejection test."""
-        return self.grasps.n_feasible
+    n_feasible = forwarded("grasps.n_feasible", "Candidates that passed every rejection test.")
 
     def grasp(self, rank: int = 1):
         """The grasp of ``rank`` (1 = the best)."""
@@ -143,7 +147,7 @@ class PlanResult(JobResult):
                 f"position [{', '.join(fragment['position'])}], rotation "
                 f"[{', '.join(fragment['rotation'])}]"
             )
-        lines += [f"wrote {path}" for path in self.files]
+        lines += wrote_lines(self.files)
         return "\n".join(lines)
 
     def tables(self) -> dict[str, list[dict]]:

@@ -17,6 +17,7 @@ from gripopt.jobs._base import (
     checked_output_file,
     resolve_design,
     resolve_task,
+    shared_parameters,
 )
 
 __all__ = ["MAX_FRAMES", "ReplayResult", "replay"]
@@ -117,6 +118,7 @@ class ReplayResult(JobResult):
         }
 
 
+@shared_parameters
 def replay(
     task,
     trial: int,
@@ -133,8 +135,7 @@ def replay(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
+    {task}
     trial : int
         Trial index K (0 = the unperturbed reference; the numbering of ``evaluate``'s
         JSON and trials CSV).

@@ -17,7 +17,14 @@ from typing import Any
 
 from gripopt.evaluation.finger_files import write_fingers
 from gripopt.evaluation.fingers import FingerBuilder, SMSStage
-from gripopt.jobs._base import JobResult, check_units, check_writable, resolve_task, warn
+from gripopt.jobs._base import (
+    JobResult,
+    check_units,
+    check_writable,
+    forwarded,
+    resolve_task,
+    warn,
+)
 from gripopt.part_shaped.stage1 import SMSError
 from gripopt.task import STAGE1_FAMILIES, Task
 
@@ -41,50 +48,31 @@ class SMSResult(JobResult):
     files: tuple[Path, ...] = ()
     printability: tuple[str, ...] = ()  # one line per STL written, then its problems
 
-    @property
-    def selection(self):
-        """The stage-1 :class:`~gripopt.part_shaped.stage1.Selection` (every grid cell)."""
-        return self.stage.selection
+    selection = forwarded(
+        "stage.selection",
+        "The stage-1 :class:`~gripopt.part_shaped.stage1.Selection` (every grid cell).",
+    )
 
-    @property
-    def B(self) -> float:
-        """Selected finger width B*, m."""
-        return float(self.selection.B)
+    B = forwarded("selection.B", "Selected finger width B*, m.", float)
 
-    @property
-    def t(self) -> float:
-        """Selected immersion depth t*, m."""
-        return float(self.selection.t)
+    t = forwarded("selection.t", "Selected immersion depth t*, m.", float)
 
-    @property
-    def A(self) -> float:
-        """Contact area of the selected cell, m²."""
-        return float(self.selection.A)
+    A = forwarded("selection.A", "Contact area of the selected cell, m².", float)
 
-    @property
-    def Amin(self) -> float:
-        """Least contact area that holds the part (eq. 2), m²."""
-        return float(self.selection.Amin)
+    Amin = forwarded("selection.Amin", "Least contact area that holds the part (eq. 2), m².", float)
 
-    @property
-    def H(self) -> float:
-        """Rigid finger thickness of eq. 4, m."""
-        return float(self.selection.H)
+    H = forwarded("selection.H", "Rigid finger thickness of eq. 4, m.", float)
 
-    @property
-    def total_thickness(self) -> float:
-        """H + t* + b, m."""
-        return float(self.selection.total_thickness)
+    total_thickness = forwarded("selection.total_thickness", "H + t* + b, m.", float)
 
     @property
     def counts(self) -> dict[str, int]:
         """Grid cells per reason ("feasible" or the first violated constraint)."""
         return self.selection.counts()
 
-    @property
-    def stage_time(self) -> float:
-        """Wall time of the envelope and the selection, s."""
-        return float(self.stage.wall_time)
+    stage_time = forwarded(
+        "stage.wall_time", "Wall time of the envelope and the selection, s.", float
+    )
 
     def write(self, out, units: str | None = None) -> list[Path]:
         """Write the base and insert STLs (in ``units``, default the result's),

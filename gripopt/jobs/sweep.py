@@ -14,8 +14,10 @@ from gripopt.jobs._base import (
     JobResult,
     ProgressCounter,
     check_writable,
+    forwarded,
     resolve_design,
     resolve_task,
+    shared_parameters,
 )
 from gripopt.jobs._store import store_root, with_files_written
 from gripopt.jobs._workers import WorkerOptions
@@ -84,10 +86,10 @@ class SweepResult(JobResult):
     store: Path
     files: tuple[Path, ...] = ()
 
-    @property
-    def trials(self):
-        """The sweep trial set (:class:`~gripopt.evidence.sweep_sets.SweepTrialSet`)."""
-        return self.outcome.trials
+    trials = forwarded(
+        "outcome.trials",
+        "The sweep trial set (:class:`~gripopt.evidence.sweep_sets.SweepTrialSet`).",
+    )
 
     @property
     def table(self):
@@ -95,10 +97,9 @@ class SweepResult(JobResult):
         (:class:`~gripopt.evidence.outcomes.SweepTable`, offsets in m or rad)."""
         return self.outcome.table
 
-    @property
-    def n_simulated(self) -> int:
-        """Trials simulated now (0 when the store had the sweep)."""
-        return self.outcome.n_simulated
+    n_simulated = forwarded(
+        "outcome.n_simulated", "Trials simulated now (0 when the store had the sweep)."
+    )
 
     def sweep_png(self) -> bytes:
         """``plots/sweep.png``: success / misaligned / failure stacked per offset."""
@@ -145,6 +146,7 @@ def _axis_text(values, what: str) -> str | None:
     raise JobError(f"{what}: give text such as 'z=2mm,Rx=5deg' or a mapping of axis values")
 
 
+@shared_parameters
 def sweep(
     task,
     design=None,
@@ -165,12 +167,8 @@ def sweep(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
-    design : Design, str, mapping or None
-        ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
-        latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
-        an SMS family).
+    {task}
+    {design}
     run : path, optional
         A run directory whose best design to sweep.
     axes : str or sequence of str, optional
@@ -182,17 +180,14 @@ def sweep(
         Default twice the task's uncertainty bound.
     steps : str or mapping, optional
         Offset step, the same forms as ``ranges``; default a fifth of the range.
-    out : path, optional
-        Output directory; nothing is written without it.
+    {out}
     store : path, optional
         Store root (a directory or a database file); default the task's output. A sweep
         already in the store is not simulated again.
     overrides : sequence of str
         Task field overrides, e.g. ``["evaluation.hold_time=0.05 s"]``.
-    engine : {"pybullet", "mujoco"}, optional
-        Physics engine of the trials (default the task's ``evaluation.engine``).
-    workers : WorkerOptions, optional
-        Where the trials run: worker processes, backend (default one process per core).
+    {engine}
+    {workers}
     progress : callable, optional
         ``progress(what, done, total)`` as the trials are simulated.
 
