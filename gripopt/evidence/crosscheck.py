@@ -168,10 +168,11 @@ def cost_ratio_of(designs: Sequence[DesignCrosscheck]) -> float:
 
 
 @dataclass(frozen=True)
-class Crosscheck:
+class Totals:
+    """The figures over every trial of ``designs``: one crosscheck's designs, or those of
+    several tasks' crosschecks together."""
+
     designs: tuple[DesignCrosscheck, ...]
-    slice: SliceCrosscheck | None
-    n_trials: int
 
     @property
     def total_agreement(self) -> float:
@@ -188,6 +189,15 @@ class Crosscheck:
     def cost_ratio(self) -> float:
         """MuJoCo's wall time per trial over pybullet's, all designs, one run."""
         return cost_ratio_of(self.designs)
+
+
+@dataclass(frozen=True)
+class Crosscheck(Totals):
+    """The crosscheck of one task: its designs (with their :class:`Totals`), the slice and
+    the trials per variant."""
+
+    slice: SliceCrosscheck | None
+    n_trials: int
 
     def document(self) -> dict:
         return {

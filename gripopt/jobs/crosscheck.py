@@ -430,21 +430,22 @@ class CrosscheckTotal(JobResult):
         return agreement_of(self.designs)[1]
 
     @property
-    def total_agreement(self) -> float:
-        """Fraction of all trials of all tasks with the same outcome on both engines."""
-        return self.n_agreeing / max(1, self.n_trials)
+    def totals(self):
+        """The :class:`~gripopt.evidence.crosscheck.Totals` over every task's designs."""
+        from gripopt.evidence.crosscheck import Totals
 
-    @property
-    def total_held_agreement(self) -> float:
-        from gripopt.evidence.crosscheck import held_agreement_of
+        return Totals(tuple(self.designs))
 
-        return held_agreement_of(self.designs)
-
-    @property
-    def cost_ratio(self) -> float:
-        from gripopt.evidence.crosscheck import cost_ratio_of
-
-        return cost_ratio_of(self.designs)
+    total_agreement = forwarded(
+        "totals.total_agreement",
+        "Fraction of all trials of all tasks with the same outcome on both engines.",
+    )
+    total_held_agreement = forwarded(
+        "totals.total_held_agreement", "Held-or-lost agreement over every trial of every task."
+    )
+    cost_ratio = forwarded(
+        "totals.cost_ratio", "MuJoCo's wall time per trial over pybullet's, all tasks, one run."
+    )
 
     def total_line(self) -> str:
         """The totals as one sentence."""
