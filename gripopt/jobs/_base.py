@@ -193,6 +193,24 @@ def resolve_design(task, design=None, run=None, fingers=None):
     return start
 
 
+def resolve_task_and_design(task, design=None, run=None, overrides=(), engine=None):
+    """What a job of one design starts from: the task (:func:`resolve_task`), its
+    :class:`~gripopt.evaluation.fingers.FingerBuilder` and the design
+    (:func:`resolve_design`, reusing the builder's stage 1)."""
+    from gripopt.evaluation.fingers import FingerBuilder
+
+    task = resolve_task(task, overrides, engine)
+    builder = FingerBuilder.of(task)
+    return task, builder, resolve_design(task, design, run, builder)
+
+
+def check_buildable(task, builder, design) -> None:
+    """Raise :class:`JobError` when ``builder`` cannot build ``design``'s fingers."""
+    problem = builder.build_problem(design)
+    if problem is not None:
+        raise JobError(f"{task.source}: the {design.family} design {design.describe()}: {problem}")
+
+
 def latest_finished_run(task, is_required: bool = True):
     """The latest completed run of ``task`` in the store of its output root, or None.
 
@@ -316,6 +334,9 @@ SHARED_PARAMETERS = {
     ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
     latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
     an SMS family).""",
+    "run": """run : path, optional
+    A run directory whose best design (``best.yaml``) to take; not together with
+    ``design``.""",
     "out": """out : path, optional
     Output directory; nothing is written without it.""",
     "engine": """engine : {"pybullet", "mujoco"}, optional

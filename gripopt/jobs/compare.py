@@ -12,8 +12,7 @@ from gripopt.jobs._base import (
     JobResult,
     check_writable,
     forwarded,
-    resolve_design,
-    resolve_task,
+    resolve_task_and_design,
     shared_parameters,
     wrote_lines,
 )
@@ -181,8 +180,7 @@ def compare(
         offset in mm or deg and outcome), or the trials read by
         :func:`~gripopt.evidence.real_trials.read_real_trials`.
     {design}
-    run : path, optional
-        A run directory whose best design to compare.
+    {run}
     {out}
     store : path, optional
         Store root (a directory or a database file); default the task's output. A sweep
@@ -203,7 +201,6 @@ def compare(
     ...                          design="d=5mm,w=0mm", out="compare")
     >>> result.agreement["y"].kappa  # Cohen's κ of the majority outcomes on y
     """
-    from gripopt.evaluation.fingers import FingerBuilder
     from gripopt.evidence.agreement import agreement
     from gripopt.evidence.real_trials import RealTrials, read_real_trials
     from gripopt.evidence.sweep_sets import sweep_trial_set_from_offsets
@@ -213,9 +210,7 @@ def compare(
     if out is not None:
         check_writable(Path(out))
     task_path = str(task.source) if isinstance(task, Task) else str(task)
-    task = resolve_task(task, overrides, engine)
-    builder = FingerBuilder.of(task)
-    chosen = resolve_design(task, design, run, builder)
+    task, builder, chosen = resolve_task_and_design(task, design, run, overrides, engine)
     trials = sweep_trial_set_from_offsets(trials_real.offsets_by_axis())
     outcome, database = simulated_sweep(
         task,

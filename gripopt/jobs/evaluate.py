@@ -12,15 +12,14 @@ from typing import Any
 
 from gripopt.common.units import format_si
 from gripopt.jobs._base import (
-    JobError,
     JobResult,
     ProgressCounter,
+    check_buildable,
     check_trial_options,
     check_writable,
     checked_output_file,
     forwarded,
-    resolve_design,
-    resolve_task,
+    resolve_task_and_design,
     shared_parameters,
     warn_limits,
     write_or_rescue,
@@ -201,8 +200,7 @@ def evaluate(
         ``best.yaml`` path, a mapping of values (SI: m, rad), ``"best"`` (the latest
         finished run's best) or None (the task's design; stage 1's (B*, t*) for an SMS
         family).
-    run : path, optional
-        A run directory whose best design to evaluate.
+    {run}
     trials : int, optional
         Perturbed trials per part variant (default the task's ``evaluation.n_trials``).
     seed : int, optional
@@ -233,18 +231,13 @@ def evaluate(
     >>> result.objective, result.evaluation.counts
     """
     from gripopt.evaluation.evaluator import Evaluator
-    from gripopt.evaluation.fingers import FingerBuilder
     from gripopt.evidence.baselines import baseline_rows, variant_names
 
     check_trial_options(trials, seed)
     json_path = checked_output_file(json, "--json")
     csv_path = checked_output_file(trials_csv, "--trials-csv")
-    task = resolve_task(task, overrides, engine)
-    builder = FingerBuilder.of(task)
-    chosen = resolve_design(task, design, run, builder)
-    problem = builder.build_problem(chosen)
-    if problem is not None:
-        raise JobError(f"{task.source}: the {chosen.family} design {chosen.describe()}: {problem}")
+    task, builder, chosen = resolve_task_and_design(task, design, run, overrides, engine)
+    check_buildable(task, builder, chosen)
     start = time.perf_counter()
     with (workers or WorkerOptions()).executor() as executor:
         evaluator = Evaluator(

@@ -10,10 +10,10 @@ from typing import Any
 from gripopt.jobs._base import (
     JobError,
     JobResult,
+    check_buildable,
     check_units,
     check_writable,
-    resolve_design,
-    resolve_task,
+    resolve_task_and_design,
     shared_parameters,
 )
 
@@ -77,8 +77,7 @@ def export(
     ----------
     {task}
     {design}
-    run : path, optional
-        A run directory whose best design to export.
+    {run}
     out : path, optional
         Directory for ``left.stl``, ``right.stl`` (and an insert for SMS fingers) and
         ``gripper.urdf``; nothing is written without it.
@@ -93,17 +92,12 @@ def export(
     >>> fingers = gripopt.export("tasks/magnet.yaml", design="d=5mm,w=0mm", out="fingers")
     >>> fingers.volume  # m³
     """
-    from gripopt.evaluation.fingers import FingerBuilder
 
     check_units(units)
     if out is not None:
         check_writable(Path(out))
-    task = resolve_task(task, overrides)
-    builder = FingerBuilder.of(task)
-    chosen = resolve_design(task, design, run, builder)
-    problem = builder.build_problem(chosen)
-    if problem is not None:
-        raise JobError(f"{task.source}: the {chosen.family} design {chosen.describe()}: {problem}")
+    task, builder, chosen = resolve_task_and_design(task, design, run, overrides)
+    check_buildable(task, builder, chosen)
     result = ExportResult(task, chosen, builder.geometry(chosen), units)
     if out is None:
         return result

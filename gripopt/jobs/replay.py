@@ -15,8 +15,7 @@ from gripopt.jobs._base import (
     check_trial_options,
     check_writable,
     checked_output_file,
-    resolve_design,
-    resolve_task,
+    resolve_task_and_design,
     shared_parameters,
 )
 
@@ -142,8 +141,7 @@ def replay(
     design : Design, str, mapping or None
         As for :func:`gripopt.evaluate`: ``"d=1mm,w=2.4mm"``, a ``best.yaml``, a mapping
         of SI values (m, rad), ``"best"`` or None (the task's design).
-    run : path, optional
-        A run directory whose best design to replay.
+    {run}
     trials : int, optional
         Perturbed trials per variant of the trial set (as for evaluate).
     seed : int, optional
@@ -168,7 +166,6 @@ def replay(
     >>> replayed.status, replayed.n_frames
     """
     from gripopt.evaluation.evaluator import Evaluator
-    from gripopt.evaluation.fingers import FingerBuilder
     from gripopt.evaluation.parallel import Executor
     from gripopt.report.animation import captioned
     from gripopt.sim import render_trial
@@ -179,9 +176,7 @@ def replay(
     option_value("--trial", trial, integer(0, 0))
     if out is not None:
         _checked_out(out)
-    task = resolve_task(task, overrides)
-    builder = FingerBuilder.of(task)
-    chosen = resolve_design(task, design, run, builder)
+    task, builder, chosen = resolve_task_and_design(task, design, run, overrides)
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor, n_trials=trials, seed=seed, fingers=builder)
         specs = evaluator.specs(chosen)

@@ -15,8 +15,7 @@ from gripopt.jobs._base import (
     ProgressCounter,
     check_writable,
     forwarded,
-    resolve_design,
-    resolve_task,
+    resolve_task_and_design,
     shared_parameters,
 )
 from gripopt.jobs._store import store_root, with_files_written
@@ -169,8 +168,7 @@ def sweep(
     ----------
     {task}
     {design}
-    run : path, optional
-        A run directory whose best design to sweep.
+    {run}
     axes : str or sequence of str, optional
         Axes to sweep, e.g. ``"y,z,Rx"`` or ``["y", "z", "Rx"]``; default the axes the
         task's uncertainty perturbs.
@@ -202,13 +200,10 @@ def sweep(
     ...                        steps="1mm,3deg", out="sweep")
     >>> result.tables()["sweep"][0]  # offsets in m or rad
     """
-    from gripopt.evaluation.fingers import FingerBuilder
     from gripopt.evidence import sweeps as evidence
     from gripopt.evidence.sweep_sets import sweep_trial_set
 
-    task = resolve_task(task, overrides, engine)
-    builder = FingerBuilder.of(task)
-    chosen = resolve_design(task, design, run, builder)
+    task, builder, chosen = resolve_task_and_design(task, design, run, overrides, engine)
     if axes is not None and not isinstance(axes, str):
         axes = ",".join(axes)
     axes = evidence.sweep_axes(axes or evidence.uncertain_axes(task))
