@@ -12,14 +12,15 @@ from typing import Any
 
 from gripopt.common.units import format_si
 from gripopt.jobs._base import (
-    JobError,
     JobResult,
     ProgressCounter,
+    check_buildable,
     check_trial_options,
     check_writable,
     checked_output_file,
-    resolve_design,
-    resolve_task,
+    forwarded,
+    resolve_task_and_design,
+    shared_parameters,
     warn_limits,
     write_or_rescue,
 )
@@ -61,15 +62,9 @@ class EvaluationResult(JobResult):
     variant_rows: tuple = ()  # BaselineRow per part variant, when the task has variants
     variant_names: tuple[str, ...] = ()
 
-    @property
-    def design(self):
-        """The evaluated :class:`~gripopt.task.Design`."""
-        return self.evaluation.design
+    design = forwarded("evaluation.design", "The evaluated :class:`~gripopt.task.Design`.")
 
-    @property
-    def objective(self) -> float:
-        """The objective f, in [0, 1]."""
-        return float(self.evaluation.objective)
+    objective = forwarded("evaluation.objective", "The objective f, in [0, 1].", float)
 
     @property
     def indices(self) -> dict[str, float]:
@@ -179,6 +174,7 @@ class EvaluationResult(JobResult):
         return {"indices": indices, "trials": trials}
 
 
+@shared_parameters
 def evaluate(
     task,
     design=None,
@@ -198,31 +194,27 @@ def evaluate(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
+    {task}
     design : Design, str, mapping or None
         ``"d=1mm,w=2.4mm"`` (lengths in any unit string, angles in "deg" or "rad"), a
         ``best.yaml`` path, a mapping of values (SI: m, rad), ``"best"`` (the latest
         finished run's best) or None (the task's design; stage 1's (B*, t*) for an SMS
         family).
-    run : path, optional
-        A run directory whose best design to evaluate.
+    {run}
     trials : int, optional
         Perturbed trials per part variant (default the task's ``evaluation.n_trials``).
     seed : int, optional
         Seed of the trial set (default the task's ``evaluation.seed``).
     robustness : bool
         Also compute R (a second trial set at larger perturbations).
-    engine : {"pybullet", "mujoco"}, optional
-        Physics engine of the trials (default the task's ``evaluation.engine``).
+    {engine}
     overrides : sequence of str
         Task field overrides, e.g. ``["gripper.max_force=5 N"]``.
     json : path, optional
         Also write the evaluation (every figure and trial) as JSON; checked before the work.
     trials_csv : path, optional
         Also write one row per trial (SI units: m, rad); checked before the work.
-    workers : WorkerOptions, optional
-        Where the trials run: worker processes, backend (default one process per core).
+    {workers}
     progress : callable, optional
         ``progress("trials", done, total)`` as trials finish.
 
@@ -239,18 +231,13 @@ def evaluate(
     >>> result.objective, result.evaluation.counts
     """
     from gripopt.evaluation.evaluator import Evaluator
-    from gripopt.evaluation.fingers import FingerBuilder
     from gripopt.evidence.baselines import baseline_rows, variant_names
 
     check_trial_options(trials, seed)
     json_path = checked_output_file(json, "--json")
     csv_path = checked_output_file(trials_csv, "--trials-csv")
-    task = resolve_task(task, overrides, engine)
-    builder = FingerBuilder.of(task)
-    chosen = resolve_design(task, design, run, builder)
-    problem = builder.build_problem(chosen)
-    if problem is not None:
-        raise JobError(f"{task.source}: the {chosen.family} design {chosen.describe()}: {problem}")
+    task, builder, chosen = resolve_task_and_design(task, design, run, overrides, engine)
+    check_buildable(task, builder, chosen)
     start = time.perf_counter()
     with (workers or WorkerOptions()).executor() as executor:
         evaluator = Evaluator(

@@ -10,10 +10,11 @@ from typing import Any
 from gripopt.jobs._base import (
     JobError,
     JobResult,
+    check_buildable,
     check_units,
     check_writable,
-    resolve_design,
-    resolve_task,
+    resolve_task_and_design,
+    shared_parameters,
 )
 
 
@@ -60,6 +61,7 @@ class ExportResult(JobResult):
         return "\n".join([*lines, *(str(path) for path in self.files)])
 
 
+@shared_parameters
 def export(
     task,
     design=None,
@@ -73,14 +75,9 @@ def export(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
-    design : Design, str, mapping or None
-        ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
-        latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
-        an SMS family).
-    run : path, optional
-        A run directory whose best design to export.
+    {task}
+    {design}
+    {run}
     out : path, optional
         Directory for ``left.stl``, ``right.stl`` (and an insert for SMS fingers) and
         ``gripper.urdf``; nothing is written without it.
@@ -95,17 +92,12 @@ def export(
     >>> fingers = gripopt.export("tasks/magnet.yaml", design="d=5mm,w=0mm", out="fingers")
     >>> fingers.volume  # m³
     """
-    from gripopt.evaluation.fingers import FingerBuilder
 
     check_units(units)
     if out is not None:
         check_writable(Path(out))
-    task = resolve_task(task, overrides)
-    builder = FingerBuilder.of(task)
-    chosen = resolve_design(task, design, run, builder)
-    problem = builder.build_problem(chosen)
-    if problem is not None:
-        raise JobError(f"{task.source}: the {chosen.family} design {chosen.describe()}: {problem}")
+    task, builder, chosen = resolve_task_and_design(task, design, run, overrides)
+    check_buildable(task, builder, chosen)
     result = ExportResult(task, chosen, builder.geometry(chosen), units)
     if out is None:
         return result

@@ -14,8 +14,9 @@ from gripopt.jobs._base import (
     JobResult,
     ProgressCounter,
     check_writable,
-    resolve_design,
-    resolve_task,
+    forwarded,
+    resolve_task_and_design,
+    shared_parameters,
 )
 from gripopt.jobs._store import store_root, with_files_written
 from gripopt.jobs._workers import WorkerOptions
@@ -84,10 +85,10 @@ class SweepResult(JobResult):
     store: Path
     files: tuple[Path, ...] = ()
 
-    @property
-    def trials(self):
-        """The sweep trial set (:class:`~gripopt.evidence.sweep_sets.SweepTrialSet`)."""
-        return self.outcome.trials
+    trials = forwarded(
+        "outcome.trials",
+        "The sweep trial set (:class:`~gripopt.evidence.sweep_sets.SweepTrialSet`).",
+    )
 
     @property
     def table(self):
@@ -95,10 +96,9 @@ class SweepResult(JobResult):
         (:class:`~gripopt.evidence.outcomes.SweepTable`, offsets in m or rad)."""
         return self.outcome.table
 
-    @property
-    def n_simulated(self) -> int:
-        """Trials simulated now (0 when the store had the sweep)."""
-        return self.outcome.n_simulated
+    n_simulated = forwarded(
+        "outcome.n_simulated", "Trials simulated now (0 when the store had the sweep)."
+    )
 
     def sweep_png(self) -> bytes:
         """``plots/sweep.png``: success / misaligned / failure stacked per offset."""
@@ -145,6 +145,7 @@ def _axis_text(values, what: str) -> str | None:
     raise JobError(f"{what}: give text such as 'z=2mm,Rx=5deg' or a mapping of axis values")
 
 
+@shared_parameters
 def sweep(
     task,
     design=None,
@@ -165,14 +166,9 @@ def sweep(
 
     Parameters
     ----------
-    task : Task or path
-        The task, or its YAML file.
-    design : Design, str, mapping or None
-        ``"d=1mm,w=2.4mm"``, a ``best.yaml`` path, a mapping of values, ``"best"`` (the
-        latest finished run's best) or None (the task's design; stage 1's (B*, t*) for
-        an SMS family).
-    run : path, optional
-        A run directory whose best design to sweep.
+    {task}
+    {design}
+    {run}
     axes : str or sequence of str, optional
         Axes to sweep, e.g. ``"y,z,Rx"`` or ``["y", "z", "Rx"]``; default the axes the
         task's uncertainty perturbs.
@@ -182,17 +178,14 @@ def sweep(
         Default twice the task's uncertainty bound.
     steps : str or mapping, optional
         Offset step, the same forms as ``ranges``; default a fifth of the range.
-    out : path, optional
-        Output directory; nothing is written without it.
+    {out}
     store : path, optional
         Store root (a directory or a database file); default the task's output. A sweep
         already in the store is not simulated again.
     overrides : sequence of str
         Task field overrides, e.g. ``["evaluation.hold_time=0.05 s"]``.
-    engine : {"pybullet", "mujoco"}, optional
-        Physics engine of the trials (default the task's ``evaluation.engine``).
-    workers : WorkerOptions, optional
-        Where the trials run: worker processes, backend (default one process per core).
+    {engine}
+    {workers}
     progress : callable, optional
         ``progress(what, done, total)`` as the trials are simulated.
 
@@ -207,13 +200,10 @@ def sweep(
     ...                        steps="1mm,3deg", out="sweep")
     >>> result.tables()["sweep"][0]  # offsets in m or rad
     """
-    from gripopt.evaluation.fingers import FingerBuilder
     from gripopt.evidence import sweeps as evidence
     from gripopt.evidence.sweep_sets import sweep_trial_set
 
-    task = resolve_task(task, overrides, engine)
-    builder = FingerBuilder.of(task)
-    chosen = resolve_design(task, design, run, builder)
+    task, builder, chosen = resolve_task_and_design(task, design, run, overrides, engine)
     if axes is not None and not isinstance(axes, str):
         axes = ",".join(axes)
     axes = evidence.sweep_axes(axes or evidence.uncertain_axes(task))
