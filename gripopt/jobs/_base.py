@@ -352,6 +352,8 @@ SHARED_PARAMETERS = {
 def shared_parameters(job):
     """Fill the ``{name}`` lines of ``job``'s docstring with :data:`SHARED_PARAMETERS`,
     at the line's indentation; returns ``job`` itself (a decorator)."""
+    if job.__doc__ is None:  # python -OO strips docstrings
+        return job
     lines = []
     for line in job.__doc__.splitlines():
         name = line.strip()
