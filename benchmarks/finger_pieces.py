@@ -3,7 +3,7 @@
 For stage 1's design (B*, t*) of each bundled part-shaped task, and of any task given
 with ``--task`` (a part from elsewhere), builds the fingers and prints per side the
 number of exact pieces and the pybullet links they take (a finger has
-``gripopt.sim.world.MAX_FINGER_LINKS``; more pieces share links as compounds), and the
+``gripopt.sim.bodies.MAX_FINGER_LINKS``; more pieces share links as compounds), and the
 pair's build time; ``--B`` builds at another width (t stays t*). With ``--coacd`` it also
 decomposes the same body with CoACD (uncached) and prints its time, its pieces and how
 far their surface stands proud of the body (docs/decisions.md, "Exact pieces of

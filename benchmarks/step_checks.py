@@ -21,7 +21,7 @@ from pathlib import Path
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.sim import trial, world
+from gripopt.sim import bodies, trial, world
 from gripopt.sim._quiet_import import pybullet
 from gripopt.task import load_task
 
@@ -50,9 +50,9 @@ def _reads(c: int, part: int, gripper: int) -> dict:
         ),
         "TCP pose": (
             lambda: pybullet.getLinkState(
-                gripper, world.TCP_LINK, computeForwardKinematics=1, physicsClientId=c
+                gripper, bodies.TCP_LINK, computeForwardKinematics=1, physicsClientId=c
             ),
-            lambda: pybullet.getLinkState(gripper, world.TCP_LINK, 0, 1, c),
+            lambda: pybullet.getLinkState(gripper, bodies.TCP_LINK, 0, 1, c),
         ),
     }
 

@@ -1,5 +1,6 @@
-"""The ``gripopt`` command: one module per command, each with ``add(subparsers)`` and
-``run(args) -> int``, over the job functions of :mod:`gripopt.jobs`.
+"""The ``gripopt`` command: one module per command, each adding its parser with a
+``run`` (a :class:`~gripopt.cli._job.Job`, or a function ``run(args) -> int`` where the
+command does more than call its job), over the job functions of :mod:`gripopt.jobs`.
 
 The CLI is the only part of gripopt that prints. User errors print one clear message and
 exit 2 without a traceback (``--debug`` shows it).

@@ -72,7 +72,15 @@ class Job:
         return getattr(importlib.import_module(module), name)
 
     def __call__(self, args) -> int:
+        job = self.load()
+        # The positional dests are the job's first parameters, in order: a job whose
+        # signature moved them would otherwise take one argument for another.
+        first = list(inspect.signature(job).parameters)[: len(self.positional)]
+        if [self.dests.get(name, name) for name in first] != list(self.positional):
+            raise TypeError(
+                f"{self.target} takes {first} first, not the command's {self.positional}"
+            )
         positional = [getattr(args, dest) for dest in self.positional]
-        result = self.call(self.load(), args, *positional, dests=self.dests)
+        result = self.call(job, args, *positional, dests=self.dests)
         print(result.summary())
         return 0 if self.finish is None else self.finish(args, result)

@@ -5,7 +5,8 @@ f computed, the inputs of f's bootstrap interval, and why a design scores f = 0.
 :class:`TrialScoring` holds this half of :class:`~gripopt.evaluation.evaluator.Evaluator`
 (which inherits it): the evaluator prepares and simulates the trials, these methods score
 them. They read the evaluator's ``task``, ``parts``, ``grasp``, ``trials``,
-``robustness_trials``, ``weights``, ``seed``, ``fingers``, ``geometry()`` and ``key()``.
+``robustness_trials``, ``weights``, ``seed``, ``fingers``, ``n_approach_poses``,
+``geometry()`` and ``key()``.
 """
 
 from __future__ import annotations

@@ -45,7 +45,7 @@ CONVEX_SHELL_TOLERANCE = 1e-12
 
 #: The most convex shells a part is simulated on as they are: pybullet's 127 links of a
 #: body beyond its base carry all but the first, and the support hull
-#: (``gripopt.sim.world.build_object``). A part of more goes to CoACD.
+#: (``gripopt.sim.bodies.build_object``). A part of more goes to CoACD.
 MAX_SHELL_PIECES = 127
 
 

@@ -359,6 +359,11 @@ def shared_parameters(job):
         name = line.strip()
         if name.startswith("{") and name.endswith("}"):
             indent = line[: len(line) - len(line.lstrip())]
+            if name[1:-1] not in SHARED_PARAMETERS:
+                raise KeyError(
+                    f"{job.__qualname__}'s docstring names {name}, which is none of "
+                    f"SHARED_PARAMETERS: {', '.join(SHARED_PARAMETERS)}"
+                )
             lines += [indent + text for text in SHARED_PARAMETERS[name[1:-1]].splitlines()]
         else:
             lines.append(line)

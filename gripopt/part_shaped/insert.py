@@ -287,7 +287,7 @@ def sms_fingers(
         Nominal part in the TCP frame at the grasp pose, m; watertight.
     envelope : trimesh.Trimesh
         SMS envelope in the TCP frame (union of the part, its variants and its posed
-        copies, `gripopt.part_shaped.stage1.sms_envelope`), m; watertight.
+        copies, `gripopt.part_shaped.envelope.sms_envelope`), m; watertight.
     B : float, m
         Finger width along y (B* of §3.3).
     t : float, m

@@ -444,10 +444,10 @@ def envelope_data(
     ----------
     nominal : trimesh.Trimesh, m
         TCP frame (docs/concepts.md), as given to
-        :func:`~gripopt.part_shaped.stage1.worst_case_mesh`.
+        :func:`~gripopt.part_shaped.envelope.worst_case_mesh`.
     variants : sequence of trimesh.Trimesh, m
     envelope : trimesh.Trimesh, m
-        From :func:`gripopt.part_shaped.stage1.sms_envelope`.
+        From :func:`gripopt.part_shaped.envelope.sms_envelope`.
     max_faces : int, default 4000
         Most faces drawn per mesh (≥ 1).
     section_y : float, m, default 0

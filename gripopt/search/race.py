@@ -566,11 +566,14 @@ def _race_round(
             else:
                 outcome = "finalist" if is_last else "advanced"
                 kept.append(point)
-            steps.append(_fate(name, n_trials, point, _interval(array), difference, outcome))
+            steps.append(
+                _fate(name, n_trials, point, _interval(array), difference, outcome=outcome)
+            )
         for point in ranked[n_keep:]:
             steps.append(_fate(name, n_trials, point, outcome="dropped: not in the best third"))
         for point in alive:
             if point.objective == 0 and point is not leader:
+                # recorded as 0.0, whatever the sign of a zero f
                 steps.append(
                     RaceStep(name, n_trials, point.index, 0.0, None, None, "dropped: f = 0")
                 )
@@ -585,7 +588,8 @@ def _fate(
     point: Point,
     interval: tuple[float, float] | None = None,
     difference: tuple[float, float] | None = None,
-    outcome: str = "",
+    *,
+    outcome: str,
 ) -> RaceStep:
     """The race figure's record of ``point`` at a step of round ``name``."""
     return RaceStep(name, n_trials, point.index, point.objective, interval, difference, outcome)

@@ -30,7 +30,8 @@ from collections.abc import Iterator, Sequence
 import mujoco
 import numpy as np
 
-from gripopt.sim.mujoco_world import FINGER_CONDIM, WXYZ_FROM_XYZW, model_xml
+from gripopt.sim import mujoco_world
+from gripopt.sim.mujoco_world import WXYZ_FROM_XYZW, model_xml
 from gripopt.sim.protocol import (
     CONTACT_DISTANCE,
     INTERFERENCE_TOLERANCE,
@@ -330,7 +331,9 @@ class _Trial(ProtocolTrial):
         # The weld is the static friction. The contacts' sliding friction would close a
         # loop of internal forces with it that pushes the fingers open until they bounce
         # off the part (benchmarks/stick_state.py), so a stuck part's contacts only press.
-        self.model.geom_condim[self._finger_geoms] = STUCK_CONDIM if is_stuck else FINGER_CONDIM
+        self.model.geom_condim[self._finger_geoms] = (
+            STUCK_CONDIM if is_stuck else mujoco_world.FINGER_CONDIM
+        )
         self._stuck = is_stuck
 
     @property

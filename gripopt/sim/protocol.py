@@ -66,12 +66,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from gripopt.common.poses import rotation_angle_between
-from gripopt.sim.spec import (  # noqa: F401 (re-exported: the engines' interface)
-    STATUSES,
-    Shape,
-    TrialResult,
-    TrialSpec,
-)
+from gripopt.sim.spec import TrialResult, TrialSpec
 
 INTERFERENCE_TOLERANCE = 2.0e-4
 """m, penetration of the open fingers into object or support that is not interference."""

@@ -12,7 +12,9 @@ import math
 import numpy as np
 
 from gripopt.sim import bodies, world
-from gripopt.sim.trial import TrialSpec, simulate, trial_duration
+from gripopt.sim.protocol import trial_duration
+from gripopt.sim.spec import TrialSpec
+from gripopt.sim.trial import simulate
 
 # Both cameras look at the TCP and follow it through the lift and the motion sequence;
 # directions of the eye from the TCP (scaled by the camera distance) and the up vector

@@ -23,18 +23,6 @@ import numpy as np
 
 from gripopt.sim._quiet_import import pybullet
 
-# The bodies' names that code outside gripopt.sim reads here (tests, benchmarks and docs
-# name ``world.build_object``, ``world.TCP_LINK``, ...): re-exported.
-from gripopt.sim.bodies import (  # noqa: F401
-    LIFT_JOINT,
-    MAX_FINGER_LINKS,
-    MOTION_JOINT,
-    TCP_LINK,
-    TCP_ORIENTATION,
-    build_gripper,
-    build_object,
-)
-
 GRAVITY = 9.81
 """m/s^2, magnitude of gravity along world -z."""
 

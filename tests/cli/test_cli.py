@@ -54,6 +54,8 @@ def test_every_option_of_a_declared_command_reaches_its_job():
         job = subparser.get_default("run")
         if not isinstance(job, Job):
             continue  # a command of its own (optimize, crosscheck, bench)
+        # the CLI names its jobs as strings: only jobs, as the layers allow
+        assert job.target.startswith("gripopt.jobs."), (name, job.target)
         parameters = set(inspect.signature(job.load()).parameters)
         dests = {**SHARED_DESTS, **job.dests}
         assert set(job.dests) <= parameters, name

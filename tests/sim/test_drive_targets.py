@@ -10,13 +10,13 @@ says something.
 
 from __future__ import annotations
 
-from gripopt.sim import trial, world
+from gripopt.sim import bodies, trial, world
 from tests.sim.test_solved_contacts import _fields, _trapezoid_specs
 from tests.sim.test_trial import box_spec
 
 
 def _drives_every_step(self, axis: str, speed: float) -> None:
-    joint = world.LIFT_JOINT if axis == "lift" else world.MOTION_JOINT
+    joint = bodies.LIFT_JOINT if axis == "lift" else bodies.MOTION_JOINT
     world.drive(self.client, self.gripper.body, (joint,), speed, world.CARRIAGE_FORCE)
 
 

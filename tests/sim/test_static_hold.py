@@ -25,7 +25,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from gripopt.evaluation.contact import contact_model, curvature_radius
-from gripopt.sim import Shape, TrialSpec, run_trial, world
+from gripopt.sim import Shape, TrialSpec, bodies, run_trial, world
 from gripopt.sim._quiet_import import pybullet
 from tests.sim.test_trial import FLAT, v_slot
 
@@ -246,10 +246,12 @@ def spin_of_clamped_sphere(torque: float, spinning_friction: float) -> float:
     with world.connect() as client:
         world.configure_engine(client, 1e-3, 50)
         pose = world.compose(
-            world.Pose((0, 0, 0), world.TCP_ORIENTATION), world.Pose((0, 0, 0), (0, 0, 0, 1))
+            world.Pose((0, 0, 0), bodies.TCP_ORIENTATION), world.Pose((0, 0, 0), (0, 0, 0, 1))
         )
-        part = world.build_object(client, "sphere", shape.dimensions, (), mass, inertia, pose, 1e-4)
-        gripper = world.build_gripper(client, FLAT, 0.012, 1e-4)
+        part = bodies.build_object(
+            client, "sphere", shape.dimensions, (), mass, inertia, pose, 1e-4
+        )
+        gripper = bodies.build_gripper(client, FLAT, 0.012, 1e-4)
         links = [*gripper.finger_links[0], *gripper.finger_links[1]]
         world.set_friction(client, gripper.body, links, MU)
         world.set_spinning_friction(client, gripper.body, links, spinning_friction)

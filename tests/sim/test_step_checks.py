@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pybullet
 
-from gripopt.sim import trial, world
+from gripopt.sim import bodies, trial, world
 from tests.sim.test_solved_contacts import _fields, _trapezoid_specs
 from tests.sim.test_trial import FRICTION_LIMIT, box_spec
 
@@ -45,7 +45,7 @@ def _plain_check(self) -> None:
 
 def _plain_tcp(self) -> world.Pose:
     state = pybullet.getLinkState(
-        self.gripper.body, world.TCP_LINK, computeForwardKinematics=1, physicsClientId=self.client
+        self.gripper.body, bodies.TCP_LINK, computeForwardKinematics=1, physicsClientId=self.client
     )
     return world.Pose(state[4], state[5])
 
@@ -59,7 +59,7 @@ def _plain_is_at_rest(self) -> bool:
     linear, angular = pybullet.getBaseVelocity(self.object, physicsClientId=self.client)
     state = pybullet.getLinkState(
         self.gripper.body,
-        world.TCP_LINK,
+        bodies.TCP_LINK,
         computeLinkVelocity=1,
         computeForwardKinematics=1,
         physicsClientId=self.client,

@@ -15,7 +15,16 @@ import pybullet
 import pytest
 from scipy.optimize import brentq
 
-from gripopt.sim import ENGINES, Shape, TrialSpec, render_trial, run_trial, run_trials, world
+from gripopt.sim import (
+    ENGINES,
+    Shape,
+    TrialSpec,
+    bodies,
+    render_trial,
+    run_trial,
+    run_trials,
+    world,
+)
 from gripopt.sim.protocol import friction_slip
 
 G = 9.81
@@ -349,10 +358,10 @@ def test_known_gap_between_finger_link_and_box_stays_that_gap():
     gap = 0.002
     with world.connect() as client:
         world.configure_engine(client, 1e-3, 50)
-        gripper = world.build_gripper(client, FLAT, 0.02, 1e-4)
+        gripper = bodies.build_gripper(client, FLAT, 0.02, 1e-4)
         # Cube face 2 mm in front of the left inner face at x_tcp = -0.02.
-        pose = world.Pose((-0.02 + gap + 0.01, 0.0, 0.0), world.TCP_ORIENTATION)
-        cube = world.build_object(
+        pose = world.Pose((-0.02 + gap + 0.01, 0.0, 0.0), bodies.TCP_ORIENTATION)
+        cube = bodies.build_object(
             client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6), pose, 1e-4
         )
         assert world.collision_margin(client, gripper.body, 2) == pytest.approx(1e-4)
@@ -373,12 +382,12 @@ def test_a_finger_of_more_pieces_than_links_groups_them_into_compound_links():
     gap, n = 0.002, 150
     with world.connect() as client:
         world.configure_engine(client, 1e-3, 50)
-        gripper = world.build_gripper(client, _sliced(n), 0.02, 1e-4)
+        gripper = bodies.build_gripper(client, _sliced(n), 0.02, 1e-4)
         left, right = gripper.finger_links
-        assert len(left) == len(right) == world.MAX_FINGER_LINKS
+        assert len(left) == len(right) == bodies.MAX_FINGER_LINKS
         assert (
             pybullet.getNumJoints(gripper.body, physicsClientId=client)
-            == 2 + 2 * world.MAX_FINGER_LINKS
+            == 2 + 2 * bodies.MAX_FINGER_LINKS
         )
         children = sum(
             len(pybullet.getCollisionShapeData(gripper.body, link, physicsClientId=client))
@@ -388,9 +397,9 @@ def test_a_finger_of_more_pieces_than_links_groups_them_into_compound_links():
         # A 2 cm cube 2 mm in front of the finger's last 30 slabs, up to its tip.
         pose = world.Pose(
             (-0.02 + gap + 0.01, 0.0, -(FINGER_TIP - 0.01)),  # z_tcp = -z
-            world.TCP_ORIENTATION,
+            bodies.TCP_ORIENTATION,
         )
-        cube = world.build_object(
+        cube = bodies.build_object(
             client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6), pose, 1e-4
         )
         points = [

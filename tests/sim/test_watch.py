@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gripopt.sim import ENGINES, mujoco_trial, run_trial
+from gripopt.sim import ENGINES, mujoco_trial, mujoco_world, run_trial
 from gripopt.sim.protocol import PHASES, friction_slip
 from tests.sim.test_solved_contacts import _fields
 from tests.sim.test_trial import FRICTION_LIMIT, box_spec, slip_force
@@ -91,9 +91,9 @@ def test_the_stick_state_shows_and_its_contacts_only_press(monkeypatch):
 
     pressing, engine_result = condims_while_stuck()
     assert pressing == {mujoco_trial.STUCK_CONDIM} == {1}
-    monkeypatch.setattr(mujoco_trial, "STUCK_CONDIM", mujoco_trial.FINGER_CONDIM)
+    monkeypatch.setattr(mujoco_trial, "STUCK_CONDIM", mujoco_world.FINGER_CONDIM)
     sliding, _ = condims_while_stuck()
-    assert sliding == {mujoco_trial.FINGER_CONDIM}
+    assert sliding == {mujoco_world.FINGER_CONDIM}
     # the engine's setting holds the box at 1.03x the force that slides it the drop
     # distance, and slides it about as far as the closed form says (docs/crosscheck.md)
     assert engine_result.status == "held"

@@ -278,7 +278,7 @@ def test_finger_bodies_never_go_to_coacd(tmp_path, monkeypatch):
     from gripopt.jobs.optimize import optimize
 
     monkeypatch.setenv("GRIPOPT_CACHE", str(tmp_path / "cache"))  # no piece cached before
-    monkeypatch.setattr(part, "DECOMPOSITION", "tests.jobs.test_sms:abort_when_deep")
+    monkeypatch.setattr(part, "DECOMPOSITION", "tests.jobs.test_sms_end_to_end:abort_when_deep")
     overrides = [
         *FAST,
         "optimizer.method=coordinate",

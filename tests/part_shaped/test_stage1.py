@@ -1,4 +1,4 @@
-"""Tests of gripopt.part_shaped.stage1: envelope, contact patches, (B, t) selection, sizing."""
+"""Tests of SMS stage 1 (gripopt.part_shaped: envelope, patches, sizing, stage1)."""
 
 from __future__ import annotations
 
