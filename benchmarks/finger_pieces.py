@@ -23,7 +23,7 @@ from pathlib import Path
 import trimesh
 
 from gripopt.evaluation.fingers import FingerBuilder
-from gripopt.sim.world import MAX_FINGER_LINKS
+from gripopt.sim.bodies import MAX_FINGER_LINKS
 from gripopt.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -2,9 +2,7 @@
 their collision shapes and which of their links may collide.
 
 :mod:`gripopt.sim.world` holds the rest of pybullet's world (the client, the engine and
-contact settings, the readings) and re-exports the names of this module that callers
-outside ``gripopt.sim`` read there (``world.build_object``, ``world.MAX_FINGER_LINKS``,
-...).
+contact settings, the readings).
 
 The gripper starts at the world origin, its base in the TCP frame's orientation
 (:data:`TCP_ORIENTATION`; frames: :mod:`gripopt.sim.world`).
