@@ -3,7 +3,7 @@ speed profiles, cruise skipping and the protocol itself (docs/concepts.md).
 
 Every engine (:mod:`gripopt.sim.trial` for pybullet, :mod:`gripopt.sim.mujoco_trial` for
 MuJoCo) takes a :class:`TrialSpec` and returns a :class:`TrialResult` (both in
-:mod:`gripopt.sim.spec`, re-exported here). Its trial class
+:mod:`gripopt.sim.spec`). Its trial class
 derives from :class:`ProtocolTrial`, which runs the phases -- close, settle, lift, motion
 sequence, cruise skipping, hold, classification -- once for both; the engine supplies
 how to step, drive and measure. So only the contact solver differs.

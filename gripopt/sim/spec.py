@@ -3,8 +3,7 @@
 An engine (:mod:`gripopt.sim.trial` for pybullet, :mod:`gripopt.sim.mujoco_trial` for
 MuJoCo) takes a :class:`TrialSpec` -- picklable arrays and numbers, SI units, the
 object's :class:`Shape` among them -- and returns a :class:`TrialResult`; the protocol
-that turns one into the other is :mod:`gripopt.sim.protocol`, which re-exports these
-names.
+that turns one into the other is :mod:`gripopt.sim.protocol`.
 """
 
 from __future__ import annotations
