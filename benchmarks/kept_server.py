@@ -19,13 +19,13 @@ import time
 from dataclasses import replace
 
 import cloudpickle  # joblib's: it sends the workers their tasks
+import pybullet
 from _repository import task_file
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.evidence.crosscheck import slice_designs
 from gripopt.sim import trial, world
-from gripopt.sim._quiet_import import pybullet
 from gripopt.sim.protocol import with_half_step_retry
 from gripopt.task import load_task
 

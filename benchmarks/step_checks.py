@@ -19,10 +19,11 @@ import sys
 import timeit
 from pathlib import Path
 
+import pybullet
+
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
 from gripopt.sim import bodies, trial, world
-from gripopt.sim._quiet_import import pybullet
 from gripopt.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
