@@ -78,6 +78,7 @@ SPEC_SETTINGS = (
     "drop_distance",
     "spinning_friction",
     "skip_cruise",
+    "rest_time",
 )
 
 
@@ -275,6 +276,7 @@ class Evaluator(TrialScoring):
             "motion_acceleration": e.motion_acceleration,
             "hold_time": e.hold_time,
             "skip_cruise": e.skip_cruise,
+            "rest_time": e.rest_time,
             "timestep": e.timestep,
             "solver_iterations": e.solver_iterations,
             "drop_distance": e.drop_distance,

@@ -35,7 +35,7 @@ Protocol and the decisions taken where docs/concepts.md leaves a choice:
    ``motion_acceleration``, then the return at ``motion_acceleration`` both ways --
    then ``hold_time`` at rest. The carry ends early only when the part has slipped more
    than ``drop_distance`` from measurement 1 (lost anyway), or during the hold once the
-   part has been at rest relative to the fingers for :data:`REST_TIME`. **Measurement 2**.
+   part has been at rest relative to the fingers for ``rest_time``. **Measurement 2**.
    With ``skip_cruise`` the constant-speed cruise of each move is cut short once the
    part has settled relative to the fingers (:data:`CRUISE_DRIFT_ANGLE`): at constant
    velocity the gripper frame is inertial, the part's motion relative to the fingers is
@@ -86,8 +86,9 @@ REST_SPEED = 1.0e-3
 REST_ANGULAR_SPEED = 1.0e-2
 """rad/s, see :data:`REST_SPEED`."""
 
-REST_TIME = 0.05
-"""s, the part must stay at rest this long to end the hold early."""
+REST_TIME = TrialSpec.rest_time
+"""s, the default rest window (``TrialSpec.rest_time``): the part must stay at rest this
+long to end the hold early, and a cruise is sampled this often before it is cut short."""
 
 CONTACT_DISTANCE = 1.0e-4
 """m, a finger-part point closer than this (simulated, margin-inflated surfaces) and with a
@@ -273,11 +274,13 @@ def cruise_steps(speeds: np.ndarray) -> tuple[int, int]:
     return int(plateau[0]), int(plateau[-1]) + 1
 
 
-def is_settled(poses: Sequence[np.ndarray], skipped_time: float, cycle: int = 1) -> bool:
+def is_settled(
+    poses: Sequence[np.ndarray], skipped_time: float, cycle: int = 1, rest_time: float = REST_TIME
+) -> bool:
     """Whether ``skipped_time`` s of a cruise may be skipped, the part repeating itself
     every ``cycle`` samples (1: at rest).
 
-    ``poses`` are (7,) object poses in the TCP frame, :data:`REST_TIME` apart, the last
+    ``poses`` are (7,) object poses in the TCP frame, ``rest_time`` apart, the last
     one now; the last three ``cycle`` samples apart are compared. The drift over each of
     their two spans, extrapolated over ``skipped_time``, must stay within
     :data:`CRUISE_DRIFT_POSITION` and :data:`CRUISE_DRIFT_ANGLE`; a longer cycle must
@@ -289,7 +292,7 @@ def is_settled(poses: Sequence[np.ndarray], skipped_time: float, cycle: int = 1)
         return False
     compared = poses[-(2 * cycle + 1) :: cycle]
     spans = list(zip(compared[:-1], compared[1:]))
-    scale = skipped_time / (cycle * REST_TIME)
+    scale = skipped_time / (cycle * rest_time)
     shift_limit = CYCLE_POSITION if cycle > 1 else math.inf  # a cycle must close on itself
     turn_limit = CYCLE_ANGLE if cycle > 1 else math.inf
     shift = max(float(np.linalg.norm(b[:3] - a[:3])) for a, b in spans)
@@ -299,16 +302,20 @@ def is_settled(poses: Sequence[np.ndarray], skipped_time: float, cycle: int = 1)
     return turn * scale <= CRUISE_DRIFT_ANGLE and turn <= turn_limit
 
 
-def settled_cycle(poses: Sequence[np.ndarray], skipped_time: float) -> int:
+def settled_cycle(
+    poses: Sequence[np.ndarray], skipped_time: float, rest_time: float = REST_TIME
+) -> int:
     """The shortest cycle, in samples up to :data:`MAX_CYCLE`, over which the part's pose
     repeats itself (:func:`is_settled`); 0 if none does."""
     for cycle in range(1, MAX_CYCLE + 1):
-        if is_settled(poses, skipped_time, cycle):
+        if is_settled(poses, skipped_time, cycle, rest_time):
             return cycle
     return 0
 
 
-def jitters_in_place(poses: Sequence[np.ndarray], skipped_time: float) -> bool:
+def jitters_in_place(
+    poses: Sequence[np.ndarray], skipped_time: float, rest_time: float = REST_TIME
+) -> bool:
     """Whether the part jitters about a fixed pose, so that ``skipped_time`` s of a
     cruise may be skipped although it neither rests nor cycles.
 
@@ -330,7 +337,7 @@ def jitters_in_place(poses: Sequence[np.ndarray], skipped_time: float) -> bool:
     if (rotations.mean().inv() * rotations).magnitude().max() > JITTER_ANGLE:
         return False
     half = JITTER_SAMPLES // 2
-    scale = skipped_time / (half * REST_TIME)
+    scale = skipped_time / (half * rest_time)
     shift = float(np.linalg.norm(positions[half:].mean(axis=0) - positions[:half].mean(axis=0)))
     turn = float((rotations[:half].mean().inv() * rotations[half:].mean()).magnitude())
     return shift * scale <= CRUISE_DRIFT_POSITION and turn * scale <= CRUISE_DRIFT_ANGLE
@@ -587,12 +594,12 @@ class ProtocolTrial:
                 dt,
             )
             profiles += [("motion", out), ("motion", -back)]
-        n_rest = max(1, self._n_steps(REST_TIME))
+        n_rest = max(1, self._n_steps(spec.rest_time))
         watch = self.watch
         for axis, speeds in profiles:
             cruise_start, cruise_end = cruise_steps(speeds)
             targets = speeds.tolist()  # plain floats: read at every step
-            window_poses: list[np.ndarray] = []  # relative poses every REST_TIME of cruise
+            window_poses: list[np.ndarray] = []  # relative poses every rest_time of cruise
             step = 0
             while step < len(targets):
                 self._drive_carriage(axis, targets[step])
@@ -615,8 +622,10 @@ class ProtocolTrial:
                     # steady cycle, whole cycles.
                     window_poses.append(self._object_in_tcp())
                     skipped_time = (cruise_end - step) * dt
-                    cycle = settled_cycle(window_poses, skipped_time)
-                    if cycle == 1 or (not cycle and jitters_in_place(window_poses, skipped_time)):
+                    cycle = settled_cycle(window_poses, skipped_time, spec.rest_time)
+                    if cycle == 1 or (
+                        not cycle and jitters_in_place(window_poses, skipped_time, spec.rest_time)
+                    ):
                         step = cruise_end
                     elif cycle:
                         cycle_steps = cycle * n_rest

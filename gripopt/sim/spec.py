@@ -107,6 +107,10 @@ class TrialSpec:
         part has settled relative to the fingers (the frame is inertial during the
         cruise); acceleration and braking are always simulated. Both engines honour it
         (the protocol is theirs in common).
+    rest_time : float, s
+        The protocol's rest window: a cruise is sampled every ``rest_time`` before it is
+        cut short, and the hold ends once the part has rested relative to the fingers
+        this long (:data:`gripopt.sim.protocol.REST_TIME` by default).
     """
 
     finger_hulls: tuple[np.ndarray, ...]
@@ -139,6 +143,7 @@ class TrialSpec:
     right_finger_hulls: tuple[np.ndarray, ...] | None = None
     spinning_friction: float = 0.0
     skip_cruise: bool = True
+    rest_time: float = 0.05
 
 
 @dataclass(frozen=True)

@@ -330,6 +330,15 @@ class Evaluation:
         "cut a constant-speed cruise short once the part rests relative to the fingers "
         "(exact: the gripper frame is inertial there; ramps are always simulated)",
     )
+    rest_time: float = quantity(
+        "time",
+        0.05,
+        0.0,
+        1.0,
+        "rest window: a cruise is sampled this often before it is cut short, and the hold "
+        "ends once the part has rested this long relative to the fingers",
+        lower_open=True,
+    )
     drop_distance: float = quantity(
         "length", 0.01, 0.0, 1.0, "slip relative to the fingers counted as a drop", lower_open=True
     )
