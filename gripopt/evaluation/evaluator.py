@@ -79,6 +79,7 @@ SPEC_SETTINGS = (
     "spinning_friction",
     "skip_cruise",
     "rest_time",
+    "carry_timestep",
 )
 
 
@@ -277,6 +278,7 @@ class Evaluator(TrialScoring):
             "hold_time": e.hold_time,
             "skip_cruise": e.skip_cruise,
             "rest_time": e.rest_time,
+            "carry_timestep": e.carry_timestep,
             "timestep": e.timestep,
             "solver_iterations": e.solver_iterations,
             "drop_distance": e.drop_distance,

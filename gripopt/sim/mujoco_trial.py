@@ -203,6 +203,11 @@ class _Trial(ProtocolTrial):
         self.model.opt.gravity[:] = (0.0, 0.0, -GRAVITY if is_on else 0.0)
         self._update_load()
 
+    def _set_step_time(self, step_time: float) -> None:
+        # Rigid contacts stay as stiff as the step allows: their solref time constants
+        # are below two of the longer steps, and MuJoCo raises them to two (refsafe).
+        self.model.opt.timestep = step_time
+
     def _update_load(self) -> None:
         self._load = (
             self._acceleration["lift"],
@@ -235,7 +240,7 @@ class _Trial(ProtocolTrial):
 
     def _drive_carriage(self, axis: str, speed: float) -> None:
         # The servo reaches a new speed within the step: its acceleration for the stick.
-        acceleration = round((speed - self._carriage_speed[axis]) / self.timestep, 6)
+        acceleration = round((speed - self._carriage_speed[axis]) / self.step_time, 6)
         self._carriage_speed[axis] = speed
         if acceleration != self._acceleration[axis]:
             self._acceleration[axis] = acceleration

@@ -401,10 +401,22 @@ class ProtocolTrial:
     to it sees the phase start, not a step."""
     watch: Watch | None = None
     """The attempt's watcher (:data:`Watch`), set by :meth:`run_attempt`; None = none."""
+    step_time: float
+    """s, the step now: ``timestep`` until the carry, then the carry's (``carry_timestep``)."""
+    carry_timestep: float
+    """s, the carry's step: the spec's ``carry_timestep`` scaled as ``timestep`` is (a
+    retry at half the step halves both); ``timestep`` where the spec sets none."""
+    carry_start: int | None = None
+    """``n_steps`` when the carry's own step took over; None while the step is ``timestep``."""
 
     def __init__(self, spec: TrialSpec, timestep: float) -> None:
         self.spec = spec
-        self.timestep = timestep
+        self.timestep = self.step_time = timestep
+        self.carry_timestep = (
+            timestep
+            if spec.carry_timestep is None
+            else spec.carry_timestep * (timestep / spec.timestep)
+        )
         self.n_steps = 0
         self.max_penetration = 0.0  # m, the deepest finger-object penetration so far
         self.pose_after_close = np.full(7, np.nan)  # measurement 1, NaN until taken
@@ -435,6 +447,10 @@ class ProtocolTrial:
         raise NotImplementedError
 
     def _set_gravity(self, is_on: bool) -> None:
+        raise NotImplementedError
+
+    def _set_step_time(self, step_time: float) -> None:
+        """Step by ``step_time`` (s) from now on (:attr:`step_time` is set by the caller)."""
         raise NotImplementedError
 
     def _drive_carriage(self, axis: str, speed: float) -> None:
@@ -525,10 +541,19 @@ class ProtocolTrial:
             contact_finger=fingers,
             max_penetration=float(self.max_penetration),
             finger_opening=float(opening),
-            sim_time=self.n_steps * self.timestep,
+            sim_time=self.sim_time(),
             n_steps=self.n_steps,
             timestep=self.timestep,
             wall_time=wall_time,
+        )
+
+    def sim_time(self) -> float:
+        """s simulated so far."""
+        if self.carry_start is None:
+            return self.n_steps * self.timestep
+        return (
+            self.carry_start * self.timestep
+            + (self.n_steps - self.carry_start) * self.carry_timestep
         )
 
     def run(self) -> str:
@@ -543,6 +568,10 @@ class ProtocolTrial:
         # Plain floats: the slip check compares against them at every step of the carry.
         self.position_after_close = tuple(self.pose_after_close[:3].tolist())
         self._enter("carry")
+        if self.carry_timestep != self.timestep:
+            # The grasp has settled: the carry may take longer steps (evaluation.carry_timestep).
+            self.step_time, self.carry_start = self.carry_timestep, self.n_steps
+            self._set_step_time(self.carry_timestep)
         carry_status = self._carry()
         self.pose_after_motion = self._object_in_tcp()
         self._enter("end")
@@ -573,7 +602,7 @@ class ProtocolTrial:
     def _carry(self) -> str:
         """Lift, motion sequence, hold; "failure" if the part slipped out on the way."""
         spec = self.spec
-        dt = self.timestep
+        dt = self.step_time
         lift = speed_profile(
             spec.lift_distance, spec.lift_speed, spec.acceleration, spec.acceleration, dt
         )
@@ -645,7 +674,7 @@ class ProtocolTrial:
         return "held"
 
     def _n_steps(self, duration: float) -> int:
-        return max(0, int(round(duration / self.timestep)))
+        return max(0, int(round(duration / self.step_time)))
 
     def _advance(self, duration: float) -> None:
         watch = self.watch

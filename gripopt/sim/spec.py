@@ -111,6 +111,9 @@ class TrialSpec:
         The protocol's rest window: a cruise is sampled every ``rest_time`` before it is
         cut short, and the hold ends once the part has rested relative to the fingers
         this long (:data:`gripopt.sim.protocol.REST_TIME` by default).
+    carry_timestep : float or None, s
+        The step of the carry (lift, motion sequence, hold), once the grasp has settled
+        after the close; None = ``timestep`` throughout.
     """
 
     finger_hulls: tuple[np.ndarray, ...]
@@ -144,6 +147,7 @@ class TrialSpec:
     spinning_friction: float = 0.0
     skip_cruise: bool = True
     rest_time: float = 0.05
+    carry_timestep: float | None = None
 
 
 @dataclass(frozen=True)

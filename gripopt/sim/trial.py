@@ -294,6 +294,15 @@ class _Trial(ProtocolTrial):
     def _set_gravity(self, is_on: bool) -> None:
         world.set_gravity(self.client, is_on)
 
+    def _set_step_time(self, step_time: float) -> None:
+        world.set_timestep(self.client, step_time)
+        # How far apart a contact point is solved scales with the step.
+        distance = solved_contact_distance(self.spec, step_time)
+        finger_links = [*self.gripper.finger_links[0], *self.gripper.finger_links[1]]
+        world.set_solved_contact_distance(self.client, self.gripper.body, finger_links, distance)
+        if self.support is not None:
+            world.set_solved_contact_distance(self.client, self.support, [-1], distance)
+
     def _drive_carriage(self, axis: str, speed: float) -> None:
         if self.carriage_speeds[axis] == speed:
             return  # a motor keeps its target: through a cruise nothing is to be set
@@ -314,7 +323,7 @@ class _Trial(ProtocolTrial):
 
     def _notify(self) -> None:
         if self.on_step is not None:
-            self.on_step(self.client, self.n_steps * self.timestep, self._tcp())
+            self.on_step(self.client, self.sim_time(), self._tcp())
 
     def _check(self) -> None:
         """Raise :class:`InvalidSimulation` when the simulation has left the physical."""

@@ -163,6 +163,11 @@ def configure_engine(client: int, timestep: float, solver_iterations: int) -> No
     set_gravity(client, False)
 
 
+def set_timestep(client: int, timestep: float) -> None:
+    """Step by ``timestep`` (s) from now on; the world's state is kept."""
+    pybullet.setPhysicsEngineParameter(fixedTimeStep=timestep, physicsClientId=client)
+
+
 def set_gravity(client: int, is_on: bool) -> None:
     """Switch gravity (world -z, :data:`GRAVITY`) on or off."""
     pybullet.setGravity(0.0, 0.0, -GRAVITY if is_on else 0.0, physicsClientId=client)

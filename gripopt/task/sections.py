@@ -300,6 +300,15 @@ class Evaluation:
     seed: int = integer(0, 0, 2**32 - 1, "seed of the trial set")
     timestep: float = quantity("time", 1e-3, 1e-5, 1e-2, "simulation step", lower_open=True)
     solver_iterations: int = integer(50, 1, 1000, "constraint solver iterations per step")
+    carry_timestep: float | None = quantity(
+        "time",
+        None,
+        1e-5,
+        1e-2,
+        "simulation step of the carry (lift, motion, hold) once the grasp has settled "
+        "(omitted: timestep)",
+        lower_open=True,
+    )
     engine: str = choice(
         "pybullet",
         ("pybullet", "mujoco"),

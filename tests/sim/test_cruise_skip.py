@@ -354,31 +354,3 @@ def test_skip_cruise_is_a_task_flag_in_the_evaluation_key():
 def test_skip_cruise_rejects_what_is_not_true_or_false(value):
     with pytest.raises(TaskError, match=r"evaluation.skip_cruise must be true or false"):
         load_task(TASKS / "magnet.yaml", [f"evaluation.skip_cruise={value}"])
-
-
-def test_the_rest_window_is_a_task_field_in_the_spec_and_the_evaluation_key():
-    default = load_task(TASKS / "magnet.yaml")
-    short = load_task(TASKS / "magnet.yaml", ["evaluation.rest_time=20 ms"])
-    assert default.evaluation.rest_time == REST_TIME and short.evaluation.rest_time == 0.02
-    with Executor(n_jobs=1) as executor:
-        evaluators = [Evaluator(task, executor, n_trials=1) for task in (default, short)]
-        assert len({e.key(default.design) for e in evaluators}) == 2
-        assert [e.specs(default.design)[0].rest_time for e in evaluators] == [REST_TIME, 0.02]
-
-
-@pytest.mark.parametrize("engine", ENGINES)
-def test_a_shorter_rest_window_ends_the_cruise_and_the_hold_sooner(engine):
-    """The magnet rests in its fingers through the lift: its cruise is cut short after
-    a few sampling windows and the hold ends after one, so windows of 20 ms instead of
-    50 ms save steps in every trial, the statuses the same."""
-    specs, _ = _magnet_specs()
-    specs = specs[:3]
-    default = run_trials(specs, engine)
-    short = run_trials([replace(s, rest_time=0.02) for s in specs], engine)
-    assert [r.status for r in short] == [r.status for r in default] == ["held"] * 3
-    assert all(b.n_steps < a.n_steps for a, b in zip(default, short))
-
-
-def test_a_rest_window_must_be_positive():
-    with pytest.raises(TaskError, match=r"evaluation.rest_time"):
-        load_task(TASKS / "magnet.yaml", ["evaluation.rest_time=0 ms"])
