@@ -80,6 +80,7 @@ SPEC_SETTINGS = (
     "skip_cruise",
     "rest_time",
     "carry_timestep",
+    "approach_gap",
 )
 
 
@@ -279,6 +280,7 @@ class Evaluator(TrialScoring):
             "skip_cruise": e.skip_cruise,
             "rest_time": e.rest_time,
             "carry_timestep": e.carry_timestep,
+            "approach_gap": e.approach_gap,
             "timestep": e.timestep,
             "solver_iterations": e.solver_iterations,
             "drop_distance": e.drop_distance,

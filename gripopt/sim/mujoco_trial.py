@@ -143,6 +143,8 @@ class _Trial(ProtocolTrial):
         self.motion_dof = int(m.jnt_dofadr[joint["motion"]])
         self.finger_dof = int(m.jnt_dofadr[joint["left"]])
         self.finger_qpos = int(m.jnt_qposadr[joint["left"]])
+        self.right_qpos = int(m.jnt_qposadr[joint["right"]])
+        self.right_dof = int(m.jnt_dofadr[joint["right"]])
         self.object_qpos = int(m.jnt_qposadr[joint["object"]])
         self.object_dof = int(m.jnt_dofadr[joint["object"]])
         self.finger_of_geom = {
@@ -237,6 +239,24 @@ class _Trial(ProtocolTrial):
 
     def _finger_speed(self) -> float:
         return float(self.data.qvel[self.finger_dof])
+
+    def _finger_gap(self) -> float | None:
+        reach = float(self.spec.opening)
+        gaps = [
+            mujoco.mj_geomDistance(self.model, self.data, finger, part, reach, None)
+            for finger in self.finger_of_geom
+            for part in self.object_geoms
+        ]
+        gap = min(gaps, default=reach)
+        return None if gap >= reach else float(gap)
+
+    def _advance_fingers(self, distance: float) -> None:
+        # Both finger joints close towards +x of their own frames (model_xml).
+        move = math.copysign(distance, self.spec.closing_speed)
+        for qpos, dof in ((self.finger_qpos, self.finger_dof), (self.right_qpos, self.right_dof)):
+            self.data.qpos[qpos] += move
+            self.data.qvel[dof] = self.spec.closing_speed
+        mujoco.mj_forward(self.model, self.data)
 
     def _drive_carriage(self, axis: str, speed: float) -> None:
         # The servo reaches a new speed within the step: its acceleration for the stick.

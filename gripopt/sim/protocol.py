@@ -446,6 +446,16 @@ class ProtocolTrial:
         """m/s, the left finger's joint speed."""
         raise NotImplementedError
 
+    def _finger_gap(self) -> float | None:
+        """m, the smallest distance between a finger and the part now (true geometry);
+        None when no finger piece is within the stroke of the part."""
+        raise NotImplementedError
+
+    def _advance_fingers(self, distance: float) -> None:
+        """Move both fingers ``distance`` (m) closer to the part at once, keeping their
+        speed."""
+        raise NotImplementedError
+
     def _set_gravity(self, is_on: bool) -> None:
         raise NotImplementedError
 
@@ -494,6 +504,11 @@ class ProtocolTrial:
     def touched_fingers(self) -> set[int]:
         """Fingers (0 left, 1 right) with a contact on the object now."""
         return self._touched_fingers()
+
+    def finger_gap(self) -> float | None:
+        """m, the smallest distance between a finger and the part now (true geometry);
+        None with no finger within the stroke of it."""
+        return self._finger_gap()
 
     def check(self) -> None:
         """Run the blow-up checks that follow every step on the state now (they raise when
@@ -587,6 +602,8 @@ class ProtocolTrial:
         spec = self.spec
         self._start_closing()
         self._enter("close")
+        if spec.approach_gap is not None:
+            self._skip_approach()
         watch = self.watch  # a local: looked up at every step
         n_stall = max(1, self._n_steps(STALL_TIME))
         stall_speed = STALL_SPEED_FRACTION * abs(spec.closing_speed)
@@ -598,6 +615,17 @@ class ProtocolTrial:
             n_slow = n_slow + 1 if abs(self._finger_speed()) <= stall_speed else 0
             if n_slow >= n_stall:
                 return
+
+    def _skip_approach(self) -> None:
+        """Move the fingers over their free approach to ``approach_gap`` from the part,
+        by whole steps of the closing speed (where a step of the close would have them)."""
+        gap = self._finger_gap()
+        if gap is None:
+            return
+        step = abs(self.spec.closing_speed) * self.step_time
+        n_skipped = int((gap - self.spec.approach_gap) // step) if step > 0 else 0
+        if n_skipped > 0:
+            self._advance_fingers(n_skipped * step)
 
     def _carry(self) -> str:
         """Lift, motion sequence, hold; "failure" if the part slipped out on the way."""

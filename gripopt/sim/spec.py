@@ -114,6 +114,10 @@ class TrialSpec:
     carry_timestep : float or None, s
         The step of the carry (lift, motion sequence, hold), once the grasp has settled
         after the close; None = ``timestep`` throughout.
+    approach_gap : float or None, m
+        Where the close starts: the fingers are moved at once, at the closing speed and
+        by whole steps of it, to this distance from the part (true geometry) before the
+        first step; None = the whole free approach from the open fingers is simulated.
     """
 
     finger_hulls: tuple[np.ndarray, ...]
@@ -148,6 +152,7 @@ class TrialSpec:
     skip_cruise: bool = True
     rest_time: float = 0.05
     carry_timestep: float | None = None
+    approach_gap: float | None = None
 
 
 @dataclass(frozen=True)

@@ -291,6 +291,24 @@ class _Trial(ProtocolTrial):
             self.client, self.gripper.body, self.gripper.finger_joints[0]
         ).velocity
 
+    def _finger_gap(self) -> float | None:
+        points = world.closest_points(
+            self.client, self.gripper.body, self.object, self.spec.opening
+        )
+        distances = [p.distance for p in points if p.link_a in self.finger_of_link]
+        if not distances:
+            return None
+        # Reported distances are between margin-inflated shapes; the gap is the true one.
+        return min(distances) + self.spec.collision_margin + self.object_margin
+
+    def _advance_fingers(self, distance: float) -> None:
+        body = self.gripper.body
+        closing = self.spec.closing_speed
+        move = math.copysign(distance, closing)
+        for joint in self.gripper.finger_joints:
+            position = world.joint_state(self.client, body, joint).position
+            world.reset_joint(self.client, body, joint, position + move, closing)
+
     def _set_gravity(self, is_on: bool) -> None:
         world.set_gravity(self.client, is_on)
 

@@ -291,6 +291,11 @@ def _contact(raw: tuple) -> Contact:
     )
 
 
+def reset_joint(client: int, body: int, joint: int, position: float, velocity: float) -> None:
+    """Put ``joint`` of ``body`` at ``position`` moving at ``velocity``, without stepping."""
+    pybullet.resetJointState(body, joint, position, velocity, physicsClientId=client)
+
+
 def joint_state(client: int, body: int, joint: int) -> JointState:
     """Position and velocity of a one-dof joint."""
     position, velocity, _, _ = pybullet.getJointState(body, joint, client)

@@ -309,6 +309,15 @@ class Evaluation:
         "(omitted: timestep)",
         lower_open=True,
     )
+    approach_gap: float | None = quantity(
+        "length",
+        None,
+        0.0,
+        0.1,
+        "the close starts with the fingers moved to this distance from the part "
+        "(omitted: the whole free approach is simulated)",
+        lower_open=True,
+    )
     engine: str = choice(
         "pybullet",
         ("pybullet", "mujoco"),
