@@ -27,6 +27,7 @@ its rows in ``_bench_table.MEASUREMENTS``.
 from __future__ import annotations
 
 import json
+import math
 import os
 import resource
 import subprocess
@@ -42,6 +43,7 @@ import numpy as np
 from _bench_probes import MB, live_children_peaks_kib, seconds_of, shutdown_worker_pool
 from _scenes import (
     FOREIGN_PART,
+    GEAR_TASK,
     PART_SHAPED_TASKS,
     PLANNING_PARTS,
     ROOT,
@@ -89,6 +91,8 @@ class Context:
     search_grids: dict[str, tuple] = field(default_factory=lambda: dict(SEARCH_GRIDS))
     foreign_part: str = FOREIGN_PART
     foreign_part_overrides: tuple[str, ...] = ()
+    # A candidate trial protocol (task overrides) for the protocol stage; () = no stage.
+    protocol_overrides: tuple[str, ...] = ()
     # Per sample, the peak RSS (VmHWM, KiB) of each live worker.
     children_peaks_kib: list[list[int]] = field(default_factory=list)
 
@@ -461,25 +465,32 @@ def _baselines(task: Task, evaluator: Evaluator, store: Store, root: Path):
     )
 
 
-def _stage_engines(ctx: Context) -> dict:
-    """Bare per-trial cost of each engine on the same specs, interleaved, best of the
-    repeats: the magnet's slice middle and the trapezoid's SMS fingers."""
+def _engine_scenes(ctx: Context, overrides: Sequence[str] = ()) -> dict[str, list]:
+    """The specs the engines are timed on: the magnet's slice middle and the trapezoid's
+    SMS fingers at stage 1's (B, t), with ``overrides`` on both tasks."""
     from gripopt.evaluation.fingers import FingerBuilder
 
-    magnet = first_slice_designs(ctx.task)
+    magnet_task = load_task(ctx.task_path, list(overrides)) if overrides else ctx.task
+    magnet = first_slice_designs(magnet_task)
     scenes = {
-        "magnet": Evaluator(ctx.task, Executor(n_jobs=1), n_trials=ctx.n_trials).specs(
+        "magnet": Evaluator(magnet_task, Executor(n_jobs=1), n_trials=ctx.n_trials).specs(
             magnet[len(magnet) // 2]
         )
     }
-    trapezoid = load_task(ROOT / SMS_TASK, list(ctx.part_shaped_overrides))
+    trapezoid = load_task(ROOT / SMS_TASK, [*ctx.part_shaped_overrides, *overrides])
     selection = FingerBuilder(trapezoid).stage.selection
     design = trapezoid.design.with_values({"B": selection.B, "t": selection.t})
     scenes["trapezoid"] = Evaluator(trapezoid, Executor(n_jobs=1)).specs(design)[
         : max(1, min(ENGINE_TRAPEZOID_TRIALS, ctx.n_trials // 2))
     ]
+    return scenes
+
+
+def _stage_engines(ctx: Context) -> dict:
+    """Bare per-trial cost of each engine on the same specs, interleaved, best of the
+    repeats: the magnet's slice middle and the trapezoid's SMS fingers."""
     section = {}
-    for scene, specs in scenes.items():
+    for scene, specs in _engine_scenes(ctx).items():
         times: dict[str, list[float]] = {"pybullet": [], "mujoco": []}
         for _ in range(ctx.repeats):
             for engine in times:
@@ -494,6 +505,53 @@ def _stage_engines(ctx: Context) -> dict:
             "ratio": best["mujoco"] / best["pybullet"],
         }
     return {"engines": section}
+
+
+PROTOCOL_COORDINATE = ("optimizer.method=coordinate",)
+"""The protocol stage's magnet optimization: the coordinate search, whose designs do not
+depend on small changes of f (the auto search's race would choose other designs)."""
+
+
+def _stage_protocol(ctx: Context) -> dict:
+    """Today's trial protocol against a candidate (``protocol_overrides``), in one run:
+    the magnet's optimization (coordinate search), the trapezoid's stage 2 and
+    baselines, and the bevel gear's baselines, end to end into fresh stores (all
+    cores), today's and the candidate's run of each job one after the other; then
+    the steps and the bare cost of a trial on each engine (the engines stage's scenes).
+    Nothing to do without a candidate."""
+    if not ctx.protocol_overrides:
+        return {}
+    jobs = {
+        "magnet_optimization_s": (
+            run_optimization,
+            ctx.task_path,
+            [*ctx.optimization_overrides, *PROTOCOL_COORDINATE],
+        ),
+        "sms_optimization_s": (run_optimization, ROOT / SMS_TASK, list(ctx.part_shaped_overrides)),
+        "sms_baselines_s": (_baselines, ROOT / SMS_TASK, list(ctx.part_shaped_overrides)),
+        "gear_baselines_s": (_baselines, ROOT / GEAR_TASK, list(ctx.part_shaped_overrides)),
+    }
+    modes = {"today": (), "candidate": tuple(ctx.protocol_overrides)}
+    section: dict[str, Any] = {mode: {} for mode in modes}
+    section["overrides"] = list(ctx.protocol_overrides)
+    for name, (job, task_path, overrides) in jobs.items():
+        if name.startswith("gear") and "bevel_gear" not in ctx.part_shaped_tasks:
+            continue  # the tests' shrunk scenes leave the gear out
+        for mode, extra in modes.items():
+            section[mode][name] = _end_to_end(job, task_path, [*overrides, *extra])[0]
+        section.setdefault("ratios", {})[name] = section["candidate"][name] / section["today"][name]
+    for mode, extra in modes.items():
+        scenes = _engine_scenes(ctx, extra)
+        for scene, specs in scenes.items():
+            for engine in ("pybullet", "mujoco"):
+                best, steps = math.inf, 0.0
+                for _ in range(ctx.repeats):
+                    start = time.perf_counter()
+                    results = run_trials(specs, engine)
+                    best = min(best, (time.perf_counter() - start) / len(specs))
+                    steps = float(np.mean([r.n_steps for r in results]))
+                section[mode][f"{scene}_{engine}"] = {"seconds_per_trial": best, "steps": steps}
+    return {"protocol": section}
 
 
 @dataclass(frozen=True)
@@ -527,6 +585,12 @@ STAGES = (
         "search",
         "auto search vs coordinate search and a dense grid",
         _stage_search,
+        needs_optimization=True,
+    ),
+    Stage(
+        "protocol",
+        "today's trial protocol vs a candidate (--protocol), end to end and per trial",
+        _stage_protocol,
         needs_optimization=True,
     ),
 )

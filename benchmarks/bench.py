@@ -74,6 +74,7 @@ def run_bench(
     search_grids: dict[str, tuple] | None = None,
     foreign_part: str = FOREIGN_PART,
     foreign_part_overrides: Sequence[str] = (),
+    protocol_overrides: Sequence[str] = (),
     stages: Sequence[str] | None = None,
 ) -> dict:
     """Measure the figures of docs/performance.md side by side in one run.
@@ -108,6 +109,10 @@ def run_bench(
         The ``pybullet_data`` object whose first evaluation is timed (:data:`FOREIGN_PART`).
     foreign_part_overrides : sequence of str
         Overrides for its task (tests shrink it).
+    protocol_overrides : sequence of str
+        A candidate trial protocol (``evaluation.*`` overrides, e.g.
+        ``evaluation.rest_time=20 ms``) that the protocol stage compares with today's,
+        end to end; empty: no protocol stage.
     stages : sequence of str or None
         Run only these stages (names of :data:`STAGES`); None: all of them.
 
@@ -152,6 +157,7 @@ def run_bench(
         search_grids=dict(SEARCH_GRIDS if search_grids is None else search_grids),
         foreign_part=foreign_part,
         foreign_part_overrides=tuple(foreign_part_overrides),
+        protocol_overrides=tuple(protocol_overrides),
     )
     result: dict[str, Any] = {
         "machine": machine(),
@@ -167,6 +173,7 @@ def run_bench(
             "search_tasks": {key: path for key, (path, _) in ctx.search_grids.items()},
             "foreign_part": foreign_part,
             "foreign_part_overrides": list(foreign_part_overrides),
+            "protocol_overrides": list(protocol_overrides),
             "stages": None if stages is None else list(stages),
         },
         "stages": [],

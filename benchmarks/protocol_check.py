@@ -19,6 +19,8 @@ trapezoid's factorial set has 17 poses a variant; the check draws a Sobol set of
 same bounds instead, so that every scene has at least ``--trials`` perturbed trials.
 
     python benchmarks/protocol_check.py --change evaluation.skip_cruise=false
+    python benchmarks/protocol_check.py --change "evaluation.rest_time=20 ms" \
+        --both evaluation.engine=mujoco
 """
 
 from __future__ import annotations
@@ -191,18 +193,20 @@ def measure(
     n_jobs: int = 2,
     groups: Sequence[str] = ("magnet", "trapezoid"),
     log: Callable[[str], None] | None = None,
+    both: Sequence[str] = (),
 ) -> list[dict]:
     """One row per scene: today's protocol against the one with ``change`` (task field
-    overrides) on the same trials."""
+    overrides) on the same trials; ``both`` are overrides of both protocols (another
+    engine: ``evaluation.engine=mujoco``)."""
     log = log or (lambda line: None)
     rows = []
     with Executor(n_jobs=n_jobs) as executor:
         for group, path, overrides, designs_of in scenes(n_trials):
             if group not in groups:
                 continue
-            task = load_task(path, overrides)
+            task = load_task(path, [*overrides, *both])
             evaluator = Evaluator(task, executor)
-            changed_task = load_task(path, [*overrides, *change])
+            changed_task = load_task(path, [*overrides, *both, *change])
             changed = Evaluator(changed_task, executor)
             designs = designs_of(task, evaluator)
             start = time.perf_counter()
@@ -226,9 +230,10 @@ def _interval(entry: dict, scale: float = 1.0, digits: int = 4) -> str:
     )
 
 
-def markdown_tables(rows: Sequence[dict], change: Sequence[str]) -> str:
-    """The outcomes table and the paired-differences table."""
-    what = ", ".join(change)
+def markdown_tables(rows: Sequence[dict], change: Sequence[str], both: Sequence[str] = ()) -> str:
+    """The outcomes table and the paired-differences table (``both``: the overrides of
+    both protocols, named in the headings)."""
+    what = ", ".join(change) + (f" (both protocols with {', '.join(both)})" if both else "")
     lines = [
         f"Outcome fractions, today's protocol → with {what} (Wilson 95 % intervals):",
         "",
@@ -284,6 +289,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument(
         "--trials", type=int, default=N_TRIALS, help="perturbed trials per scene, at least"
     )
+    parser.add_argument(
+        "--both",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="a task field override of both protocols, e.g. evaluation.engine=mujoco (repeatable)",
+    )
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument(
         "--scenes", nargs="+", default=["magnet", "trapezoid"], choices=["magnet", "trapezoid"]
@@ -295,8 +307,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         arguments.jobs,
         arguments.scenes,
         log=lambda line: sys.stderr.write(line + "\n"),
+        both=arguments.both,
     )
-    sys.stdout.write(markdown_tables(rows, arguments.change))
+    sys.stdout.write(markdown_tables(rows, arguments.change, arguments.both))
 
 
 if __name__ == "__main__":

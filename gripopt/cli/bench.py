@@ -18,7 +18,9 @@ def add_bench(subparsers) -> None:
         "evaluator's per-trial cost, trials/s on 1 and 2 workers, the magnet task's "
         "optimization end to end, part-shaped finger trials and the trapezoid's stage 2 "
         "and baselines with and without cruise skipping, and peak memory.",
-        epilog="examples:\n  gripopt bench --json bench.json\n  gripopt bench --stage foreign_part",
+        epilog="examples:\n  gripopt bench --json bench.json\n"
+        "  gripopt bench --stage foreign_part\n"
+        "  gripopt bench --stage protocol --protocol 'evaluation.rest_time=20 ms'",
     )
     parser.add_argument(
         "--task",
@@ -43,7 +45,18 @@ def add_bench(subparsers) -> None:
         default=None,
         metavar="NAME",
         help="run only this stage (repeatable): overhead, throughput, optimization, "
-        "planning, sms, part_shaped, part_shaped_end_to_end, engines, foreign_part, search",
+        "planning, sms, part_shaped, part_shaped_end_to_end, engines, foreign_part, search, "
+        "protocol",
+    )
+    parser.add_argument(
+        "--protocol",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="a candidate trial protocol (repeatable task overrides, e.g. "
+        "'evaluation.rest_time=20 ms'): the protocol stage runs the magnet optimization, "
+        "the trapezoid's stage 2 and baselines and the gear's baselines with today's "
+        "protocol and with this one",
     )
     parser.add_argument("--json", default=None, help="write the figures as JSON")
     parser.add_argument("--markdown", action="store_true", help="print a markdown table")

@@ -18,7 +18,15 @@ from pathlib import Path
 from types import ModuleType
 
 from gripopt.jobs._base import JobError, JobResult, Progress, checked_output_file, write_or_rescue
-from gripopt.task import Evaluation, choice, declared_field, integer, option_value, read_input_text
+from gripopt.task import (
+    Evaluation,
+    choice,
+    declared_field,
+    integer,
+    load_task,
+    option_value,
+    read_input_text,
+)
 
 #: The checkout's measurement scripts: beside the package's folder.
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
@@ -128,6 +136,7 @@ def bench(
     part_shaped_tasks: dict[str, str] | None = None,
     search_grids: dict[str, tuple] | None = None,
     stages: Sequence[str] | None = None,
+    protocol: Sequence[str] = (),
     progress: Progress | None = None,
 ) -> BenchResult:
     """Measure the figures of docs/performance.md side by side in one run, with
@@ -142,6 +151,10 @@ def bench(
         The command's ``--trials`` (1 to 100000), ``--part-trials``, not
         ``--no-optimization``, ``--json`` (a ``.md`` path: the markdown table; checked
         before the work) and ``--stage`` (default all stages).
+    protocol : sequence of str
+        The command's ``--protocol``: a candidate trial protocol as task overrides
+        (``evaluation.rest_time=20 ms``), checked on the task before the work; the
+        protocol stage compares it with today's protocol end to end.
     repeats, optimization_overrides, part_shaped_overrides, part_shaped_tasks, search_grids
         Settings of the script's ``run_bench`` (the best of ``repeats`` is reported;
         ``dotted.key=value`` overrides; the scenes and grids), which the tests shrink.
@@ -167,7 +180,10 @@ def bench(
         option_value("--stage", name, choice(names[0], names))
     option_value("--part-trials", part_trials, integer(8, 1))
     json_path = checked_output_file(json, "--json")
-    read_input_text(script.resolve_task_path(task), "task file")  # a missing task fails now
+    task_path = script.resolve_task_path(task)
+    read_input_text(task_path, "task file")  # a missing task fails now
+    if protocol:
+        load_task(task_path, list(protocol))  # a bad override fails now, naming the field
     progress_lines = _StageProgress(progress or (lambda what, done, total: None))
     figures = script.run_bench(
         task,
@@ -181,6 +197,7 @@ def bench(
         part_shaped_tasks=part_shaped_tasks,
         search_grids=search_grids,
         stages=stages,
+        protocol_overrides=protocol,
     )
     progress_lines.finish()
     result = BenchResult(figures)

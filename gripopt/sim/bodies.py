@@ -33,6 +33,7 @@ object per piece (pybullet makes each object of a mesh file a convex child).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 from collections.abc import Sequence
@@ -220,7 +221,7 @@ def build_gripper(
                 visuals.append(_mesh_visual(client, members[0], rgba) if is_visual else -1)
             else:
                 shape, visual = _compound_shape(
-                    client, members, collision_margin, is_visual, rgba, scratch
+                    client, members, collision_margin, is_visual, rgba, scratch()
                 )
                 shapes.append(shape)
                 visuals.append(visual)
@@ -235,8 +236,18 @@ def build_gripper(
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 0, pybullet.JOINT_PRISMATIC, (0, 0, -1)),
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 1, pybullet.JOINT_PRISMATIC, (0, 1, 0)),
     ]
-    # Compound links read their OBJ files again when the body is created (_compound_shape).
-    with tempfile.TemporaryDirectory(prefix="gripopt-pieces-") as scratch:
+    # Compound links read their OBJ files again when the body is created (_compound_shape),
+    # so their directory lives until then; a finger of single pieces needs none.
+    with contextlib.ExitStack() as stack:
+        directory: list[str] = []
+
+        def scratch() -> str:
+            if not directory:
+                directory.append(
+                    stack.enter_context(tempfile.TemporaryDirectory(prefix="gripopt-pieces-"))
+                )
+            return directory[0]
+
         for hulls, joint, position, orientation in (
             (sides[0], 2, (-opening, 0, 0), identity),
             (sides[1], right_joint, (opening, 0, 0), flip_z),

@@ -362,3 +362,54 @@ def test_without_the_source_checkout_the_command_says_what_to_do(monkeypatch, tm
     assert main(["bench", "--stage", "sms"]) == 2
     err = capsys.readouterr().err
     assert "source checkout" in err and "pip install -e ." in err and "Traceback" not in err
+
+
+def test_the_protocol_stage_runs_each_job_with_todays_protocol_and_the_candidate(script):
+    """On the shrunk scenes (no gear): every job's time both ways and their ratio, and per
+    engine the steps and cost of a trial; a shorter rest window takes fewer steps on the
+    magnet, whose part rests through the lift."""
+    candidate = ["evaluation.rest_time=20 ms"]
+    result = script.run_bench(
+        MAGNET,
+        n_trials=2,
+        repeats=1,
+        optimization_overrides=OVERRIDES,
+        part_shaped_overrides=PART_SHAPED_OVERRIDES,
+        part_shaped_tasks=PART_SHAPED_TASKS,
+        protocol_overrides=candidate,
+        stages=["protocol"],
+    )
+    section = result["protocol"]
+    assert section["overrides"] == candidate
+    jobs = ("magnet_optimization_s", "sms_optimization_s", "sms_baselines_s")
+    assert set(section["ratios"]) == set(jobs)  # the gear is not among the scenes
+    for job in jobs:
+        today, changed = section["today"][job], section["candidate"][job]
+        assert 0 < today and 0 < changed
+        assert section["ratios"][job] == changed / today
+    for scene in ("magnet", "trapezoid"):
+        for engine in ("pybullet", "mujoco"):
+            for mode in ("today", "candidate"):
+                entry = section[mode][f"{scene}_{engine}"]
+                assert entry["seconds_per_trial"] > 0 and entry["steps"] > 0
+        assert (
+            section["candidate"]["magnet_pybullet"]["steps"]
+            < (section["today"]["magnet_pybullet"]["steps"])
+        )
+    names = {row["name"] for row in result["measurements"]}
+    assert "protocol_magnet_optimization_ratio" in names
+    assert "protocol_gear_baselines_ratio" not in names
+
+
+def test_without_a_candidate_the_protocol_stage_measures_nothing(script):
+    result = script.run_bench(MAGNET, n_trials=1, repeats=1, stages=["protocol"])
+    assert "protocol" not in result
+    assert [stage["name"] for stage in result["stages"]] == ["protocol"]
+
+
+def test_a_bad_candidate_protocol_is_refused_before_the_work(capsys):
+    from gripopt.cli import main
+
+    assert main(["bench", "--stage", "protocol", "--protocol", "evaluation.rest_time=0 ms"]) == 2
+    err = capsys.readouterr().err
+    assert "evaluation.rest_time" in err and "Traceback" not in err

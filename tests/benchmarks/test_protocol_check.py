@@ -25,3 +25,19 @@ def test_a_change_that_changes_nothing_agrees_and_one_that_breaks_the_grasp_diff
     table = script.markdown_tables(weak, ["gripper.max_force=0.01 N"])
     assert "**differs**" in table
     assert "of 3 scenes agree on every measure." in table and "3 of 3" not in table
+
+
+def test_overrides_of_both_protocols_apply_to_each_and_are_named(monkeypatch):
+    script = load_benchmark("protocol_check", monkeypatch)
+    both = ["evaluation.engine=mujoco"]
+    rows = script.measure(
+        ["evaluation.skip_cruise=true"], n_trials=2, n_jobs=1, groups=["magnet"], both=both
+    )
+    pybullet = script.measure(
+        ["evaluation.skip_cruise=true"], n_trials=2, n_jobs=1, groups=["magnet"]
+    )
+    # both protocols on MuJoCo: the same as each other, not pybullet's numbers
+    assert all(row["f_today"] == row["f_changed"] for row in rows)
+    assert [row["f_today"] for row in rows] != [row["f_today"] for row in pybullet]
+    table = script.markdown_tables(rows, ["evaluation.skip_cruise=true"], both)
+    assert "(both protocols with evaluation.engine=mujoco)" in table
