@@ -385,7 +385,7 @@ def test_the_protocol_stage_runs_each_job_with_todays_protocol_and_the_candidate
     assert set(section["ratios"]) == set(jobs)  # the gear is not among the scenes
     for job in jobs:
         today, changed = section["today"][job], section["candidate"][job]
-        assert 0 < today and 0 < changed
+        assert today > 0 and changed > 0
         assert section["ratios"][job] == changed / today
     for scene in ("magnet", "trapezoid"):
         for engine in ("pybullet", "mujoco"):
