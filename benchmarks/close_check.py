@@ -11,6 +11,11 @@ disc's radius on the finger, depth a^2 / R), a real finger's order of magnitude.
 
     python benchmarks/close_check.py
     python benchmarks/close_check.py impratio=1     # MuJoCo with another impratio
+    python benchmarks/close_check.py --nudges        # and each start nudged by 0.1 um
+
+With ``--nudges`` each row is run again from its start moved by ±0.1 µm along x, y and
+z: a grasp is chaotic, so whether a close keeps what Coulomb keeps is a property of the
+engine only where it holds from every nudged start as well.
 """
 
 from __future__ import annotations
@@ -18,8 +23,11 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 from unittest import mock
+
+import numpy as np
 
 # The scenes are the repository's tests' (tests/sim/test_static_hold.py): import them by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -53,6 +61,7 @@ GROOVES = (
     ("magnet's V groove", "disc-V", MAGNET_GROOVE),
 )
 TURNS = (2.5, 5.0)  # deg
+NUDGE = 1.0e-7  # m, the nudges of the start position (--nudges)
 
 
 def hertz_depth() -> float:
@@ -97,6 +106,51 @@ def measure(
     return rows
 
 
+def nudged(scene: str, degrees: float, wall_angle: float, engine: str) -> list[dict]:
+    """The close of one row from its start and from the start moved by ±:data:`NUDGE`
+    along x, y and z (7 starts): per start the turn after the close and what Coulomb
+    friction keeps for that trial's depth (rad)."""
+    spec = spec_for(scene, (0, 0, 0), (degrees, 0, 0))
+    offsets = [np.zeros(3)] + [
+        sign * NUDGE * np.eye(3)[axis] for axis in range(3) for sign in (1.0, -1.0)
+    ]
+    starts = []
+    for offset in offsets:
+        pose = np.array(spec.object_pose, dtype=float)
+        pose[:3] += offset
+        result = run_trial(replace(spec, object_pose=pose), engine)
+        coulomb = turn_after_sink(math.radians(degrees), result.max_penetration, wall_angle, MU)
+        starts.append(
+            {
+                "offset": offset.tolist(),
+                "status": result.status,
+                "after_close": turn_after_close(result),
+                "coulomb": coulomb,
+            }
+        )
+    return starts
+
+
+def format_nudges(rows: list[dict]) -> str:
+    """Per row, how many of its 7 starts keep at least what Coulomb keeps."""
+    lines = [
+        "| groove | turn placed | engine | starts keeping Coulomb's turn | turn after the "
+        "close, least – most | Coulomb keeps, least – most |",
+        "|---|---|---|---:|---|---|",
+    ]
+    for row in rows:
+        starts = row["nudged"]
+        kept = sum(s["coulomb"] <= s["after_close"] for s in starts)
+        turns = [math.degrees(s["after_close"]) for s in starts]
+        bounds = [math.degrees(s["coulomb"]) for s in starts]
+        lines.append(
+            f"| {row['groove']} | {math.degrees(row['placed']):g}° | {row['engine']} | "
+            f"{kept} of {len(starts)} | {min(turns):.2f}–{max(turns):.2f}° | "
+            f"{min(bounds):.2f}–{max(bounds):.2f}° |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def format_table(rows: list[dict], impratio: float) -> str:
     lines = [
         f"MuJoCo impratio {impratio:g}; Hertz depth at {GRIP_FORCE:g} N: "
@@ -139,10 +193,22 @@ def main(argv: list[str] | None = None) -> int:
         metavar="impratio=VALUE",
         help=f"MuJoCo's impratio for these trials (default {mujoco_world.IMPRATIO:g})",
     )
+    parser.add_argument(
+        "--nudges",
+        action="store_true",
+        help="also run each row from its start nudged by 0.1 um along x, y and z",
+    )
     args = parser.parse_args(argv)
     rows = measure(args.impratio)
     impratio = mujoco_world.IMPRATIO if args.impratio is None else args.impratio
     sys.stdout.write(format_table(rows, impratio))
+    if args.nudges:
+        scenes = {label: (scene, angle) for label, scene, angle in GROOVES}
+        with mock.patch.object(mujoco_world, "IMPRATIO", impratio):
+            for row in rows:
+                scene, angle = scenes[row["groove"]]
+                row["nudged"] = nudged(scene, math.degrees(row["placed"]), angle, row["engine"])
+        sys.stdout.write("\n" + format_nudges(rows))
     return 0
 
 

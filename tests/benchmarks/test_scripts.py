@@ -22,7 +22,7 @@ import pytest
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.sim import mujoco_trial, mujoco_world, protocol, trial, world
+from gripopt.sim import ENGINES, mujoco_trial, mujoco_world, protocol, trial, world
 from gripopt.task import load_task
 from tests.conftest import MAGNET, ROOT, load_benchmark
 
@@ -165,6 +165,26 @@ def test_close_check_keeps_what_coulomb_friction_keeps_and_impratio_one_does_not
     assert mujoco_world.IMPRATIO == impratio == 10.0  # the engine's setting is back
     table = script.format_table(rows, mujoco_world.IMPRATIO)
     assert table.count("| 90 deg groove | 5° |") == 2 and "no levelling slide" in table
+
+
+def test_close_check_runs_each_close_from_nudged_starts_too(monkeypatch):
+    """The 90 deg groove, the disc turned 5 deg, from 7 starts 0.1 um apart: MuJoCo keeps
+    Coulomb's turn from each; pybullet's turns spread over more than 0.1 deg (the close
+    is chaotic there), and the table counts the starts that keep it."""
+    script = load_benchmark("close_check", monkeypatch)
+    label, scene, angle = script.GROOVES[0]
+    spread = {}
+    for engine in ENGINES:
+        starts = script.nudged(scene, 5.0, angle, engine)
+        assert len(starts) == 7 and all(s["status"] == "held" for s in starts)
+        turns = [s["after_close"] for s in starts]
+        spread[engine] = max(turns) - min(turns)
+        if engine == "mujoco":
+            assert all(s["coulomb"] <= s["after_close"] for s in starts)
+        row = {"groove": label, "placed": math.radians(5.0), "engine": engine, "nudged": starts}
+        kept = sum(s["coulomb"] <= s["after_close"] for s in starts)
+        assert f"| {engine} | {kept} of 7 |" in script.format_nudges([row])
+    assert spread["pybullet"] > math.radians(0.1)
 
 
 def test_close_stalls_times_each_close_on_both_engines(monkeypatch):
