@@ -13,9 +13,9 @@ disc's radius on the finger, depth a^2 / R), a real finger's order of magnitude.
     python benchmarks/close_check.py impratio=1     # MuJoCo with another impratio
     python benchmarks/close_check.py --nudges        # and each start nudged by 0.1 um
 
-With ``--nudges`` each row is run again from its start moved by ±0.1 µm along x, y and
-z: a grasp is chaotic, so whether a close keeps what Coulomb keeps is a property of the
-engine only where it holds from every nudged start as well.
+With ``--nudges`` each row of the 90 deg groove is run again from its start moved by
+±0.1 µm along x, y and z: a grasp is chaotic, so whether a close keeps what Coulomb
+keeps is a property of the engine only where it holds from every nudged start as well.
 """
 
 from __future__ import annotations
@@ -196,19 +196,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--nudges",
         action="store_true",
-        help="also run each row from its start nudged by 0.1 um along x, y and z",
+        help="also run the 90 deg groove's rows from starts nudged by 0.1 um along x, y, z",
     )
     args = parser.parse_args(argv)
     rows = measure(args.impratio)
     impratio = mujoco_world.IMPRATIO if args.impratio is None else args.impratio
     sys.stdout.write(format_table(rows, impratio))
     if args.nudges:
-        scenes = {label: (scene, angle) for label, scene, angle in GROOVES}
+        # The 90 deg groove, where friction keeps part of the turn (the tests hold the close
+        # to Coulomb's floor there); in the magnet's groove friction levels the disc.
+        label, scene, angle = GROOVES[0]
+        in_groove = [row for row in rows if row["groove"] == label]
         with mock.patch.object(mujoco_world, "IMPRATIO", impratio):
-            for row in rows:
-                scene, angle = scenes[row["groove"]]
+            for row in in_groove:
                 row["nudged"] = nudged(scene, math.degrees(row["placed"]), angle, row["engine"])
-        sys.stdout.write("\n" + format_nudges(rows))
+        sys.stdout.write("\n" + format_nudges(in_groove))
     return 0
 
 
