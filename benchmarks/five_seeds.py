@@ -23,6 +23,7 @@ Every evaluation but that check goes through one store, so a design is simulated
 per trial set; a second run with the same ``--store`` simulates only the check.
 
     python benchmarks/five_seeds.py --out /tmp/five_seeds.json > /tmp/five_seeds.md
+    python benchmarks/five_seeds.py --seeds 3 --probe 7.5,2.5,30,30 --probe 5,0,60,60
 """
 
 from __future__ import annotations
@@ -296,6 +297,83 @@ def markdown_table(rows: Sequence[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def probe(
+    designs: Sequence[dict[str, float]],
+    seeds: Sequence[int],
+    store_dir: str | Path,
+    overrides: Sequence[str] = (),
+    *,
+    task_path: str | Path = TASK,
+    n_jobs: int = 2,
+) -> list[dict]:
+    """f of given designs on each seed's search set and fresh set, no search: where the
+    good designs lie, seed by seed (the same store as :func:`measure`).
+
+    Returns
+    -------
+    list of dict
+        Per seed and design: ``seed``, ``values`` (SI), ``f_search``, ``f_fresh`` and
+        ``f_fresh_interval`` (the bootstrap interval on the fresh set; (0, 0) for a design
+        never simulated).
+    """
+    rows = []
+    with Executor(n_jobs=n_jobs) as executor, Store(Path(store_dir)) as store:
+        for seed in seeds:
+            task = _seed_task(Path(task_path), overrides, int(seed))
+            stored = StoredEvaluations(task, store)
+            search = [f for f, _ in stored.evaluate(Evaluator(task, executor), list(designs))]
+            fresh_evaluator = Evaluator(task, executor, seed=validation_seed(int(seed)))
+            fresh = [f for f, _ in stored.evaluate(fresh_evaluator, list(designs))]
+            for values, f_search, f_fresh in zip(designs, search, fresh):
+                evaluation = stored.evaluation(fresh_evaluator, task.design.with_values(values))
+                interval = (
+                    (0.0, 0.0)
+                    if evaluation is None
+                    else tuple(map(float, fresh_evaluator.objective_interval(evaluation)))
+                )
+                rows.append(
+                    {
+                        "seed": int(seed),
+                        "values": dict(values),
+                        "f_search": f_search,
+                        "f_fresh": f_fresh,
+                        "f_fresh_interval": list(interval),
+                    }
+                )
+    return rows
+
+
+def probe_table(rows: Sequence[dict]) -> str:
+    """A line per seed and probed design."""
+    lines = [
+        "| seed | design | f search | f fresh [95% interval] |",
+        "|---:|---|---:|---:|",
+    ]
+    for row in rows:
+        low, high = row["f_fresh_interval"]
+        lines.append(
+            f"| {row['seed']} | {_design_text(row['values'])} | {row['f_search']:.4f} | "
+            f"{row['f_fresh']:.4f} [{low:.4f}, {high:.4f}] |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _probe_design(text: str) -> dict[str, float]:
+    """'d,w,alpha1,alpha2' in mm and degrees → SI values."""
+    try:
+        d, w, alpha1, alpha2 = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected d,w,alpha1,alpha2 in mm and degrees (e.g. 7.5,2.5,30,30); got {text!r}"
+        ) from None
+    return {
+        "d": d * 1e-3,
+        "w": w * 1e-3,
+        "alpha1": math.radians(alpha1),
+        "alpha2": math.radians(alpha2),
+    }
+
+
 #: The race's settings a variant may change (gripopt.search.race's module constants).
 RACE_SETTINGS = (
     "N_LOCAL",
@@ -370,9 +448,29 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="a setting of the auto search's race, one of "
         f"{', '.join(RACE_SETTINGS)} (repeatable; a variant to compare)",
     )
+    parser.add_argument(
+        "--probe",
+        action="append",
+        default=[],
+        type=_probe_design,
+        metavar="D,W,A1,A2",
+        help="no search: f of this design (mm, degrees) on each seed's search and fresh "
+        "sets (repeatable)",
+    )
     arguments = parser.parse_args(argv)
     for setting in arguments.race_settings:
         set_race_setting(setting, parser)
+    if arguments.probe:
+        with tempfile.TemporaryDirectory(prefix="five-seeds-") as scratch:
+            rows = probe(
+                arguments.probe,
+                arguments.seeds,
+                arguments.store or scratch,
+                arguments.overrides,
+                n_jobs=arguments.jobs,
+            )
+        sys.stdout.write(probe_table(rows))
+        return
     start = time.perf_counter()
 
     def log(line: str) -> None:

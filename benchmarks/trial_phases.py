@@ -7,6 +7,7 @@ is the lift, the motion sequence and the hold.
 
     python benchmarks/trial_phases.py tasks/trapezoid_eol.yaml 20
     python benchmarks/trial_phases.py tasks/magnet.yaml 20
+    python benchmarks/trial_phases.py tasks/trapezoid_eol.yaml 68 --set "evaluation.rest_time=20 ms"
 """
 
 from __future__ import annotations
@@ -86,7 +87,8 @@ def format_measurement(task, design, m: dict) -> str:
     lines = [
         f"{task.name}, {design.family} {design.describe()}: {len(results)} trials, "
         f"{1e3 * m['wall'] / len(results):.0f} ms per trial, "
-        f"{np.mean([r.sim_time for r in results]):.3f} s simulated on average"
+        f"{np.mean([r.sim_time for r in results]):.3f} s simulated on average, "
+        f"{sum(r.n_steps for r in results):,} steps in all"
     ]
     for phase, rows in m["rows"].items():
         if not rows:
@@ -105,8 +107,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("task", type=task_file)
     parser.add_argument("n_trials", type=int, nargs="?", default=20)
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="task override (repeatable), e.g. a protocol setting: 'evaluation.rest_time=20 ms'",
+    )
     args = parser.parse_args(argv)
-    task = load_task(args.task)
+    task = load_task(args.task, args.overrides)
     design, specs = start_specs(task, args.n_trials)
     sys.stdout.write(format_measurement(task, design, measure(specs)))
     return 0

@@ -86,3 +86,25 @@ def test_a_race_setting_is_applied_and_a_bad_one_refused(monkeypatch):
         with pytest.raises(SystemExit):
             script.set_race_setting(bad, parser)
     assert race.N_LOCAL == 8
+
+
+def test_a_probe_scores_given_designs_on_each_seeds_sets_through_the_store(tmp_path, monkeypatch):
+    script = _load_script(monkeypatch)
+    rows = script.probe(GRID, [2], tmp_path / "store", OVERRIDES, n_jobs=1)
+    assert [(row["seed"], row["values"]) for row in rows] == [(2, GRID[0]), (2, GRID[1])]
+    task = load_task(MAGNET, [*OVERRIDES, "evaluation.seed=2"])
+    with Executor(n_jobs=1) as executor:
+        evaluator = Evaluator(task, executor)
+        for row, values in zip(rows, GRID):
+            # the search set's f is the evaluator's own on seed 2
+            assert row["f_search"] == evaluator.evaluate(task.design.with_values(values)).objective
+            low, high = row["f_fresh_interval"]
+            assert low <= row["f_fresh"] <= high
+    table = script.probe_table(rows)
+    assert table.count("| 2 | d 5.00 mm") == 1 and table.count("| 2 |") == 2
+    assert script._probe_design("7.5,2.5,30,30") == {
+        "d": 7.5e-3,
+        "w": 2.5e-3,
+        "alpha1": math.radians(30),
+        "alpha2": math.radians(30),
+    }

@@ -454,7 +454,15 @@ def test_trial_phases_split_every_step_between_the_phases(monkeypatch):
         close, carry = m["rows"]["close"][i], m["rows"]["carry"][i]
         assert close[0] + settle + carry[0] == result.n_steps  # every step in a phase
         assert close[1] > 0.0 and carry[1] > 0.0
-    assert "outcomes: {'held': 2}" in script.format_measurement(task, design, m)
+    text = script.format_measurement(task, design, m)
+    assert "outcomes: {'held': 2}" in text
+    assert f"{sum(r.n_steps for r in m['results']):,} steps in all" in text
+
+
+def test_trial_phases_takes_a_protocol_setting(monkeypatch, capsys):
+    script = load_benchmark("trial_phases", monkeypatch)
+    assert script.main([str(MAGNET), "2", "--set", "evaluation.rest_time=20 ms"]) == 0
+    assert "2 trials" in capsys.readouterr().out
 
 
 def test_validation_intervals_are_the_same_on_the_workers(monkeypatch, tmp_path):
