@@ -6,7 +6,7 @@ approach once the part has settled, as cruise skipping jumps over a cruise. This
 tries it on the bench's scenes (the magnet's start design, all its trials; the
 trapezoid's 8 trials of stage 1's SMS fingers with the motion sequence) two ways: the
 fingers jump to ``GAP`` from the part, at the closing speed, at the start of the close,
-or once the part has settled by cruise skipping's drift rule (``protocol.is_settled``,
+or once the part has settled by cruise skipping's drift rule (``cruise.is_settled``,
 0.5 s ahead). It prints the steps saved and how far the final poses move against the
 full close (docs/performance.md).
 
@@ -27,7 +27,7 @@ from _scenes import SMS_TASK, stage_one_specs
 from gripopt.common.poses import rotation_angle_between
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.sim import protocol, trial, world
+from gripopt.sim import cruise, protocol, trial, world
 from gripopt.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,7 +60,7 @@ class Jump:
         n_rest = max(1, int(round(protocol.REST_TIME / attempt.timestep)))
         if attempt.n_steps % n_rest == 0:
             self.samples.append(attempt.object_in_tcp())
-        if protocol.is_settled(self.samples, SETTLE_HORIZON):
+        if cruise.is_settled(self.samples, SETTLE_HORIZON):
             self._jump(attempt)
 
     def _jump(self, attempt) -> None:

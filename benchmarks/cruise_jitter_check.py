@@ -2,7 +2,7 @@
 
 Runs every trial of the trapezoid task in SMS fingers of width B (stage 1's thickness)
 twice in this process, on pybullet, with the motion sequence: with the jitter rule
-(``protocol.jitters_in_place``) and without it, and prints the mean steps per trial,
+(``cruise.jitters_in_place``) and without it, and prints the mean steps per trial,
 the wall time, how many trials changed and the largest change of the final pose
 (docs/decisions.md, "Cruise skipping"). ``angle=full`` lets the poses lie within the
 whole angle drift budget of their mean instead of half of it. ``trace=N`` instead
@@ -28,7 +28,7 @@ import numpy as np
 from gripopt.common.poses import rotation_angle_between
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.sim import protocol, trial
+from gripopt.sim import cruise, protocol, trial
 from gripopt.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +36,7 @@ TRAPEZOID = ROOT / "tasks" / "trapezoid_eol.yaml"
 WIDTH = 0.030  # m
 
 
-def _never(poses, skipped_time) -> bool:
+def _never(poses, skipped_time, rest_time) -> bool:
     return False
 
 
@@ -55,17 +55,17 @@ def measure(specs, angle_full: bool = False) -> dict:
     fired = 0
     rule = protocol.jitters_in_place
 
-    def counted(poses, skipped_time):
+    def counted(poses, skipped_time, rest_time):
         nonlocal fired
-        does = rule(poses, skipped_time)
+        does = rule(poses, skipped_time, rest_time)
         fired += does
         return does
 
-    band = protocol.CRUISE_DRIFT_ANGLE if angle_full else protocol.JITTER_ANGLE
+    band = cruise.CRUISE_DRIFT_ANGLE if angle_full else cruise.JITTER_ANGLE
     runs = {}
     # The protocol's carry calls its module's functions: a rule swapped there is the one
     # the trials use, for this block only.
-    with mock.patch.object(protocol, "JITTER_ANGLE", band):
+    with mock.patch.object(cruise, "JITTER_ANGLE", band):
         for name, swapped in (("without", _never), ("with", counted)):
             with mock.patch.object(protocol, "jitters_in_place", swapped):
                 start = time.perf_counter()
@@ -86,7 +86,7 @@ def format_measurement(m: dict, width: float) -> str:
     changed = [(a, b) for a, b in zip(full, skipped) if a.n_steps != b.n_steps]
     lines = [
         f"trapezoid, SMS B = {1e3 * width:.1f} mm, jitter band "
-        f"{1e6 * protocol.CRUISE_DRIFT_POSITION:.0f} um and "
+        f"{1e6 * cruise.CRUISE_DRIFT_POSITION:.0f} um and "
         f"{math.degrees(m['angle_band']):.4f} deg: {len(full)} trials, "
         f"{np.mean([r.n_steps for r in full]):.0f} steps a trial without the rule, "
         f"{np.mean([r.n_steps for r in skipped]):.0f} with it ({m['full_s']:.1f} s "
@@ -116,11 +116,11 @@ def trace(spec) -> tuple[trial.TrialResult, list[list[np.ndarray]]]:
     cruises: list[list[np.ndarray]] = []
     settled_cycle = protocol.settled_cycle
 
-    def recorded(poses, skipped_time):
+    def recorded(poses, skipped_time, rest_time):
         if len(poses) == 1:
             cruises.append([])
         cruises[-1].append(poses[-1])
-        return settled_cycle(poses, skipped_time)
+        return settled_cycle(poses, skipped_time, rest_time)
 
     with mock.patch.multiple(protocol, settled_cycle=recorded, jitters_in_place=_never):
         (result,) = trial.run_trials([spec])

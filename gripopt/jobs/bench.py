@@ -197,7 +197,7 @@ def bench(
         part_shaped_tasks=part_shaped_tasks,
         search_grids=search_grids,
         stages=stages,
-        protocol_overrides=protocol,
+        protocol_overrides=tuple(protocol),
     )
     progress_lines.finish()
     result = BenchResult(figures)

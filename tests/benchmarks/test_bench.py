@@ -214,7 +214,8 @@ def test_part_shaped_trials_are_timed_both_ways_in_one_run(bench):
 
 def test_pass_flags_cover_the_measured_targets(bench, script):
     result, _ = bench
-    assert set(result["pass"]) == set(script.TARGETS)
+    # the protocol stage measures only with a candidate protocol (its own test below)
+    assert set(result["pass"]) == set(script.TARGETS) - {"protocol_ratio"}
     assert all(isinstance(flag, bool) for flag in result["pass"].values())
     assert result["all_pass"] == all(result["pass"].values())
 
@@ -223,8 +224,8 @@ def test_tables_show_every_measurement(bench, script):
     result, _ = bench
     measured = [
         m.name
-        for m in script.MEASUREMENTS  # the gear and the pin are not run here
-        if not m.name.startswith(("gear_", "search_pin_"))
+        for m in script.MEASUREMENTS  # the gear, the pin and a candidate protocol are not run here
+        if not m.name.startswith(("gear_", "search_pin_", "protocol_"))
     ]
     assert [row["name"] for row in result["measurements"]] == measured
     table, markdown = script.format_table(result), script.format_markdown(result)
@@ -399,6 +400,7 @@ def test_the_protocol_stage_runs_each_job_with_todays_protocol_and_the_candidate
     names = {row["name"] for row in result["measurements"]}
     assert "protocol_magnet_optimization_ratio" in names
     assert "protocol_gear_baselines_ratio" not in names
+    assert set(result["pass"]) == {"protocol_ratio", "peak_rss_mb"}
 
 
 def test_without_a_candidate_the_protocol_stage_measures_nothing(script):

@@ -5,7 +5,7 @@ part has settled must not change what is measured in the TCP frame. These tests 
 same trials with and without skipping, on each engine, on four scenes: the magnet (lift
 only), and the trapezoid with the motion sequence in SMS and in nominal_cut fingers
 (stage 1's B*, t*) and in SMS fingers 30 mm wide, where the part jitters in place
-through the cruises (``protocol.jitters_in_place``).
+through the cruises (``cruise.jitters_in_place``).
 
 How exact "exact" can be is set by the simulator itself: the hard braking of the motion
 sequence amplifies any state difference near the friction limit, and skipping changes the
@@ -37,20 +37,19 @@ import pytest
 from gripopt.common.poses import rotation_angle_between
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.sim import ENGINES, protocol, run_trials
-from gripopt.sim.protocol import (
+from gripopt.sim import ENGINES, cruise, protocol, run_trials
+from gripopt.sim.cruise import (
     CRUISE_DRIFT_ANGLE,
     CRUISE_DRIFT_POSITION,
     CYCLE_POSITION,
     JITTER_ANGLE,
     JITTER_SAMPLES,
-    REST_TIME,
     cruise_steps,
     is_settled,
     jitters_in_place,
     settled_cycle,
-    speed_profile,
 )
+from gripopt.sim.protocol import REST_TIME, speed_profile
 from gripopt.task import TaskError, load_task
 from tests.conftest import ROOT
 
@@ -321,7 +320,7 @@ def test_whole_cycles_of_a_rocking_part_are_skipped(monkeypatch):
     for spec in reversed(specs[-MAX_ROCKING_SEARCH:]):
         (cycles,) = run_trials([spec])
         with monkeypatch.context() as patch:
-            patch.setattr(protocol, "MAX_CYCLE", 1)  # the rest rule alone
+            patch.setattr(cruise, "MAX_CYCLE", 1)  # the rest rule alone
             patch.setattr(
                 protocol, "jitters_in_place", lambda poses, skipped_time, rest_time: False
             )
