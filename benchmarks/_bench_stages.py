@@ -508,8 +508,9 @@ def _stage_engines(ctx: Context) -> dict:
 
 
 PROTOCOL_COORDINATE = ("optimizer.method=coordinate",)
-"""The protocol stage's magnet optimization: the coordinate search, whose designs do not
-depend on small changes of f (the auto search's race would choose other designs)."""
+"""The protocol stage's magnet optimization: the coordinate search, the method of the
+earlier end-to-end figures. Like any search it follows f, so under the candidate
+protocol it may evaluate other designs than under today's."""
 
 
 def _stage_protocol(ctx: Context) -> dict:

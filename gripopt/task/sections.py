@@ -306,7 +306,7 @@ class Evaluation:
         1e-5,
         1e-2,
         "simulation step of the carry (lift, motion, hold) once the grasp has settled "
-        "(omitted: timestep)",
+        "(omitted: timestep; 2 ms fails the physics validation tests, docs/performance.md)",
         lower_open=True,
     )
     approach_gap: float | None = quantity(
@@ -315,7 +315,8 @@ class Evaluation:
         0.0,
         0.1,
         "the close starts with the fingers moved to this distance from the part "
-        "(omitted: the whole free approach is simulated)",
+        "(omitted: the whole free approach is simulated; it changes the outcomes of parts "
+        "that settle on a support while the fingers close, docs/performance.md)",
         lower_open=True,
     )
     engine: str = choice(
@@ -354,7 +355,8 @@ class Evaluation:
         0.0,
         1.0,
         "rest window: a cruise is sampled this often before it is cut short, and the hold "
-        "ends once the part has rested this long relative to the fingers",
+        "ends once the part has rested this long relative to the fingers (20 ms agrees "
+        "statistically with 50 ms, docs/performance.md)",
         lower_open=True,
     )
     drop_distance: float = quantity(
