@@ -38,6 +38,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+from _repository import add_task_overrides
 from _scenes import SEARCH_GRIDS, grid_designs
 
 from gripopt.evaluation.evaluator import Evaluator
@@ -430,14 +431,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "--store", help="store directory kept between runs (default: a temporary one)"
     )
     parser.add_argument("--out", help="write the rows and settings as JSON here")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="task override (repeatable)",
-    )
+    add_task_overrides(parser)
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument(
         "--race",

@@ -28,7 +28,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from _repository import task_file
+from _repository import add_task_overrides, task_file
 
 #: The methods compared, in the order each round runs them.
 METHODS = ("coordinate", "auto")
@@ -199,14 +199,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="search methods, in each round's order (default: %(default)s)",
     )
     parser.add_argument("--repeats", type=int, default=1, help="rounds (default: 1)")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="task override of every run (repeatable)",
-    )
+    add_task_overrides(parser, "task override of every run (repeatable)")
     parser.add_argument("--jobs", type=int, help="worker processes of every run")
     parser.add_argument("--out", help="write the result as JSON here")
     arguments = parser.parse_args(argv)

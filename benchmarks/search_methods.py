@@ -53,6 +53,7 @@ from pathlib import Path
 import nevergrad as ng
 import numpy as np
 import optuna
+from _repository import add_task_overrides
 from cmaes import CMA
 from optuna.distributions import FloatDistribution
 from optuna.trial import TrialState
@@ -523,14 +524,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         default=DEFAULT_BUDGET_DESIGNS,
         help="budget in designs' worth of the whole trial set",
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="task override (repeatable)",
-    )
+    add_task_overrides(parser)
     parser.add_argument(
         "--store", help="share this store directory (default: a fresh temporary store per method)"
     )

@@ -18,7 +18,7 @@ import sys
 import time
 
 import numpy as np
-from _repository import task_file
+from _repository import add_task_overrides, task_file
 
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
@@ -107,13 +107,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("task", type=task_file)
     parser.add_argument("n_trials", type=int, nargs="?", default=20)
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="task override (repeatable), e.g. a protocol setting: 'evaluation.rest_time=20 ms'",
+    add_task_overrides(
+        parser, "task override (repeatable), e.g. a protocol setting: 'evaluation.rest_time=20 ms'"
     )
     args = parser.parse_args(argv)
     task = load_task(args.task, args.overrides)
