@@ -22,16 +22,16 @@ from gripopt.sim.engines import run_trial
 from gripopt.sim.protocol import REST_TIME, ProtocolTrial
 from gripopt.task import TaskError, load_task
 from tests.conftest import ROOT
+from tests.sim.test_cruise_skip import _magnet_specs as cruise_scene_specs
 
 TASKS = ROOT / "tasks"
 N_TRIALS = 3
 
 
 def _magnet_specs():
-    """The first trials of the magnet in a shallow slot (held, resting through the lift)."""
-    task = load_task(TASKS / "magnet.yaml", ["finger.d=1 mm", "finger.w=2.4 mm"])
-    with Executor(n_jobs=1) as executor:
-        return Evaluator(task, executor).specs(task.design)[:N_TRIALS]
+    """The first trials of the cruise tests' magnet in a shallow slot (held, resting
+    through the lift)."""
+    return cruise_scene_specs()[0][:N_TRIALS]
 
 
 @pytest.mark.parametrize(
