@@ -44,12 +44,14 @@ from gripopt.task import Design, load_task
 ROOT = Path(__file__).resolve().parents[1]
 MAGNET = ROOT / "tasks" / "magnet.yaml"
 TRAPEZOID = ROOT / "tasks" / "trapezoid_eol.yaml"
-#: The committed reference optimum of the magnet (results/reference/magnet, best.yaml).
+#: The committed reference optimum of the magnet (results/reference/magnet, best.yaml;
+#: the tables of docs/performance.md dated before 2026-12-25 used the one before
+#: polyhedral contacts: d 5.43588 mm, w 0.99944 mm, 75.8 deg / 54.8 deg).
 MAGNET_OPTIMUM = {
-    "d": 5.43588e-3,
-    "w": 0.99944e-3,
-    "alpha1": math.radians(75.8),
-    "alpha2": math.radians(54.8),
+    "d": 7.57814e-3,
+    "w": 1.26650e-3,
+    "alpha1": math.radians(77.3864),
+    "alpha2": math.radians(47.4423),
 }
 #: Perturbed trials per scene, at least (the issue's 200).
 N_TRIALS = 200

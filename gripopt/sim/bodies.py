@@ -33,7 +33,7 @@ object per piece (pybullet makes each object of a mesh file a convex child).
 
 from __future__ import annotations
 
-import contextlib
+import itertools
 import os
 import tempfile
 from collections.abc import Sequence
@@ -94,63 +94,76 @@ def hull_faces(vertices: np.ndarray) -> np.ndarray:
     return faces
 
 
-def _mesh_shape(client: int, vertices: np.ndarray, margin: float) -> int:
-    """A convex-hull collision shape of ``vertices`` (n, 3) m with collision margin ``margin``.
+POLYHEDRAL_CONTACTS = pybullet.URDF_INITIALIZE_SAT_FEATURES
+"""``createCollisionShape`` flag that gives a convex mesh its polyhedral features (faces
+and edges); Bullet's ``GEOM_INITIALIZE_SAT_FEATURES`` is defined as this same bit, which
+pybullet 3.2.7 exports under the URDF name only.
 
-    ``changeDynamics(collisionMargin=...)`` only takes effect on a body's *base*; on a
-    link it is silently ignored (measured: a 2 mm gap to a link stays 1.0 mm, the
-    default 1 mm margin). The margin belongs to the shape, and shapes are shared, so it
-    is set once here through a throw-away base body and holds for every link using it.
-    """
-    kw = {"physicsClientId": client}
-    shape = pybullet.createCollisionShape(
-        pybullet.GEOM_MESH, vertices=np.asarray(vertices, dtype=float).tolist(), **kw
-    )
-    holder = pybullet.createMultiBody(0.0, shape, **kw)
-    pybullet.changeDynamics(holder, -1, collisionMargin=margin, **kw)
-    pybullet.removeBody(holder, **kw)
-    return shape
+Without them a convex--convex pair gets one contact point per step (GJK), and the pair's
+manifold collects up to four over the steps. Those points go stale when a part slides: a
+box sliding down flat fingers was held by 1-3 points per finger, off-centre, that turned
+it and walked it 2.4 mm sideways, and a quarter of its friction went into that walk
+(``benchmarks/friction_scan.py`` failed: dropped at 1.07 F*, held at 1.05 F*). With
+them Bullet clips the touching faces of the two hulls against each other every step
+(``btPolyhedralContactClipping::clipHullAgainstHull``) and solves the whole patch: a box
+face on a finger face is its four corners. Only the file path of ``createCollisionShape``
+takes the flag, so every hull is written to an OBJ file (:func:`_write_obj`)."""
+
+HULL_MARGIN = 0.0
+"""m, the collision margin of every convex mesh. Clipping works on the hulls themselves
+and ignores margins, so a margin would inflate a hull only against primitives and the
+support (GJK's pairs): with none, every pair collides the exact shapes, as MuJoCo does.
+pybullet's own default of 1 mm is set on the shape, not the link (measured:
+``changeDynamics(collisionMargin=...)`` on a link is ignored), hence :func:`_hull_shape`."""
 
 
-def _compound_shape(
-    client: int,
-    hulls: Sequence[np.ndarray],
-    margin: float,
-    is_visual: bool,
-    rgba: Sequence[float],
-    scratch: str,
-) -> tuple[int, int]:
-    """A compound collision shape of convex ``hulls`` (each (n, 3) m) with collision
-    margin ``margin``, and its visual shape (-1 unless ``is_visual``).
-
-    Written as an OBJ file with one object per hull, which pybullet reads into one convex
-    child each; the margin reaches the children through a throw-away base body, as in
-    :func:`_mesh_shape` (measured: a 0.5 mm gap to a child reads 0.4 mm at a 0.1 mm
-    margin). pybullet reads the file again when a body using the shape is created, so
-    it stays in the directory ``scratch`` until the caller's bodies exist.
-    """
-    kw = {"physicsClientId": client}
+def _write_obj(path: str, hulls: Sequence[np.ndarray]) -> None:
+    """Write convex ``hulls`` (each (n, 3) m) to ``path`` as an OBJ file, one object each
+    (pybullet makes each object of a mesh file a convex child)."""
     lines, offset = [], 1
     for index, vertices in enumerate(hulls):
+        vertices = np.asarray(vertices, dtype=float)
         lines.append(f"o piece{index}")
         lines.extend(f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in vertices)
         lines.extend(
             f"f {a + offset} {b + offset} {c + offset}" for a, b, c in hull_faces(vertices)
         )
         offset += len(vertices)
-    path = os.path.join(scratch, f"link{len(os.listdir(scratch))}.obj")
     with open(path, "w") as file:
         file.write("\n".join(lines) + "\n")
-    shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=path, **kw)
-    visual = (
-        pybullet.createVisualShape(pybullet.GEOM_MESH, fileName=path, rgbaColor=list(rgba), **kw)
-        if is_visual
-        else -1
+
+
+def _hull_shape(client: int, hulls: Sequence[np.ndarray], scratch: str) -> int:
+    """A collision shape of convex ``hulls`` (one: a convex mesh; more: a compound with a
+    convex child each), with polyhedral features (:data:`POLYHEDRAL_CONTACTS`) and margin
+    :data:`HULL_MARGIN`.
+
+    The margin reaches the shape through a throw-away base body (measured: a 0.5 mm gap
+    to a compound's child read 0.4 mm at a 0.1 mm margin). pybullet reads the file again
+    when a body using the shape is created, so it stays in the directory ``scratch``
+    until the caller's bodies exist.
+    """
+    kw = {"physicsClientId": client}
+    path = os.path.join(scratch, f"shape{len(os.listdir(scratch))}.obj")
+    _write_obj(path, hulls)
+    shape = pybullet.createCollisionShape(
+        pybullet.GEOM_MESH, fileName=path, flags=POLYHEDRAL_CONTACTS, **kw
     )
     holder = pybullet.createMultiBody(0.0, shape, **kw)
-    pybullet.changeDynamics(holder, -1, collisionMargin=margin, **kw)
+    pybullet.changeDynamics(holder, -1, collisionMargin=HULL_MARGIN, **kw)
     pybullet.removeBody(holder, **kw)
-    return shape, visual
+    return shape
+
+
+def _compound_visual(
+    client: int, hulls: Sequence[np.ndarray], rgba: Sequence[float], scratch: str
+) -> int:
+    """The visual shape of convex ``hulls``, read like :func:`_hull_shape` from a file."""
+    path = os.path.join(scratch, f"visual{len(os.listdir(scratch))}.obj")
+    _write_obj(path, hulls)
+    return pybullet.createVisualShape(
+        pybullet.GEOM_MESH, fileName=path, rgbaColor=list(rgba), physicsClientId=client
+    )
 
 
 def _mesh_visual(client: int, vertices: np.ndarray, rgba: Sequence[float]) -> int:
@@ -168,7 +181,6 @@ def build_gripper(
     client: int,
     finger_hulls: Sequence[np.ndarray],
     opening: float,
-    collision_margin: float,
     is_visual: bool = False,
     right_finger_hulls: Sequence[np.ndarray] | None = None,
 ) -> Gripper:
@@ -184,8 +196,6 @@ def build_gripper(
     opening : float, m
         Distance of each inner face from x_tcp = 0 at the start; also the closing stroke
         (joint range [0, opening]: the fingers stop when their inner faces meet).
-    collision_margin : float, m
-        Margin of the convex-hull shapes (pybullet inflates hulls by it).
     is_visual : bool
         Also create visual shapes (for rendering only; costs time).
     right_finger_hulls : sequence of (n, 3) float, m, optional
@@ -209,22 +219,20 @@ def build_gripper(
     identity = (0.0, 0.0, 0.0, 1.0)
     flip_z = (0.0, 0.0, 1.0, 0.0)  # 180 deg about z: the right finger faces the left one
 
-    def pieces(hulls):
+    def pieces(hulls, scratch):
         """Per link of a finger: its collision shape, visual shape and mass."""
         rgba = (0.2, 0.4, 0.8, 1.0)
         groups = np.array_split(np.arange(len(hulls)), min(len(hulls), MAX_FINGER_LINKS))
         shapes, visuals, masses = [], [], []
         for group in groups:
             members = [hulls[i] for i in group]
-            if len(members) == 1:
-                shapes.append(_mesh_shape(client, members[0], collision_margin))
-                visuals.append(_mesh_visual(client, members[0], rgba) if is_visual else -1)
+            shapes.append(_hull_shape(client, members, scratch))
+            if not is_visual:
+                visuals.append(-1)
+            elif len(members) == 1:
+                visuals.append(_mesh_visual(client, members[0], rgba))
             else:
-                shape, visual = _compound_shape(
-                    client, members, collision_margin, is_visual, rgba, scratch()
-                )
-                shapes.append(shape)
-                visuals.append(visual)
+                visuals.append(_compound_visual(client, members, rgba, scratch))
             masses.append(max(sum(piece_volume(h) for h in members) * FINGER_DENSITY, 1.0e-4))
         return shapes, visuals, masses
 
@@ -236,23 +244,14 @@ def build_gripper(
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 0, pybullet.JOINT_PRISMATIC, (0, 0, -1)),
         (CARRIAGE_MASS, -1, -1, (0, 0, 0), identity, 1, pybullet.JOINT_PRISMATIC, (0, 1, 0)),
     ]
-    # Compound links read their OBJ files again when the body is created (_compound_shape),
-    # so their directory lives until then; a finger of single pieces needs none.
-    with contextlib.ExitStack() as stack:
-        directory: list[str] = []
-
-        def scratch() -> str:
-            if not directory:
-                directory.append(
-                    stack.enter_context(tempfile.TemporaryDirectory(prefix="gripopt-pieces-"))
-                )
-            return directory[0]
-
+    # Every shape is read from its OBJ file again when the body is created (_hull_shape),
+    # so the files live until then.
+    with tempfile.TemporaryDirectory(prefix="gripopt-pieces-") as scratch:
         for hulls, joint, position, orientation in (
             (sides[0], 2, (-opening, 0, 0), identity),
             (sides[1], right_joint, (opening, 0, 0), flip_z),
         ):
-            shapes, visuals, masses = pieces(hulls)
+            shapes, visuals, masses = pieces(hulls, scratch)
             links.append(
                 (
                     masses[0],
@@ -360,11 +359,12 @@ def build_object(
     mass: float,
     inertia: np.ndarray,
     pose: Pose,
-    collision_margin: float,
     is_visual: bool = False,
     support_hull: np.ndarray | None = None,
 ) -> int:
-    """Create the object: primitives stay primitives, convex pieces become fixed links.
+    """Create the object: a cylinder and a sphere stay primitives, a box becomes the
+    convex hull of its corners (:data:`POLYHEDRAL_CONTACTS`), convex pieces become fixed
+    links.
 
     Parameters
     ----------
@@ -382,9 +382,6 @@ def build_object(
         Principal moments; the body frame is the centre of mass and principal axes.
     pose : Pose
         World pose of the body frame.
-    collision_margin : float, m
-        Margin of convex-hull pieces. Primitives keep pybullet's own margin: it is
-        inside their extents (exact faces), and a sphere's margin *is* its radius.
     is_visual : bool
         Also create visual shapes.
     support_hull : (n, 3) float or None, m
@@ -395,13 +392,74 @@ def build_object(
     -------
     body : int
     """
+    kw = {"physicsClientId": client}
+    # Every hull is read from its OBJ file again when the body is created (_hull_shape).
+    with tempfile.TemporaryDirectory(prefix="gripopt-pieces-") as scratch:
+        shape, visual, extra_shapes, extra_visuals = _object_shapes(
+            client, kind, dimensions, hulls, is_visual, support_hull, scratch
+        )
+        n_extra = len(extra_shapes)
+        identity = (0.0, 0.0, 0.0, 1.0)
+        # Extra pieces carry a negligible mass so that the body's mass and inertia are the
+        # spec's (set on the base below) to 1e-6 relative.
+        body = pybullet.createMultiBody(
+            baseMass=mass,
+            baseCollisionShapeIndex=shape,
+            baseVisualShapeIndex=visual,
+            basePosition=pose.position,
+            baseOrientation=pose.orientation,
+            linkMasses=[mass * 1.0e-6] * n_extra,
+            linkCollisionShapeIndices=extra_shapes,
+            linkVisualShapeIndices=extra_visuals,
+            linkPositions=[(0, 0, 0)] * n_extra,
+            linkOrientations=[identity] * n_extra,
+            linkInertialFramePositions=[(0, 0, 0)] * n_extra,
+            linkInertialFrameOrientations=[identity] * n_extra,
+            linkParentIndices=[0] * n_extra,
+            linkJointTypes=[pybullet.JOINT_FIXED] * n_extra,
+            linkJointAxis=[(0, 0, 0)] * n_extra,
+            **kw,
+        )
+    for link in range(-1, n_extra):
+        pybullet.changeDynamics(
+            body,
+            link,
+            lateralFriction=1.0,
+            spinningFriction=0.0,
+            rollingFriction=0.0,
+            restitution=0.0,
+            linearDamping=0.0,
+            angularDamping=0.0,
+            **kw,
+        )
+    pybullet.changeDynamics(
+        body, -1, mass=mass, localInertiaDiagonal=[float(i) for i in inertia], **kw
+    )
+    for link in range(n_extra):
+        pybullet.changeDynamics(body, link, localInertiaDiagonal=[mass * 1.0e-12] * 3, **kw)
+    return body
+
+
+def _object_shapes(
+    client: int,
+    kind: str,
+    dimensions: Sequence[float],
+    hulls: Sequence[np.ndarray],
+    is_visual: bool,
+    support_hull: np.ndarray | None,
+    scratch: str,
+) -> tuple[int, int, list[int], list[int]]:
+    """The object's base collision and visual shapes and its extra pieces' (links), as
+    :func:`build_object` describes them; hull files go to ``scratch``."""
     rgba = (0.9, 0.5, 0.1, 1.0)
     kw = {"physicsClientId": client}
     extra_shapes: list[int] = []
     extra_visuals: list[int] = []
     if kind == "box":
         half = [0.5 * float(d) for d in dimensions]
-        shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half, **kw)
+        # A hull of its corners: pybullet's box primitive has no polyhedral features.
+        corners = np.array(list(itertools.product(*[(-h, h) for h in half])))
+        shape = _hull_shape(client, [corners], scratch)
         visual = (
             pybullet.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=rgba, **kw)
             if is_visual
@@ -430,66 +488,25 @@ def build_object(
     elif kind == "hulls":
         if not hulls:
             raise ValueError("an object of kind 'hulls' needs at least one convex piece")
-        shapes = [_mesh_shape(client, h, collision_margin) for h in hulls]
+        shapes = [_hull_shape(client, [h], scratch) for h in hulls]
         visuals = [_mesh_visual(client, h, rgba) if is_visual else -1 for h in hulls]
         shape, extra_shapes = shapes[0], shapes[1:]
         visual, extra_visuals = visuals[0], visuals[1:]
         if support_hull is not None:
             points = np.asarray(support_hull, dtype=float)
-            extra_shapes.append(
-                _mesh_shape(client, points[ConvexHull(points).vertices], collision_margin)
-            )
+            extra_shapes.append(_hull_shape(client, [points[ConvexHull(points).vertices]], scratch))
             extra_visuals.append(-1)
     else:
         raise ValueError(
             f"unknown object shape kind {kind!r}; expected 'box', 'cylinder', 'sphere' or 'hulls'"
         )
-    n_extra = len(extra_shapes)
-    if n_extra > MAX_LINKS:
+    if len(extra_shapes) > MAX_LINKS:
         # pybullet silently drops the links of a multibody beyond its limit.
         raise ValueError(
-            f"an object of {n_extra + 1} convex pieces exceeds pybullet's "
+            f"an object of {len(extra_shapes) + 1} convex pieces exceeds pybullet's "
             f"{MAX_LINKS + 1} links per body; use fewer, coarser pieces"
         )
-    identity = (0.0, 0.0, 0.0, 1.0)
-    # Extra pieces carry a negligible mass so that the body's mass and inertia are the
-    # spec's (set on the base below) to 1e-6 relative.
-    body = pybullet.createMultiBody(
-        baseMass=mass,
-        baseCollisionShapeIndex=shape,
-        baseVisualShapeIndex=visual,
-        basePosition=pose.position,
-        baseOrientation=pose.orientation,
-        linkMasses=[mass * 1.0e-6] * n_extra,
-        linkCollisionShapeIndices=extra_shapes,
-        linkVisualShapeIndices=extra_visuals,
-        linkPositions=[(0, 0, 0)] * n_extra,
-        linkOrientations=[identity] * n_extra,
-        linkInertialFramePositions=[(0, 0, 0)] * n_extra,
-        linkInertialFrameOrientations=[identity] * n_extra,
-        linkParentIndices=[0] * n_extra,
-        linkJointTypes=[pybullet.JOINT_FIXED] * n_extra,
-        linkJointAxis=[(0, 0, 0)] * n_extra,
-        **kw,
-    )
-    for link in range(-1, n_extra):
-        pybullet.changeDynamics(
-            body,
-            link,
-            lateralFriction=1.0,
-            spinningFriction=0.0,
-            rollingFriction=0.0,
-            restitution=0.0,
-            linearDamping=0.0,
-            angularDamping=0.0,
-            **kw,
-        )
-    pybullet.changeDynamics(
-        body, -1, mass=mass, localInertiaDiagonal=[float(i) for i in inertia], **kw
-    )
-    for link in range(n_extra):
-        pybullet.changeDynamics(body, link, localInertiaDiagonal=[mass * 1.0e-12] * 3, **kw)
-    return body
+    return shape, visual, extra_shapes, extra_visuals
 
 
 OBJECT_GROUP = 64

@@ -14,8 +14,8 @@ Protocol and the decisions taken where docs/concepts.md leaves a choice:
    180 deg about x (the gripper approaches from above). The object is placed at its
    (perturbed) pose in the TCP frame, at rest.
 1. Interference, before any step: an open finger closer than
-   :data:`INTERFERENCE_TOLERANCE` *into* the object or the support (true geometry, the
-   hull margins taken off) gives ``"interference"`` and no simulation.
+   :data:`INTERFERENCE_TOLERANCE` *into* the object or the support (true geometry)
+   gives ``"interference"`` and no simulation.
 2. Close: both fingers driven at ``closing_speed`` with force limit ``grip_force``
    (each finger pushes with it; a gear constraint keeps them symmetric; each engine
    builds this drive its own way, see its module),
@@ -90,7 +90,7 @@ REST_TIME = TrialSpec.rest_time
 long to end the hold early, and a cruise is sampled this often before it is cut short."""
 
 CONTACT_DISTANCE = 1.0e-4
-"""m, a finger-part point closer than this (simulated, margin-inflated surfaces) and with a
+"""m, a finger-part point closer than this (the simulated surfaces) and with a
 positive normal force is a contact (pybullet keeps manifold points up to 2 cm apart)."""
 
 FINGER_DENSITY = 1240.0

@@ -83,8 +83,6 @@ class TrialSpec:
         After the close, before measurement 1, fingers squeezing.
     timestep : float, s
     solver_iterations : int
-    collision_margin : float, m
-        Margin of convex-hull shapes (pybullet's default of 1 mm fills slots).
     drop_distance : float, m
         Slip relative to the TCP beyond which the part is lost.
     max_penetration : float, m
@@ -141,7 +139,6 @@ class TrialSpec:
     settle_time: float = 0.05
     timestep: float = 1e-3
     solver_iterations: int = 50
-    collision_margin: float = 1e-4
     drop_distance: float = 0.01
     max_penetration: float = 0.002
     max_speed: float = 5.0

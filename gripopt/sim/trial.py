@@ -205,7 +205,6 @@ class _Trial(ProtocolTrial):
             spec.object_mass,
             np.asarray(spec.object_inertia, dtype=float),
             pose,
-            spec.collision_margin,
             is_visual,
             support_hull=support_hull,
         )
@@ -213,7 +212,6 @@ class _Trial(ProtocolTrial):
             client,
             spec.finger_hulls,
             spec.opening,
-            spec.collision_margin,
             is_visual,
             spec.right_finger_hulls,
         )
@@ -250,21 +248,18 @@ class _Trial(ProtocolTrial):
         self.finger_of_link = {
             link: finger for finger, links in enumerate(self.gripper.finger_links) for link in links
         }
-        self.object_margin = spec.collision_margin if shape.kind == "hulls" else 0.0
 
     # -- engine hooks of the protocol (gripopt.sim.protocol.ProtocolTrial) -------------
 
     def _interferes(self) -> bool:
-        finger_margin = self.spec.collision_margin
-        others = [(self.object, self.object_margin)]  # the bodies a finger may not enter
+        others = [self.object]  # the bodies a finger may not enter
         if self.support is not None:
-            others.append((self.support, 0.0))
-        for body, margin in others:
-            # Reported distances are between margin-inflated shapes; compare true geometry.
-            limit = -(INTERFERENCE_TOLERANCE + finger_margin + margin)
+            others.append(self.support)
+        for body in others:
+            # Hulls have no margin (bodies.HULL_MARGIN): distances are the true geometry's.
             points = world.closest_points(self.client, self.gripper.body, body, 0.0)
             if any(
-                p.distance < limit
+                p.distance < -INTERFERENCE_TOLERANCE
                 for p in points
                 if p.link_a in self.finger_of_link and p.link_b != self.support_hull_link
             ):
@@ -298,8 +293,7 @@ class _Trial(ProtocolTrial):
         distances = [p.distance for p in points if p.link_a in self.finger_of_link]
         if not distances:
             return None
-        # Reported distances are between margin-inflated shapes; the gap is the true one.
-        return min(distances) + self.spec.collision_margin + self.object_margin
+        return min(distances)  # the true gap: hulls have no margin (bodies.HULL_MARGIN)
 
     def _advance_fingers(self, distance: float) -> None:
         body = self.gripper.body

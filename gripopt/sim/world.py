@@ -77,7 +77,8 @@ class Contact(NamedTuple):
     normal_on_b: tuple[float, float, float]
     """Unit normal on B, pointing from B towards A."""
     distance: float
-    """m, negative = penetration (includes the collision margins of both shapes)."""
+    """m, negative = penetration (between the shapes' surfaces: hulls have no margin,
+    ``bodies.HULL_MARGIN``)."""
     normal_force: float
     """N, 0 for points from ``getClosestPoints``."""
 
@@ -221,7 +222,7 @@ def set_solved_contact_distance(
     client: int, body: int, links: Sequence[int], distance: float
 ) -> None:
     """Give the solver only the contact points of ``links`` of ``body`` closer than
-    ``distance`` (m, between the margin-inflated shapes).
+    ``distance`` (m, between the shapes' surfaces).
 
     pybullet keeps a pair's points in its manifold until they are
     ``contactBreakingThreshold`` (2 cm) apart, and by default every one of them becomes a

@@ -114,9 +114,10 @@ def test_v_cutout_aligns_better_than_flat_fingers(magnet_evaluator):
 
 def test_soft_finger_w_scores_the_magnets_rim_grasp(magnet_evaluator):
     """The rim contacts resist the spin about the grip axis through the patch's
-    torsional friction: the soft-finger ε exceeds the point-contact ε (measured: 0.0144 against
-    0.0120 in the reference trial), whose only
-    torque about that axis comes from the contact points' 0.5 mm spread along the rim."""
+    torsional friction: the soft-finger ε is positive (measured: 0.0132 in the reference
+    trial), the point-contact ε is 0, since the two contacts are antipodal and nothing
+    resists a twist about the line through them (measured: one contact point per finger,
+    on that line; before polyhedral contacts a stale third point gave it 0.008)."""
     flat = magnet_evaluator.task.design.with_values(dict(d=0.0, w=0.0))
     ((result, epsilon),) = magnet_evaluator.simulate([(flat, magnet_evaluator.trials)])[0][:1]
     assert result.status == "held"
@@ -137,7 +138,8 @@ def test_soft_finger_w_scores_the_magnets_rim_grasp(magnet_evaluator):
     point = quality.ferrari_canny_epsilon(
         result.contact_points, result.contact_normals, spec.friction, magnet_evaluator.max_radius
     )
-    assert epsilon > point > 0
+    assert epsilon > 0
+    assert point == pytest.approx(0.0, abs=1e-4)
     assert magnet_evaluator.evaluate(flat).indices["W"] > 0
 
 

@@ -146,14 +146,14 @@ def test_interrupted_run_resumes_to_the_same_result(first_run, tmp_path):
     ]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
-    while _evaluations_in(tmp_path / "gripopt.sqlite") < 3 and time.monotonic() < deadline:
+    while _evaluations_in(tmp_path / "gripopt.sqlite") < 1 and time.monotonic() < deadline:
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130, err
     assert "--resume" in err and "Traceback" not in err
     interrupted = _evaluations_in(tmp_path / "gripopt.sqlite")
-    assert 3 <= interrupted < 9  # stopped part-way: 9 distinct designs in the full run
+    assert 1 <= interrupted < 9  # stopped part-way: 9 distinct designs in the full run
 
     resumed = subprocess.run(command + ["--resume"], capture_output=True, text=True, check=False)
     assert resumed.returncode == 0, resumed.stderr

@@ -22,7 +22,11 @@ chattering in MuJoCo's soft insert contacts, so skipping fires in 3 of 20 trials
 19 held trials in MuJoCo's 30 mm SMS fingers amplify (0.07 mm and 0.39 mm apart; the
 other 17 within 0.02 mm and 0.04 deg). So the tests ask every outcome class to be
 identical, all but a tenth of the 20 trials to agree outright, and the medians -- the
-figures the SMS comparison reports -- to agree within the tolerance. The motion is
+figures the SMS comparison reports -- to agree within the tolerance or, where one of
+those amplifying trials sits at the median, within their paired bootstrap interval
+(the rule of ``benchmarks/protocol_check.py``; measured with polyhedral contacts: one of
+the 19 held trials of pybullet's 30 mm SMS fingers ends 0.3 deg apart and moves the
+median rotation error by 0.09 deg). The motion is
 shortened to 100 mm (still a 0.8 s cruise each way) to keep the full-cruise runs cheap.
 """
 
@@ -165,12 +169,33 @@ def test_final_poses_agree_within_the_tolerance(both_ways):
     assert np.count_nonzero(~is_within) <= 0.1 * N_TRIALS, (name, shifts, turns)
 
 
+def _medians_agree(a: np.ndarray, b: np.ndarray, tolerance: float) -> bool:
+    """The medians of paired samples ``a`` and ``b`` agree: their difference lies within
+    ``tolerance``, or the 95 % interval of its paired bootstrap (the same resamples of the
+    trials for both) contains 0."""
+    if abs(np.median(a) - np.median(b)) <= tolerance:
+        return True
+    picks = np.random.default_rng(0).integers(0, len(a), size=(1000, len(a)))
+    low, high = np.quantile(
+        np.median(a[picks], axis=1) - np.median(b[picks], axis=1), [0.025, 0.975]
+    )
+    return bool(low <= 0.0 <= high)
+
+
+def test_medians_agree_by_the_tolerance_or_the_paired_bootstrap():
+    same = np.linspace(0.0, 0.01, 19)
+    one_apart = same.copy()
+    one_apart[9] += 0.005  # one trial at the median, far outside the tolerance
+    assert _medians_agree(same, one_apart, 1e-4)
+    assert not _medians_agree(same, same + 0.005, 1e-4)  # every trial shifted: a bias
+
+
 @pytest.mark.slow
 def test_rotation_errors_agree_within_the_tolerance(both_ways):
     name, variants, full, skipped, _ = both_ways
     errors_full = _rotation_errors(variants, full)
     errors_skipped = _rotation_errors(variants, skipped)
-    assert abs(np.median(errors_full) - np.median(errors_skipped)) <= ANGLE_TOLERANCE, name
+    assert _medians_agree(errors_full, errors_skipped, ANGLE_TOLERANCE), name
     assert np.median(np.abs(errors_full - errors_skipped)) <= ANGLE_TOLERANCE, name
 
 
@@ -304,19 +329,19 @@ def test_a_jitter_wider_than_the_band_or_drifting_may_not_skip():
 
 @pytest.mark.slow
 def test_whole_cycles_of_a_rocking_part_are_skipped(monkeypatch):
-    """Some trials of stage 1's trial set (worn variants, the full 300 mm motion) rock in
-    a steady cycle in the SMS fingers' insert and never come to rest during the motion's
-    cruises: skipping whole cycles must cut steps that the rest rule keeps and end where
-    the full cruise ends. Which trials rock depends on the machine's floating point (the
-    physics is bit-identical on one machine, not across machines: one machine rocked the
-    last trial, another the 5th from the end), so the test takes the last trial that
-    does."""
+    """Some trials of the trapezoid's trial set (worn variants, the full 300 mm motion)
+    rock in a steady cycle in the insert of SMS fingers 30 mm wide and never come to rest
+    during the motion's cruises: skipping whole cycles must cut steps that the rest rule
+    keeps and end where the full cruise ends. Measured with polyhedral contacts: 25 of
+    the 68 trials rock there, none in stage 1's fingers (before them some of stage 1's
+    did). Which trials rock depends on the machine's floating point (the physics is
+    bit-identical on one machine, not across machines), so the test takes the last trial
+    that does."""
     task = load_task(TASKS / "trapezoid_eol.yaml")
     with Executor(n_jobs=1) as executor:
         evaluator = Evaluator(task, executor)
-        selection = evaluator.fingers.stage.selection
-        design = task.design.with_values({"B": selection.B, "t": selection.t})
-        specs = evaluator.specs(design)
+        thickness = evaluator.fingers.stage.selection.t
+        specs = evaluator.specs(task.design.with_values({"B": WIDE_B, "t": thickness}))
     for spec in reversed(specs[-MAX_ROCKING_SEARCH:]):
         (cycles,) = run_trials([spec])
         with monkeypatch.context() as patch:

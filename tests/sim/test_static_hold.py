@@ -248,10 +248,8 @@ def spin_of_clamped_sphere(torque: float, spinning_friction: float) -> float:
         pose = world.compose(
             world.Pose((0, 0, 0), bodies.TCP_ORIENTATION), world.Pose((0, 0, 0), (0, 0, 0, 1))
         )
-        part = bodies.build_object(
-            client, "sphere", shape.dimensions, (), mass, inertia, pose, 1e-4
-        )
-        gripper = bodies.build_gripper(client, FLAT, 0.012, 1e-4)
+        part = bodies.build_object(client, "sphere", shape.dimensions, (), mass, inertia, pose)
+        gripper = bodies.build_gripper(client, FLAT, 0.012)
         links = [*gripper.finger_links[0], *gripper.finger_links[1]]
         world.set_friction(client, gripper.body, links, MU)
         world.set_spinning_friction(client, gripper.body, links, spinning_friction)

@@ -31,9 +31,6 @@ G = 9.81
 B = 0.025  # m, finger width
 FINGER_BACK, FINGER_BASE, FINGER_TIP = -0.02, -0.075, 0.025  # m, x of the back face, z range
 MASS, MU = 0.05, 0.5  # kg, friction finger-object
-# m the finger's faces stand proud of their true geometry: pybullet's hull margin (set to
-# 0.1 mm), none in MuJoCo (it collides the exact convex hulls).
-HULL_MARGIN = {"pybullet": 1e-4, "mujoco": 0.0}
 
 
 @pytest.fixture(params=ENGINES)
@@ -145,8 +142,8 @@ def test_box_is_held_above_the_friction_limit(engine):
     # Contacts lie on the cube's x faces, normals point into it (object frame).
     assert np.allclose(np.abs(result.contact_points[:, 0]), 0.01, atol=2e-4)
     assert np.all(np.einsum("ij,ij->i", result.contact_normals, -result.contact_points) > 0)
-    # Stalled on the cube: inner faces 10 mm from x = 0 plus the hull margin.
-    assert result.finger_opening == pytest.approx(0.01 + HULL_MARGIN[engine], abs=5e-5)
+    # Stalled on the cube: inner faces 10 mm from x = 0 (both engines collide exact hulls).
+    assert result.finger_opening == pytest.approx(0.01, abs=5e-5)
     assert result.max_penetration < 2e-4
 
 
@@ -349,25 +346,26 @@ def test_same_spec_gives_identical_results_in_another_process(engine):
         assert_identical(a, b)
 
 
-# -- collision margin (docs/concepts.md) -----------------------------------------------------------
+# -- exact hulls: no collision margin (gripopt.sim.bodies.HULL_MARGIN) ----------------------------
 
 
-def test_known_gap_between_finger_link_and_box_stays_that_gap():
+@pytest.mark.parametrize("kind, dimensions", [("box", (0.02,) * 3), ("sphere", (0.01,))])
+def test_known_gap_between_finger_link_and_part_stays_that_gap(kind, dimensions):
     # Measured pitfall: changeDynamics(collisionMargin) is ignored on links; a 2 mm gap
-    # to a finger at pybullet's default margin reads 1.0 mm.
+    # to a finger at pybullet's default 1 mm margin reads 1.0 mm. The box is a hull of
+    # polyhedral features (clipped against the finger, margins ignored), the sphere a
+    # primitive (GJK against the finger's hull, margins counted): both read the true gap.
     gap = 0.002
     with world.connect() as client:
         world.configure_engine(client, 1e-3, 50)
-        gripper = bodies.build_gripper(client, FLAT, 0.02, 1e-4)
-        # Cube face 2 mm in front of the left inner face at x_tcp = -0.02.
+        gripper = bodies.build_gripper(client, FLAT, 0.02)
+        # The part's face 2 mm in front of the left inner face at x_tcp = -0.02.
         pose = world.Pose((-0.02 + gap + 0.01, 0.0, 0.0), bodies.TCP_ORIENTATION)
-        cube = bodies.build_object(
-            client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6), pose, 1e-4
-        )
-        assert world.collision_margin(client, gripper.body, 2) == pytest.approx(1e-4)
-        points = world.closest_points(client, gripper.body, cube, 0.01)
+        part = bodies.build_object(client, kind, dimensions, (), 0.05, np.full(3, 1e-6), pose)
+        assert world.collision_margin(client, gripper.body, 2) == bodies.HULL_MARGIN == 0.0
+        points = world.closest_points(client, gripper.body, part, 0.01)
         left = [p.distance for p in points if p.link_a == 2]
-        assert min(left) == pytest.approx(gap - 1e-4, abs=1e-6)
+        assert min(left) == pytest.approx(gap, abs=1e-6)
 
 
 def _sliced(n: int) -> tuple[np.ndarray, ...]:
@@ -378,11 +376,11 @@ def _sliced(n: int) -> tuple[np.ndarray, ...]:
 
 def test_a_finger_of_more_pieces_than_links_groups_them_into_compound_links():
     """pybullet keeps 127 links per body: a finger of 150 pieces takes its 62 links,
-    each a compound of consecutive pieces, and keeps every piece and its margin."""
+    each a compound of consecutive pieces, and keeps every piece, exact."""
     gap, n = 0.002, 150
     with world.connect() as client:
         world.configure_engine(client, 1e-3, 50)
-        gripper = bodies.build_gripper(client, _sliced(n), 0.02, 1e-4)
+        gripper = bodies.build_gripper(client, _sliced(n), 0.02)
         left, right = gripper.finger_links
         assert len(left) == len(right) == bodies.MAX_FINGER_LINKS
         assert (
@@ -399,14 +397,12 @@ def test_a_finger_of_more_pieces_than_links_groups_them_into_compound_links():
             (-0.02 + gap + 0.01, 0.0, -(FINGER_TIP - 0.01)),  # z_tcp = -z
             bodies.TCP_ORIENTATION,
         )
-        cube = bodies.build_object(
-            client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6), pose, 1e-4
-        )
+        cube = bodies.build_object(client, "box", (0.02,) * 3, (), 0.05, np.full(3, 1e-6), pose)
         points = [
             p for p in world.closest_points(client, gripper.body, cube, 0.0025) if p.link_a in left
         ]
         nearest = min(p.distance for p in points)
-        assert nearest == pytest.approx(gap - 1e-4, abs=1e-6)  # the margin, not 1 mm
+        assert nearest == pytest.approx(gap, abs=1e-6)  # no margin, not pybullet's 1 mm
         facing = {p.link_a for p in points if p.distance < nearest + 1e-6}
         assert left[-1] in facing and left[0] not in facing
 
@@ -453,27 +449,25 @@ def test_known_gap_stays_that_gap_in_mujoco():
     assert distance == pytest.approx(gap, abs=1e-6)
 
 
-def test_slot_keeps_its_depth_when_closing_on_a_narrow_box(engine):
+def test_slot_keeps_its_depth_when_closing_on_a_narrow_box(engine, monkeypatch):
     # A 6 mm tall box in a 10 mm wide, 2 mm deep slot: 2 mm gaps to either slot wall, it
-    # bottoms in the slot. At pybullet's default 1 mm margin the slot bottom rises by 1 mm.
-    def spec(margin):
-        dims = (0.016, 0.02, 0.006)
-        return box_spec(
-            5.0,
-            finger_hulls=rect_slot(0.002, 0.010),
-            collision_margin=margin,
-            object_shape=Shape("box", dims),
-            hold_time=0.05,
-            object_inertia=np.full(3, MASS * 2 * 0.016**2 / 12),
-        )
-
-    result = run_trial_on(engine, spec(1e-4))
+    # bottoms in the slot. At pybullet's default 1 mm margin (GJK's contacts) the slot
+    # bottom rose by 1 mm; the box and the slot are clipped as polyhedra, exactly.
+    spec = box_spec(
+        5.0,
+        finger_hulls=rect_slot(0.002, 0.010),
+        object_shape=Shape("box", (0.016, 0.02, 0.006)),
+        hold_time=0.05,
+        object_inertia=np.full(3, MASS * 2 * 0.016**2 / 12),
+    )
+    result = run_trial_on(engine, spec)
     assert result.status == "held"
-    assert result.finger_opening == pytest.approx(0.008 - 0.002 + HULL_MARGIN[engine], abs=5e-5)
+    assert result.finger_opening == pytest.approx(0.008 - 0.002, abs=5e-5)
     assert abs(result.pose_after_close[2]) < 1e-4  # centred in z: touches no slot wall
-    if engine == "pybullet":  # MuJoCo has no collision margin to inflate
-        inflated = run_trial_on(engine, spec(1e-3))
-        assert inflated.finger_opening == pytest.approx(0.008 - 0.002 + 1e-3, abs=1e-4)
+    if engine == "pybullet":  # clipping ignores a margin: 1 mm would not fill the slot
+        monkeypatch.setattr(bodies, "HULL_MARGIN", 1e-3)
+        inflated = run_trial_on(engine, spec)
+        assert inflated.finger_opening == pytest.approx(0.008 - 0.002, abs=5e-5)
 
 
 # -- rendering ---------------------------------------------------------------------------------
