@@ -14,6 +14,13 @@ engine, at its production settings, for
 
     python benchmarks/friction_scan.py            # 0.95-1.10 F* in steps of 0.01
     python benchmarks/friction_scan.py --low 0.9 --high 1.2 --step 0.05
+
+pybullet's alternatives to its production contacts (docs/decisions.md, "Polyhedral
+contacts") scan the same box on pybullet alone:
+
+    python benchmarks/friction_scan.py --without polyhedra   # one GJK point per step
+    python benchmarks/friction_scan.py --without anchors
+    python benchmarks/friction_scan.py --pybullet enableConeFriction=0 --pybullet frictionERP=0.05
 """
 
 from __future__ import annotations
@@ -21,14 +28,17 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from contextlib import ExitStack
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
 # The box is the repository's test's (tests/sim/test_trial.py): import it by name.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gripopt.sim import ENGINES, run_trial
+from gripopt.sim import ENGINES, bodies, run_trial, world
+from gripopt.sim._quiet_import import pybullet
 from tests.sim.test_trial import box_spec, slip_force
 
 #: Below this factor of F* the box must be dropped, above the next one held.
@@ -39,6 +49,36 @@ def factors(low: float, high: float, step: float) -> list[float]:
     """The scanned factors of F*, rounded to the step's digits (1.03, not 1.0299999)."""
     n = int(round((high - low) / step)) + 1
     return [round(low + i * step, 6) for i in range(n)]
+
+
+def pybullet_variant(without: Sequence[str], parameters: Sequence[str]) -> ExitStack:
+    """Patches that give pybullet's trials a variant of its production contacts:
+    ``without`` names what goes ("polyhedra": GJK's one point per step; "anchors"), and
+    ``parameters`` (``KEY=VALUE``) override engine parameters of ``world.configure_engine``."""
+    stack = ExitStack()
+    if "polyhedra" in without:
+        stack.enter_context(mock.patch.object(bodies, "POLYHEDRAL_CONTACTS", 0))
+    if "anchors" in without:
+
+        def set_friction(client, body, links, mu):
+            for link in links:
+                pybullet.changeDynamics(
+                    body, link, lateralFriction=mu, frictionAnchor=0, physicsClientId=client
+                )
+
+        stack.enter_context(mock.patch.object(world, "set_friction", set_friction))
+    engine_parameters = dict(world.ENGINE_PARAMETERS)
+    for item in parameters:
+        key, _, value = item.partition("=")
+        if key not in engine_parameters:
+            raise SystemExit(
+                f"--pybullet {item}: no such engine parameter; one of "
+                + ", ".join(sorted(engine_parameters))
+            )
+        kind = type(engine_parameters[key])
+        engine_parameters[key] = kind(float(value)) if kind is int else kind(value)
+    stack.enter_context(mock.patch.object(world, "ENGINE_PARAMETERS", engine_parameters))
+    return stack
 
 
 def scan(engine: str, scanned: Sequence[float]) -> list[bool]:
@@ -88,9 +128,27 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--high", type=float, default=1.10, help="highest factor of F*")
     parser.add_argument("--step", type=float, default=0.01, help="step of the factor")
     parser.add_argument("--engine", choices=ENGINES, action="append", help="default: both")
+    parser.add_argument(
+        "--without",
+        choices=("polyhedra", "anchors"),
+        action="append",
+        default=[],
+        help="pybullet alone, without its polyhedral contacts or friction anchors",
+    )
+    parser.add_argument(
+        "--pybullet",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="pybullet alone, with this engine parameter, e.g. frictionERP=0.05",
+    )
     args = parser.parse_args(argv)
     scanned = factors(args.low, args.high, args.step)
-    rows = {engine: scan(engine, scanned) for engine in args.engine or ENGINES}
+    engines = args.engine or ENGINES
+    if args.without or args.pybullet:
+        engines = ["pybullet"]
+    with pybullet_variant(args.without, args.pybullet):
+        rows = {engine: scan(engine, scanned) for engine in engines}
     sys.stdout.write(markdown_table(scanned, rows) + "\n")
 
 

@@ -31,3 +31,21 @@ def test_the_scan_drops_the_box_well_below_the_limit_and_holds_it_well_above(scr
     for engine in ("pybullet", "mujoco"):
         row = next(line for line in table.splitlines() if line.startswith(f"| {engine} |"))
         assert row.split(" | ")[1:3] == ["-", "H"], row
+
+
+def test_a_pybullet_variant_scans_pybullet_alone_and_restores_the_production_contacts(
+    script, capsys
+):
+    from gripopt.sim import bodies, world
+
+    production = (bodies.POLYHEDRAL_CONTACTS, dict(world.ENGINE_PARAMETERS), world.set_friction)
+    with script.pybullet_variant(["polyhedra", "anchors"], ["frictionERP=0.05"]):
+        assert bodies.POLYHEDRAL_CONTACTS == 0
+        assert world.ENGINE_PARAMETERS["frictionERP"] == 0.05
+        assert world.set_friction is not production[2]
+    assert (bodies.POLYHEDRAL_CONTACTS, world.ENGINE_PARAMETERS, world.set_friction) == production
+    script.main(["--low", "0.8", "--high", "1.4", "--step", "0.6", "--without", "anchors"])
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ")]
+    assert [row.split(" | ")[0] for row in rows[1:]] == ["| pybullet"]
+    with pytest.raises(SystemExit, match="no such engine parameter"):
+        script.pybullet_variant([], ["numSolverIterations=100"])

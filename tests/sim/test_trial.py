@@ -171,23 +171,22 @@ def test_closed_form_slip_force_lies_between_the_static_limits():
     assert friction_slip(box_spec(1.0), FRICTION_LIMIT) == 0.0  # ramp carried: no slide
 
 
-# pybullet's sliding friction is weaker than Coulomb's: at 1.03x and 1.04x the closed-form
-# force the box still slides out, at 1.05x it is held (3.6 mm slide, the closed form's
-# 3.0 mm); with friction anchors the outcome is not monotonic just above (dropped at 1.07x
-# and 1.08x, held from 1.09x; measured, docs/crosscheck.md). Its bracket is 0.97x /
-# 1.05x; MuJoCo meets the 0.97x / 1.03x bracket of the validation rules.
-SLIP_BRACKET = {"pybullet": (0.97, 1.05), "mujoco": (0.97, 1.03)}
-# The held box slides at least the closed form's distance on pybullet. On MuJoCo its
-# fingers bounce off the sliding box (a finger off it in 84 of the 431 steps after it is
-# gripped at 1.03x) and it slides 5 % short of the closed form (4.35 mm against 4.58 mm);
-# before the stick state its creep during settle and hold made up the difference
-# (python benchmarks/stick_state.py).
+# Both engines drop the box at 0.98x the closed-form force and hold it at 1.02x, the
+# friction-limit scan's bracket (python benchmarks/friction_scan.py: pybullet holds it
+# from 1.01x since polyhedral contacts, MuJoCo from 1.00x; docs/crosscheck.md).
+SLIP_BRACKET = (0.98, 1.02)
+# The held box slides at least the closed form's distance on pybullet (8.6 mm against
+# 5.8 mm at 1.02x, measured 2026-12-25: its sliding friction is still a little weak). On
+# MuJoCo its fingers bounce off the sliding box (a finger off it in 84 of the 431 steps
+# after it is gripped at 1.03x) and it slides 5 % short of the closed form (5.52 mm against
+# 5.78 mm at 1.02x); before the stick state its creep during settle and hold made up the
+# difference (python benchmarks/stick_state.py).
 SLIDE_FLOOR = {"pybullet": 1.0, "mujoco": 0.9}
 
 
 def test_box_slips_the_drop_distance_at_the_closed_form_force(engine):
     force = slip_force(box_spec(1.0))
-    below, above = SLIP_BRACKET[engine]
+    below, above = SLIP_BRACKET
     dropped = run_trial_on(engine, box_spec(below * force))
     held = run_trial_on(engine, box_spec(above * force))
     assert dropped.status == "failure"
