@@ -6,7 +6,7 @@ evaluates the committed reference design of the magnet (``results/reference/magn
 on its own trial set and on 12 nudged copies of it: every perturbed trial's start moved
 by ±0.1 µm along x, y and z and by ±1 µrad about each axis. It prints each move of f and
 the largest; ``tests/test_reference.py`` runs it and holds the reference's tolerance
-(0.02) to it.
+(0.025) to it.
 
     python benchmarks/reference_nudges.py
 """
