@@ -20,10 +20,11 @@ n+2   prismatic, -x_tcp   right finger (left finger rotated 180 deg about z_tcp)
 n+3.. fixed               further convex pieces of the right finger
 ====  ==================  =========================================================
 
-pybullet cannot build a compound of convex meshes from in-memory vertices
-(``createCollisionShapeArray`` takes no vertices), so every further convex piece is its
-own link on a fixed joint: it moves rigidly with its finger and costs no degree of
-freedom. Objects made of convex pieces are built the same way. pybullet numbers links
+Every convex piece is read from an OBJ file, the one path of ``createCollisionShape``
+that gives it polyhedral features (:data:`POLYHEDRAL_CONTACTS`). Every further convex
+piece is its own link on a fixed joint: it moves rigidly with its finger and costs no
+degree of freedom, and its contacts name their link. Objects made of convex pieces are
+built the same way. pybullet numbers links
 depth-first whatever the order they are passed in, so they are passed depth-first.
 A body keeps at most :data:`MAX_LINKS` links, so a finger of more pieces than its share
 (:data:`MAX_FINGER_LINKS`; a part-shaped finger of a finely curved part) groups them:
@@ -102,7 +103,7 @@ pybullet 3.2.7 exports under the URDF name only.
 Without them a convex--convex pair gets one contact point per step (GJK), and the pair's
 manifold collects up to four over the steps. Those points go stale when a part slides: a
 box sliding down flat fingers was held by 1-3 points per finger, off-centre, that turned
-it and walked it 2.4 mm sideways, and a quarter of its friction went into that walk
+it and walked it 2.4 mm sideways, with a mean 15 % of its friction pointing sideways
 (``benchmarks/friction_scan.py`` failed: dropped at 1.07 F*, held at 1.05 F*). With
 them Bullet clips the touching faces of the two hulls against each other every step
 (``btPolyhedralContactClipping::clipHullAgainstHull``) and solves the whole patch: a box

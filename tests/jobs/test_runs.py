@@ -5,7 +5,6 @@ import signal
 import sqlite3
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -145,11 +144,17 @@ def test_interrupted_run_resumes_to_the_same_result(first_run, tmp_path):
         *overrides,
     ]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while _evaluations_in(tmp_path / "gripopt.sqlite") < 1 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    # Interrupt at the run's first progress line, after its first evaluation is stored: a
+    # run of 13 small evaluations takes 2 s, and polling the store for them lost the race
+    # under the full suite's load.
+    seen = []
+    for line in process.stderr:
+        seen.append(line)
+        if line.startswith("evaluations: "):
+            break
     process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=120)
+    _, rest = process.communicate(timeout=120)
+    err = "".join(seen) + rest
     assert process.returncode == 130, err
     assert "--resume" in err and "Traceback" not in err
     interrupted = _evaluations_in(tmp_path / "gripopt.sqlite")
