@@ -128,6 +128,15 @@ def _evaluations_in(store_path: Path) -> int:
         return 0
 
 
+def _ignored_signals(pid: int) -> str:
+    """The SigIgn mask of a live process (Linux), for a failure's message."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return "unknown (the process has ended)"
+    return next((line for line in status.splitlines() if line.startswith("SigIgn")), "")
+
+
 def test_interrupted_run_resumes_to_the_same_result(first_run, tmp_path):
     _, summary, points = first_run
     overrides = [arg for o in SMALL for arg in ("--set", o)]
@@ -143,7 +152,19 @@ def test_interrupted_run_resumes_to_the_same_result(first_run, tmp_path):
         "1",
         *overrides,
     ]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The run takes SIGINT as a shell's command does, whatever this process ignores: an
+    # ignored SIGINT is inherited, and Python installs its KeyboardInterrupt handler only
+    # over the default action.
+    interruptible = [
+        sys.executable,
+        "-c",
+        "import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "runpy.run_module('gripopt.cli', run_name='__main__', alter_sys=True)",
+        *command[3:],
+    ]
+    process = subprocess.Popen(
+        interruptible, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     # Interrupt at the run's first progress line, after its first evaluation is stored: a
     # run of 13 small evaluations takes 2 s, and polling the store for them lost the race
     # under the full suite's load.
@@ -153,9 +174,10 @@ def test_interrupted_run_resumes_to_the_same_result(first_run, tmp_path):
         if line.startswith("evaluations: "):
             break
     process.send_signal(signal.SIGINT)
+    ignored = _ignored_signals(process.pid)
     _, rest = process.communicate(timeout=120)
     err = "".join(seen) + rest
-    assert process.returncode == 130, err
+    assert process.returncode == 130, f"{err}\nsignals the child ignored: {ignored}"
     assert "--resume" in err and "Traceback" not in err
     interrupted = _evaluations_in(tmp_path / "gripopt.sqlite")
     assert 1 <= interrupted < 9  # stopped part-way: 9 distinct designs in the full run
