@@ -13,10 +13,11 @@ for trial. It is compared as a statistician would: on the same trials, scene by 
   small to matter (:data:`NEGLIGIBLE`: 0.005 of f and of A, 0.05° of rotation).
 
 The scenes: the magnet at three designs (the flat start, the cutout paper's optimum and
-the committed reference optimum), and the trapezoid's four concepts (flat, cutout,
-nominal cut, SMS at stage 1's B*, t*) with the motion sequence on its four variants. The
-trapezoid's factorial set has 17 poses a variant; the check draws a Sobol set of the
-same bounds instead, so that every scene has at least ``--trials`` perturbed trials.
+an optimum of the auto search on the ridge, :data:`MAGNET_OPTIMUM`), and the trapezoid's
+four concepts (flat, cutout, nominal cut, SMS at stage 1's B*, t*) with the motion
+sequence on its four variants. The trapezoid's factorial set has 17 poses a variant; the
+check draws a Sobol set of the same bounds instead, so that every scene has at least
+``--trials`` perturbed trials.
 
     python benchmarks/protocol_check.py --change evaluation.skip_cruise=false
     python benchmarks/protocol_check.py --change "evaluation.rest_time=20 ms" \
@@ -44,9 +45,13 @@ from gripopt.task import Design, load_task
 ROOT = Path(__file__).resolve().parents[1]
 MAGNET = ROOT / "tasks" / "magnet.yaml"
 TRAPEZOID = ROOT / "tasks" / "trapezoid_eol.yaml"
-#: The committed reference optimum of the magnet (results/reference/magnet, best.yaml;
-#: the tables of docs/performance.md dated before 2026-12-25 used the one before
-#: polyhedral contacts: d 5.43588 mm, w 0.99944 mm, 75.8 deg / 54.8 deg).
+#: The magnet's optimum of the protocol and convergence tables: the auto search's choice
+#: from the committed reference of 2026-12-25 09:31 (polyhedral contacts, the first
+#: refinement box 0.15 of each span), a design on the ridge that holds the disc in every
+#: trial. Kept when the reference moved (the box's 0.2: d 6.22 mm, w 1.17 mm, α
+#: 83.4°/43.9°) so that docs/crosscheck.md's convergence table re-runs as it was
+#: measured; the tables measured before polyhedral contacts (docs/performance.md's) used
+#: the optimum of then, d 5.43588 mm, w 0.99944 mm, 75.8 deg / 54.8 deg.
 MAGNET_OPTIMUM = {
     "d": 7.57814e-3,
     "w": 1.26650e-3,

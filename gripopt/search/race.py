@@ -89,9 +89,13 @@ AXIS_POINTS = 3
 N_LOCAL = 16
 MIN_LOCAL = 4
 #: Half-width of the first refinement box, as a fraction of each span; each further
-#: round divides it by SHRINK. The global screen's spacing is ~0.3 of the span in 4
-#: variables.
-LOCAL_WIDTH = 0.15
+#: round divides it by SHRINK. The magnet's screen, 16 designs in 4 variables, is spaced
+#: ~0.5 of each span (16^(-1/4)), so the first box reaches 0.4 of the way to the screen's
+#: next design. Measured on the magnet's five seeds (docs/search.md, "Measured"): with
+#: 0.2 the chosen designs score f 0.7681 on average on the fresh sets, with 0.15 0.7670
+#: and with 0.25 0.7615; on the bundled trial set 0.2 comes within 0.003 of the dense
+#: grid's best, 0.15 within 0.015.
+LOCAL_WIDTH = 0.2
 SHRINK = 2.0
 #: The paired test drops designs only from this many trials per variant on: on fewer, a
 #: bootstrap under-states the spread and the first trials are a small sample of the set
