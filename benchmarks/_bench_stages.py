@@ -16,8 +16,9 @@ returns sections of the result; :data:`STAGES` lists them in the order they run.
 6. **pybullet against MuJoCo** per trial on the same specs;
 7. the **first evaluation of a part from elsewhere**, in a process of its own;
 8. the **search**: on each cutout task of :data:`_scenes.SEARCH_GRIDS`, the default auto
-   search against the coordinate search (end to end) and against the best of a dense
-   grid on the same trial set (the regret).
+   search against the coordinate search (end to end, alternating, the medians of
+   :data:`SEARCH_REPEATS` runs each) and against the best of a dense grid on the same
+   trial set (the regret).
 
 The stages drive gripopt through its public functions only (the evaluator, the executor,
 the optimization and baseline runs, the store); a new stage is a :class:`Stage` here plus
@@ -30,6 +31,7 @@ import json
 import math
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -72,6 +74,12 @@ NO_SKIP = ("evaluation.skip_cruise=false",)
 
 #: The part-shaped stage's scenes whose per-trial ratio is a target: timed every repeat.
 RATIO_SCENES = ("magnet", "trapezoid")
+#: End-to-end runs of each method in the search stage, alternating (coordinate, auto,
+#: coordinate, auto): one run's wall time moves by up to a quarter between two runs of
+#: the same search (the coordinate search's magnet: 28.4 s and 22.2 s in one bench on
+#: 2026-12-25; one run each gave the pin 1.52x, the medians of two 1.36x), so the stage
+#: compares medians.
+SEARCH_REPEATS = 2
 
 
 @dataclass
@@ -413,9 +421,10 @@ def _stage_foreign_part(ctx: Context) -> dict:
 
 def _stage_search(ctx: Context) -> dict:
     """The auto search against the coordinate search (end to end, each into a fresh
-    store, cold pools, alternately) and against the best of a dense grid evaluated on
-    the same trial set (kept in ``$GRIPOPT_CACHE/bench-grid``: the grid is the same from
-    one bench to the next while the code is)."""
+    store, cold pools, the methods alternating :data:`SEARCH_REPEATS` times; the medians
+    are compared) and against the best of a dense grid evaluated on the same trial set
+    (kept in ``$GRIPOPT_CACHE/bench-grid``: the grid is the same from one bench to the
+    next while the code is)."""
     from gripopt.geometry.part import cache_dir
     from gripopt.search.run import StoredEvaluations
 
@@ -424,14 +433,27 @@ def _stage_search(ctx: Context) -> dict:
         path = resolve_task_path(task_path)
         overrides = list(ctx.optimization_overrides)
         row = {}
-        for method in ("coordinate", "auto"):
-            seconds, summary = _end_to_end(
-                run_optimization, path, [*overrides, f"optimizer.method={method}"]
-            )
-            row[f"{method}_s"] = seconds
-            row[f"{method}_f"] = summary.best_point.objective
-            row[f"{method}_values"] = dict(summary.best_point.values)
-            row[f"{method}_trials"] = summary.n_trials_simulated
+        runs = {"coordinate": [], "auto": []}
+        for _ in range(SEARCH_REPEATS):
+            for method, done in runs.items():
+                done.append(
+                    _end_to_end(run_optimization, path, [*overrides, f"optimizer.method={method}"])
+                )
+        for method, done in runs.items():
+            summaries = [summary for _, summary in done]
+            first = summaries[0]
+            # A run is a function of its task: every repeat chooses the same design.
+            if any(
+                (s.best_point.values, s.best_point.objective)
+                != (first.best_point.values, first.best_point.objective)
+                for s in summaries
+            ):
+                raise RuntimeError(f"{key}: the {method} search's repeats chose different designs")
+            row[f"{method}_repeats_s"] = [seconds for seconds, _ in done]
+            row[f"{method}_s"] = statistics.median(row[f"{method}_repeats_s"])
+            row[f"{method}_f"] = first.best_point.objective
+            row[f"{method}_values"] = dict(first.best_point.values)
+            row[f"{method}_trials"] = first.n_trials_simulated
         task = load_task(path, overrides)
         designs = grid_designs(grid)
         root = cache_dir() / "bench-grid"

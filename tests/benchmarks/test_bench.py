@@ -7,6 +7,7 @@ performance is measured by ``gripopt bench``, not by timed tests (docs/performan
 
 import json
 import math
+import statistics
 
 import numpy as np
 import pytest
@@ -307,6 +308,11 @@ def test_the_search_stage_sets_auto_beside_coordinate_and_the_grid(bench):
     assert row["grid_designs"] == 2
     assert row["regret"] == pytest.approx(row["grid_best_f"] - row["auto_f"])
     assert row["time_ratio"] == pytest.approx(row["auto_s"] / row["coordinate_s"])
+    # Each method runs more than once (a run's wall time is noisy) and the medians count.
+    for method in ("auto", "coordinate"):
+        repeats = row[f"{method}_repeats_s"]
+        assert len(repeats) >= 2 and all(seconds > 0 for seconds in repeats)
+        assert row[f"{method}_s"] == statistics.median(repeats)
     assert 0 <= row["auto_f"] <= 1 and 0 <= row["grid_best_f"] <= 1
     assert row["auto_trials"] > 0 and row["coordinate_trials"] > 0
 
