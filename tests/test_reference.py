@@ -10,9 +10,9 @@ and a nudge moves each trial's final pose by ~0.1 mm. Such a nudge is what
 12 nudges (±0.1 µm along x, y, z and ±1 µrad about each axis): measured on 2026-12-25 on
 the reference of 12:59, f moved by 0.0016–0.0155 (10 of 12 down: the chosen design is the
 best of many noisy evaluations, so its f is the top of its noise). 0.025 is 1.6× the
-largest of them; the bootstrap interval of the reference's f is [0.768, 0.777]. A change of the physics or the
-search that moves f by more than that is a change of the result, and the commit that
-makes it on purpose re-makes the reference (docs/reliability.md).
+largest of them; the bootstrap interval of the reference's f is [0.768, 0.777]. A change
+of the physics or the search that moves f by more than that is a change of the result,
+and the commit that makes it on purpose re-makes the reference (docs/reliability.md).
 """
 
 from __future__ import annotations
