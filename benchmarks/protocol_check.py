@@ -38,7 +38,7 @@ import numpy as np
 from gripopt.evaluation import quality
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
-from gripopt.evaluation.worker import alignment_of, bootstrap_objectives
+from gripopt.evaluation.worker import alignments, bootstrap_objectives
 from gripopt.evidence.baselines import PAPER_CUTOUT, baseline_designs
 from gripopt.task import Design, load_task
 
@@ -110,11 +110,6 @@ def _rotation_medians(evaluation, picks: np.ndarray) -> np.ndarray:
         return np.array([np.nanmedian(row) if np.isfinite(row).any() else np.nan for row in chosen])
 
 
-def _alignments(inputs, picks: np.ndarray) -> np.ndarray:
-    """A of each resample (rows of trial positions), as the evaluator computes it."""
-    return np.array([alignment_of(inputs, row) for row in picks])
-
-
 def _paired(today: np.ndarray, changed: np.ndarray, observed: float, negligible: float) -> dict:
     """The paired bootstrap interval of changed − today; they agree when it contains 0
     (no difference the trials can see) or lies within ±``negligible`` (a difference the
@@ -165,9 +160,9 @@ def compare(today, changed, evaluator_today, evaluator_changed, seed: int) -> di
     )
     everything = np.arange(len(inputs[0].variants))[None]
     alignment = _paired(
-        _alignments(inputs[0], picks),
-        _alignments(inputs[1], picks),
-        float(_alignments(inputs[1], everything)[0] - _alignments(inputs[0], everything)[0]),
+        alignments(inputs[0], picks),
+        alignments(inputs[1], picks),
+        float(alignments(inputs[1], everything)[0] - alignments(inputs[0], everything)[0]),
         NEGLIGIBLE["A"],
     )
     medians = [_rotation_medians(e, picks) for e in (today, changed)]

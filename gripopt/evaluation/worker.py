@@ -11,7 +11,6 @@ and the coordinator's scoring").
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,52 +102,152 @@ def bootstrap_objectives(b: BootstrapInputs, n_resamples: int) -> np.ndarray:
     The resamples come from a generator seeded by the trial set's seed, and pick trial
     positions within each variant: two evaluations on the same trial set get the same
     resamples, so the difference of their arrays is the paired bootstrap of the
-    difference of their f (the auto search's race and ties)."""
+    difference of their f (the auto search's race and ties).
+
+    S, A and W are computed for all resamples at once (numpy over the resamples): one
+    resample at a time, with scipy's rotations, took 0.2 s for the magnet's 500, and the
+    auto search's race asks for them at every fidelity step. C keeps its kd-tree merge
+    per resample."""
     if not len(b.statuses):
         return np.full(n_resamples, b.objective)
-    rng = np.random.default_rng(np.random.SeedSequence([b.seed, 0xB007]))
-    by_variant = [np.flatnonzero(b.variants == v) for v in range(b.n_parts)]
-    is_success = np.array([s == "success" for s in b.statuses])
-    position_radius, angle_radius = b.coverage_radii
+    picks = bootstrap_picks(b, n_resamples)
     # f reads only the indices of weight > 0 (quality.objective), the ones b.weights
     # holds: the others are not resampled, C above all (a kd-tree merge per resample).
-    objectives = np.empty(n_resamples)
-    for r in range(n_resamples):
-        picked = np.concatenate(
-            [rng.choice(group, len(group)) for group in by_variant if len(group)]
+    columns = {}  # in the order S, C, A, W, then the fixed ones: f's sum runs in it
+    if "S" in b.weights:
+        statuses = np.asarray(b.statuses)
+        n_held = np.isin(statuses, list(quality.HELD_STATUSES))[picks].sum(axis=1)
+        n_valid = (statuses != "invalid")[picks].sum(axis=1)
+        columns["S"] = np.divide(n_held, n_valid, out=np.zeros(n_resamples), where=n_valid > 0)
+    if "C" in b.weights:
+        is_success = np.array([s == "success" for s in b.statuses])
+        columns["C"] = np.array(
+            [
+                quality.coverage_index(b.approach[row], is_success[row], *b.coverage_radii)
+                for row in picks
+            ]
         )
-        held = picked[b.is_held[picked]]
-        indices = {}  # in the order S, C, A, W, then the fixed ones: f's sum runs in it
-        if "S" in b.weights:
-            indices["S"] = quality.success_index([b.statuses[i] for i in picked]).S
-        if "C" in b.weights:
-            indices["C"] = quality.coverage_index(
-                b.approach[picked], is_success[picked], position_radius, angle_radius
-            )
-        if "A" in b.weights:
-            indices["A"] = alignment_of(b, picked)
-        if "W" in b.weights:
-            indices["W"] = quality.wrench_index([b.epsilons[i] for i in held])
-        indices.update(b.fixed)
-        usable = {k: v for k, v in indices.items() if k in b.weights and not math.isnan(v)}
-        objectives[r] = quality.objective(usable, {k: b.weights[k] for k in usable})
+    if "A" in b.weights:
+        columns["A"] = alignments(b, picks)
+    if "W" in b.weights:
+        held = b.is_held[picks]
+        epsilons = np.where(held, np.asarray(b.epsilons, dtype=float)[picks], 0.0)
+        n_held = held.sum(axis=1)
+        mean = np.divide(epsilons.sum(axis=1), n_held, out=np.zeros(n_resamples), where=n_held > 0)
+        columns["W"] = np.minimum(1.0, mean)
+    for name, value in b.fixed.items():
+        columns[name] = np.full(n_resamples, float(value))
+    return _objectives(columns, b.weights)
+
+
+def bootstrap_picks(b: BootstrapInputs, n_resamples: int) -> np.ndarray:
+    """(n_resamples, n) trial positions of each resample: each variant's positions drawn
+    with replacement, variant after variant, from the trial set's generator."""
+    rng = np.random.default_rng(np.random.SeedSequence([b.seed, 0xB007]))
+    groups = [g for g in (np.flatnonzero(b.variants == v) for v in range(b.n_parts)) if len(g)]
+    return np.array(
+        [np.concatenate([rng.choice(g, len(g)) for g in groups]) for _ in range(n_resamples)]
+    )
+
+
+def _objectives(columns: dict[str, np.ndarray], weights: dict[str, float]) -> np.ndarray:
+    """:func:`quality.objective` of each row of the index ``columns``, each row over the
+    indices that are not NaN there (an index a resample cannot estimate decides nothing)."""
+    names = [name for name in columns if name in weights]
+    values = np.column_stack([columns[name] for name in names])
+    weight = np.array([weights[name] for name in names])
+    usable = ~np.isnan(values)
+    positive = usable & (values > 0)
+    logs = np.log(np.where(positive, values, 1.0))
+    objectives = np.exp((logs * weight).sum(axis=1) / (usable * weight).sum(axis=1))
+    objectives[(usable & (values == 0)).any(axis=1)] = 0.0
     return objectives
 
 
-def alignment_of(b: BootstrapInputs, picked: np.ndarray) -> float:
-    """A of the trials at positions ``picked`` of ``b`` (a resample, or every trial): the
-    mean over the variants of each one's held trials' alignment."""
-    held = picked[b.is_held[picked]]
-    return float(
-        np.mean(
-            [
-                poses_alignment(
-                    b.final_poses[held[b.variants[held] == v]], b.axes_perturbed, b.expected_sigma
-                )
-                for v in range(b.n_parts)
-            ]
-        )
+def alignments(b: BootstrapInputs, picks: np.ndarray) -> np.ndarray:
+    """A of each row of ``picks`` (trial positions of ``b``: a resample, or every trial):
+    the mean over the variants of each one's held trials' alignment, as
+    :func:`quality.alignment_index` computes it, for all rows at once."""
+    held = b.is_held[picks]
+    # A trial that was not held has no final pose (NaN): it weighs 0, and the identity
+    # stands in for its pose so that no NaN enters a sum.
+    poses = np.where(held[..., None], b.final_poses[picks], [0, 0, 0, 0, 0, 0, 1.0])
+    variants = b.variants[picks]
+    return np.mean(
+        [
+            _weighted_alignment(poses, held & (variants == v), b.axes_perturbed, b.expected_sigma)
+            for v in range(b.n_parts)
+        ],
+        axis=0,
     )
+
+
+def _weighted_alignment(
+    poses: np.ndarray, chosen: np.ndarray, axes_perturbed: np.ndarray, expected_sigma: np.ndarray
+) -> np.ndarray:
+    """A of the poses ``chosen`` in each row of ``poses`` (rows, n, 7): the sample
+    standard deviations (ddof = 1) of the positions and of the rotation vectors about
+    each row's mean orientation (the quaternions' weighted eigen-mean, as
+    ``Rotation.mean``); 0 where fewer than 2 poses are chosen."""
+    weight = chosen.astype(float)
+    count = weight.sum(axis=1)
+    if not axes_perturbed.any():
+        return (count > 0).astype(float)
+    terms = []
+    with np.errstate(divide="ignore", invalid="ignore"):
+        translation = axes_perturbed[:3]
+        if translation.any():
+            sigma = _weighted_std(poses[..., :3], weight, count)[:, translation].mean(axis=1)
+            terms.append(np.maximum(0.0, 1.0 - sigma / expected_sigma[:3][translation].mean()))
+        rotation = axes_perturbed[3:]
+        if rotation.any():
+            quats = poses[..., 3:] / np.linalg.norm(poses[..., 3:], axis=-1, keepdims=True)
+            _, vectors = np.linalg.eigh(np.einsum("rn,rni,rnj->rij", weight, quats, quats))
+            mean = vectors[..., -1]  # the eigenvector of the largest eigenvalue
+            inverse = mean * [-1.0, -1.0, -1.0, 1.0]
+            rotvecs = _rotvec(_quat_product(inverse[:, None, :], quats))
+            sigma = _weighted_std(rotvecs, weight, count)[:, rotation].mean(axis=1)
+            terms.append(np.maximum(0.0, 1.0 - sigma / expected_sigma[3:][rotation].mean()))
+    alignment = np.mean(terms, axis=0)
+    alignment[count < 2] = 0.0
+    return alignment
+
+
+def _weighted_std(values: np.ndarray, weight: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """(rows, k) sample standard deviation (ddof = 1) of ``values`` (rows, n, k) over the
+    entries of weight 1 in each row."""
+    mean = np.einsum("rn,rnk->rk", weight, values) / count[:, None]
+    squares = np.einsum("rn,rnk->rk", weight, (values - mean[:, None, :]) ** 2)
+    return np.sqrt(squares / (count[:, None] - 1.0))
+
+
+def _quat_product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product p q of quaternions (x, y, z, w), broadcast: the rotation q, then p."""
+    px, py, pz, pw = np.moveaxis(p, -1, 0)
+    qx, qy, qz, qw = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+            pw * qw - px * qx - py * qy - pz * qz,
+        ],
+        axis=-1,
+    )
+
+
+def _rotvec(quats: np.ndarray) -> np.ndarray:
+    """Rotation vectors of unit quaternions (x, y, z, w), as ``Rotation.as_rotvec``: the
+    quaternion with w >= 0, its angle 2 atan2(|xyz|, w), a series near 0."""
+    quats = np.where(quats[..., 3:] < 0, -quats, quats)
+    norm = np.linalg.norm(quats[..., :3], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(norm, quats[..., 3:])
+    small = angle <= 1e-3
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(
+            small, 2.0 + angle**2 / 12.0 + 7.0 * angle**4 / 2880.0, angle / np.sin(angle / 2.0)
+        )
+    return scale * quats[..., :3]
 
 
 def poses_alignment(
