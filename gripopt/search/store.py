@@ -336,6 +336,10 @@ class Store:
 
         def __enter__(self) -> sqlite3.Cursor:
             connection = self.store._require_open()
+            if connection.in_transaction:
+                # an earlier write interrupted (Ctrl-C) between its BEGIN and its end: it
+                # was never committed, so nothing of it is lost that a resume won't redo
+                connection.execute("ROLLBACK")
             # IMMEDIATE takes the write lock up front, so a transaction never fails half-way
             # for lack of it
             connection.execute("BEGIN IMMEDIATE")
@@ -437,6 +441,10 @@ class Store:
         """The trial documents of an evaluation, in trial order (empty when unknown)."""
         rows = self._query("SELECT document FROM trials WHERE key = ? ORDER BY trial_index", (key,))
         return [self._document(row[0], f"a trial of evaluation {key}") for row in rows]
+
+    def evaluation_keys(self) -> list[str]:
+        """The keys of every stored evaluation, oldest first."""
+        return [row[0] for row in self._query("SELECT key FROM evaluations ORDER BY rowid")]
 
     def n_evaluations(self) -> int:
         """Number of evaluations in the file (from every session)."""

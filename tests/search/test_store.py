@@ -144,6 +144,25 @@ def test_a_failed_put_writes_nothing(tmp_path):
         assert store.n_evaluations_written == 0
 
 
+def test_a_write_interrupted_inside_its_transaction_leaves_nothing_and_blocks_nothing(
+    tmp_path,
+):
+    """Ctrl-C between a transaction's BEGIN and its end (outside the ``with`` that would
+    roll it back) left it open, and the run's next write, marking it interrupted, failed
+    with "cannot start a transaction within a transaction" (exit 2 instead of 130)."""
+    with Store(tmp_path) as store:
+        transaction = store._transaction()
+        transaction.__enter__()  # interrupted before __exit__ could run
+        transaction.cursor.execute(
+            "INSERT INTO evaluations (key, document, n_trials, created) VALUES ('x', '{}', 0, '')"
+        )
+        store.put_evaluation("k", {"objective": 0.5}, [{"i": 0}])
+        assert store.evaluation_keys() == ["k"]  # the interrupted write is gone
+        assert store.get_trials("k") == [{"i": 0}]
+    with Store(tmp_path) as reopened:
+        assert reopened.evaluation_keys() == ["k"]
+
+
 def test_two_stores_in_sequence_share_the_file(tmp_path):
     with Store(tmp_path / "results") as first:
         first.put_evaluation("k", {"objective": 0.5}, [])
