@@ -46,6 +46,7 @@ from _bench_probes import MB, live_children_peaks_kib, seconds_of, shutdown_work
 from _scenes import (
     FOREIGN_PART,
     GEAR_TASK,
+    HYBRID_TASK,
     PART_SHAPED_TASKS,
     PLANNING_PARTS,
     ROOT,
@@ -538,8 +539,9 @@ protocol it may evaluate other designs than under today's."""
 def _stage_protocol(ctx: Context) -> dict:
     """Today's trial protocol against a candidate (``protocol_overrides``), in one run:
     the magnet's optimization (coordinate search), the trapezoid's stage 2 and
-    baselines, and the bevel gear's baselines, end to end into fresh stores (all
-    cores), today's and the candidate's run of each job one after the other; then
+    baselines, the bevel gear's baselines and the six-variable run, end to end into
+    fresh stores (all cores), today's and the candidate's run of each job one after the
+    other; then
     the steps and the bare cost of a trial on each engine (the engines stage's scenes).
     Nothing to do without a candidate."""
     if not ctx.protocol_overrides:
@@ -553,13 +555,18 @@ def _stage_protocol(ctx: Context) -> dict:
         "sms_optimization_s": (run_optimization, ROOT / SMS_TASK, list(ctx.part_shaped_overrides)),
         "sms_baselines_s": (_baselines, ROOT / SMS_TASK, list(ctx.part_shaped_overrides)),
         "gear_baselines_s": (_baselines, ROOT / GEAR_TASK, list(ctx.part_shaped_overrides)),
+        "hybrid_optimization_s": (
+            run_optimization,
+            ROOT / HYBRID_TASK,
+            list(ctx.part_shaped_overrides),
+        ),
     }
     modes = {"today": (), "candidate": tuple(ctx.protocol_overrides)}
     section: dict[str, Any] = {mode: {} for mode in modes}
     section["overrides"] = list(ctx.protocol_overrides)
     for name, (job, task_path, overrides) in jobs.items():
-        if name.startswith("gear") and "bevel_gear" not in ctx.part_shaped_tasks:
-            continue  # the tests' shrunk scenes leave the gear out
+        if ctx.part_shaped_tasks != PART_SHAPED_TASKS and name.startswith(("gear", "hybrid")):
+            continue  # the tests' shrunk scenes leave the gear and the six variables out
         for mode, extra in modes.items():
             section[mode][name] = _end_to_end(job, task_path, [*overrides, *extra])[0]
         section.setdefault("ratios", {})[name] = section["candidate"][name] / section["today"][name]

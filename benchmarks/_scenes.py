@@ -25,6 +25,7 @@ from gripopt.task import Task, load_task
 DEFAULT_TASK = "tasks/magnet.yaml"
 SMS_TASK = "tasks/trapezoid_eol.yaml"
 GEAR_TASK = "tasks/bevel_gear.yaml"
+HYBRID_TASK = "tasks/trapezoid_eol_hybrid.yaml"  # the six-variable sms_cutout run
 
 #: Part-shaped scenes timed trial by trial (key: task); the trapezoid is the one the
 #: ratio to the magnet trial is taken of.

@@ -1,4 +1,5 @@
-"""Why the fingers' free approach is simulated step by step: skipping it, measured.
+"""Jumping the fingers over their free approach, measured trial for trial (from before
+the protocol skipped it once the part rests, ``evaluation.approach_gap``).
 
 Before the fingers touch the part nothing happens to it but settling (on the support,
 or floating at rest), so the close could jump the fingers over the rest of their free
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -79,11 +81,13 @@ class Jump:
 
 def run(specs, when: str | None = None) -> list[trial.TrialResult]:
     """The trials of ``specs`` on pybullet: the full close (``when`` None) or the fingers
-    jumped ``when`` (one of :data:`WHEN`); one attempt each, on one kept server."""
+    jumped ``when`` (one of :data:`WHEN`); one attempt each, on one kept server. The
+    protocol's own skip of the approach (``approach_gap``) is off in both: this is the
+    measurement from before it."""
     client = world.kept_client()
     return [
         trial.simulate(
-            spec,
+            replace(spec, approach_gap=None),
             spec.timestep,
             client=client,
             watch=None if when is None else Jump(when == "at once"),

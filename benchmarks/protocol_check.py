@@ -6,7 +6,10 @@ for trial. It is compared as a statistician would: on the same trials, scene by 
 
 - each outcome's fraction (success, misaligned, failure, interference, invalid) with
   its Wilson 95 % interval: the two protocols agree when each one's fraction lies
-  inside the other's interval;
+  inside the other's interval. Success and misaligned are decided against each
+  variant's reference trial, a single trial with its own chaos, so both protocols'
+  trials are classed against today's reference trials (the changed protocol's own
+  classes are printed beside, and how far the two references ended apart);
 - f, A and the median rotation error after the motion (held trials): the paired
   bootstrap of the difference (changed − today's), the same resamples of the trials
   for both; they agree when its 95 % interval contains 0, or lies within a margin too
@@ -30,11 +33,13 @@ import argparse
 import math
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from gripopt.common.poses import rotation_angle_between
 from gripopt.evaluation import quality
 from gripopt.evaluation.evaluator import Evaluator
 from gripopt.evaluation.parallel import Executor
@@ -129,19 +134,76 @@ def _paired(today: np.ndarray, changed: np.ndarray, observed: float, negligible:
     }
 
 
+def _held_status(record, reference, tolerances: tuple[float, float]) -> str:
+    """ "success" or "misaligned" of a held trial's final pose against ``reference`` (a
+    (7,) final pose), as the evaluator decides it against its own."""
+    pose = np.asarray(record.pose_after_motion)
+    position_error = float(np.linalg.norm(pose[:3] - reference[:3]))
+    angle = rotation_angle_between(pose, reference)
+    aligned = position_error <= tolerances[0] and angle <= tolerances[1]
+    return "success" if aligned else "misaligned"
+
+
+def against_references(evaluation, references_from, tolerances) -> tuple[Counter, float]:
+    """The perturbed trials' statuses of ``evaluation`` with success and misaligned
+    decided against the reference trials of ``references_from`` (the same trial set,
+    another protocol) instead of its own, and how far (m) the two protocols' reference
+    trials ended apart at most. A variant whose reference ``references_from`` did not
+    hold keeps the evaluation's own statuses."""
+    own = {r.variant: np.asarray(r.pose_after_motion) for r in evaluation.records if r.is_reference}
+    held = quality.HELD_STATUSES
+    others = {
+        r.variant: np.asarray(r.pose_after_motion)
+        for r in references_from.records
+        if r.is_reference and r.status in held
+    }
+    counts: Counter = Counter()
+    for record in evaluation.records:
+        if record.is_reference:
+            continue
+        reference = others.get(record.variant)
+        status = record.status
+        if status in held and reference is not None:
+            status = _held_status(record, reference, tolerances)
+        counts[status] += 1
+    apart = [
+        float(np.linalg.norm(own[v][:3] - others[v][:3]))
+        for v in others
+        if v in own and np.all(np.isfinite(own[v]))
+    ]
+    return counts, max(apart, default=0.0)
+
+
 def compare(today, changed, evaluator_today, evaluator_changed, seed: int) -> dict:
-    """The agreement of two evaluations of one design on the same trials."""
+    """The agreement of two evaluations of one design on the same trials.
+
+    Success and misaligned are decided against each variant's reference trial, one
+    trial whose own chaos moves its final pose like any other's: where the reference
+    of one protocol ends 0.5 mm from the other's, a quarter of its variant's trials can
+    change class together. So the changed protocol's trials are classed against
+    today's reference trials for the comparison (``fractions``), and its own classes
+    are kept beside them (``own_fraction``).
+    """
     n = today.n_trials
+    e = evaluator_today.task.evaluation
+    paired, references_apart = against_references(
+        changed, today, (e.position_tolerance, e.angle_tolerance)
+    )
     outcomes = {}
     for status in STATUSES:
-        counts = [today.counts.get(status, 0), changed.counts.get(status, 0)]
+        counts = [today.counts.get(status, 0), paired.get(status, 0)]
         intervals = [quality.wilson_interval(c, n) for c in counts]
         fractions = [c / n for c in counts]
         agree = (
             intervals[0][0] <= fractions[1] <= intervals[0][1]
             and intervals[1][0] <= fractions[0] <= intervals[1][1]
         )
-        outcomes[status] = {"fractions": fractions, "intervals": intervals, "agree": agree}
+        outcomes[status] = {
+            "fractions": fractions,
+            "intervals": intervals,
+            "agree": agree,
+            "own_fraction": changed.counts.get(status, 0) / n,
+        }
     inputs = [evaluator_today.bootstrap_inputs(today), evaluator_changed.bootstrap_inputs(changed)]
     # f: the evaluator's own resamples, the same for both (they share the trial set)
     f = _paired(
@@ -179,6 +241,7 @@ def compare(today, changed, evaluator_today, evaluator_changed, seed: int) -> di
     return {
         "n_trials": n,
         "outcomes": outcomes,
+        "references_apart": references_apart,
         "f": f,
         "A": alignment,
         "rotation_error_deg": rotation,
@@ -237,10 +300,12 @@ def markdown_tables(rows: Sequence[dict], change: Sequence[str], both: Sequence[
     both protocols, named in the headings)."""
     what = ", ".join(change) + (f" (both protocols with {', '.join(both)})" if both else "")
     lines = [
-        f"Outcome fractions, today's protocol → with {what} (Wilson 95 % intervals):",
+        f"Outcome fractions, today's protocol → with {what} (Wilson 95 % intervals; "
+        "the changed protocol's trials classed against today's reference trials, and "
+        "against its own where that differs):",
         "",
-        "| scene | trials | " + " | ".join(STATUSES) + " |",
-        "|---|---:|" + "---|" * len(STATUSES),
+        "| scene | trials | " + " | ".join(STATUSES) + " | references apart (mm) |",
+        "|---|---:|" + "---|" * len(STATUSES) + "---:|",
     ]
     for row in rows:
         cells = []
@@ -251,8 +316,15 @@ def markdown_tables(rows: Sequence[dict], change: Sequence[str], both: Sequence[
                 cells.append("0")
                 continue
             mark = "" if entry["agree"] else " **differs**"
-            cells.append(f"{a:.2f} [{la:.2f}, {ha:.2f}] → {b:.2f} [{lb:.2f}, {hb:.2f}]{mark}")
-        lines.append(f"| {row['scene']} | {row['n_trials']} | " + " | ".join(cells) + " |")
+            own = entry["own_fraction"]
+            own_text = f" (own references {own:.2f})" if f"{own:.2f}" != f"{b:.2f}" else ""
+            cells.append(
+                f"{a:.2f} [{la:.2f}, {ha:.2f}] → {b:.2f} [{lb:.2f}, {hb:.2f}]{own_text}{mark}"
+            )
+        apart = f"{1e3 * row['references_apart']:.3f}"
+        lines.append(
+            f"| {row['scene']} | {row['n_trials']} | " + " | ".join(cells) + f" | {apart} |"
+        )
     lines += [
         "",
         f"Paired differences, with {what} − today's (95 % bootstrap intervals "

@@ -2,15 +2,15 @@
 run as the README's first command runs it, chooses the reference's design and scores its f
 within :data:`F_TOLERANCE`.
 
-Why 0.025. On this machine the run is bit-identical to the reference. Another machine's
+Why 0.04. On this machine the run is bit-identical to the reference. Another machine's
 floating-point arithmetic (another CPU, BLAS or compiler) changes the last bits of a
 trial's start, and a grasp is chaotic: the last bits act as a nudge of the start pose,
 and a nudge moves each trial's final pose by ~0.1 mm. Such a nudge is what
 `benchmarks/reference_nudges.py` measures (and the second test here runs it),
 12 nudges (±0.1 µm along x, y, z and ±1 µrad about each axis): measured on 2026-12-25 on
-the reference of 12:59, f moved by 0.0016–0.0155 (10 of 12 down: the chosen design is the
-best of many noisy evaluations, so its f is the top of its noise). 0.025 is 1.6× the
-largest of them; the bootstrap interval of the reference's f is [0.768, 0.777]. A change
+the reference of 15:15, f moved by 0.0002–0.0246 (11 of 12 down: the chosen design is the
+best of many noisy evaluations, so its f is the top of its noise). 0.04 is 1.6× the
+largest of them; the bootstrap interval of the reference's f is [0.770, 0.781]. A change
 of the physics or the search that moves f by more than that is a change of the result,
 and the commit that makes it on purpose re-makes the reference (docs/reliability.md).
 """
@@ -23,7 +23,7 @@ import gripopt
 from gripopt import WorkerOptions
 from tests.conftest import MAGNET, load_benchmark
 
-F_TOLERANCE = 0.025
+F_TOLERANCE = 0.04
 
 
 @pytest.fixture()

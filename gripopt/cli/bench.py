@@ -55,8 +55,8 @@ def add_bench(subparsers) -> None:
         metavar="FIELD=VALUE",
         help="a candidate trial protocol (repeatable task overrides, e.g. "
         "'evaluation.rest_time=20 ms'): the protocol stage runs the magnet optimization, "
-        "the trapezoid's stage 2 and baselines and the gear's baselines with today's "
-        "protocol and with this one",
+        "the trapezoid's stage 2 and baselines, the gear's baselines and the six-variable "
+        "run with today's protocol and with this one",
     )
     parser.add_argument("--json", default=None, help="write the figures as JSON")
     parser.add_argument("--markdown", action="store_true", help="print a markdown table")

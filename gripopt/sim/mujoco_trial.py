@@ -252,10 +252,13 @@ class _Trial(ProtocolTrial):
 
     def _advance_fingers(self, distance: float) -> None:
         # Both finger joints close towards +x of their own frames (model_xml).
+        # Positions only: the gear's soft equality holds the joints a little apart while
+        # the fingers of unequal masses accelerate, and setting both speeds to the
+        # closing speed once made a box land in one finger only, where the whole approach
+        # lands it in both (tests/sim/test_trial.py, a right finger unlike the left).
         move = math.copysign(distance, self.spec.closing_speed)
-        for qpos, dof in ((self.finger_qpos, self.finger_dof), (self.right_qpos, self.right_dof)):
+        for qpos in (self.finger_qpos, self.right_qpos):
             self.data.qpos[qpos] += move
-            self.data.qvel[dof] = self.spec.closing_speed
         mujoco.mj_forward(self.model, self.data)
 
     def _drive_carriage(self, axis: str, speed: float) -> None:

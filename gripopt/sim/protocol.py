@@ -76,6 +76,10 @@ STALL_SPEED_FRACTION = 0.02
 STALL_TIME = 0.02
 """s, the fingers must stay stalled this long to end the close."""
 
+MAX_APPROACH_JUMPS = 12
+"""Jumps of the skipped free approach (``TrialSpec.approach_gap``): a slot's walls
+inclined 45 deg to the closing direction leave 0.3 of the gap after each jump."""
+
 CLOSE_TIME_FACTOR = 2.0
 """The close is given at most this many times the free-stroke time (plus 0.1 s)."""
 
@@ -387,6 +391,10 @@ class ProtocolTrial:
         None with no finger within the stroke of it."""
         return self._finger_gap()
 
+    def is_at_rest(self) -> bool:
+        """Whether the object rests relative to the TCP now (:data:`REST_SPEED`)."""
+        return self._is_at_rest()
+
     def check(self) -> None:
         """Run the blow-up checks that follow every step on the state now (they raise when
         it has left the physical); for timing them."""
@@ -479,13 +487,14 @@ class ProtocolTrial:
         spec = self.spec
         self._start_closing()
         self._enter("close")
+        n_close = self._n_steps(close_time(spec))
         if spec.approach_gap is not None:
-            self._skip_approach()
+            n_close -= self._skip_approach(n_close)
         watch = self.watch  # a local: looked up at every step
         n_stall = max(1, self._n_steps(STALL_TIME))
         stall_speed = STALL_SPEED_FRACTION * abs(spec.closing_speed)
         n_slow = 0
-        for _ in range(self._n_steps(close_time(spec))):
+        for _ in range(n_close):
             self._step()
             if watch is not None:
                 watch(self)
@@ -493,16 +502,42 @@ class ProtocolTrial:
             if n_slow >= n_stall:
                 return
 
-    def _skip_approach(self) -> None:
+    def _skip_approach(self, n_budget: int) -> int:
         """Move the fingers over their free approach to ``approach_gap`` from the part,
-        by whole steps of the closing speed (where a step of the close would have them)."""
-        gap = self._finger_gap()
-        if gap is None:
-            return
+        by whole steps of the closing speed (where a step of the close would have them);
+        the steps of the close it simulated on the way.
+
+        A part on a support first comes to rest on it: until it has rested for a rest
+        window (or a finger touched it), the close is simulated as it is. Then nothing
+        moves but the fingers, at their closing speed, until one touches the part, which
+        is what the jump leaves out. Each jump is the gap less ``approach_gap``: a finger
+        moved by s comes at most s closer to the part, so no jump reaches it, and on a
+        wall the fingers meet at a slant, the gap shrinks slower than the fingers move,
+        so the jump repeats until it is less than a step (at most
+        :data:`MAX_APPROACH_JUMPS` times).
+        """
+        n_steps = 0
+        if self.spec.support_z is not None:
+            watch = self.watch
+            n_rest, n_still = max(1, self._n_steps(self.spec.rest_time)), 0
+            while n_still < n_rest:
+                if n_steps >= n_budget or self._touched_fingers():
+                    return n_steps
+                self._step()
+                if watch is not None:
+                    watch(self)
+                n_steps += 1
+                n_still = n_still + 1 if self._is_at_rest() else 0
         step = abs(self.spec.closing_speed) * self.step_time
-        n_skipped = int((gap - self.spec.approach_gap) // step) if step > 0 else 0
-        if n_skipped > 0:
+        for _ in range(MAX_APPROACH_JUMPS):
+            gap = self._finger_gap()
+            if gap is None or step <= 0:
+                break
+            n_skipped = int((gap - self.spec.approach_gap) // step)
+            if n_skipped <= 0:
+                break
             self._advance_fingers(n_skipped * step)
+        return n_steps
 
     def _carry(self) -> str:
         """Lift, motion sequence, hold; "failure" if the part slipped out on the way."""

@@ -7,12 +7,9 @@ renderer only hooks a per-step callback into it -- so what is drawn is what is s
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from gripopt.sim import bodies, world
-from gripopt.sim.protocol import trial_duration
 from gripopt.sim.spec import TrialSpec
 from gripopt.sim.trial import simulate
 
@@ -40,8 +37,8 @@ def render_trial(
     ----------
     spec : TrialSpec
     n_frames : int
-        Frames wanted, evenly spaced over the full-length protocol; fewer come back when
-        the trial ends early (part dropped, at rest in the hold, interference: 1 frame).
+        Frames wanted, evenly spaced over the trial's steps (an interfering start: 1
+        frame).
     size : (int, int), pixels
         (width, height) of ONE viewpoint.
     camera_distance : float, m
@@ -56,8 +53,11 @@ def render_trial(
     """
     width, height = size
     n_frames = max(1, int(n_frames))
-    total = trial_duration(spec)
-    interval = max(1, math.ceil(total / spec.timestep / max(1, n_frames - 1)))
+    # A trial is deterministic: a first run without pictures gives the steps the replay
+    # takes, which the skipped cruises and approach make far fewer than the protocol's
+    # longest. Rounded down, so that the last frame falls within them.
+    n_steps = simulate(spec, spec.timestep, is_visual=True).n_steps
+    interval = max(1, n_steps // max(1, n_frames - 1))
     frames: list[np.ndarray] = []
 
     def capture(client: int, sim_time: float, tcp: world.Pose) -> None:

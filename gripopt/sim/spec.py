@@ -113,9 +113,10 @@ class TrialSpec:
         The step of the carry (lift, motion sequence, hold), once the grasp has settled
         after the close; None = ``timestep`` throughout.
     approach_gap : float or None, m
-        Where the close starts: the fingers are moved at once, at the closing speed and
-        by whole steps of it, to this distance from the part (true geometry) before the
-        first step; None = the whole free approach from the open fingers is simulated.
+        Where the simulated close starts: once the part rests (a part on a support first
+        settles on it), the fingers' positions are moved at once, by whole steps of the
+        closing speed, to this distance from the part (true geometry); None = the whole
+        free approach from the open fingers is simulated.
     """
 
     finger_hulls: tuple[np.ndarray, ...]
@@ -149,7 +150,7 @@ class TrialSpec:
     skip_cruise: bool = True
     rest_time: float = 0.05
     carry_timestep: float | None = None
-    approach_gap: float | None = None
+    approach_gap: float | None = 1.0e-3
 
 
 @dataclass(frozen=True)

@@ -297,11 +297,10 @@ class _Trial(ProtocolTrial):
 
     def _advance_fingers(self, distance: float) -> None:
         body = self.gripper.body
-        closing = self.spec.closing_speed
-        move = math.copysign(distance, closing)
+        move = math.copysign(distance, self.spec.closing_speed)
         for joint in self.gripper.finger_joints:
-            position = world.joint_state(self.client, body, joint).position
-            world.reset_joint(self.client, body, joint, position + move, closing)
+            state = world.joint_state(self.client, body, joint)
+            world.reset_joint(self.client, body, joint, state.position + move, state.velocity)
 
     def _set_gravity(self, is_on: bool) -> None:
         world.set_gravity(self.client, is_on)

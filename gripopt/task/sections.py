@@ -309,14 +309,15 @@ class Evaluation:
         "(omitted: timestep; 2 ms fails the physics validation tests, docs/performance.md)",
         lower_open=True,
     )
-    approach_gap: float | None = quantity(
+    approach_gap: float = quantity(
         "length",
-        None,
+        1.0e-3,
         0.0,
-        0.1,
-        "the close starts with the fingers moved to this distance from the part "
-        "(omitted: the whole free approach is simulated; it changes the outcomes of parts "
-        "that settle on a support while the fingers close, docs/performance.md)",
+        1.0,
+        "the simulated close starts with the fingers moved over their free approach to "
+        "this distance from the part, once the part rests (on a support: once it has "
+        "settled there); a gap wider than the stroke simulates the whole approach "
+        "(docs/performance.md)",
         lower_open=True,
     )
     engine: str = choice(

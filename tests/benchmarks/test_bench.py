@@ -372,9 +372,9 @@ def test_without_the_source_checkout_the_command_says_what_to_do(monkeypatch, tm
 
 
 def test_the_protocol_stage_runs_each_job_with_todays_protocol_and_the_candidate(script):
-    """On the shrunk scenes (no gear): every job's time both ways and their ratio, and per
-    engine the steps and cost of a trial; a shorter rest window takes fewer steps on the
-    magnet, whose part rests through the lift."""
+    """On the shrunk scenes (no gear, no six-variable run): every job's time both ways and
+    their ratio, and per engine the steps and cost of a trial; a shorter rest window takes
+    fewer steps on the magnet, whose part rests through the lift."""
     candidate = ["evaluation.rest_time=20 ms"]
     result = script.run_bench(
         MAGNET,
@@ -389,7 +389,7 @@ def test_the_protocol_stage_runs_each_job_with_todays_protocol_and_the_candidate
     section = result["protocol"]
     assert section["overrides"] == candidate
     jobs = ("magnet_optimization_s", "sms_optimization_s", "sms_baselines_s")
-    assert set(section["ratios"]) == set(jobs)  # the gear is not among the scenes
+    assert set(section["ratios"]) == set(jobs)  # nor the gear nor the six-variable run
     for job in jobs:
         today, changed = section["today"][job], section["candidate"][job]
         assert today > 0 and changed > 0
@@ -406,6 +406,7 @@ def test_the_protocol_stage_runs_each_job_with_todays_protocol_and_the_candidate
     names = {row["name"] for row in result["measurements"]}
     assert "protocol_magnet_optimization_ratio" in names
     assert "protocol_gear_baselines_ratio" not in names
+    assert "protocol_hybrid_optimization_ratio" not in names
     assert set(result["pass"]) == {"protocol_ratio", "peak_rss_mb"}
 
 

@@ -1,5 +1,7 @@
 """benchmarks/protocol_check.py compares two trial protocols statistically, scene by scene."""
 
+import pytest
+
 from tests.conftest import load_benchmark
 
 
@@ -41,3 +43,26 @@ def test_overrides_of_both_protocols_apply_to_each_and_are_named(monkeypatch):
     assert [row["f_today"] for row in rows] != [row["f_today"] for row in pybullet]
     table = script.markdown_tables(rows, ["evaluation.skip_cruise=true"], both)
     assert "(both protocols with evaluation.engine=mujoco)" in table
+
+
+def test_the_changed_protocols_trials_are_classed_against_todays_references(monkeypatch):
+    """Today's reference ends at the origin, the changed protocol's 3 mm away: a trial
+    0.1 mm from the origin is a success against today's reference and misaligned
+    against its own (2 mm tolerance); the references are 3 mm apart."""
+    from types import SimpleNamespace
+
+    script = load_benchmark("protocol_check", monkeypatch)
+
+    def record(x, is_reference, status="success"):
+        pose = (x, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+        return SimpleNamespace(
+            variant=0, is_reference=is_reference, status=status, pose_after_motion=pose
+        )
+
+    today = SimpleNamespace(records=[record(0.0, True), record(1e-4, False)])
+    changed = SimpleNamespace(
+        records=[record(3e-3, True), record(1e-4, False, "misaligned"), record(0, False, "failure")]
+    )
+    counts, apart = script.against_references(changed, today, (2e-3, 0.1))
+    assert counts == {"success": 1, "failure": 1}
+    assert apart == pytest.approx(3e-3)

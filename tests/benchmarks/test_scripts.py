@@ -187,6 +187,49 @@ def test_close_check_runs_each_close_from_nudged_starts_too(monkeypatch):
     assert spread["pybullet"] > math.radians(0.1)
 
 
+def test_static_hold_nudges_runs_a_case_from_its_start_and_nudged_starts(monkeypatch):
+    """The disc clamped on a flat finger, from its start and 2 nudges: the starts are
+    where the test's is and 0.1 um from it, and a clamped disc stays within the limits."""
+    script = load_benchmark("static_hold_nudges", monkeypatch)
+    pose = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    starts = script.nudged_starts(pose, 4)
+    assert (starts[0] == pose).all()
+    moved = [s[:3] - pose[:3] for s in starts[1:]]
+    assert np.allclose(moved, [[1e-7, 0, 0], [0, -1e-7, 0], [0, 0, 1e-7], [-2e-7, 0, 0]])
+    rows = script.measure("pybullet", "disc-flat", "reference", [None, 1e-3], 2)
+    assert [row["gap"] for row in rows] == [None, 1e-3]
+    max_move, max_turn = script.limits("reference")
+    for row in rows:
+        assert len(row["turns"]) == len(row["moves"]) == 3
+        assert max(row["turns"]) <= max_turn and max(row["moves"]) <= max_move
+    text = script.format_rows(rows, "reference")
+    assert "whole approach" in text and "gap 1 mm" in text and "past the limits: 0 of 3" in text
+
+
+def test_trial_costs_groups_a_stores_trials_by_design_and_variant(monkeypatch, tmp_path):
+    """Two evaluations in a store: each (evaluation, variant) is a row, and the long
+    trials' share of the wall time is theirs."""
+    from gripopt.search.store import Store
+
+    script = load_benchmark("trial_costs", monkeypatch)
+    with Store(tmp_path) as store:
+        for key, family, sims in (("a" * 64, "flat", (6.0, 1.0)), ("b" * 64, "sms", (1.0,))):
+            trials = [
+                {"variant": v, "sim_time": sim, "wall_time": sim / 10} for v, sim in enumerate(sims)
+            ]
+            store.put_evaluation(key, {"design": {"family": family}}, trials)
+    rows = script.measure(tmp_path)
+    assert [(r["family"], r["variant"], r["sim"]) for r in rows] == [
+        ("flat", 0, [6.0]),
+        ("flat", 1, [1.0]),
+        ("sms", 0, [1.0]),
+    ]
+    share = script.long_share(rows, 3.0)
+    assert share["n_long"] == 1 and share["n_trials"] == 3
+    assert share["share"] == pytest.approx(0.6 / 0.8)
+    assert "1 of 3 trials simulate more than 3 s" in script.format_rows(rows, 3.0)
+
+
 def test_close_stalls_times_each_close_on_both_engines(monkeypatch):
     script = load_benchmark("close_stalls", monkeypatch)
     specs = script.concept_specs(load_task(MAGNET), ("flat",), 3)

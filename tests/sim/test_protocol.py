@@ -39,7 +39,7 @@ def _magnet_specs():
     [
         ("rest_time", "20 ms", 0.02, REST_TIME),
         ("carry_timestep", "2 ms", 0.002, None),
-        ("approach_gap", "1 mm", 0.001, None),
+        ("approach_gap", "0.5 mm", 5.0e-4, 1.0e-3),
     ],
 )
 def test_a_step_setting_is_a_task_field_in_the_spec_and_the_evaluation_key(
@@ -102,35 +102,65 @@ def test_a_retry_at_half_the_step_halves_the_carrys_step_too():
 
 
 class _Gaps:
-    """Records the fingers' gap to the part after the close's first step."""
+    """Records the fingers' gap to the part and whether the part rests, at every step of
+    the close."""
 
     def __init__(self):
-        self.after_first_step: list[float] = []
+        self.gaps: list[float] = []
+        self.at_rest: list[bool] = []
 
     def __call__(self, attempt) -> None:
-        if attempt.phase == "close" and attempt.n_steps == attempt.phase_start + 1:
-            self.after_first_step.append(attempt.finger_gap())
+        if attempt.phase == "close" and attempt.n_steps != attempt.phase_start:
+            self.gaps.append(attempt.finger_gap())
+            self.at_rest.append(attempt.is_at_rest())
 
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_the_close_starts_at_the_approach_gap_from_the_part(engine):
     """The magnet floats at rest until the fingers reach it (gravity is off during the
     close), so moving them over their free approach leaves what happens at the contact
-    as it was. The move is along the closing direction and the nearest points need not
-    face each other, so the gap shrinks by at most the move: after it no finger is
-    closer than the approach gap (less the first step's travel), and most of the
-    approach is gone. Every trial ends held, in fewer steps."""
+    as it was. A finger moved by s comes at most s closer, and the slot's walls meet
+    the rim at a slant, so the jump repeats: after the close's first step no finger is
+    closer than the approach gap less that step's travel, nor farther than the gap and
+    a step. Every trial ends held, in fewer steps than with the whole approach."""
     specs = _magnet_specs()
-    gap = 1.0e-3
-    default, jumped = [], []
+    gap = specs[0].approach_gap
+    assert gap == 1.0e-3  # the default
+    whole, jumped = [], []
     for spec in specs:
-        whole, skipped = _Gaps(), _Gaps()
-        default.append(run_trial(spec, engine, whole))
-        jumped.append(run_trial(replace(spec, approach_gap=gap), engine, skipped))
+        whole_gaps, jumped_gaps = _Gaps(), _Gaps()
+        whole.append(run_trial(replace(spec, approach_gap=None), engine, whole_gaps))
+        jumped.append(run_trial(spec, engine, jumped_gaps))
         step = spec.closing_speed * spec.timestep
-        assert gap - step <= skipped.after_first_step[0] < 0.5 * whole.after_first_step[0]
-    assert [r.status for r in jumped] == [r.status for r in default] == ["held"] * N_TRIALS
-    assert sum(r.n_steps for r in jumped) < sum(r.n_steps for r in default)
+        assert gap - step <= jumped_gaps.gaps[0] <= gap + step < 0.5 * whole_gaps.gaps[0]
+    assert [r.status for r in jumped] == [r.status for r in whole] == ["held"] * N_TRIALS
+    assert sum(r.n_steps for r in jumped) < sum(r.n_steps for r in whole)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_part_set_down_on_its_support_settles_before_the_approach_is_skipped(engine):
+    """A box released 1 mm above the table falls and settles while the fingers close:
+    the fingers jump only after it has rested for a rest window, and the grasp then
+    closes on it where the whole approach does."""
+    from tests.sim.test_trial import box_spec
+
+    released = np.array([0.0, 0.0, 0.019, 0.0, 0.0, 0.0, 1.0])  # resting at z = 0.02
+    spec = box_spec(10.0, support_z=0.03, object_pose=released, approach_gap=1.0e-3)
+    whole_gaps, jumped_gaps = _Gaps(), _Gaps()
+    whole = run_trial(replace(spec, approach_gap=None), engine, whole_gaps)
+    jumped = run_trial(spec, engine, jumped_gaps)
+    step = spec.closing_speed * spec.timestep
+    drops = -np.diff(jumped_gaps.gaps)
+    jumps = np.flatnonzero(drops > 2 * step)
+    assert len(jumps) >= 1
+    first = int(jumps[0]) + 1  # the first step after the jump
+    n_rest = round(spec.rest_time / spec.timestep)
+    assert first > n_rest and all(jumped_gaps.at_rest[first - n_rest : first])
+    assert not all(whole_gaps.at_rest[:n_rest])  # it did fall
+    assert jumped.status == whole.status == "held"
+    assert jumped.n_steps < whole.n_steps
+    for result in (whole, jumped):
+        assert result.pose_after_close[2] == pytest.approx(0.02, abs=1e-4)
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -138,6 +168,6 @@ def test_fingers_closing_on_nothing_have_no_approach_to_skip(engine):
     """Without a part within the stroke the close runs whole, to the end stop."""
     spec = _magnet_specs()[0]
     far = replace(spec, object_pose=np.array([0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0]))
-    whole = run_trial(far, engine)
-    skipped = run_trial(replace(far, approach_gap=1.0e-3), engine)
+    whole = run_trial(replace(far, approach_gap=None), engine)
+    skipped = run_trial(far, engine)
     assert skipped.n_steps == whole.n_steps and skipped.status == whole.status

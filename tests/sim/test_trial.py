@@ -474,7 +474,7 @@ def test_slot_keeps_its_depth_when_closing_on_a_narrow_box(engine, monkeypatch):
 
 def test_render_returns_two_views_side_by_side():
     frames = render_trial(box_spec(1.5 * FRICTION_LIMIT, hold_time=0.05), n_frames=4, size=(64, 48))
-    assert 2 <= len(frames) <= 4
+    assert len(frames) == 4  # spread over the trial's own steps, however short
     for frame in frames:
         assert frame.shape == (48, 128, 3)
         assert frame.dtype == np.uint8
