@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gripopt.common.units import to_si
 from gripopt.sim import ENGINES, run_trial
-from tests.sim.test_static_hold import NO_COUPLE, SCENES, relative_motion, spec_for
+from tests.sim.test_static_hold import NO_COUPLE, SCENES, hold_limits, relative_motion, spec_for
 
 NUDGE = 1.0e-7  # m, the smallest nudge; start k is moved by (1 + k // 3) of it
 
@@ -58,13 +58,8 @@ def measure(engine: str, scene: str, config: str, gaps, n_nudges: int) -> list[d
     return rows
 
 
-def limits(config: str) -> tuple[float, float]:
-    """The test's limits for ``config``: (m, deg)."""
-    return (0.05e-3, 0.2) if config == "reference" else (0.1e-3, 0.5)
-
-
 def format_rows(rows: list[dict], config: str) -> str:
-    max_move, max_turn = limits(config)
+    max_move, max_turn = hold_limits(config)
     lines = [f"limits: {max_move * 1e3:.2f} mm, {max_turn:.1f} deg"]
     for row in rows:
         gap = "whole approach" if row["gap"] is None else f"gap {row['gap'] * 1e3:g} mm"

@@ -198,7 +198,7 @@ def test_static_hold_nudges_runs_a_case_from_its_start_and_nudged_starts(monkeyp
     assert np.allclose(moved, [[1e-7, 0, 0], [0, -1e-7, 0], [0, 0, 1e-7], [-2e-7, 0, 0]])
     rows = script.measure("pybullet", "disc-flat", "reference", [None, 1e-3], 2)
     assert [row["gap"] for row in rows] == [None, 1e-3]
-    max_move, max_turn = script.limits("reference")
+    max_move, max_turn = script.hold_limits("reference")
     for row in rows:
         assert len(row["turns"]) == len(row["moves"]) == 3
         assert max(row["turns"]) <= max_turn and max(row["moves"]) <= max_move

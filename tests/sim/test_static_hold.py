@@ -137,6 +137,12 @@ def relative_motion(result) -> tuple[float, float]:
     return float(np.linalg.norm(after[:3] - before[:3])), float(np.degrees(turn.magnitude()))
 
 
+def hold_limits(config: str) -> tuple[float, float]:
+    """How far (m) and how much (deg) a clamped part may move relative to the fingers in
+    ``config`` (a key of :data:`NO_COUPLE`): the unperturbed grasp is held tighter."""
+    return (0.05e-3, 0.2) if config == "reference" else (0.1e-3, 0.5)
+
+
 def groove_holding_tilt(mu: float, radius: float, thickness: float) -> float:
     """rad, the largest tilt about the closing axis that friction holds for a disc whose
     rim sits in 90 deg grooves (both fingers).
@@ -172,7 +178,7 @@ def test_a_clamped_part_does_not_move_relative_to_the_fingers(engine, scene, con
     result = run_trial(spec_for(scene, *NO_COUPLE[config]), engine)
     assert result.status == "held"
     distance, angle = relative_motion(result)
-    max_distance, max_angle = (0.05e-3, 0.2) if config == "reference" else (0.1e-3, 0.5)
+    max_distance, max_angle = hold_limits(config)
     assert distance <= max_distance
     assert angle <= max_angle
 
