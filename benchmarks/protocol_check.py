@@ -179,7 +179,7 @@ def compare(today, changed, evaluator_today, evaluator_changed, seed: int) -> di
 
     Success and misaligned are decided against each variant's reference trial, one
     trial whose own chaos moves its final pose like any other's: where the reference
-    of one protocol ends 0.5 mm from the other's, a quarter of its variant's trials can
+    of one protocol ends 0.5 mm from the other's, most of its variant's trials can
     change class together. So the changed protocol's trials are classed against
     today's reference trials for the comparison (``fractions``), and its own classes
     are kept beside them (``own_fraction``).
